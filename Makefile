@@ -1,0 +1,29 @@
+# flap — the two commands a newcomer needs are `make demo` and `make test`.
+SHELL := /bin/bash
+ENV := source tools/env.sh
+PYTEST_ARGS ?=
+
+.PHONY: setup build demo test bench clean help
+
+help:
+	@echo "make demo   simulated tunnel experiment end to end (bootstraps first)"
+	@echo "make test   the whole test suite (bootstraps first)"
+	@echo "make setup  create/refresh .venv (if no ROS 2 Jazzy is sourced) and colcon build"
+	@echo "make bench  run the benchmarks under bench/ and print their figures"
+
+setup:
+	@bash tools/setup.sh
+
+build: setup
+
+demo: setup
+	@$(ENV) && flap-demo
+
+test: setup
+	@$(ENV) && python -m pytest test $(PYTEST_ARGS)
+
+bench: setup
+	@$(ENV) && for b in bench/bench_*.py; do echo "== $$b"; python $$b || exit 1; done
+
+clean:
+	rm -rf build install log .venv-stamps

@@ -1,0 +1,1 @@
+"""rclpy node classes (thin wrappers around the pure-Python core)."""

@@ -1,0 +1,1 @@
+"""Shared pieces of the flap nodes. Everything outside ``flap_common.ros`` is pure Python."""

@@ -1,0 +1,32 @@
+"""Publish hardware health on /diagnostics (diagnostic_msgs/DiagnosticArray)."""
+from __future__ import annotations
+
+from typing import Mapping
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from flap_common.topics import DIAGNOSTICS
+
+OK = DiagnosticStatus.OK
+WARN = DiagnosticStatus.WARN
+ERROR = DiagnosticStatus.ERROR
+STALE = DiagnosticStatus.STALE
+
+
+class DiagnosticsPublisher:
+    """One /diagnostics publisher per node; ``publish`` sends one status per call."""
+
+    def __init__(self, node, hardware_id: str) -> None:
+        self._node = node
+        self._hardware_id = hardware_id
+        self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+
+    def publish(self, name: str, level: int, message: str, values: Mapping[str, object]) -> None:
+        status = DiagnosticStatus(
+            level=bytes([level]) if isinstance(DiagnosticStatus().level, bytes) else level,
+            name=f'{self._node.get_name()}: {name}', message=message,
+            hardware_id=self._hardware_id,
+            values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        self._pub.publish(msg)

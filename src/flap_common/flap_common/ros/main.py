@@ -1,0 +1,63 @@
+"""A node ``main`` that always reaches the node's safe state on the way out.
+
+SIGINT and SIGTERM stop spinning; then ``node.safe_shutdown()`` (if the node has one)
+runs while the context is still valid, so a motor node can still command its ramp to zero
+and a recorder can close its bag, before the node is destroyed.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+from typing import Callable, Optional
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+
+from flap_common.ros.params import ParameterError
+
+
+def run(node_factory: Callable[[], object], args: Optional[list[str]] = None,
+        events_executor: bool = False) -> int:
+    """Create the node, spin until SIGINT/SIGTERM, run its safe shutdown, return an exit code."""
+    rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    stop = {'requested': False}
+    executor = (rclpy.experimental.EventsExecutor() if events_executor
+                else rclpy.executors.SingleThreadedExecutor())
+
+    def _on_signal(signum, _frame):
+        stop['requested'] = True
+        executor.wake() if hasattr(executor, 'wake') else None
+
+    signal.signal(signal.SIGINT, _on_signal)
+    signal.signal(signal.SIGTERM, _on_signal)
+    node = None
+    code = 0
+    try:
+        try:
+            node = node_factory()
+        except ParameterError as exc:
+            print(f'error: {exc}', file=sys.stderr)
+            return 2
+        executor.add_node(node)
+        while not stop['requested'] and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        code = 1
+        raise
+    finally:
+        if node is not None:
+            safe = getattr(node, 'safe_shutdown', None)
+            if safe is not None:
+                try:
+                    safe(executor)
+                except Exception as exc:  # never skip the rest of the shutdown
+                    print(f'error during safe shutdown: {exc}', file=sys.stderr)
+                    code = code or 1
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code

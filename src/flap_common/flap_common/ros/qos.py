@@ -1,0 +1,26 @@
+"""QoS profiles of the flap graph: one per kind of traffic.
+
+- SENSOR: high-rate samples that must not be lost (F/T at 9 kHz). Reliable with a deep
+  history so a slow reader catches up instead of losing samples; volatile.
+- STATE: periodic state where only the newest matters (motor state, tunnel state).
+- EVENTS: sparse, must-arrive messages (trial events, wingbeats, results).
+- LATCHED: configuration every late joiner and every bag must see (rig description,
+  tare offsets, sweep status): reliable + transient local, depth 1.
+"""
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+SENSOR = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=20000,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+STATE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+EVENTS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)

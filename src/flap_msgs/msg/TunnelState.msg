@@ -1,0 +1,8 @@
+# Freestream state of the wind tunnel.
+std_msgs/Header header
+float64 wind_speed_mps          # measured freestream speed U [m/s]
+float64 air_density_kgpm3       # air density rho [kg/m^3]
+float64 wind_speed_setpoint_mps # commanded freestream speed [m/s]
+float64 temperature_k           # air temperature [K]
+float64 pressure_pa             # static pressure [Pa]
+bool at_setpoint                # speed within the tunnel's band of the setpoint
