@@ -10,6 +10,11 @@ ROOT=$PWD
 VENV=$ROOT/.venv
 STAMPS=$ROOT/.venv-stamps
 
+# One setup at a time (several shells or test runs may call it at once).
+mkdir -p "$STAMPS"
+exec 9>"$STAMPS/lock"
+flock 9
+
 step() { printf '\033[1m[setup] %s\033[0m\n' "$*"; }
 fail() { printf '\033[31m[setup] FAILED: %s\033[0m\n' "$*" >&2; exit 1; }
 
