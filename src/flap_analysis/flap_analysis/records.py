@@ -1,0 +1,58 @@
+"""Result records shared by the reduction, the stability fits, the CSV writers and the live node.
+
+All angles in radians and slopes per radian inside; CSV writers convert to degrees where the
+column name says ``_deg``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class TrialRow:
+    """One cycle-averaged trial (after body subtraction when ``body_subtracted``)."""
+
+    trial_id: str
+    sweep_id: str
+    body_config: str
+    wings_attached: bool
+    wind_speed_mps: float        # mean measured U over the window
+    air_density_kgpm3: float
+    frequency_hz: float          # nominal (spec) frequency
+    pitch_rad: float             # nominal (spec) angle of attack
+    strouhal: float              # St = 2 R sin(theta_m) f / U
+    n_wingbeats_used: int        # 0 for gliding
+    cl: float
+    cd: float
+    cm_le: float                 # pitch moment coefficient about the leading edge
+    cn: float                    # normal force coefficient N / (q S) = Fz / (q S)
+    cl_std: float = math.nan     # std across wingbeats (gliding: std of the window split in 1 s blocks)
+    cd_std: float = math.nan
+    cm_le_std: float = math.nan
+    body_subtracted: bool = False
+    valid: bool = True
+    message: str = ''            # why a trial is invalid or flagged (e.g. 'drift', 'short')
+
+
+@dataclass(frozen=True)
+class SlopeRow:
+    """Stability slope of one (body_config, U, f) set."""
+
+    body_config: str
+    wind_speed_mps: float        # nominal U of the set
+    frequency_hz: float
+    strouhal: float
+    n_angles: int
+    slope_per_rad: float         # d C_M_LE / d alpha
+    slope_se_per_rad: float
+    intercept: float             # C_M_LE at alpha = 0
+    body_subtracted: bool
+    qsbe_full_per_rad: float = math.nan     # a0 * factor_full(St), a0 from the gliding sets
+    qsbe_reduced_per_rad: float = math.nan  # a0 * factor_reduced(St)
+    x_ac_chord: float = math.nan            # aerodynamic centre aft of the LE, in chords
+    x_ac_err_chord: float = math.nan        # the paper's error measure for x_ac
+    cm_ac: float = math.nan                 # C_M about the AC (mean over the set's angles)
+    cm_ac_se: float = math.nan
+    slope_eff_per_rad: float = math.nan     # slope re-normalised by the mean effective wind
+    extra: dict = field(default_factory=dict, compare=False)

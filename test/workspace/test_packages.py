@@ -1,0 +1,103 @@
+"""Every package is a well-formed ROS 2 package whose code only uses what it declares,
+and whose pure-Python core imports without rclpy."""
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from catkin_pkg.package import parse_package
+
+ROOT = Path(__file__).resolve().parents[2]
+SRC = ROOT / 'src'
+PACKAGES = sorted(p.parent.name for p in SRC.glob('*/package.xml'))
+PY_PACKAGES = [p for p in PACKAGES if (SRC / p / 'setup.py').exists()]
+
+# Python import name -> the rosdep key a package.xml must declare for it.
+ROSDEP = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
+          'matplotlib': 'python3-matplotlib'}
+ROS_PACKAGES = {'rclpy', 'geometry_msgs', 'std_msgs', 'std_srvs', 'diagnostic_msgs', 'builtin_interfaces',
+                'rcl_interfaces', 'action_msgs', 'sensor_msgs', 'rosidl_runtime_py'}
+
+
+def test_expected_packages_exist():
+    for name in ('flap_msgs', 'flap_daq', 'flap_motor', 'flap_analysis', 'flap_sweep'):
+        assert name in PACKAGES
+
+
+@pytest.mark.parametrize('name', PACKAGES)
+def test_package_xml_is_format_3_and_named_after_its_folder(name):
+    pkg = parse_package(str(SRC / name))
+    assert pkg.package_format == 3
+    assert pkg.name == name
+    pkg.validate()
+    build_type = pkg.get_build_type()
+    assert build_type == ('ament_cmake' if name == 'flap_msgs' else 'ament_python')
+
+
+@pytest.mark.parametrize('name', PY_PACKAGES)
+def test_ament_python_layout(name):
+    root = SRC / name
+    assert (root / 'resource' / name).is_file(), 'ament index marker resource/<pkg> missing'
+    cfg = (root / 'setup.cfg').read_text()
+    assert f'install_scripts=$base/lib/{name}' in cfg, 'setup.cfg must install scripts to lib/<pkg> for ros2 run'
+    assert (root / name / '__init__.py').is_file()
+
+
+def _imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(), filename=str(path))
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names |= {a.name.split('.')[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module.split('.')[0])
+    return names
+
+
+@pytest.mark.parametrize('name', PY_PACKAGES)
+def test_every_imported_ros_or_system_dependency_is_declared(name):
+    pkg = parse_package(str(SRC / name))
+    declared = {d.name for d in pkg.exec_depends + pkg.build_export_depends + pkg.build_depends}
+    missing = {}
+    for path in (SRC / name / name).rglob('*.py'):
+        for mod in _imports(path):
+            key = ROSDEP.get(mod) or (mod if (mod in ROS_PACKAGES or mod.startswith('flap_')) else None)
+            if key and key != name and key not in declared:
+                missing.setdefault(key, []).append(str(path.relative_to(SRC)))
+    assert not missing, f'{name}/package.xml does not declare {missing}'
+
+
+def _core_modules(name: str) -> list[str]:
+    base = SRC / name
+    mods = []
+    for path in (base / name).rglob('*.py'):
+        rel = path.relative_to(base).with_suffix('')
+        parts = list(rel.parts)
+        if 'ros' in parts:
+            continue
+        if parts[-1] == '__init__':
+            parts = parts[:-1]
+        mods.append('.'.join(parts))
+    return sorted(mods)
+
+
+@pytest.mark.parametrize('name', PY_PACKAGES)
+def test_core_imports_without_rclpy(name):
+    """Everything outside <pkg>/ros/ must import with rclpy made unimportable."""
+    mods = _core_modules(name)
+    code = (
+        'import sys\n'
+        'class Block:\n'
+        '    def find_spec(self, fullname, path=None, target=None):\n'
+        '        if fullname == "rclpy" or fullname.startswith("rclpy."):\n'
+        '            raise ImportError("rclpy is blocked: core modules must not import it")\n'
+        'sys.meta_path.insert(0, Block())\n'
+        f'sys.path.insert(0, {str(SRC / name)!r})\n'
+        f'sys.path.insert(0, {str(SRC / "flap_common")!r})\n'
+        'import importlib\n'
+        f'for m in {mods!r}:\n'
+        '    importlib.import_module(m)\n'
+        'print("ok", len(sys.modules))\n')
+    res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr[-3000:]
