@@ -32,17 +32,20 @@ if [ "${ROS_DISTRO:-}" = "jazzy" ] && [ -z "${FLAP_FORCE_VENV:-}" ]; then
   }
 else
   MODE=venv
-  command -v python3 >/dev/null || fail "python3 is not installed; install Python 3.11 (the ROS 2 Jazzy wheels are built for cp311)"
-  pyver=$(python3 -c 'import sys; print("%d.%d" % sys.version_info[:2])')
-  [ "$pyver" = "3.11" ] || fail "python3 is $pyver; the ROS 2 Jazzy wheels on PyPI need Python 3.11 (set PATH so python3 is 3.11)"
+  BASE_PY=$(command -v python3.11 || command -v python3) \
+    || fail "Python is not installed; install Python 3.11 (the ROS 2 Jazzy wheels are built for cp311)"
+  pyver=$("$BASE_PY" -c 'import sys; print("%d.%d" % sys.version_info[:2])')
+  [ "$pyver" = "3.11" ] || fail "$BASE_PY is Python $pyver; the ROS 2 Jazzy wheels on PyPI need Python 3.11 (install python3.11)"
   command -v cmake >/dev/null || fail "cmake is not installed (apt-get install cmake); flap_msgs is built with CMake"
   command -v g++ >/dev/null || fail "a C++ compiler is not installed (apt-get install g++); the message type support is compiled"
   mkdir -p "$STAMPS"
   req_hash=$(hash_of requirements.txt tools/setup.sh)
   if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMPS/venv" 2>/dev/null)" != "$req_hash" ]; then
     step "creating .venv and installing the pinned ROS 2 Jazzy wheels (about a minute)"
-    [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV" || fail "python3 -m venv .venv failed (Debian: apt-get install python3-venv)"
+    [ -x "$VENV/bin/python" ] || "$BASE_PY" -m venv "$VENV" || fail "python3 -m venv .venv failed (Debian: apt-get install python3-venv)"
+    # (this machine's pip config names local mirrors that may be absent: drop that noise)
     "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt \
+      2> >(grep -v "is ignored: it is neither a file nor a directory" >&2) \
       || fail "pip install -r requirements.txt failed (see pip's message above)"
     step "repairing the CMake paths exported by the ROS wheels"
     # The wheels' CMake exports name the include dirs of the machine that built them.
