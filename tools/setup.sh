@@ -25,11 +25,23 @@ if [ "${ROS_DISTRO:-}" = "jazzy" ] && [ -z "${FLAP_FORCE_VENV:-}" ]; then
   PY=$(command -v python3) || fail "ROS 2 Jazzy is sourced but python3 is not on PATH"
   mkdir -p "$STAMPS"
   step "ROS 2 Jazzy install found (ROS_DISTRO=jazzy): building against it"
-  "$PY" -c "import numpy, scipy, yaml, rosbags, matplotlib" 2>/dev/null || {
-    step "installing the pure-Python dependencies (numpy, scipy, rosbags, matplotlib) for $PY"
-    grep -E '^(numpy|scipy|rosbags|matplotlib|PyYAML|pytest)==' requirements.txt > "$STAMPS/py-reqs.txt"
-    "$PY" -m pip install --user -r "$STAMPS/py-reqs.txt" || fail "pip could not install $(tr '\n' ' ' < "$STAMPS/py-reqs.txt")"
-  }
+  command -v colcon >/dev/null || fail "colcon is not installed: sudo apt install python3-colcon-common-extensions"
+  missing=$("$PY" - <<'PYEOF'
+import importlib.util
+need = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
+        'matplotlib': 'python3-matplotlib', 'pytest': 'python3-pytest'}
+print(' '.join(deb for mod, deb in need.items() if importlib.util.find_spec(mod) is None))
+PYEOF
+)
+  [ -z "$missing" ] || fail "missing system packages for $PY: sudo apt install $missing (or: rosdep install --from-paths src -y --ignore-src)"
+  if ! "$PY" -c "import rosbags" 2>/dev/null; then
+    rb=$(grep -E '^rosbags==' requirements.txt)
+    step "installing $rb for this user (pure Python; not packaged for apt)"
+    # Ubuntu 24.04 marks the system Python externally managed; a --user install of one pure
+    # Python package beside it does not touch the system's packages.
+    "$PY" -m pip install --user "$rb" 2>/dev/null || "$PY" -m pip install --user --break-system-packages "$rb" \
+      || fail "pip could not install $rb for $PY"
+  fi
 else
   MODE=venv
   BASE_PY=$(command -v python3.11 || command -v python3) \
