@@ -1,0 +1,344 @@
+"""A rosbag2 bag written as a series of self-contained segment files (pure core of the recorder).
+
+Bag layout (one directory per recording, a standard rosbag2 "split" bag)::
+
+    BAG/
+      metadata.yaml        rosbag2 v9 metadata; lists only *closed* segments; rewritten
+                           atomically (tmp + rename) each time a segment closes
+      BAG_0.mcap           closed segments: complete, indexed MCAP files (or .db3)
+      BAG_1.mcap
+      .writing/BAG_2/      the segment being written (BAG_2.mcap inside); moved up when closed
+      journal...           (other tools may keep side files here; the recorder ignores them)
+
+Segments roll
+- after each trial END or ABORT on /sweep/events (``roll_delay_s`` later, so the samples
+  that were in flight when END arrived land in the trial's segment), so every completed
+  trial is in a closed, complete file, and
+- outside trial windows, when a segment is older than ``segment_max_s``.
+A trial window is never split. Every new segment starts with the last message of each
+latched topic (/rig/description, /ft/tare_offsets, /sweep/status) re-recorded with the
+segment's start time as bag timestamp, so every segment is analysable alone.
+
+Crash safety: every ``flush_period_s`` the open segment's pending MCAP chunk is written out
+and flushed (SQLite: committed). After a kill -9 the closed segments and metadata.yaml are
+intact; ``recover(BAG)`` (run automatically when a recorder starts on an existing bag, or
+``python -m flap_sweep.bag_segments recover BAG``) turns the torn segment into a complete
+file holding everything up to the last flush, i.e. at most ``flush_period_s`` is lost.
+
+Bag timestamps are receive times (as ``ros2 bag record``), made non-decreasing; message
+header stamps are untouched.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Optional, Sequence
+
+from rosbags.interfaces import Qos
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.metadata import dump_qos_v9
+from rosbags.typesys.store import Typestore
+
+from flap_common.topics import SWEEP_EVENTS
+from flap_sweep import bag_metadata
+from flap_sweep.bag_metadata import FileInfo, TopicCount
+from flap_sweep.bag_recovery import recover_segment
+
+WRITING = '.writing'
+STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+EXTENSIONS = {'mcap': '.mcap', 'sqlite3': '.db3'}
+TRIAL_END, TRIAL_ABORT = 1, 2
+
+
+class BagError(RuntimeError):
+    """A bag that cannot be written or resumed; the message says what to do."""
+
+
+@dataclass
+class _Topic:
+    name: str
+    msgtype: str
+    offered_qos: list[Qos]
+    latched: bool
+    type_hash: str
+    msgdef: str
+
+
+def recover(bag_dir: Path, typestore: Typestore) -> list[FileInfo]:
+    """Recover every unfinished segment of ``bag_dir`` and rewrite its metadata.yaml.
+
+    Returns the recovered files (empty if there was nothing to recover).
+    """
+    bag_dir = Path(bag_dir)
+    writing = bag_dir / WRITING
+    partials = sorted(p for p in writing.iterdir() if p.is_dir()) if writing.is_dir() else []
+    if not partials:
+        return []
+    if (bag_dir / bag_metadata.METADATA).exists():
+        files, topics, storage = bag_metadata.load(bag_dir)
+    else:
+        files, topics, storage = [], [], None
+    recovered = []
+    for partial in partials:
+        info = recover_segment(partial, bag_dir, typestore)
+        if info is not None:
+            recovered.append(info)
+            storage = storage or ('sqlite3' if info.path.endswith('.db3') else 'mcap')
+    shutil.rmtree(writing, ignore_errors=True)
+    if recovered or files:
+        data = bag_metadata.render(files + recovered, storage or 'mcap',
+                                   {'flap.recovered': ','.join(f.path for f in recovered)},
+                                   base_topics=topics)
+        bag_metadata.write_atomic(bag_dir, data)
+    return recovered
+
+
+class SegmentedBag:
+    """Writes raw CDR messages into a rolling series of segment files of one rosbag2 bag.
+
+    Call ``register`` for every topic, ``open``, then ``write`` per message and ``tick``
+    periodically (a few Hz) so flushes and rolls happen even when no message arrives;
+    ``close`` at the end. Not thread-safe: call it from one thread.
+    """
+
+    def __init__(self, bag_dir: Path, typestore: Typestore, *, storage: str = 'mcap',
+                 segment_max_s: float = 60.0, flush_period_s: float = 1.0,
+                 roll_delay_s: float = 0.5, fsync: bool = False,
+                 clock_ns: Callable[[], int] = time.time_ns) -> None:
+        if storage not in STORAGES:
+            raise BagError(f'storage {storage!r} unknown: use one of {sorted(STORAGES)}')
+        for name, value in (('segment_max_s', segment_max_s), ('flush_period_s', flush_period_s)):
+            if not value > 0:
+                raise BagError(f'{name} must be > 0 s, got {value}')
+        self.bag_dir = Path(bag_dir)
+        self.name = self.bag_dir.name
+        self.typestore = typestore
+        self.storage = storage
+        self.segment_max_ns = int(segment_max_s * 1e9)
+        self.flush_period_ns = int(flush_period_s * 1e9)
+        self.roll_delay_ns = int(roll_delay_s * 1e9)
+        self.fsync = fsync
+        self.clock_ns = clock_ns
+        self.topics: dict[str, _Topic] = {}
+        self.closed: list[FileInfo] = []
+        self.base_topics: list[TopicCount] = []
+        self.recovered: list[FileInfo] = []
+        self.counts: dict[str, int] = {}
+        self._latched_cache: dict[str, bytes] = {}
+        self._writer: Optional[Writer] = None
+        self._conns: dict[str, object] = {}
+        self._segment_index = 0
+        self._segment_open_ns = 0
+        self._segment_start = 2**63 - 1
+        self._segment_end = 0
+        self._last_ts = 0
+        self._last_flush_ns = 0
+        self._in_trial = False
+        self._roll_at_ns: Optional[int] = None
+
+    # -- set-up ---------------------------------------------------------------------------
+    def register(self, topic: str, msgtype: str, offered_qos: Sequence[Qos] = (),
+                 latched: bool = False) -> None:
+        """Declare a topic before writing it (its type must be in the typestore)."""
+        if msgtype not in self.typestore.fielddefs:
+            raise BagError(f'{topic}: message type {msgtype} is not in the typestore')
+        msgdef, _ = self.typestore.generate_msgdef(msgtype, ros_version=2)
+        self.topics[topic] = _Topic(topic, msgtype, list(offered_qos), latched,
+                                    self.typestore.hash_rihs01(msgtype), msgdef)
+        self.counts.setdefault(topic, 0)
+
+    def set_offered_qos(self, topic: str, offered_qos: Sequence[Qos]) -> None:
+        """Record the publishers' offered QoS (takes effect from the next segment if one is open)."""
+        self.topics[topic].offered_qos = list(offered_qos)
+
+    def open(self) -> None:
+        """Create the bag (or resume an existing one: recover it, then append segments)."""
+        if self.bag_dir.exists():
+            if not self.bag_dir.is_dir():
+                raise BagError(f'{self.bag_dir} exists and is not a directory: choose another bag path')
+            self.recovered = recover(self.bag_dir, self.typestore)
+            if (self.bag_dir / bag_metadata.METADATA).exists():
+                files, topics, storage = bag_metadata.load(self.bag_dir)
+                if storage != self.storage:
+                    raise BagError(f'{self.bag_dir} holds {storage} segments; record with '
+                                   f'storage:={storage} or choose a new bag path')
+                self.closed, self.base_topics = files, topics
+                self._segment_index = 1 + max(
+                    (self._index_of(f.path) for f in files), default=-1)
+            elif any(p.name != WRITING for p in self.bag_dir.iterdir()
+                     if p.suffix in ('.mcap', '.db3')):
+                raise BagError(f'{self.bag_dir} has storage files but no metadata.yaml: '
+                               'it is not a bag this recorder can append to; choose a new path')
+        self.bag_dir.mkdir(parents=True, exist_ok=True)
+        self._open_segment()
+
+    def _index_of(self, path: str) -> int:
+        stem = Path(path).stem
+        try:
+            return int(stem.rsplit('_', 1)[1])
+        except (IndexError, ValueError):
+            return -1
+
+    # -- writing --------------------------------------------------------------------------
+    def write(self, topic: str, data: bytes, t_ns: Optional[int] = None) -> None:
+        """Write one serialized message received at ``t_ns`` (default: now)."""
+        if self._writer is None:
+            raise BagError('bag is not open')
+        t_ns = self.clock_ns() if t_ns is None else t_ns
+        self._write(topic, data, t_ns)
+        info = self.topics[topic]
+        if info.latched:
+            self._latched_cache[topic] = bytes(data)
+        if topic == SWEEP_EVENTS:
+            self._on_trial_event(data, t_ns)
+        self.tick(t_ns)
+
+    def _write(self, topic: str, data: bytes, t_ns: int) -> None:
+        conn = self._conns.get(topic)
+        if conn is None:
+            info = self.topics.get(topic)
+            if info is None:
+                raise BagError(f'{topic} was not registered')
+            conn = self._writer.add_connection(
+                topic, info.msgtype, msgdef=info.msgdef, rihs01=info.type_hash,
+                offered_qos_profiles=info.offered_qos)
+            self._conns[topic] = conn
+        t_ns = max(t_ns, self._last_ts)
+        self._last_ts = t_ns
+        self._writer.write(conn, t_ns, data)
+        self.counts[topic] += 1
+        if t_ns < self._segment_start:
+            self._segment_start = t_ns
+        self._segment_end = t_ns
+
+    def _on_trial_event(self, data: bytes, t_ns: int) -> None:
+        event = self.typestore.deserialize_cdr(bytes(data), 'flap_msgs/msg/TrialEvent').event
+        if event in (TRIAL_END, TRIAL_ABORT):
+            self._in_trial = False
+            self._roll_at_ns = t_ns + self.roll_delay_ns
+        else:
+            self._in_trial = True
+            self._roll_at_ns = None
+
+    def tick(self, now_ns: Optional[int] = None) -> None:
+        """Roll or flush the open segment when due (call a few times a second)."""
+        if self._writer is None:
+            return
+        now_ns = self.clock_ns() if now_ns is None else now_ns
+        if self._roll_at_ns is not None and now_ns >= self._roll_at_ns:
+            self.roll()
+        elif not self._in_trial and now_ns - self._segment_open_ns >= self.segment_max_ns:
+            self.roll()
+        elif now_ns - self._last_flush_ns >= self.flush_period_ns:
+            self.flush(now_ns)
+
+    def flush(self, now_ns: Optional[int] = None) -> None:
+        """Put everything written so far into the segment file on disk."""
+        storage = self._writer.storage if self._writer is not None else None
+        self._last_flush_ns = self.clock_ns() if now_ns is None else now_ns
+        if storage is None:
+            return
+        if self.storage == 'mcap':
+            if storage.chunk.msgs:
+                storage.close_chunk()
+            storage.bio.flush()
+            if self.fsync:
+                os.fsync(storage.bio.fileno())
+        else:
+            storage.conn.commit()
+
+    # -- segments -------------------------------------------------------------------------
+    def _segment_name(self) -> str:
+        return f'{self.name}_{self._segment_index}'
+
+    def _open_segment(self) -> None:
+        name = self._segment_name()
+        path = self.bag_dir / WRITING / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        writer = Writer(path, version=9, storage_plugin=STORAGES[self.storage])
+        writer.open()
+        if self.storage == 'mcap':
+            storage = writer.storage
+            if not (hasattr(storage, 'close_chunk') and hasattr(storage, 'chunk')
+                    and hasattr(storage, 'bio')):
+                writer.abort()
+                raise BagError('this rosbags version has no MCAP chunk flush (tested with 0.11); '
+                               'use storage:=sqlite3 or rosbags 0.11')
+        self._writer, self._conns = writer, {}
+        now = self.clock_ns()
+        self._segment_open_ns = self._last_flush_ns = now
+        self._segment_start, self._segment_end = 2**63 - 1, 0
+        self._roll_at_ns = None
+        for topic, data in self._latched_cache.items():
+            self._write(topic, data, now)
+
+    def _close_segment(self) -> None:
+        writer, self._writer = self._writer, None
+        if writer is None:
+            return
+        name = writer.path.name
+        ext = EXTENSIONS[self.storage]
+        topics = [TopicCount(c.topic, c.msgtype, c.digest,
+                             dump_qos_v9(list(c.ext.offered_qos_profiles)), writer.counts[c.id])
+                  for c in writer.connections]
+        count = sum(writer.counts.values())
+        writer.close()
+        src = writer.path / f'{name}{ext}'
+        if count:
+            dst = self.bag_dir / f'{name}{ext}'
+            if self.fsync:
+                with open(src, 'rb') as fh:
+                    os.fsync(fh.fileno())
+            os.replace(src, dst)
+            self.closed.append(FileInfo(dst.name, self._segment_start, self._segment_end,
+                                        count, topics))
+            self._write_metadata()
+        shutil.rmtree(writer.path, ignore_errors=True)
+        self._segment_index += 1
+
+    def _write_metadata(self) -> None:
+        data = bag_metadata.render(self.closed, self.storage,
+                                   {'flap.recorder': 'flap_sweep recorder_node',
+                                    'flap.segments': 'split at trial END and at most every '
+                                                     f'{self.segment_max_ns / 1e9:g} s outside trials'},
+                                   base_topics=self.base_topics)
+        bag_metadata.write_atomic(self.bag_dir, data, fsync=self.fsync)
+
+    def roll(self) -> None:
+        """Close the open segment (complete file, metadata.yaml updated) and start the next."""
+        self._close_segment()
+        self._open_segment()
+
+    def close(self) -> None:
+        """Close the open segment; the bag is then complete."""
+        self._close_segment()
+        writing = self.bag_dir / WRITING
+        if writing.is_dir() and not any(writing.iterdir()):
+            writing.rmdir()
+
+    @property
+    def segment_count(self) -> int:
+        return len(self.closed)
+
+
+def _main(argv: list[str]) -> int:
+    if len(argv) != 2 or argv[0] != 'recover':
+        print('usage: python -m flap_sweep.bag_segments recover BAG_DIR', file=sys.stderr)
+        return 2
+    from flap_sweep.bag_types import flap_typestore
+    bag = Path(argv[1])
+    if not bag.is_dir():
+        print(f'error: {bag} is not a bag directory', file=sys.stderr)
+        return 2
+    got = recover(bag, flap_typestore())
+    print(f'{bag}: recovered {len(got)} segment(s)'
+          + ''.join(f'\n  {f.path}: {f.count} messages' for f in got))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(_main(sys.argv[1:]))
