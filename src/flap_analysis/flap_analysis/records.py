@@ -33,6 +33,10 @@ class TrialRow:
     body_subtracted: bool = False
     valid: bool = True
     message: str = ''            # why a trial is invalid or flagged (e.g. 'drift', 'short')
+    wind_speed_nominal_mps: float = math.nan  # spec U (body-replicate matching, set grouping)
+    start_ns: int = 0            # window START stamp (ordering, provenance)
+    source: str = ''             # where the trial came from (bag path), for messages
+    nominal_wind_speed_mps: float = math.nan  # spec U; stability sets group on it (NaN: cluster measured U)
 
 
 @dataclass(frozen=True)
@@ -55,4 +59,8 @@ class SlopeRow:
     cm_ac: float = math.nan                 # C_M about the AC (mean over the set's angles)
     cm_ac_se: float = math.nan
     slope_eff_per_rad: float = math.nan     # slope re-normalised by the mean effective wind
+    slope_eff_se_per_rad: float = math.nan
+    a0_per_rad: float = math.nan            # gliding slope used for the QSBE predictions
+    deviation_se: float = math.nan          # (slope - qsbe_full) / slope_se
+    se_target_met: bool = False             # slope SE at or below the early-stop target
     extra: dict = field(default_factory=dict, compare=False)

@@ -1,0 +1,290 @@
+"""TrialAssembler: cut streams of samples, wingbeats, tunnel states and events into trial windows.
+
+Used by the offline bag reader and the live node alike. Feed the streams in any interleaving
+(within ``prebuffer_s`` of each other): samples that arrive before their START are kept in a
+short rolling pre-buffer, samples that arrive after the END event are still collected until the
+wrench stream has passed END (or ``grace_s`` of later traffic shows it never will).
+Only samples that may belong to a window are kept: memory is bounded by the open windows.
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+import numpy as np
+
+from flap_common.rig import Rig
+
+from .trialspec import TrialSpec, to_spec
+
+START, END, ABORT = 0, 1, 2
+NS = 1_000_000_000
+
+
+@dataclass
+class TrialWindow:
+    """Everything recorded inside one [START, END] window, ready for reduce_trial."""
+
+    spec: TrialSpec
+    sweep_id: str
+    start_ns: int
+    end_ns: int
+    t_ns: np.ndarray                 # (n,) int64, sorted, unique, inside [start, end]
+    wrench: np.ndarray               # (n, 6) float64 [fx fy fz tx ty tz] in ft_sensor
+    wingbeat_ns: np.ndarray          # (k,) int64 sorted stamps inside [start, end]
+    wingbeat_index: np.ndarray       # (k,) int64 wingbeat counters (-1 when unknown)
+    wind_speed_mps: float            # mean U of the tunnel states in the window (else last before)
+    air_density_kgpm3: float
+    n_tunnel_states: int             # states inside the window (0: fell back or none)
+    tunnel_source: str               # 'window' | 'before-start' | 'none'
+    rig: Rig = field(default_factory=Rig)
+    problem: str = ''                # non-empty: the window cannot be reduced (why)
+
+    @property
+    def trial_id(self) -> str:
+        return self.spec.trial_id
+
+
+@dataclass
+class _Open:
+    spec: TrialSpec
+    sweep_id: str
+    start_ns: int
+    rig: Rig
+    end_ns: Optional[int] = None
+    t_chunks: list = field(default_factory=list)
+    w_chunks: list = field(default_factory=list)
+
+    def n_samples(self) -> int:
+        return sum(len(t) for t in self.t_chunks)
+
+
+def _empty_window(spec: TrialSpec, sweep_id: str, start_ns: int, end_ns: int, rig: Rig,
+                  problem: str) -> TrialWindow:
+    return TrialWindow(spec, sweep_id, start_ns, end_ns, np.empty(0, np.int64), np.empty((0, 6)),
+                       np.empty(0, np.int64), np.empty(0, np.int64), float('nan'), float('nan'),
+                       0, 'none', rig, problem)
+
+
+class TrialAssembler:
+    """Incremental trial-window assembly; see the module docstring."""
+
+    def __init__(self, rig: Optional[Rig] = None, prebuffer_s: float = 2.0, grace_s: float = 2.0) -> None:
+        if prebuffer_s < 0 or grace_s < 0:
+            raise ValueError('prebuffer_s and grace_s must be >= 0')
+        self._rig = rig or Rig()
+        self._pre_ns = int(prebuffer_s * NS)
+        self._grace_ns = int(grace_s * NS)
+        self._pre: deque = deque()             # (t, w) chunks of recent samples
+        self._open: dict[tuple[str, str], _Open] = {}
+        self._done: list[TrialWindow] = []
+        self._wb_t: list[int] = []
+        self._wb_i: list[int] = []
+        self._tun: list[tuple[int, float, float]] = []
+        self._latest_ns = -(2 ** 62)           # latest stamp on any stream
+        self._latest_sample_ns = -(2 ** 62)
+        self._latest_wb_ns = -(2 ** 62)
+        self.aborted: list[tuple[str, str]] = []   # (sweep_id, trial_id) of ABORTed windows
+        self.notes: list[str] = []                 # non-fatal remarks (duplicate START, ...)
+
+    # ----- inputs -------------------------------------------------------------------------
+    def set_rig(self, rig: Rig) -> None:
+        """Geometry in force from now on (windows take the rig in force at their END)."""
+        self._rig = rig
+
+    @property
+    def rig(self) -> Rig:
+        return self._rig
+
+    def add_wrench(self, t_ns: np.ndarray, w: np.ndarray) -> None:
+        """Add samples: int64 stamps (n,) and wrenches (n, 6)."""
+        t = np.asarray(t_ns, dtype=np.int64).reshape(-1)
+        w = np.asarray(w, dtype=np.float64)
+        if w.ndim != 2 or w.shape[1] != 6 or w.shape[0] != t.shape[0]:
+            raise ValueError(f'add_wrench: need t (n,) and w (n, 6), got {t.shape} and {w.shape}')
+        if t.size == 0:
+            return
+        t = t.copy()
+        w = w.copy()
+        tmax = int(t.max())
+        tmin = int(t.min())
+        for win in self._open.values():
+            end = win.end_ns if win.end_ns is not None else None
+            if tmax < win.start_ns or (end is not None and tmin > end):
+                continue
+            sel = t >= win.start_ns
+            if end is not None:
+                sel &= t <= end
+            if sel.all():
+                win.t_chunks.append(t)
+                win.w_chunks.append(w)
+            elif sel.any():
+                win.t_chunks.append(t[sel])
+                win.w_chunks.append(w[sel])
+        self._pre.append((t, w, tmax))
+        self._latest_sample_ns = max(self._latest_sample_ns, tmax)
+        self._latest_ns = max(self._latest_ns, tmax)
+        horizon = self._latest_sample_ns - self._pre_ns
+        while self._pre and self._pre[0][2] < horizon:
+            self._pre.popleft()
+
+    def add_wingbeat(self, t_ns: int, index: int = -1) -> None:
+        """Add one /motor/wingbeat (stamp = top of stroke) with its counter."""
+        t_ns = int(t_ns)
+        self._wb_t.append(t_ns)
+        self._wb_i.append(int(index))
+        self._latest_wb_ns = max(self._latest_wb_ns, t_ns)
+        self._latest_ns = max(self._latest_ns, t_ns)
+        if len(self._wb_t) > 20000:
+            self._prune()
+
+    def add_tunnel(self, t_ns: int, wind_speed_mps: float, air_density_kgpm3: float) -> None:
+        """Add one /tunnel/state."""
+        self._tun.append((int(t_ns), float(wind_speed_mps), float(air_density_kgpm3)))
+        self._latest_ns = max(self._latest_ns, int(t_ns))
+        if len(self._tun) > 20000:
+            self._prune()
+
+    def add_event(self, t_ns: int, event: int, sweep_id: str, spec: Any) -> None:
+        """Add one /sweep/events TrialEvent (START=0, END=1, ABORT=2)."""
+        t_ns = int(t_ns)
+        spec = to_spec(spec)
+        key = (str(sweep_id), spec.trial_id)
+        self._latest_ns = max(self._latest_ns, t_ns)
+        if event == START:
+            if key in self._open:
+                old = self._open.pop(key)
+                self._done.append(_empty_window(
+                    old.spec, old.sweep_id, old.start_ns, t_ns, old.rig,
+                    f'trial {spec.trial_id!r}: START again before END; the first window was dropped'))
+            win = _Open(spec, str(sweep_id), t_ns, self._rig)
+            for t, w, tmax in self._pre:
+                if tmax >= t_ns:
+                    sel = t >= t_ns
+                    win.t_chunks.append(t[sel])
+                    win.w_chunks.append(w[sel])
+            self._open[key] = win
+        elif event == END:
+            win = self._open.get(key)
+            if win is None or win.end_ns is not None:
+                self._done.append(_empty_window(
+                    spec, str(sweep_id), t_ns, t_ns, self._rig,
+                    f'trial {spec.trial_id!r}: END without a matching START '
+                    '(recording started inside the window?)'))
+                return
+            if t_ns < win.start_ns:
+                self._open.pop(key)
+                self._done.append(_empty_window(spec, str(sweep_id), win.start_ns, t_ns, self._rig,
+                                                f'trial {spec.trial_id!r}: END stamped before START'))
+                return
+            win.end_ns = t_ns
+            win.spec = spec
+            win.rig = self._rig
+        elif event == ABORT:
+            if self._open.pop(key, None) is not None:
+                self.aborted.append(key)
+            else:
+                self.notes.append(f'trial {spec.trial_id!r}: ABORT without an open window')
+        else:
+            raise ValueError(f'trial {spec.trial_id!r}: unknown TrialEvent.event {event} '
+                             '(expected START=0, END=1, ABORT=2)')
+
+    # ----- outputs ------------------------------------------------------------------------
+    def pop_complete(self) -> list[TrialWindow]:
+        """Windows whose END arrived and whose samples and wingbeats have reached past END."""
+        out = self._done
+        self._done = []
+        for key in [k for k, w in self._open.items() if w.end_ns is not None and self._is_complete(w)]:
+            out.append(self._finalize(self._open.pop(key)))
+        self._prune()
+        return out
+
+    def flush(self) -> list[TrialWindow]:
+        """End of input: every window with an END, and problem windows for those without."""
+        out = self._done
+        self._done = []
+        for key, win in list(self._open.items()):
+            if win.end_ns is not None:
+                out.append(self._finalize(win))
+            else:
+                out.append(_empty_window(win.spec, win.sweep_id, win.start_ns, self._latest_ns, win.rig,
+                                         f'trial {win.spec.trial_id!r}: no END event (input ends '
+                                         'inside the window)'))
+        self._open.clear()
+        self._pre.clear()
+        return out
+
+    def open_windows(self) -> int:
+        return len(self._open)
+
+    def buffered_samples(self) -> int:
+        """Samples held right now (pre-buffer + open windows): the memory bound."""
+        return sum(len(c[0]) for c in self._pre) + sum(w.n_samples() for w in self._open.values())
+
+    # ----- internals ----------------------------------------------------------------------
+    def _is_complete(self, win: _Open) -> bool:
+        end = win.end_ns
+        if self._latest_ns >= end + self._grace_ns:
+            return True
+        if self._latest_sample_ns < end:
+            return False
+        if win.spec.gliding:
+            return True
+        if self._latest_wb_ns >= end:
+            return True
+        inside = sum(1 for t in self._wb_t if win.start_ns <= t <= end)
+        return inside >= win.spec.n_wingbeats + 1
+
+    def _finalize(self, win: _Open) -> TrialWindow:
+        start, end = win.start_ns, int(win.end_ns)
+        if win.t_chunks:
+            t = np.concatenate(win.t_chunks)
+            w = np.concatenate(win.w_chunks)
+            sel = (t >= start) & (t <= end)
+            t, w = t[sel], w[sel]
+            order = np.argsort(t, kind='stable')
+            t, w = t[order], w[order]
+            keep = np.ones(t.size, bool)
+            keep[1:] = t[1:] != t[:-1]
+            t, w = t[keep], w[keep]
+        else:
+            t, w = np.empty(0, np.int64), np.empty((0, 6))
+        wb_t = np.asarray(self._wb_t, np.int64)
+        wb_i = np.asarray(self._wb_i, np.int64)
+        sel = (wb_t >= start) & (wb_t <= end)
+        wb_t, wb_i = wb_t[sel], wb_i[sel]
+        order = np.argsort(wb_t, kind='stable')
+        wb_t, wb_i = wb_t[order], wb_i[order]
+        if wb_t.size:
+            keep = np.ones(wb_t.size, bool)
+            keep[1:] = wb_t[1:] != wb_t[:-1]
+            wb_t, wb_i = wb_t[keep], wb_i[keep]
+        inside = [(u, r) for (tt, u, r) in self._tun if start <= tt <= end]
+        if inside:
+            arr = np.asarray(inside)
+            u, rho, src = float(arr[:, 0].mean()), float(arr[:, 1].mean()), 'window'
+        else:
+            before = [s for s in self._tun if s[0] < start]
+            if before:
+                last = max(before, key=lambda s: s[0])
+                u, rho, src = last[1], last[2], 'before-start'
+            else:
+                u, rho, src = float('nan'), float('nan'), 'none'
+        return TrialWindow(win.spec, win.sweep_id, start, end, t, w, wb_t, wb_i, u, rho,
+                           len(inside), src, win.rig)
+
+    def _prune(self) -> None:
+        """Forget wingbeats/tunnel states no open or future window can use."""
+        horizon = self._latest_ns - self._pre_ns
+        for win in self._open.values():
+            horizon = min(horizon, win.start_ns)
+        if self._wb_t:
+            keep = [k for k, t in enumerate(self._wb_t) if t >= horizon]
+            if len(keep) < len(self._wb_t):
+                self._wb_t = [self._wb_t[k] for k in keep]
+                self._wb_i = [self._wb_i[k] for k in keep]
+        if self._tun:
+            old = [s for s in self._tun if s[0] < horizon]
+            new = [s for s in self._tun if s[0] >= horizon]
+            self._tun = ([max(old, key=lambda s: s[0])] if old else []) + new

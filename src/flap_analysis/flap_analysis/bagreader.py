@@ -1,0 +1,252 @@
+"""Read contract bags with rosbags and stream them, trial by trial, through a TrialAssembler.
+
+Inputs: rosbag2 directories (metadata.yaml, possibly split into several files), bare .mcap/.db3
+files, directories holding several of those, or several such arguments; all are merged in log-time
+order. /ft/wrench is decoded in bulk (cdr.py); the other contract topics through the typestore
+(msgdefs.py). Problems (missing topic, unknown type, corrupt or truncated file) are collected in
+``issues`` with the bag named, and reading goes on with whatever is usable.
+"""
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Iterator, Optional, Sequence, Union
+
+import numpy as np
+from rosbags.rosbag2 import Reader
+
+from flap_common import topics
+from flap_common.rig import Rig
+from flap_common.timeutil import stamp_to_ns
+
+from .assembler import TrialAssembler, TrialWindow
+from .bagwriter import CONTRACT_TYPES
+from .cdr import CdrError, decode_wrench_stamped
+from .msgdefs import MessageTypeError, build_typestore
+from .progress import Progress
+
+REQUIRED_TOPICS = (topics.FT_WRENCH, topics.MOTOR_WINGBEAT, topics.TUNNEL_STATE, topics.SWEEP_EVENTS)
+BAG_SUFFIXES = ('.mcap', '.db3')
+
+
+@dataclass
+class BagIssue:
+    source: str
+    message: str
+
+    def __str__(self) -> str:
+        return f'{self.source}: {self.message}'
+
+
+def expand_inputs(paths: Sequence[Union[str, Path]], issues: list) -> list[Path]:
+    """Bag paths from the command line: bag dirs, bag files, and directories of them."""
+    out: list[Path] = []
+    for arg in paths:
+        p = Path(arg)
+        if not p.exists():
+            issues.append(BagIssue(str(p), 'no such file or directory'))
+        elif p.is_file():
+            if p.suffix in BAG_SUFFIXES:
+                out.append(p)
+            else:
+                issues.append(BagIssue(str(p), f'not a bag: expected a rosbag2 directory or a '
+                                               f'{"/".join(BAG_SUFFIXES)} file'))
+        elif (p / 'metadata.yaml').exists():
+            out.append(p)
+        else:
+            found = sorted(x for x in p.iterdir()
+                           if (x.is_file() and x.suffix in BAG_SUFFIXES)
+                           or (x.is_dir() and (x / 'metadata.yaml').exists()))
+            if not found:
+                issues.append(BagIssue(str(p), 'directory holds no bag (no metadata.yaml, no '
+                                               '.mcap/.db3 files)'))
+            out.extend(found)
+    return out
+
+
+@dataclass
+class _Bag:
+    path: Path
+    reader: Reader
+    conns: list = field(default_factory=list)      # contract connections with the right type
+    count: int = 0
+
+
+class ContractReader:
+    """Stream trial windows out of one or more contract bags.
+
+    ``rig`` overrides /rig/description (``--rig``). ``windows()`` yields ``(source, TrialWindow)``
+    as each window completes; memory stays bounded by the open windows (see ``max_buffered``).
+    """
+
+    def __init__(self, paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None,
+                 progress: Optional[bool] = False, batch: int = 4096,
+                 assembler: Optional[TrialAssembler] = None) -> None:
+        self.issues: list[BagIssue] = []
+        self.rig_override = rig
+        self.progress = progress
+        self.batch = int(batch)
+        self.assembler = assembler or TrialAssembler(rig=rig)
+        self.paths = expand_inputs(paths, self.issues)
+        self.counts: dict[str, int] = {t: 0 for t in CONTRACT_TYPES}
+        self.max_buffered = 0            # most samples held at once (assembler + pending batch)
+        self.rig_sources: list[str] = []
+        self.bags_read: list[str] = []
+
+    # ----- opening ------------------------------------------------------------------------
+    def _open(self) -> list[_Bag]:
+        bags: list[_Bag] = []
+        for path in self.paths:
+            try:
+                reader = Reader(path)
+                reader.open()
+            except Exception as exc:  # rosbags raises several types for a bad file
+                self.issues.append(BagIssue(str(path), f'cannot open the bag ({type(exc).__name__}: '
+                                                       f'{exc}); truncated or corrupt? skipped'))
+                continue
+            bags.append(_Bag(path, reader))
+        conns = [c for b in bags for c in b.reader.connections]
+        try:
+            self.store, self.type_origin = build_typestore(conns)
+        except MessageTypeError as exc:
+            self.issues.append(BagIssue('typestore', str(exc)))
+            self.store, self.type_origin = build_typestore(())
+        for bag in bags:
+            present = {c.topic for c in bag.reader.connections}
+            for topic in REQUIRED_TOPICS:
+                if topic not in present:
+                    self.issues.append(BagIssue(str(bag.path), f'missing contract topic {topic}'))
+            for c in bag.reader.connections:
+                want = CONTRACT_TYPES.get(c.topic)
+                if want is None:
+                    continue
+                if c.msgtype != want:
+                    self.issues.append(BagIssue(str(bag.path), f'topic {c.topic} has type '
+                                                               f'{c.msgtype}, the contract says {want}: '
+                                                               'topic ignored'))
+                    continue
+                if c.msgtype not in self.store.fielddefs:
+                    self.issues.append(BagIssue(str(bag.path), f'unknown message type {c.msgtype} on '
+                                                               f'{c.topic}: no definition in the bag '
+                                                               'nor in flap_msgs/msg; topic ignored'))
+                    continue
+                bag.conns.append(c)
+                bag.count += c.msgcount
+        return bags
+
+    def _stream(self, bag: _Bag) -> Iterator[tuple[int, int, str, str, bytes]]:
+        n = 0
+        try:
+            for conn, log_ns, raw in bag.reader.messages(connections=bag.conns):
+                n += 1
+                yield log_ns, n, str(bag.path), conn.topic, raw
+        except Exception as exc:
+            self.issues.append(BagIssue(str(bag.path), f'read error after {n} messages '
+                                                       f'({type(exc).__name__}: {exc}); truncated or '
+                                                       'corrupt file? the rest of it is skipped'))
+        finally:
+            try:
+                bag.reader.close()
+            except Exception:
+                pass
+
+    # ----- streaming ----------------------------------------------------------------------
+    def windows(self) -> Iterator[tuple[str, TrialWindow]]:
+        bags = self._open()
+        self.bags_read = [str(b.path) for b in bags]
+        total = sum(b.count for b in bags)
+        bar = Progress(total, 'flap-analyze', enabled=self.progress or None)
+        asm = self.assembler
+        pending: list[bytes] = []
+        source_of: dict[tuple[str, str], str] = {}
+        done = 0
+
+        def flush_wrench() -> None:
+            if not pending:
+                return
+            try:
+                t, w = decode_wrench_stamped(pending)
+            except CdrError:
+                t, w = self._decode_slowly(pending, current_source)
+            self.max_buffered = max(self.max_buffered, asm.buffered_samples() + len(pending))
+            pending.clear()
+            asm.add_wrench(t, w)
+            self.max_buffered = max(self.max_buffered, asm.buffered_samples())
+
+        current_source = ''
+        merged = heapq.merge(*(self._stream(b) for b in bags))
+        for log_ns, _, source, topic, raw in merged:
+            current_source = source
+            done += 1
+            self.counts[topic] += 1
+            if done % 2048 == 0:
+                bar.update(done)
+            if topic == topics.FT_WRENCH:
+                pending.append(raw)
+                if len(pending) >= self.batch:
+                    flush_wrench()
+                    yield from self._pop(asm, source_of)
+                continue
+            try:
+                msg = self.store.deserialize_cdr(raw, CONTRACT_TYPES[topic])
+            except Exception as exc:
+                self.issues.append(BagIssue(source, f'{topic}: a message at log time {log_ns} ns '
+                                                    f'cannot be decoded ({exc}): skipped'))
+                continue
+            if topic == topics.MOTOR_WINGBEAT:
+                asm.add_wingbeat(stamp_to_ns(msg.header.stamp), int(msg.index))
+            elif topic == topics.TUNNEL_STATE:
+                asm.add_tunnel(stamp_to_ns(msg.header.stamp), msg.wind_speed_mps, msg.air_density_kgpm3)
+            elif topic == topics.SWEEP_EVENTS:
+                flush_wrench()
+                try:
+                    asm.add_event(stamp_to_ns(msg.header.stamp), int(msg.event), msg.sweep_id, msg.spec)
+                except ValueError as exc:
+                    self.issues.append(BagIssue(source, f'{topic}: {exc}'))
+                    continue
+                source_of.setdefault((msg.sweep_id, msg.spec.trial_id), source)
+                yield from self._pop(asm, source_of)
+            elif topic == topics.RIG_DESCRIPTION:
+                if self.rig_override is None:
+                    try:
+                        asm.set_rig(Rig.from_msg(msg))
+                        if source not in self.rig_sources:
+                            self.rig_sources.append(source)
+                    except ValueError as exc:
+                        self.issues.append(BagIssue(source, f'{topic}: {exc}; keeping the previous rig'))
+        flush_wrench()
+        bar.update(done, force=True)
+        bar.close()
+        yield from self._pop(asm, source_of)
+        for win in asm.flush():
+            yield source_of.pop((win.sweep_id, win.spec.trial_id), ','.join(self.bags_read)), win
+
+    def _pop(self, asm: TrialAssembler, source_of: dict) -> Iterator[tuple[str, TrialWindow]]:
+        for win in asm.pop_complete():
+            yield source_of.pop((win.sweep_id, win.spec.trial_id), '?'), win
+
+    def _decode_slowly(self, records: list, source: str) -> tuple[np.ndarray, np.ndarray]:
+        """Per-record fallback when a batch holds a bad record: keep the good ones."""
+        ts, ws, bad = [], [], 0
+        for raw in records:
+            try:
+                t, w = decode_wrench_stamped([raw])
+            except CdrError:
+                bad += 1
+                continue
+            ts.append(t)
+            ws.append(w)
+        if bad:
+            self.issues.append(BagIssue(source, f'{topics.FT_WRENCH}: {bad} corrupt records skipped'))
+        if not ts:
+            return np.empty(0, np.int64), np.empty((0, 6))
+        return np.concatenate(ts), np.concatenate(ws)
+
+
+def iter_windows(paths: Iterable[Union[str, Path]], rig: Optional[Rig] = None,
+                 progress: bool = False) -> Iterator[tuple[str, TrialWindow]]:
+    """Convenience: ``ContractReader(paths, rig, progress).windows()``."""
+    return ContractReader(list(paths), rig=rig, progress=progress).windows()
+
+

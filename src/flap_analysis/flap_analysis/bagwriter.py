@@ -1,0 +1,134 @@
+"""ContractBagWriter: write self-describing contract bags (rosbag2 mcap or sqlite3) with rosbags.
+
+The flap_msgs definitions are stored with each connection, so a reader needs no workspace.
+Used by the tests (synthetic bags), the live-node tests and possibly the recorder.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Optional, Union
+
+import numpy as np
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from flap_common import topics
+from flap_common.rig import Rig
+
+from .cdr import encode_wrench_stamped
+from .msgdefs import build_typestore
+from .trialspec import to_spec
+
+WRENCH_T = 'geometry_msgs/msg/WrenchStamped'
+WINGBEAT_T = 'flap_msgs/msg/Wingbeat'
+TUNNEL_T = 'flap_msgs/msg/TunnelState'
+EVENT_T = 'flap_msgs/msg/TrialEvent'
+RIG_T = 'flap_msgs/msg/RigDescription'
+
+CONTRACT_TYPES = {topics.FT_WRENCH: WRENCH_T, topics.MOTOR_WINGBEAT: WINGBEAT_T,
+                  topics.TUNNEL_STATE: TUNNEL_T, topics.SWEEP_EVENTS: EVENT_T,
+                  topics.RIG_DESCRIPTION: RIG_T}
+
+
+class ContractBagWriter:
+    """Write contract topics; ``log_ns`` defaults to the header stamp. Use as a context manager.
+
+    ``path`` is the rosbag2 directory to create (it must not exist). ``topics_`` limits which
+    contract topics get a connection (to make bags with a topic missing).
+    """
+
+    def __init__(self, path: Union[str, Path], storage: str = 'mcap',
+                 topics_: Optional[list[str]] = None) -> None:
+        plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}.get(storage)
+        if plugin is None:
+            raise ValueError(f'storage must be "mcap" or "sqlite3", got {storage!r}')
+        self.path = Path(path)
+        self.store, _ = build_typestore()
+        for name in (WINGBEAT_T, TUNNEL_T, EVENT_T, RIG_T):
+            if name not in self.store.fielddefs:
+                raise RuntimeError(f'{name} definition not found: set FLAP_MSGS_DIR to flap_msgs/msg')
+        self._writer = Writer(self.path, version=9, storage_plugin=plugin)
+        self._wanted = list(topics_) if topics_ is not None else list(CONTRACT_TYPES)
+        self._conns: dict[str, Any] = {}
+
+    def __enter__(self) -> 'ContractBagWriter':
+        self.open()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def open(self) -> None:
+        self._writer.open()
+        for topic in self._wanted:
+            self._conns[topic] = self._writer.add_connection(topic, CONTRACT_TYPES[topic],
+                                                             typestore=self.store)
+
+    def close(self) -> None:
+        self._writer.close()
+
+    # ----- helpers ----------------------------------------------------------------------------
+    def _header(self, t_ns: int, frame_id: str = ''):
+        T = self.store.types['builtin_interfaces/msg/Time']
+        H = self.store.types['std_msgs/msg/Header']
+        return H(stamp=T(sec=int(t_ns) // 1_000_000_000, nanosec=int(t_ns) % 1_000_000_000),
+                 frame_id=frame_id)
+
+    def _write(self, topic: str, msg: Any, t_ns: int, log_ns: Optional[int]) -> None:
+        if topic not in self._conns:
+            return
+        raw = self.store.serialize_cdr(msg, CONTRACT_TYPES[topic])
+        self._writer.write(self._conns[topic], int(t_ns if log_ns is None else log_ns), bytes(raw))
+
+    def write_raw(self, topic: str, log_ns: int, raw: bytes) -> None:
+        """Write an already serialized message (no-op for a topic left out)."""
+        if topic in self._conns:
+            self._writer.write(self._conns[topic], int(log_ns), raw)
+
+    # ----- contract topics ----------------------------------------------------------------------
+    def wrench(self, t_ns: np.ndarray, w: np.ndarray, log_ns: Optional[np.ndarray] = None,
+               frame_id: str = topics.FT_FRAME) -> None:
+        """Write samples (n,) stamps, (n, 6) wrenches, via the bulk CDR encoder."""
+        if topics.FT_WRENCH not in self._conns:
+            return
+        t = np.asarray(t_ns, np.int64)
+        logs = t if log_ns is None else np.asarray(log_ns, np.int64)
+        conn = self._conns[topics.FT_WRENCH]
+        for lt, raw in zip(logs.tolist(), encode_wrench_stamped(t, w, frame_id)):
+            self._writer.write(conn, lt, raw)
+
+    def wingbeat(self, t_ns: int, index: int, period_s: float = 0.0,
+                 log_ns: Optional[int] = None) -> None:
+        msg = self.store.types[WINGBEAT_T](header=self._header(t_ns), index=int(index),
+                                           period_s=float(period_s))
+        self._write(topics.MOTOR_WINGBEAT, msg, t_ns, log_ns)
+
+    def tunnel(self, t_ns: int, wind_speed_mps: float, air_density_kgpm3: float = 1.204,
+               log_ns: Optional[int] = None, **extra: Any) -> None:
+        cls = self.store.types[TUNNEL_T]
+        fields = {'wind_speed_setpoint_mps': wind_speed_mps, 'temperature_k': 293.15,
+                  'pressure_pa': 101325.0, 'at_setpoint': True, **extra}
+        names = set(cls.__dataclass_fields__)
+        msg = cls(header=self._header(t_ns), wind_speed_mps=float(wind_speed_mps),
+                  air_density_kgpm3=float(air_density_kgpm3),
+                  **{k: v for k, v in fields.items() if k in names})
+        self._write(topics.TUNNEL_STATE, msg, t_ns, log_ns)
+
+    def event(self, t_ns: int, event: int, sweep_id: str, spec: Any,
+              log_ns: Optional[int] = None) -> None:
+        s = to_spec(spec)
+        S = self.store.types['flap_msgs/msg/TrialSpec']
+        spec_msg = S(trial_id=s.trial_id, body_config=s.body_config, wings_attached=s.wings_attached,
+                     wind_speed_mps=s.wind_speed_mps, frequency_hz=s.frequency_hz,
+                     pitch_rad=s.pitch_rad, n_wingbeats=s.n_wingbeats, duration_s=s.duration_s)
+        msg = self.store.types[EVENT_T](header=self._header(t_ns), event=int(event),
+                                        sweep_id=str(sweep_id), spec=spec_msg)
+        self._write(topics.SWEEP_EVENTS, msg, t_ns, log_ns)
+
+    def rig(self, t_ns: int, rig: Rig, log_ns: Optional[int] = None) -> None:
+        msg = self.store.types[RIG_T](**rig.to_dict())
+        self._write(topics.RIG_DESCRIPTION, msg, t_ns, log_ns)
+
+
+def nan_safe(x: float) -> float:
+    return float(x) if math.isfinite(x) else float('nan')

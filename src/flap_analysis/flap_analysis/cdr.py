@@ -1,0 +1,98 @@
+"""Bulk numpy decode of geometry_msgs/msg/WrenchStamped CDR records.
+
+Layout (CDR, 4-byte encapsulation header, alignment relative to the byte after it):
+``enc(4) sec:int32 nanosec:uint32 frame_id:(uint32 len incl. NUL, chars) pad wrench:6*float64``.
+Only frame_id's length varies; records are grouped by it and each group is read through one
+structured numpy dtype, so a batch costs a few numpy calls instead of one deserialize per message.
+"""
+from __future__ import annotations
+
+from typing import Sequence, Union
+
+import numpy as np
+
+Record = Union[bytes, bytearray, memoryview]
+
+
+class CdrError(ValueError):
+    """A record is not a valid WrenchStamped CDR serialization."""
+
+
+def _layout(frame_len: int) -> tuple[int, int]:
+    """(offset of the wrench doubles, total record size) for a frame_id length incl. NUL."""
+    body = 12 + frame_len                      # sec, nanosec, strlen, chars (relative to +4)
+    wrench = 4 + ((body + 7) // 8) * 8
+    return wrench, wrench + 48
+
+
+def _group_dtype(frame_len: int, big_endian: bool) -> np.dtype:
+    order = '>' if big_endian else '<'
+    wrench, size = _layout(frame_len)
+    return np.dtype({'names': ['sec', 'nsec', 'flen', 'w'],
+                     'formats': [order + 'i4', order + 'u4', order + 'u4', (order + 'f8', (6,))],
+                     'offsets': [4, 8, 12, wrench], 'itemsize': size})
+
+
+def decode_wrench_stamped(records: Sequence[Record]) -> tuple[np.ndarray, np.ndarray]:
+    """Decode CDR WrenchStamped records.
+
+    Returns ``(t_ns, w)``: int64 header stamps in ns and an (n, 6) float64 array of
+    [fx fy fz tx ty tz], in input order. Raises CdrError naming the first bad record.
+    """
+    n = len(records)
+    if n == 0:
+        return np.empty(0, np.int64), np.empty((0, 6), np.float64)
+    sizes = np.fromiter((len(r) for r in records), dtype=np.int64, count=n)
+    if sizes.min() < 64:
+        bad = int(np.argmax(sizes < 64))
+        raise CdrError(f'record {bad}: {int(sizes[bad])} bytes is too short for a WrenchStamped')
+    first = bytes(records[0][:16])
+    big = first[1] == 0
+    if first[0] != 0 or first[1] not in (0, 1):
+        raise CdrError(f'record 0: unsupported CDR encapsulation {first[:4].hex()}')
+    t_out = np.empty(n, np.int64)
+    w_out = np.empty((n, 6), np.float64)
+    for size in np.unique(sizes):
+        idx = np.flatnonzero(sizes == size)
+        buf = b''.join(records[i] for i in idx) if len(idx) < n else b''.join(records)
+        raw = np.frombuffer(buf, np.uint8).reshape(len(idx), int(size))
+        enc = raw[:, :2]
+        if np.any(enc[:, 0] != 0) or np.any(enc[:, 1] != (0 if big else 1)):
+            bad = int(idx[np.argmax((enc[:, 0] != 0) | (enc[:, 1] != (0 if big else 1)))])
+            raise CdrError(f'record {bad}: CDR encapsulation differs from the first record')
+        flen = raw[:, 12:16].copy().view('>u4' if big else '<u4').ravel()
+        for fl in np.unique(flen):
+            sel = flen == fl
+            if _layout(int(fl))[1] != size:
+                bad = int(idx[np.argmax(sel)])
+                raise CdrError(f'record {bad}: {int(size)} bytes does not match a frame_id of '
+                               f'{int(fl)} bytes (truncated or not a WrenchStamped)')
+            data = buf if sel.all() else raw[sel].tobytes()
+            rec = np.frombuffer(data, dtype=_group_dtype(int(fl), big))
+            out = idx[sel]
+            t_out[out] = rec['sec'].astype(np.int64) * 1_000_000_000 + rec['nsec']
+            w_out[out] = rec['w']
+    return t_out, w_out
+
+
+def encode_wrench_stamped(t_ns: np.ndarray, w: np.ndarray, frame_id: str = 'ft_sensor') -> list[bytes]:
+    """Bulk CDR (little-endian) serialization of WrenchStamped samples: the inverse of decode."""
+    t = np.asarray(t_ns, dtype=np.int64).reshape(-1)
+    w = np.asarray(w, dtype=np.float64).reshape(-1, 6)
+    if t.size != w.shape[0]:
+        raise ValueError(f'encode_wrench_stamped: {t.size} stamps for {w.shape[0]} wrenches')
+    if np.any(t < 0):
+        raise ValueError('encode_wrench_stamped: stamps must be >= 0 ns')
+    fid = frame_id.encode('utf-8') + b'\x00'
+    dt = _group_dtype(len(fid), False)
+    rec = np.zeros(t.size, dtype=dt)
+    rec['sec'] = t // 1_000_000_000
+    rec['nsec'] = t % 1_000_000_000
+    rec['flen'] = len(fid)
+    rec['w'] = w
+    raw = rec.view(np.uint8).reshape(t.size, dt.itemsize)
+    raw[:, 1] = 1                          # CDR_LE encapsulation 00 01 00 00
+    raw[:, 16:16 + len(fid)] = np.frombuffer(fid, np.uint8)
+    blob = raw.tobytes()
+    size = dt.itemsize
+    return [blob[i * size:(i + 1) * size] for i in range(t.size)]

@@ -1,0 +1,146 @@
+"""reduce_trial: one TrialWindow -> one cycle-averaged TrialRow (DESIGN.md frames and signs).
+
+Flapping trials average exactly the first ``n_wingbeats`` complete wingbeats (consecutive
+/motor/wingbeat stamps inside the window, counters consecutive when known); each wingbeat is
+the mean of its samples in [stamp_k, stamp_k+1) and the trial value is the mean over wingbeats,
+so periodic content cancels cycle by cycle. Gliding trials (f = 0) average the whole window;
+their std is that of 1 s block means. Anything that would need silent patching gives an
+invalid row whose message names the trial and the problem.
+"""
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+import numpy as np
+
+from flap_common.rig import Rig
+
+from .assembler import NS, TrialWindow
+from .records import TrialRow
+
+GLIDE_BLOCK_S = 1.0
+MIN_FILL = 0.5   # a wingbeat with fewer samples than this fraction of the median count is a gap
+
+
+def coefficients(mean_w: np.ndarray, alpha_rad: float, wind_speed_mps: float,
+                 air_density_kgpm3: float, rig: Rig) -> dict[str, np.ndarray]:
+    """cl, cd, cm_le, cn from mean wrenches (k, 6) in ft_sensor (DESIGN.md definitions)."""
+    w = np.atleast_2d(mean_w)
+    fx, fz, ty = w[:, 0], w[:, 2], w[:, 4]
+    m = -ty
+    m_le = m - rig.le_offset_m * fz
+    sa, ca = math.sin(alpha_rad), math.cos(alpha_rad)
+    lift = fx * sa + fz * ca
+    drag = fz * sa - fx * ca
+    qs = 0.5 * air_density_kgpm3 * wind_speed_mps ** 2 * rig.wing_area_m2
+    return {'cl': lift / qs, 'cd': drag / qs, 'cm_le': m_le / (qs * rig.chord_m), 'cn': fz / qs}
+
+
+def _label(win: TrialWindow) -> str:
+    return f'trial {win.spec.trial_id!r} (sweep {win.sweep_id!r})'
+
+
+def _row(win: TrialWindow, rig: Rig, **kw) -> TrialRow:
+    spec = win.spec
+    u = win.wind_speed_mps
+    base = dict(trial_id=spec.trial_id, sweep_id=win.sweep_id, body_config=spec.body_config,
+                wings_attached=spec.wings_attached, wind_speed_mps=u,
+                air_density_kgpm3=win.air_density_kgpm3, frequency_hz=spec.frequency_hz,
+                pitch_rad=spec.pitch_rad,
+                strouhal=rig.strouhal(spec.frequency_hz, u) if math.isfinite(u) else math.nan,
+                n_wingbeats_used=0, cl=math.nan, cd=math.nan, cm_le=math.nan, cn=math.nan,
+                wind_speed_nominal_mps=spec.wind_speed_mps, start_ns=int(win.start_ns))
+    base.update(kw)
+    return TrialRow(**base)
+
+
+def invalid_row(win: TrialWindow, rig: Rig, message: str) -> TrialRow:
+    return _row(win, rig, valid=False, message=message)
+
+
+def complete_wingbeats(stamps: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """(m, 2) [begin, end) stamps of complete wingbeats: consecutive stamps, counters +1 when known."""
+    if stamps.size < 2:
+        return np.empty((0, 2), np.int64)
+    a, b = stamps[:-1], stamps[1:]
+    ia, ib = index[:-1], index[1:]
+    ok = (b > a) & ((ia < 0) | (ib < 0) | (ib == ia + 1))
+    return np.stack([a[ok], b[ok]], axis=1)
+
+
+def reduce_trial(window: TrialWindow, rig: Optional[Rig] = None) -> TrialRow:
+    """Cycle-average one window into a TrialRow (invalid row with a message on bad input)."""
+    rig = rig or window.rig
+    win, spec, name = window, window.spec, _label(window)
+    if win.problem:
+        return invalid_row(win, rig, win.problem)
+    u, rho = win.wind_speed_mps, win.air_density_kgpm3
+    if win.tunnel_source == 'none':
+        return invalid_row(win, rig, f'{name}: no /tunnel/state before or inside the window: '
+                                     'cannot form q = 0.5 rho U^2')
+    if not (math.isfinite(u) and u > 0 and math.isfinite(rho) and rho > 0):
+        return invalid_row(win, rig, f'{name}: tunnel state U = {u}, rho = {rho} is not positive '
+                                     'and finite: cannot form coefficients')
+    t, w = win.t_ns, win.wrench
+    if t.size == 0:
+        return invalid_row(win, rig, f'{name}: no /ft/wrench samples inside the window')
+    note = '' if win.tunnel_source == 'window' else 'tunnel state taken from before START'
+
+    if spec.gliding:
+        n_bad = int(np.count_nonzero(~np.isfinite(w)))
+        if n_bad:
+            return invalid_row(win, rig, f'{name}: {n_bad} NaN/inf values in /ft/wrench inside '
+                                         'the window (not averaged)')
+        mean = w.mean(axis=0)
+        coeff = coefficients(mean, spec.pitch_rad, u, rho, rig)
+        blocks = ((t - t[0]) // int(GLIDE_BLOCK_S * NS)).astype(np.int64)
+        nblk = int(blocks[-1]) + 1
+        stds = {k: math.nan for k in ('cl', 'cd', 'cm_le')}
+        if nblk >= 2:
+            counts = np.bincount(blocks, minlength=nblk)
+            full = counts >= MIN_FILL * np.median(counts)
+            sums = np.stack([np.bincount(blocks, weights=w[:, j], minlength=nblk) for j in range(6)], 1)
+            bm = sums[full] / counts[full, None]
+            if bm.shape[0] >= 2:
+                c = coefficients(bm, spec.pitch_rad, u, rho, rig)
+                stds = {k: float(np.std(c[k], ddof=1)) for k in stds}
+        return _row(win, rig, n_wingbeats_used=0, cl=float(coeff['cl'][0]), cd=float(coeff['cd'][0]),
+                    cm_le=float(coeff['cm_le'][0]), cn=float(coeff['cn'][0]), cl_std=stds['cl'],
+                    cd_std=stds['cd'], cm_le_std=stds['cm_le'], message=note)
+
+    n = int(spec.n_wingbeats)
+    if n <= 0:
+        return invalid_row(win, rig, f'{name}: flapping trial (f = {spec.frequency_hz} Hz) asks '
+                                     f'for n_wingbeats = {n}: nothing to average')
+    beats = complete_wingbeats(win.wingbeat_ns, win.wingbeat_index)
+    if beats.shape[0] < n:
+        return invalid_row(win, rig, f'{name}: only {beats.shape[0]} complete wingbeats inside the '
+                                     f'window ({win.wingbeat_ns.size} /motor/wingbeat stamps), '
+                                     f'{n} asked: not averaged', n_wingbeats_used=int(beats.shape[0]))
+    beats = beats[:n]
+    lo = np.searchsorted(t, beats[:, 0], 'left')
+    hi = np.searchsorted(t, beats[:, 1], 'left')
+    counts = hi - lo
+    med = float(np.median(counts))
+    gaps = np.flatnonzero(counts < max(1.0, MIN_FILL * med))
+    if gaps.size:
+        k = int(gaps[0])
+        return invalid_row(win, rig, f'{name}: /ft/wrench samples missing in {gaps.size} of the {n} '
+                                     f'wingbeats (wingbeat {k}: {int(counts[k])} samples, median '
+                                     f'{med:.0f}): not averaged')
+    used = w[lo[0]:hi[-1]]
+    n_bad = int(np.count_nonzero(~np.isfinite(used)))
+    if n_bad:
+        return invalid_row(win, rig, f'{name}: {n_bad} NaN/inf values in /ft/wrench in the '
+                                     f'{n} averaged wingbeats (not averaged)')
+    cs = np.zeros((t.size + 1, 6))
+    np.cumsum(w[lo[0]:hi[-1]], axis=0, out=cs[lo[0] + 1:hi[-1] + 1])
+    cs[hi[-1] + 1:] = cs[hi[-1]]
+    per_beat = (cs[hi] - cs[lo]) / counts[:, None]
+    c = coefficients(per_beat, spec.pitch_rad, u, rho, rig)
+    mean = {k: float(v.mean()) for k, v in c.items()}
+    std = {k: float(np.std(c[k], ddof=1)) if n >= 2 else math.nan for k in ('cl', 'cd', 'cm_le')}
+    return _row(win, rig, n_wingbeats_used=n, cl=mean['cl'], cd=mean['cd'], cm_le=mean['cm_le'],
+                cn=mean['cn'], cl_std=std['cl'], cd_std=std['cd'], cm_le_std=std['cm_le'],
+                message=note)
