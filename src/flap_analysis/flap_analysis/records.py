@@ -33,7 +33,6 @@ class TrialRow:
     body_subtracted: bool = False
     valid: bool = True
     message: str = ''            # why a trial is invalid or flagged (e.g. 'drift', 'short')
-    wind_speed_nominal_mps: float = math.nan  # spec U (body-replicate matching, set grouping)
     start_ns: int = 0            # window START stamp (ordering, provenance)
     source: str = ''             # where the trial came from (bag path), for messages
     nominal_wind_speed_mps: float = math.nan  # spec U; stability sets group on it (NaN: cluster measured U)

@@ -50,7 +50,7 @@ def _row(win: TrialWindow, rig: Rig, **kw) -> TrialRow:
                 pitch_rad=spec.pitch_rad,
                 strouhal=rig.strouhal(spec.frequency_hz, u) if math.isfinite(u) else math.nan,
                 n_wingbeats_used=0, cl=math.nan, cd=math.nan, cm_le=math.nan, cn=math.nan,
-                wind_speed_nominal_mps=spec.wind_speed_mps, start_ns=int(win.start_ns))
+                nominal_wind_speed_mps=spec.wind_speed_mps, start_ns=int(win.start_ns))
     base.update(kw)
     return TrialRow(**base)
 
