@@ -13,6 +13,11 @@ ERROR = DiagnosticStatus.ERROR
 STALE = DiagnosticStatus.STALE
 
 
+def _level(level) -> bytes:
+    """DiagnosticStatus.level is a byte field: accept the OK/WARN/... constants (bytes) or ints."""
+    return level if isinstance(level, bytes) else bytes([int(level)])
+
+
 class DiagnosticsPublisher:
     """One /diagnostics publisher per node; ``publish`` sends one status per call."""
 
@@ -23,7 +28,7 @@ class DiagnosticsPublisher:
 
     def publish(self, name: str, level: int, message: str, values: Mapping[str, object]) -> None:
         status = DiagnosticStatus(
-            level=bytes([level]) if isinstance(DiagnosticStatus().level, bytes) else level,
+            level=_level(level),
             name=f'{self._node.get_name()}: {name}', message=message,
             hardware_id=self._hardware_id,
             values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])
