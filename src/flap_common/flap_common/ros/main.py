@@ -21,8 +21,11 @@ def run(node_factory: Callable[[], object], args: Optional[list[str]] = None,
     """Create the node, spin until SIGINT/SIGTERM, run its safe shutdown, return an exit code."""
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stop = {'requested': False}
-    executor = (rclpy.experimental.EventsExecutor() if events_executor
-                else rclpy.executors.SingleThreadedExecutor())
+    if events_executor:
+        from rclpy.experimental import EventsExecutor  # not imported by `import rclpy`
+        executor = EventsExecutor()
+    else:
+        executor = rclpy.executors.SingleThreadedExecutor()
 
     def _on_signal(signum, _frame):
         stop['requested'] = True
