@@ -1,0 +1,1 @@
+"""Motor backends: ``sim`` (SimMotor) and ``galil`` (GalilMotor), both MotorBackend."""

@@ -1,0 +1,48 @@
+"""What the motor node needs from a backend (sim or a real controller)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+from flap_motor.ramp import Crossing
+
+
+@dataclass(frozen=True)
+class MotorReading:
+    """The wingbeat motor and pitch arm at one instant (SI units, radians)."""
+
+    t_ns: int
+    phase_rad: float
+    frequency_hz: float
+    frequency_rate_hzps: float
+    frequency_setpoint_hz: float
+    frequency_settled: bool
+    pitch_rad: float
+    pitch_setpoint_rad: float
+    pitch_settled: bool
+    crossings: list[Crossing] = field(default_factory=list)
+    fault: str = ''           # non-empty: the device reports an error (latches FAULT)
+
+    @property
+    def moving(self) -> bool:
+        return self.frequency_hz > 0.0 or not self.frequency_settled
+
+
+class MotorBackend(Protocol):
+    """Commands return at once (the move follows a ramp); they raise on device errors."""
+
+    kinematics: str
+
+    def set_frequency(self, t_ns: int, frequency_hz: float, rate_hzps: float) -> None: ...
+
+    def stop(self, t_ns: int, rate_hzps: float) -> None:
+        """Ramp to zero and park the wings at midstroke."""
+
+    def estop(self, t_ns: int, rate_hzps: float) -> None:
+        """Fastest safe stop; no parking."""
+
+    def set_pitch(self, t_ns: int, pitch_rad: float) -> None: ...
+
+    def poll(self, t_ns: int) -> MotorReading: ...
+
+    def close(self) -> None: ...

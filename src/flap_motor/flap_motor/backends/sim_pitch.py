@@ -1,0 +1,37 @@
+"""Simulated pitch arm (model positioning system): finite slew rate, then a settle time."""
+from __future__ import annotations
+
+import math
+
+NS = 1_000_000_000
+
+
+class SimPitchArm:
+    """Moves at ``rate_radps`` towards the setpoint; settled ``settle_s`` after arriving."""
+
+    def __init__(self, t_ns: int, rate_radps: float, settle_s: float, pitch_rad: float = 0.0) -> None:
+        if not (rate_radps > 0 and math.isfinite(rate_radps)):
+            raise ValueError(f'pitch rate must be > 0 rad/s, got {rate_radps!r}')
+        if not (settle_s >= 0 and math.isfinite(settle_s)):
+            raise ValueError(f'pitch settle time must be >= 0 s, got {settle_s!r}')
+        self.rate = rate_radps
+        self.settle_ns = int(round(settle_s * NS))
+        self._start_ns = int(t_ns)
+        self._start = pitch_rad
+        self.setpoint = pitch_rad
+        self._arrive_ns = int(t_ns)
+
+    def command(self, t_ns: int, pitch_rad: float) -> None:
+        """Move from wherever the arm is at ``t_ns`` to ``pitch_rad``."""
+        here = self.position(t_ns)
+        self._start_ns, self._start, self.setpoint = int(t_ns), here, pitch_rad
+        self._arrive_ns = int(t_ns) + int(round(abs(pitch_rad - here) / self.rate * NS))
+
+    def position(self, t_ns: int) -> float:
+        if t_ns >= self._arrive_ns:
+            return self.setpoint
+        step = self.rate * (t_ns - self._start_ns) / NS
+        return self._start + math.copysign(step, self.setpoint - self._start)
+
+    def settled(self, t_ns: int) -> bool:
+        return t_ns >= self._arrive_ns + self.settle_ns

@@ -1,0 +1,84 @@
+"""Wind tunnel backends: ``sim`` (fan with first-order spin-up) and ``manual`` (an operator
+sets the fan by hand and confirms), plus air density from temperature and pressure."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+NS = 1_000_000_000
+R_DRY_AIR = 287.05   # specific gas constant of dry air [J/(kg K)]
+
+
+def air_density(temperature_k: float, pressure_pa: float) -> float:
+    """Ideal-gas density of dry air rho = p / (R T) [kg/m^3]."""
+    if not (math.isfinite(temperature_k) and temperature_k > 0):
+        raise ValueError(f'air temperature must be > 0 K, got {temperature_k!r} (give kelvin)')
+    if not (math.isfinite(pressure_pa) and pressure_pa > 0):
+        raise ValueError(f'air pressure must be > 0 Pa, got {pressure_pa!r} (give pascal)')
+    return pressure_pa / (R_DRY_AIR * temperature_k)
+
+
+@dataclass(frozen=True)
+class TunnelReading:
+    wind_speed_mps: float
+    setpoint_mps: float
+    at_setpoint: bool
+    waiting_for_operator: bool = False
+
+
+class SimTunnel:
+    """Fan speed follows the setpoint as a first-order lag with time constant ``tau_s``.
+
+    ``at_setpoint`` when within ``band_mps`` of the setpoint.
+    """
+
+    def __init__(self, t_ns: int, tau_s: float, band_mps: float) -> None:
+        if not (tau_s > 0 and math.isfinite(tau_s)):
+            raise ValueError(f'tunnel time constant must be > 0 s, got {tau_s!r}')
+        if not (band_mps > 0 and math.isfinite(band_mps)):
+            raise ValueError(f'tunnel at-setpoint band must be > 0 m/s, got {band_mps!r}')
+        self.tau_s, self.band = tau_s, band_mps
+        self._t0, self._u0, self.setpoint = int(t_ns), 0.0, 0.0
+
+    def speed(self, t_ns: int) -> float:
+        dt = max(0, int(t_ns) - self._t0) / NS
+        return self.setpoint + (self._u0 - self.setpoint) * math.exp(-dt / self.tau_s)
+
+    def command(self, t_ns: int, wind_speed_mps: float) -> None:
+        self._u0, self._t0, self.setpoint = self.speed(t_ns), int(t_ns), wind_speed_mps
+
+    def read(self, t_ns: int) -> TunnelReading:
+        u = self.speed(t_ns)
+        return TunnelReading(u, self.setpoint, abs(u - self.setpoint) <= self.band)
+
+    def confirm(self, t_ns: int) -> str:
+        raise RuntimeError('the sim tunnel needs no confirmation (backend is sim)')
+
+
+class ManualTunnel:
+    """The operator sets the fan; the new speed counts only after ``confirm``.
+
+    Until then the reported speed is the last confirmed one and at_setpoint is false.
+    """
+
+    def __init__(self) -> None:
+        self.setpoint = 0.0
+        self._confirmed = 0.0
+        self.pending = False
+
+    def command(self, t_ns: int, wind_speed_mps: float) -> None:
+        self.setpoint = wind_speed_mps
+        self.pending = wind_speed_mps != self._confirmed
+
+    def prompt(self) -> str:
+        return (f'OPERATOR: set the tunnel fan to {self.setpoint:.2f} m/s, wait until the flow '
+                'is steady, then call /tunnel/confirm (std_srvs/Trigger)')
+
+    def confirm(self, t_ns: int) -> str:
+        if not self.pending:
+            return f'nothing to confirm: tunnel already at {self._confirmed:.2f} m/s'
+        self._confirmed, self.pending = self.setpoint, False
+        return f'confirmed: tunnel at {self._confirmed:.2f} m/s'
+
+    def read(self, t_ns: int) -> TunnelReading:
+        return TunnelReading(self._confirmed, self.setpoint, not self.pending, self.pending)
