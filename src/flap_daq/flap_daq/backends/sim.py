@@ -1,0 +1,170 @@
+"""Simulated rig backend: paced by the wall clock, physics from ``sim_rig``.
+
+The device clock is t_k = t0 + k / fs (t0 = the node clock at start). Each ``read_block`` waits
+until the wall clock has passed the next block boundary, then returns every sample whose time has
+come. The wing phase of each sample is extrapolated from the latest wing state whose stamp is
+<= the sample's time (flap_motor.kinematics), so it agrees with /motor/wingbeat by construction.
+"""
+from __future__ import annotations
+
+import bisect
+import math
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from flap_common.rig import Rig
+from flap_daq.backend import Backend, Block
+from flap_daq.calibration import GAMMA_SI_65_5_MAX
+from flap_daq.sim_rig import BODY_CONFIGS, RigPhysics, RigState
+from flap_motor.kinematics import extrapolate_phase, theta_of_phase
+
+NS = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class WingSample:
+    """The part of a flap_msgs/WingState the sim needs (stamp in ns)."""
+
+    stamp_ns: int
+    phase_rad: float
+    frequency_hz: float
+    frequency_rate_hzps: float
+    amplitude_rad: float
+    kinematics: str
+    pitch_rad: float
+
+
+# Wings held at midstroke (theta = 0) when no motor has spoken yet.
+IDLE_WING = WingSample(0, math.pi / 2, 0.0, 0.0, math.pi / 6, 'sinusoid', 0.0)
+
+
+class SimBackend(Backend):
+    """The embedded default: an idle wind-off rig until motor and tunnel states arrive."""
+
+    name = 'sim'
+
+    def __init__(self, sample_rate_hz: float, block_rate_hz: float, seed: int = 0,
+                 rig: Rig = Rig(), wings_attached: bool = True, body_config: str = 'half',
+                 rated_max: np.ndarray = GAMMA_SI_65_5_MAX, serial: str = 'SIM-GAMMA',
+                 clock_ns: Callable[[], int] = time.time_ns, history_s: float = 2.0) -> None:
+        super().__init__(sample_rate_hz, rated_max, serial)
+        self.block_rate_hz = float(block_rate_hz)
+        self.physics = RigPhysics(rig, seed=seed)
+        self.clock_ns = clock_ns
+        self.set_config(wings_attached, body_config)
+        self._wings: deque[WingSample] = deque()
+        self._history_ns = int(history_s * NS)
+        self._wind = (0.0, 1.204)
+        self._lock = threading.Lock()
+        self._next_index = 0
+        self.t0_ns = 0
+        self._running = False
+
+    # ---- inputs from the graph ------------------------------------------------------
+    def set_config(self, wings_attached: bool, body_config: str) -> None:
+        if body_config not in BODY_CONFIGS:
+            raise ValueError(f'sim.body_config {body_config!r} is unknown; use one of {BODY_CONFIGS}')
+        self.wings_attached = bool(wings_attached)
+        self.body_config = body_config
+
+    def add_wing_state(self, w: WingSample) -> None:
+        with self._lock:
+            if self._wings and w.stamp_ns < self._wings[-1].stamp_ns:
+                return                                   # out of order: ignore
+            self._wings.append(w)
+            while len(self._wings) > 2 and self._wings[1].stamp_ns < w.stamp_ns - self._history_ns:
+                self._wings.popleft()
+
+    def set_tunnel(self, wind_speed_mps: float, air_density_kgpm3: float) -> None:
+        if math.isfinite(wind_speed_mps) and math.isfinite(air_density_kgpm3) and air_density_kgpm3 > 0:
+            self._wind = (max(0.0, float(wind_speed_mps)), float(air_density_kgpm3))
+
+    # ---- Backend ------------------------------------------------------------------------
+    def start(self) -> None:
+        self.t0_ns = int(self.clock_ns())
+        self._next_index = 0
+        self._running = True
+        self.health.good('simulated rig streaming')
+
+    def stop(self) -> None:
+        self._running = False
+
+    def sample_time_ns(self, index: int) -> int:
+        return self.t0_ns + int(round(index * NS / self.sample_rate_hz))
+
+    def read_block(self, timeout_s: float) -> Optional[Block]:
+        if not self._running:
+            return None
+        block_n = max(1, int(round(self.sample_rate_hz / self.block_rate_hz)))
+        due_ns = self.sample_time_ns(self._next_index + block_n - 1)
+        wait = (due_ns - self.clock_ns()) / NS
+        if wait > timeout_s:
+            time.sleep(max(0.0, timeout_s))
+            return None
+        if wait > 0:
+            time.sleep(wait)
+        now = self.clock_ns()
+        last = int(math.floor((now - self.t0_ns) * self.sample_rate_hz / NS))
+        n = last - self._next_index + 1
+        if n <= 0:
+            return None
+        block = self.generate(self._next_index, n)
+        self._next_index += n
+        with self.health.lock:
+            self.health.samples_read += n
+        return block
+
+    # ---- physics --------------------------------------------------------------------
+    def wing_kinematics(self, t_ns: np.ndarray):
+        """theta, theta_dot, theta_ddot, phase, f, pitch at each sample time."""
+        with self._lock:
+            wings = list(self._wings) or [IDLE_WING]
+        stamps = [w.stamp_ns for w in wings]
+        n = t_ns.shape[0]
+        theta = np.empty(n)
+        dth = np.empty(n)
+        ddth = np.empty(n)
+        phase = np.empty(n)
+        freq = np.empty(n)
+        pitch = np.empty(n)
+        # samples are sorted; split them by the wing state that governs each
+        idx = np.searchsorted(np.asarray(stamps, dtype=np.int64), t_ns, side='right') - 1
+        idx = np.maximum(idx, 0)
+        h = 1e-4
+        for j in np.unique(idx):
+            w = wings[int(j)]
+            sel = idx == j
+            dt = (t_ns[sel] - (w.stamp_ns if w is not IDLE_WING else t_ns[sel])) / NS
+            ph = extrapolate_phase(w.phase_rad, w.frequency_hz, w.frequency_rate_hzps, dt)
+            f = w.frequency_hz + w.frequency_rate_hzps * dt
+            phdot = 2 * np.pi * f
+            phddot = 2 * np.pi * w.frequency_rate_hzps
+            th0 = theta_of_phase(ph, w.amplitude_rad, w.kinematics)
+            thp = theta_of_phase(ph + h, w.amplitude_rad, w.kinematics)
+            thm = theta_of_phase(ph - h, w.amplitude_rad, w.kinematics)
+            d1 = (thp - thm) / (2 * h)
+            d2 = (thp - 2 * th0 + thm) / (h * h)
+            theta[sel] = th0
+            dth[sel] = d1 * phdot
+            ddth[sel] = d2 * phdot ** 2 + d1 * phddot
+            phase[sel] = ph
+            freq[sel] = f
+            pitch[sel] = w.pitch_rad
+        return theta, dth, ddth, phase, freq, pitch
+
+    def generate(self, first_index: int, n: int) -> Block:
+        """Samples first_index .. first_index + n - 1 (deterministic given the inputs)."""
+        k = np.arange(first_index, first_index + n, dtype=np.float64)
+        t_ns = self.t0_ns + np.round(k * (NS / self.sample_rate_hz)).astype(np.int64)
+        theta, dth, ddth, phase, freq, pitch = self.wing_kinematics(t_ns)
+        wind, rho = self._wind
+        state = RigState(theta, dth, ddth, phase, freq, pitch,
+                         np.full(n, wind), np.full(n, rho))
+        data = self.physics.measure(state, (t_ns - self.t0_ns) / NS + 60.0,
+                                    self.wings_attached, self.body_config)
+        return Block(first_index, int(t_ns[0]), self.sample_rate_hz, data)
