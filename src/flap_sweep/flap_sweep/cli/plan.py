@@ -1,0 +1,59 @@
+"""flap-plan: check a sweep plan before anything moves.
+
+    flap-plan --check plan.yaml          trial count, estimated duration; exit 1 on a bad plan
+    flap-plan --check --list plan.yaml   ... and every trial in run order
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Optional
+
+from flap_sweep.plan import PlanError, load_plan
+from flap_sweep.trials import count_changes, estimate_duration_s, expand
+
+
+def format_duration(seconds: float) -> str:
+    seconds = int(round(seconds))
+    h, rem = divmod(seconds, 3600)
+    m, s = divmod(rem, 60)
+    if h:
+        return f'{h} h {m:02d} min'
+    if m:
+        return f'{m} min {s:02d} s'
+    return f'{s} s'
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    parser = argparse.ArgumentParser(prog='flap-plan', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('plan', help='the plan YAML file')
+    parser.add_argument('--check', action='store_true',
+                        help='validate; print the trial count and estimated duration (the default action)')
+    parser.add_argument('--list', action='store_true', help='also list every trial in run order')
+    args = parser.parse_args(argv)
+    try:
+        plan = load_plan(args.plan)
+        trials = expand(plan)
+    except PlanError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 1
+    duration = estimate_duration_s(plan, trials)
+    changes = count_changes(trials)
+    n_flap = sum(not t.gliding for t in trials)
+    print(f'plan {plan.name!r} ({args.plan}): OK')
+    print(f'  trials: {len(trials)} ({n_flap} flapping, {len(trials) - n_flap} gliding; '
+          f'{sum(not t.wings_attached for t in trials)} body-only replicates)')
+    print(f'  estimated duration: {format_duration(duration)} ({duration:.0f} s)')
+    print(f'  loop order (outermost first): {", ".join(plan.order)}')
+    print(f'  changes along the run: {changes["wind_speed"]} wind speed, {changes["wings"]} wings on/off, '
+          f'{changes["body_config"]} body config')
+    print(f'  tare (wind off): {plan.tare.when}, post-trial {"yes" if plan.tare.post_trial else "no"}')
+    if args.list:
+        for i, t in enumerate(trials):
+            print(f'  {i:5d}  {t.describe()}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

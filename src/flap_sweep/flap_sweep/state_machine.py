@@ -1,0 +1,493 @@
+"""The sweep as a pure, event-driven state machine (no ROS, no clocks, no waiting).
+
+``SweepMachine.handle(event)`` returns a list of effects. One of them at a time is a ``Do``:
+a rig step (flap_sweep.steps) the driver carries out and answers with ``StepDone(seq, data)``
+or ``StepFailed(seq, reason)``; answers with an old ``seq`` are ignored, so a step that was
+overtaken by a suspender or a cancel can never move the sweep on. The other effects are for
+the journal and the event stream (``TrialStarted``, ``TrialCompleted``, ``TrialAborted``,
+``TrialSkipped``, ``AbortWindow``) and the end (``Finished``).
+
+Phases: IDLE -> TRIAL (the steps of each trial) -> FINAL (wings still, wind off) -> DONE.
+Pause: at the next safe point (between trials) -> PAUSED until Resume. Suspend (sensor stale,
+saturated, wind out of band, motor fault): abort the trial, MAKE_SAFE -> SUSPENDED until Clear,
+then RESUME_SETTLE and the interrupted trial is redone from the start. Cancel: abort the trial,
+MAKE_SAFE (STOPPING) -> CANCELLED. A failed step fails the trial, makes the rig safe and goes
+on; ``MAX_CONSECUTIVE_FAILURES`` in a row, or a failed MAKE_SAFE, ends the sweep as FAILED.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any, Iterable, Optional, Sequence
+
+from flap_sweep import steps as st
+from flap_sweep.plan import Plan
+from flap_sweep.trials import TrialSpec
+
+MAX_CONSECUTIVE_FAILURES = 3
+
+
+# ------------------------------------------------------------------ events (driver -> machine)
+@dataclass(frozen=True)
+class Start:
+    pass
+
+
+@dataclass(frozen=True)
+class StepDone:
+    seq: int
+    data: Any = None         # Tare: 6 offsets or None; Record: window facts (dict)
+
+
+@dataclass(frozen=True)
+class StepFailed:
+    seq: int
+    reason: str
+
+
+@dataclass(frozen=True)
+class Pause:
+    pass
+
+
+@dataclass(frozen=True)
+class Resume:
+    pass
+
+
+@dataclass(frozen=True)
+class Cancel:
+    pass
+
+
+@dataclass(frozen=True)
+class Suspend:
+    reasons: tuple[str, ...]     # every suspender now tripped, e.g. ('sensor saturated',)
+
+
+@dataclass(frozen=True)
+class Clear:
+    pass
+
+
+@dataclass(frozen=True)
+class EarlyStop:
+    """The slope of this wings-on set is known well enough: skip its remaining angles."""
+    body_config: str
+    wind_speed_mps: float
+    frequency_hz: float
+
+
+# ----------------------------------------------------------------- effects (machine -> driver)
+@dataclass(frozen=True)
+class Do:
+    seq: int
+    step: st.Step
+
+
+@dataclass(frozen=True)
+class TrialStarted:
+    spec: TrialSpec
+    attempt: int
+
+
+@dataclass(frozen=True)
+class TrialCompleted:
+    spec: TrialSpec
+    outcome: dict            # 'accepted' False: the trial will be repeated (drift)
+
+
+@dataclass(frozen=True)
+class TrialAborted:
+    spec: TrialSpec
+    reason: str
+    final: bool              # True: given up (counted as failed); False: it will be redone
+
+
+@dataclass(frozen=True)
+class TrialSkipped:
+    spec: TrialSpec
+    reason: str
+
+
+@dataclass(frozen=True)
+class AbortWindow:
+    """Tell the analysis to drop this trial's window (ABORT event), open or already closed."""
+    spec: TrialSpec
+    reason: str
+
+
+@dataclass(frozen=True)
+class Finished:
+    success: bool
+    message: str
+
+
+SAFE_WIND_OFF_REASONS = ('saturated',)   # suspenders whose safe state also stops the tunnel
+
+TERMINAL = ('DONE', 'CANCELLED', 'FAILED')
+
+
+@dataclass
+class Counts:
+    completed: int = 0       # accepted this run
+    failed: int = 0          # given up this run
+    skipped: int = 0         # already completed in the journal
+    early_stopped: int = 0   # skipped because the slope was already known
+    marked: int = 0          # accepted with a drift mark
+    repeats: int = 0         # drift repeats
+
+
+def drift_of(before: Sequence[float], after: Sequence[float]) -> tuple[float, float]:
+    """Largest offset change of the forces [N] and of the torques [N m] (Fx Fy Fz Tx Ty Tz)."""
+    d = [abs(float(a) - float(b)) for a, b in zip(after, before)]
+    return max(d[:3]), max(d[3:6])
+
+
+class SweepMachine:
+    """Sequences the trials of a plan; see the module docstring for the phases."""
+
+    def __init__(self, plan: Plan, trials: Sequence[TrialSpec],
+                 completed_ids: Iterable[str] = ()) -> None:
+        self.plan = plan
+        self.trials = list(trials)
+        done = set(completed_ids)
+        self._index = {t.trial_id: i for i, t in enumerate(self.trials)}
+        self.queue: list[TrialSpec] = [t for t in self.trials if t.trial_id not in done]
+        self.counts = Counts(skipped=len(self.trials) - len(self.queue))
+        self.completed_specs: list[TrialSpec] = [t for t in self.trials if t.trial_id in done]
+        self.phase = 'IDLE'
+        self.state = 'IDLE'
+        self.rig = st.UNKNOWN
+        self.current: Optional[TrialSpec] = None   # the trial being run (started, not ended)
+        self.steps: list[st.Step] = []
+        self.step_i = 0
+        self.seq = 0
+        self.attempts: dict[str, int] = {}
+        self.trips: dict[str, int] = {}
+        self.drift_repeats: dict[str, int] = {}
+        self.pause_requested = False
+        self.suspend_reasons: tuple[str, ...] = ()
+        self._cleared_while_safing = False
+        self._consecutive_failures = 0
+        self._failure_message = ''
+        self._last_offsets: Optional[list[float]] = None
+        self._ref_offsets: Optional[list[float]] = None
+        self._record: Optional[dict] = None
+        self._rig_after_current = st.UNKNOWN
+        self.result: Optional[Finished] = None
+
+    # ------------------------------------------------------------------ read-only views
+    @property
+    def step(self) -> Optional[st.Step]:
+        return self.steps[self.step_i] if self.step_i < len(self.steps) else None
+
+    @property
+    def recording(self) -> bool:
+        return self.phase == 'TRIAL' and isinstance(self.step, st.Record)
+
+    @property
+    def done(self) -> bool:
+        return self.phase in TERMINAL
+
+    @property
+    def trial_index(self) -> int:
+        """0-based index in the plan's order of the trial being (or next to be) run."""
+        spec = self.current or (self.queue[0] if self.queue else None)
+        return self._index[spec.trial_id] if spec else len(self.trials)
+
+    @property
+    def n_done(self) -> int:
+        """Trials finished for this plan: completed now or before (journal), failed, skipped."""
+        c = self.counts
+        return c.completed + c.skipped + c.failed + c.early_stopped
+
+    @property
+    def wind_hold_mps(self) -> Optional[float]:
+        """The wind the trial holds now (for the wind-band suspender), or None when not held."""
+        if self.phase != 'TRIAL' or self.current is None or isinstance(self.step, (st.SetWind, st.MakeSafe)):
+            return None
+        return self.rig.wind_speed_mps
+
+    def eta_s(self) -> float:
+        """Estimated time to the end of the sweep [s]."""
+        if self.done:
+            return 0.0
+        rig = self.rig
+        total = 0.0
+        rest = self.queue
+        if self.current is not None and self.phase == 'TRIAL':
+            total += st.steps_time_s(self.plan, self.steps[self.step_i:], rig)
+            rig, rest = self._rig_after_current, self.queue[1:]
+        elif self.phase == 'SUSPENDED' or self.phase == 'RESUME_SETTLE':
+            total += self.plan.settle.resume_s
+        return total + st.estimate_duration_s(self.plan, rest, rig)
+
+    # ------------------------------------------------------------------ the one entry point
+    def handle(self, event: object) -> list:
+        """Feed one event; return the effects to carry out, in order."""
+        if self.done:
+            return []
+        out: list = []
+        if isinstance(event, Start):
+            if self.phase == 'IDLE':
+                self.phase = 'TRIAL'
+                self._next_trial(out)
+        elif isinstance(event, StepDone):
+            if event.seq == self.seq and self.step is not None:
+                self._on_done(event.data, out)
+        elif isinstance(event, StepFailed):
+            if event.seq == self.seq and self.step is not None:
+                self._on_failed(event.reason, out)
+        elif isinstance(event, Pause):
+            if self.phase != 'IDLE':
+                self.pause_requested = True
+        elif isinstance(event, Resume):
+            self.pause_requested = False
+            if self.phase == 'PAUSED':
+                self.phase = 'TRIAL'
+                self._next_trial(out)
+        elif isinstance(event, Cancel):
+            self._cancel(out)
+        elif isinstance(event, Suspend):
+            self._suspend(tuple(event.reasons), out)
+        elif isinstance(event, Clear):
+            self._clear(out)
+        elif isinstance(event, EarlyStop):
+            self._early_stop(event, out)
+        else:
+            raise TypeError(f'SweepMachine cannot handle {event!r}')
+        return out
+
+    # ------------------------------------------------------------------ internals
+    def _issue(self, out: list) -> None:
+        """Emit the current step (with a fresh seq) and name the state after it."""
+        self.seq += 1
+        step = self.step
+        assert step is not None
+        self.state = st.state_name(step)
+        out.append(Do(self.seq, step))
+
+    def _run(self, steps: list[st.Step], out: list) -> None:
+        self.steps, self.step_i = list(steps), 0
+        self._issue(out)
+
+    def _next_trial(self, out: list) -> None:
+        """The safe point between trials: pause, start the next trial, or finish."""
+        self.current = None
+        if self.pause_requested:
+            self.phase = self.state = 'PAUSED'
+            self.steps, self.step_i = [], 0
+            return
+        if not self.queue:
+            final = st.final_steps(self.plan, self.rig)
+            if final:
+                self.phase = 'FINAL'
+                self._run(final, out)
+            else:
+                self._finish(out)
+            return
+        spec = self.queue[0]
+        self.current = spec
+        self.attempts[spec.trial_id] = self.attempts.get(spec.trial_id, 0) + 1
+        self._record = None
+        self._ref_offsets = None
+        steps, self._rig_after_current = st.trial_steps(self.plan, spec, self.rig)
+        out.append(TrialStarted(spec, self.attempts[spec.trial_id]))
+        self._run(steps, out)
+
+    def _finish(self, out: list) -> None:
+        c = self.counts
+        self.phase = self.state = 'DONE'
+        self.steps, self.step_i = [], 0
+        msg = (f'sweep done: {c.completed} trials completed, {c.skipped} skipped (already in the journal), '
+               f'{c.early_stopped} skipped by early stop, {c.failed} failed, {c.marked} marked for drift')
+        self.result = Finished(c.failed == 0, msg)
+        out.append(self.result)
+
+    def _fail_sweep(self, message: str, out: list) -> None:
+        self.phase = self.state = 'FAILED'
+        self.steps, self.step_i = [], 0
+        self.result = Finished(False, message)
+        out.append(self.result)
+
+    def _apply_done(self, step: st.Step, data: Any) -> None:
+        rig = st.apply(self.rig, step)
+        if isinstance(step, st.SetRig):
+            rig = replace(rig, body_config=step.body_config, wings_attached=step.wings_attached,
+                          tare_key=None)
+        if isinstance(step, st.Tare) and self.current is not None:
+            rig = replace(rig, tare_key=st.tare_key(self.current))
+            self._last_offsets = list(data) if data is not None else None
+        if isinstance(step, st.Record):
+            self._record = dict(data or {})
+            self._ref_offsets = self._last_offsets
+        if isinstance(step, st.MakeSafe):
+            rig = replace(rig, tare_key=None)
+        self.rig = rig
+
+    def _on_done(self, data: Any, out: list) -> None:
+        step = self.step
+        self._apply_done(step, data)
+        if self.phase == 'STOPPING':
+            self.phase = self.state = 'CANCELLED'
+            self.result = Finished(False, f'cancelled: rig safe; {self.counts.completed} trials completed '
+                                          'this run (rerun with resume to finish the plan)')
+            out.append(self.result)
+            return
+        if self.phase == 'STOPPING_FAILED':
+            self._fail_sweep(self._failure_message + '; rig safe', out)
+            return
+        if self.phase == 'SAFING':
+            if self._cleared_while_safing:
+                self._start_resume_settle(out)
+            else:
+                self.phase = self.state = 'SUSPENDED'
+            return
+        if self.phase == 'RESUME_SETTLE':
+            self.phase = 'TRIAL'
+            self._next_trial(out)
+            return
+        if self.phase == 'FAILING':
+            self.phase = 'TRIAL'
+            self._next_trial(out)
+            return
+        self.step_i += 1
+        if self.step is not None:
+            self._issue(out)
+        elif self.phase == 'FINAL':
+            self._finish(out)
+        else:
+            self._complete_trial(out)
+
+    def _complete_trial(self, out: list) -> None:
+        spec = self.current
+        assert spec is not None
+        outcome: dict = {'attempt': self.attempts[spec.trial_id], 'window': self._record,
+                         'accepted': True, 'drift_exceeded': False}
+        post = self._last_offsets
+        if self.plan.tare.post_trial and post is not None and self._ref_offsets is not None:
+            df, dt = drift_of(self._ref_offsets, post)
+            exceeded = df > self.plan.drift.max_force_n or dt > self.plan.drift.max_torque_nm
+            outcome.update(drift_force_n=df, drift_torque_nm=dt, drift_exceeded=exceeded)
+            if exceeded:
+                n = self.drift_repeats.get(spec.trial_id, 0)
+                if self.plan.drift.policy == 'repeat' and n < self.plan.drift.max_repeats:
+                    self.drift_repeats[spec.trial_id] = n + 1
+                    self.counts.repeats += 1
+                    outcome.update(accepted=False, repeat=True)
+                    out.append(TrialCompleted(spec, outcome))
+                    out.append(AbortWindow(spec, f'drift {df:.4g} N / {dt:.4g} N m beyond the threshold: repeating'))
+                    self._consecutive_failures = 0
+                    self.phase = 'TRIAL'
+                    self._next_trial(out)          # the same trial stays first in the queue
+                    return
+                self.counts.marked += 1
+        elif self.plan.tare.post_trial:
+            outcome['drift'] = 'unknown: offsets not reported'
+        self.queue.pop(0)
+        self.completed_specs.append(spec)
+        self.counts.completed += 1
+        self._consecutive_failures = 0
+        out.append(TrialCompleted(spec, outcome))
+        self._next_trial(out)
+
+    def _abort_current(self, reason: str, final: bool, out: list) -> None:
+        """End the running trial early (window ABORT if it was open)."""
+        spec = self.current
+        if spec is None:
+            return
+        if self.recording:
+            out.append(AbortWindow(spec, reason))
+        out.append(TrialAborted(spec, reason, final))
+        if final:
+            self.queue.pop(0)
+            self.counts.failed += 1
+        self.current = None
+
+    def _on_failed(self, reason: str, out: list) -> None:
+        step = self.step
+        what = st.state_name(step)
+        if isinstance(step, st.MakeSafe) or self.phase in ('STOPPING', 'STOPPING_FAILED', 'SAFING', 'FAILING'):
+            self._fail_sweep(f'could not make the rig safe ({what}): {reason}; check the rig by hand', out)
+            return
+        if self.phase == 'RESUME_SETTLE':
+            self.phase = 'TRIAL'
+            self._next_trial(out)
+            return
+        if self.phase == 'FINAL':
+            self._fail_sweep(f'{what} failed after the last trial: {reason}', out)
+            return
+        self._consecutive_failures += 1
+        self._abort_current(f'{what} failed: {reason}', final=True, out=out)
+        if self._consecutive_failures >= MAX_CONSECUTIVE_FAILURES:
+            self._failure_message = (f'{self._consecutive_failures} trials failed in a row, '
+                                     f'last: {what}: {reason}')
+            self.phase = 'STOPPING_FAILED'
+            self._run([st.MakeSafe(self.plan.wind_off_at_end, 'sweep failed')], out)
+            self.state = 'STOPPING'
+            return
+        self.phase = 'FAILING'
+        self._run([st.MakeSafe(False, f'{what} failed')], out)
+
+    def _suspend(self, reasons: tuple[str, ...], out: list) -> None:
+        if not reasons:
+            return
+        self.suspend_reasons = reasons
+        if self.phase in ('SAFING', 'SUSPENDED', 'STOPPING', 'STOPPING_FAILED', 'IDLE'):
+            self._cleared_while_safing = False
+            return
+        if self.current is not None:
+            tid = self.current.trial_id
+            self.trips[tid] = self.trips.get(tid, 0) + 1
+            give_up = self.trips[tid] >= self.plan.suspenders.max_trips_per_trial
+            self._abort_current('suspended: ' + '; '.join(reasons)
+                                + ('; tripped too often, given up' if give_up else ''), give_up, out)
+        wind_off = any(key in r for r in reasons for key in SAFE_WIND_OFF_REASONS)
+        self.phase = 'SAFING'
+        self._cleared_while_safing = False
+        self._run([st.MakeSafe(wind_off, '; '.join(reasons))], out)
+
+    def _clear(self, out: list) -> None:
+        self.suspend_reasons = ()
+        if self.phase == 'SAFING':
+            self._cleared_while_safing = True
+        elif self.phase == 'SUSPENDED':
+            self._start_resume_settle(out)
+
+    def _start_resume_settle(self, out: list) -> None:
+        self.phase = 'RESUME_SETTLE'
+        self._run([st.Settle(self.plan.settle.resume_s, 'resume')], out)
+        self.state = 'RESUME_SETTLE'
+
+    def _cancel(self, out: list) -> None:
+        if self.phase in ('STOPPING', 'STOPPING_FAILED'):
+            return
+        if self.phase == 'IDLE':
+            self.phase = self.state = 'CANCELLED'
+            self.result = Finished(False, 'cancelled before the first trial')
+            out.append(self.result)
+            return
+        self._abort_current('cancelled', final=False, out=out)
+        self.phase = 'STOPPING'
+        self._run([st.MakeSafe(self.plan.wind_off_at_end, 'cancel')], out)
+        self.state = 'STOPPING'
+
+    def _early_stop(self, ev: EarlyStop, out: list) -> None:
+        if not self.plan.early_stop:
+            return
+        wings_key = (ev.body_config, True, ev.wind_speed_mps, ev.frequency_hz)
+        body_key = (ev.body_config, False, ev.wind_speed_mps, ev.frequency_hz)
+        measured = {t.pitch_rad for t in self.completed_specs if t.set_key() == wings_key}
+        if self.current is not None and self.current.set_key() == wings_key:
+            measured.add(self.current.pitch_rad)
+        keep: list[TrialSpec] = []
+        for i, t in enumerate(self.queue):
+            running = i == 0 and self.current is not None
+            drop = not running and (t.set_key() == wings_key
+                                    or (t.set_key() == body_key and t.pitch_rad not in measured))
+            if drop:
+                self.counts.early_stopped += 1
+                out.append(TrialSkipped(t, 'early stop: slope standard error target met'))
+            else:
+                keep.append(t)
+        self.queue = keep

@@ -1,0 +1,240 @@
+"""The procedure of one trial as a list of rig steps, and what each step costs in time.
+
+A step is a command the sweep driver carries out and reports back as done or failed:
+``SetWind`` returns once the tunnel reports the setpoint, ``SetWingbeat`` once the motor runs
+at the frequency (0: stopped at midstroke), ``Record`` once the averaging window is closed.
+The state machine only sequences steps; it never waits or talks to hardware itself.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Optional, Union
+
+from flap_sweep.plan import Plan
+from flap_sweep.trials import TrialSpec
+
+
+@dataclass(frozen=True)
+class SetRig:
+    """Change the rig: wings on/off and body config (sim: DAQ params; real rig: the operator)."""
+    body_config: str
+    wings_attached: bool
+
+
+@dataclass(frozen=True)
+class SetWind:
+    wind_speed_mps: float
+
+
+@dataclass(frozen=True)
+class SetPitch:
+    pitch_rad: float
+
+
+@dataclass(frozen=True)
+class SetWingbeat:
+    frequency_hz: float      # 0 = stop at midstroke
+
+
+@dataclass(frozen=True)
+class Settle:
+    seconds: float
+    what: str
+
+
+@dataclass(frozen=True)
+class Tare:
+    when: str                # 'pre' | 'post'; done carries the offsets (6 floats) or None
+
+
+@dataclass(frozen=True)
+class Record:
+    """Open the window (START), close it (END) after the wingbeats / gliding duration."""
+    spec: TrialSpec
+
+
+@dataclass(frozen=True)
+class MakeSafe:
+    """Wings to zero now; the tunnel to 0 m/s too when ``wind_off``."""
+    wind_off: bool
+    reason: str
+
+
+Step = Union[SetRig, SetWind, SetPitch, SetWingbeat, Settle, Tare, Record, MakeSafe]
+
+STEP_STATES = {
+    SetRig: 'RIG_CHANGE', SetWind: 'SET_WIND', SetPitch: 'SET_PITCH', SetWingbeat: 'SET_WINGBEAT',
+    Settle: 'SETTLE', Tare: 'TARE', Record: 'RECORD', MakeSafe: 'MAKE_SAFE',
+}
+
+
+def state_name(step: Step) -> str:
+    """The SweepStatus state string of a step (spin up / down and post-tare told apart)."""
+    if isinstance(step, SetWingbeat):
+        return 'SPIN_DOWN' if step.frequency_hz == 0.0 else 'SPIN_UP'
+    if isinstance(step, Tare):
+        return 'POST_TARE' if step.when == 'post' else 'TARE'
+    if isinstance(step, Settle):
+        return f'SETTLE_{step.what.upper()}'
+    return STEP_STATES[type(step)]
+
+
+@dataclass(frozen=True)
+class RigState:
+    """What the sweep knows the rig is set to; None = unknown (forces the step)."""
+    body_config: Optional[str] = None
+    wings_attached: Optional[bool] = None
+    wind_speed_mps: Optional[float] = None
+    pitch_rad: Optional[float] = None
+    frequency_hz: Optional[float] = None
+    tare_key: Optional[tuple] = None     # conditions of the last tare
+
+
+UNKNOWN = RigState()
+
+
+def tare_key(spec: TrialSpec) -> tuple:
+    """The conditions a tare holds for: the rig and the angle (always wind off, wings still)."""
+    return (spec.body_config, spec.wings_attached, spec.pitch_rad)
+
+
+def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step], RigState]:
+    """The steps of ``spec`` from rig state ``rig``, and the rig state after them.
+
+    Order: (rig change) -> set wind -> set pitch -> (tare) -> spin up -> settle -> record ->
+    spin down -> (post-tare). A tare (always wind off) sets the pitch first, tares with the
+    tunnel at 0 m/s, then brings the wind up. Steps whose target the rig already holds are left out.
+    """
+    steps: list[Step] = []
+    s = plan.settle
+    rig_change = rig.body_config != spec.body_config or rig.wings_attached != spec.wings_attached
+    tare_needed = (plan.tare.when == 'every_trial'
+                   or (plan.tare.when == 'new_angle' and rig.tare_key != tare_key(spec)))
+
+    def wind(target: float) -> None:
+        nonlocal rig
+        if rig.wind_speed_mps != target:
+            steps.extend([SetWind(target), Settle(s.wind_s, 'wind')])
+            rig = replace(rig, wind_speed_mps=target)
+
+    def pitch(target: float) -> None:
+        nonlocal rig
+        if rig.pitch_rad != target:
+            steps.extend([SetPitch(target), Settle(s.pitch_s, 'pitch')])
+            rig = replace(rig, pitch_rad=target)
+
+    def wingbeat(target: float, settle: bool) -> None:
+        nonlocal rig
+        if rig.frequency_hz != target:
+            steps.append(SetWingbeat(target))
+            if settle:
+                steps.append(Settle(s.wingbeat_s, 'wingbeat'))
+            rig = replace(rig, frequency_hz=target)
+
+    if rig_change or tare_needed:
+        wingbeat(0.0, settle=False)          # wings still before any swap or tare
+    if rig_change:
+        steps.extend([SetRig(spec.body_config, spec.wings_attached), Settle(s.rig_change_s, 'rig')])
+        rig = replace(rig, body_config=spec.body_config, wings_attached=spec.wings_attached,
+                      tare_key=None)
+    if tare_needed:
+        wind(0.0)
+        pitch(spec.pitch_rad)
+        steps.extend([Settle(s.tare_s, 'tare'), Tare('pre')])
+        rig = replace(rig, tare_key=tare_key(spec))
+    wind(spec.wind_speed_mps)
+    pitch(spec.pitch_rad)
+    wingbeat(spec.frequency_hz, settle=True)
+    steps.append(Record(spec))
+    if plan.tare.post_trial:
+        wingbeat(0.0, settle=False)
+        wind(0.0)
+        steps.extend([Settle(s.tare_s, 'tare'), Tare('post')])
+        rig = replace(rig, tare_key=tare_key(spec))
+    elif plan.spin_down_between_trials:
+        wingbeat(0.0, settle=False)
+    return steps, rig
+
+
+def final_steps(plan: Plan, rig: RigState) -> list[Step]:
+    """After the last trial: wings still, and the wind off if the plan says so."""
+    steps: list[Step] = []
+    if rig.frequency_hz != 0.0:
+        steps.append(SetWingbeat(0.0))
+    if plan.wind_off_at_end and rig.wind_speed_mps != 0.0:
+        steps.append(SetWind(0.0))
+    return steps
+
+
+WINDOW_MARGIN_FRACTION = 0.1    # END this fraction of a period after the (n+1)-th wingbeat
+WINDOW_MARGIN_MIN_S = 0.02
+
+
+def window_margin_s(frequency_hz: float) -> float:
+    """Margin between the (n+1)-th wingbeat and END, so n complete wingbeats lie inside."""
+    if frequency_hz <= 0:
+        return 0.0
+    return max(WINDOW_MARGIN_MIN_S, WINDOW_MARGIN_FRACTION / frequency_hz)
+
+
+def record_time_s(spec: TrialSpec) -> float:
+    """Expected window length: up to one period to the first wingbeat, n more, and the margin."""
+    if spec.gliding:
+        return spec.duration_s
+    return (spec.n_wingbeats + 1) / spec.frequency_hz + window_margin_s(spec.frequency_hz)
+
+
+def step_time_s(plan: Plan, step: Step, rig: RigState) -> float:
+    """Estimated duration of ``step`` starting from ``rig`` (unknown values count from zero)."""
+    e = plan.estimate
+    if isinstance(step, Settle):
+        return step.seconds
+    if isinstance(step, SetWind):
+        return e.overhead_s + abs(step.wind_speed_mps - (rig.wind_speed_mps or 0.0)) / e.wind_ramp_mps_per_s
+    if isinstance(step, SetPitch):
+        delta = abs(math.degrees(step.pitch_rad - (rig.pitch_rad or 0.0)))
+        return e.overhead_s + delta / e.pitch_rate_deg_per_s
+    if isinstance(step, SetWingbeat):
+        return e.overhead_s + abs(step.frequency_hz - (rig.frequency_hz or 0.0)) / e.wingbeat_ramp_hz_per_s
+    if isinstance(step, Tare):
+        return e.overhead_s + e.tare_s
+    if isinstance(step, SetRig):
+        return e.overhead_s + e.rig_change_s
+    if isinstance(step, Record):
+        return e.overhead_s + record_time_s(step.spec)
+    return e.overhead_s
+
+
+def apply(rig: RigState, step: Step) -> RigState:
+    """The rig state after ``step`` (for estimates)."""
+    if isinstance(step, SetWind):
+        return replace(rig, wind_speed_mps=step.wind_speed_mps)
+    if isinstance(step, SetPitch):
+        return replace(rig, pitch_rad=step.pitch_rad)
+    if isinstance(step, SetWingbeat):
+        return replace(rig, frequency_hz=step.frequency_hz)
+    if isinstance(step, MakeSafe):
+        return replace(rig, frequency_hz=0.0, wind_speed_mps=0.0 if step.wind_off else rig.wind_speed_mps)
+    return rig
+
+
+def steps_time_s(plan: Plan, steps: list[Step], rig: RigState) -> float:
+    total = 0.0
+    for step in steps:
+        total += step_time_s(plan, step, rig)
+        rig = apply(rig, step)
+    return total
+
+
+def estimate_duration_s(plan: Plan, trials: list[TrialSpec], rig: RigState = UNKNOWN,
+                        include_final: bool = True) -> float:
+    """Estimated time to run ``trials`` in order from ``rig`` [s]."""
+    total = 0.0
+    for spec in trials:
+        steps, after = trial_steps(plan, spec, rig)
+        total += steps_time_s(plan, steps, rig)
+        rig = after
+    if include_final:
+        total += steps_time_s(plan, final_steps(plan, rig), rig)
+    return total

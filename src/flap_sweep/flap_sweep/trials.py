@@ -1,0 +1,112 @@
+"""Expansion of a plan into the ordered list of trials, with stable trial ids."""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import asdict, dataclass
+from typing import Any, Iterable, Mapping
+
+from flap_sweep.plan import Plan, PlanError
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One trial (the pure twin of flap_msgs/TrialSpec; SI units, radians)."""
+    trial_id: str
+    body_config: str
+    wings_attached: bool
+    wind_speed_mps: float
+    frequency_hz: float        # 0 = gliding, wings held at midstroke
+    pitch_rad: float
+    n_wingbeats: int           # wingbeats to average; 0 when gliding
+    duration_s: float          # window length of a gliding trial; 0 when flapping
+
+    @property
+    def gliding(self) -> bool:
+        return self.frequency_hz == 0.0
+
+    @property
+    def pitch_deg(self) -> float:
+        return math.degrees(self.pitch_rad)
+
+    def set_key(self) -> tuple[str, bool, float, float]:
+        """The (body, wings, U, f) set whose angles give one stability slope."""
+        return (self.body_config, self.wings_attached, self.wind_speed_mps, self.frequency_hz)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> 'TrialSpec':
+        return cls(**{k: data[k] for k in cls.__dataclass_fields__})
+
+    def describe(self) -> str:
+        what = f'{self.frequency_hz:g} Hz, {self.n_wingbeats} wingbeats' if not self.gliding \
+            else f'gliding {self.duration_s:g} s'
+        wings = 'wings on' if self.wings_attached else 'body only'
+        return (f'{self.trial_id}: {self.body_config}, {wings}, U={self.wind_speed_mps:g} m/s, '
+                f'alpha={self.pitch_deg:+.2f} deg, {what}')
+
+
+def trial_id(body_config: str, wings_attached: bool, wind_speed_mps: float, frequency_hz: float,
+             pitch_rad: float) -> str:
+    """A readable id that depends only on the trial's conditions (not on its place in the order)."""
+    wings = 'wings' if wings_attached else 'body'
+    deg = round(math.degrees(pitch_rad), 3) + 0.0   # + 0.0 turns -0.0 into 0.0
+    return f'{body_config}-{wings}-U{wind_speed_mps:.2f}-f{frequency_hz:.2f}-a{deg:+07.3f}'
+
+
+def make_spec(plan: Plan, body_config: str, wings_attached: bool, wind_speed_mps: float,
+              frequency_hz: float, pitch_rad: float) -> TrialSpec:
+    gliding = frequency_hz == 0.0
+    return TrialSpec(
+        trial_id=trial_id(body_config, wings_attached, wind_speed_mps, frequency_hz, pitch_rad),
+        body_config=body_config, wings_attached=wings_attached, wind_speed_mps=wind_speed_mps,
+        frequency_hz=frequency_hz, pitch_rad=pitch_rad,
+        n_wingbeats=0 if gliding else plan.n_wingbeats,
+        duration_s=plan.gliding_window_s if gliding else 0.0)
+
+
+def expand(plan: Plan) -> list[TrialSpec]:
+    """All trials of ``plan`` in run order (``plan.order`` lists the loops outermost first)."""
+    values = {
+        'body_config': plan.body_configs,
+        'wings': plan.wings,
+        'wind_speed': plan.wind_speeds_mps,
+        'frequency': plan.frequencies_hz,
+        'angle': plan.angles_rad,
+    }
+    trials: list[TrialSpec] = []
+    for combo in itertools.product(*(values[loop] for loop in plan.order)):
+        v = dict(zip(plan.order, combo))
+        trials.append(make_spec(plan, v['body_config'], v['wings'], v['wind_speed'],
+                                v['frequency'], v['angle']))
+    seen: dict[str, int] = {}
+    problems = []
+    for t in trials:
+        if t.trial_id in seen:
+            problems.append(f'angles_deg: two angles round to the same trial id {t.trial_id!r}; '
+                            'keep angles at least 0.001 deg apart')
+        seen[t.trial_id] = 1
+    if problems:
+        raise PlanError(sorted(set(problems)))
+    return trials
+
+
+def count_changes(trials: Iterable[TrialSpec]) -> dict[str, int]:
+    """How often the wind speed, the wings and the body change along the run order."""
+    changes = {'wind_speed': 0, 'wings': 0, 'body_config': 0}
+    prev = None
+    for t in trials:
+        if prev is not None:
+            changes['wind_speed'] += t.wind_speed_mps != prev.wind_speed_mps
+            changes['wings'] += t.wings_attached != prev.wings_attached
+            changes['body_config'] += t.body_config != prev.body_config
+        prev = t
+    return changes
+
+
+def estimate_duration_s(plan: Plan, trials: list[TrialSpec]) -> float:
+    """Estimated time to run ``trials`` in order from an unknown rig state [s] (see steps.py)."""
+    from flap_sweep.steps import estimate_duration_s as _estimate
+    return _estimate(plan, trials)
