@@ -229,8 +229,11 @@ class SegmentedBag:
         if self._writer is None:
             return
         now_ns = self.clock_ns() if now_ns is None else now_ns
-        if self._roll_at_ns is not None and now_ns >= self._roll_at_ns:
-            self.roll()
+        if self._roll_at_ns is not None:
+            if now_ns >= self._roll_at_ns:   # a trial just ended: close its segment
+                self.roll()
+            elif now_ns - self._last_flush_ns >= self.flush_period_ns:
+                self.flush(now_ns)
         elif not self._in_trial and now_ns - self._segment_open_ns >= self.segment_max_ns:
             self.roll()
         elif now_ns - self._last_flush_ns >= self.flush_period_ns:

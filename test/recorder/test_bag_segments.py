@@ -1,0 +1,190 @@
+"""The recorder's pure core: segment rolling, latched re-recording, metadata, recovery (no ROS)."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from bagtools import TS, read_bag, read_segment, wrench_cdr, event_cdr, rig_cdr, wrench_indices
+from flap_sweep.bag_segments import BagError, SegmentedBag, recover
+
+RATE = 1000           # samples per second of fake time (the logic is time based)
+DT = 10**9 // RATE
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.t = 1_800_000_000 * 10**9
+
+    def __call__(self) -> int:
+        return self.t
+
+
+def make_bag(path: Path, clock: FakeClock, **kw) -> SegmentedBag:
+    bag = SegmentedBag(path, TS, clock_ns=clock, **kw)
+    bag.register('/ft/wrench', 'geometry_msgs/msg/WrenchStamped')
+    bag.register('/sweep/events', 'flap_msgs/msg/TrialEvent')
+    bag.register('/rig/description', 'flap_msgs/msg/RigDescription', latched=True)
+    return bag
+
+
+def stream(bag: SegmentedBag, clock: FakeClock, first: int, n: int) -> int:
+    for k in range(first, first + n):
+        clock.t += DT
+        bag.write('/ft/wrench', wrench_cdr(k))
+    return first + n
+
+
+def test_segments_split_at_trial_end_not_inside_and_each_is_self_contained(tmp_path):
+    clock = FakeClock()
+    bag = make_bag(tmp_path / 'run', clock, segment_max_s=2.0, roll_delay_s=0.5)
+    bag.open()
+    bag.write('/rig/description', rig_cdr())
+    k = stream(bag, clock, 0, RATE)                 # 1 s idle
+    bag.write('/sweep/events', event_cdr(0, 't0'))  # START
+    k = stream(bag, clock, k, RATE * 5)             # 5 s trial: longer than segment_max_s
+    assert bag.segment_count == 0, 'a trial window must never be split'
+    bag.write('/sweep/events', event_cdr(1, 't0'))  # END
+    k = stream(bag, clock, k, RATE * 4 // 9)        # < roll_delay: still the trial's segment
+    assert bag.segment_count == 0
+    k = stream(bag, clock, k, RATE // 9)            # passes END + 0.5 s
+    assert bag.segment_count == 1
+    k = stream(bag, clock, k, RATE * 5)             # 5 s idle: rolls every 2 s
+    assert bag.segment_count == 3
+    bag.close()
+
+    whole = read_bag(tmp_path / 'run')
+    assert wrench_indices(whole) == list(range(k)), 'every sample once, in order'
+    files = sorted(tmp_path.joinpath('run').glob('*.mcap'))
+    assert [f.name for f in files] == [f'run_{i}.mcap' for i in range(4)]
+    first = read_segment(files[0])
+    assert [m.event for _, m in first['/sweep/events']] == [0, 1], 'START and END in one file'
+    ends = [t for t, m in first['/sweep/events'] if m.event == 1]
+    assert max(t for t, _ in first['/ft/wrench']) >= ends[0] + int(0.5e9) - DT
+    for f in files:
+        seg = read_segment(f)
+        assert len(seg['/rig/description']) == 1, f'{f.name} lacks the latched rig description'
+    assert len(whole['/rig/description']) == 4
+
+    meta = (tmp_path / 'run' / 'metadata.yaml').read_text()
+    assert 'relative_file_paths' in meta and 'run_3.mcap' in meta
+    assert not (tmp_path / 'run' / '.writing').exists()
+
+
+def test_metadata_counts_and_type_hashes_match_rosidl(tmp_path):
+    clock = FakeClock()
+    bag = make_bag(tmp_path / 'b', clock, segment_max_s=1.0)
+    bag.open()
+    bag.write('/rig/description', rig_cdr())
+    stream(bag, clock, 0, RATE * 2 + RATE // 2)
+    bag.close()
+    import yaml
+    info = yaml.safe_load((tmp_path / 'b' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count'] for t in info['topics_with_message_count']}
+    assert counts['/ft/wrench'] == RATE * 2 + RATE // 2
+    assert counts['/rig/description'] == len(info['relative_file_paths']) == 3
+    assert info['message_count'] == sum(f['message_count'] for f in info['files']) == RATE * 2 + RATE // 2 + 3
+    # the hash rosidl generated for flap_msgs at build time, independent of rosbags
+    rosidl = next(Path(p) / 'share/flap_msgs/msg/RigDescription.json'
+                  for p in os.environ['AMENT_PREFIX_PATH'].split(':')
+                  if (Path(p) / 'share/flap_msgs/msg/RigDescription.json').exists())
+    expected = json.loads(rosidl.read_text())['type_hashes'][0]['hash_string']
+    hashes = {t['topic_metadata']['name']: t['topic_metadata']['type_description_hash']
+              for t in info['topics_with_message_count']}
+    assert hashes['/rig/description'] == expected
+
+
+CRASHER = textwrap.dedent('''
+    import os, signal, sys
+    sys.path.insert(0, {testdir!r})
+    from pathlib import Path
+    from bagtools import TS, wrench_cdr, rig_cdr
+    from flap_sweep.bag_segments import SegmentedBag
+    clock = [1_800_000_000 * 10**9]
+    bag = SegmentedBag(Path(sys.argv[1]), TS, clock_ns=lambda: clock[0], storage=sys.argv[2],
+                       segment_max_s=2.0, flush_period_s=0.5)
+    bag.register('/ft/wrench', 'geometry_msgs/msg/WrenchStamped')
+    bag.register('/rig/description', 'flap_msgs/msg/RigDescription', latched=True)
+    bag.open()
+    bag.write('/rig/description', rig_cdr())
+    for k in range(int(sys.argv[3])):
+        clock[0] += 111_111
+        bag.write('/ft/wrench', wrench_cdr(k))
+    os.kill(os.getpid(), signal.SIGKILL)
+''')
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_kill9_mid_segment_loses_at_most_one_flush_period(tmp_path, storage):
+    script = tmp_path / 'crash.py'
+    script.write_text(CRASHER.format(testdir=str(Path(__file__).parent)))
+    n = 9000 * 3 + 4321             # 3.48 s of samples: two closed segments + a torn one
+    proc = subprocess.run([sys.executable, str(script), str(tmp_path / 'c'), storage, str(n)])
+    assert proc.returncode == -signal.SIGKILL
+    bag = tmp_path / 'c'
+    before = wrench_indices(read_bag(bag))          # readable as is: closed segments only
+    assert before == list(range(len(before))) and len(before) >= 9000 * 2 - 2
+    recovered = recover(bag, TS)
+    assert len(recovered) == 1
+    after = wrench_indices(read_bag(bag))
+    assert after == list(range(len(after))), 'recovered data is contiguous from the start'
+    assert n - len(after) <= 4500 + 1, f'lost {n - len(after)} samples, more than 0.5 s'
+    assert not (bag / '.writing').exists()
+
+
+def test_torn_tail_is_dropped_and_the_rest_recovered(tmp_path):
+    script = tmp_path / 'crash.py'
+    script.write_text(CRASHER.format(testdir=str(Path(__file__).parent)))
+    subprocess.run([sys.executable, str(script), str(tmp_path / 'c'), 'mcap', str(9000 + 9000)])
+    partial = next((tmp_path / 'c' / '.writing').glob('*/*.mcap'))
+    size = partial.stat().st_size
+    with open(partial, 'r+b') as fh:           # tear the last record in half
+        fh.truncate(size - 1000)
+    recover(tmp_path / 'c', TS)
+    got = wrench_indices(read_bag(tmp_path / 'c'))
+    assert got == list(range(len(got))) and 9000 * 2 - 9000 <= len(got) < 18000
+
+
+def test_resume_recovers_then_appends_new_segments(tmp_path):
+    script = tmp_path / 'crash.py'
+    script.write_text(CRASHER.format(testdir=str(Path(__file__).parent)))
+    subprocess.run([sys.executable, str(script), str(tmp_path / 'c'), 'mcap', str(9000 * 3)])
+    clock = FakeClock()
+    clock.t += 10**12
+    bag = make_bag(tmp_path / 'c', clock)
+    bag.open()
+    assert len(bag.recovered) == 1
+    stream(bag, clock, 100_000, 100)
+    bag.close()
+    got = wrench_indices(read_bag(tmp_path / 'c'))
+    assert got[-100:] == list(range(100_000, 100_100))
+    assert got[:-100] == list(range(len(got) - 100))
+    names = sorted(p.name for p in (tmp_path / 'c').glob('*.mcap'))
+    assert names == ['c_0.mcap', 'c_1.mcap', 'c_2.mcap']   # closed, recovered, new
+
+
+def test_bad_inputs_are_refused_with_a_reason(tmp_path):
+    with pytest.raises(BagError, match='storage'):
+        SegmentedBag(tmp_path / 'x', TS, storage='rosbag1')
+    with pytest.raises(BagError, match='segment_max_s'):
+        SegmentedBag(tmp_path / 'x', TS, segment_max_s=0)
+    (tmp_path / 'file').write_text('x')
+    with pytest.raises(BagError, match='not a directory'):
+        SegmentedBag(tmp_path / 'file', TS).open()
+    bag = SegmentedBag(tmp_path / 'y', TS)
+    with pytest.raises(BagError, match='not in the typestore'):
+        bag.register('/x', 'nope_msgs/msg/Nope')
+    bag.register('/ft/wrench', 'geometry_msgs/msg/WrenchStamped')
+    bag.open()
+    with pytest.raises(BagError, match='not registered'):
+        bag.write('/other', b'')
+    bag.write('/ft/wrench', wrench_cdr(0))
+    bag.close()
+    mcap_bag = tmp_path / 'y'
+    with pytest.raises(BagError, match='holds mcap segments'):
+        sq = SegmentedBag(mcap_bag, TS, storage='sqlite3')
+        sq.open()

@@ -1,0 +1,84 @@
+"""Stand-in F/T source for the recorder tests (run as its own process).
+
+Publishes /ft/wrench at --rate Hz with force.x = sample index and stamp = t0 + k/rate
+(so losses show up as missing indices), /rig/description latched, and a trial START/END
+pair on /sweep/events every --trial-s seconds. Prints 'published <k> <t_ns>' lines
+(k = last index published, t_ns = wall time) every 0.1 s and 'source ready'.
+"""
+import argparse
+import sys
+import time
+
+import rclpy
+from flap_msgs.msg import RigDescription, TrialEvent
+from geometry_msgs.msg import WrenchStamped
+
+from flap_common.ros import qos
+from flap_common import topics as T
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument('--rate', type=float, default=9000.0)
+    ap.add_argument('--duration', type=float, default=5.0)
+    ap.add_argument('--trial-s', type=float, default=1.0)
+    ap.add_argument('--wait-sub', type=float, default=15.0)
+    a = ap.parse_args()
+    rclpy.init()
+    node = rclpy.create_node('wrench_source')
+    pub = node.create_publisher(WrenchStamped, T.FT_WRENCH, qos.SENSOR)
+    rig_pub = node.create_publisher(RigDescription, T.RIG_DESCRIPTION, qos.LATCHED)
+    ev_pub = node.create_publisher(TrialEvent, T.SWEEP_EVENTS, qos.EVENTS)
+    rig_pub.publish(RigDescription(chord_m=0.1, span_m=0.25, tip_radius_m=0.313,
+                                   amplitude_rad=0.5236, wing_area_m2=0.05, le_offset_m=0.063,
+                                   sensor_serial='TEST'))
+    deadline = time.monotonic() + a.wait_sub
+    while pub.get_subscription_count() == 0 or ev_pub.get_subscription_count() == 0:
+        if time.monotonic() > deadline:
+            print('no subscriber', flush=True)
+            return 1
+        time.sleep(0.05)
+    time.sleep(0.5)   # let discovery settle on all topics
+    print('source ready', flush=True)
+    msg = WrenchStamped()
+    msg.header.frame_id = T.FT_FRAME
+    t0_ns = time.time_ns()
+    start = time.monotonic()
+    k = 0
+    n_total = int(a.rate * a.duration)
+    trial = 0
+    in_trial = False
+    last_print = 0.0
+    while k < n_total:
+        now = time.monotonic() - start
+        due = min(n_total, int(now * a.rate) + 1)
+        while k < due:
+            t = t0_ns + int(round(k * 1e9 / a.rate))
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t, 1_000_000_000)
+            msg.wrench.force.x = float(k)
+            pub.publish(msg)
+            k += 1
+        phase = int(now / a.trial_s)
+        want_in = phase % 2 == 0
+        if want_in != in_trial:
+            ev = TrialEvent(event=TrialEvent.START if want_in else TrialEvent.END, sweep_id='test')
+            ev.spec.trial_id = f't{trial}'
+            ev.header.stamp = node.get_clock().now().to_msg()
+            ev_pub.publish(ev)
+            if not want_in:
+                trial += 1
+            in_trial = want_in
+        if now - last_print >= 0.1:
+            print(f'published {k - 1} {time.time_ns()} trials_ended {trial}', flush=True)
+            last_print = now
+        time.sleep(0.002)
+    print(f'published {k - 1} {time.time_ns()} trials_ended {trial}', flush=True)
+    print('source done', flush=True)
+    time.sleep(1.0)
+    node.destroy_node()
+    rclpy.shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
