@@ -81,6 +81,16 @@ class NetFTBackend(Backend):
         chunks: list[np.ndarray] = []
         first_index = None
         got = 0
+        if self._pending is not None:          # records that arrived after a gap last time
+            gap, recs = self._pending
+            self._pending = None
+            self._next_index += gap
+            with self.health.lock:
+                self.health.samples_dropped += gap
+            first_index = self._next_index
+            chunks.append(rdt.counts_to_si(recs['counts'], self.cpf, self.cpt))
+            got = len(recs)
+            self._next_index += got
         while got < self.block_n:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
@@ -123,12 +133,7 @@ class NetFTBackend(Backend):
             chunks.append(rdt.counts_to_si(recs['counts'], self.cpf, self.cpt))
             got += len(recs)
             self._next_index += len(recs)
-            if self._pending is not None:
-                break
-        pending = self._pending
         if not chunks:
-            if pending is not None:
-                return self._take_pending()
             if time.monotonic() - self._last_rx > self.stale_s:
                 self.health.fault(f'Net F/T {self.address[0]}: no data for {self.stale_s} s; '
                                   'reconnecting')
@@ -139,18 +144,6 @@ class NetFTBackend(Backend):
         with self.health.lock:
             self.health.samples_read += data.shape[0]
         return Block(first_index, self._time_of(first_index), self.sample_rate_hz, data)
-
-    def _take_pending(self) -> Block:
-        gap, recs = self._pending
-        self._pending = None
-        self._next_index += gap
-        with self.health.lock:
-            self.health.samples_dropped += gap
-            self.health.samples_read += len(recs)
-        first = self._next_index
-        self._next_index += len(recs)
-        return Block(first, self._time_of(first), self.sample_rate_hz,
-                     rdt.counts_to_si(recs['counts'], self.cpf, self.cpt))
 
     def _time_of(self, index: int) -> int:
         return int(self.t0_ns + round(index * NS / self.sample_rate_hz))

@@ -1,0 +1,67 @@
+"""Pure helpers: CDR encoder vs rclpy's serializer, tare rules, saturation."""
+import numpy as np
+import pytest
+
+from flap_daq.cdr import WrenchStampedEncoder, decode_wrench_stamped
+from flap_daq.saturation import SaturationMonitor
+from flap_daq.tare import MotorSnapshot, TareCollector, tare_refusal, unsteady_refusal
+
+
+@pytest.mark.parametrize('frame', ['ft_sensor', 'x', 'a_longer_frame_name'])
+def test_encoder_matches_rclpy_serialisation(frame):
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.serialization import deserialize_message, serialize_message
+    enc = WrenchStampedEncoder(frame)
+    stamps = np.array([1_797_000_000_123_456_789, 5])
+    w = np.array([[1.5, -2, 3, 4e-3, -5e-3, 6e-3], [0, 0, 0, 0, 0, 1]])
+    out = enc.encode(stamps, w)
+    for raw, t, row in zip(out, stamps, w):
+        m = WrenchStamped()
+        m.header.frame_id = frame
+        m.header.stamp.sec, m.header.stamp.nanosec = int(t // 10**9), int(t % 10**9)
+        (m.wrench.force.x, m.wrench.force.y, m.wrench.force.z,
+         m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z) = [float(v) for v in row]
+        ref = serialize_message(m)
+        pad_start = 16 + len(frame) + 1        # rclpy leaves alignment padding uninitialised
+        assert len(raw) == len(ref)
+        assert raw[:pad_start] == ref[:pad_start]
+        assert raw[enc.data_offset:] == ref[enc.data_offset:]
+        back = deserialize_message(raw, WrenchStamped)
+        assert back.header.frame_id == frame and back.wrench.torque.z == row[5]
+        t2, vals = decode_wrench_stamped(raw)
+        assert t2 == t and np.array_equal(vals, row)
+
+
+def test_tare_refusals():
+    assert tare_refusal(None, False) is None
+    assert tare_refusal(MotorSnapshot(0, 0.0), False) is None
+    assert 'flapping' in tare_refusal(MotorSnapshot(2, 3.0, 'RUNNING'), False)
+    assert 'flapping' in tare_refusal(MotorSnapshot(0, 0.5), False)      # coasting down
+    assert 'saturated' in tare_refusal(None, True)
+
+
+def test_tare_collector_averages_exactly_n():
+    c = TareCollector(5)
+    c.feed(np.arange(18.0).reshape(3, 6))
+    assert not c.wait(0)
+    c.feed(np.full((4, 6), 100.0))
+    assert c.wait(0) and c.count == 5
+    expect = (np.arange(18.0).reshape(3, 6).sum(0) + 200) / 5
+    np.testing.assert_allclose(c.offsets(), expect)
+
+
+def test_unsteady_load_is_refused():
+    rated = np.array([65, 65, 200, 5, 5, 5.0])
+    assert unsteady_refusal(np.full(6, 1e-3), rated) is None
+    msg = unsteady_refusal(np.array([0, 0, 2.0, 0, 0, 0]), rated)
+    assert 'Fz' in msg and 'not steady' in msg
+
+
+def test_saturation_fraction_and_period():
+    s = SaturationMonitor(np.array([10, 10, 10, 1, 1, 1.0]), 0.8)
+    assert not s.update(np.array([[7.9, 0, 0, 0, 0, 0.1]]))
+    assert s.update(np.array([[0, 0, -8.5, 0, 0, 0]]))
+    assert s.saturated_axes == [2]
+    np.testing.assert_allclose(s.take_period(), [0.79, 0, 0.85, 0, 0, 0.1])
+    assert not s.update(np.zeros((1, 6)))
+    np.testing.assert_allclose(s.take_period(), 0)
