@@ -1,0 +1,132 @@
+"""recorder_node as a real process over DDS: zero loss at 9 kHz, kill -9 safety, resume, bad input."""
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from bagtools import TS, read_bag, read_segment, wrench_indices
+from rosproc import NodeProcess, wait_for
+from flap_sweep.bag_segments import recover
+
+SOURCE = str(Path(__file__).parent / 'wrench_source.py')
+READY = 'recording '
+
+
+def start_recorder(bag: Path, log_dir: Path, **params) -> NodeProcess:
+    rec = NodeProcess('flap_sweep', 'recorder_node', {'bag_path': str(bag), **params},
+                      log_dir=log_dir).start()
+    wait_for(lambda: READY in rec.log() or not rec.alive(), 60, 'the recorder ready line')
+    assert rec.alive(), rec.log()
+    return rec
+
+
+def run_source(log_dir: Path, duration: float, trial_s: float = 1.0) -> subprocess.Popen:
+    log = open(log_dir / f'source-{time.monotonic_ns()}.log', 'w')
+    proc = subprocess.Popen([sys.executable, '-u', SOURCE, '--duration', str(duration),
+                             '--trial-s', str(trial_s)], stdout=log, stderr=subprocess.STDOUT)
+    proc.log_path = Path(log.name)
+    return proc
+
+
+def source_lines(proc) -> list[tuple[int, int, int]]:
+    """(last index published, wall ns, trials ended) progress lines of the source."""
+    return [(int(a), int(b), int(c)) for a, b, c in
+            re.findall(r'published (\d+) (\d+) trials_ended (\d+)', proc.log_path.read_text())]
+
+
+def test_records_9khz_without_losing_a_sample_and_splits_per_trial(tmp_path):
+    bag = tmp_path / 'bag'
+    rec = start_recorder(bag, tmp_path)
+    try:
+        src = run_source(tmp_path, duration=3.0, trial_s=1.0)
+        assert src.wait(timeout=90) == 0, src.log_path.read_text()
+        time.sleep(1.0)
+    finally:
+        assert rec.stop(timeout=30) == 0, rec.log()
+    n_published = source_lines(src)[-1][0] + 1
+    assert n_published == 27000
+    whole = read_bag(bag)
+    assert wrench_indices(whole) == list(range(n_published)), 'samples lost or reordered'
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in whole['/ft/wrench']]
+    steps = {b - a for a, b in zip(stamps, stamps[1:])}
+    assert steps <= {111111, 111112}, 'stamps not contiguous at 9 kHz'
+    ends = [m for _, m in whole['/sweep/events'] if m.event == 1]
+    files = sorted(bag.glob('*.mcap'))
+    assert len(ends) >= 1 and len(files) >= len(ends) + 1
+    for f in files:   # each segment alone: complete, indexed, carries the rig description
+        seg = read_segment(f)
+        assert len(seg['/rig/description']) == 1, f.name
+    # offered QoS of the publishers made it into the metadata
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    qos = {t['topic_metadata']['name']: t['topic_metadata']['offered_qos_profiles']
+           for t in info['topics_with_message_count']}
+    assert qos['/ft/wrench'][0]['reliability'] == 'reliable'   # (DDS discovery does not carry the depth)
+    assert qos['/rig/description'][0]['durability'] == 'transient_local'
+
+
+def test_kill9_keeps_completed_trials_and_all_but_the_last_second(tmp_path):
+    bag = tmp_path / 'bag'
+    rec = start_recorder(bag, tmp_path, flush_period_s=0.5)
+    src = run_source(tmp_path, duration=6.0, trial_s=1.0)
+    try:
+        wait_for(lambda: any(t >= 3 for _, _, t in source_lines(src)), 60, 'three trials ended')
+        time.sleep(0.3)
+        rec.proc.send_signal(signal.SIGKILL)
+        killed_ns = time.time_ns()
+        rec.proc.wait(timeout=10)
+    finally:
+        src.wait(timeout=60)
+        rec.stop()
+    lines = [ln for ln in source_lines(src) if ln[1] <= killed_ns]
+    trials_ended = lines[-1][2]
+    must_have = max(k for k, t_ns, _ in lines if t_ns <= killed_ns - 1_000_000_000)
+
+    # 1. readable as it is: the closed segments, with every trial ended before the last one
+    before = read_bag(bag)
+    got = wrench_indices(before)
+    assert got == list(range(len(got)))
+    closed_ends = [m for _, m in before['/sweep/events'] if m.event == 1]
+    assert len(closed_ends) >= trials_ended - 1, (len(closed_ends), trials_ended)
+    # 2. recovery: everything up to one second before the kill
+    recovered = recover(bag, TS)
+    assert len(recovered) == 1
+    got = wrench_indices(read_bag(bag))
+    assert got == list(range(len(got))), 'a gap in the recovered samples'
+    assert len(got) - 1 >= must_have, f'lost more than 1 s: have {len(got)}, needed {must_have + 1}'
+
+
+def test_restart_on_the_same_bag_recovers_and_appends(tmp_path):
+    bag = tmp_path / 'bag'
+    rec = start_recorder(bag, tmp_path, flush_period_s=0.5)
+    src = run_source(tmp_path, duration=2.5, trial_s=10.0)
+    wait_for(lambda: any(k > 9000 for k, _, _ in source_lines(src)), 60, '1 s of samples')
+    time.sleep(0.7)
+    rec.proc.send_signal(signal.SIGKILL)
+    rec.proc.wait(timeout=10)
+    src.wait(timeout=60)
+    rec2 = start_recorder(bag, tmp_path)
+    assert 'recovered 1 unfinished segment' in rec2.log()
+    assert rec2.stop(timeout=30) == 0
+    got = wrench_indices(read_bag(bag))
+    assert len(got) > 9000 and got == list(range(len(got)))
+    assert not (bag / '.writing').exists()
+
+
+def test_bad_parameters_exit_with_a_clear_error(tmp_path):
+    rec = NodeProcess('flap_sweep', 'recorder_node',
+                      {'bag_path': str(tmp_path / 'b'), 'topics': ['/ft/wrench', '/no/such']},
+                      log_dir=tmp_path).start()
+    assert rec.wait(timeout=60) == 2
+    assert "cannot record ['/no/such']" in rec.log()
+    rec.stop()
+    (tmp_path / 'afile').write_text('')
+    rec = NodeProcess('flap_sweep', 'recorder_node', {'bag_path': str(tmp_path / 'afile')},
+                      log_dir=tmp_path).start()
+    assert rec.wait(timeout=60) == 2
+    assert 'not a directory' in rec.log()
+    rec.stop()
