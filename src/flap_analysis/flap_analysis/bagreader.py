@@ -9,6 +9,8 @@ order. /ft/wrench is decoded in bulk (cdr.py); the other contract topics through
 from __future__ import annotations
 
 import heapq
+import os
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Iterator, Optional, Sequence, Union
@@ -23,6 +25,7 @@ from flap_common.timeutil import stamp_to_ns
 from .assembler import TrialAssembler, TrialWindow
 from .bagwriter import CONTRACT_TYPES
 from .cdr import CdrError, decode_wrench_stamped
+from .mcapsalvage import salvage_copy
 from .msgdefs import MessageTypeError, build_typestore
 from .progress import Progress
 
@@ -93,19 +96,45 @@ class ContractReader:
         self.max_buffered = 0            # most samples held at once (assembler + pending batch)
         self.rig_sources: list[str] = []
         self.bags_read: list[str] = []
+        self._tmp: Optional[tempfile.TemporaryDirectory] = None
 
     # ----- opening ------------------------------------------------------------------------
+    def _open_one(self, path: Path) -> list[_Bag]:
+        """Open one input; a truncated .mcap is salvaged, a broken bag dir is read file by file."""
+        try:
+            reader = Reader(path)
+            reader.open()
+            return [_Bag(path, reader)]
+        except Exception as exc:  # rosbags raises several types for a bad file
+            error = f'{type(exc).__name__}: {exc}'
+        if path.is_dir():
+            files = sorted(x for x in path.iterdir() if x.is_file() and x.suffix in BAG_SUFFIXES)
+            if files:
+                self.issues.append(BagIssue(str(path), f'cannot open the bag as a whole ({error}); '
+                                                       'reading its storage files one by one'))
+                return [b for f in files for b in self._open_one(f)]
+        elif path.suffix == '.mcap':
+            try:
+                if self._tmp is None:
+                    self._tmp = tempfile.TemporaryDirectory(prefix='flap-analyze-')
+                fixed = Path(self._tmp.name) / f'{len(os.listdir(self._tmp.name))}-{path.name}'
+                dropped = salvage_copy(path, fixed)
+                reader = Reader(fixed)
+                reader.open()
+                self.issues.append(BagIssue(str(path), f'truncated or corrupt MCAP ({error}): read the '
+                                                       f'complete records, {dropped} bytes at the end '
+                                                       'dropped'))
+                return [_Bag(path, reader)]
+            except Exception as exc2:
+                error += f'; salvage failed: {exc2}'
+        self.issues.append(BagIssue(str(path), f'cannot open the bag ({error}); truncated or corrupt? '
+                                               'skipped'))
+        return []
+
     def _open(self) -> list[_Bag]:
         bags: list[_Bag] = []
         for path in self.paths:
-            try:
-                reader = Reader(path)
-                reader.open()
-            except Exception as exc:  # rosbags raises several types for a bad file
-                self.issues.append(BagIssue(str(path), f'cannot open the bag ({type(exc).__name__}: '
-                                                       f'{exc}); truncated or corrupt? skipped'))
-                continue
-            bags.append(_Bag(path, reader))
+            bags.extend(self._open_one(path))
         conns = [c for b in bags for c in b.reader.connections]
         try:
             self.store, self.type_origin = build_typestore(conns)
@@ -221,6 +250,9 @@ class ContractReader:
         yield from self._pop(asm, source_of)
         for win in asm.flush():
             yield source_of.pop((win.sweep_id, win.spec.trial_id), ','.join(self.bags_read)), win
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
 
     def _pop(self, asm: TrialAssembler, source_of: dict) -> Iterator[tuple[str, TrialWindow]]:
         for win in asm.pop_complete():

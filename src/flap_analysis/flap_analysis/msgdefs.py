@@ -2,7 +2,7 @@
 
 flap_msgs definitions come, in order of preference, from the bag's own stored definitions
 (rosbag2/mcap keep the full concatenated ``.msg`` text per connection), else from the package's
-``.msg`` files: ``$FLAP_MSGS_DIR``, ``src/flap_msgs/msg`` next to this source tree, or an
+``.msg`` files: ``$FLAP_MSGS_DIR`` (when set, the only place looked at), ``src/flap_msgs/msg`` next to this source tree, or an
 installed ``share/flap_msgs/msg`` on ``$AMENT_PREFIX_PATH``. No rclpy, no built workspace needed.
 """
 from __future__ import annotations
@@ -24,9 +24,10 @@ class MessageTypeError(ValueError):
 
 def find_msg_dir() -> Optional[Path]:
     """Directory holding flap_msgs' ``.msg`` files, or None when none is found."""
+    if os.environ.get('FLAP_MSGS_DIR'):      # explicit: only there
+        cand = Path(os.environ['FLAP_MSGS_DIR'])
+        return cand if cand.is_dir() and any(cand.glob('*.msg')) else None
     candidates: list[Path] = []
-    if os.environ.get('FLAP_MSGS_DIR'):
-        candidates.append(Path(os.environ['FLAP_MSGS_DIR']))
     here = Path(__file__).resolve()
     for parent in here.parents:
         candidates.append(parent / 'src' / FLAP_PACKAGE / 'msg')

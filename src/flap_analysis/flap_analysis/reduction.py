@@ -55,8 +55,8 @@ def _row(win: TrialWindow, rig: Rig, **kw) -> TrialRow:
     return TrialRow(**base)
 
 
-def invalid_row(win: TrialWindow, rig: Rig, message: str) -> TrialRow:
-    return _row(win, rig, valid=False, message=message)
+def invalid_row(win: TrialWindow, rig: Rig, message: str, **kw) -> TrialRow:
+    return _row(win, rig, valid=False, message=message, **kw)
 
 
 def complete_wingbeats(stamps: np.ndarray, index: np.ndarray) -> np.ndarray:

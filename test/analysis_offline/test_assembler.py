@@ -1,0 +1,102 @@
+"""TrialAssembler: out-of-order feeds, late samples, ABORT, orphan events, bounded memory."""
+import numpy as np
+import pytest
+
+from flap_analysis.assembler import ABORT, END, START, TrialAssembler
+from flap_analysis.trialspec import TrialSpec
+
+NS = 10 ** 9
+SPEC = TrialSpec(trial_id='t1', body_config='half', wind_speed_mps=4.0, frequency_hz=2.0,
+                 pitch_rad=0.1, n_wingbeats=4)
+
+
+def samples(t0_s, t1_s, rate=1000):
+    t = np.arange(int(t0_s * NS), int(t1_s * NS), NS // rate, dtype=np.int64)
+    w = np.zeros((t.size, 6))
+    w[:, 0] = t / NS                     # fx carries the time: easy to check what was kept
+    return t, w
+
+
+def test_window_collects_prebuffered_and_late_samples():
+    asm = TrialAssembler(prebuffer_s=2.0, grace_s=5.0)
+    asm.add_tunnel(int(9.0 * NS), 4.0, 1.2)
+    asm.add_wrench(*samples(9.0, 10.5))           # arrives before START: pre-buffer
+    for k in range(6):
+        asm.add_wingbeat(int((10.2 + 0.5 * k) * NS), 100 + k)
+    asm.add_event(10 * NS, START, 's', SPEC)
+    asm.add_wrench(*samples(10.5, 12.0))
+    asm.add_event(13 * NS, END, 's', SPEC)        # END before the last samples arrive
+    assert asm.pop_complete() == []               # wrench has not reached END yet
+    asm.add_wrench(*samples(12.0, 13.2))
+    (win,) = asm.pop_complete()
+    assert win.start_ns == 10 * NS and win.end_ns == 13 * NS
+    assert win.t_ns[0] == 10 * NS and win.t_ns[-1] == 13 * NS
+    assert win.t_ns.size == 3001 and np.all(np.diff(win.t_ns) > 0)
+    np.testing.assert_allclose(win.wrench[:, 0], win.t_ns / NS)
+    assert list(win.wingbeat_index) == [100, 101, 102, 103, 104, 105]
+    assert win.tunnel_source == 'before-start' and win.wind_speed_mps == 4.0
+    assert asm.open_windows() == 0
+
+
+def test_shuffled_chunks_and_duplicates_give_sorted_unique_samples():
+    asm = TrialAssembler(grace_s=100)
+    asm.add_event(1 * NS, START, 's', SPEC)
+    t, w = samples(1.0, 3.0)
+    chunks = np.array_split(np.arange(t.size), 17)
+    rng = np.random.default_rng(0)
+    for k in rng.permutation(len(chunks)):
+        asm.add_wrench(t[chunks[k]], w[chunks[k]])
+    asm.add_wrench(t[:50], w[:50])                 # duplicate delivery
+    asm.add_tunnel(int(1.5 * NS), 5.0, 1.1)
+    asm.add_tunnel(int(2.5 * NS), 6.0, 1.3)
+    asm.add_event(int(2.9 * NS), END, 's', SPEC)
+    asm.add_wingbeat(int(3.5 * NS), 9)             # wingbeat past END: wingbeats are known
+    (win,) = asm.pop_complete()
+    assert np.all(np.diff(win.t_ns) > 0) and win.t_ns.size == 1901
+    assert win.tunnel_source == 'window' and win.wind_speed_mps == pytest.approx(5.5)
+    assert win.air_density_kgpm3 == pytest.approx(1.2)
+
+
+def test_flapping_window_waits_for_wingbeats_then_grace():
+    asm = TrialAssembler(grace_s=2.0)
+    asm.add_event(0, START, 's', SPEC)
+    asm.add_wrench(*samples(0.0, 3.5))
+    asm.add_event(3 * NS, END, 's', SPEC)
+    assert asm.pop_complete() == []                # wingbeats up to END not seen yet
+    asm.add_tunnel(int(5.5 * NS), 4.0, 1.2)        # 2.5 s of later traffic: give up waiting
+    (win,) = asm.pop_complete()
+    assert win.wingbeat_ns.size == 0 and win.problem == ''
+
+
+def test_abort_discards_and_orphans_are_reported():
+    asm = TrialAssembler()
+    asm.add_event(0, START, 's', SPEC)
+    asm.add_wrench(*samples(0.0, 1.0))
+    asm.add_event(1 * NS, ABORT, 's', SPEC)
+    assert asm.pop_complete() == [] and asm.aborted == [('s', 't1')]
+    other = TrialSpec(trial_id='t2', frequency_hz=0.0, duration_s=1.0)
+    asm.add_event(2 * NS, END, 's', other)
+    (win,) = asm.pop_complete()
+    assert 't2' in win.problem and 'without a matching START' in win.problem
+    asm.add_event(3 * NS, START, 's', other)
+    (win,) = asm.flush()
+    assert 'no END' in win.problem and 't2' in win.problem
+    with pytest.raises(ValueError, match='unknown TrialEvent.event 7'):
+        asm.add_event(4 * NS, 7, 's', other)
+
+
+def test_memory_is_bounded_by_open_windows():
+    asm = TrialAssembler(prebuffer_s=1.0, grace_s=1.0)
+    glide = TrialSpec(trial_id='g', frequency_hz=0.0, duration_s=2.0)
+    peak = 0
+    for k in range(10):                           # 10 trials of 2 s at 1 kHz, 3 s apart
+        t0 = 3.0 * k
+        asm.add_event(int(t0 * NS), START, 's', TrialSpec(**{**glide.__dict__, 'trial_id': f'g{k}'}))
+        for a in np.arange(t0, t0 + 3.0, 0.1):
+            asm.add_wrench(*samples(a, a + 0.1))
+            peak = max(peak, asm.buffered_samples())
+            if abs(a - (t0 + 2.0)) < 1e-9:
+                asm.add_event(int((t0 + 2.0) * NS), END, 's',
+                              TrialSpec(**{**glide.__dict__, 'trial_id': f'g{k}'}))
+            asm.pop_complete()
+    assert peak <= 2001 + 1100 + 100               # one window + pre-buffer + one chunk
