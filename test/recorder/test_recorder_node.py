@@ -130,3 +130,39 @@ def test_bad_parameters_exit_with_a_clear_error(tmp_path):
     assert rec.wait(timeout=60) == 2
     assert 'not a directory' in rec.log()
     rec.stop()
+
+
+def test_zero_loss_against_the_real_daq_node(tmp_path):
+    """Every sample of the sim daq_node's /ft/wrench, checked against its WrenchBlock indices."""
+    bag = tmp_path / 'bag'
+    rec = start_recorder(bag, tmp_path, topics=['/ft/wrench', '/ft/wrench_block', '/ft/status',
+                                                '/ft/tare_offsets'])
+    daq = NodeProcess('flap_daq', 'daq_node', {'backend': 'sim', 'sample_rate_hz': 9000.0},
+                      log_dir=tmp_path).start()
+    try:
+        wait_for(lambda: 'streaming' in daq.log() or not daq.alive(), 60, 'daq_node streaming')
+        assert daq.alive(), daq.log()
+        time.sleep(4.0)
+    finally:
+        daq.stop(timeout=30)
+        time.sleep(1.0)
+        assert rec.stop(timeout=30) == 0, rec.log()
+    whole = read_bag(bag)
+    fs = 9000.0
+
+    def ns(stamp):
+        return stamp.sec * 10**9 + stamp.nanosec
+    wrench = [ns(m.header.stamp) for _, m in whole['/ft/wrench']]
+    assert len(wrench) > 2 * 9000, f'only {len(wrench)} samples in 4 s'
+    blocks = [m for _, m in whole['/ft/wrench_block']]
+    indices = [(b.first_index, len(b.fx)) for b in blocks]
+    for (i0, n0), (i1, _) in zip(indices, indices[1:]):
+        assert i1 == i0 + n0, 'the DAQ itself skipped samples'
+    # every sample the blocks account for, within the recorded span, is in /ft/wrench
+    block_stamps = [ns(b.header.stamp) + round(k * 1e9 / fs) for b in blocks for k in range(len(b.fx))]
+    span = [t for t in block_stamps if wrench[0] <= t <= wrench[-1]]
+    assert len(span) > 9000
+    assert len(wrench) == len(span), f'{len(span) - len(wrench)} samples missing from /ft/wrench'
+    worst = max(abs(a - b) for a, b in zip(wrench, span))
+    assert worst < 2000, f'wrench stamps do not line up with the block indices ({worst} ns)'
+    assert len(whole['/ft/tare_offsets']) >= 1
