@@ -1,0 +1,203 @@
+"""How the sweep node carries out each rig step: one generator per step, polled every tick.
+
+A step generator ``yield``s while it waits (a service response, a setpoint, a settle time)
+and ``return``s the step's data when done; it raises ``StepError`` with a sentence naming what
+failed. The node drops (closes) a generator whose step was overtaken, so nothing here may
+leave the rig half-commanded in a way the next step does not re-command.
+"""
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, Callable, Generator
+
+from flap_msgs.srv import SetPitch, SetWindSpeed, SetWingbeat
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from std_srvs.srv import Trigger
+
+from flap_sweep import steps as st
+from flap_sweep.window import Window
+
+Gen = Generator[None, None, Any]
+
+MODE_IDLE, MODE_RUNNING, MODE_FAULT, MODE_ESTOP = 0, 2, 3, 4
+PITCH_TOL_RAD = math.radians(0.05)
+FREQ_TOL_HZ = 1e-6
+
+
+class StepError(RuntimeError):
+    """A step that cannot be completed; the message names what failed."""
+
+
+def _mono() -> float:
+    return time.monotonic()
+
+
+def call(client, request, what: str, timeout_s: float) -> Gen:
+    """Call a service, waiting (yielding) for it to appear and answer."""
+    deadline = _mono() + timeout_s
+    while not client.service_is_ready():
+        if _mono() > deadline:
+            raise StepError(f'{what}: service {client.srv_name} is not available after {timeout_s:g} s '
+                            '(is its node running?)')
+        yield
+    future = client.call_async(request)
+    while not future.done():
+        if _mono() > deadline:
+            future.cancel()
+            raise StepError(f'{what}: no answer from {client.srv_name} within {timeout_s:g} s')
+        yield
+    result = future.result()
+    if result is None:
+        raise StepError(f'{what}: the call to {client.srv_name} failed')
+    return result
+
+
+def wait_until(predicate: Callable[[], bool], timeout_s: float, what: str) -> Gen:
+    deadline = _mono() + timeout_s
+    while not predicate():
+        if _mono() > deadline:
+            raise StepError(f'timed out after {timeout_s:g} s waiting for {what}')
+        yield
+
+
+def settle(seconds: float) -> Gen:
+    deadline = _mono() + seconds
+    while _mono() < deadline:
+        yield
+
+
+def _fresh(msg_time: float, since: float) -> bool:
+    return msg_time > since
+
+
+def set_wind(node, target: float) -> Gen:
+    t0 = _mono()
+    resp = yield from call(node.cli_wind, SetWindSpeed.Request(wind_speed_mps=float(target)),
+                           f'set wind {target:g} m/s', node.service_timeout_s)
+    if not resp.success:
+        raise StepError(f'the tunnel refused {target:g} m/s: {resp.message}')
+
+    def there() -> bool:
+        s, t = node.tunnel_state, node.tunnel_time
+        return (s is not None and _fresh(t, t0) and abs(s.wind_speed_setpoint_mps - target) < 1e-6
+                and s.at_setpoint)
+    yield from wait_until(there, node.wind_timeout_s, f'the tunnel to reach {target:g} m/s')
+
+
+def set_pitch(node, target: float) -> Gen:
+    t0 = _mono()
+    resp = yield from call(node.cli_pitch, SetPitch.Request(pitch_rad=float(target)),
+                           f'set pitch {math.degrees(target):+.2f} deg', node.service_timeout_s)
+    if not resp.success:
+        raise StepError(f'the pitch arm refused {math.degrees(target):+.2f} deg: {resp.message}')
+
+    def there() -> bool:
+        s, t = node.motor_state, node.motor_time
+        return (s is not None and _fresh(t, t0) and abs(s.pitch_setpoint_rad - target) < 1e-9
+                and abs(s.pitch_rad - target) < PITCH_TOL_RAD and s.at_setpoint)
+    yield from wait_until(there, node.motor_timeout_s,
+                          f'the pitch arm to reach {math.degrees(target):+.2f} deg')
+
+
+def set_wingbeat(node, target: float) -> Gen:
+    t0 = _mono()
+    resp = yield from call(node.cli_wingbeat, SetWingbeat.Request(frequency_hz=float(target)),
+                           f'set wingbeat {target:g} Hz', node.service_timeout_s)
+    if not resp.success:
+        raise StepError(f'the motor refused {target:g} Hz: {resp.message}')
+    mode = MODE_IDLE if target == 0.0 else MODE_RUNNING
+
+    def there() -> bool:
+        s, t = node.motor_state, node.motor_time
+        return (s is not None and _fresh(t, t0) and abs(s.frequency_setpoint_hz - target) < FREQ_TOL_HZ
+                and s.at_setpoint and s.mode == mode)
+    what = 'the wings to stop' if target == 0.0 else f'the wings to run at {target:g} Hz'
+    yield from wait_until(there, node.motor_timeout_s, what)
+
+
+def tare(node) -> Gen:
+    t0 = _mono()
+    resp = yield from call(node.cli_tare, Trigger.Request(), 'tare', node.tare_timeout_s)
+    if not resp.success:
+        raise StepError(f'the tare was refused: {resp.message}')
+    deadline = _mono() + 2.0
+    while node.offsets_time <= t0 and _mono() < deadline:
+        yield
+    return list(node.offsets) if node.offsets_time > t0 else None
+
+
+def set_rig(node, step: st.SetRig) -> Gen:
+    what = (f'{"wings ON" if step.wings_attached else "wings OFF (body-only)"}, '
+            f'body config {step.body_config!r}')
+    if node.rig_mode == 'operator':
+        node.request_rig_change(what)
+        while not node.rig_change_confirmed():
+            yield
+        return None
+    req = SetParameters.Request(parameters=[
+        Parameter(name='sim.wings_attached', value=ParameterValue(
+            type=ParameterType.PARAMETER_BOOL, bool_value=bool(step.wings_attached))),
+        Parameter(name='sim.body_config', value=ParameterValue(
+            type=ParameterType.PARAMETER_STRING, string_value=step.body_config)),
+    ])
+    resp = yield from call(node.cli_daq_params, req, f'rig change to {what}', node.service_timeout_s)
+    bad = [r.reason for r in resp.results if not r.successful]
+    if bad:
+        raise StepError(f'the DAQ sim refused the rig change to {what}: {"; ".join(bad)}')
+    return None
+
+
+def record(node, spec) -> Gen:
+    """Open the window now (START), close it when the wingbeats / duration are in (END)."""
+    window = Window(spec, node.now_ns())
+    node.open_window(window)
+    while not window.closed(node.now_ns()):
+        yield
+    node.close_window(window)
+    stamps = window.stamps
+    return {'start_ns': window.start_ns, 'end_ns': window.end_ns,
+            'n_complete_wingbeats': window.n_complete_wingbeats,
+            'mean_period_s': ((stamps[-1] - stamps[0]) / 1e9 / (len(stamps) - 1)) if len(stamps) > 1 else None}
+
+
+def make_safe(node, step: st.MakeSafe) -> Gen:
+    """Wings to zero (and the wind off): return once the wings stand still."""
+    resp = yield from call(node.cli_stop, Trigger.Request(), 'stop the wings', node.service_timeout_s)
+    latched = node.motor_state is not None and node.motor_state.mode in (MODE_FAULT, MODE_ESTOP)
+    if not resp.success and not latched:
+        raise StepError(f'the motor refused to stop: {resp.message}')
+    if step.wind_off:
+        resp = yield from call(node.cli_wind, SetWindSpeed.Request(wind_speed_mps=0.0), 'wind off',
+                               node.service_timeout_s)
+        if not resp.success:
+            raise StepError(f'the tunnel refused 0 m/s: {resp.message}')
+    t0 = _mono()
+
+    def still() -> bool:
+        s = node.motor_state
+        return (s is not None and _fresh(node.motor_time, t0) and s.frequency_hz == 0.0
+                and s.mode in (MODE_IDLE, MODE_FAULT, MODE_ESTOP))
+    yield from wait_until(still, node.motor_timeout_s, 'the wings to stand still')
+
+
+def run_step(node, step: st.Step) -> Gen:
+    """The generator that carries out ``step``."""
+    if isinstance(step, st.SetWind):
+        return set_wind(node, step.wind_speed_mps)
+    if isinstance(step, st.SetPitch):
+        return set_pitch(node, step.pitch_rad)
+    if isinstance(step, st.SetWingbeat):
+        return set_wingbeat(node, step.frequency_hz)
+    if isinstance(step, st.Settle):
+        return settle(step.seconds)
+    if isinstance(step, st.Tare):
+        return tare(node)
+    if isinstance(step, st.SetRig):
+        return set_rig(node, step)
+    if isinstance(step, st.Record):
+        return record(node, step.spec)
+    if isinstance(step, st.MakeSafe):
+        return make_safe(node, step)
+    raise TypeError(f'no runner for step {step!r}')

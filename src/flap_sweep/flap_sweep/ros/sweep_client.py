@@ -1,0 +1,144 @@
+"""Start a sweep from Python (or the shell) and follow it: an action client for /sweep/run.
+
+    from flap_sweep.ros.sweep_client import run_sweep
+    result = run_sweep(plan_path='src/flap_sweep/plans/demo.yaml')   # blocks, prints progress
+    print(result.success, result.message, result.journal_path)
+
+    python -m flap_sweep.ros.sweep_client PLAN.yaml [--sweep-id ID] [--resume]
+
+Ctrl+C (KeyboardInterrupt) while waiting cancels the goal (the sweep node stops the wings)
+and waits for the cancel to finish before re-raising.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Callable, Optional
+
+from flap_common import topics
+
+
+def format_eta(seconds: float) -> str:
+    seconds = max(0, int(round(seconds)))
+    m, s = divmod(seconds, 60)
+    h, m = divmod(m, 60)
+    return f'{h}:{m:02d}:{s:02d}' if h else f'{m}:{s:02d}'
+
+
+def print_progress(feedback) -> None:
+    """Default feedback printer: one line per state change, e.g. ``[ 3/60] RECORD ...``."""
+    spec = feedback.spec
+    width = len(str(feedback.n_trials))
+    print(f'[{feedback.trial_index + 1:>{width}}/{feedback.n_trials}] {feedback.state:<16} '
+          f'{spec.trial_id:<34} ETA {format_eta(feedback.eta_s)}', flush=True)
+
+
+class _DedupPrinter:
+    def __init__(self, inner: Callable) -> None:
+        self.inner, self.last = inner, None
+
+    def __call__(self, fb) -> None:
+        key = (fb.trial_index, fb.state)
+        if key != self.last:
+            self.last = key
+            self.inner(fb)
+
+
+def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resume: bool = False,
+              on_feedback: Optional[Callable] = print_progress, timeout_s: Optional[float] = None,
+              server_timeout_s: float = 30.0, node=None):
+    """Send a RunSweep goal, follow its feedback, return the RunSweep.Result.
+
+    ``plan_path`` is read by the sweep node (same machine); ``plan_yaml`` sends the text itself.
+    ``on_feedback(feedback)`` is called on every state change (None: silent). ``node``: an
+    existing rclpy node to use (its context must be initialised, and nobody else may spin it);
+    default: a private context and node. Raises TimeoutError if the server does not appear
+    within ``server_timeout_s`` or the sweep exceeds ``timeout_s`` (the goal is then cancelled),
+    and RuntimeError if the goal is rejected (another sweep runs).
+    """
+    import rclpy
+    from rclpy.action import ActionClient
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from flap_msgs.action import RunSweep
+
+    own = node is None
+    context = None
+    if own:
+        context = Context()
+        rclpy.init(context=context)
+        node = rclpy.create_node('sweep_client', context=context)
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    client = ActionClient(node, RunSweep, topics.SWEEP_RUN)
+    printer = _DedupPrinter(on_feedback) if on_feedback else None
+
+    def spin_until(future, deadline: Optional[float]) -> bool:
+        while not future.done():
+            if deadline is not None and time.monotonic() > deadline:
+                return False
+            executor.spin_once(timeout_sec=0.1)
+        return True
+
+    try:
+        deadline = time.monotonic() + server_timeout_s
+        while not client.server_is_ready():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'no sweep_node: action {topics.SWEEP_RUN} did not appear within '
+                                   f'{server_timeout_s:g} s (start flap_sweep sweep_node)')
+            executor.spin_once(timeout_sec=0.1)
+        goal = RunSweep.Goal(plan_yaml=plan_yaml, plan_path=plan_path, sweep_id=sweep_id, resume=resume)
+        send = client.send_goal_async(goal, feedback_callback=(lambda m: printer(m.feedback)) if printer else None)
+        if not spin_until(send, time.monotonic() + server_timeout_s):
+            raise TimeoutError('the sweep node did not answer the goal')
+        handle = send.result()
+        if not handle.accepted:
+            raise RuntimeError('the sweep node rejected the goal: a sweep is already running')
+        result_future = handle.get_result_async()
+        try:
+            finished = spin_until(result_future, None if timeout_s is None else time.monotonic() + timeout_s)
+        except KeyboardInterrupt:
+            _cancel(handle, result_future, spin_until)
+            raise
+        if not finished:
+            _cancel(handle, result_future, spin_until)
+            raise TimeoutError(f'the sweep did not finish within {timeout_s:g} s; it was cancelled')
+        return result_future.result().result
+    finally:
+        client.destroy()
+        executor.remove_node(node)
+        executor.shutdown()
+        if own:
+            node.destroy_node()
+            rclpy.shutdown(context=context)
+
+
+def _cancel(handle, result_future, spin_until) -> None:
+    print('cancelling the sweep (safe stop) ...', file=sys.stderr, flush=True)
+    spin_until(handle.cancel_goal_async(), time.monotonic() + 10.0)
+    spin_until(result_future, time.monotonic() + 60.0)
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    parser = argparse.ArgumentParser(prog='sweep_client', description='run a sweep plan on the sweep node')
+    parser.add_argument('plan', help='plan YAML file (sent as text)')
+    parser.add_argument('--sweep-id', default='', help='default: the plan name')
+    parser.add_argument('--resume', action='store_true', help='skip trials completed in the journal')
+    args = parser.parse_args(argv)
+    with open(args.plan, encoding='utf-8') as fh:
+        text = fh.read()
+    try:
+        result = run_sweep(plan_yaml=text, sweep_id=args.sweep_id, resume=args.resume)
+    except KeyboardInterrupt:
+        return 130
+    except (TimeoutError, RuntimeError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 1
+    print(f'{"OK" if result.success else "FAILED"}: {result.message}')
+    print(f'journal: {result.journal_path}')
+    return 0 if result.success else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,510 @@
+"""sweep_node: runs a sweep plan on the rig (action /sweep/run, flap_msgs/RunSweep).
+
+Goal = a plan (YAML text or a path); feedback = trial i of N, spec, state, ETA; result = a
+summary; cancel = safe stop (wings to zero, wind off, idle). Services /sweep/pause and
+/sweep/resume (std_srvs/Trigger: at the next safe point), /sweep/confirm_rig_change (Trigger:
+the operator confirms wings on/off or a body swap, rig_mode operator). Publishes
+/sweep/events (TrialEvent START/END around each averaging window, ABORT), /sweep/status
+(SweepStatus, latched), /rig/description (latched) and /motor/heartbeat (the motor lease).
+
+The sequencing lives in the pure flap_sweep.state_machine; flap_sweep.ros.rig_steps carries
+out each step; flap_sweep.suspenders decides when to hold the sweep. A journal next to the bag
+(journal_dir/<sweep_id>.journal.jsonl) lets a rerun with resume skip completed trials.
+"""
+from __future__ import annotations
+
+import time
+from typing import Optional
+
+import rclpy
+from flap_msgs.action import RunSweep
+from flap_msgs.msg import (DaqStatus, RigDescription, StabilitySlope, SweepStatus, TrialEvent,
+                           TrialSpec as TrialSpecMsg, TunnelState, WingState, Wingbeat)
+from flap_msgs.srv import SetPitch, SetWindSpeed, SetWingbeat
+from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.srv import SetParameters
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.node import Node
+from rclpy.task import Future
+from std_msgs.msg import Header
+from std_srvs.srv import Trigger
+
+from flap_common import topics
+from flap_common.rig import Rig
+from flap_common.ros import qos
+from flap_common.ros.main import run
+from flap_common.ros.params import declare
+from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
+from flap_sweep import state_machine as sm
+from flap_sweep.journal import Journal, completed_ids, journal_path, read_journal
+from flap_sweep.plan import PlanError, load_plan, parse_plan_text
+from flap_sweep.ros.rig_steps import StepError, run_step
+from flap_sweep.suspenders import RigSnapshot, tripped
+from flap_sweep.trials import TrialSpec, expand
+from flap_sweep.window import Window
+
+SWEEP_PAUSE = '/sweep/pause'
+SWEEP_RESUME = '/sweep/resume'
+SWEEP_CONFIRM_RIG = '/sweep/confirm_rig_change'
+
+
+def spec_to_msg(spec: Optional[TrialSpec]) -> TrialSpecMsg:
+    if spec is None:
+        return TrialSpecMsg()
+    return TrialSpecMsg(trial_id=spec.trial_id, body_config=spec.body_config,
+                        wings_attached=spec.wings_attached, wind_speed_mps=float(spec.wind_speed_mps),
+                        frequency_hz=float(spec.frequency_hz), pitch_rad=float(spec.pitch_rad),
+                        n_wingbeats=int(spec.n_wingbeats), duration_s=float(spec.duration_s))
+
+
+class _Run:
+    """One sweep in progress."""
+
+    def __init__(self, sweep_id: str, plan, trials, machine: sm.SweepMachine, journal: Journal,
+                 goal_handle) -> None:
+        self.sweep_id = sweep_id
+        self.plan = plan
+        self.trials = trials
+        self.machine = machine
+        self.journal = journal
+        self.goal_handle = goal_handle
+        self.finished = Future()
+        self.runner = None           # generator of the current step
+        self.runner_seq = 0
+        self.cancel_sent = False
+        self.suspended = False
+        self.started_windows: set[str] = set()
+        self.last_state = ''
+
+
+class SweepNode(Node):
+    def __init__(self) -> None:
+        super().__init__('sweep_node')
+        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        self.journal_dir = d('journal_dir', 'sweeps', 'directory of the sweep journals '
+                             '(<sweep_id>.journal.jsonl); put it next to the bags')
+        self.rig_mode = d('rig_mode', 'sim', 'rig changes (wings on/off, body config): sim = set the '
+                          'daq_node sim.* parameters; operator = wait for /sweep/confirm_rig_change',
+                          choices=('sim', 'operator'))
+        self.daq_node = d('daq_node', 'daq_node', 'name of the DAQ node (its tare and parameter services)')
+        self.service_timeout_s = d('service_timeout_s', 10.0, 'longest wait for a service to answer [s]',
+                                   range=(0.1, 600.0))
+        self.wind_timeout_s = d('wind_timeout_s', 120.0, 'longest wait for the tunnel to reach a '
+                                'speed [s]', range=(1.0, 3600.0))
+        self.motor_timeout_s = d('motor_timeout_s', 60.0, 'longest wait for the wingbeat or pitch to '
+                                 'reach a setpoint [s]', range=(1.0, 3600.0))
+        self.tare_timeout_s = d('tare_timeout_s', 30.0, 'longest wait for a tare [s]', range=(1.0, 600.0))
+        self.startup_timeout_s = d('startup_timeout_s', 20.0, 'longest wait at the start of a sweep for '
+                                   'the rig nodes (states and services) [s]', range=(0.5, 600.0))
+        self.state_stale_s = d('state_stale_s', 2.0, 'motor/tunnel state older than this trips a '
+                               'suspender [s]', range=(0.1, 60.0))
+        hb_rate = d('heartbeat_rate_hz', 10.0, f'{topics.MOTOR_HEARTBEAT} rate (the motor lease) [Hz]',
+                    range=(5.0, 100.0))
+        tick_rate = d('tick_rate_hz', 50.0, 'state machine poll rate [Hz]', range=(5.0, 500.0))
+
+        self.pub_events = self.create_publisher(TrialEvent, topics.SWEEP_EVENTS, qos.EVENTS)
+        self.pub_status = self.create_publisher(SweepStatus, topics.SWEEP_STATUS, qos.LATCHED)
+        self.pub_rig = self.create_publisher(RigDescription, topics.RIG_DESCRIPTION, qos.LATCHED)
+        self.pub_heartbeat = self.create_publisher(Header, topics.MOTOR_HEARTBEAT, qos.STATE)
+
+        self.motor_state: Optional[WingState] = None
+        self.motor_time = 0.0
+        self.tunnel_state: Optional[TunnelState] = None
+        self.tunnel_time = 0.0
+        self.ft_status: Optional[DaqStatus] = None
+        self.ft_time = 0.0
+        self.offsets: list[float] = [0.0] * 6
+        self.offsets_time = 0.0
+        self.last_wingbeat_time = 0.0
+        self.window: Optional[Window] = None
+        self._rig_change_request: Optional[str] = None
+        self._rig_change_ok = False
+
+        self.create_subscription(WingState, topics.MOTOR_STATE, self._on_motor, qos.STATE)
+        self.create_subscription(TunnelState, topics.TUNNEL_STATE, self._on_tunnel, qos.STATE)
+        self.create_subscription(DaqStatus, topics.FT_STATUS, self._on_ft_status, qos.STATE)
+        self.create_subscription(WrenchStamped, topics.FT_TARE_OFFSETS, self._on_offsets, qos.LATCHED)
+        self.create_subscription(Wingbeat, topics.MOTOR_WINGBEAT, self._on_wingbeat, qos.EVENTS)
+        self.create_subscription(StabilitySlope, topics.ANALYSIS_STABILITY, self._on_stability, qos.EVENTS)
+
+        self.cli_wind = self.create_client(SetWindSpeed, topics.TUNNEL_SET_WIND)
+        self.cli_pitch = self.create_client(SetPitch, topics.MOTOR_SET_PITCH)
+        self.cli_wingbeat = self.create_client(SetWingbeat, topics.MOTOR_SET_WINGBEAT)
+        self.cli_stop = self.create_client(Trigger, topics.MOTOR_STOP)
+        self.cli_tare = self.create_client(Trigger, f'/{self.daq_node}/tare')
+        self.cli_daq_params = self.create_client(SetParameters, f'/{self.daq_node}/set_parameters')
+
+        self.create_service(Trigger, SWEEP_PAUSE, self._on_pause)
+        self.create_service(Trigger, SWEEP_RESUME, self._on_resume)
+        self.create_service(Trigger, SWEEP_CONFIRM_RIG, self._on_confirm_rig)
+        self._action = ActionServer(self, RunSweep, topics.SWEEP_RUN, self._execute,
+                                    goal_callback=self._on_goal, cancel_callback=self._on_cancel)
+        self.run: Optional[_Run] = None
+        self._busy = False
+        self.create_timer(1.0 / hb_rate, self._heartbeat)
+        self.create_timer(1.0 / tick_rate, self._tick)
+        self.create_timer(1.0, self._periodic)
+        self._publish_status(None)
+        self.get_logger().info(f'sweep_node ready: rig_mode {self.rig_mode}, journals in {self.journal_dir}')
+
+    # ------------------------------------------------------------------ helpers for rig_steps
+    def now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def open_window(self, window: Window) -> None:
+        self.window = window
+        self.last_wingbeat_time = time.monotonic()
+        if self.run is not None:
+            self.run.started_windows.add(window.spec.trial_id)
+        self._publish_event(TrialEvent.START, window.spec, window.start_ns)
+
+    def close_window(self, window: Window) -> None:
+        self._publish_event(TrialEvent.END, window.spec, window.end_ns)
+        self.window = None
+
+    def request_rig_change(self, what: str) -> None:
+        self._rig_change_request, self._rig_change_ok = what, False
+        self.get_logger().warn(f'OPERATOR: set the rig to {what}, then call {SWEEP_CONFIRM_RIG}')
+
+    def rig_change_confirmed(self) -> bool:
+        if self._rig_change_ok:
+            self._rig_change_request, self._rig_change_ok = None, False
+            return True
+        return False
+
+    # ------------------------------------------------------------------ subscriptions
+    def _on_motor(self, msg: WingState) -> None:
+        self.motor_state, self.motor_time = msg, time.monotonic()
+
+    def _on_tunnel(self, msg: TunnelState) -> None:
+        self.tunnel_state, self.tunnel_time = msg, time.monotonic()
+
+    def _on_ft_status(self, msg: DaqStatus) -> None:
+        self.ft_status, self.ft_time = msg, time.monotonic()
+
+    def _on_offsets(self, msg: WrenchStamped) -> None:
+        f, t = msg.wrench.force, msg.wrench.torque
+        self.offsets = [f.x, f.y, f.z, t.x, t.y, t.z]
+        self.offsets_time = time.monotonic()
+
+    def _on_wingbeat(self, msg: Wingbeat) -> None:
+        if self.window is not None:
+            self.last_wingbeat_time = time.monotonic()
+            self.window.add_wingbeat(stamp_to_ns(msg.header.stamp))
+
+    def _on_stability(self, msg: StabilitySlope) -> None:
+        if self.run is not None and self.run.plan.early_stop and msg.se_target_met:
+            self._feed(sm.EarlyStop(msg.body_config, msg.wind_speed_mps, msg.frequency_hz))
+
+    # ------------------------------------------------------------------ services
+    def _on_pause(self, _req, resp):
+        if self.run is None:
+            resp.success, resp.message = False, 'no sweep is running'
+            return resp
+        self._feed(sm.Pause())
+        resp.success = True
+        resp.message = 'paused' if self.run.machine.phase == 'PAUSED' else 'pausing at the next safe point (between trials)'
+        return resp
+
+    def _on_resume(self, _req, resp):
+        if self.run is None:
+            resp.success, resp.message = False, 'no sweep is running'
+            return resp
+        self._feed(sm.Resume())
+        resp.success, resp.message = True, 'resumed'
+        return resp
+
+    def _on_confirm_rig(self, _req, resp):
+        if self._rig_change_request is None:
+            resp.success, resp.message = False, 'no rig change is pending'
+        else:
+            self._rig_change_ok = True
+            resp.success, resp.message = True, f'rig change confirmed: {self._rig_change_request}'
+        return resp
+
+    # ------------------------------------------------------------------ action
+    def _on_goal(self, _goal) -> GoalResponse:
+        if self._busy:
+            self.get_logger().warn('goal refused: a sweep is already running (cancel it first)')
+            return GoalResponse.REJECT
+        self._busy = True
+        return GoalResponse.ACCEPT
+
+    def _on_cancel(self, _goal_handle) -> CancelResponse:
+        return CancelResponse.ACCEPT
+
+    def _refuse(self, goal_handle, message: str, journal: str = '') -> RunSweep.Result:
+        self.get_logger().error(message)
+        self._busy = False
+        goal_handle.abort()
+        return RunSweep.Result(success=False, message=message, journal_path=journal)
+
+    async def _execute(self, goal_handle) -> RunSweep.Result:
+        goal = goal_handle.request
+        try:
+            if goal.plan_yaml.strip():
+                plan = parse_plan_text(goal.plan_yaml, 'goal.plan_yaml')
+            elif goal.plan_path:
+                plan = load_plan(goal.plan_path)
+            else:
+                return self._refuse(goal_handle, 'the goal has neither plan_yaml nor plan_path: give one')
+            trials = expand(plan)
+        except PlanError as exc:
+            return self._refuse(goal_handle, str(exc))
+        sweep_id = goal.sweep_id or plan.name
+        if not all(ch.isalnum() or ch in '-_.' for ch in sweep_id):
+            return self._refuse(goal_handle, f'sweep_id {sweep_id!r}: use letters, digits, - _ . only')
+        path = journal_path(self.journal_dir, sweep_id)
+        missing = await self._wait_for_rig()
+        if missing:
+            return self._refuse(goal_handle, 'the rig is not ready, nothing was moved: ' + '; '.join(missing),
+                                str(path))
+        done: set[str] = set()
+        if goal.resume:
+            records, warnings = read_journal(path)
+            for w in warnings:
+                self.get_logger().warn(w)
+            done = completed_ids(records, trials)
+        try:
+            journal = Journal(path)
+        except OSError as exc:
+            return self._refuse(goal_handle, f'cannot open the journal {path}: {exc}; set journal_dir')
+        machine = sm.SweepMachine(plan, trials, done)
+        journal.sweep_started(sweep_id, plan.name, plan.digest, len(trials), bool(goal.resume), len(done))
+        self.run = r = _Run(sweep_id, plan, trials, machine, journal, goal_handle)
+        self._publish_rig(plan.rig_or_default)
+        self.get_logger().info(f'sweep {sweep_id}: {len(trials)} trials, {len(done)} already completed '
+                               f'(journal {path})')
+        self._feed(sm.Start())
+        try:
+            await r.finished
+        finally:
+            result = self._result(r)
+            journal.sweep_finished(result.success, result.message, n_completed=result.n_completed,
+                                   n_failed=result.n_failed, n_skipped=result.n_skipped)
+            journal.close()
+            self.run = None
+            self._busy = False
+            self._publish_status(None, final=r)
+        if goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        elif result.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        self.get_logger().info(f'sweep {sweep_id}: {result.message}')
+        return result
+
+    async def _wait_for_rig(self) -> list[str]:
+        """Wait (a bounded time) for the states and services a sweep needs; list what is missing."""
+        deadline = time.monotonic() + self.startup_timeout_s
+        while True:
+            missing = []
+            for name, t in (('/ft/status (daq_node)', self.ft_time), ('/motor/state (motor_node)', self.motor_time),
+                            ('/tunnel/state (tunnel_node)', self.tunnel_time)):
+                if t == 0.0:
+                    missing.append(f'no {name}')
+            clients = [self.cli_wind, self.cli_pitch, self.cli_wingbeat, self.cli_stop, self.cli_tare]
+            if self.rig_mode == 'sim':
+                clients.append(self.cli_daq_params)
+            missing += [f'service {c.srv_name} missing' for c in clients if not c.service_is_ready()]
+            if not missing or time.monotonic() > deadline:
+                return missing
+            await self._sleep(0.1)
+
+    async def _sleep(self, seconds: float) -> None:
+        future = Future()
+        timer = None
+
+        def fire():
+            timer.cancel()
+            if not future.done():
+                future.set_result(True)
+        timer = self.create_timer(seconds, fire)
+        await future
+        self.destroy_timer(timer)
+
+    def _result(self, r: _Run) -> RunSweep.Result:
+        m, c = r.machine, r.machine.counts
+        res = m.result or sm.Finished(False, 'the sweep ended without a result')
+        return RunSweep.Result(success=res.success, message=res.message, n_trials=len(r.trials),
+                               n_completed=c.completed, n_skipped=c.skipped + c.early_stopped,
+                               n_failed=c.failed, journal_path=str(r.journal.path))
+
+    # ------------------------------------------------------------------ the driver
+    def _feed(self, event) -> None:
+        r = self.run
+        if r is None:
+            return
+        self._apply(r, r.machine.handle(event))
+
+    def _apply(self, r: _Run, effects: list) -> None:
+        for e in effects:
+            if isinstance(e, sm.Do):
+                if r.runner is not None:
+                    r.runner.close()
+                r.runner, r.runner_seq = run_step(self, e.step), e.seq
+                self.get_logger().debug(f'step {e.seq}: {e.step}')
+            elif isinstance(e, sm.TrialStarted):
+                r.started_windows.discard(e.spec.trial_id)
+                r.journal.trial_started(e.spec, e.attempt)
+                self.get_logger().info(f'trial {r.machine.trial_index + 1}/{len(r.trials)} '
+                                       f'(attempt {e.attempt}): {e.spec.describe()}')
+            elif isinstance(e, sm.TrialCompleted):
+                r.journal.trial_completed(e.spec, e.outcome)
+            elif isinstance(e, sm.TrialAborted):
+                r.journal.trial_aborted(e.spec, e.reason, e.final)
+                self.get_logger().warn(f'trial {e.spec.trial_id} aborted: {e.reason}')
+            elif isinstance(e, sm.TrialSkipped):
+                r.journal.trial_skipped(e.spec, e.reason)
+            elif isinstance(e, sm.AbortWindow):
+                if self.window is not None and self.window.spec.trial_id == e.spec.trial_id:
+                    self.window = None
+                if e.spec.trial_id in r.started_windows:
+                    r.started_windows.discard(e.spec.trial_id)
+                    self._publish_event(TrialEvent.ABORT, e.spec, self.now_ns())
+            elif isinstance(e, sm.Finished):
+                if r.runner is not None:
+                    r.runner.close()
+                    r.runner = None
+                if not r.finished.done():
+                    r.finished.set_result(e)
+        self._status_if_changed(r)
+
+    def _tick(self) -> None:
+        r = self.run
+        if r is None:
+            return
+        m = r.machine
+        if r.goal_handle.is_cancel_requested and not r.cancel_sent:
+            r.cancel_sent = True
+            self._feed(sm.Cancel())
+        self._check_suspenders(r)
+        if r.runner is not None and not m.done:
+            seq = r.runner_seq
+            try:
+                next(r.runner)
+            except StopIteration as stop:
+                r.runner = None
+                self._feed(sm.StepDone(seq, stop.value))
+            except StepError as exc:
+                r.runner = None
+                self.get_logger().error(f'step failed: {exc}')
+                self._feed(sm.StepFailed(seq, str(exc)))
+
+    def _check_suspenders(self, r: _Run) -> None:
+        m = r.machine
+        if m.done or m.phase in ('IDLE', 'STOPPING', 'STOPPING_FAILED'):
+            return
+        now = time.monotonic()
+        age = lambda t: None if t == 0.0 else now - t  # noqa: E731
+        ft, ms, ts = self.ft_status, self.motor_state, self.tunnel_state
+        gap, period = None, 0.0
+        if self.window is not None and not self.window.spec.gliding and m.recording:
+            gap, period = now - self.last_wingbeat_time, 1.0 / self.window.spec.frequency_hz
+        snap = RigSnapshot(
+            ft_status_age_s=age(self.ft_time), ft_ok=ft.ok if ft else True,
+            ft_saturated=ft.saturated if ft else False, ft_message=ft.message if ft else '',
+            tunnel_age_s=age(self.tunnel_time), wind_speed_mps=ts.wind_speed_mps if ts else 0.0,
+            motor_age_s=age(self.motor_time), motor_mode=ms.mode if ms else 0,
+            motor_fault=ms.fault if ms else '', wind_hold_mps=m.wind_hold_mps,
+            wingbeat_gap_s=gap, wingbeat_period_s=period)
+        reasons = tripped(snap, r.plan.suspenders, self.state_stale_s)
+        if reasons and (not r.suspended or reasons != m.suspend_reasons):
+            if not r.suspended:
+                self.get_logger().error('SUSPENDED: ' + '; '.join(reasons))
+            r.suspended = True
+            self._feed(sm.Suspend(reasons))
+        elif not reasons and r.suspended:
+            r.suspended = False
+            self.get_logger().info(f'suspenders clear: resuming after {r.plan.settle.resume_s:g} s')
+            self._feed(sm.Clear())
+
+    # ------------------------------------------------------------------ publishing
+    def _heartbeat(self) -> None:
+        msg = Header(frame_id=self.get_name())
+        msg.stamp = self.get_clock().now().to_msg()
+        self.pub_heartbeat.publish(msg)
+
+    def _publish_event(self, kind: int, spec: TrialSpec, stamp_ns: int) -> None:
+        msg = TrialEvent(event=kind, sweep_id=self.run.sweep_id if self.run else '', spec=spec_to_msg(spec))
+        msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_sec_nanosec(stamp_ns)
+        msg.header.frame_id = topics.FT_FRAME
+        self.pub_events.publish(msg)
+
+    def _publish_rig(self, rig: Rig) -> None:
+        serial = self.ft_status.sensor_serial if self.ft_status and self.ft_status.sensor_serial else rig.sensor_serial
+        self.pub_rig.publish(RigDescription(
+            chord_m=rig.chord_m, span_m=rig.span_m, tip_radius_m=rig.tip_radius_m,
+            amplitude_rad=rig.amplitude_rad, wing_area_m2=rig.wing_area_m2,
+            le_offset_m=rig.le_offset_m, sensor_serial=serial))
+
+    def _status_if_changed(self, r: _Run) -> None:
+        if r.machine.state != r.last_state:
+            r.last_state = r.machine.state
+            self._publish_status(r)
+
+    def _periodic(self) -> None:
+        if self.run is not None:
+            self._publish_status(self.run)
+
+    def _publish_status(self, r: Optional[_Run], final: Optional[_Run] = None) -> None:
+        msg = SweepStatus()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        src = r or final
+        if src is None:
+            msg.state = 'IDLE'
+            self.pub_status.publish(msg)
+            return
+        m = src.machine
+        spec = m.current or (m.queue[0] if m.queue else None)
+        msg.sweep_id = src.sweep_id
+        msg.state = m.state
+        msg.trial_index = min(m.trial_index, max(len(src.trials) - 1, 0))
+        msg.n_trials = len(src.trials)
+        msg.n_completed = m.n_done
+        msg.spec = spec_to_msg(spec)
+        msg.eta_s = float(m.eta_s())
+        msg.paused = m.pause_requested or m.phase == 'PAUSED'
+        msg.suspend_reason = '; '.join(m.suspend_reasons)
+        self.pub_status.publish(msg)
+        if r is not None:
+            fb = RunSweep.Feedback(trial_index=msg.trial_index, n_trials=msg.n_trials, spec=msg.spec,
+                                   state=msg.state, eta_s=msg.eta_s)
+            r.goal_handle.publish_feedback(fb)
+
+    # ------------------------------------------------------------------ shutdown
+    def safe_shutdown(self, executor) -> None:
+        """Stop the wings (and the wind, if the plan says so) before the process exits."""
+        r = self.run
+        if r is None:
+            return
+        log = self.get_logger()
+        log.warn('shutdown during a sweep: stopping the wings')
+        if self.window is not None:
+            self._publish_event(TrialEvent.ABORT, self.window.spec, self.now_ns())
+            self.window = None
+        futures = []
+        if self.cli_stop.service_is_ready():
+            futures.append(self.cli_stop.call_async(Trigger.Request()))
+        if r.plan.wind_off_at_end and self.cli_wind.service_is_ready():
+            futures.append(self.cli_wind.call_async(SetWindSpeed.Request(wind_speed_mps=0.0)))
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline and not all(f.done() for f in futures):
+            executor.spin_once(timeout_sec=0.05)
+        if not futures or not all(f.done() for f in futures):
+            log.error('shutdown: the stop was not confirmed; the motor watchdog stops the wings '
+                      'when the heartbeat lapses. CHECK THE RIG')
+        try:
+            r.journal.sweep_finished(False, 'sweep_node shut down during the sweep')
+            r.journal.close()
+        except (OSError, ValueError):
+            pass
+
+
+def main(args=None) -> int:
+    return run(SweepNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
