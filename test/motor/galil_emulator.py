@@ -82,6 +82,10 @@ class GalilEmulator:
 
     def close(self) -> None:
         self._stop.set()
+        try:
+            self._srv.shutdown(socket.SHUT_RDWR)   # wakes the blocked accept
+        except OSError:
+            pass
         self._srv.close()
 
     # -- protocol ---------------------------------------------------------------------------

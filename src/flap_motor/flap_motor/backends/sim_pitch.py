@@ -19,7 +19,7 @@ class SimPitchArm:
         self._start_ns = int(t_ns)
         self._start = pitch_rad
         self.setpoint = pitch_rad
-        self._arrive_ns = int(t_ns)
+        self._arrive_ns = int(t_ns) - self.settle_ns    # at rest and settled at start
 
     def command(self, t_ns: int, pitch_rad: float) -> None:
         """Move from wherever the arm is at ``t_ns`` to ``pitch_rad``."""

@@ -144,22 +144,27 @@ class MotorNode(Node):
         return self.get_clock().now().nanoseconds
 
     def _log(self, logs) -> None:
+        # one call site per severity: rclpy refuses a call site that changes severity
         for level, text in logs:
-            getattr(self.get_logger(), level)(text)
+            if level == 'error':
+                self.get_logger().error(text)
+            elif level == 'warn':
+                self.get_logger().warn(text)
+            else:
+                self.get_logger().info(text)
 
     def _on_heartbeat(self, _msg: Header) -> None:
         self.ctl.heartbeat(self._now_ns())
 
     def _on_set_wingbeat(self, req, resp):
         resp.success, resp.message = self.ctl.set_wingbeat(self._now_ns(), req.frequency_hz)
-        (self.get_logger().info if resp.success else self.get_logger().warn)(
-            f'set_wingbeat {req.frequency_hz}: {resp.message}')
+        self._log([('info' if resp.success else 'warn',
+                    f'set_wingbeat {req.frequency_hz}: {resp.message}')])
         return resp
 
     def _on_set_pitch(self, req, resp):
         resp.success, resp.message = self.ctl.set_pitch(self._now_ns(), req.pitch_rad)
-        (self.get_logger().info if resp.success else self.get_logger().warn)(
-            f'set_pitch {req.pitch_rad}: {resp.message}')
+        self._log([('info' if resp.success else 'warn', f'set_pitch {req.pitch_rad}: {resp.message}')])
         return resp
 
     def _on_stop(self, _req, resp):

@@ -1,0 +1,147 @@
+"""motor_node (sim backend) as a real process over DDS."""
+import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from rosproc import NodeProcess, Probe, wait_for
+
+from flap_common.ros import qos
+from flap_common.timeutil import stamp_to_ns
+from flap_motor.kinematics import TWO_PI, extrapolate_phase
+from flap_msgs.msg import WingState, Wingbeat
+from flap_msgs.srv import SetPitch, SetWingbeat
+from std_srvs.srv import Trigger
+
+HERE = Path(__file__).resolve().parent
+
+
+@pytest.fixture(scope='module')
+def probe():
+    with Probe('motor_test_probe') as p:
+        yield p
+
+
+def collect(probe):
+    return (probe.collect(WingState, '/motor/state', qos.STATE),
+            probe.collect(Wingbeat, '/motor/wingbeat', qos.EVENTS))
+
+
+def latest(states):
+    wait_for(lambda: states, 30, '/motor/state')
+    return states[-1]
+
+
+def test_wingbeat_rate_matches_setpoint_and_phase_agrees(probe):
+    params = {'watchdog_timeout_s': 0.0, 'acceleration_hzps': 6.0, 'kinematics': 'fourbar'}
+    with NodeProcess('flap_motor', 'motor_node', params) as node:
+        states, beats = collect(probe)
+        latest(states)
+        resp = probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=3.0))
+        assert resp.success, resp.message
+        wait_for(lambda: states[-1].mode == WingState.RUNNING and states[-1].at_setpoint, 30,
+                 'RUNNING at the setpoint')
+        n0 = len(beats)
+        wait_for(lambda: len(beats) >= n0 + 8, 30, '8 wingbeats at 3 Hz')
+        steady = beats[n0:]
+        stamps = [stamp_to_ns(b.header.stamp) for b in steady]
+        mean_period = (stamps[-1] - stamps[0]) / (len(stamps) - 1) / 1e9
+        assert mean_period == pytest.approx(1 / 3.0, rel=0.005)
+        assert [b.index for b in steady] == list(range(steady[0].index, steady[0].index + len(steady)))
+        # phase agreement (what the DAQ sim relies on): extrapolating any state to the next
+        # wingbeat stamp gives phase 0 (mod 2 pi)
+        s = next(s for s in reversed(states) if stamp_to_ns(s.header.stamp) < stamps[-1])
+        dt = (stamps[-1] - stamp_to_ns(s.header.stamp)) / 1e9
+        ph = extrapolate_phase(s.phase_rad, s.frequency_hz, s.frequency_rate_hzps, dt)
+        assert math.remainder(ph, TWO_PI) == pytest.approx(0.0, abs=1e-6)
+        assert s.kinematics == 'fourbar' and s.amplitude_rad == pytest.approx(math.pi / 6)
+        # state rate >= 100 Hz (loosely: the machine is shared)
+        t_a = stamp_to_ns(states[-200].header.stamp)
+        t_b = stamp_to_ns(states[-1].header.stamp)
+        assert 199 / ((t_b - t_a) / 1e9) > 80
+        resp = probe.call(Trigger, '/motor/stop', Trigger.Request())
+        assert resp.success
+        wait_for(lambda: states[-1].mode == WingState.IDLE, 30, 'IDLE after /motor/stop')
+        assert states[-1].frequency_hz == 0 and abs(states[-1].theta_rad) < 1e-6, 'parked at midstroke'
+
+
+def test_refused_requests_move_nothing_and_estop_latches(probe):
+    with NodeProcess('flap_motor', 'motor_node', {'watchdog_timeout_s': 0.0}) as node:
+        states, beats = collect(probe)
+        latest(states)
+        for f, words in ((math.nan, 'finite'), (5.5, 'max_frequency_hz'), (-0.5, 'below 0')):
+            resp = probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=f))
+            assert not resp.success and words in resp.message, resp.message
+        for p in (math.radians(20), math.nan):
+            resp = probe.call(SetPitch, '/motor/set_pitch', SetPitch.Request(pitch_rad=p))
+            assert not resp.success and ('pitch range' in resp.message or 'finite' in resp.message)
+        n = len(states)
+        wait_for(lambda: len(states) > n + 50, 30, 'more states')
+        assert all(s.frequency_hz == 0 and s.frequency_setpoint_hz == 0 and s.pitch_setpoint_rad == 0
+                   and s.mode == WingState.IDLE for s in states)
+        assert not beats
+        assert 'max_frequency_hz' in node.log(), 'refusals are logged'
+        # e-stop while flapping: latched, commands refused, reset once stopped
+        assert probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=2.0)).success
+        wait_for(lambda: states[-1].frequency_hz > 1.0, 30, 'flapping')
+        assert probe.call(Trigger, '/motor/estop', Trigger.Request()).success
+        wait_for(lambda: states[-1].mode == WingState.ESTOP, 30, 'ESTOP')
+        resp = probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=1.0))
+        assert not resp.success and '/motor/reset' in resp.message
+        wait_for(lambda: states[-1].frequency_hz == 0, 30, 'stopped by the e-stop')
+        assert states[-1].mode == WingState.ESTOP and 'e-stop' in states[-1].fault
+        assert probe.call(Trigger, '/motor/reset', Trigger.Request()).success
+        wait_for(lambda: states[-1].mode == WingState.IDLE, 30, 'IDLE after reset')
+
+
+def test_killed_client_stops_the_wings_within_the_watchdog_time(probe):
+    timeout = 1.0
+    with NodeProcess('flap_motor', 'motor_node',
+                     {'watchdog_timeout_s': timeout, 'acceleration_hzps': 8.0}) as node:
+        states, _ = collect(probe)
+        latest(states)
+        client = subprocess.Popen([sys.executable, str(HERE / 'motor_heartbeat_client.py'), '2.0'],
+                                  stdout=subprocess.PIPE, text=True)
+        try:
+            assert client.stdout.readline().strip() == 'READY'
+            wait_for(lambda: states[-1].mode == WingState.RUNNING, 30, 'RUNNING')
+            time.sleep(3 * timeout)       # heartbeats hold the lease well past the timeout
+            assert states[-1].mode == WingState.RUNNING and states[-1].frequency_setpoint_hz == 2.0
+            client.send_signal(signal.SIGKILL)
+            client.wait(10)
+            killed = time.monotonic()
+            wait_for(lambda: states[-1].frequency_setpoint_hz == 0.0, 10, 'watchdog stop')
+            reacted = time.monotonic() - killed
+            # lease timeout + slack for a loaded machine; the ramp then takes 2/8 s + parking
+            assert reacted < timeout + 1.5
+            wait_for(lambda: states[-1].frequency_hz == 0.0, 10, 'wings stopped')
+            assert time.monotonic() - killed < timeout + 0.25 + 0.5 + 2.0
+            assert 'watchdog: no heartbeat' in node.log()
+        finally:
+            if client.poll() is None:
+                client.kill()
+
+
+def test_sigint_stops_the_wings_before_exit(probe):
+    node = NodeProcess('flap_motor', 'motor_node', {'watchdog_timeout_s': 0.0, 'acceleration_hzps': 4.0})
+    node.start()
+    try:
+        states, _ = collect(probe)
+        latest(states)
+        assert probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=4.0)).success
+        wait_for(lambda: states[-1].mode == WingState.RUNNING, 30, 'RUNNING')
+        n = len(states)
+        node.proc.send_signal(signal.SIGINT)
+        assert node.wait(20) == 0
+        after = states[n:]
+        assert after and after[-1].frequency_hz == 0.0, 'last state: wings at rest'
+        freqs = [s.frequency_hz for s in after]
+        assert max(freqs) <= 4.0 + 1e-9 and any(0 < f < 4.0 for f in freqs), 'ramped, not cut'
+        log = node.log()
+        assert 'shutdown: stopping' in log and 'shutdown: wings stopped' in log
+    finally:
+        node.stop()
