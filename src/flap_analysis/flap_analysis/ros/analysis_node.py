@@ -1,0 +1,147 @@
+"""analysis_node: live cycle averages and stability slopes while the sweep runs.
+
+Subscribes /ft/wrench (raw CDR, decoded in batches by the offline decoder) or /ft/wrench_block,
+/motor/wingbeat, /tunnel/state, /sweep/events and /rig/description; reduces every trial when its
+END has arrived and its data is complete, with the offline analyzer's code (LiveAnalysis), and
+publishes /analysis/trial_result per trial and /analysis/stability for every set that changed.
+Spun by the EventsExecutor (the SingleThreadedExecutor cannot keep up with 9 kHz here).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from flap_msgs.msg import RigDescription, StabilitySlope, TrialEvent, TrialResult, TunnelState, Wingbeat, WrenchBlock
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+
+from flap_common import topics
+from flap_common.rig import Rig
+from flap_common.ros import qos
+from flap_common.ros.main import run
+from flap_common.ros.params import ParameterError, declare
+from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
+
+from flap_analysis.live_analysis import LiveAnalysis
+from flap_analysis.records import SlopeRow, TrialRow
+
+DEG = math.pi / 180.0
+
+
+def trial_result_msg(row: TrialRow, window, stamp_ns: int) -> TrialResult:
+    msg = TrialResult()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_sec_nanosec(stamp_ns)
+    msg.sweep_id = row.sweep_id
+    s = window.spec
+    msg.spec.trial_id, msg.spec.body_config, msg.spec.wings_attached = s.trial_id, s.body_config, bool(s.wings_attached)
+    msg.spec.wind_speed_mps, msg.spec.frequency_hz, msg.spec.pitch_rad = s.wind_speed_mps, s.frequency_hz, s.pitch_rad
+    msg.spec.n_wingbeats, msg.spec.duration_s = int(s.n_wingbeats), s.duration_s
+    msg.strouhal = row.strouhal
+    msg.n_wingbeats_used = max(int(row.n_wingbeats_used), 0)
+    msg.cl, msg.cd, msg.cm_le = row.cl, row.cd, row.cm_le
+    msg.cl_std, msg.cd_std, msg.cm_le_std = row.cl_std, row.cd_std, row.cm_le_std
+    msg.body_subtracted, msg.valid, msg.message = bool(row.body_subtracted), bool(row.valid), row.message
+    return msg
+
+
+def stability_msg(row: SlopeRow, stamp_ns: int) -> StabilitySlope:
+    msg = StabilitySlope()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_sec_nanosec(stamp_ns)
+    msg.body_config = row.body_config
+    msg.wind_speed_mps, msg.frequency_hz, msg.strouhal = row.wind_speed_mps, row.frequency_hz, row.strouhal
+    msg.n_angles = int(row.n_angles)
+    msg.slope_per_rad, msg.slope_se_per_rad, msg.intercept = row.slope_per_rad, row.slope_se_per_rad, row.intercept
+    msg.qsbe_full_per_rad, msg.qsbe_reduced_per_rad = row.qsbe_full_per_rad, row.qsbe_reduced_per_rad
+    msg.x_ac_chord, msg.deviation_se = row.x_ac_chord, row.deviation_se
+    msg.body_subtracted, msg.se_target_met = bool(row.body_subtracted), bool(row.se_target_met)
+    return msg
+
+
+class AnalysisNode(Node):
+    def __init__(self) -> None:
+        super().__init__('analysis_node')
+        se_deg = declare(self, 'se_target_per_deg', 0.0,
+                         'early-stop advice: a set whose slope SE [1/deg] is at or below this gets '
+                         'se_target_met on /analysis/stability; 0 = off', range=(0.0, 1.0))
+        source = declare(self, 'input', 'wrench', 'F/T input: /ft/wrench (every sample, raw CDR) or '
+                         '/ft/wrench_block (batched)', choices=('wrench', 'block'))
+        prebuffer = declare(self, 'prebuffer_s', 2.0, 'seconds of samples kept before a START arrives '
+                            '(cross-topic delivery skew)', range=(0.0, 3600.0))
+        grace = declare(self, 'grace_s', 2.0, 'a window whose END arrived is closed at the latest when '
+                        'any stream is this far past END', range=(0.0, 3600.0))
+        settle = declare(self, 'settle_s', 2.0, 'wall seconds to wait after END for /tunnel/state to '
+                         'pass END before reducing anyway', range=(0.0, 60.0))
+        batch = declare(self, 'batch', 2048, 'raw /ft/wrench records decoded per batch', range=(1, 100000))
+        period = declare(self, 'poll_period_s', 0.05, 'how often complete trials are looked for [s]',
+                         range=(0.005, 5.0))
+        self.live = LiveAnalysis(rig=Rig(), se_target_per_rad=(se_deg / DEG) if se_deg > 0 else None,
+                                 prebuffer_s=prebuffer, grace_s=grace, settle_s=settle, batch=batch)
+        self.pub_trial = self.create_publisher(TrialResult, topics.ANALYSIS_TRIAL_RESULT, qos.EVENTS)
+        self.pub_slope = self.create_publisher(StabilitySlope, topics.ANALYSIS_STABILITY, qos.EVENTS)
+        if source == 'wrench':
+            self.create_subscription(WrenchStamped, topics.FT_WRENCH, self.live.add_wrench_raw, qos.SENSOR, raw=True)
+        else:
+            self.create_subscription(WrenchBlock, topics.FT_BLOCK, self._on_block, qos.SENSOR)
+        self.create_subscription(Wingbeat, topics.MOTOR_WINGBEAT, self._on_wingbeat, qos.EVENTS)
+        # deep history (EVENTS depth), not STATE's 10: a busy node must not lose tunnel states,
+        # the window's U is their mean (reader-side depth; matches the STATE publisher)
+        self.create_subscription(TunnelState, topics.TUNNEL_STATE, self._on_tunnel, qos.EVENTS)
+        self.create_subscription(TrialEvent, topics.SWEEP_EVENTS, self._on_event, qos.EVENTS)
+        self.create_subscription(RigDescription, topics.RIG_DESCRIPTION, self._on_rig, qos.LATCHED)
+        self.create_timer(period, self._poll)
+        self.get_logger().info(f'analysis_node: input {source}, se_target_per_deg {se_deg or "off"}')
+
+    # ----- inputs -------------------------------------------------------------------------
+    def _on_block(self, msg: WrenchBlock) -> None:
+        n = len(msg.fx)
+        if n == 0 or msg.sample_rate_hz <= 0:
+            return
+        t0 = stamp_to_ns(msg.header.stamp)
+        t = t0 + np.round(np.arange(n) * (1e9 / msg.sample_rate_hz)).astype(np.int64)
+        w = np.column_stack([np.asarray(getattr(msg, k), dtype=float) for k in ('fx', 'fy', 'fz', 'tx', 'ty', 'tz')])
+        self.live.add_wrench(t, w)
+
+    def _on_wingbeat(self, msg: Wingbeat) -> None:
+        self.live.add_wingbeat(stamp_to_ns(msg.header.stamp), int(msg.index))
+
+    def _on_tunnel(self, msg: TunnelState) -> None:
+        self.live.add_tunnel(stamp_to_ns(msg.header.stamp), msg.wind_speed_mps, msg.air_density_kgpm3)
+
+    def _on_event(self, msg: TrialEvent) -> None:
+        try:
+            self.live.add_event(stamp_to_ns(msg.header.stamp), int(msg.event), msg.sweep_id, msg.spec,
+                                time.monotonic())
+        except ValueError as exc:
+            self.get_logger().error(f'/sweep/events: {exc}; event ignored')
+
+    def _on_rig(self, msg: RigDescription) -> None:
+        try:
+            self.live.set_rig(Rig.from_msg(msg))
+        except ValueError as exc:
+            self.get_logger().error(f'/rig/description refused ({exc}); keeping the previous rig')
+
+    # ----- outputs ------------------------------------------------------------------------
+    def _poll(self) -> None:
+        update = self.live.poll(time.monotonic())
+        now = self.get_clock().now().nanoseconds
+        for row, window in update.trials:
+            self.pub_trial.publish(trial_result_msg(row, window, window.end_ns))
+            if row.valid:
+                self.get_logger().info(f'trial {row.trial_id}: cm_le {row.cm_le:.5f} cl {row.cl:.4f} '
+                                       f'St {row.strouhal:.3f} ({row.n_wingbeats_used} wingbeats)')
+            else:
+                self.get_logger().warn(f'trial {row.trial_id}: INVALID: {row.message}')
+        for slope in update.slopes:
+            self.pub_slope.publish(stability_msg(slope, now))
+        for note in self.live.notes:
+            self.get_logger().warn(note)
+        self.live.notes.clear()
+
+
+def main(args=None) -> int:
+    return run(AnalysisNode, args=args, events_executor=True)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

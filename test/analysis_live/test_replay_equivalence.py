@@ -1,0 +1,120 @@
+"""A contract bag replayed over DDS into a real analysis_node gives the offline numbers exactly."""
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rosproc import NodeProcess, Probe, wait_for
+
+from flap_analysis.bagreader import ContractReader
+from flap_analysis.campaign import Campaign
+from flap_analysis.reduction import reduce_trial
+from flap_analysis.synthetic import SetTruth, campaign_trials, with_changes, write_campaign
+from flap_common import topics
+from flap_common.rig import Rig
+
+HERE = Path(__file__).resolve().parent
+RIG = Rig(le_offset_m=0.05)      # not the default: the node must take the bag's /rig/description
+ANGLES = np.radians([-8.0, 0.0, 8.0])
+BAD = 'half-U4-f4-a+0.0-wings'   # its wingbeats stop after 3 of 6
+
+
+def same(a, b) -> bool:
+    return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory):
+    sets = {('half', 4.0, 0.0): SetTruth(-1.6, -0.02), ('half', 4.0, 4.0): SetTruth(-2.1, -0.03)}
+    trials = campaign_trials(sets, ANGLES, body=SetTruth(0.3, 0.01), n_wingbeats=6, glide_s=1.0)
+    trials = [with_changes(t, drop_wingbeats_after=3) if t.spec.trial_id == BAD else t for t in trials]
+    path = tmp_path_factory.mktemp('replay') / 'campaign'
+    write_campaign(path, trials, rig=RIG, rate_hz=500.0, noise=0.02, periodic=0.3, seed=4)
+    return path, trials
+
+
+def offline(path):
+    reader = ContractReader([path])
+    rows = [reduce_trial(win) for _src, win in reader.windows()]
+    assert not reader.issues, reader.issues
+    campaign = Campaign(RIG)
+    campaign.extend(rows)
+    return rows, campaign.fit()
+
+
+@pytest.fixture(scope='module')
+def live(bag):
+    path, trials = bag
+    from flap_msgs.msg import StabilitySlope, TrialResult
+    with Probe('replay_probe') as probe:
+        results = probe.collect(TrialResult, topics.ANALYSIS_TRIAL_RESULT)
+        slopes = probe.collect(StabilitySlope, topics.ANALYSIS_STABILITY)
+        params = {'prebuffer_s': 600.0, 'grace_s': 600.0, 'settle_s': 5.0}
+        with NodeProcess('flap_analysis', 'analysis_node', params) as node:
+            replay = subprocess.Popen([sys.executable, str(HERE / 'replay_bag.py'), str(path)],
+                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                      start_new_session=True)
+            try:
+                wait_for(lambda: len(results) >= len(trials) or replay.poll() is not None or not node.alive(), 120,
+                         f'{len(trials)} TrialResults (got {len(results)})\n{node.log()}')
+                time.sleep(1.0)     # the last stability messages follow the last result
+            finally:
+                if replay.poll() is None:
+                    os.killpg(replay.pid, signal.SIGKILL)   # our replayer, by its own id
+                out = replay.communicate(timeout=10)[0]
+            assert 'replay done' in out, out
+            log = node.log()
+        return list(results), list(slopes), log
+
+
+def test_trial_results_equal_the_offline_reduction_exactly(bag, live):
+    path, trials = bag
+    results, _slopes, log = live
+    rows, _ = offline(path)
+    assert len(results) == len(trials) == len(rows), log
+    by_id = {r.spec.trial_id: r for r in results}
+    assert len(by_id) == len(results)          # one TrialResult per trial
+    for row in rows:
+        msg = by_id[row.trial_id]
+        for name in ('strouhal', 'cl', 'cd', 'cm_le', 'cl_std', 'cd_std', 'cm_le_std'):
+            assert same(getattr(msg, name), getattr(row, name)), (row.trial_id, name, getattr(msg, name), getattr(row, name))
+        assert msg.n_wingbeats_used == row.n_wingbeats_used
+        assert (msg.valid, msg.message, msg.body_subtracted) == (row.valid, row.message, False)
+        assert msg.sweep_id == row.sweep_id and msg.spec.pitch_rad == row.pitch_rad
+        assert msg.spec.wings_attached == row.wings_attached and msg.spec.body_config == row.body_config
+
+
+def test_missing_wingbeats_reported_invalid_not_averaged(live):
+    results, _, _ = live
+    bad = [r for r in results if r.spec.trial_id == BAD]
+    assert len(bad) == 1
+    assert not bad[0].valid and 'wingbeats' in bad[0].message and math.isnan(bad[0].cm_le)
+    good = [r for r in results if r.spec.trial_id != BAD]
+    assert all(r.valid for r in good) and all(math.isfinite(r.cm_le) for r in good)
+
+
+def test_stability_slopes_equal_the_offline_fit(bag, live):
+    path, _ = bag
+    _results, slopes, log = live
+    _, fits = offline(path)
+    last = {}
+    for m in slopes:
+        last[(m.body_config, m.wind_speed_mps, m.frequency_hz)] = m
+    assert set(last) == {(f.body_config, f.wind_speed_mps, f.frequency_hz) for f in fits}, log
+    for f in fits:
+        m = last[(f.body_config, f.wind_speed_mps, f.frequency_hz)]
+        for name in ('strouhal', 'slope_per_rad', 'slope_se_per_rad', 'intercept', 'qsbe_full_per_rad',
+                     'qsbe_reduced_per_rad', 'x_ac_chord', 'deviation_se'):
+            assert same(getattr(m, name), getattr(f, name)), (name, getattr(m, name), getattr(f, name))
+        assert m.n_angles == f.n_angles and m.se_target_met is False
+        assert m.body_subtracted == f.body_subtracted
+    flapping = [f for f in fits if f.frequency_hz > 0]
+    assert flapping and all(f.body_subtracted for f in fits)
+    assert flapping[0].n_angles == 2       # the invalid trial is not in the set
+    assert all(math.isfinite(f.qsbe_full_per_rad) for f in flapping)
