@@ -1,0 +1,50 @@
+"""tunnel_node (sim and manual backends) as a real process over DDS."""
+import math
+
+import pytest
+
+from rosproc import NodeProcess, Probe, wait_for
+
+from flap_common.ros import qos
+from flap_msgs.msg import TunnelState
+from flap_msgs.srv import SetWindSpeed
+from std_srvs.srv import Trigger
+
+
+def test_sim_tunnel_spins_up_and_refuses_out_of_range():
+    params = {'sim.tau_s': 0.3, 'temperature_k': 300.0, 'pressure_pa': 95000.0}
+    with NodeProcess('flap_motor', 'tunnel_node', params) as node, Probe('tunnel_probe') as probe:
+        states = probe.collect(TunnelState, '/tunnel/state', qos.STATE)
+        wait_for(lambda: states, 30, '/tunnel/state')
+        assert states[-1].air_density_kgpm3 == pytest.approx(95000.0 / (287.05 * 300.0), rel=1e-9)
+        for u, words in ((6.5, 'max_wind_speed_mps'), (math.nan, 'finite'), (-1.0, 'below 0')):
+            resp = probe.call(SetWindSpeed, '/tunnel/set_wind_speed', SetWindSpeed.Request(wind_speed_mps=u))
+            assert not resp.success and words in resp.message
+        assert states[-1].wind_speed_setpoint_mps == 0.0 and states[-1].wind_speed_mps == 0.0
+        assert probe.call(SetWindSpeed, '/tunnel/set_wind_speed',
+                          SetWindSpeed.Request(wind_speed_mps=4.0)).success
+        wait_for(lambda: states[-1].wind_speed_setpoint_mps == 4.0, 30, 'setpoint')
+        assert not states[-1].at_setpoint or states[-1].wind_speed_mps > 3.9
+        wait_for(lambda: states[-1].at_setpoint, 30, 'at_setpoint')
+        assert states[-1].wind_speed_mps == pytest.approx(4.0, abs=0.05)
+        n = len(states)
+        node.proc.send_signal(2)
+        assert node.wait(20) == 0
+        assert states[-1].wind_speed_mps < 0.5 * 4.0, 'fan ramped down on shutdown'
+        assert len(states) > n and 'ramping the fan down' in node.log()
+
+
+def test_manual_tunnel_waits_for_confirmation():
+    with NodeProcess('flap_motor', 'tunnel_node', {'backend': 'manual'}) as node, \
+            Probe('tunnel_probe_manual') as probe:
+        states = probe.collect(TunnelState, '/tunnel/state', qos.STATE)
+        wait_for(lambda: states, 30, '/tunnel/state')
+        resp = probe.call(SetWindSpeed, '/tunnel/set_wind_speed', SetWindSpeed.Request(wind_speed_mps=3.0))
+        assert resp.success and '/tunnel/confirm' in resp.message
+        wait_for(lambda: states[-1].wind_speed_setpoint_mps == 3.0, 30, 'setpoint')
+        assert not states[-1].at_setpoint and states[-1].wind_speed_mps == 0.0
+        assert 'OPERATOR' in node.log()
+        resp = probe.call(Trigger, '/tunnel/confirm', Trigger.Request())
+        assert resp.success and 'confirmed' in resp.message
+        wait_for(lambda: states[-1].at_setpoint, 30, 'at_setpoint after confirm')
+        assert states[-1].wind_speed_mps == 3.0
