@@ -5,7 +5,6 @@ Used by the tests (synthetic bags), the live-node tests and possibly the recorde
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any, Optional, Union
 
@@ -34,11 +33,14 @@ class ContractBagWriter:
     """Write contract topics; ``log_ns`` defaults to the header stamp. Use as a context manager.
 
     ``path`` is the rosbag2 directory to create (it must not exist). ``topics_`` limits which
-    contract topics get a connection (to make bags with a topic missing).
+    contract topics get a connection (to make bags with a topic missing). For tests of bad bags,
+    ``types`` overrides a topic's message type name and ``without_definitions`` lists topics
+    whose connection is stored without a message definition.
     """
 
     def __init__(self, path: Union[str, Path], storage: str = 'mcap',
-                 topics_: Optional[list[str]] = None) -> None:
+                 topics_: Optional[list[str]] = None, types: Optional[dict[str, str]] = None,
+                 without_definitions: tuple = ()) -> None:
         plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}.get(storage)
         if plugin is None:
             raise ValueError(f'storage must be "mcap" or "sqlite3", got {storage!r}')
@@ -50,6 +52,8 @@ class ContractBagWriter:
         self._writer = Writer(self.path, version=9, storage_plugin=plugin)
         self._wanted = list(topics_) if topics_ is not None else list(CONTRACT_TYPES)
         self._conns: dict[str, Any] = {}
+        self._types = {**CONTRACT_TYPES, **(types or {})}
+        self._bare = set(without_definitions)
 
     def __enter__(self) -> 'ContractBagWriter':
         self.open()
@@ -61,8 +65,12 @@ class ContractBagWriter:
     def open(self) -> None:
         self._writer.open()
         for topic in self._wanted:
-            self._conns[topic] = self._writer.add_connection(topic, CONTRACT_TYPES[topic],
-                                                             typestore=self.store)
+            msgtype = self._types[topic]
+            if topic in self._bare or msgtype != CONTRACT_TYPES[topic]:
+                self._conns[topic] = self._writer.add_connection(topic, msgtype, msgdef='',
+                                                                 rihs01='RIHS01_' + '0' * 64)
+            else:
+                self._conns[topic] = self._writer.add_connection(topic, msgtype, typestore=self.store)
 
     def close(self) -> None:
         self._writer.close()
@@ -128,7 +136,3 @@ class ContractBagWriter:
     def rig(self, t_ns: int, rig: Rig, log_ns: Optional[int] = None) -> None:
         msg = self.store.types[RIG_T](**rig.to_dict())
         self._write(topics.RIG_DESCRIPTION, msg, t_ns, log_ns)
-
-
-def nan_safe(x: float) -> float:
-    return float(x) if math.isfinite(x) else float('nan')
