@@ -330,6 +330,7 @@ class SweepMachine:
         self._apply_done(step, data)
         if self.phase == 'STOPPING':
             self.phase = self.state = 'CANCELLED'
+            self.steps, self.step_i = [], 0
             self.result = Finished(False, f'cancelled: rig safe; {self.counts.completed} trials completed '
                                           'this run (rerun with resume to finish the plan)')
             out.append(self.result)
@@ -342,6 +343,7 @@ class SweepMachine:
                 self._start_resume_settle(out)
             else:
                 self.phase = self.state = 'SUSPENDED'
+                self.steps, self.step_i = [], 0
             return
         if self.phase == 'RESUME_SETTLE':
             self.phase = 'TRIAL'
