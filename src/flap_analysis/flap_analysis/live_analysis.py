@@ -70,6 +70,7 @@ class LiveAnalysis:
         self._ends: list[tuple[int, float]] = []      # (END stamp, wall time seen) not yet popped
         self._latest_tunnel_ns = -(2 ** 62)
         self._published: dict[SetKey, tuple] = {}
+        self.current: dict[SetKey, SlopeRow] = {}     # latest fit of every set (for republishing)
         self.samples_in = 0
         self.corrupt_records = 0
         self.trials_out = 0
@@ -176,7 +177,9 @@ class LiveAnalysis:
 
     def _changed_slopes(self) -> list[SlopeRow]:
         changed = []
-        for row in self.campaign.fit(se_target=self.se_target):
+        fits = self.campaign.fit(se_target=self.se_target)
+        self.current = {set_key(row): row for row in fits}
+        for row in fits:
             key, sig = set_key(row), _signature(row)
             if self._published.get(key) != sig:
                 self._published[key] = sig
@@ -184,8 +187,8 @@ class LiveAnalysis:
         return changed
 
     def slopes(self) -> list[SlopeRow]:
-        """The current fit of every set (not only the changed ones)."""
-        return self.campaign.fit(se_target=self.se_target)
+        """The latest fit of every set (not only the changed ones), sorted by set."""
+        return [self.current[k] for k in sorted(self.current)]
 
     def buffered_samples(self) -> int:
         return self.assembler.buffered_samples() + len(self._pending)

@@ -75,6 +75,9 @@ class AnalysisNode(Node):
         batch = declare(self, 'batch', 2048, 'raw /ft/wrench records decoded per batch', range=(1, 100000))
         period = declare(self, 'poll_period_s', 0.05, 'how often complete trials are looked for [s]',
                          range=(0.005, 5.0))
+        republish = declare(self, 'republish_period_s', 15.0, 'also re-publish every set on '
+                            '/analysis/stability this often, for monitors that joined late [s]; 0 = off',
+                            range=(0.0, 3600.0))
         self.live = LiveAnalysis(rig=Rig(), se_target_per_rad=(se_deg / DEG) if se_deg > 0 else None,
                                  prebuffer_s=prebuffer, grace_s=grace, settle_s=settle, batch=batch)
         self.pub_trial = self.create_publisher(TrialResult, topics.ANALYSIS_TRIAL_RESULT, qos.EVENTS)
@@ -90,6 +93,8 @@ class AnalysisNode(Node):
         self.create_subscription(TrialEvent, topics.SWEEP_EVENTS, self._on_event, qos.EVENTS)
         self.create_subscription(RigDescription, topics.RIG_DESCRIPTION, self._on_rig, qos.LATCHED)
         self.create_timer(period, self._poll)
+        if republish > 0:
+            self.create_timer(republish, self._republish)
         self.get_logger().info(f'analysis_node: input {source}, se_target_per_deg {se_deg or "off"}')
 
     # ----- inputs -------------------------------------------------------------------------
@@ -137,6 +142,11 @@ class AnalysisNode(Node):
         for note in self.live.notes:
             self.get_logger().warn(note)
         self.live.notes.clear()
+
+    def _republish(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        for slope in self.live.slopes():
+            self.pub_slope.publish(stability_msg(slope, now))
 
 
 def main(args=None) -> int:
