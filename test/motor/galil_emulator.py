@@ -1,9 +1,10 @@
 """A Galil DMC-41x3 emulator on 127.0.0.1 for the tests: the ASCII protocol over TCP.
 
-Understands what flap_motor sends: AC/DC/JG/SP<axis>=n, BG/ST/MO/SH<axis>, TP/TV<axis>,
-MG _BG<axis>, TC1. Accepted commands answer ':', queries 'value\\r\\n:', rejected ones '?'
+Understands what flap_motor sends: AC/DC/JG/SP/PR/PA<axis>=n, BG/ST/MO/SH<axis>,
+TP/TV<axis>, MG _BG<axis>, TC1. Accepted commands answer ':', queries 'value\\r\\n:', rejected ones '?'
 with the reason available from TC1 ("<code> <text>"). Axes integrate jog motion with the
-AC/DC rates on the monotonic clock. Every received command is recorded.
+AC/DC rates on the monotonic clock; position moves (PR/PA) run at the SP speed (without
+the accel/decel phases of a real profile). Every received command is recorded.
 """
 from __future__ import annotations
 
@@ -24,9 +25,23 @@ class Axis:
     dc: float = 256000.0
     moving: bool = False
     servo: bool = False
+    sp: float = 25000.0
+    mode: str = 'jog'               # jog | pos (after PR/PA)
+    rel: float = 0.0
+    absolute: float | None = None
+    goal: float | None = None
 
     def advance(self, dt: float) -> None:
         if dt <= 0:
+            return
+        if self.goal is not None:       # position move at constant SP speed
+            step = self.sp * dt
+            if abs(self.goal - self.pos) <= step:
+                self.pos, self.vel, self.goal, self.moving = self.goal, 0.0, None, False
+            else:
+                s = 1.0 if self.goal > self.pos else -1.0
+                self.pos += s * step
+                self.vel = s * self.sp
             return
         speeding_up = abs(self.target) > abs(self.vel) and self.target * self.vel >= 0
         a = self.ac if speeding_up else self.dc
@@ -43,7 +58,7 @@ class Axis:
             self.moving = False
 
 
-_SET = re.compile(r'^(AC|DC|JG|SP)([A-H])=(-?\d+(?:\.\d+)?)$')
+_SET = re.compile(r'^(AC|DC|JG|SP|PR|PA)([A-H])=(-?\d+(?:\.\d+)?)$')
 _ACT = re.compile(r'^(BG|ST|MO|SH)([A-H])$')
 _TELL = re.compile(r'^(TP|TV)([A-H])$')
 _MGBG = re.compile(r'^MG _BG([A-H])$')
@@ -144,8 +159,17 @@ class GalilEmulator:
                     a.ac = value
                 elif op == 'DC':
                     a.dc = value
+                elif op == 'SP':
+                    a.sp = value
+                elif op in ('PR', 'PA'):
+                    if a.moving:
+                        return self._reject(7, 'Command not valid while running')
+                    a.mode = 'pos'
+                    a.rel, a.absolute = (value, None) if op == 'PR' else (0.0, value)
                 elif op == 'JG':
-                    a.jog = value
+                    if a.moving and a.mode == 'pos':
+                        return self._reject(7, 'Command not valid while running')
+                    a.jog, a.mode = value, 'jog'
                     if a.moving:
                         a.target = value
                 return ':'
@@ -156,13 +180,19 @@ class GalilEmulator:
                 elif op == 'MO':
                     a.servo, a.vel, a.target, a.moving = False, 0.0, 0.0, False
                 elif op == 'ST':
+                    if a.goal is not None:   # abandon the position move, decelerate
+                        a.goal = None
                     a.target = 0.0
                 elif op == 'BG':
                     if not a.servo:
                         return self._reject(20, 'Begin not valid with motor off')
                     if a.moving:
                         return self._reject(22, 'Begin not valid while running')
-                    a.moving, a.target = True, a.jog
+                    if a.mode == 'pos':
+                        a.goal = a.absolute if a.absolute is not None else a.pos + a.rel
+                        a.moving = True
+                    else:
+                        a.moving, a.target = True, a.jog
                 return ':'
             if m := _TELL.match(cmd):
                 a = self.axes[m.group(2)]

@@ -110,3 +110,27 @@ def test_unreachable_controller_is_a_clear_error():
     emu.close()
     with pytest.raises(OSError):
         GalilClient('127.0.0.1', port, timeout_s=0.5)
+
+
+def test_pitch_on_a_second_galil_axis(emu):
+    from flap_motor.backends.galil import GalilPitchAxis
+    client = GalilClient('127.0.0.1', emu.port)
+    cpr, rate = 20000.0, math.radians(20.0)
+    arm = GalilPitchAxis(client, 'B', counts_per_rad=cpr, zero_counts=500.0, rate_radps=rate,
+                         settle_s=0.1, t_ns=time.monotonic_ns())
+    assert 'SHB' in emu.sent() and arm.settled(time.monotonic_ns())
+    target = math.radians(8.0)
+    arm.command(time.monotonic_ns(), target)
+    assert emu.sent('PAB=') == [f'PAB={int(round(500 + target * cpr))}']
+    assert emu.sent('SPB=') == [f'SPB={int(round(rate * cpr))}'] and 'BGB' in emu.sent()
+    time.sleep(0.1)
+    arm.command(time.monotonic_ns(), -target)       # new target while moving: stop first
+    assert emu.sent('STB') and len(emu.sent('PAB=')) == 1
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and not arm.settled(time.monotonic_ns()):
+        arm.update(time.monotonic_ns())
+        time.sleep(0.01)
+    assert emu.sent('PAB=')[-1] == f'PAB={int(round(500 - target * cpr))}'
+    assert arm.settled(time.monotonic_ns())
+    assert arm.position(time.monotonic_ns()) == pytest.approx(-target, abs=1 / cpr)
+    client.close()

@@ -43,10 +43,22 @@ def test_galil_backend_commands_wingbeats_and_fault():
             wait_for(lambda: states[-1].mode == WingState.FAULT, 30, 'FAULT')
             assert '21 Begin not valid with axis in motion' in states[-1].fault
             assert 'TC1' in emu.sent() and emu.sent('STA')
-            wait_for(lambda: states[-1].frequency_hz == 0, 30, 'axis stopped after the fault')
+            wait_for(lambda: states[-1].frequency_hz == 0 and states[-1].at_setpoint, 30,
+                     'axis stopped after the fault')
+            assert emu.sent('MOA'), 'motor switched off after the fault stop'
             assert probe.call(Trigger, '/motor/reset', Trigger.Request()).success
             wait_for(lambda: states[-1].mode == WingState.IDLE, 30, 'IDLE after reset')
             assert 'FAULT' in node.log()
+            # after the reset it runs again (re-enabled with SH), and a stop parks at midstroke
+            n_sh = emu.sent().count('SHA')
+            assert probe.call(SetWingbeat, '/motor/set_wingbeat',
+                              SetWingbeat.Request(frequency_hz=1.0)).success
+            assert emu.sent().count('SHA') == n_sh + 1
+            wait_for(lambda: states[-1].mode == WingState.RUNNING, 30, 'RUNNING after reset')
+            assert probe.call(Trigger, '/motor/stop', Trigger.Request()).success
+            wait_for(lambda: states[-1].mode == WingState.IDLE, 30, 'IDLE (parked) after stop')
+            assert emu.sent('PRA='), 'a relative park move'
+            assert abs(states[-1].theta_rad) < 0.01, 'wings parked at midstroke'
     finally:
         emu.close()
 

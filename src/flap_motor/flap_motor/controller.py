@@ -131,9 +131,10 @@ class MotorController:
     def _device_fault(self, t_ns: int, text: str) -> str:
         self.sm.fault(text)
         self.watchdog.disarm()
-        self._logs.append(('error', f'FAULT: {text}; stopping the wings'))
-        try:
-            self.backend.stop(t_ns, self.limits.acceleration_hzps)
+        self._logs.append(('error', f'FAULT: {text}; stopping the wings (no parking move, '
+                                    'motor off once stopped)'))
+        try:   # the stop without any further motion: the e-stop path at the normal rate
+            self.backend.estop(t_ns, self.limits.acceleration_hzps)
         except Exception as exc:
             self._logs.append(('error', f'stop after the fault failed too: {exc}; CUT MOTOR POWER'))
         return f'FAULT: {text}'

@@ -55,7 +55,7 @@ class MotorNode(Node):
         if p['backend'] == 'sim':
             backend = SimMotor(now, p['kinematics'], pitch)
         else:
-            backend = self._galil_backend(now, p['kinematics'], pitch)
+            backend = self._galil_backend(now, p['kinematics'], pitch, limits, p['pitch_settle_s'])
         self.backend_name = p['backend']
         self.ctl = MotorController(backend, limits, Watchdog(p['watchdog_timeout_s']))
         if p['watchdog_timeout_s'] == 0:
@@ -117,8 +117,9 @@ class MotorNode(Node):
                                     'stop on shutdown, beyond the ramp time [s]', range=(1.0, 120.0)),
         }
 
-    def _galil_backend(self, now: int, kin: str, pitch: SimPitchArm):
-        from flap_motor.backends.galil import GalilMotor
+    def _galil_backend(self, now: int, kin: str, pitch: SimPitchArm, limits: MotorLimits,
+                       settle_s: float):
+        from flap_motor.backends.galil import GalilMotor, GalilPitchAxis
         from flap_motor.backends.galil_client import GalilClient, GalilError
         d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
         host = d('galil.host', '192.168.1.10', 'Galil DMC-41x3 IP address')
@@ -131,11 +132,26 @@ class MotorNode(Node):
                  range=(0.01, 1000.0))
         top = d('galil.top_counts', 0.0, 'position [counts] at the top of the stroke (calibration)',
                 range=(-1e12, 1e12))
+        park = d('galil.park_speed_hz', 0.25, 'speed of the move onto midstroke after a stop [Hz]',
+                 range=(0.01, 2.0))
+        pitch_axis = d('galil.pitch_axis', '', 'Galil axis of the pitch arm; empty = simulated '
+                       'pitch arm', choices=('',) + tuple('ABCDEFGH'))
+        pitch_cpr = d('galil.pitch_counts_per_rad', 10000.0, 'pitch axis counts per radian of '
+                      'body pitch (sign = direction)', range=(-1e9, 1e9))
+        pitch_zero = d('galil.pitch_zero_counts', 0.0, 'pitch axis position [counts] at alpha = 0',
+                       range=(-1e12, 1e12))
+        if pitch_axis == axis:
+            raise ParameterError(f'motor_node: galil.pitch_axis {pitch_axis!r} is the wingbeat '
+                                 'axis galil.axis; use another axis or leave it empty (sim pitch)')
         try:
             client = GalilClient(host, port, timeout)
+            if pitch_axis:
+                pitch = GalilPitchAxis(client, pitch_axis, pitch_cpr, pitch_zero,
+                                       limits.pitch_rate_radps, settle_s, now)
             return GalilMotor(client, axis=axis, counts_per_wingbeat=counts * gear,
-                              top_counts=top, kinematics=kin, pitch=pitch, t_ns=now)
-        except (OSError, GalilError) as exc:
+                              top_counts=top, kinematics=kin, pitch=pitch, t_ns=now,
+                              park_speed_hz=park)
+        except (OSError, GalilError, ValueError) as exc:
             raise ParameterError(f'motor_node: cannot start the Galil backend at {host}:{port}: '
                                  f'{exc}; check galil.host/galil.port and the controller') from exc
 
