@@ -13,6 +13,7 @@ from rosproc import NodeProcess, Probe, wait_for
 from flap_common.ros import qos
 from flap_common.timeutil import stamp_to_ns
 from flap_motor.kinematics import TWO_PI, extrapolate_phase
+from diagnostic_msgs.msg import DiagnosticArray
 from flap_msgs.msg import WingState, Wingbeat
 from flap_msgs.srv import SetPitch, SetWingbeat
 from std_srvs.srv import Trigger
@@ -72,6 +73,7 @@ def test_wingbeat_rate_matches_setpoint_and_phase_agrees(probe):
 def test_refused_requests_move_nothing_and_estop_latches(probe):
     with NodeProcess('flap_motor', 'motor_node', {'watchdog_timeout_s': 0.0}) as node:
         states, beats = collect(probe)
+        diags = probe.collect(DiagnosticArray, '/diagnostics', qos.STATE)
         latest(states)
         for f, words in ((math.nan, 'finite'), (5.5, 'max_frequency_hz'), (-0.5, 'below 0')):
             resp = probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=f))
@@ -85,6 +87,8 @@ def test_refused_requests_move_nothing_and_estop_latches(probe):
                    and s.mode == WingState.IDLE for s in states)
         assert not beats
         assert 'max_frequency_hz' in node.log(), 'refusals are logged'
+        wait_for(lambda: any(st.level == b'\x01' and 'watchdog disabled' in st.message
+                             for d in diags for st in d.status), 30, 'disabled watchdog is a WARN')
         # e-stop while flapping: latched, commands refused, reset once stopped
         assert probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=2.0)).success
         wait_for(lambda: states[-1].frequency_hz > 1.0, 30, 'flapping')
@@ -94,6 +98,9 @@ def test_refused_requests_move_nothing_and_estop_latches(probe):
         assert not resp.success and '/motor/reset' in resp.message
         wait_for(lambda: states[-1].frequency_hz == 0, 30, 'stopped by the e-stop')
         assert states[-1].mode == WingState.ESTOP and 'e-stop' in states[-1].fault
+        wait_for(lambda: any(st.name == 'motor_node: wingbeat motor' and st.level == b'\x02'
+                             and 'ESTOP' in st.message for d in diags for st in d.status),
+                 30, '/diagnostics ERROR while in ESTOP')
         assert probe.call(Trigger, '/motor/reset', Trigger.Request()).success
         wait_for(lambda: states[-1].mode == WingState.IDLE, 30, 'IDLE after reset')
 
@@ -143,5 +150,15 @@ def test_sigint_stops_the_wings_before_exit(probe):
         assert max(freqs) <= 4.0 + 1e-9 and any(0 < f < 4.0 for f in freqs), 'ramped, not cut'
         log = node.log()
         assert 'shutdown: stopping' in log and 'shutdown: wings stopped' in log
+    finally:
+        node.stop()
+
+
+def test_inconsistent_parameters_refused_at_start():
+    node = NodeProcess('flap_motor', 'motor_node', {'pitch_min_deg': 10.0, 'pitch_max_deg': -10.0})
+    node.start()
+    try:
+        assert node.wait(30) == 2
+        assert 'pitch_min_rad < pitch_max_rad' in node.log()
     finally:
         node.stop()
