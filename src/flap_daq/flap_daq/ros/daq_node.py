@@ -51,6 +51,7 @@ class DaqNode(Node):
             np.where(np.isfinite(self.backend.rated_max), self.backend.rated_max, 1e300),
             p['saturation_fraction'])
         self.tare_samples = p['tare_samples']
+        self.publish_samples = p['publish_samples']
         self.offsets = np.zeros(6)
         self._offsets_lock = threading.Lock()
         self._tare: Optional[TareCollector] = None
@@ -120,6 +121,10 @@ class DaqNode(Node):
                                       read_only=True)
         d['nidaqmx.channels'] = declare(self, 'nidaqmx.channels', 'ai0:5',
                                         'Six differential AI channels, gauges G0..G5', read_only=True)
+        d['publish_samples'] = declare(self, 'publish_samples', True,
+                                       'Publish every sample on /ft/wrench (false: blocks only, '
+                                       'for rates beyond what per-sample messages sustain)',
+                                       read_only=True)
         d['sim.wings_attached'] = declare(self, 'sim.wings_attached', True,
                                           'Sim rig: wings on (false = body-only replicate)')
         d['sim.body_config'] = declare(self, 'sim.body_config', 'half',
@@ -239,8 +244,10 @@ class DaqNode(Node):
         cols = np.ascontiguousarray(tared.T)
         msg.fx, msg.fy, msg.fz, msg.tx, msg.ty, msg.tz = (array.array('d', c.tobytes()) for c in cols)
         self.pub_block.publish(msg)
-        for raw_msg in self.encoder.encode(stamps, tared):
-            self.pub_wrench.publish(raw_msg)
+        if self.publish_samples:
+            publish = self.pub_wrench.publish
+            for raw_msg in self.encoder.encode(stamps, tared):
+                publish(raw_msg)
         self.samples_total += len(block)
 
     # ---- tare -------------------------------------------------------------------------

@@ -1,0 +1,186 @@
+"""daq_node as a real process over DDS: 9 kHz contiguity, tare, refusals, bad parameters."""
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from rosproc import NodeProcess, Probe, wait_for
+
+from flap_common.ros import qos
+from flap_daq.cdr import decode_wrench_stamped
+
+
+@pytest.fixture(scope='module')
+def probe():
+    p = Probe('daq_test_probe')
+    yield p
+    p.close()
+
+
+def msgs():
+    from flap_msgs.msg import DaqStatus, WingState, WrenchBlock
+    from geometry_msgs.msg import WrenchStamped
+    from std_srvs.srv import Trigger
+    return DaqStatus, WingState, WrenchBlock, WrenchStamped, Trigger
+
+
+def test_streams_9khz_every_sample_contiguous(probe):
+    DaqStatus, _, WrenchBlock, WrenchStamped, _ = msgs()
+    wrench = probe.collect(WrenchStamped, '/ft/wrench', qos.SENSOR, raw=True)
+    blocks = probe.collect(WrenchBlock, '/ft/wrench_block', qos.SENSOR)
+    status = probe.collect(DaqStatus, '/ft/status', qos.STATE)
+    with NodeProcess('flap_daq', 'daq_node', {'sample_rate_hz': 9000.0}) as node:
+        wait_for(lambda: len(wrench) > 0, 30, 'first /ft/wrench sample')
+        start = len(wrench)
+        time.sleep(4.0)
+        n_blocks = len(blocks)
+        wait_for(lambda: len(status) >= 2, 10, '/ft/status')
+        assert node.alive(), node.log()
+        got = list(wrench)
+    assert len(got) - start > 4.0 * 9000 * 0.7      # the rate (generously, under CPU load)
+    stamps = np.array([decode_wrench_stamped(r)[0] for r in got], dtype=np.int64)
+    d = np.diff(stamps)
+    assert d.min() >= 111_110 and d.max() <= 111_112, (d.min(), d.max())   # no gap, no repeat
+    span_s = (stamps[-1] - stamps[0]) / 1e9
+    assert len(got) == round(span_s * 9000) + 1      # every sample between first and last
+    # blocks: contiguous device indices and stamps consistent with the rate
+    bl = blocks[:n_blocks]
+    assert len(bl) >= 20
+    for a, b in zip(bl, bl[1:]):
+        assert b.first_index == a.first_index + len(a.fx)
+        ta = a.header.stamp.sec * 10**9 + a.header.stamp.nanosec
+        tb = b.header.stamp.sec * 10**9 + b.header.stamp.nanosec
+        assert abs((tb - ta) - len(a.fx) / 9000 * 1e9) <= 1
+    # the per-sample stream carries the same values as the blocks
+    b = bl[-1]
+    tb = b.header.stamp.sec * 10**9 + b.header.stamp.nanosec
+    i = int(np.searchsorted(stamps, tb))
+    if i < len(stamps) and stamps[i] == tb:
+        assert decode_wrench_stamped(got[i])[1][2] == b.fz[0]
+    s = status[-1]
+    assert s.backend == 'sim' and s.ok and s.samples_dropped == 0 and not s.saturated
+    assert 9000 * 0.5 < s.effective_rate_hz < 9000 * 1.5
+
+
+def test_tare_zeroes_wind_off_mean_and_is_latched(probe):
+    _, _, WrenchBlock, WrenchStamped, Trigger = msgs()
+    blocks = probe.collect(WrenchBlock, '/ft/wrench_block', qos.SENSOR)
+    with NodeProcess('flap_daq', 'daq_node', {'tare_samples': 2000, 'seed': 5}) as node:
+        wait_for(lambda: len(blocks) >= 3, 30, 'wrench blocks')
+        before = np.array([[b.fx[0], b.fz[0], b.ty[0]] for b in blocks[-3:]]).mean(axis=0)
+        assert abs(before[1]) > 1.0                    # body + wing weight: clearly not zero
+        resp = probe.call(Trigger, '/daq_node/tare', Trigger.Request(), timeout=30)
+        assert resp.success, resp.message
+        assert 'Fz=' in resp.message
+        n0 = len(blocks)
+        wait_for(lambda: len(blocks) >= n0 + 8, 20, 'blocks after the tare')
+        after = blocks[n0 + 2:]
+        fz = np.concatenate([np.asarray(b.fz) for b in after])
+        fx = np.concatenate([np.asarray(b.fx) for b in after])
+        ty = np.concatenate([np.asarray(b.ty) for b in after])
+        assert abs(fz.mean()) < 0.01 and abs(fx.mean()) < 0.01 and abs(ty.mean()) < 5e-4
+        # a late joiner gets the offsets that were applied (transient local)
+        late = Probe('late_joiner')
+        try:
+            offs = late.collect(WrenchStamped, '/ft/tare_offsets', qos.LATCHED)
+            wait_for(lambda: len(offs) >= 1, 15, 'latched /ft/tare_offsets')
+            assert offs[-1].wrench.force.z == pytest.approx(before[1], abs=0.05)
+            assert offs[-1].header.frame_id == 'ft_sensor'
+        finally:
+            late.close()
+        assert node.alive(), node.log()
+
+
+def test_tare_refused_while_flapping(probe):
+    _, WingState, WrenchBlock, _, Trigger = msgs()
+    pub = probe.node.create_publisher(WingState, '/motor/state', qos.STATE)
+    blocks = probe.collect(WrenchBlock, '/ft/wrench_block', qos.SENSOR)
+    with NodeProcess('flap_daq', 'daq_node', {'tare_samples': 900}) as node:
+        wait_for(lambda: len(blocks) >= 2, 30, 'wrench blocks')
+
+        t_start = probe.node.get_clock().now().nanoseconds
+
+        def flap():
+            m = WingState()
+            now = probe.node.get_clock().now()
+            m.header.stamp = now.to_msg()
+            m.phase_rad = float((2 * np.pi * 3.0 * (now.nanoseconds - t_start) / 1e9) % (2 * np.pi))
+            m.mode = WingState.RUNNING
+            m.frequency_hz = m.frequency_setpoint_hz = 3.0
+            m.amplitude_rad = np.pi / 6
+            m.kinematics = 'sinusoid'
+            pub.publish(m)
+
+        timer = probe.node.create_timer(0.01, flap)
+        try:
+            time.sleep(1.0)
+            resp = probe.call(Trigger, '/daq_node/tare', Trigger.Request(), timeout=30)
+        finally:
+            probe.node.destroy_timer(timer)
+        assert not resp.success
+        assert 'flapping' in resp.message and 'RUNNING' in resp.message
+        # the sim follows the motor state: 3 Hz flapping -> ~1 N wing inertia on Fz
+        fz = np.concatenate([np.asarray(b.fz) for b in blocks[-5:]])
+        assert fz.std() > 0.3
+        assert node.alive(), node.log()
+
+
+@pytest.mark.parametrize('params, words', [
+    ({'sample_rate_hz': -5.0}, 'sample_rate_hz'),
+    ({'backend': 'labview'}, 'backend'),
+    ({'backend': 'netft'}, '7000'),
+    ({'backend': 'nidaqmx'}, 'cal_file'),
+    ({'sim.body_config': 'wingless'}, 'sim.body_config'),
+    ({'cal_file': '/nonexistent.cal'}, 'not found'),
+])
+def test_bad_parameter_refused_at_start(params, words):
+    node = NodeProcess('flap_daq', 'daq_node', params).start()
+    try:
+        code = node.wait(timeout=30)
+    finally:
+        node.stop()
+    assert code == 2, node.log()
+    assert words in node.log()
+
+
+def test_sigterm_exits_cleanly():
+    node = NodeProcess('flap_daq', 'daq_node').start()
+    time.sleep(3)
+    assert node.alive(), node.log()
+    assert node.stop(signal.SIGTERM, timeout=15) == 0, node.log()
+
+
+def test_sim_rig_parameters_at_run_time(probe):
+    """The sweep removes the wings / changes the body through parameters of the running node."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    _, _, WrenchBlock, _, _ = msgs()
+    blocks = probe.collect(WrenchBlock, '/ft/wrench_block', qos.SENSOR)
+
+    def set_param(name, value):
+        v = ParameterValue()
+        if isinstance(value, bool):
+            v.type, v.bool_value = ParameterType.PARAMETER_BOOL, value
+        else:
+            v.type, v.string_value = ParameterType.PARAMETER_STRING, value
+        req = SetParameters.Request(parameters=[Parameter(name=name, value=v)])
+        return probe.call(SetParameters, '/daq_node/set_parameters', req, timeout=30).results[0]
+
+    def mean_fz(n_after):
+        n0 = len(blocks)
+        wait_for(lambda: len(blocks) >= n0 + n_after, 20, 'blocks')
+        return np.concatenate([np.asarray(b.fz) for b in blocks[n0 + 1:n0 + n_after]]).mean()
+
+    with NodeProcess('flap_daq', 'daq_node') as node:
+        wait_for(lambda: len(blocks) >= 2, 30, 'wrench blocks')
+        with_wings = mean_fz(4)
+        assert set_param('sim.wings_attached', False).successful
+        without = mean_fz(4)
+        # two 10 g wings weigh 0.196 N (wind off, alpha = 0)
+        assert with_wings - without == pytest.approx(-2 * 0.010 * 9.80665, abs=0.02)
+        bad = set_param('sim.body_config', 'wingless')
+        assert not bad.successful and 'half' in bad.reason
+        assert set_param('sim.body_config', 'tail').successful
+        assert abs(mean_fz(4) - without) > 0.1           # the tail body is heavier
+        assert node.alive(), node.log()
