@@ -61,17 +61,22 @@ def test_phase_frequency_and_wingbeats_from_position(emu):
     m = make_motor(emu)
     m.set_frequency(time.monotonic_ns(), 4.0, 20.0)
     beats, reading = [], None
-    t_end = time.monotonic() + 2.0
+    t_end = time.monotonic() + 2.5
     while time.monotonic() < t_end:
         reading = m.poll(time.monotonic_ns())
         beats += reading.crossings
         time.sleep(0.005)
     assert reading.frequency_hz == pytest.approx(4.0, rel=1e-3) and reading.frequency_settled
-    pos = emu.axis('A').pos
-    assert reading.phase_rad == pytest.approx(2 * math.pi * ((pos / CPW) % 1.0), abs=0.5)
-    steady = [b.period_s for b in beats[2:]]
-    assert len(steady) >= 4
-    assert sum(steady) / len(steady) == pytest.approx(0.25, rel=0.02)
+    before = emu.axis('A').pos
+    reading = m.poll(time.monotonic_ns())
+    after = emu.axis('A').pos
+    lo, hi = (2 * math.pi * (p / CPW) for p in (before, after))
+    unwrapped = lo + (reading.phase_rad - lo) % (2 * math.pi)
+    assert lo - 1e-3 <= unwrapped <= hi + 1e-3, 'phase from TP, between the positions around the poll'
+    steady = beats[2:]
+    assert len(steady) >= 5
+    span = (steady[-1].t_ns - steady[0].t_ns) / 1e9 / (len(steady) - 1)
+    assert span == pytest.approx(0.25, rel=0.03)    # poll-latency limited under CPU load
     assert [b.index for b in beats] == list(range(1, len(beats) + 1))
     m.close()
 

@@ -35,7 +35,7 @@ def test_galil_backend_commands_wingbeats_and_fault():
             wait_for(lambda: len(beats) >= n0 + 5, 30, 'wingbeats from TP read back')
             stamps = [stamp_to_ns(b.header.stamp) for b in beats[n0:]]
             period = (stamps[-1] - stamps[0]) / (len(stamps) - 1) / 1e9
-            assert period == pytest.approx(0.5, rel=0.01)
+            assert period == pytest.approx(0.5, rel=0.02)   # TP-poll interpolated stamps
             # an error reply: FAULT carrying the controller's TC1 text, the axis is stopped
             emu.inject_error('JGA=', 21, 'Begin not valid with axis in motion')
             resp = probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=3.0))

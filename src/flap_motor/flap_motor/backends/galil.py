@@ -18,6 +18,7 @@ A start commanded while the axis is still stopping or parking is deferred: the a
 from __future__ import annotations
 
 import math
+import time
 from typing import Optional, Sequence
 
 from flap_motor.backends.base import MotorReading
@@ -157,10 +158,12 @@ class GalilMotor:
     # -- read back ----------------------------------------------------------------------------
     def poll(self, t_ns: int) -> MotorReading:
         ax = self.axis
+        m0 = time.monotonic_ns()
         tp = self.client.query_float(f'TP{ax}')
+        t_tp = int(t_ns) + (time.monotonic_ns() - m0) // 2   # TP sampled mid round trip
         tv = self.client.query_float(f'TV{ax}')
         f = abs(tv) / self.cpw
-        crossings = self._crossings(int(t_ns), tp)
+        crossings = self._crossings(t_tp, tp)
         if self._state in ('stopping', 'parking') and tv == 0 and not _is_moving(self.client, ax):
             self._at_rest(tp)
         update = getattr(self.pitch, 'update', None)
