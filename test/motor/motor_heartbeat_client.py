@@ -1,29 +1,21 @@
 """A commanding client for the watchdog test: starts the wings, then holds the lease.
 
 Usage: python motor_heartbeat_client.py FREQUENCY_HZ. Prints READY once the motor accepted
-the command, then publishes /motor/heartbeat at 10 Hz until killed.
+the command, then holds the lease (flap_motor.ros.lease.MotorLease, 10 Hz) until killed.
 """
 import sys
 
 import rclpy
-from std_msgs.msg import Header
 
 from flap_common import topics
-from flap_common.ros import qos
+from flap_motor.ros.lease import MotorLease
 from flap_msgs.srv import SetWingbeat
 
 
 def main() -> None:
     rclpy.init()
     node = rclpy.create_node('heartbeat_client')
-    pub = node.create_publisher(Header, topics.MOTOR_HEARTBEAT, qos.STATE)
-
-    def beat():
-        msg = Header()
-        msg.stamp = node.get_clock().now().to_msg()
-        pub.publish(msg)
-
-    node.create_timer(0.1, beat)
+    MotorLease(node, period_s=0.1)
     client = node.create_client(SetWingbeat, topics.MOTOR_SET_WINGBEAT)
     if not client.wait_for_service(timeout_sec=30):
         print('no motor service', flush=True)
