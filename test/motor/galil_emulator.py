@@ -71,6 +71,7 @@ class GalilEmulator:
         self._err = (0, 'no error')
         self._inject: dict[str, tuple[int, str]] = {}
         self._lock = threading.Lock()
+        self._conns: list[socket.socket] = []
         self._t = time.monotonic()
         self._srv = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         self._srv.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -95,6 +96,17 @@ class GalilEmulator:
             self._update()
             return Axis(**vars(self.axes[name]))
 
+    def drop_clients(self) -> None:
+        """Close every client connection (a cable pulled, a controller reset)."""
+        with self._lock:
+            conns, self._conns = self._conns, []
+        for c in conns:
+            try:
+                c.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
+            c.close()
+
     def close(self) -> None:
         self._stop.set()
         try:
@@ -116,6 +128,8 @@ class GalilEmulator:
                 conn, _ = self._srv.accept()
             except OSError:
                 return
+            with self._lock:
+                self._conns.append(conn)
             threading.Thread(target=self._client, args=(conn,), daemon=True).start()
 
     def _client(self, conn: socket.socket) -> None:

@@ -139,3 +139,15 @@ def test_pitch_on_a_second_galil_axis(emu):
     assert arm.settled(time.monotonic_ns())
     assert arm.position(time.monotonic_ns()) == pytest.approx(-target, abs=1 / cpr)
     client.close()
+
+
+def test_lost_connection_latches_fault(emu):
+    m = make_motor(emu)
+    ctl = MotorController(m, MotorLimits(), Watchdog(0.0))
+    assert ctl.set_wingbeat(time.monotonic_ns(), 1.0)[0]
+    assert ctl.tick(time.monotonic_ns()).mode == Mode.RAMPING
+    emu.drop_clients()
+    tick = ctl.tick(time.monotonic_ns())
+    assert tick.mode == Mode.FAULT and 'closed the connection' in tick.reason
+    assert any('CUT MOTOR POWER' in text for _, text in tick.logs), 'says what the operator must do'
+    assert not ctl.set_wingbeat(time.monotonic_ns(), 1.0)[0]

@@ -133,7 +133,8 @@ def test_killed_client_stops_the_wings_within_the_watchdog_time(probe):
                 client.kill()
 
 
-def test_sigint_stops_the_wings_before_exit(probe):
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_signal_stops_the_wings_before_exit(probe, sig):
     node = NodeProcess('flap_motor', 'motor_node', {'watchdog_timeout_s': 0.0, 'acceleration_hzps': 4.0})
     node.start()
     try:
@@ -142,7 +143,7 @@ def test_sigint_stops_the_wings_before_exit(probe):
         assert probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=4.0)).success
         wait_for(lambda: states[-1].mode == WingState.RUNNING, 30, 'RUNNING')
         n = len(states)
-        node.proc.send_signal(signal.SIGINT)
+        node.proc.send_signal(sig)
         assert node.wait(20) == 0
         after = states[n:]
         assert after and after[-1].frequency_hz == 0.0, 'last state: wings at rest'
