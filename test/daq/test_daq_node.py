@@ -184,3 +184,74 @@ def test_sim_rig_parameters_at_run_time(probe):
         assert set_param('sim.body_config', 'tail').successful
         assert abs(mean_fz(4) - without) > 0.1           # the tail body is heavier
         assert node.alive(), node.log()
+
+
+GAMMA_CAL = (__import__('pathlib').Path(__file__).resolve().parents[2] / '..' / 'shared' / 'fixtures'
+             / 'ati' / 'FT43243-gamma-ip65-SI-65-5.cal')
+
+
+def test_saturation_flag_diagnostics_and_tare_refusal(probe, tmp_path):
+    """A sensor rated 6 N in Fz carrying the ~5.5 N rig weight is above 80 %: saturated."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    DaqStatus, _, _, _, Trigger = msgs()
+    text = GAMMA_CAL.read_text().replace(
+        '<UserAxis Name="Fz" values=" 24.79528   0.24874  24.92388   0.17155  24.94441   0.30044 " max="200"/>',
+        '<UserAxis Name="Fz" values=" 24.79528   0.24874  24.92388   0.17155  24.94441   0.30044 " max="6"/>')
+    assert 'max="6"' in text
+    cal = tmp_path / 'small.cal'
+    cal.write_text(text)
+    status = probe.collect(DaqStatus, '/ft/status', qos.STATE)
+    diags = probe.collect(DiagnosticArray, '/diagnostics', qos.STATE)
+    with NodeProcess('flap_daq', 'daq_node', {'cal_file': str(cal)}) as node:
+        wait_for(lambda: any(s.saturated for s in status), 30, 'saturated /ft/status')
+        s = [s for s in status if s.saturated][-1]
+        assert s.sensor_serial == 'FT43243'
+        assert 0.8 < s.load_fraction[2] < 1.1 and s.load_fraction[0] < 0.1
+        wait_for(lambda: any(st.name.startswith('daq_node') and 'saturated' in st.message
+                             for d in diags for st in d.status), 15, 'saturation warning')
+        st = [st for d in diags for st in d.status if 'saturated' in st.message][-1]
+        assert st.level in (DiagnosticStatus_WARN(), b'\x01') and 'Fz' in st.message
+        resp = probe.call(Trigger, '/daq_node/tare', Trigger.Request(), timeout=30)
+        assert not resp.success and 'saturated' in resp.message
+        assert node.alive(), node.log()
+
+
+def DiagnosticStatus_WARN():
+    from diagnostic_msgs.msg import DiagnosticStatus
+    return DiagnosticStatus.WARN
+
+
+def test_netft_backend_node_against_emulator(probe):
+    from rdt_emulator import RdtEmulator, counts_for
+    DaqStatus, _, WrenchBlock, _, _ = msgs()
+    blocks = probe.collect(WrenchBlock, '/ft/wrench_block', qos.SENSOR)
+    status = probe.collect(DaqStatus, '/ft/status', qos.STATE)
+    # drop rdt_sequence 21000 (index 20999), 3 s into the stream, after discovery has settled
+    with RdtEmulator(n_records=28000, rate_hz=7000, drop={21000}) as emu:
+        params = {'backend': 'netft', 'sample_rate_hz': 7000.0, 'netft.host': '127.0.0.1',
+                  'netft.port': emu.port, 'netft.counts_per_force': 1e6,
+                  'netft.counts_per_torque': 1e6}
+        with NodeProcess('flap_daq', 'daq_node', params) as node:
+            wait_for(lambda: any(b.first_index > 22000 for b in blocks), 40, 'netft blocks past the drop')
+            wait_for(lambda: any(s.backend == 'netft' and s.samples_dropped == 1 for s in status),
+                     10, 'netft status counting the dropped record')
+            assert node.alive(), node.log()
+    bl = [b for b in blocks if b.sample_rate_hz == 7000.0]
+    for b in bl:                          # index i carries rdt_sequence i + 1
+        assert b.fx[0] == pytest.approx(counts_for(b.first_index + 1)[0] / 1e6)
+        assert b.ty[-1] == pytest.approx(counts_for(b.first_index + len(b.ty))[4] / 1e6)
+    idx = np.concatenate([b.first_index + np.arange(len(b.fx)) for b in bl])
+    assert 20999 not in idx and 20998 in idx and 21000 in idx
+    assert np.all(np.diff(idx) >= 1)
+
+
+def test_nidaqmx_without_driver_is_a_clear_start_error():
+    import importlib.util
+    if importlib.util.find_spec('nidaqmx') is not None:
+        pytest.skip('nidaqmx installed here')
+    node = NodeProcess('flap_daq', 'daq_node', {'backend': 'nidaqmx', 'cal_file': str(GAMMA_CAL)}).start()
+    try:
+        code = node.wait(timeout=30)
+    finally:
+        node.stop()
+    assert code == 2 and 'nidaqmx' in node.log() and 'backend:=sim' in node.log()
