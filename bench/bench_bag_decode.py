@@ -2,7 +2,8 @@
 """Benchmark the offline analyzer's bag path; prints figures, asserts nothing.
 
 1. /ft/wrench decode on a 200k-sample MCAP it writes: rosbags raw read, rosbags per-message
-   deserialize_cdr, and the bulk numpy path of flap_analysis.cdr (samples/s, speed-up).
+   deserialize_cdr, the bulk numpy decode of flap_analysis.cdr, and the whole reader on the
+   rosbags message path and on the chunk-wise MCAP path (samples/s, speed-ups).
 2. Peak memory (max RSS of a child process) of flap-analyze on a multi-trial bag and on one
    three times as long: streaming keeps it flat; also the most samples held at once.
 
@@ -23,6 +24,7 @@ import numpy as np
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
+from flap_analysis.bagreader import ContractReader
 from flap_analysis.bagwriter import ContractBagWriter
 from flap_analysis.cdr import decode_wrench_stamped
 from flap_analysis.synthetic import SetTruth, campaign_trials, write_campaign
@@ -77,8 +79,15 @@ def decode_bench(tmp: Path, n: int) -> None:
         with Reader(bag) as r:
             for _, _, raw in r.messages():
                 store.deserialize_cdr(raw, WT)
+    def reader_path(fast: bool):
+        r = ContractReader([bag], fast=fast)
+        for _ in r.windows():
+            pass
+        assert r.counts['/ft/wrench'] == n
     t_read_bulk = best(bulk_path, 2)
     t_read_deser = best(deser_path, 1)
+    t_reader_fast = best(lambda: reader_path(True), 2)
+    t_reader_slow = best(lambda: reader_path(False), 1)
     print(f'/ft/wrench decode, {n} WrenchStamped samples ({bag.stat().st_size if bag.is_file() else sum(p.stat().st_size for p in bag.iterdir()) / 1e6:.1f} MB mcap)')
     print(f'  rosbags raw read                    {n / t_read / 1e3:9.0f} k samples/s')
     print(f'  rosbags deserialize_cdr per message {n / t_deser / 1e3:9.0f} k samples/s (decode only)')
@@ -88,6 +97,9 @@ def decode_bench(tmp: Path, n: int) -> None:
     print(f'  read + per-message deserialize      {n / t_read_deser / 1e3:9.0f} k samples/s')
     print(f'  read + bulk decode                  {n / t_read_bulk / 1e3:9.0f} k samples/s'
           f'  -> {t_read_deser / t_read_bulk:5.1f}x end to end')
+    print(f'  ContractReader, rosbags messages    {n / t_reader_slow / 1e3:9.0f} k samples/s (read, decode, assemble)')
+    print(f'  ContractReader, MCAP chunks + numpy {n / t_reader_fast / 1e3:9.0f} k samples/s (read, decode, assemble)'
+          f'  -> {t_read_deser / t_reader_fast:5.1f}x read + per-message deserialize')
 
 
 def memory_bench(tmp: Path) -> None:

@@ -109,3 +109,58 @@ def test_progress_bar_only_when_asked(tmp_path, one_bag):
     assert '%' not in quiet.stderr
     assert '100.0%' in loud.stderr and 'msgs' in loud.stderr
     assert np.all([(tmp_path / d / 'trials.csv').exists() for d in 'ab'])
+
+
+def test_chunked_numpy_path_equals_the_rosbags_path(tmp_path, one_bag):
+    split = tmp_path / 'split'
+    split.mkdir()
+    ts = trials()
+    write_campaign(split / 'p0', ts[:7], rate_hz=2000, seed=1, t0_s=10.0)   # several chunks each
+    write_campaign(split / 'p1', ts[7:], rate_hz=2000, seed=2, t0_s=500.0)
+    for paths in ([one_bag], [split]):
+        fast, r_fast = reduce_all(paths, fast=True)
+        slow, r_slow = reduce_all(paths, fast=False)
+        assert r_fast.issues == r_slow.issues == []
+        assert r_fast.counts == r_slow.counts
+        assert fast.keys() == slow.keys() and len(fast) > 0
+        for tid in fast:
+            assert fast[tid] == slow[tid], tid
+
+
+def test_chunk_path_handles_mixed_frame_ids_and_interleaved_topics(tmp_path):
+    from flap_analysis.bagwriter import ContractBagWriter
+    rng = np.random.default_rng(9)
+    bag = tmp_path / 'mixed'
+    expect_t, expect_w = [], []
+    with ContractBagWriter(bag) as w:
+        t = 10 ** 9
+        for k in range(300):
+            n = int(rng.integers(1, 40))
+            ts = t + np.arange(n, dtype=np.int64) * 1000
+            ws = rng.normal(size=(n, 6))
+            w.wrench(ts, ws, frame_id=['ft_sensor', 'a', 'abc', 'longer_frame_name'][k % 4])
+            w.tunnel(int(ts[-1]) + 1, 4.0)
+            expect_t.append(ts)
+            expect_w.append(ws)
+            t = int(ts[-1]) + 1000
+    got = {}
+    for fast in (True, False):
+        reader = ContractReader([str(bag)], fast=fast)
+        for _ in reader.windows():
+            pass
+        assert reader.issues == [] or all('missing contract topic' in str(i) for i in reader.issues)
+        got[fast] = reader.counts
+    assert got[True] == got[False] and got[True]['/ft/wrench'] == sum(map(len, expect_t))
+    # decode equality: run the chunk reader directly against the expected arrays
+    from rosbags.rosbag2 import Reader
+    from flap_analysis.mcapfast import eligible_chunks, read_chunk
+    with Reader(bag) as r:
+        st = r.storage.storages[0]
+        chunks = eligible_chunks(st)
+        assert chunks
+        wid = {c.id for c in st.connections if c.topic == '/ft/wrench'}
+        items = [read_chunk(st, c, wid, set()) for c in chunks]
+    t_all = np.concatenate([i.wrench_t_ns for i in items])
+    w_all = np.concatenate([i.wrench for i in items])
+    np.testing.assert_array_equal(t_all, np.concatenate(expect_t))
+    np.testing.assert_array_equal(w_all, np.concatenate(expect_w))

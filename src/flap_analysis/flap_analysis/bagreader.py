@@ -25,12 +25,14 @@ from flap_common.timeutil import stamp_to_ns
 from .assembler import TrialAssembler, TrialWindow
 from .bagwriter import CONTRACT_TYPES
 from .cdr import CdrError, decode_wrench_stamped
+from .mcapfast import eligible_chunks, read_chunk
 from .mcapsalvage import salvage_copy
 from .msgdefs import MessageTypeError, build_typestore
 from .progress import Progress
 
 REQUIRED_TOPICS = (topics.FT_WRENCH, topics.MOTOR_WINGBEAT, topics.TUNNEL_STATE, topics.SWEEP_EVENTS)
 BAG_SUFFIXES = ('.mcap', '.db3')
+CUT_NS = 250_000_000         # fast path: longest run of samples fed without the other topics
 
 
 @dataclass
@@ -81,15 +83,18 @@ class ContractReader:
 
     ``rig`` overrides /rig/description (``--rig``). ``windows()`` yields ``(source, TrialWindow)``
     as each window completes; memory stays bounded by the open windows (see ``max_buffered``).
+    Indexed MCAP files are read a chunk at a time with /ft/wrench gathered by numpy
+    (mcapfast.py); other storages, or ``fast=False``, go through rosbags message by message.
     """
 
     def __init__(self, paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None,
                  progress: Optional[bool] = False, batch: int = 4096,
-                 assembler: Optional[TrialAssembler] = None) -> None:
+                 assembler: Optional[TrialAssembler] = None, fast: bool = True) -> None:
         self.issues: list[BagIssue] = []
         self.rig_override = rig
         self.progress = progress
         self.batch = int(batch)
+        self.fast = fast                 # chunk-wise numpy path for indexed MCAP (mcapfast.py)
         self.assembler = assembler or TrialAssembler(rig=rig)
         self.paths = expand_inputs(paths, self.issues)
         self.counts: dict[str, int] = {t: 0 for t in CONTRACT_TYPES}
@@ -164,21 +169,80 @@ class ContractReader:
                 bag.count += c.msgcount
         return bags
 
-    def _stream(self, bag: _Bag) -> Iterator[tuple[int, int, str, str, bytes]]:
-        n = 0
+    def _stream(self, k: int, bag: _Bag) -> Iterator[tuple]:
+        """Items ``(sort_ns, k, seq, source, kind, payload)`` of one bag in log-time order.
+
+        kind 'msg': payload (topic, raw CDR); kind 'wrench': payload (t_ns, w) already decoded.
+        """
+        source = str(bag.path)
         try:
-            for conn, log_ns, raw in bag.reader.messages(connections=bag.conns):
-                n += 1
-                yield log_ns, n, str(bag.path), conn.topic, raw
-        except Exception as exc:
-            self.issues.append(BagIssue(str(bag.path), f'read error after {n} messages '
-                                                       f'({type(exc).__name__}: {exc}); truncated or '
-                                                       'corrupt file? the rest of it is skipped'))
+            plan = self._fast_plan(bag) if self.fast else None
+            if plan is not None:
+                yield from self._stream_fast(k, bag, plan)
+                return
+            n = 0
+            try:
+                for conn, log_ns, raw in bag.reader.messages(connections=bag.conns):
+                    n += 1
+                    yield log_ns, k, n, source, 'msg', (conn.topic, raw)
+            except Exception as exc:
+                self.issues.append(BagIssue(source, f'read error after {n} messages '
+                                                    f'({type(exc).__name__}: {exc}); truncated or '
+                                                    'corrupt file? the rest of it is skipped'))
         finally:
             try:
                 bag.reader.close()
             except Exception:
                 pass
+
+    def _fast_plan(self, bag: _Bag) -> Optional[list]:
+        """[(storage, chunks, wrench channel ids, {channel id: topic})] when every storage of the
+        bag is an indexed MCAP; None otherwise (then rosbags' per-message path is used)."""
+        storage = bag.reader.storage
+        storages = getattr(storage, 'storages', None) or [storage]
+        wanted = {(c.topic, c.msgtype) for c in bag.conns}
+        plan = []
+        for st in storages:
+            chunks = eligible_chunks(st)
+            if chunks is None:
+                return None
+            ids = {c.id: c.topic for c in getattr(st, 'connections', []) if (c.topic, c.msgtype) in wanted}
+            wrench = {cid for cid, topic in ids.items() if topic == topics.FT_WRENCH}
+            plan.append((st, chunks, wrench, {cid: t for cid, t in ids.items() if cid not in wrench}))
+        return plan
+
+    def _stream_fast(self, k: int, bag: _Bag, plan: list) -> Iterator[tuple]:
+        source = str(bag.path)
+        seq = 0
+        for storage, chunks, wrench_ids, other_ids in plan:
+            for chunk in chunks:
+                try:
+                    items = read_chunk(storage, chunk, wrench_ids, set(other_ids))
+                except Exception as exc:
+                    self.issues.append(BagIssue(source, f'corrupt chunk at byte {chunk.chunk_start_offset} '
+                                                        f'({type(exc).__name__}: {exc}): its messages '
+                                                        'are skipped'))
+                    continue
+                # Samples are fed in slices cut at every event and at least every CUT_NS of log
+                # time, so the streams never drift further apart than that (the assembler's
+                # pre-buffer and grace period tolerate far more).
+                logs = items.wrench_log_ns
+                lo, last_cut = 0, None
+                for log_ns, cid, raw in items.others:
+                    topic = other_ids[cid]
+                    if topic == topics.SWEEP_EVENTS or last_cut is None or log_ns - last_cut >= CUT_NS:
+                        hi = int(np.searchsorted(logs, log_ns, 'right'))
+                        if hi > lo:
+                            seq += 1
+                            yield int(logs[lo]), k, seq, source, 'wrench', (items.wrench_t_ns[lo:hi],
+                                                                             items.wrench[lo:hi])
+                            lo = hi
+                        last_cut = log_ns
+                    seq += 1
+                    yield int(log_ns), k, seq, source, 'msg', (topic, raw)
+                if logs.size > lo:
+                    seq += 1
+                    yield int(logs[lo]), k, seq, source, 'wrench', (items.wrench_t_ns[lo:], items.wrench[lo:])
 
     # ----- streaming ----------------------------------------------------------------------
     def windows(self) -> Iterator[tuple[str, TrialWindow]]:
@@ -190,6 +254,7 @@ class ContractReader:
         pending: list[bytes] = []
         source_of: dict[tuple[str, str], str] = {}
         done = 0
+        shown = 0
 
         def flush_wrench() -> None:
             if not pending:
@@ -204,13 +269,24 @@ class ContractReader:
             self.max_buffered = max(self.max_buffered, asm.buffered_samples())
 
         current_source = ''
-        merged = heapq.merge(*(self._stream(b) for b in bags))
-        for log_ns, _, source, topic, raw in merged:
+        merged = heapq.merge(*(self._stream(k, b) for k, b in enumerate(bags)))
+        for log_ns, _, _, source, kind, payload in merged:
             current_source = source
+            if done - shown >= 4096:
+                bar.update(done)
+                shown = done
+            if kind == 'wrench':
+                flush_wrench()
+                t, w = payload
+                done += t.size
+                self.counts[topics.FT_WRENCH] += t.size
+                self.max_buffered = max(self.max_buffered, asm.buffered_samples() + t.size)
+                asm.add_wrench(t, w)
+                yield from self._pop(asm, source_of)
+                continue
+            topic, raw = payload
             done += 1
             self.counts[topic] += 1
-            if done % 2048 == 0:
-                bar.update(done)
             if topic == topics.FT_WRENCH:
                 pending.append(raw)
                 if len(pending) >= self.batch:

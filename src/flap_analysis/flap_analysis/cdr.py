@@ -7,7 +7,7 @@ structured numpy dtype, so a batch costs a few numpy calls instead of one deseri
 """
 from __future__ import annotations
 
-from typing import Sequence, Union
+from typing import Optional, Sequence, Union
 
 import numpy as np
 
@@ -43,35 +43,50 @@ def decode_wrench_stamped(records: Sequence[Record]) -> tuple[np.ndarray, np.nda
     if n == 0:
         return np.empty(0, np.int64), np.empty((0, 6), np.float64)
     sizes = np.fromiter((len(r) for r in records), dtype=np.int64, count=n)
-    if sizes.min() < 64:
-        bad = int(np.argmax(sizes < 64))
-        raise CdrError(f'record {bad}: {int(sizes[bad])} bytes is too short for a WrenchStamped')
-    first = bytes(records[0][:16])
-    big = first[1] == 0
-    if first[0] != 0 or first[1] not in (0, 1):
-        raise CdrError(f'record 0: unsupported CDR encapsulation {first[:4].hex()}')
     t_out = np.empty(n, np.int64)
     w_out = np.empty((n, 6), np.float64)
     for size in np.unique(sizes):
         idx = np.flatnonzero(sizes == size)
         buf = b''.join(records[i] for i in idx) if len(idx) < n else b''.join(records)
         raw = np.frombuffer(buf, np.uint8).reshape(len(idx), int(size))
-        enc = raw[:, :2]
-        if np.any(enc[:, 0] != 0) or np.any(enc[:, 1] != (0 if big else 1)):
-            bad = int(idx[np.argmax((enc[:, 0] != 0) | (enc[:, 1] != (0 if big else 1)))])
-            raise CdrError(f'record {bad}: CDR encapsulation differs from the first record')
-        flen = raw[:, 12:16].copy().view('>u4' if big else '<u4').ravel()
-        for fl in np.unique(flen):
-            sel = flen == fl
+        t_out[idx], w_out[idx] = decode_wrench_matrix(raw, idx)
+    return t_out, w_out
+
+
+def decode_wrench_matrix(raw: np.ndarray, index: Optional[np.ndarray] = None
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """Decode equal-length records given as an (n, size) uint8 array (one record per row).
+
+    ``index`` maps rows to record numbers for error messages (default: the row number).
+    """
+    n, size = raw.shape
+    idx = np.arange(n) if index is None else np.asarray(index)
+    if n == 0:
+        return np.empty(0, np.int64), np.empty((0, 6), np.float64)
+    if size < 64:
+        raise CdrError(f'record {int(idx[0])}: {size} bytes is too short for a WrenchStamped')
+    enc0, enc1 = raw[:, 0], raw[:, 1]
+    bad = (enc0 != 0) | (enc1 > 1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise CdrError(f'record {int(idx[k])}: unsupported CDR encapsulation {bytes(raw[k, :4]).hex()}')
+    t_out = np.empty(n, np.int64)
+    w_out = np.empty((n, 6), np.float64)
+    for big in (False, True):
+        sel_e = enc1 == (0 if big else 1)
+        if not sel_e.any():
+            continue
+        flen_all = raw[:, 12:16].copy().view('>u4' if big else '<u4').ravel()
+        for fl in np.unique(flen_all[sel_e]):
+            sel = sel_e & (flen_all == fl)
             if _layout(int(fl))[1] != size:
-                bad = int(idx[np.argmax(sel)])
-                raise CdrError(f'record {bad}: {int(size)} bytes does not match a frame_id of '
+                k = int(np.argmax(sel))
+                raise CdrError(f'record {int(idx[k])}: {size} bytes does not match a frame_id of '
                                f'{int(fl)} bytes (truncated or not a WrenchStamped)')
-            data = buf if sel.all() else raw[sel].tobytes()
-            rec = np.frombuffer(data, dtype=_group_dtype(int(fl), big))
-            out = idx[sel]
-            t_out[out] = rec['sec'].astype(np.int64) * 1_000_000_000 + rec['nsec']
-            w_out[out] = rec['w']
+            block = raw if sel.all() and raw.flags.c_contiguous else np.ascontiguousarray(raw[sel])
+            rec = block.reshape(-1).view(_group_dtype(int(fl), big))
+            t_out[sel] = rec['sec'].astype(np.int64) * 1_000_000_000 + rec['nsec']
+            w_out[sel] = rec['w']
     return t_out, w_out
 
 

@@ -1,0 +1,150 @@
+"""Chunk-at-a-time MCAP reading: /ft/wrench gathered with numpy through the chunk's message index.
+
+rosbags yields one Python tuple per message (about 0.5 M msg/s). Here a chunk is read and
+decompressed once (rosbags' own decompressor), the MessageIndex records give the offset of every
+message of a channel inside it, and the wrench CDR payloads are gathered into an (n, size) array
+with one fancy-indexing step and decoded by cdr.decode_wrench_matrix. Other channels (a few
+messages per chunk) are cut out one by one. Used only for indexed chunks of an MCAP that rosbags
+opened; anything else stays on the per-message path.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import BinaryIO, Iterator, Optional
+
+import numpy as np
+
+from .cdr import _group_dtype, _layout, decode_wrench_matrix
+
+
+def _layout_size(frame_len: int) -> int:
+    return _layout(frame_len)[1]
+
+MSG_HEADER = 9 + 22      # opcode, record length, channel id, sequence, log time, publish time
+
+
+@dataclass
+class ChunkItems:
+    """One chunk's content, ordered by log time within each part."""
+
+    start_ns: int                       # chunk message_start_time
+    wrench_log_ns: np.ndarray           # (n,) bag timestamps of the wrench samples
+    wrench_t_ns: np.ndarray             # (n,) header stamps
+    wrench: np.ndarray                  # (n, 6)
+    others: list                        # [(log_ns, channel_id, raw bytes)]
+
+
+def eligible_chunks(storage) -> Optional[list]:
+    """The storage's chunks when every one is indexed per channel (else None: use rosbags)."""
+    chunks = getattr(storage, 'chunks', None)
+    if not chunks or not hasattr(storage, 'bio'):
+        return None
+    for c in chunks:
+        if set(c.channel_count) - set(c.message_index_offsets):
+            return None
+        if not c.message_index_offsets:
+            return None
+    return sorted(chunks, key=lambda c: (c.message_start_time, c.chunk_start_offset))
+
+
+def _read(bio: BinaryIO, offset: int, size: int) -> bytes:
+    bio.seek(offset)
+    data = bio.read(size)
+    if len(data) != size:
+        raise EOFError(f'unexpected end of file at byte {offset + len(data)}')
+    return data
+
+
+def _index(bio: BinaryIO, offset: int) -> np.ndarray:
+    """(k, 2) uint64 [log_time, offset] of one MessageIndex record."""
+    head = _read(bio, offset, 9 + 2 + 4)
+    if head[0] != 0x07:
+        raise ValueError(f'expected a MessageIndex record at byte {offset}')
+    n_bytes = int.from_bytes(head[11:15], 'little')
+    body = _read(bio, offset + 15, n_bytes)
+    return np.frombuffer(body, dtype='<u8').reshape(-1, 2)
+
+
+def _decode_wrench_runs(buf: bytes, u8: np.ndarray, off: np.ndarray, lens: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Decode wrench records at chunk offsets ``off`` (record lengths ``lens``).
+
+    Back-to-back records of equal length (the usual case: a run of samples between two other
+    messages) are read through one strided structured view, no copy; anything else is gathered.
+    """
+    n = off.size
+    t_out = np.empty(n, np.int64)
+    w_out = np.empty((n, 6), np.float64)
+    order = np.argsort(off, kind='stable')
+    o, ln = off[order], lens[order]
+    brk = np.flatnonzero((o[1:] != o[:-1] + 9 + ln[:-1]) | (ln[1:] != ln[:-1])) + 1
+    bounds = np.concatenate([[0], brk, [n]])
+    for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
+        size = int(ln[a]) - 22
+        start = int(o[a]) + MSG_HEADER
+        head = u8[start:start + 16]
+        fl = int.from_bytes(bytes(head[12:16]), 'big' if head[1] == 0 else 'little')
+        view = None
+        if size >= 64 and head[0] == 0 and head[1] in (0, 1) and _layout_size(fl) == size:
+            stride = size + MSG_HEADER
+            check = np.ndarray((b - a,), dtype=np.dtype({'names': ['e0', 'e1', 'flen'],
+                                                          'formats': ['u1', 'u1', ('>u4' if head[1] == 0 else '<u4')],
+                                                          'offsets': [0, 1, 12], 'itemsize': size}),
+                               buffer=buf, offset=start, strides=(stride,))
+            if np.all(check['e0'] == 0) and np.all(check['e1'] == head[1]) and np.all(check['flen'] == fl):
+                view = np.ndarray((b - a,), dtype=_group_dtype(fl, head[1] == 0), buffer=buf,
+                                  offset=start, strides=(stride,))
+        rows = order[a:b]
+        if view is not None:
+            t_out[rows] = view['sec'].astype(np.int64) * 1_000_000_000 + view['nsec']
+            w_out[rows] = view['w']
+        else:
+            starts = o[a:b] + MSG_HEADER
+            t_out[rows], w_out[rows] = decode_wrench_matrix(u8[starts[:, None] + np.arange(size)])
+    return t_out, w_out
+
+
+def read_chunk(storage, chunk, wrench_ids: set, other_ids: set) -> ChunkItems:
+    """Decode one chunk: wrench channels in bulk, the other wanted channels as raw bytes."""
+    from rosbags.rosbag2.storage_mcap import decompress
+    bio = storage.bio
+    crc = int.from_bytes(_read(bio, chunk.chunk_start_offset + 9 + 24, 4), 'little')
+    data = _read(bio, chunk.chunk_start_offset + 9 + 40 + len(chunk.compression), chunk.compressed_size)
+    buf = decompress(data, chunk.compression, chunk.uncompressed_size, crc)
+    u8 = np.frombuffer(buf, np.uint8)
+    logs, ts, ws = [], [], []
+    others: list = []
+    for cid, where in chunk.message_index_offsets.items():
+        if cid not in wrench_ids and cid not in other_ids:
+            continue
+        idx = _index(bio, where)
+        if idx.size == 0:
+            continue
+        off = idx[:, 1].astype(np.int64)
+        if np.any(off + MSG_HEADER > u8.size):
+            raise ValueError('message index points past the end of its chunk')
+        lens = u8[off[:, None] + 1 + np.arange(8)].copy().view('<u8').ravel().astype(np.int64)
+        if np.any(u8[off] != 0x05) or np.any(off + 9 + lens > u8.size):
+            raise ValueError('message index does not match the chunk records')
+        log = u8[off[:, None] + 9 + 2 + 4 + np.arange(8)].copy().view('<u8').ravel().astype(np.int64)
+        if cid in wrench_ids:
+            t, w = _decode_wrench_runs(buf, u8, off, lens)
+            logs.append(log)
+            ts.append(t)
+            ws.append(w)
+        else:
+            for o, ln, lg in zip(off.tolist(), lens.tolist(), log.tolist()):
+                others.append((lg, cid, bytes(buf[o + MSG_HEADER:o + 9 + ln])))
+    if logs:
+        log = np.concatenate(logs)
+        order = np.argsort(log, kind='stable')
+        log, t, w = log[order], np.concatenate(ts)[order], np.concatenate(ws)[order]
+    else:
+        log, t, w = np.empty(0, np.int64), np.empty(0, np.int64), np.empty((0, 6))
+    others.sort(key=lambda m: m[0])
+    return ChunkItems(int(chunk.message_start_time), log, t, w, others)
+
+
+def iter_chunks(storage, chunks: list, wrench_ids: set, other_ids: set) -> Iterator[ChunkItems]:
+    for chunk in chunks:
+        yield read_chunk(storage, chunk, wrench_ids, other_ids)
