@@ -10,6 +10,7 @@ from flap_motor.backends.galil import GalilMotor
 from flap_motor.backends.galil_client import GalilClient, GalilError
 from flap_motor.backends.sim_pitch import SimPitchArm
 from flap_motor.controller import MotorController
+from flap_motor.kinematics import midstroke_phases
 from flap_motor.limits import MotorLimits
 from flap_motor.state_machine import Mode
 from flap_motor.watchdog import Watchdog
@@ -106,6 +107,18 @@ def test_estop_switches_the_motor_off_once_stopped(emu):
         m.poll(time.monotonic_ns())
         time.sleep(0.01)
     assert emu.sent('MOA') and emu.axis('A').vel == 0
+    # a stop after the e-stop parks at midstroke: the motor is enabled again first
+    m.stop(time.monotonic_ns(), 4.0)
+    deadline = time.monotonic() + 10
+    reading = m.poll(time.monotonic_ns())
+    while time.monotonic() < deadline and not reading.frequency_settled:
+        reading = m.poll(time.monotonic_ns())
+        time.sleep(0.01)
+    assert reading.frequency_settled and emu.sent('PRA=')
+    sent = emu.sent()
+    assert sent.index('SHA', sent.index('MOA')) < sent.index('BGA', sent.index('MOA'))
+    frac = (emu.axis('A').pos / CPW) % 1.0
+    assert min(abs(frac - p / (2 * math.pi)) for p in midstroke_phases('fourbar')) < 1e-3
     m.close()
 
 

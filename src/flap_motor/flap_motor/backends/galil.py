@@ -109,6 +109,12 @@ class GalilMotor:
         self._index = 0
         self._last_cross_ns: Optional[int] = None
 
+    def _enable(self) -> None:
+        """Servo on again (SH) if an e-stop or fault switched the motor off (MO)."""
+        if not self._servo_on:
+            self.client.command(f'SH{self.axis}')
+            self._servo_on = True
+
     def _counts(self, per_wingbeat: float) -> int:
         return max(1, int(round(per_wingbeat * self.cpw)))
 
@@ -118,9 +124,7 @@ class GalilMotor:
             self.stop(t_ns, rate_hzps)
             return
         a, ax = self._counts(rate_hzps), self.axis
-        if not self._servo_on:             # switched off after an e-stop: enable again
-            self.client.command(f'SH{ax}')
-            self._servo_on = True
+        self._enable()
         if self._state == 'parking':       # a position move: stop it, then jog
             self.client.command(f'ST{ax}')
             self._state = 'stopping'
@@ -195,6 +199,7 @@ class GalilMotor:
         elif self._state == 'stopping':
             delta = int(round(self._park_target(tp) - tp))
             if delta >= 1:
+                self._enable()
                 self.client.command(f'SP{ax}={self._counts(self.park_speed_hz)}')
                 self.client.command(f'PR{ax}={delta}')
                 self.client.command(f'BG{ax}')
