@@ -72,7 +72,7 @@ def _solve_ground() -> float:
     """Ground length giving the design swing: first crossing on a scan of valid lengths, bisected."""
     lo_valid = max(abs(_B + _A - _C), abs(_B - _A - _C)) + 1e-6
     hi_valid = _B - _A + _C - 1e-6
-    grid = np.linspace(lo_valid, hi_valid, 2001)
+    grid = np.linspace(lo_valid, hi_valid, 401)
     err = [_swing(float(d)) - _DESIGN_SWING for d in grid]
     for i in range(len(grid) - 1):
         if (err[i] > 0) != (err[i + 1] > 0):
