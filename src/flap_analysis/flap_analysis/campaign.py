@@ -8,9 +8,9 @@ U or rho drifting between the two runs. With equal q it equals subtracting the d
 Stds combine in quadrature (independent runs). When several replicates match, their mean is used.
 
 A wings-on trial matches a body-only replicate with the same body_config and nominal U, f and
-alpha within tolerances. A (body_config, U, f) set is subtracted only when every wings-on trial in
-it has a replicate; otherwise the whole set stays raw (a mixed set would have no meaning) and
-``notes`` says which trials lacked one.
+alpha within tolerances. In a (body_config, U, f) set where only some wings-on trials have a
+replicate, those without one are left out of the fit (``notes`` names them); a set without any
+replicate is fitted raw (body_subtracted false), as the paper's "no body subtraction" data.
 """
 from __future__ import annotations
 
@@ -79,28 +79,39 @@ class Campaign:
         msg = '; '.join(x for x in (on.message, f'body replicate {ids} subtracted') if x)
         return replace(on, body_subtracted=True, message=msg, **vals)
 
-    def wings_rows(self) -> list[TrialRow]:
-        """Valid wings-on rows, body-subtracted set by set where every trial has a replicate."""
+    def _split(self) -> tuple[list[TrialRow], list[TrialRow]]:
+        """(rows to fit, wings-on rows left out of the fit) after body subtraction."""
         sets: dict[tuple, list[TrialRow]] = defaultdict(list)
         for r in self.valid_rows:
             if r.wings_attached:
                 sets[(r.body_config, round(_nominal_u(r), 6), round(r.frequency_hz, 6))].append(r)
-        out: list[TrialRow] = []
+        fit: list[TrialRow] = []
+        left_out: list[TrialRow] = []
         self.notes = [n for n in self.notes if not n.startswith('set ')]
         for key, members in sets.items():
             reps = [self.replicates(r) for r in members]
-            missing = [r.trial_id for r, b in zip(members, reps) if not b]
-            if not missing:
-                out.extend(self.subtract(r, b) for r, b in zip(members, reps))
+            if not any(reps):
+                fit.extend(members)                 # no replicate at all: the set stays raw
                 continue
-            if len(missing) < len(members):
-                self.notes.append(f'set {key[0]} U={key[1]:g} m/s f={key[2]:g} Hz: no body replicate '
-                                  f'for {", ".join(missing)}; the set is left without body subtraction')
-            out.extend(members)
-        return out
+            missing = [r for r, b in zip(members, reps) if not b]
+            fit.extend(self.subtract(r, b) for r, b in zip(members, reps) if b)
+            if missing:
+                left_out.extend(missing)
+                self.notes.append(f'set {key[0]} U={key[1]:g} m/s f={key[2]:g} Hz: no valid body replicate '
+                                  f'for {", ".join(r.trial_id for r in missing)}; left out of the '
+                                  'body-subtracted fit (reported unsubtracted in trials.csv)')
+        return fit, left_out
+
+    def wings_rows(self) -> list[TrialRow]:
+        """Valid wings-on rows to fit: body-subtracted where the set has replicates.
+
+        In a set where some trials have a replicate and others not, the ones without are left
+        out of the fit (a mixed set would mean nothing); a set with no replicate at all stays raw.
+        """
+        return self._split()[0]
 
     def all_rows(self) -> list[TrialRow]:
-        """Every row for trials.csv: wings-on rows as fitted, body-only and invalid rows as measured."""
+        """Every row for trials.csv: wings-on rows as fitted, the rest as measured."""
         fitted = {(r.sweep_id, r.trial_id, r.start_ns): r for r in self.wings_rows()}
         return [fitted.get((r.sweep_id, r.trial_id, r.start_ns), r) for r in self.rows]
 
