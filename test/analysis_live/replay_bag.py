@@ -16,8 +16,10 @@ from rosbags.rosbag2 import Reader
 from flap_common import topics as T
 from flap_common.ros import qos
 
+# Writer histories deep enough for the whole replay: a KEEP_LAST writer drops unacknowledged
+# samples beyond its depth when the reader is slow (STATE's depth 10 lost tunnel states under load).
 TYPES = {T.FT_WRENCH: (WrenchStamped, qos.SENSOR), T.MOTOR_WINGBEAT: (Wingbeat, qos.EVENTS),
-         T.TUNNEL_STATE: (TunnelState, qos.STATE), T.SWEEP_EVENTS: (TrialEvent, qos.EVENTS),
+         T.TUNNEL_STATE: (TunnelState, qos.EVENTS), T.SWEEP_EVENTS: (TrialEvent, qos.EVENTS),
          T.RIG_DESCRIPTION: (RigDescription, qos.LATCHED)}
 
 

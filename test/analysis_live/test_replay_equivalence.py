@@ -80,10 +80,12 @@ def test_trial_results_equal_the_offline_reduction_exactly(bag, live):
     assert len(results) == len(trials) == len(rows), log
     by_id = {r.spec.trial_id: r for r in results}
     assert len(by_id) == len(results)          # one TrialResult per trial
+    differ = [(row.trial_id, name, getattr(by_id[row.trial_id], name), getattr(row, name)) for row in rows
+              for name in ('strouhal', 'cl', 'cd', 'cm_le', 'cl_std', 'cd_std', 'cm_le_std')
+              if not same(getattr(by_id[row.trial_id], name), getattr(row, name))]
+    assert not differ, (differ, log)
     for row in rows:
         msg = by_id[row.trial_id]
-        for name in ('strouhal', 'cl', 'cd', 'cm_le', 'cl_std', 'cd_std', 'cm_le_std'):
-            assert same(getattr(msg, name), getattr(row, name)), (row.trial_id, name, getattr(msg, name), getattr(row, name))
         assert msg.n_wingbeats_used == row.n_wingbeats_used
         assert (msg.valid, msg.message, msg.body_subtracted) == (row.valid, row.message, False)
         assert msg.sweep_id == row.sweep_id and msg.spec.pitch_rad == row.pitch_rad

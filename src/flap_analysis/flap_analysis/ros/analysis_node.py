@@ -15,6 +15,7 @@ import numpy as np
 from flap_msgs.msg import RigDescription, StabilitySlope, TrialEvent, TrialResult, TunnelState, Wingbeat, WrenchBlock
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 
 from flap_common import topics
 from flap_common.rig import Rig
@@ -58,6 +59,13 @@ def stability_msg(row: SlopeRow, stamp_ns: int) -> StabilitySlope:
     return msg
 
 
+def deep_sensor_qos(seconds: float, rate_hz: float = 9000.0) -> QoSProfile:
+    """qos.SENSOR with a reader history of ``seconds`` at ``rate_hz`` (the reader's own depth:
+    a KEEP_LAST reader that falls further behind than its depth drops the oldest samples)."""
+    return QoSProfile(history=qos.SENSOR.history, depth=max(qos.SENSOR.depth, int(seconds * rate_hz)),
+                      reliability=qos.SENSOR.reliability, durability=qos.SENSOR.durability)
+
+
 class AnalysisNode(Node):
     def __init__(self) -> None:
         super().__init__('analysis_node')
@@ -66,10 +74,14 @@ class AnalysisNode(Node):
                          'se_target_met on /analysis/stability; 0 = off', range=(0.0, 1.0))
         source = declare(self, 'input', 'wrench', 'F/T input: /ft/wrench (every sample, raw CDR) or '
                          '/ft/wrench_block (batched)', choices=('wrench', 'block'))
-        prebuffer = declare(self, 'prebuffer_s', 2.0, 'seconds of samples kept before a START arrives '
+        prebuffer = declare(self, 'prebuffer_s', 5.0, 'seconds of samples kept before a START arrives '
                             '(cross-topic delivery skew)', range=(0.0, 3600.0))
-        grace = declare(self, 'grace_s', 2.0, 'a window whose END arrived is closed at the latest when '
-                        'any stream is this far past END', range=(0.0, 3600.0))
+        grace = declare(self, 'grace_s', 15.0, 'a window whose END arrived is closed at the latest when '
+                        'any stream is this far past END (longer than the worst /ft/wrench backlog)',
+                        range=(0.0, 3600.0))
+        backlog = declare(self, 'wrench_queue_s', 20.0, 'reader-side /ft/wrench history in seconds at '
+                          '9 kHz: how far the node may fall behind (CPU starvation) without losing samples',
+                          range=(1.0, 600.0))
         settle = declare(self, 'settle_s', 2.0, 'wall seconds to wait after END for /tunnel/state to '
                          'pass END before reducing anyway', range=(0.0, 60.0))
         batch = declare(self, 'batch', 2048, 'raw /ft/wrench records decoded per batch', range=(1, 100000))
@@ -83,7 +95,8 @@ class AnalysisNode(Node):
         self.pub_trial = self.create_publisher(TrialResult, topics.ANALYSIS_TRIAL_RESULT, qos.EVENTS)
         self.pub_slope = self.create_publisher(StabilitySlope, topics.ANALYSIS_STABILITY, qos.EVENTS)
         if source == 'wrench':
-            self.create_subscription(WrenchStamped, topics.FT_WRENCH, self.live.add_wrench_raw, qos.SENSOR, raw=True)
+            self.create_subscription(WrenchStamped, topics.FT_WRENCH, self.live.add_wrench_raw,
+                                     deep_sensor_qos(backlog), raw=True)
         else:
             self.create_subscription(WrenchBlock, topics.FT_BLOCK, self._on_block, qos.SENSOR)
         self.create_subscription(Wingbeat, topics.MOTOR_WINGBEAT, self._on_wingbeat, qos.EVENTS)
@@ -134,7 +147,9 @@ class AnalysisNode(Node):
             self.pub_trial.publish(trial_result_msg(row, window, window.end_ns))
             if row.valid:
                 self.get_logger().info(f'trial {row.trial_id}: cm_le {row.cm_le:.5f} cl {row.cl:.4f} '
-                                       f'St {row.strouhal:.3f} ({row.n_wingbeats_used} wingbeats)')
+                                       f'St {row.strouhal:.3f} ({row.n_wingbeats_used} wingbeats, '
+                                       f'{window.t_ns.size} samples, U {window.wind_speed_mps!r} from '
+                                       f'{window.n_tunnel_states} tunnel states)')
             else:
                 self.get_logger().warn(f'trial {row.trial_id}: INVALID: {row.message}')
         for slope in update.slopes:
