@@ -32,9 +32,6 @@ from flap_motor.limits import LimitError, MotorLimits
 from flap_motor.state_machine import Mode
 from flap_motor.watchdog import Watchdog
 
-MOTOR_RESET = getattr(topics, 'MOTOR_RESET', '/motor/reset')
-
-
 class MotorNode(Node):
     def __init__(self) -> None:
         super().__init__('motor_node')
@@ -75,7 +72,7 @@ class MotorNode(Node):
         self.create_service(SetPitch, topics.MOTOR_SET_PITCH, self._on_set_pitch)
         self.create_service(Trigger, topics.MOTOR_STOP, self._on_stop)
         self.create_service(Trigger, topics.MOTOR_ESTOP, self._on_estop)
-        self.create_service(Trigger, MOTOR_RESET, self._on_reset)
+        self.create_service(Trigger, topics.MOTOR_RESET, self._on_reset)
         self._last_tick = None
         self._index = 0
         self.create_timer(1.0 / p['state_rate_hz'], self._tick)
