@@ -308,6 +308,11 @@ class SweepNode(Node):
             if self.rig_mode == 'sim':
                 clients.append(self.cli_daq_params)
             missing += [f'service {c.srv_name} missing' for c in clients if not c.service_is_ready()]
+            for topic in (topics.FT_STATUS, topics.MOTOR_STATE, topics.TUNNEL_STATE):
+                n = self.count_publishers(topic)
+                if n > 1:
+                    missing.append(f'{n} publishers on {topic}: two rigs on one ROS domain? '
+                                   '(set ROS_DOMAIN_ID so only this rig is seen)')
             if not missing or time.monotonic() > deadline:
                 return missing
             await self._sleep(0.1)
@@ -339,11 +344,13 @@ class SweepNode(Node):
         self._apply(r, r.machine.handle(event))
 
     def _apply(self, r: _Run, effects: list) -> None:
+        new_step = False
         for e in effects:
             if isinstance(e, sm.Do):
                 if r.runner is not None:
                     r.runner.close()
                 r.runner, r.runner_seq = run_step(self, e.step), e.seq
+                new_step = True
                 self.get_logger().debug(f'step {e.seq}: {e.step}')
             elif isinstance(e, sm.TrialStarted):
                 r.started_windows.discard(e.spec.trial_id)
@@ -369,7 +376,10 @@ class SweepNode(Node):
                     r.runner = None
                 if not r.finished.done():
                     r.finished.set_result(e)
+                new_step = False
         self._status_if_changed(r)
+        if new_step:
+            self._poll_runner(r)          # start the step now, not at the next tick
 
     def _tick(self) -> None:
         r = self.run
@@ -380,14 +390,21 @@ class SweepNode(Node):
             r.cancel_sent = True
             self._feed(sm.Cancel())
         self._check_suspenders(r)
-        if r.runner is not None and not m.done:
-            seq = r.runner_seq
-            try:
-                next(r.runner)
-            except StopIteration as stop:
+        self._poll_runner(r)
+
+    def _poll_runner(self, r: _Run) -> None:
+        """Advance the current step's generator once; feed its completion to the machine."""
+        if r.runner is None or r.machine.done:
+            return
+        runner, seq = r.runner, r.runner_seq
+        try:
+            next(runner)
+        except StopIteration as stop:
+            if r.runner is runner:
                 r.runner = None
                 self._feed(sm.StepDone(seq, stop.value))
-            except StepError as exc:
+        except StepError as exc:
+            if r.runner is runner:
                 r.runner = None
                 self.get_logger().error(f'step failed: {exc}')
                 self._feed(sm.StepFailed(seq, str(exc)))

@@ -1,0 +1,212 @@
+"""sweep_node driving the real motor_node, tunnel_node and daq_node (sim backends) over DDS.
+
+Tiny plans, fast sim ramps. Checked: the events bracket each window with >= n wingbeats inside,
+status and feedback progress, the rig description; cancel stops the wings; kill -9 of the sweep
+node mid-trial: the motor watchdog stops the wings, the journal keeps the completed trials and a
+rerun with resume completes the plan.
+"""
+import signal
+import textwrap
+import time
+
+import pytest
+
+from rosproc import NodeProcess, Probe, wait_for
+
+pytest.importorskip('rclpy')
+
+from flap_msgs.action import RunSweep  # noqa: E402
+from flap_msgs.msg import RigDescription, SweepStatus, TrialEvent, WingState, Wingbeat  # noqa: E402
+
+from flap_common.ros import qos  # noqa: E402
+from flap_common.timeutil import stamp_to_ns  # noqa: E402
+from flap_sweep.journal import completed_ids, read_journal  # noqa: E402
+
+WATCHDOG_S = 1.0
+FAST = {'settle': {'wind_s': 0.1, 'pitch_s': 0.1, 'wingbeat_s': 0.2, 'tare_s': 0.1, 'resume_s': 0.5,
+                   'rig_change_s': 0.1}}
+
+
+def plan_yaml(name, wings='[true, false]', freqs='[0, 4.0]', angles='[2]', n=4, post_trial='true'):
+    return textwrap.dedent(f"""
+        name: {name}
+        body_configs: [half]
+        wings: {wings}
+        wind_speeds_mps: [4.0]
+        frequencies_hz: {freqs}
+        angles_deg: {angles}
+        n_wingbeats: {n}
+        gliding_window_s: 0.5
+        settle: {{wind_s: 0.1, pitch_s: 0.1, wingbeat_s: 0.2, tare_s: 0.1, resume_s: 0.5, rig_change_s: 0.1}}
+        tare: {{when: new_angle, post_trial: {post_trial}}}
+        estimate: {{wind_ramp_mps_per_s: 4.0, pitch_rate_deg_per_s: 30, wingbeat_ramp_hz_per_s: 10,
+                    tare_s: 0.3, rig_change_s: 0.1, overhead_s: 0.1}}
+        """)
+
+
+@pytest.fixture(scope='module')
+def rig():
+    procs = [
+        NodeProcess('flap_motor', 'tunnel_node', {'sim.tau_s': 0.2}),
+        NodeProcess('flap_motor', 'motor_node', {'acceleration_hzps': 10.0, 'pitch_rate_degps': 30.0,
+                                                 'pitch_settle_s': 0.1, 'watchdog_timeout_s': WATCHDOG_S}),
+        NodeProcess('flap_daq', 'daq_node', {'sample_rate_hz': 1000.0, 'block_rate_hz': 20.0,
+                                             'tare_samples': 200}),
+    ]
+    for p in procs:
+        p.start()
+    probe = Probe('sweep_test_probe', events_executor=False)
+    got = {
+        'events': probe.collect(TrialEvent, '/sweep/events', qos.EVENTS),
+        'beats': probe.collect(Wingbeat, '/motor/wingbeat', qos.EVENTS),
+        'motor': probe.collect(WingState, '/motor/state', qos.STATE),
+    }
+    try:
+        wait_for(lambda: len(got['motor']) > 5, 30, '/motor/state from motor_node')
+        yield probe, got, procs
+    finally:
+        probe.close()
+        for p in reversed(procs):
+            p.stop(timeout=20)
+
+
+def sweep_node(journal_dir):
+    """An (unstarted) sweep_node process: use as a context manager, or .start() it."""
+    return NodeProcess('flap_sweep', 'sweep_node', {'journal_dir': str(journal_dir), 'startup_timeout_s': 30.0})
+
+
+class Goal:
+    """A RunSweep goal sent from the probe, with its feedback."""
+
+    def __init__(self, probe, text, sweep_id='', resume=False):
+        from rclpy.action import ActionClient
+        self.client = ActionClient(probe.node, RunSweep, '/sweep/run')
+        wait_for(self.client.server_is_ready, 30, 'the /sweep/run action server')
+        # /sweep/events is volatile: see the new sweep node's publisher before anything happens
+        wait_for(lambda: probe.node.count_publishers('/sweep/events') >= 1, 30, 'the /sweep/events publisher')
+        time.sleep(0.5)
+        self.feedback = []
+        fut = self.client.send_goal_async(RunSweep.Goal(plan_yaml=text, sweep_id=sweep_id, resume=resume),
+                                          feedback_callback=lambda m: self.feedback.append(m.feedback))
+        wait_for(fut.done, 20, 'the goal to be accepted')
+        self.handle = fut.result()
+        assert self.handle.accepted
+        self.result_future = self.handle.get_result_async()
+
+    def result(self, timeout):
+        wait_for(self.result_future.done, timeout, 'the sweep result')
+        return self.result_future.result().result
+
+    def close(self):
+        self.client.destroy()
+
+    def cancel(self):
+        fut = self.handle.cancel_goal_async()
+        wait_for(fut.done, 20, 'the cancel answer')
+
+
+def latest_status(probe):
+    got = probe.collect(SweepStatus, '/sweep/status', qos.LATCHED)
+    wait_for(lambda: got, 10, 'latched /sweep/status')
+    return got
+
+
+def events_of(events, since_ns):
+    return [e for e in events if stamp_to_ns(e.header.stamp) >= since_ns]
+
+
+def test_sweep_runs_a_tiny_plan_with_windows_bracketing_the_wingbeats(rig, tmp_path):
+    probe, got, _ = rig
+    t0 = probe.node.get_clock().now().nanoseconds
+    with sweep_node(tmp_path) as sweep:
+        goal = Goal(probe, plan_yaml('tiny'))
+        result = goal.result(150)
+        assert result.success, result.message + '\n' + sweep.log()[-3000:]
+        assert (result.n_trials, result.n_completed, result.n_skipped, result.n_failed) == (4, 4, 0, 0)
+        status = latest_status(probe)
+        rigdesc = probe.collect(RigDescription, '/rig/description', qos.LATCHED)
+        wait_for(lambda: rigdesc, 10, 'latched /rig/description')
+    assert status[-1].state == 'DONE' and status[-1].n_completed == 4 and status[-1].sweep_id == 'tiny'
+    assert rigdesc[-1].chord_m == pytest.approx(0.10) and rigdesc[-1].sensor_serial == 'SIM-GAMMA'
+
+    events = [e for e in events_of(got['events'], t0) if e.sweep_id == 'tiny']
+    assert [e.event for e in events] == [TrialEvent.START, TrialEvent.END] * 4
+    beats = sorted(stamp_to_ns(b.header.stamp) for b in got['beats'])
+    for start, end in zip(events[::2], events[1::2]):
+        assert start.spec.trial_id == end.spec.trial_id
+        s, e = stamp_to_ns(start.header.stamp), stamp_to_ns(end.header.stamp)
+        if start.spec.frequency_hz == 0.0:
+            assert (e - s) / 1e9 == pytest.approx(0.5, abs=1e-6)
+            assert start.spec.n_wingbeats == 0 and start.spec.duration_s == 0.5
+        else:
+            inside = [b for b in beats if s < b <= e]
+            assert len(inside) >= start.spec.n_wingbeats + 1       # n complete wingbeats in [START, END]
+            assert e > inside[start.spec.n_wingbeats]              # END after the (n+1)-th stamp
+            periods = [(b - a) / 1e9 for a, b in zip(inside, inside[1:])]
+            assert periods and all(p == pytest.approx(0.25, rel=0.02) for p in periods)
+    assert {e.spec.wings_attached for e in events} == {True, False}
+
+    states = {f.state for f in goal.feedback}
+    assert {'SET_WIND', 'TARE', 'SPIN_UP', 'RECORD', 'POST_TARE'} <= states
+    assert sorted({f.trial_index for f in goal.feedback}) == [0, 1, 2, 3]
+    assert all(f.n_trials == 4 for f in goal.feedback)
+    etas = [f.eta_s for f in goal.feedback]
+    assert etas[0] > etas[-1] >= 0.0
+
+    records, warnings = read_journal(result.journal_path)
+    assert not warnings and len(completed_ids(records)) == 4
+    outcomes = [r['outcome'] for r in records if r['event'] == 'trial_completed']
+    assert all('drift_force_n' in o for o in outcomes)      # post-trial offsets came from the DAQ
+
+
+def test_cancel_stops_the_wings(rig, tmp_path):
+    probe, got, _ = rig
+    t0 = probe.node.get_clock().now().nanoseconds
+    with sweep_node(tmp_path) as sweep:
+        goal = Goal(probe, plan_yaml('cancelme', wings='[true]', freqs='[4.0]', n=200, post_trial='false'))
+        wait_for(lambda: any(f.state == 'RECORD' for f in goal.feedback), 60, 'the window to open')
+        wait_for(lambda: got['motor'][-1].frequency_hz > 3.9, 10, 'the wings to flap')
+        wait_for(lambda: any(e.sweep_id == 'cancelme' for e in got['events']), 10, 'the START event')
+        goal.cancel()
+        result = goal.result(60)
+        assert not result.success and 'cancel' in result.message, sweep.log()[-2000:]
+        last = got['motor'][-1]
+        assert last.frequency_hz == 0.0 and last.mode == WingState.IDLE
+        status = latest_status(probe)
+        time.sleep(0.5)
+        assert status[-1].state == 'CANCELLED', [(m.sweep_id, m.state) for m in status]
+    events = [e for e in events_of(got['events'], t0) if e.sweep_id == 'cancelme']
+    assert [e.event for e in events] == [TrialEvent.START, TrialEvent.ABORT], [(e.sweep_id, e.event, stamp_to_ns(e.header.stamp) - t0) for e in got['events']][-4:]
+
+
+def test_kill_9_mid_trial_then_resume_completes_the_plan(rig, tmp_path):
+    probe, got, _ = rig
+    text = plan_yaml('crash', wings='[true]', freqs='[0, 4.0]', angles='[-2, 2]', n=8, post_trial='false')
+    sweep = sweep_node(tmp_path).start()
+    try:
+        goal = Goal(probe, text)
+        wait_for(lambda: any(f.state == 'RECORD' and f.trial_index == 1 for f in goal.feedback), 90,
+                 'the second trial to record')
+        wait_for(lambda: got['motor'][-1].frequency_hz > 3.9, 10, 'the wings to flap')
+        sweep.send_signal(signal.SIGKILL)
+        sweep.wait(10)
+        killed = time.monotonic()
+        wait_for(lambda: got['motor'][-1].frequency_hz == 0.0, WATCHDOG_S + 4.0 / 10.0 + 10.0,
+                 'the motor watchdog to stop the wings')
+        assert time.monotonic() - killed >= WATCHDOG_S * 0.5      # stopped by the lease, not by us
+    finally:
+        sweep.stop()
+    journal = tmp_path / 'crash.journal.jsonl'
+    records, _ = read_journal(journal)
+    done_before = completed_ids(records)
+    assert len(done_before) == 1                               # trial 0 done, trial 1 interrupted
+    assert [r['event'] for r in records][-1] == 'trial_started'
+
+    # a fresh participant: the old one still lists the killed node's endpoints until their lease ends
+    with sweep_node(tmp_path) as sweep2, Probe('sweep_test_probe2', events_executor=False) as probe2:
+        goal = Goal(probe2, text, resume=True)
+        result = goal.result(120)
+        assert result.success, result.message + sweep2.log()[-2000:]
+    assert (result.n_trials, result.n_skipped, result.n_completed) == (4, 1, 3)
+    records, _ = read_journal(journal)
+    assert len(completed_ids(records)) == 4
