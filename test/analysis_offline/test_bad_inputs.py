@@ -4,7 +4,6 @@ import re
 import math
 import os
 
-import pytest
 
 from flap_analysis.cli.analyze import main
 from flap_analysis.synthetic import SetTruth, campaign_trials, with_changes, write_campaign

@@ -164,3 +164,14 @@ def test_chunk_path_handles_mixed_frame_ids_and_interleaved_topics(tmp_path):
     w_all = np.concatenate([i.wrench for i in items])
     np.testing.assert_array_equal(t_all, np.concatenate(expect_t))
     np.testing.assert_array_equal(w_all, np.concatenate(expect_w))
+
+
+def test_an_unfinished_recorder_segment_is_mentioned(tmp_path, one_bag):
+    import shutil
+    bag = tmp_path / 'rec'
+    shutil.copytree(one_bag, bag)
+    (bag / '.writing' / 'rec_9').mkdir(parents=True)
+    (bag / '.writing' / 'rec_9' / 'rec_9.mcap').write_bytes(b'\x89MCAP0\r\n')
+    rows, reader = reduce_all([bag])
+    assert len(rows) == len(trials())
+    assert any('unfinished segment in .writing' in str(i) and str(bag) in str(i) for i in reader.issues)

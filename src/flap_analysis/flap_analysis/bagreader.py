@@ -59,6 +59,10 @@ def expand_inputs(paths: Sequence[Union[str, Path]], issues: list) -> list[Path]
                                                f'{"/".join(BAG_SUFFIXES)} file'))
         elif (p / 'metadata.yaml').exists():
             out.append(p)
+            writing = p / '.writing'
+            if writing.is_dir() and (any(writing.rglob('*.mcap')) or any(writing.rglob('*.db3'))):
+                issues.append(BagIssue(str(p), 'holds an unfinished segment in .writing/ (recorder still '
+                                               'running, or killed: recover the bag first); not read'))
         else:
             found = sorted(x for x in p.iterdir()
                            if (x.is_file() and x.suffix in BAG_SUFFIXES)
