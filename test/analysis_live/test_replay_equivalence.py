@@ -13,7 +13,7 @@ import pytest
 from rosproc import NodeProcess, Probe, wait_for
 
 from flap_analysis.bagreader import ContractReader
-from flap_analysis.campaign import Campaign
+from flap_analysis.cli import analyze
 from flap_analysis.reduction import reduce_trial
 from flap_analysis.synthetic import SetTruth, campaign_trials, with_changes, write_campaign
 from flap_common import topics
@@ -40,12 +40,11 @@ def bag(tmp_path_factory):
 
 
 def offline(path):
+    """Per-trial reductions (as measured) and flap-analyze's own result on the same bag."""
     reader = ContractReader([path])
     rows = [reduce_trial(win) for _src, win in reader.windows()]
     assert not reader.issues, reader.issues
-    campaign = Campaign(RIG)
-    campaign.extend(rows)
-    return rows, campaign.fit()
+    return rows, analyze.run([str(path)], Path(str(path) + '-out'), figures=False)
 
 
 @pytest.fixture(scope='module')
@@ -92,6 +91,26 @@ def test_trial_results_equal_the_offline_reduction_exactly(bag, live):
         assert msg.spec.wings_attached == row.wings_attached and msg.spec.body_config == row.body_config
 
 
+def test_trial_results_give_flap_analyzes_trials_csv_rows(bag, live):
+    """flap-analyze's rows: body-only and invalid as measured, wings-on minus the replicate."""
+    path, _ = bag
+    results, _slopes, _log = live
+    _, result = offline(path)
+    by_id = {r.spec.trial_id: r for r in results}
+    subtracted = 0
+    for row in result['rows']:
+        msg = by_id[row.trial_id]
+        if not row.body_subtracted:
+            assert all(same(getattr(msg, k), getattr(row, k)) for k in ('cl', 'cd', 'cm_le', 'cm_le_std'))
+            continue
+        body = by_id[row.trial_id.replace('-wings', '-body')]
+        for k in ('cl', 'cd', 'cm_le'):
+            assert getattr(row, k) == getattr(msg, k) - getattr(body, k), k
+        assert same(row.cm_le_std, math.sqrt(msg.cm_le_std ** 2 + body.cm_le_std ** 2))
+        subtracted += 1
+    assert subtracted == 5       # 6 wings-on trials, one invalid
+
+
 def test_missing_wingbeats_reported_invalid_not_averaged(live):
     results, _, _ = live
     bad = [r for r in results if r.spec.trial_id == BAD]
@@ -104,7 +123,8 @@ def test_missing_wingbeats_reported_invalid_not_averaged(live):
 def test_stability_slopes_equal_the_offline_fit(bag, live):
     path, _ = bag
     _results, slopes, log = live
-    _, fits = offline(path)
+    _, result = offline(path)
+    fits = result['slopes']
     last = {}
     for m in slopes:
         last[(m.body_config, m.wind_speed_mps, m.frequency_hz)] = m
