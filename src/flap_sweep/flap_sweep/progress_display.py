@@ -13,6 +13,9 @@ import time
 from typing import Optional, TextIO
 
 
+NOTABLE_STATES = ('SUSPENDED', 'PAUSED', 'DONE', 'FAILED', 'CANCELLED', 'ABORTED')
+
+
 def format_eta(seconds: float) -> str:
     if not math.isfinite(seconds):
         return '?'
@@ -47,7 +50,8 @@ class ProgressDisplay:
                 f'{"wings" if spec.wings_attached else "body only"}')
         line = (f'[{fb.trial_index + 1:>{width}}/{fb.n_trials}] {fb.state:<12} {what:<46} '
                 f'ETA {format_eta(fb.eta_s)}  elapsed {format_eta(time.monotonic() - self.started)}')
-        key = (fb.trial_index, fb.state)
+        # off a terminal: one line per trial, plus the states an operator must see
+        key = (fb.trial_index, fb.state if fb.state in NOTABLE_STATES else '')
         with self._lock:
             if self.tty:
                 self._draw(line)

@@ -212,7 +212,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     try:
         with sup.signals_raise():
             say('starting the nodes:')
-            sup.start_all(specs, on_ready=lambda name, took: say(f'  {name:<9} up ({took:.1f} s)'))
+            sup.start_all(specs, on_ready=lambda name, took: say(
+                f'  {name:<9} up ({took:.1f} s, pid {sup.get(name).proc.pid})'))
             from flap_sweep.ros.demo_session import SweepSession
             session = SweepSession(str(plan_path.resolve()), f'demo-{stamp}', display.feedback,
                                    display.result, timeout_s=timeout).start()

@@ -1,0 +1,118 @@
+"""flap-demo end to end on a tiny plan: the whole graph as real processes, then flap-analyze.
+
+Also: a node that fails to start is named with its log tail and nothing is left running;
+Ctrl+C in the middle of the sweep stops the rig safely and leaves nothing running.
+"""
+import csv
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+TINY_PLAN = """
+name: tiny
+body_configs: [half]
+wings: [true, false]
+wind_speeds_mps: [4.0]
+frequencies_hz: [0, 4.0]
+angles_deg: [-6, 6]
+n_wingbeats: 4
+gliding_window_s: 0.5
+order: [body_config, wings, angle, wind_speed, frequency]
+spin_down_between_trials: false
+settle: {wind_s: 0.3, pitch_s: 0.1, wingbeat_s: 0.2, tare_s: 0.1, resume_s: 0.5, rig_change_s: 0.2}
+tare: {when: new_angle, post_trial: false}
+"""
+
+
+def demo_cmd(*args) -> list[str]:
+    return [sys.executable, '-u', '-m', 'flap_sweep.cli.demo', *args]
+
+
+def pids_of(output: str) -> dict[str, int]:
+    return {name: int(pid) for name, pid in re.findall(r'^\s+(\w+)\s+up \(.*pid (\d+)\)', output, re.M)}
+
+
+def running(pid: int) -> bool:
+    try:
+        with open(f'/proc/{pid}/stat') as fh:
+            return fh.read().split(')')[-1].split()[0] != 'Z'
+    except FileNotFoundError:
+        return False
+
+
+def run_demo(tmp_path: Path, *args, timeout=240) -> tuple[int, str]:
+    proc = subprocess.run(demo_cmd(*args), cwd=tmp_path, stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True, timeout=timeout)
+    return proc.returncode, proc.stdout
+
+
+def test_tiny_plan_end_to_end(tmp_path):
+    plan = tmp_path / 'tiny.yaml'
+    plan.write_text(TINY_PLAN)
+    out = tmp_path / 'res'
+    t0 = time.monotonic()
+    code, text = run_demo(tmp_path, '--plan', str(plan), '--out', str(out))
+    took = time.monotonic() - t0
+    assert code == 0, text
+    assert 'sweep complete' in text, text
+    assert '8/8 trials' in text, text
+    pids = pids_of(text)
+    assert set(pids) == {'recorder', 'daq', 'motor', 'tunnel', 'analysis', 'sweep'}, text
+    assert not [n for n, p in pids.items() if running(p)], 'processes left running'
+    # the bag is complete and analysable, and the table was printed
+    assert (out / 'bag' / 'metadata.yaml').exists() and not (out / 'bag' / '.writing').exists()
+    assert 'pitch stability slope vs Strouhal number' in text, text
+    with open(out / 'slopes.csv', newline='') as fh:
+        slopes = list(csv.DictReader(fh))
+    assert {float(r['frequency_hz']) for r in slopes} == {0.0, 4.0}, slopes
+    for r in slopes:
+        assert int(r['n_angles']) == 2 and r['slope_per_deg'] not in ('', 'nan')
+    with open(out / 'trials.csv', newline='') as fh:
+        trials = list(csv.DictReader(fh))
+    assert len(trials) == 8
+    assert list(out.glob('*.png')), 'no figures written'
+    assert f'results in {out}/' in text
+    print(f'tiny demo took {took:.0f} s')
+
+
+def test_a_node_that_fails_to_start_is_named_and_nothing_is_left(tmp_path):
+    out = tmp_path / 'res'
+    code, text = run_demo(tmp_path, '--out', str(out), '--param', 'daq.sample_rate_hz=-5.0',
+                          timeout=180)
+    assert code == 1, text
+    assert 'node daq failed to start' in text, text
+    assert 'sample_rate_hz' in text, 'the log tail of the failing node is shown'
+    assert 'nodes stopped: recorder' in text
+    pids = pids_of(text)
+    assert 'recorder' in pids and not [n for n, p in pids.items() if running(p)]
+
+
+def test_ctrl_c_mid_sweep_stops_the_rig_and_leaves_nothing(tmp_path):
+    plan = tmp_path / 'tiny.yaml'
+    plan.write_text(TINY_PLAN)
+    out = tmp_path / 'res'
+    log = open(tmp_path / 'demo.out', 'w')
+    proc = subprocess.Popen(demo_cmd('--plan', str(plan), '--out', str(out)), cwd=tmp_path,
+                            stdout=log, stderr=subprocess.STDOUT)
+    text = ''
+    deadline = time.monotonic() + 150
+    while '[2/8]' not in text:                 # the sweep is under way
+        assert proc.poll() is None, text
+        assert time.monotonic() < deadline, text
+        time.sleep(0.2)
+        text = (tmp_path / 'demo.out').read_text()
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=120) == 130
+    text = (tmp_path / 'demo.out').read_text()
+    assert 'stopping the rig safely' in text
+    pids = pids_of(text)
+    assert len(pids) == 6 and not [n for n, p in pids.items() if running(p)], text
+    motor_log = (out / 'logs' / 'motor.log').read_text()
+    assert 'shutdown' in motor_log, 'the motor did not go through its safe shutdown'
+    assert (out / 'bag' / 'metadata.yaml').exists(), 'the bag of the interrupted run is readable'
