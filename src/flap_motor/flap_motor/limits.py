@@ -69,13 +69,11 @@ class TunnelLimits:
     """Freestream limits of the tunnel fan."""
 
     max_wind_speed_mps: float = 6.0
-    acceleration_mps2: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ('max_wind_speed_mps', 'acceleration_mps2'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise LimitError(f'tunnel limits: {name} must be a positive number, got {value!r}')
+        value = self.max_wind_speed_mps
+        if not (math.isfinite(value) and value > 0):
+            raise LimitError(f'tunnel limits: max_wind_speed_mps must be a positive number, got {value!r}')
 
     def check_wind_speed(self, wind_speed_mps: float) -> float:
         """Return the speed if 0 <= U <= max_wind_speed_mps, else raise LimitError."""
