@@ -23,6 +23,7 @@ HERE = Path(__file__).resolve().parent
 RIG = Rig(le_offset_m=0.05)      # not the default: the node must take the bag's /rig/description
 ANGLES = np.radians([-8.0, 0.0, 8.0])
 BAD = 'half-U4-f4-a+0.0-wings'   # its wingbeats stop after 3 of 6
+SE_TARGET_PER_DEG = 3e-4         # the gliding set (SE ~1.6e-4/deg) meets it, the 2-point set cannot
 
 
 def same(a, b) -> bool:
@@ -44,7 +45,8 @@ def offline(path):
     reader = ContractReader([path])
     rows = [reduce_trial(win) for _src, win in reader.windows()]
     assert not reader.issues, reader.issues
-    return rows, analyze.run([str(path)], Path(str(path) + '-out'), figures=False)
+    return rows, analyze.run([str(path)], Path(str(path) + '-out'), figures=False,
+                             se_target_per_rad=SE_TARGET_PER_DEG / (math.pi / 180))
 
 
 @pytest.fixture(scope='module')
@@ -54,7 +56,7 @@ def live(bag):
     with Probe('replay_probe') as probe:
         results = probe.collect(TrialResult, topics.ANALYSIS_TRIAL_RESULT)
         slopes = probe.collect(StabilitySlope, topics.ANALYSIS_STABILITY)
-        params = {'prebuffer_s': 600.0, 'grace_s': 600.0, 'settle_s': 5.0}
+        params = {'prebuffer_s': 600.0, 'grace_s': 600.0, 'settle_s': 5.0, 'se_target_per_deg': SE_TARGET_PER_DEG}
         with NodeProcess('flap_analysis', 'analysis_node', params) as node:
             replay = subprocess.Popen([sys.executable, str(HERE / 'replay_bag.py'), str(path)],
                                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -134,9 +136,12 @@ def test_stability_slopes_equal_the_offline_fit(bag, live):
         for name in ('strouhal', 'slope_per_rad', 'slope_se_per_rad', 'intercept', 'qsbe_full_per_rad',
                      'qsbe_reduced_per_rad', 'x_ac_chord', 'deviation_se'):
             assert same(getattr(m, name), getattr(f, name)), (name, getattr(m, name), getattr(f, name))
-        assert m.n_angles == f.n_angles and m.se_target_met is False
+        assert m.n_angles == f.n_angles and m.se_target_met == f.se_target_met
         assert m.body_subtracted == f.body_subtracted
     flapping = [f for f in fits if f.frequency_hz > 0]
     assert flapping and all(f.body_subtracted for f in fits)
     assert flapping[0].n_angles == 2       # the invalid trial is not in the set
     assert all(math.isfinite(f.qsbe_full_per_rad) for f in flapping)
+    gliding = [last[(f.body_config, f.wind_speed_mps, f.frequency_hz)] for f in fits if f.frequency_hz == 0]
+    assert [g.se_target_met for g in gliding] == [True]                  # early-stop advice
+    assert [last[(f.body_config, f.wind_speed_mps, f.frequency_hz)].se_target_met for f in flapping] == [False]
