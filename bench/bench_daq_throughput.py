@@ -89,6 +89,40 @@ def subscriber(mode: str, rate: float, duration: float, settle: float) -> None:
     rclpy.shutdown()
 
 
+def publish_cost(n: int = 20000) -> dict:
+    """In-process cost of one /ft/wrench publish: message objects vs pre-serialised CDR."""
+    import numpy as np
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+
+    from flap_common.ros import qos
+    from flap_daq.cdr import WrenchStampedEncoder
+    rclpy.init()
+    node = rclpy.create_node('bench_publish_cost')
+    pub = node.create_publisher(WrenchStamped, '/bench/publish_cost', qos.SENSOR)
+    w = np.random.default_rng(0).normal(size=(n, 6))
+    stamps = time.time_ns() + np.arange(n) * 111_111
+    t0 = time.perf_counter()
+    for k in range(n):
+        m = WrenchStamped()
+        m.header.frame_id = 'ft_sensor'
+        m.header.stamp.sec, m.header.stamp.nanosec = int(stamps[k] // 10**9), int(stamps[k] % 10**9)
+        f, t = m.wrench.force, m.wrench.torque
+        f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in w[k])
+        pub.publish(m)
+    t1 = time.perf_counter()
+    enc = WrenchStampedEncoder('ft_sensor')
+    raws = enc.encode(stamps, w)
+    t2 = time.perf_counter()
+    for r in raws:
+        pub.publish(r)
+    t3 = time.perf_counter()
+    node.destroy_node()
+    rclpy.shutdown()
+    return {'publish_msg_us': 1e6 * (t1 - t0) / n, 'encode_cdr_us': 1e6 * (t2 - t1) / n,
+            'publish_cdr_us': 1e6 * (t3 - t2) / n, 'note': 'no subscriber, per message'}
+
+
 def cpu_seconds(pid: int) -> float:
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
@@ -138,10 +172,14 @@ def main() -> int:
     if not EXE.exists():
         print(f'{EXE} missing: run `make setup` first', file=sys.stderr)
         return 1
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env = {**os.environ, 'ROS_DOMAIN_ID': os.environ.get('BENCH_DOMAIN_ID', str(random.randint(100, 110))),
            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']
+    print(json.dumps({'publish_cost': publish_cost()}), flush=True)
     best = None
-    print(f'# daq_node -> subscriber process, {a.duration:g} s per rate, {os.cpu_count()} cores')
+    print(f'# daq_node -> subscriber process, {a.duration:g} s per rate, {os.cpu_count()} cores, '
+          f'load average {os.getloadavg()[0]:.1f} at start')
     for rate in a.rates:
         r = run_one('wrench', rate, a.duration, a.block_rate_hz, env)
         print(json.dumps(r), flush=True)

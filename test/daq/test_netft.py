@@ -69,14 +69,20 @@ def test_reconnects_when_the_stream_stops():
             first = read_all(be, 200)
             assert sum(len(b) for b in first) == 200
             deadline = time.monotonic() + 10
+            again = []
             while emu.streams_started < 2 and time.monotonic() < deadline:
-                be.read_block(0.2)
-            again = read_all(be, 50)
+                b = be.read_block(0.2)
+                if b is not None:
+                    again.append(b)
+            again += read_all(be, 50)
         finally:
             be.stop()
     assert emu.streams_started >= 2 and be.health.reconnects >= 1
     assert sum(len(b) for b in again) >= 50
-    assert be.health.samples_dropped == 0             # a restarted stream is not a loss
+    # the new stream is placed on the host clock: the dead time counts as lost samples
+    jump = again[0].first_index - (first[-1].first_index + len(first[-1]))
+    assert jump > 0.3 * 1000 * 0.5 and be.health.samples_dropped == jump
+    assert abs(again[0].t0_ns - time.time_ns()) < 2e9
 
 
 def test_rate_above_rdt_limit_refused():

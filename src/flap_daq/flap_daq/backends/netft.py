@@ -45,6 +45,7 @@ class NetFTBackend(Backend):
         self._last_rx = 0.0
         self.status_errors = 0
         self._pending: Optional[tuple[int, np.ndarray]] = None
+        self._reanchor = False
 
     def _open(self) -> None:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -71,8 +72,12 @@ class NetFTBackend(Backend):
         self.stop()
         self._open()
         self._last_seq = None       # a new stream restarts rdt_sequence at 1
+        self._reanchor = True       # place its first record on the host clock
         with self.health.lock:
             self.health.reconnects += 1
+
+    def restart(self) -> None:
+        self.reconnect()
 
     def read_block(self, timeout_s: float) -> Optional[Block]:
         """Up to one block of contiguous records; a gap ends the block (next call continues)."""
@@ -112,6 +117,19 @@ class NetFTBackend(Backend):
             self._last_rx = time.monotonic()
             if self.t0_ns is None:
                 self.t0_ns = int(self.clock_ns())
+            elif self._reanchor:
+                # after a reconnect the box sampled on while we were not listening: those
+                # samples are lost; index the new stream by elapsed host time
+                self._reanchor = False
+                index = int(round((self.clock_ns() - self.t0_ns) * self.sample_rate_hz / NS))
+                if got:
+                    self._pending = (max(0, index - self._next_index), recs)
+                    self._last_seq = int(recs['rdt_sequence'][-1])
+                    break
+                if index > self._next_index:
+                    with self.health.lock:
+                        self.health.samples_dropped += index - self._next_index
+                    self._next_index = index
             if np.any(recs['status'] != 0):
                 self.status_errors += int(np.count_nonzero(recs['status']))
             gap = 0

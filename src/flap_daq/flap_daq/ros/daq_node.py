@@ -174,6 +174,9 @@ class DaqNode(Node):
                     f'sim.body_config {prm.value!r} is unknown; use one of {list(BODY_CONFIGS)}'))
             if prm.name == 'sim.wings_attached' and not isinstance(prm.value, bool):
                 return SetParametersResult(successful=False, reason='sim.wings_attached is a bool')
+        for prm in params:
+            if prm.name == 'tare_samples':
+                self.tare_samples = int(prm.value)
         if self.backend_name == 'sim':
             cfg = {'sim.wings_attached': self.backend.wings_attached,
                    'sim.body_config': self.backend.body_config}
