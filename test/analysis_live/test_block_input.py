@@ -1,6 +1,6 @@
 """analysis_node with input:=block reduces a trial fed as /ft/wrench_block (DESIGN.md coefficients)."""
 import math
-
+import time
 
 from rosproc import NodeProcess, Probe, wait_for
 
@@ -25,7 +25,6 @@ def test_gliding_trial_from_wrench_blocks():
                  f'analysis_node subscriptions\n{node.log()}')
         p_rig.publish(RigDescription(chord_m=0.1, span_m=0.25, tip_radius_m=0.313, amplitude_rad=math.pi / 6,
                                      wing_area_m2=0.05, le_offset_m=0.063, sensor_serial='T'))
-        import time
         time.sleep(1.0)
         t0 = 10 * NS
 
