@@ -131,3 +131,24 @@ def test_sim_phase_extrapolates_from_the_latest_wing_state():
     assert phase2[1] == pytest.approx(expect[1])
     assert phase2[2] == pytest.approx(1.0 + 2 * np.pi * 3.0 * 0.5)
     assert list(pitch2) == [0.1, 0.1, 0.2]
+
+
+def test_tail_amplifies_the_body_subtracted_slope():
+    """Wings-on minus wings-off (body subtraction) is steeper with the tail, more so at high f."""
+    p = RigPhysics(RIG)
+
+    def subtracted_slope(config, f, U=4.0):
+        a = np.radians(np.linspace(-16, 16, 9))
+        cms = []
+        for x in a:
+            s = state(x, f, U)
+            on = p.loads(s, True, config).mean(axis=0)
+            off = p.loads(s, False, config).mean(axis=0)
+            d = on - off
+            cms.append((-d[4] - RIG.le_offset_m * d[2]) / (0.5 * RHO * U * U * RIG.wing_area_m2 * RIG.chord_m))
+        return np.polyfit(np.degrees(a), cms, 1)[0]
+
+    assert subtracted_slope('tail', 0) == pytest.approx(subtracted_slope('half', 0), abs=1e-4)
+    gap5 = subtracted_slope('tail', 5) - subtracted_slope('half', 5)
+    gap2 = subtracted_slope('tail', 2) - subtracted_slope('half', 2)
+    assert gap5 < gap2 < 0

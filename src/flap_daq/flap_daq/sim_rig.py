@@ -12,6 +12,7 @@ Contents (all deterministic for a given seed):
   analysis' QSBE model;
 - wing inertia (``wing_mass_kg`` per wing at the wing's centre of mass) and weight;
 - body aerodynamics per body configuration (present with the wings removed) and body weight;
+- with the tail body and the wings on, the flapping-driven flow over the tail (stabilising);
 - gearbox vibration harmonics locked to the wing phase (repeatable, so body subtraction cancels);
 - ATI-Gamma-like white noise and slow thermal drift (so that taring matters).
 """
@@ -115,6 +116,7 @@ class RigPhysics:
             [0.004, 0.002, 0.006, 0.0002, 0.0003, 0.0001])        # per Hz^2
         self.gear_phase = rng.uniform(0, 2 * np.pi, (3, 6))
         self._noise_rng = np.random.default_rng([int(seed), 11])
+        self.tail_interaction_gain = 1.5
 
     # ---- the pieces -------------------------------------------------------------------
     def wing_aero(self, s: RigState) -> np.ndarray:
@@ -177,6 +179,22 @@ class RigPhysics:
         out[:, 4] = -m + (b.cg_z_m * fx_g - b.cg_x_m * fz_g)
         return out
 
+    def wing_tail_interaction(self, s: RigState) -> np.ndarray:
+        """(n, 6) extra tail moment from the flow the flapping wings drive over the tail.
+
+        The tail sees the dynamic pressure of the flapping speed 2 R sin(theta_m) f on top of
+        the freestream's, so its (stabilising) moment slope grows with f^2; it exists only with
+        the wings on, so it survives body subtraction (the paper's "tail amplifies" finding).
+        """
+        tail = BODIES['tail']
+        u_flap = 2 * self.rig.tip_radius_m * math.sin(self.rig.amplitude_rad) * s.frequency_hz
+        q_flap = 0.5 * s.rho * u_flap ** 2
+        m_le = self.tail_interaction_gain * q_flap * self.rig.wing_area_m2 * self.rig.chord_m \
+            * tail.cm_alpha_le * s.pitch
+        out = np.zeros((s.pitch.shape[0], 6))
+        out[:, 4] = -m_le                      # no normal force: M = M_LE, Ty = -M
+        return out
+
     def gearbox(self, s: RigState) -> np.ndarray:
         """(n, 6) vibration harmonics of the drive, phase-locked to the wingbeat."""
         f2 = (s.frequency_hz ** 2)[:, None]
@@ -202,6 +220,8 @@ class RigPhysics:
         total = self.body(s, body_config) + self.gearbox(s)
         if wings_attached:
             total += self.wing_aero(s) + self.wing_inertia_and_weight(s)
+            if body_config == 'tail':
+                total += self.wing_tail_interaction(s)
         return total
 
     def measure(self, s: RigState, t_s: np.ndarray, wings_attached: bool,

@@ -59,6 +59,8 @@ class DaqNode(Node):
         self.samples_total = 0
         self._last_index: Optional[int] = None
         self.stream_gaps = 0
+        self.late_blocks = 0            # published > 2 block periods after their last sample
+        self._late_ns = int(2e9 / p['block_rate_hz'] + 50e6)
         self._status_prev = (time.monotonic(), 0)
 
         self.pub_wrench = self.create_publisher(WrenchStamped, topics.FT_WRENCH, qos.SENSOR)
@@ -252,6 +254,8 @@ class DaqNode(Node):
             for raw_msg in self.encoder.encode(stamps, tared):
                 publish(raw_msg)
         self.samples_total += len(block)
+        if time.time_ns() - int(stamps[-1]) > self._late_ns:
+            self.late_blocks += 1
 
     # ---- tare -------------------------------------------------------------------------
     def _on_tare(self, request, response):
@@ -334,6 +338,7 @@ class DaqNode(Node):
             'backend': self.backend_name, 'sample_rate_hz': self.backend.sample_rate_hz,
             'effective_rate_hz': f'{rate:.1f}', 'samples_total': self.samples_total,
             'samples_dropped': h.samples_dropped, 'stream_gaps': self.stream_gaps,
+            'late_blocks': self.late_blocks,
             'faults': h.faults, 'reconnects': h.reconnects,
             'saturated': self.saturation.saturated,
             'tare_offsets': ' '.join(f'{v:.6g}' for v in self.offsets)}
