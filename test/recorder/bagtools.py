@@ -14,18 +14,23 @@ EVENT = 'flap_msgs/msg/TrialEvent'
 RIG = 'flap_msgs/msg/RigDescription'
 
 
-def wrench_cdr(k: int) -> bytes:
+def _time(stamp_ns: int):
+    return TS.types['builtin_interfaces/msg/Time'](stamp_ns // 10**9, stamp_ns % 10**9)
+
+
+def wrench_cdr(k: int, stamp_ns: int = 0) -> bytes:
+    """Sample ``k`` (force.x = k) stamped ``stamp_ns``."""
     t = TS.types
-    msg = t[WRENCH](t['std_msgs/msg/Header'](t['builtin_interfaces/msg/Time'](k // 9000, 0), 'ft_sensor'),
+    msg = t[WRENCH](t['std_msgs/msg/Header'](_time(stamp_ns), 'ft_sensor'),
                     t['geometry_msgs/msg/Wrench'](t['geometry_msgs/msg/Vector3'](float(k), 0.0, 0.0),
                                                   t['geometry_msgs/msg/Vector3'](0.0, 0.0, 0.0)))
     return bytes(TS.serialize_cdr(msg, WRENCH))
 
 
-def event_cdr(event: int, trial_id: str) -> bytes:
+def event_cdr(event: int, trial_id: str, stamp_ns: int = 0) -> bytes:
     t = TS.types
     spec = t['flap_msgs/msg/TrialSpec'](trial_id, 'full', True, 4.0, 2.0, 0.0, 180, 0.0)
-    msg = t[EVENT](t['std_msgs/msg/Header'](t['builtin_interfaces/msg/Time'](0, 0), ''),
+    msg = t[EVENT](t['std_msgs/msg/Header'](_time(stamp_ns), ''),
                    event, 'sweep', spec)
     return bytes(TS.serialize_cdr(msg, EVENT))
 

@@ -32,10 +32,11 @@ def make_bag(path: Path, clock: FakeClock, **kw) -> SegmentedBag:
     return bag
 
 
-def stream(bag: SegmentedBag, clock: FakeClock, first: int, n: int) -> int:
+def stream(bag: SegmentedBag, clock: FakeClock, first: int, n: int, lag_ns: int = 0) -> int:
+    """Samples first..first+n-1, one per DT, each stamped ``lag_ns`` before its arrival."""
     for k in range(first, first + n):
         clock.t += DT
-        bag.write('/ft/wrench', wrench_cdr(k))
+        bag.write('/ft/wrench', wrench_cdr(k, clock.t - lag_ns))
     return first + n
 
 
@@ -45,10 +46,10 @@ def test_segments_split_at_trial_end_not_inside_and_each_is_self_contained(tmp_p
     bag.open()
     bag.write('/rig/description', rig_cdr())
     k = stream(bag, clock, 0, RATE)                 # 1 s idle
-    bag.write('/sweep/events', event_cdr(0, 't0'))  # START
+    bag.write('/sweep/events', event_cdr(0, 't0', clock.t))  # START
     k = stream(bag, clock, k, RATE * 5)             # 5 s trial: longer than segment_max_s
     assert bag.segment_count == 0, 'a trial window must never be split'
-    bag.write('/sweep/events', event_cdr(1, 't0'))  # END
+    bag.write('/sweep/events', event_cdr(1, 't0', clock.t))  # END
     k = stream(bag, clock, k, RATE * 4 // 9)        # < roll_delay: still the trial's segment
     assert bag.segment_count == 0
     k = stream(bag, clock, k, RATE // 9)            # passes END + 0.5 s
@@ -188,3 +189,45 @@ def test_bad_inputs_are_refused_with_a_reason(tmp_path):
     with pytest.raises(BagError, match='holds mcap segments'):
         sq = SegmentedBag(mcap_bag, TS, storage='sqlite3')
         sq.open()
+
+
+def test_a_trial_segment_waits_for_samples_that_lag_the_end_event(tmp_path):
+    """Under load /ft/wrench can trail /sweep/events by seconds: the trial's segment must
+    still hold every sample stamped inside the window."""
+    clock = FakeClock()
+    bag = make_bag(tmp_path / 'lag', clock, segment_max_s=60.0, roll_delay_s=0.2,
+                   roll_timeout_s=10.0)
+    bag.open()
+    lag = 3 * 10**9                                  # samples arrive 3 s after their stamp
+    k = stream(bag, clock, 0, RATE * 4, lag_ns=lag)
+    start = clock.t - lag // 2
+    bag.write('/sweep/events', event_cdr(0, 't0', start))
+    k = stream(bag, clock, k, RATE, lag_ns=lag)
+    end = clock.t
+    bag.write('/sweep/events', event_cdr(1, 't0', end))
+    k = stream(bag, clock, k, RATE * 3, lag_ns=lag)  # stamps reach END only now
+    assert bag.segment_count == 0, 'rolled before the lagging samples of the window arrived'
+    k = stream(bag, clock, k, RATE // 4, lag_ns=lag)  # ... and END + 0.2 s
+    assert bag.segment_count == 1
+    bag.close()
+    first = read_segment(tmp_path / 'lag' / 'lag_0.mcap')
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in first['/ft/wrench']]
+    assert max(stamps) >= end + int(0.2e9) - DT
+    in_window = [s for s in stamps if start <= s <= end]
+    assert len(in_window) >= (end - start) // DT
+
+
+def test_a_trial_segment_closes_after_the_timeout_if_samples_stop(tmp_path):
+    clock = FakeClock()
+    bag = make_bag(tmp_path / 'stop', clock, roll_delay_s=0.2, roll_timeout_s=2.0)
+    bag.open()
+    bag.write('/sweep/events', event_cdr(0, 't0', clock.t))
+    k = stream(bag, clock, 0, RATE)
+    bag.write('/sweep/events', event_cdr(1, 't0', clock.t + 10**9))  # stamps never reach it
+    clock.t += int(1.9e9)
+    bag.tick()
+    assert bag.segment_count == 0
+    clock.t += int(0.2e9)
+    bag.tick()
+    assert bag.segment_count == 1
+    bag.close()

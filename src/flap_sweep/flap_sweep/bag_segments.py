@@ -11,9 +11,10 @@ Bag layout (one directory per recording, a standard rosbag2 "split" bag)::
       journal...           (other tools may keep side files here; the recorder ignores them)
 
 Segments roll
-- after each trial END or ABORT on /sweep/events (``roll_delay_s`` later, so the samples
-  that were in flight when END arrived land in the trial's segment), so every completed
-  trial is in a closed, complete file, and
+- after each trial END or ABORT on /sweep/events, once the sample stream (/ft/wrench) has
+  delivered a sample stamped ``roll_delay_s`` past the END stamp (samples can lag the
+  events by seconds under load; ``roll_timeout_s`` after END at the latest), so every
+  completed trial, with all its samples, is in a closed, complete file, and
 - outside trial windows, when a segment is older than ``segment_max_s``.
 A trial window is never split. Every new segment starts with the last message of each
 latched topic (/rig/description, /ft/tare_offsets, /sweep/status) re-recorded with the
@@ -43,7 +44,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys.store import Typestore
 
-from flap_common.topics import SWEEP_EVENTS
+from flap_common.topics import FT_WRENCH, SWEEP_EVENTS
 from flap_sweep import bag_metadata
 from flap_sweep.bag_metadata import FileInfo, TopicCount
 from flap_sweep.bag_recovery import recover_segment
@@ -52,6 +53,13 @@ WRITING = '.writing'
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 EXTENSIONS = {'mcap': '.mcap', 'sqlite3': '.db3'}
 TRIAL_END, TRIAL_ABORT = 1, 2
+
+
+def header_stamp_ns(cdr: bytes) -> int:
+    """Stamp of a serialized message that starts with a std_msgs/Header (CDR, either endianness)."""
+    order = 'little' if cdr[1] & 1 else 'big'
+    return (int.from_bytes(cdr[4:8], order, signed=True) * 1_000_000_000
+            + int.from_bytes(cdr[8:12], order))
 
 
 class BagError(RuntimeError):
@@ -107,7 +115,8 @@ class SegmentedBag:
 
     def __init__(self, bag_dir: Path, typestore: Typestore, *, storage: str = 'mcap',
                  segment_max_s: float = 60.0, flush_period_s: float = 1.0,
-                 roll_delay_s: float = 0.5, fsync: bool = False,
+                 roll_delay_s: float = 0.5, roll_timeout_s: float = 10.0,
+                 sample_topic: str = FT_WRENCH, fsync: bool = False,
                  clock_ns: Callable[[], int] = time.time_ns) -> None:
         if storage not in STORAGES:
             raise BagError(f'storage {storage!r} unknown: use one of {sorted(STORAGES)}')
@@ -121,6 +130,8 @@ class SegmentedBag:
         self.segment_max_ns = int(segment_max_s * 1e9)
         self.flush_period_ns = int(flush_period_s * 1e9)
         self.roll_delay_ns = int(roll_delay_s * 1e9)
+        self.roll_timeout_ns = int(max(roll_timeout_s, roll_delay_s) * 1e9)
+        self.sample_topic = sample_topic
         self.fsync = fsync
         self.clock_ns = clock_ns
         self.topics: dict[str, _Topic] = {}
@@ -139,6 +150,7 @@ class SegmentedBag:
         self._last_flush_ns = 0
         self._in_trial = False
         self._roll_at_ns: Optional[int] = None
+        self._roll_after_stamp: Optional[int] = None
 
     # -- set-up ---------------------------------------------------------------------------
     def register(self, topic: str, msgtype: str, offered_qos: Sequence[Qos] = (),
@@ -195,6 +207,9 @@ class SegmentedBag:
             self._latched_cache[topic] = bytes(data)
         if topic == SWEEP_EVENTS:
             self._on_trial_event(data, t_ns)
+        elif (topic == self.sample_topic and self._roll_after_stamp is not None
+              and header_stamp_ns(data) >= self._roll_after_stamp):
+            self._roll_at_ns = t_ns            # the trial's samples are all in: roll now
         self.tick(t_ns)
 
     def _write(self, topic: str, data: bytes, t_ns: int) -> None:
@@ -216,13 +231,18 @@ class SegmentedBag:
         self._segment_end = t_ns
 
     def _on_trial_event(self, data: bytes, t_ns: int) -> None:
-        event = self.typestore.deserialize_cdr(bytes(data), 'flap_msgs/msg/TrialEvent').event
-        if event in (TRIAL_END, TRIAL_ABORT):
+        msg = self.typestore.deserialize_cdr(bytes(data), 'flap_msgs/msg/TrialEvent')
+        if msg.event in (TRIAL_END, TRIAL_ABORT):
             self._in_trial = False
-            self._roll_at_ns = t_ns + self.roll_delay_ns
+            if self.sample_topic in self.topics:
+                stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+                self._roll_after_stamp = stamp + self.roll_delay_ns
+                self._roll_at_ns = t_ns + self.roll_timeout_ns
+            else:
+                self._roll_at_ns = t_ns + self.roll_delay_ns
         else:
             self._in_trial = True
-            self._roll_at_ns = None
+            self._roll_at_ns = self._roll_after_stamp = None
 
     def tick(self, now_ns: Optional[int] = None) -> None:
         """Roll or flush the open segment when due (call a few times a second)."""
@@ -275,7 +295,7 @@ class SegmentedBag:
         now = self.clock_ns()
         self._segment_open_ns = self._last_flush_ns = now
         self._segment_start, self._segment_end = 2**63 - 1, 0
-        self._roll_at_ns = None
+        self._roll_at_ns = self._roll_after_stamp = None
         for topic, data in self._latched_cache.items():
             self._write(topic, data, now)
 

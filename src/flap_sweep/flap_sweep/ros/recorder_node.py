@@ -8,7 +8,8 @@ Bag layout (details in ``flap_sweep.bag_segments``)::
 
     BAG/metadata.yaml      rosbag2 v9, lists the closed segments (rewritten atomically)
     BAG/BAG_<i>.mcap       closed segments, each a complete indexed MCAP (or .db3) file;
-                           a segment closes roll_delay_s after each trial END/ABORT and,
+                           a segment closes after each trial END/ABORT (once /ft/wrench
+                           is roll_delay_s past the END stamp, roll_timeout_s at most) and,
                            outside trials, every segment_max_s; latched topics
                            (/rig/description, /ft/tare_offsets, /sweep/status) are
                            re-recorded at the start of every segment
@@ -21,7 +22,7 @@ PlotJuggler read the files. After a kill -9: restart the recorder on the same ba
 ``python -m flap_sweep.bag_segments recover BAG``; at most flush_period_s is lost.
 
 Parameters: bag_path, storage (mcap|sqlite3), topics, segment_max_s, flush_period_s,
-roll_delay_s, fsync. Logs ``recording <n> topics to <bag>`` once subscribed (the ready line).
+roll_delay_s, roll_timeout_s, fsync. Logs ``recording <n> topics to <bag>`` once subscribed (the ready line).
 """
 from __future__ import annotations
 
@@ -98,8 +99,12 @@ class RecorderNode(Node):
                                  'write the open segment to disk this often: the most a '
                                  'kill -9 can lose [s]', range=(0.05, 10.0))
         roll_delay_s = declare(self, 'roll_delay_s', 0.5,
-                               'wait this long after a trial END before closing its segment, '
-                               'for samples still in flight [s]', range=(0.0, 10.0))
+                               'close a trial\'s segment once /ft/wrench is this far past the '
+                               'END stamp [s]', range=(0.0, 10.0))
+        roll_timeout_s = declare(self, 'roll_timeout_s', 10.0,
+                                 'close a trial\'s segment at the latest this long after its END '
+                                 'arrived, even if /ft/wrench lags or stopped [s]',
+                                 range=(0.0, 600.0))
         fsync = declare(self, 'fsync', False,
                         'fsync every flush (survives power loss, costs disk latency)')
         try:
@@ -111,7 +116,8 @@ class RecorderNode(Node):
         try:
             self.bag = SegmentedBag(Path(bag_path), flap_typestore(), storage=storage,
                                     segment_max_s=segment_max_s, flush_period_s=flush_period_s,
-                                    roll_delay_s=roll_delay_s, fsync=fsync)
+                                    roll_delay_s=roll_delay_s, roll_timeout_s=roll_timeout_s,
+                                    fsync=fsync)
             for topic in self._topics:
                 self.bag.register(topic.name, topic.msgtype, latched=topic.latched)
             self.bag.open()
