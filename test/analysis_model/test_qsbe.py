@@ -145,3 +145,16 @@ def test_strouhal_conversion_round_trip():
 def test_bad_input_is_named(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+@pytest.mark.parametrize('st, theta_deg', [(1.5, 30.0), (3.0, 60.0)])
+def test_large_strouhal_stays_accurate(st, theta_deg):
+    """Far beyond the paper's St: the quadrature refines itself (the singularity nears the axis)."""
+    theta = math.radians(theta_deg)
+    f = ref.frequency_for(st, theta)
+    h = 1e-4
+    plus = ref.cycle_span_mean(lambda t, r: ref.blade_moment(t, r, h, f, theta), f)
+    minus = ref.cycle_span_mean(lambda t, r: ref.blade_moment(t, r, -h, f, theta), f)
+    assert qsbe.slope_factor_full(st, theta, LHAT) == pytest.approx((plus - minus) / (2 * h), abs=1e-6)
+    grid = qsbe.slope_factor_full(np.linspace(0, st, 60)[:, None], np.radians(np.linspace(5, 80, 60))[None, :])
+    assert grid.shape == (60, 60) and np.all(np.isfinite(grid))

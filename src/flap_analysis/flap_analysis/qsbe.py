@@ -29,7 +29,9 @@ For St -> 0+ the full model tends to ``J0(theta_m)`` instead: the jump from glid
 paper discusses (it comes from the cos(theta) term, so ``no_cos`` has no jump).
 
 Quadrature: Gauss-Legendre in rhat, the periodic trapezoid rule in phi (both converge
-geometrically for these analytic integrands); the phase resolution grows with the largest St asked.
+geometrically for these analytic integrands); both resolutions grow with the largest St asked
+(the integrand's complex singularity approaches the real axis), and big grids are evaluated in
+chunks, so memory stays bounded.
 """
 from __future__ import annotations
 
@@ -98,6 +100,22 @@ def _phase_points(st_sa_max: float) -> int:
     return int(min(max(n, 32), 4096))
 
 
+def _span_points(st_sa_max: float, span_ratio_max: float, n_min: int) -> int:
+    """Gauss-Legendre nodes for ~1e-14: error ~ rho^(-2n), rho the Bernstein ellipse through the
+    nearest singularity rhat = i / (pi St_sa) of the span integrand (at sin(phi) = 1)."""
+    if st_sa_max <= 0:
+        return n_min
+    half = span_ratio_max / 2.0
+    z = complex(-(1.0 - half), 1.0 / (math.pi * st_sa_max)) / half
+    w = (z * z - 1) ** 0.5
+    rho = max(abs(z + w), abs(z - w))
+    n = int(math.ceil(16.0 / (2.0 * math.log10(rho)))) if rho > 1 else 512
+    return int(min(max(n, n_min), 512))
+
+
+_CHUNK = 1 << 21       # integrand values evaluated at once (bounds memory for big grids / large St)
+
+
 def _slope_kernel(k: NDArray, cos_theta: NDArray, variant: str) -> NDArray:
     if variant == 'full':
         return cos_theta * (1.0 + 2.0 * k * np.arctan(k))
@@ -116,17 +134,23 @@ def _span_phase_mean(kernel, strouhal: ArrayLike, amplitude_rad: ArrayLike, span
     st, th, lh = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (strouhal, amplitude_rad, span_ratio)))
     _check(st, th, lh)
     st_sa = small_angle_strouhal(st, th)
-    n = n_phase if n_phase is not None else _phase_points(float(st_sa.max(initial=0.0)))
+    top = float(st_sa.max(initial=0.0))
+    n = n_phase if n_phase is not None else _phase_points(top)
     if n % 4:
         raise ValueError('qsbe: n_phase must be a multiple of 4')
     phi, wp = _quarter_phase_rule(n // 4)
-    x, wr = _span_rule(n_span)
-    rhat = 1.0 - lh[..., None] * x                              # (..., n_span)
-    sin_phi = np.sin(phi)
-    k = np.pi * (st_sa[..., None] * rhat)[..., None, :] * sin_phi[:, None]   # (..., n_phase, n_span)
-    cos_theta = np.cos(th[..., None] * np.cos(phi))[..., :, None]             # (..., n_phase, 1)
-    values = kernel(k, cos_theta)
-    return np.einsum('...pr,p,r->...', values, wp, wr)
+    x, wr = _span_rule(_span_points(top, float(lh.max(initial=1.0)), n_span))
+    sin_phi, cos_phi = np.sin(phi), np.cos(phi)
+    flat_st, flat_th, flat_lh = st_sa.ravel(), th.ravel(), lh.ravel()
+    out = np.empty(flat_st.size)
+    step = max(1, _CHUNK // (phi.size * x.size))
+    for i in range(0, flat_st.size, step):
+        sl = slice(i, i + step)
+        rhat = 1.0 - flat_lh[sl, None] * x                                    # (m, n_span)
+        k = np.pi * (flat_st[sl, None] * rhat)[:, None, :] * sin_phi[:, None]  # (m, n_phase, n_span)
+        cos_theta = np.cos(flat_th[sl, None] * cos_phi)[:, :, None]            # (m, n_phase, 1)
+        out[sl] = (kernel(k, cos_theta) @ wr) @ wp
+    return out.reshape(st.shape)
 
 
 def slope_factor_full(strouhal: ArrayLike, amplitude_rad: ArrayLike = DEFAULT_AMPLITUDE_RAD,
