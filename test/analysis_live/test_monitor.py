@@ -103,6 +103,33 @@ def test_flap_monitor_once_over_dds(tmp_path):
     assert (tmp_path / 'slope_vs_st.png').read_bytes()[:4] == b'\x89PNG'
 
 
+def test_flap_monitor_refreshes_screen_and_png_until_sigint(tmp_path):
+    import signal
+    from flap_msgs.msg import StabilitySlope
+    from flap_common.ros import qos
+    with Probe('monitor_feed2') as probe:
+        pub = probe.node.create_publisher(StabilitySlope, topics.ANALYSIS_STABILITY, qos.EVENTS)
+        msg = StabilitySlope(**slope(config='full'))
+        timer = probe.node.create_timer(0.2, lambda: pub.publish(msg))
+        proc = subprocess.Popen([str(MONITOR), '--period', '0.5', '--plot-period', '0.5', '--results',
+                                 str(tmp_path), '--no-clear'], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, start_new_session=True)
+        try:
+            png = tmp_path / 'slope_vs_st.png'
+            deadline = time.monotonic() + 30
+            while not png.exists() and time.monotonic() < deadline:
+                time.sleep(0.2)
+            first = png.stat().st_mtime_ns
+            time.sleep(1.5)
+            assert png.stat().st_mtime_ns > first          # rewritten periodically
+        finally:
+            proc.send_signal(signal.SIGINT)
+            out, err = proc.communicate(timeout=20)
+            probe.node.destroy_timer(timer)
+    assert proc.returncode == 0, err
+    assert out.count('flap-monitor ') >= 2 and '  full' in out
+
+
 def test_flap_monitor_bad_arguments():
     out = subprocess.run([str(MONITOR), '--once', '--wait', '-1'], capture_output=True, text=True, timeout=30)
     assert out.returncode == 2 and '--wait' in out.stderr
