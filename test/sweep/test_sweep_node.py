@@ -210,3 +210,55 @@ def test_kill_9_mid_trial_then_resume_completes_the_plan(rig, tmp_path):
     assert (result.n_trials, result.n_skipped, result.n_completed) == (4, 1, 3)
     records, _ = read_journal(journal)
     assert len(completed_ids(records)) == 4
+
+
+def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig, tmp_path):
+    from std_srvs.srv import Trigger
+    probe, got, _ = rig
+    t0 = probe.node.get_clock().now().nanoseconds
+    status = probe.collect(SweepStatus, '/sweep/status', qos.LATCHED)
+    text = plan_yaml('ops', wings='[true, false]', freqs='[4.0]', n=8, post_trial='false')
+    proc = NodeProcess('flap_sweep', 'sweep_node', {'journal_dir': str(tmp_path), 'rig_mode': 'operator'})
+    mine = lambda: [e for e in events_of(got['events'], t0) if e.sweep_id == 'ops']  # noqa: E731
+
+    def call(name):
+        return probe.call(Trigger, name, Trigger.Request(), timeout=20)
+
+    with proc:
+        goal = Goal(probe, text)
+        # the operator is asked to fit the wings; nothing moves until they confirm
+        wait_for(lambda: status and status[-1].state == 'RIG_CHANGE', 30, 'the rig change request')
+        time.sleep(0.5)
+        assert status[-1].state == 'RIG_CHANGE' and not mine()
+        assert call('/sweep/confirm_rig_change').success
+        assert not call('/sweep/confirm_rig_change').success        # nothing pending any more
+
+        # e-stop in the window: suspended, window aborted, wings still; reset clears it
+        wait_for(lambda: [e.event for e in mine()] == [TrialEvent.START], 60, 'the first window')
+        assert call('/motor/estop').success
+        wait_for(lambda: status[-1].state == 'SUSPENDED', 20, 'the sweep to suspend')
+        assert 'ESTOP' in status[-1].suspend_reason
+        assert [e.event for e in mine()] == [TrialEvent.START, TrialEvent.ABORT]
+        wait_for(lambda: got['motor'][-1].frequency_hz == 0.0, 20, 'the wings to stop')
+        wait_for(lambda: call('/motor/reset').success, 20, 'the motor reset')
+
+        # the trial is redone; a pause during it takes effect after it
+        wait_for(lambda: len(mine()) == 3, 60, 'the redone window to open')
+        assert mine()[2].event == TrialEvent.START and mine()[2].spec.trial_id == mine()[0].spec.trial_id
+        resp = call('/sweep/pause')
+        assert resp.success and 'next safe point' in resp.message
+        wait_for(lambda: status[-1].state == 'PAUSED', 60, 'the pause at the end of the trial')
+        assert status[-1].paused and [e.event for e in mine()][-1] == TrialEvent.END
+        time.sleep(1.0)
+        assert status[-1].state == 'PAUSED' and len(mine()) == 4
+        assert call('/sweep/resume').success
+        wait_for(lambda: status[-1].state == 'RIG_CHANGE', 30, 'the wings-off request')
+        assert call('/sweep/confirm_rig_change').success
+        result = goal.result(90)
+        assert result.success, result.message + proc.log()[-2000:]
+    assert [e.event for e in mine()] == [TrialEvent.START, TrialEvent.ABORT, TrialEvent.START,
+                                         TrialEvent.END, TrialEvent.START, TrialEvent.END]
+    assert [e.spec.wings_attached for e in mine()[-2:]] == [False, False]
+    records, _ = read_journal(result.journal_path)
+    aborted = [r for r in records if r['event'] == 'trial_aborted']
+    assert len(aborted) == 1 and 'ESTOP' in aborted[0]['reason'] and not aborted[0]['final']

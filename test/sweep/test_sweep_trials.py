@@ -66,3 +66,22 @@ def test_duration_estimate_by_hand():
     expected = 0 + 14 + 5 + 4 + 3 + (5 + 0.05) + 2 + 2
     assert estimate_duration_s(plan, trials) == pytest.approx(expected)
     assert st.record_time_s(trials[0]) == pytest.approx(5.05)
+
+
+def test_serpentine_order_reverses_inner_loops_on_every_other_pass():
+    plan = parse_plan({**BASE, 'body_configs': ['half'], 'wings': [True],
+                       'order': ['body_config', 'wings', 'angle', 'wind_speed', 'frequency'], 'serpentine': True})
+    trials = expand(plan)
+    plain = expand(parse_plan({**BASE, 'body_configs': ['half'], 'wings': [True],
+                               'order': ['body_config', 'wings', 'angle', 'wind_speed', 'frequency']}))
+    assert sorted(t.trial_id for t in trials) == sorted(t.trial_id for t in plain)
+    seq = [(round(t.pitch_deg), t.wind_speed_mps, t.frequency_hz) for t in trials]
+    assert seq[:6] == [(-8, 3.0, 0.0), (-8, 3.0, 2.0), (-8, 5.0, 2.0), (-8, 5.0, 0.0),
+                       (0, 5.0, 0.0), (0, 5.0, 2.0)]
+    # across every boundary at most the changed loop and the ones inside it differ; the
+    # frequency never changes at a wind or angle boundary
+    for a, b in zip(seq, seq[1:]):
+        if a[:2] != b[:2]:
+            assert a[2] == b[2]
+    changes = lambda ts: sum(x.frequency_hz != y.frequency_hz for x, y in zip(ts, ts[1:]))  # noqa: E731
+    assert changes(trials) < changes(plain)

@@ -116,6 +116,7 @@ class Plan:
     rig: Optional[Rig] = None            # None: the paper defaults
     early_stop: bool = False             # skip remaining angles once /analysis/stability says so
     spin_down_between_trials: bool = True
+    serpentine: bool = False             # reverse the inner loops on every other pass
     wind_off_at_end: bool = True
     digest: str = ''                     # sha256 of the normalised plan, for the journal
 
@@ -129,7 +130,7 @@ class Plan:
 _TOP_KEYS = {
     'name', 'body_configs', 'wings', 'wind_speeds_mps', 'frequencies_hz', 'angles_deg',
     'n_wingbeats', 'gliding_window_s', 'order', 'settle', 'tare', 'drift', 'suspenders',
-    'estimate', 'rig', 'early_stop', 'spin_down_between_trials', 'wind_off_at_end',
+    'estimate', 'rig', 'early_stop', 'spin_down_between_trials', 'serpentine', 'wind_off_at_end',
 }
 
 
@@ -348,6 +349,7 @@ def parse_plan(data: Any, source: str = 'plan') -> Plan:
 
     early_stop = c.boolean(data, 'early_stop', False, '')
     spin_down = c.boolean(data, 'spin_down_between_trials', True, '')
+    serpentine = c.boolean(data, 'serpentine', False, '')
     wind_off_at_end = c.boolean(data, 'wind_off_at_end', True, '')
 
     if c.problems:
@@ -357,7 +359,7 @@ def parse_plan(data: Any, source: str = 'plan') -> Plan:
                 angles_rad=tuple(math.radians(a) for a in angles_deg),
                 n_wingbeats=int(n_wingbeats), gliding_window_s=gliding_s, order=tuple(order),
                 settle=settle, tare=tare, drift=drift, suspenders=suspenders, estimate=estimate,
-                rig=rig, early_stop=early_stop, spin_down_between_trials=spin_down,
+                rig=rig, early_stop=early_stop, spin_down_between_trials=spin_down, serpentine=serpentine,
                 wind_off_at_end=wind_off_at_end, digest=_digest(data))
 
 

@@ -238,3 +238,17 @@ def estimate_duration_s(plan: Plan, trials: list[TrialSpec], rig: RigState = UNK
     if include_final:
         total += steps_time_s(plan, final_steps(plan, rig), rig)
     return total
+
+
+def count_steps(plan: Plan, trials: list[TrialSpec], rig: RigState = UNKNOWN) -> dict[str, int]:
+    """How many wind changes, pitch moves, wingbeat changes, tares and rig changes the run takes."""
+    counts = {'SetWind': 0, 'SetPitch': 0, 'SetWingbeat': 0, 'Tare': 0, 'SetRig': 0, 'Record': 0}
+    for spec in trials:
+        steps, rig = trial_steps(plan, spec, rig)
+        for step in steps:
+            name = type(step).__name__
+            if name in counts:
+                counts[name] += 1
+    for step in final_steps(plan, rig):
+        counts[type(step).__name__] += 1
+    return counts

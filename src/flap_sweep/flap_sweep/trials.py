@@ -76,8 +76,10 @@ def expand(plan: Plan) -> list[TrialSpec]:
         'frequency': plan.frequencies_hz,
         'angle': plan.angles_rad,
     }
+    loops = [list(values[loop]) for loop in plan.order]
+    combos = _serpentine(loops) if plan.serpentine else itertools.product(*loops)
     trials: list[TrialSpec] = []
-    for combo in itertools.product(*(values[loop] for loop in plan.order)):
+    for combo in combos:
         v = dict(zip(plan.order, combo))
         trials.append(make_spec(plan, v['body_config'], v['wings'], v['wind_speed'],
                                 v['frequency'], v['angle']))
@@ -91,6 +93,19 @@ def expand(plan: Plan) -> list[TrialSpec]:
     if problems:
         raise PlanError(sorted(set(problems)))
     return trials
+
+
+def _serpentine(loops: list[list]) -> list[tuple]:
+    """The product of ``loops`` in reflected (boustrophedon) order: every other pass of a loop
+    runs its inner loops backwards, so consecutive trials across a boundary share the inner
+    values (no wingbeat change, no pitch move where a plain product would have one)."""
+    if not loops:
+        return [()]
+    inner = _serpentine(loops[1:])
+    out: list[tuple] = []
+    for i, value in enumerate(loops[0]):
+        out.extend((value, *tail) for tail in (inner if i % 2 == 0 else inner[::-1]))
+    return out
 
 
 def count_changes(trials: Iterable[TrialSpec]) -> dict[str, int]:

@@ -10,7 +10,8 @@ import sys
 from typing import Optional
 
 from flap_sweep.plan import PlanError, load_plan
-from flap_sweep.trials import count_changes, estimate_duration_s, expand
+from flap_sweep.steps import count_steps
+from flap_sweep.trials import estimate_duration_s, expand
 
 
 def format_duration(seconds: float) -> str:
@@ -39,19 +40,23 @@ def main(argv: Optional[list[str]] = None) -> int:
         print(f'error: {exc}', file=sys.stderr)
         return 1
     duration = estimate_duration_s(plan, trials)
-    changes = count_changes(trials)
+    steps = count_steps(plan, trials)
     n_flap = sum(not t.gliding for t in trials)
     print(f'plan {plan.name!r} ({args.plan}): OK')
     print(f'  trials: {len(trials)} ({n_flap} flapping, {len(trials) - n_flap} gliding; '
           f'{sum(not t.wings_attached for t in trials)} body-only replicates)')
     print(f'  estimated duration: {format_duration(duration)} ({duration:.0f} s)')
     print(f'  loop order (outermost first): {", ".join(plan.order)}')
-    print(f'  changes along the run: {changes["wind_speed"]} wind speed, {changes["wings"]} wings on/off, '
-          f'{changes["body_config"]} body config')
+    print(f'  rig moves: {steps["SetWind"]} tunnel speed changes (wind-off tares included), '
+          f'{steps["SetPitch"]} pitch moves, {steps["SetWingbeat"]} wingbeat changes, '
+          f'{steps["Tare"]} tares, {steps["SetRig"]} rig changes (wings on/off, body)')
     print(f'  tare (wind off): {plan.tare.when}, post-trial {"yes" if plan.tare.post_trial else "no"}')
     if args.list:
-        for i, t in enumerate(trials):
-            print(f'  {i:5d}  {t.describe()}')
+        try:
+            for i, t in enumerate(trials):
+                print(f'  {i:5d}  {t.describe()}')
+        except BrokenPipeError:       # `flap-plan --list plan.yaml | head`
+            sys.stderr.close()
     return 0
 
 
