@@ -100,3 +100,37 @@ def test_memory_is_bounded_by_open_windows():
                               TrialSpec(**{**glide.__dict__, 'trial_id': f'g{k}'}))
             asm.pop_complete()
     assert peak <= 2001 + 1100 + 100               # one window + pre-buffer + one chunk
+
+
+def test_wrench_lagging_the_events_by_many_seconds():
+    """A starved recorder logs the F/T samples ~20 s after the events: wait for them."""
+    def feed(asm):
+        out = []
+        asm.add_tunnel(0, 4.0, 1.2)
+        for k in range(3):                                   # three gliding trials, 2 s each, 3 s apart
+            spec = TrialSpec(trial_id=f'g{k}', frequency_hz=0.0, duration_s=2.0)
+            asm.add_event(int((3 * k + 1) * NS), START, 's', spec)
+            asm.add_event(int((3 * k + 3) * NS), END, 's', spec)
+            asm.add_tunnel(int((3 * k + 3.5) * NS), 4.0, 1.2)
+            out += asm.pop_complete()
+        for a in np.arange(0.0, 10.0, 0.5):                  # the samples, 20 s late
+            asm.add_wrench(*samples(a, a + 0.5))
+            out += asm.pop_complete()
+        return out + asm.flush()
+    wins = feed(TrialAssembler(prebuffer_s=30.0, grace_s=None))
+    assert [w.trial_id for w in wins] == ['g0', 'g1', 'g2']
+    assert all(w.t_ns.size == 2001 and w.problem == '' for w in wins)
+    # the live node's "any stream" grace would have closed them empty: the test can fail
+    early = feed(TrialAssembler(prebuffer_s=30.0, grace_s=0.4))
+    assert sum(w.t_ns.size for w in early) < 3 * 2001
+
+
+def test_flapping_window_closes_when_the_wrench_is_past_end_without_wingbeats():
+    asm = TrialAssembler(grace_s=None, wrench_grace_s=1.0)
+    asm.add_event(0, START, 's', SPEC)
+    asm.add_wrench(*samples(0.0, 3.5))
+    asm.add_event(3 * NS, END, 's', SPEC)
+    assert asm.pop_complete() == []                # no wingbeat at/after END, wrench only 0.5 s past
+    asm.add_wrench(*samples(3.5, 4.1))
+    (win,) = asm.pop_complete()
+    assert win.t_ns[-1] == 3 * NS

@@ -65,7 +65,7 @@ def test_memory_is_bounded_by_one_trial(tmp_path):
     many = campaign_trials({('half', 4.0, 2.0): SetTruth(-0.7, 0.0)}, [math.radians(a) for a in range(-10, 11, 2)],
                            SetTruth(0.1, 0.0), n_wingbeats=10)
     write_campaign(tmp_path / 'many', many, rate_hz=1000, gap_s=0.3)
-    rows, reader = reduce_all([tmp_path / 'many'], batch=2048)
+    rows, reader = reduce_all([tmp_path / 'many'], batch=2048, prebuffer_s=2.0)
     assert len(rows) == len(many) == 22
     per_trial = (10 + 1) / 2.0 * 1000                      # samples inside one window
     total = reader.counts['/ft/wrench']
@@ -175,3 +175,15 @@ def test_an_unfinished_recorder_segment_is_mentioned(tmp_path, one_bag):
     rows, reader = reduce_all([bag])
     assert len(rows) == len(trials())
     assert any('unfinished segment in .writing' in str(i) and str(bag) in str(i) for i in reader.issues)
+
+
+def test_a_bag_whose_wrench_lags_the_events_by_20_s(tmp_path, one_bag):
+    """As recorded on a starved machine (seen in a demo bag): same rows as the prompt bag."""
+    write_campaign(tmp_path / 'lag', trials(), rate_hz=500, seed=5, wrench_lag_s=20.0)
+    prompt, _ = reduce_all([one_bag])
+    for fast in (True, False):
+        lagged, reader = reduce_all([tmp_path / 'lag'], fast=fast)
+        assert reader.issues == []
+        assert lagged.keys() == prompt.keys()
+        for tid, row in lagged.items():
+            assert row.valid and row == prompt[tid], tid

@@ -1,9 +1,12 @@
 """TrialAssembler: cut streams of samples, wingbeats, tunnel states and events into trial windows.
 
-Used by the offline bag reader and the live node alike. Feed the streams in any interleaving
-(within ``prebuffer_s`` of each other): samples that arrive before their START are kept in a
-short rolling pre-buffer, samples that arrive after the END event are still collected until the
-wrench stream has passed END (or ``grace_s`` of later traffic shows it never will).
+Used by the offline bag reader and the live node alike. Feed the streams in any interleaving:
+samples that arrive before their START are kept in a rolling pre-buffer of ``prebuffer_s``;
+samples that arrive after the END event (the F/T stream may lag the events by many seconds in a
+bag recorded on a busy machine) are still collected until the wrench stream itself has passed
+END. A window then closes when its wingbeats are known (a wingbeat at or after END, or enough of
+them), or once the wrench is ``wrench_grace_s`` past END; ``grace_s`` (None: off) closes it at
+the latest when *any* stream is that far past END, for a live node whose F/T stream died.
 Only samples that may belong to a window are kept: memory is bounded by the open windows.
 """
 from __future__ import annotations
@@ -70,12 +73,14 @@ def _empty_window(spec: TrialSpec, sweep_id: str, start_ns: int, end_ns: int, ri
 class TrialAssembler:
     """Incremental trial-window assembly; see the module docstring."""
 
-    def __init__(self, rig: Optional[Rig] = None, prebuffer_s: float = 2.0, grace_s: float = 2.0) -> None:
-        if prebuffer_s < 0 or grace_s < 0:
-            raise ValueError('prebuffer_s and grace_s must be >= 0')
+    def __init__(self, rig: Optional[Rig] = None, prebuffer_s: float = 2.0,
+                 grace_s: Optional[float] = 2.0, wrench_grace_s: float = 2.0) -> None:
+        if prebuffer_s < 0 or wrench_grace_s < 0 or (grace_s is not None and grace_s < 0):
+            raise ValueError('prebuffer_s, grace_s and wrench_grace_s must be >= 0')
         self._rig = rig or Rig()
         self._pre_ns = int(prebuffer_s * NS)
-        self._grace_ns = int(grace_s * NS)
+        self._grace_ns = None if grace_s is None or grace_s == float('inf') else int(grace_s * NS)
+        self._wrench_grace_ns = int(wrench_grace_s * NS)
         self._pre: deque = deque()             # (t, w) chunks of recent samples
         self._open: dict[tuple[str, str], _Open] = {}
         self._done: list[TrialWindow] = []
@@ -225,13 +230,13 @@ class TrialAssembler:
     # ----- internals ----------------------------------------------------------------------
     def _is_complete(self, win: _Open) -> bool:
         end = win.end_ns
-        if self._latest_ns >= end + self._grace_ns:
+        if self._grace_ns is not None and self._latest_ns >= end + self._grace_ns:
             return True
         if self._latest_sample_ns < end:
             return False
-        if win.spec.gliding:
+        if win.spec.gliding or self._latest_wb_ns >= end:
             return True
-        if self._latest_wb_ns >= end:
+        if self._latest_sample_ns >= end + self._wrench_grace_ns:
             return True
         inside = sum(1 for t in self._wb_t if win.start_ns <= t <= end)
         return inside >= win.spec.n_wingbeats + 1

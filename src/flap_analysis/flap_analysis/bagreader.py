@@ -93,13 +93,16 @@ class ContractReader:
 
     def __init__(self, paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None,
                  progress: Optional[bool] = False, batch: int = 4096,
-                 assembler: Optional[TrialAssembler] = None, fast: bool = True) -> None:
+                 assembler: Optional[TrialAssembler] = None, fast: bool = True,
+                 prebuffer_s: float = 30.0) -> None:
         self.issues: list[BagIssue] = []
         self.rig_override = rig
         self.progress = progress
         self.batch = int(batch)
         self.fast = fast                 # chunk-wise numpy path for indexed MCAP (mcapfast.py)
-        self.assembler = assembler or TrialAssembler(rig=rig)
+        # A bag holds everything: wait for the F/T stream however far it lags the events
+        # (grace off), and keep ``prebuffer_s`` of samples for a START logged late.
+        self.assembler = assembler or TrialAssembler(rig=rig, prebuffer_s=prebuffer_s, grace_s=None)
         self.paths = expand_inputs(paths, self.issues)
         self.counts: dict[str, int] = {t: 0 for t in CONTRACT_TYPES}
         self.max_buffered = 0            # most samples held at once (assembler + pending batch)

@@ -55,14 +55,20 @@ def write_campaign(path: Union[str, Path], trials: Iterable[SyntheticTrial], rig
                    rate_hz: float = 1000.0, noise: float = 0.05, periodic: float = 0.5,
                    seed: int = 0, sweep_id: str = 'synthetic', storage: str = 'mcap',
                    write_rig: bool = True, topics_: Optional[list[str]] = None,
-                   t0_s: float = 100.0, gap_s: float = 0.3) -> list[SyntheticTrial]:
-    """Write all trials, one after another, to a new bag at ``path``; returns the trials."""
+                   t0_s: float = 100.0, gap_s: float = 0.3, wrench_lag_s: float = 0.0) -> list[SyntheticTrial]:
+    """Write all trials, one after another, to a new bag at ``path``; returns the trials.
+
+    Bag (log) time is the stamp, except that /ft/wrench is logged ``wrench_lag_s`` after its
+    stamps, as a recorder starved of CPU receives it; messages are written in log-time order.
+    """
     rig = rig or Rig()
     rng = np.random.default_rng(seed)
     trials = list(trials)
     t = int(t0_s * NS)
     dt = 1.0 / rate_hz
     wb_index = 0
+    lag = int(wrench_lag_s * NS)
+    pending: list = []
     with ContractBagWriter(path, storage=storage, topics_=topics_) as bag:
         if write_rig:
             bag.rig(t, rig)
@@ -112,21 +118,38 @@ def write_campaign(path: Union[str, Path], trials: Iterable[SyntheticTrial], rig
             k = 0
             for tt, kind, extra in msgs:
                 j = int(np.searchsorted(ts, tt, 'left'))
-                bag.wrench(ts[k:j], w[k:j])
+                pending.append((int(ts[k]) + lag if j > k else tt, len(pending), 'wrench', (ts[k:j], w[k:j])))
                 k = j
-                if kind == 'tunnel':
-                    bag.tunnel(tt, u, tr.air_density_kgpm3)
-                elif kind == 'beat':
-                    bag.wingbeat(tt, extra, 1.0 / s.frequency_hz)
-                elif kind == 'start':
-                    bag.event(tt, START, sweep_id, s)
-                elif kind == 'end':
-                    bag.event(tt, END, sweep_id, s)
-                else:
-                    bag.event(tt, ABORT, sweep_id, s)
-            bag.wrench(ts[k:], w[k:])
+                pending.append((tt, len(pending), kind, (tt, extra, s, u, tr.air_density_kgpm3)))
+            pending.append((int(ts[k]) + lag if ts.size > k else seg_end, len(pending), 'wrench', (ts[k:], w[k:])))
             t = seg_end
+            pending = _write_until(bag, pending, t, sweep_id, lag)
+        _write_until(bag, pending, None, sweep_id, lag)
     return trials
+
+
+def _write_until(bag: ContractBagWriter, pending: list, until_ns: Optional[int], sweep_id: str,
+                 lag: int) -> list:
+    """Write the pending items logged before ``until_ns`` (all of them for None) in log order."""
+    pending.sort(key=lambda item: (item[0], item[1]))
+    keep = []
+    for item in pending:
+        log_ns, _, kind, payload = item
+        if until_ns is not None and log_ns >= until_ns:
+            keep.append(item)
+            continue
+        if kind == 'wrench':
+            ts, w = payload
+            bag.wrench(ts, w, log_ns=ts + lag)
+            continue
+        tt, extra, spec, u, rho = payload
+        if kind == 'tunnel':
+            bag.tunnel(tt, u, rho)
+        elif kind == 'beat':
+            bag.wingbeat(tt, extra, 1.0 / spec.frequency_hz)
+        else:
+            bag.event(tt, {'start': START, 'end': END, 'abort': ABORT}[kind], sweep_id, spec)
+    return [(item[0], k, item[2], item[3]) for k, item in enumerate(keep)]
 
 
 @dataclass(frozen=True)
