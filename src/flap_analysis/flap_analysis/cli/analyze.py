@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Optional, Sequence
 
@@ -45,9 +46,7 @@ def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: boo
     reader = ContractReader(list(bags), rig=rig, progress=progress)
     campaign = Campaign(rig)
     for source, window in reader.windows():
-        row = reduce_trial(window)
-        from dataclasses import replace
-        campaign.add(replace(row, source=source))
+        campaign.add(replace(reduce_trial(window), source=source))
     if rig is None:
         rig = reader.assembler.rig
         rig_source = ('/rig/description in ' + ', '.join(reader.rig_sources)) if reader.rig_sources \
