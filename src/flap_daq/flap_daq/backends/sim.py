@@ -7,7 +7,6 @@ come. The wing phase of each sample is extrapolated from the latest wing state w
 """
 from __future__ import annotations
 
-import bisect
 import math
 import threading
 import time
