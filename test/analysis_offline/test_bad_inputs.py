@@ -144,3 +144,13 @@ def test_bad_rig_file(tmp_path, capsys):
     rig.write_text('chord_m: 0.1\nwingspan: 3\n')
     code, out, err = analyze(capsys, bag, '--out', tmp_path / 'o', '--rig', rig)
     assert code == 2 and 'wingspan' in err and str(rig) in err
+
+
+def test_wrench_in_another_frame_is_flagged(tmp_path, capsys):
+    from flap_analysis.bagwriter import ContractBagWriter
+    import numpy as np
+    bag = tmp_path / 'frame'
+    with ContractBagWriter(bag) as w:
+        w.wrench(np.arange(5, dtype=np.int64) + 10, np.zeros((5, 6)), frame_id='sensor_raw')
+    code, out, err = analyze(capsys, bag, '--out', tmp_path / 'o')
+    assert f"{bag}: /ft/wrench is in frame 'sensor_raw', the contract says 'ft_sensor'" in err

@@ -174,7 +174,23 @@ class ContractReader:
                     continue
                 bag.conns.append(c)
                 bag.count += c.msgcount
+            self._check_frame(bag)
         return bags
+
+    def _check_frame(self, bag: _Bag) -> None:
+        """Warn once per bag when /ft/wrench is not in the contract's ft_sensor frame."""
+        wrench = [c for c in bag.conns if c.topic == topics.FT_WRENCH]
+        if not wrench:
+            return
+        try:
+            _, _, raw = next(iter(bag.reader.messages(connections=wrench)))
+            frame = self.store.deserialize_cdr(raw, CONTRACT_TYPES[topics.FT_WRENCH]).header.frame_id
+        except Exception:
+            return                      # read problems are reported when streaming
+        if frame != topics.FT_FRAME:
+            self.issues.append(BagIssue(str(bag.path), f'{topics.FT_WRENCH} is in frame {frame!r}, the '
+                                                       f'contract says {topics.FT_FRAME!r}: the moments and '
+                                                       'wind axes assume ft_sensor (check the DAQ setup)'))
 
     def _stream(self, k: int, bag: _Bag) -> Iterator[tuple]:
         """Items ``(sort_ns, k, seq, source, kind, payload)`` of one bag in log-time order.
