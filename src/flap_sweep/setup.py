@@ -13,6 +13,8 @@ setup(
         ('share/' + package_name, ['package.xml']),
         # command-line tools for people (on PATH after sourcing install/setup.bash)
         ('bin', glob.glob('scripts/*')),
+        # sweep plans (demo.yaml for make demo, paper.yaml = the paper's protocol)
+        ('share/' + package_name + '/plans', glob.glob('plans/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=False,

@@ -8,7 +8,7 @@ wings: [true, false]
 wind_speeds_mps: [3.0, 5.0]
 frequencies_hz: [0, 3.0, 5.0]
 angles_deg: [-8, -4, 0, 4, 8]
-n_wingbeats: 6
+n_wingbeats: 5
 gliding_window_s: 1.0
 # outermost first; every tare needs the wind off, so the angle is outside the wind speed
 order: [body_config, wings, angle, wind_speed, frequency]

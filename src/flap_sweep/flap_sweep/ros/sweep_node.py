@@ -240,6 +240,12 @@ class SweepNode(Node):
         return RunSweep.Result(success=False, message=message, journal_path=journal)
 
     async def _execute(self, goal_handle) -> RunSweep.Result:
+        try:
+            return await self._execute_goal(goal_handle)
+        finally:
+            self._busy = False
+
+    async def _execute_goal(self, goal_handle) -> RunSweep.Result:
         goal = goal_handle.request
         try:
             if goal.plan_yaml.strip():
@@ -439,6 +445,10 @@ class SweepNode(Node):
 
     # ------------------------------------------------------------------ publishing
     def _heartbeat(self) -> None:
+        """The motor lease, held only while a sweep runs: an idle sweep node must never keep
+        the wings of another client alive (the watchdog stops them when that client dies)."""
+        if self.run is None:
+            return
         msg = Header(frame_id=self.get_name())
         msg.stamp = self.get_clock().now().to_msg()
         self.pub_heartbeat.publish(msg)
