@@ -121,6 +121,7 @@ def test_sweep_runs_a_tiny_plan_with_windows_bracketing_the_wingbeats(rig, tmp_p
     with sweep_node(tmp_path) as sweep:
         goal = Goal(probe, plan_yaml('tiny'))
         result = goal.result(150)
+        goal.close()
         assert result.success, result.message + '\n' + sweep.log()[-3000:]
         assert (result.n_trials, result.n_completed, result.n_skipped, result.n_failed) == (4, 4, 0, 0)
         status = latest_status(probe)
@@ -169,6 +170,7 @@ def test_cancel_stops_the_wings(rig, tmp_path):
         wait_for(lambda: any(e.sweep_id == 'cancelme' for e in got['events']), 10, 'the START event')
         goal.cancel()
         result = goal.result(60)
+        goal.close()
         assert not result.success and 'cancel' in result.message, sweep.log()[-2000:]
         last = got['motor'][-1]
         assert last.frequency_hz == 0.0 and last.mode == WingState.IDLE
@@ -177,39 +179,6 @@ def test_cancel_stops_the_wings(rig, tmp_path):
         assert status[-1].state == 'CANCELLED', [(m.sweep_id, m.state) for m in status]
     events = [e for e in events_of(got['events'], t0) if e.sweep_id == 'cancelme']
     assert [e.event for e in events] == [TrialEvent.START, TrialEvent.ABORT], [(e.sweep_id, e.event, stamp_to_ns(e.header.stamp) - t0) for e in got['events']][-4:]
-
-
-def test_kill_9_mid_trial_then_resume_completes_the_plan(rig, tmp_path):
-    probe, got, _ = rig
-    text = plan_yaml('crash', wings='[true]', freqs='[0, 4.0]', angles='[-2, 2]', n=8, post_trial='false')
-    sweep = sweep_node(tmp_path).start()
-    try:
-        goal = Goal(probe, text)
-        wait_for(lambda: any(f.state == 'RECORD' and f.trial_index == 1 for f in goal.feedback), 90,
-                 'the second trial to record')
-        wait_for(lambda: got['motor'][-1].frequency_hz > 3.9, 10, 'the wings to flap')
-        sweep.send_signal(signal.SIGKILL)
-        sweep.wait(10)
-        killed = time.monotonic()
-        wait_for(lambda: got['motor'][-1].frequency_hz == 0.0, WATCHDOG_S + 4.0 / 10.0 + 10.0,
-                 'the motor watchdog to stop the wings')
-        assert time.monotonic() - killed >= WATCHDOG_S * 0.5      # stopped by the lease, not by us
-    finally:
-        sweep.stop()
-    journal = tmp_path / 'crash.journal.jsonl'
-    records, _ = read_journal(journal)
-    done_before = completed_ids(records)
-    assert len(done_before) == 1                               # trial 0 done, trial 1 interrupted
-    assert [r['event'] for r in records][-1] == 'trial_started'
-
-    # a fresh participant: the old one still lists the killed node's endpoints until their lease ends
-    with sweep_node(tmp_path) as sweep2, Probe('sweep_test_probe2', events_executor=False) as probe2:
-        goal = Goal(probe2, text, resume=True)
-        result = goal.result(120)
-        assert result.success, result.message + sweep2.log()[-2000:]
-    assert (result.n_trials, result.n_skipped, result.n_completed) == (4, 1, 3)
-    records, _ = read_journal(journal)
-    assert len(completed_ids(records)) == 4
 
 
 def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig, tmp_path):
@@ -255,6 +224,7 @@ def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig
         wait_for(lambda: status[-1].state == 'RIG_CHANGE', 30, 'the wings-off request')
         assert call('/sweep/confirm_rig_change').success
         result = goal.result(90)
+        goal.close()
         assert result.success, result.message + proc.log()[-2000:]
     assert [e.event for e in mine()] == [TrialEvent.START, TrialEvent.ABORT, TrialEvent.START,
                                          TrialEvent.END, TrialEvent.START, TrialEvent.END]
@@ -262,3 +232,36 @@ def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig
     records, _ = read_journal(result.journal_path)
     aborted = [r for r in records if r['event'] == 'trial_aborted']
     assert len(aborted) == 1 and 'ESTOP' in aborted[0]['reason'] and not aborted[0]['final']
+
+
+def test_kill_9_mid_trial_then_resume_completes_the_plan(rig, tmp_path):
+    probe, got, _ = rig
+    text = plan_yaml('crash', wings='[true]', freqs='[0, 4.0]', angles='[-2, 2]', n=8, post_trial='false')
+    sweep = sweep_node(tmp_path).start()
+    try:
+        goal = Goal(probe, text)
+        wait_for(lambda: any(f.state == 'RECORD' and f.trial_index == 1 for f in goal.feedback), 90,
+                 'the second trial to record')
+        wait_for(lambda: got['motor'][-1].frequency_hz > 3.9, 10, 'the wings to flap')
+        sweep.send_signal(signal.SIGKILL)
+        sweep.wait(10)
+        killed = time.monotonic()
+        wait_for(lambda: got['motor'][-1].frequency_hz == 0.0, WATCHDOG_S + 4.0 / 10.0 + 10.0,
+                 'the motor watchdog to stop the wings')
+        assert time.monotonic() - killed >= WATCHDOG_S * 0.5      # stopped by the lease, not by us
+    finally:
+        sweep.stop()
+    journal = tmp_path / 'crash.journal.jsonl'
+    records, _ = read_journal(journal)
+    done_before = completed_ids(records)
+    assert len(done_before) == 1                               # trial 0 done, trial 1 interrupted
+    assert [r['event'] for r in records][-1] == 'trial_started'
+
+    # a fresh participant: the old one still lists the killed node's endpoints until their lease ends
+    with sweep_node(tmp_path) as sweep2, Probe('sweep_test_probe2', events_executor=False) as probe2:
+        goal = Goal(probe2, text, resume=True)
+        result = goal.result(120)
+        assert result.success, result.message + sweep2.log()[-2000:]
+    assert (result.n_trials, result.n_skipped, result.n_completed) == (4, 1, 3)
+    records, _ = read_journal(journal)
+    assert len(completed_ids(records)) == 4
