@@ -75,11 +75,18 @@ def graph(out: Path, node_params: Optional[Mapping[str, Mapping[str, object]]] =
         spec('recorder', 'flap_sweep', 'recorder_node', {'bag_path': str(out / 'bag')},
              r'recording \d+ topics', 4),
         spec('daq', 'flap_daq', 'daq_node', {'backend': 'sim'}, r'backend streaming', 2),
-        spec('motor', 'flap_motor', 'motor_node', {'backend': 'sim'}, r'motor_node ready', 1,
-             stop_timeout_s=25.0),
-        spec('tunnel', 'flap_motor', 'tunnel_node', {'backend': 'sim'}, r'tunnel_node ready', 1,
-             stop_timeout_s=15.0),
-        spec('analysis', 'flap_analysis', 'analysis_node', {}, r'analysis_node: input', 3),
+        # the sim rig as the demo plan's `estimate` section assumes it: 5 Hz/s wingbeat ramps,
+        # a 20 deg/s pitch arm (the defaults are the cautious values of the real robot)
+        spec('motor', 'flap_motor', 'motor_node', {'backend': 'sim', 'acceleration_hzps': 5.0,
+                                                   'pitch_rate_degps': 20.0, 'pitch_settle_s': 0.2},
+             r'motor_node ready', 1, stop_timeout_s=25.0),
+        # a small tunnel's fan: 0.5 s spin-up instead of the default 2 s keeps the demo short
+        spec('tunnel', 'flap_motor', 'tunnel_node', {'backend': 'sim', 'sim.tau_s': 0.5},
+             r'tunnel_node ready', 1, stop_timeout_s=15.0),
+        # live analysis from the 10 Hz sample blocks: the same numbers for a fraction of the
+        # CPU of a second 9 kHz subscriber (the recorder already takes every sample)
+        spec('analysis', 'flap_analysis', 'analysis_node', {'input': 'block'},
+             r'analysis_node: input', 3),
         spec('sweep', 'flap_sweep', 'sweep_node', {'journal_dir': str(out), 'rig_mode': 'sim'},
              r'sweep_node ready', 0, stop_timeout_s=20.0),
     ]
