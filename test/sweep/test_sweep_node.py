@@ -21,10 +21,9 @@ from flap_msgs.msg import RigDescription, SweepStatus, TrialEvent, WingState, Wi
 from flap_common.ros import qos  # noqa: E402
 from flap_common.timeutil import stamp_to_ns  # noqa: E402
 from flap_sweep.journal import completed_ids, read_journal  # noqa: E402
+from flap_sweep.ros.sweep_client import run_sweep  # noqa: E402
 
 WATCHDOG_S = 1.0
-FAST = {'settle': {'wind_s': 0.1, 'pitch_s': 0.1, 'wingbeat_s': 0.2, 'tare_s': 0.1, 'resume_s': 0.5,
-                   'rig_change_s': 0.1}}
 
 
 def plan_yaml(name, wings='[true, false]', freqs='[0, 4.0]', angles='[2]', n=4, post_trial='true'):
@@ -118,10 +117,14 @@ def events_of(events, since_ns):
 def test_sweep_runs_a_tiny_plan_with_windows_bracketing_the_wingbeats(rig, tmp_path):
     probe, got, _ = rig
     t0 = probe.node.get_clock().now().nanoseconds
+    plan_file = tmp_path / 'tiny.yaml'
+    plan_file.write_text(plan_yaml('tiny'))
+    feedback = []
     with sweep_node(tmp_path) as sweep:
-        goal = Goal(probe, plan_yaml('tiny'))
-        result = goal.result(150)
-        goal.close()
+        wait_for(lambda: probe.node.count_publishers('/sweep/events') >= 1, 30, 'the /sweep/events publisher')
+        time.sleep(0.5)
+        # the helper the demo uses; the node reads the plan file itself
+        result = run_sweep(plan_path=str(plan_file), on_feedback=feedback.append, timeout_s=150)
         assert result.success, result.message + '\n' + sweep.log()[-3000:]
         assert (result.n_trials, result.n_completed, result.n_skipped, result.n_failed) == (4, 4, 0, 0)
         status = latest_status(probe)
@@ -147,11 +150,11 @@ def test_sweep_runs_a_tiny_plan_with_windows_bracketing_the_wingbeats(rig, tmp_p
             assert periods and all(p == pytest.approx(0.25, rel=0.02) for p in periods)
     assert {e.spec.wings_attached for e in events} == {True, False}
 
-    states = {f.state for f in goal.feedback}
+    states = {f.state for f in feedback}
     assert {'SET_WIND', 'TARE', 'SPIN_UP', 'RECORD', 'POST_TARE'} <= states
-    assert sorted({f.trial_index for f in goal.feedback}) == [0, 1, 2, 3]
-    assert all(f.n_trials == 4 for f in goal.feedback)
-    etas = [f.eta_s for f in goal.feedback]
+    assert sorted({f.trial_index for f in feedback}) == [0, 1, 2, 3]
+    assert all(f.n_trials == 4 for f in feedback)
+    etas = [f.eta_s for f in feedback]
     assert etas[0] > etas[-1] >= 0.0
 
     records, warnings = read_journal(result.journal_path)

@@ -43,9 +43,9 @@ from flap_sweep.suspenders import RigSnapshot, tripped
 from flap_sweep.trials import TrialSpec, expand
 from flap_sweep.window import Window
 
-SWEEP_PAUSE = '/sweep/pause'
-SWEEP_RESUME = '/sweep/resume'
-SWEEP_CONFIRM_RIG = '/sweep/confirm_rig_change'
+SWEEP_PAUSE = topics.SWEEP_PAUSE
+SWEEP_RESUME = topics.SWEEP_RESUME
+SWEEP_CONFIRM_RIG = topics.SWEEP_CONFIRM_RIG_CHANGE
 
 
 def spec_to_msg(spec: Optional[TrialSpec]) -> TrialSpecMsg:
