@@ -175,6 +175,7 @@ class SweepMachine:
         self._record: Optional[dict] = None
         self._rig_after_current = st.UNKNOWN
         self.result: Optional[Finished] = None
+        self._eta_cache: Optional[tuple] = None
 
     # ------------------------------------------------------------------ read-only views
     @property
@@ -220,7 +221,10 @@ class SweepMachine:
             rig, rest = self._rig_after_current, self.queue[1:]
         elif self.phase == 'SUSPENDED' or self.phase == 'RESUME_SETTLE':
             total += self.plan.settle.resume_s
-        return total + st.estimate_duration_s(self.plan, rest, rig)
+        key = (len(rest), rest[0].trial_id if rest else '', rig)
+        if self._eta_cache is None or self._eta_cache[0] != key:   # a long plan takes ~0.4 s
+            self._eta_cache = (key, st.estimate_duration_s(self.plan, rest, rig))
+        return total + self._eta_cache[1]
 
     # ------------------------------------------------------------------ the one entry point
     def handle(self, event: object) -> list:

@@ -96,7 +96,7 @@ class SweepNode(Node):
         self.tare_timeout_s = d('tare_timeout_s', 30.0, 'longest wait for a tare [s]', range=(1.0, 600.0))
         self.startup_timeout_s = d('startup_timeout_s', 20.0, 'longest wait at the start of a sweep for '
                                    'the rig nodes (states and services) [s]', range=(0.5, 600.0))
-        self.state_stale_s = d('state_stale_s', 2.0, 'motor/tunnel state older than this trips a '
+        self.state_stale_s = d('state_stale_s', 3.0, 'motor/tunnel state older than this trips a '
                                'suspender [s]', range=(0.1, 60.0))
         hb_rate = d('heartbeat_rate_hz', 10.0, f'{topics.MOTOR_HEARTBEAT} rate (the motor lease) [Hz]',
                     range=(5.0, 100.0))
