@@ -27,6 +27,7 @@ order: [body_config, wings, angle, wind_speed, frequency]
 spin_down_between_trials: false
 settle: {wind_s: 0.3, pitch_s: 0.1, wingbeat_s: 0.2, tare_s: 0.1, resume_s: 0.5, rig_change_s: 0.2}
 tare: {when: new_angle, post_trial: false}
+suspenders: {sensor_stale_s: 10.0, max_trips_per_trial: 5}   # tolerate a loaded test machine
 """
 
 

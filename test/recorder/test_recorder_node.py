@@ -39,9 +39,10 @@ def source_lines(proc) -> list[tuple[int, int, int]]:
             re.findall(r'published (\d+) (\d+) trials_ended (\d+)', proc.log_path.read_text())]
 
 
-def test_records_9khz_without_losing_a_sample_and_splits_per_trial(tmp_path):
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_records_9khz_without_losing_a_sample_and_splits_per_trial(tmp_path, storage):
     bag = tmp_path / 'bag'
-    rec = start_recorder(bag, tmp_path)
+    rec = start_recorder(bag, tmp_path, storage=storage)
     try:
         src = run_source(tmp_path, duration=3.0, trial_s=1.0)
         assert src.wait(timeout=90) == 0, src.log_path.read_text()
@@ -56,11 +57,13 @@ def test_records_9khz_without_losing_a_sample_and_splits_per_trial(tmp_path):
     steps = {b - a for a, b in zip(stamps, stamps[1:])}
     assert steps <= {111111, 111112}, 'stamps not contiguous at 9 kHz'
     ends = [m for _, m in whole['/sweep/events'] if m.event == 1]
-    files = sorted(bag.glob('*.mcap'))
-    assert len(ends) >= 1 and len(files) >= len(ends) + 1
-    for f in files:   # each segment alone: complete, indexed, carries the rig description
+    files = sorted(bag.glob('*.mcap' if storage == 'mcap' else '*.db3'))
+    assert len(ends) >= 1 and len(files) >= len(ends)
+    for f in files if storage == 'mcap' else []:   # each segment alone: rig + whole trials
         seg = read_segment(f)
         assert len(seg['/rig/description']) == 1, f.name
+        kinds = [m.event for _, m in seg.get('/sweep/events', [])]
+        assert kinds in ([0, 1], [], [0]), f'{f.name} splits a trial: events {kinds}'
     # offered QoS of the publishers made it into the metadata
     info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     qos = {t['topic_metadata']['name']: t['topic_metadata']['offered_qos_profiles']

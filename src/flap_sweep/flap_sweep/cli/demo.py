@@ -275,7 +275,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if (bag / 'metadata.yaml').exists():
             say(f'bag: {bag}  (analyse it with: flap-analyze {bag} --out {out})')
         return code
-    return analyze(bag, out, code, say)
+    try:
+        return analyze(bag, out, code, say)
+    except KeyboardInterrupt:
+        print(f'\ninterrupted during the analysis; the bag is complete: {bag}', file=sys.stderr)
+        return 130
 
 
 def analyze(bag: Path, out: Path, code: int, say) -> int:
