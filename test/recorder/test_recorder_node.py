@@ -46,7 +46,7 @@ def test_records_9khz_without_losing_a_sample_and_splits_per_trial(tmp_path, sto
     try:
         src = run_source(tmp_path, duration=3.0, trial_s=1.0)
         assert src.wait(timeout=90) == 0, src.log_path.read_text()
-        time.sleep(1.0)
+        # no grace period: the recorder drains what DDS still holds before it closes
     finally:
         assert rec.stop(timeout=30) == 0, rec.log()
     n_published = source_lines(src)[-1][0] + 1

@@ -147,6 +147,8 @@ class RecorderNode(Node):
         bag = self.bag
 
         def on_message(data: bytes) -> None:
+            if self._closed:
+                return
             if name not in self._qos_known:
                 self._learn_qos(name)
             bag.write(name, data)
@@ -178,6 +180,17 @@ class RecorderNode(Node):
         """Close the open segment so the bag is complete."""
         if self._closed:
             return
+        # drain what DDS already holds for us (a backlog at 9 kHz), then close
+        deadline, quiet_since = time.monotonic() + 3.0, time.monotonic()
+        last = sum(self.bag.counts.values())
+        while time.monotonic() < deadline and time.monotonic() - quiet_since < 0.3:
+            try:
+                executor.spin_once(timeout_sec=0.05)
+            except Exception:   # context already shut down: nothing more will come
+                break
+            total = sum(self.bag.counts.values())
+            if total != last:
+                last, quiet_since = total, time.monotonic()
         self._closed = True
         self.bag.close()
         counts = ', '.join(f'{k}={v}' for k, v in self.bag.counts.items() if v)
