@@ -231,3 +231,17 @@ def test_a_trial_segment_closes_after_the_timeout_if_samples_stop(tmp_path):
     bag.tick()
     assert bag.segment_count == 1
     bag.close()
+
+
+def test_recover_command_line(tmp_path):
+    script = tmp_path / 'crash.py'
+    script.write_text(CRASHER.format(testdir=str(Path(__file__).parent)))
+    subprocess.run([sys.executable, str(script), str(tmp_path / 'c'), 'mcap', str(9000 + 5000)])
+    cmd = [sys.executable, '-m', 'flap_sweep.bag_segments', 'recover', str(tmp_path / 'c')]
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    assert out.returncode == 0 and 'recovered 1 segment(s)' in out.stdout, out
+    assert 'c_0.mcap' in out.stdout     # 1.6 s of samples: still the first segment
+    again = subprocess.run(cmd, capture_output=True, text=True)
+    assert 'recovered 0 segment(s)' in again.stdout
+    bad = subprocess.run(cmd[:-1] + [str(tmp_path / 'nope')], capture_output=True, text=True)
+    assert bad.returncode == 2 and 'not a bag directory' in bad.stderr
