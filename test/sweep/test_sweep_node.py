@@ -237,6 +237,21 @@ def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig
     assert len(aborted) == 1 and 'ESTOP' in aborted[0]['reason'] and not aborted[0]['final']
 
 
+def test_a_bad_plan_is_refused_with_every_problem_and_nothing_moves(rig, tmp_path):
+    probe, got, _ = rig
+    n_events = len(got['events'])
+    bad = 'name: bad\nwind_speeds_mps: [9]\nfrequencies_hz: [1, 1]\nangles_deg: [-30]\nsettle: {wind_s: -1}\n'
+    with sweep_node(tmp_path):
+        goal = Goal(probe, bad)
+        result = goal.result(30)
+        goal.close()
+    assert not result.success and 'nothing was moved' in result.message
+    for path in ('wind_speeds_mps[0]', 'frequencies_hz', 'angles_deg[0]', 'settle.wind_s'):
+        assert path in result.message
+    assert len(got['events']) == n_events and got['motor'][-1].frequency_hz == 0.0
+    assert not list(tmp_path.glob('*.journal.jsonl'))
+
+
 def test_kill_9_mid_trial_then_resume_completes_the_plan(rig, tmp_path):
     probe, got, _ = rig
     text = plan_yaml('crash', wings='[true]', freqs='[0, 4.0]', angles='[-2, 2]', n=8, post_trial='false')

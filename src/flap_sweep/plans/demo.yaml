@@ -1,7 +1,8 @@
 # The short demo of `make demo` on the simulated rig: two wind speeds, gliding + two flapping
 # frequencies, five angles, body-only replicates, few wingbeats, short settles (~2.5-3 min).
-# The time assumes fast sim actuators: tunnel_node sim.tau_s 0.3, motor_node acceleration_hzps
-# 10 and pitch_rate_degps 20 (the node defaults, tau 2 s and 2 Hz/s, are realistic and ~2x slower).
+# The time assumes the fast sim actuators flap-demo starts: tunnel_node sim.tau_s 0.5, motor_node
+# acceleration_hzps 5 and pitch_rate_degps 20 (the node defaults, a 2 s fan time constant and
+# 2 Hz/s, are realistic and make this plan about twice as long).
 name: demo
 body_configs: [half]
 wings: [true, false]
@@ -25,9 +26,9 @@ tare:
   when: new_angle       # wind off, wings still, at each new angle (the paper's rule)
   post_trial: false     # the paper's post-trial offsets would add two wind ramps per trial
 estimate:               # the fast sim actuators above
-  wind_ramp_mps_per_s: 4.0
+  wind_ramp_mps_per_s: 2.0
   pitch_rate_deg_per_s: 20.0
-  wingbeat_ramp_hz_per_s: 10.0
+  wingbeat_ramp_hz_per_s: 5.0
   tare_s: 0.5
   rig_change_s: 0.2
   overhead_s: 0.1

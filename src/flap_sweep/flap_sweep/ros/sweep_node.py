@@ -261,7 +261,11 @@ class SweepNode(Node):
         if not all(ch.isalnum() or ch in '-_.' for ch in sweep_id):
             return self._refuse(goal_handle, f'sweep_id {sweep_id!r}: use letters, digits, - _ . only')
         path = journal_path(self.journal_dir, sweep_id)
-        missing = await self._wait_for_rig()
+        missing = await self._wait_for_rig(goal_handle)
+        if goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+            return RunSweep.Result(success=False, message='cancelled before the first trial; nothing was moved',
+                                   journal_path=str(path))
         if missing:
             return self._refuse(goal_handle, 'the rig is not ready, nothing was moved: ' + '; '.join(missing),
                                 str(path))
@@ -301,10 +305,10 @@ class SweepNode(Node):
         self.get_logger().info(f'sweep {sweep_id}: {result.message}')
         return result
 
-    async def _wait_for_rig(self) -> list[str]:
+    async def _wait_for_rig(self, goal_handle) -> list[str]:
         """Wait (a bounded time) for the states and services a sweep needs; list what is missing."""
         deadline = time.monotonic() + self.startup_timeout_s
-        while True:
+        while not goal_handle.is_cancel_requested:
             missing = []
             for name, t in (('/ft/status (daq_node)', self.ft_time), ('/motor/state (motor_node)', self.motor_time),
                             ('/tunnel/state (tunnel_node)', self.tunnel_time)):
@@ -322,6 +326,7 @@ class SweepNode(Node):
             if not missing or time.monotonic() > deadline:
                 return missing
             await self._sleep(0.1)
+        return []
 
     async def _sleep(self, seconds: float) -> None:
         future = Future()
