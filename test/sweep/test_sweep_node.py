@@ -181,7 +181,7 @@ def test_cancel_stops_the_wings(rig, tmp_path):
         time.sleep(0.5)
         assert status[-1].state == 'CANCELLED', [(m.sweep_id, m.state) for m in status]
     events = [e for e in events_of(got['events'], t0) if e.sweep_id == 'cancelme']
-    assert [e.event for e in events] == [TrialEvent.START, TrialEvent.ABORT], [(e.sweep_id, e.event, stamp_to_ns(e.header.stamp) - t0) for e in got['events']][-4:]
+    assert [e.event for e in events] == [TrialEvent.START, TrialEvent.ABORT]
 
 
 def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig, tmp_path):
@@ -210,7 +210,7 @@ def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig
         assert call('/motor/estop').success
         wait_for(lambda: status[-1].state == 'SUSPENDED', 20, 'the sweep to suspend')
         assert 'ESTOP' in status[-1].suspend_reason
-        assert [e.event for e in mine()] == [TrialEvent.START, TrialEvent.ABORT]
+        wait_for(lambda: [e.event for e in mine()] == [TrialEvent.START, TrialEvent.ABORT], 10, 'the ABORT')
         wait_for(lambda: got['motor'][-1].frequency_hz == 0.0, 20, 'the wings to stop')
         wait_for(lambda: call('/motor/reset').success, 20, 'the motor reset')
 
@@ -220,7 +220,8 @@ def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig
         resp = call('/sweep/pause')
         assert resp.success and 'next safe point' in resp.message
         wait_for(lambda: status[-1].state == 'PAUSED', 60, 'the pause at the end of the trial')
-        assert status[-1].paused and [e.event for e in mine()][-1] == TrialEvent.END
+        assert status[-1].paused
+        wait_for(lambda: [e.event for e in mine()][-1] == TrialEvent.END, 10, 'the END of the redone trial')
         time.sleep(1.0)
         assert status[-1].state == 'PAUSED' and len(mine()) == 4
         assert call('/sweep/resume').success
@@ -229,8 +230,10 @@ def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig
         result = goal.result(90)
         goal.close()
         assert result.success, result.message + proc.log()[-2000:]
-    assert [e.event for e in mine()] == [TrialEvent.START, TrialEvent.ABORT, TrialEvent.START,
-                                         TrialEvent.END, TrialEvent.START, TrialEvent.END]
+    expected = [TrialEvent.START, TrialEvent.ABORT, TrialEvent.START, TrialEvent.END, TrialEvent.START,
+                TrialEvent.END]
+    wait_for(lambda: len(mine()) == len(expected), 10, 'the last END')
+    assert [e.event for e in mine()] == expected
     assert [e.spec.wings_attached for e in mine()[-2:]] == [False, False]
     records, _ = read_journal(result.journal_path)
     aborted = [r for r in records if r['event'] == 'trial_aborted']

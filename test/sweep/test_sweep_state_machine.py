@@ -309,7 +309,7 @@ def test_early_stop_skips_the_remaining_angles_of_a_set():
     rig, trials = start(plan)
     rig.run_until(lambda: rig.m.counts.completed == 2 and rig.m.current is not None)
     running = rig.m.current
-    out = rig.feed(sm.EarlyStop('half', 4.0, 2.0))
+    out = rig.feed(sm.EarlyStop('half', 4.03, 2.0))           # a measured mean U
     skipped = [e.spec for e in out if isinstance(e, sm.TrialSkipped)]
     # wings-on angles after the running one, and the body-only angles never measured with wings
     assert [t.pitch_deg for t in skipped] == pytest.approx([2.0, 4.0, 2.0, 4.0])
@@ -323,6 +323,8 @@ def test_early_stop_skips_the_remaining_angles_of_a_set():
 def test_early_stop_ignored_unless_the_plan_asks_for_it():
     rig, trials = start(make_plan(angles_deg=[-2, 2]))
     assert rig.feed(sm.EarlyStop('half', 4.0, 2.0)) == []
+    rig, trials = start(make_plan(angles_deg=[-2, 2], early_stop=True))
+    assert rig.feed(sm.EarlyStop('half', 5.0, 2.0)) == [] and rig.feed(sm.EarlyStop('tail', 4.0, 2.0)) == []
     rig.run_to_end()
     assert rig.m.counts.completed == 2
 

@@ -24,6 +24,8 @@ from flap_sweep.plan import Plan
 from flap_sweep.trials import TrialSpec
 
 MAX_CONSECUTIVE_FAILURES = 3
+EARLY_STOP_WIND_TOL_MPS = 0.25     # /analysis/stability's U may be a measured mean
+EARLY_STOP_FREQ_TOL_HZ = 1e-3
 
 
 # ------------------------------------------------------------------ events (driver -> machine)
@@ -481,16 +483,17 @@ class SweepMachine:
     def _early_stop(self, ev: EarlyStop, out: list) -> None:
         if not self.plan.early_stop:
             return
-        wings_key = (ev.body_config, True, ev.wind_speed_mps, ev.frequency_hz)
-        body_key = (ev.body_config, False, ev.wind_speed_mps, ev.frequency_hz)
-        measured = {t.pitch_rad for t in self.completed_specs if t.set_key() == wings_key}
-        if self.current is not None and self.current.set_key() == wings_key:
+        def in_set(t: TrialSpec) -> bool:     # the analysis may report a measured mean U
+            return (t.body_config == ev.body_config
+                    and abs(t.wind_speed_mps - ev.wind_speed_mps) <= EARLY_STOP_WIND_TOL_MPS
+                    and abs(t.frequency_hz - ev.frequency_hz) <= EARLY_STOP_FREQ_TOL_HZ)
+        measured = {t.pitch_rad for t in self.completed_specs if t.wings_attached and in_set(t)}
+        if self.current is not None and self.current.wings_attached and in_set(self.current):
             measured.add(self.current.pitch_rad)
         keep: list[TrialSpec] = []
         for i, t in enumerate(self.queue):
             running = i == 0 and self.current is not None
-            drop = not running and (t.set_key() == wings_key
-                                    or (t.set_key() == body_key and t.pitch_rad not in measured))
+            drop = not running and in_set(t) and (t.wings_attached or t.pitch_rad not in measured)
             if drop:
                 self.counts.early_stopped += 1
                 out.append(TrialSkipped(t, 'early stop: slope standard error target met'))
