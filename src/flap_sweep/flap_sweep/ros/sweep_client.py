@@ -121,7 +121,8 @@ def _cancel(handle, result_future, spin_until) -> None:
 
 
 def main(argv: Optional[list[str]] = None) -> int:
-    parser = argparse.ArgumentParser(prog='sweep_client', description='run a sweep plan on the sweep node')
+    parser = argparse.ArgumentParser(prog='flap-sweep', description='run a sweep plan on a running sweep_node '
+                                     '(Ctrl+C cancels it: a safe stop) and print its progress')
     parser.add_argument('plan', help='plan YAML file (sent as text)')
     parser.add_argument('--sweep-id', default='', help='default: the plan name')
     parser.add_argument('--resume', action='store_true', help='skip trials completed in the journal')
