@@ -4,7 +4,7 @@
     result = run_sweep(plan_path='src/flap_sweep/plans/demo.yaml')   # blocks, prints progress
     print(result.success, result.message, result.journal_path)
 
-    python -m flap_sweep.ros.sweep_client PLAN.yaml [--sweep-id ID] [--resume]
+    flap-sweep PLAN.yaml [--sweep-id ID] [--resume]      (= python -m flap_sweep.ros.sweep_client)
 
 Ctrl+C (KeyboardInterrupt) while waiting cancels the goal (the sweep node stops the wings)
 and waits for the cancel to finish before re-raising.
