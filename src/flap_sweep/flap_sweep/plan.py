@@ -13,6 +13,7 @@ A minimal plan (everything else has the paper's defaults)::
 """
 from __future__ import annotations
 
+import difflib
 import hashlib
 import json
 import math
@@ -190,7 +191,9 @@ class _Checker:
             self.add(key, f'must be a mapping of {sorted(known)}, got {value!r}')
             return {}
         for unknown in sorted(set(value) - known, key=str):
-            self.add(f'{key}.{unknown}', f'unknown key; known keys are {sorted(known)}')
+            close = difflib.get_close_matches(str(unknown), sorted(known), n=1)
+            hint = f'did you mean {close[0]!r}? ' if close else ''
+            self.add(f'{key}.{unknown}', f'unknown key; {hint}known keys are {sorted(known)}')
         return value
 
     def number_list(self, data: Mapping, key: str, path: str, lo: float, hi: float,
@@ -263,7 +266,9 @@ def parse_plan(data: Any, source: str = 'plan') -> Plan:
     if not isinstance(data, Mapping):
         raise PlanError([f'(top level): a plan must be a YAML mapping, got {type(data).__name__}'], source)
     for unknown in sorted(set(data) - _TOP_KEYS, key=str):
-        c.add(str(unknown), f'unknown key; known keys are {sorted(_TOP_KEYS)}')
+        close = difflib.get_close_matches(str(unknown), sorted(_TOP_KEYS), n=1)
+        hint = f'did you mean {close[0]!r}? ' if close else ''
+        c.add(str(unknown), f'unknown key; {hint}known keys are {sorted(_TOP_KEYS)}')
 
     name = data.get('name', 'sweep')
     if not isinstance(name, str) or not name or not all(ch.isalnum() or ch in '-_.' for ch in name):
