@@ -125,7 +125,8 @@ def stiffness_trend(rows: Sequence[dict]) -> Optional[float]:
     """Kendall-style rank agreement in [-1, 1] between St and pitch stiffness -dCm/da."""
     pts = [(_f(r, 'strouhal'), -_f(r, 'slope_per_deg')) for r in rows]
     pts = [p for p in pts if all(math.isfinite(v) for v in p)]
-    pairs = [(a, b) for i, a in enumerate(pts) for b in pts[i + 1:] if a[0] != b[0]]
+    # sets at the same St (within 0.005, e.g. U 3 m/s f 3 Hz vs U 5 m/s f 5 Hz) are ties
+    pairs = [(a, b) for i, a in enumerate(pts) for b in pts[i + 1:] if abs(a[0] - b[0]) > 0.005]
     if not pairs:
         return None
     agree = sum(1 if (b[0] - a[0]) * (b[1] - a[1]) > 0 else -1 for a, b in pairs)
@@ -299,7 +300,7 @@ def analyze(bag: Path, out: Path, code: int, say) -> int:
     else:
         say('no stability slopes could be fitted (see problems.txt)')
     figures = sorted(p.name for p in out.glob('*.png'))
-    say(f'\nresults in {out}/: trials.csv, slopes.csv, summary.md'
+    say(f'\nresults in {out}/: bag/ (rosbag2, mcap), trials.csv, slopes.csv, summary.md'
         + (f', figures: {", ".join(figures)}' if figures else ''))
     return code or (0 if rc == 0 else 1)
 
