@@ -176,6 +176,10 @@ def test_bad_inputs_are_refused_with_a_reason(tmp_path):
     (tmp_path / 'file').write_text('x')
     with pytest.raises(BagError, match='not a directory'):
         SegmentedBag(tmp_path / 'file', TS).open()
+    (tmp_path / 'home').mkdir()
+    (tmp_path / 'home' / 'notes.txt').write_text('precious')
+    with pytest.raises(BagError, match='is not a bag'):
+        SegmentedBag(tmp_path / 'home', TS).open()
     bag = SegmentedBag(tmp_path / 'y', TS)
     with pytest.raises(BagError, match='not in the typestore'):
         bag.register('/x', 'nope_msgs/msg/Nope')

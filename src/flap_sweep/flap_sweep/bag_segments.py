@@ -181,10 +181,9 @@ class SegmentedBag:
                 self.closed, self.base_topics = files, topics
                 self._segment_index = 1 + max(
                     (self._index_of(f.path) for f in files), default=-1)
-            elif any(p.name != WRITING for p in self.bag_dir.iterdir()
-                     if p.suffix in ('.mcap', '.db3')):
-                raise BagError(f'{self.bag_dir} has storage files but no metadata.yaml: '
-                               'it is not a bag this recorder can append to; choose a new path')
+            elif any(self.bag_dir.iterdir()):
+                raise BagError(f'{self.bag_dir} exists, is not empty and is not a bag (no '
+                               'metadata.yaml): choose a new bag path')
         self.bag_dir.mkdir(parents=True, exist_ok=True)
         self._open_segment()
 
