@@ -115,5 +115,6 @@ def test_ctrl_c_mid_sweep_stops_the_rig_and_leaves_nothing(tmp_path):
     pids = pids_of(text)
     assert len(pids) == 6 and not [n for n, p in pids.items() if running(p)], text
     motor_log = (out / 'logs' / 'motor.log').read_text()
-    assert 'shutdown' in motor_log, 'the motor did not go through its safe shutdown'
+    assert 'shutdown: wings stopped' in motor_log, 'the wings were not ramped to a stop'
+    assert 'CHECK THE' not in motor_log + (out / 'logs' / 'sweep.log').read_text()
     assert (out / 'bag' / 'metadata.yaml').exists(), 'the bag of the interrupted run is readable'
