@@ -40,13 +40,31 @@ class Campaign:
         self.u_tol_mps, self.u_tol_rel = u_tol_mps, u_tol_rel
         self.f_tol_hz, self.alpha_tol_rad = f_tol_hz, alpha_tol_rad
         self.rows: list[TrialRow] = []
+        self._index: dict[tuple[str, str], int] = {}
         self.notes: list[str] = []
 
     def add(self, row: TrialRow) -> None:
-        self.rows.append(row)
+        """Add a row. A trial id seen before in the same sweep is a repeat (the sweep redoes a
+        trial after a drift check or a suspender): the later window replaces the earlier one,
+        unless the later one is invalid and the earlier valid. Either way ``notes`` says so."""
+        key = (row.sweep_id, row.trial_id)
+        idx = self._index.get(key)
+        if idx is None:
+            self._index[key] = len(self.rows)
+            self.rows.append(row)
+            return
+        old = self.rows[idx]
+        if row.valid or not old.valid:
+            self.rows[idx] = row
+            self.notes.append(f'trial {row.trial_id!r} was recorded again: the later window replaces '
+                              'the earlier one')
+        else:
+            self.notes.append(f'trial {row.trial_id!r} was recorded again but the repeat is invalid '
+                              f'({row.message}); the earlier valid window is kept')
 
     def extend(self, rows: Iterable[TrialRow]) -> None:
-        self.rows.extend(rows)
+        for row in rows:
+            self.add(row)
 
     @property
     def valid_rows(self) -> list[TrialRow]:
