@@ -42,7 +42,11 @@ from flap_sweep.bag_segments import BagError, SegmentedBag
 from flap_sweep.bag_types import flap_typestore
 
 SUBSCRIBE_QOS = {
-    RT.SENSOR: flap_qos.SENSOR,
+    # qos.SENSOR with a 10 s reader history at 9 kHz: a recorder stalled by the disk or the
+    # CPU for a few seconds catches up instead of losing samples
+    RT.SENSOR: QoSProfile(history=flap_qos.SENSOR.history, depth=max(flap_qos.SENSOR.depth, 90000),
+                          reliability=flap_qos.SENSOR.reliability,
+                          durability=flap_qos.SENSOR.durability),
     RT.STATE: QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE),
