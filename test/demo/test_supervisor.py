@@ -118,7 +118,7 @@ def _driver(tmp_path):
     return proc, [int(p) for p in line.split()[2:]], order
 
 
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
 def test_ctrl_c_is_forwarded_in_safe_order_and_nothing_survives(tmp_path, sig):
     proc, pids, order = _driver(tmp_path)
     proc.send_signal(sig)

@@ -256,7 +256,7 @@ class Supervisor:
     # -- signals and context ----------------------------------------------------------------
     @contextlib.contextmanager
     def signals_raise(self) -> Iterator[None]:
-        """While active, SIGINT/SIGTERM raise Interrupted in the main thread (once: during the
+        """While active, SIGINT/SIGTERM/SIGHUP raise Interrupted in the main thread (once: during the
         ordered stop further signals are reported and ignored, the timeouts bound the stop)."""
         def handler(signum, _frame):
             if self._stopping or self.interrupted is not None:
@@ -265,7 +265,8 @@ class Supervisor:
                 return
             self.interrupted = signum
             raise Interrupted(signum)
-        previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+        previous = {s: signal.signal(s, handler)
+                    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
         try:
             yield
         finally:
