@@ -230,13 +230,13 @@ class Supervisor:
         self._wait(members, deadline)
         late = [m for m in members if m.alive()]
         for m in late:
-            print(f'[supervisor] {m.name} did not stop within {m.spec.stop_timeout_s:g} s '
-                  f'of SIGINT: sending SIGTERM', file=self.out, flush=True)
+            self._say(f'[supervisor] {m.name} did not stop within {m.spec.stop_timeout_s:g} s '
+                  f'of SIGINT: sending SIGTERM')
             self._signal_group(m, signal.SIGTERM)
         self._wait(late, time.monotonic() + 3.0)
         for m in late:
             if m.alive():
-                print(f'[supervisor] {m.name} ignored SIGTERM: killing it', file=self.out, flush=True)
+                self._say(f'[supervisor] {m.name} ignored SIGTERM: killing it')
                 self._signal_group(m, signal.SIGKILL)
                 with contextlib.suppress(subprocess.TimeoutExpired):
                     m.proc.wait(timeout=5)
@@ -247,6 +247,13 @@ class Supervisor:
             if not m.outcome:
                 m.outcome = f'exited {m.proc.returncode}'
             m.stopped = True
+
+    def _say(self, text: str) -> None:
+        """Report on ``out``; a vanished terminal (SIGHUP, closed pipe) must not stop the stop."""
+        try:
+            print(text, file=self.out, flush=True)
+        except (OSError, ValueError):
+            pass
 
     @staticmethod
     def _wait(members: list[Managed], deadline: float) -> None:
@@ -260,8 +267,8 @@ class Supervisor:
         ordered stop further signals are reported and ignored, the timeouts bound the stop)."""
         def handler(signum, _frame):
             if self._stopping or self.interrupted is not None:
-                print(f'[supervisor] {signal.Signals(signum).name}: already stopping safely, '
-                      'please wait', file=self.out, flush=True)
+                self._say(f'[supervisor] {signal.Signals(signum).name}: already stopping safely, '
+                      'please wait')
                 return
             self.interrupted = signum
             raise Interrupted(signum)
