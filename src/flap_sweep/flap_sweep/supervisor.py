@@ -231,7 +231,7 @@ class Supervisor:
         late = [m for m in members if m.alive()]
         for m in late:
             self._say(f'[supervisor] {m.name} did not stop within {m.spec.stop_timeout_s:g} s '
-                  f'of SIGINT: sending SIGTERM')
+                      f'of SIGINT: sending SIGTERM')
             self._signal_group(m, signal.SIGTERM)
         self._wait(late, time.monotonic() + 3.0)
         for m in late:
@@ -267,8 +267,8 @@ class Supervisor:
         ordered stop further signals are reported and ignored, the timeouts bound the stop)."""
         def handler(signum, _frame):
             if self._stopping or self.interrupted is not None:
-                self._say(f'[supervisor] {signal.Signals(signum).name}: already stopping safely, '
-                      'please wait')
+                self._say(f'[supervisor] {signal.Signals(signum).name}: already stopping '
+                          'safely, please wait')
                 return
             self.interrupted = signum
             raise Interrupted(signum)
