@@ -225,6 +225,11 @@ class PowerLawFit:
     n: int = 0
     rms_residual: float = NAN
 
+    @property
+    def b_at_bound(self) -> bool:
+        """True when the exponent sits on its bound: the data do not determine b."""
+        return bool(np.isclose(self.b, B_MIN, rtol=1e-3) or np.isclose(self.b, B_MAX, rtol=1e-3))
+
     def __call__(self, strouhal):
         return self.a * np.power(np.asarray(strouhal, dtype=float), self.b) + self.c
 
@@ -238,12 +243,17 @@ def _power(st, a, b, c):
     return a * np.power(st, b) + c
 
 
+B_MIN, B_MAX = 0.5, 4.0   # bounds of the power-law exponent b
+
+
 def power_law_fit(strouhal: Sequence[float], slope: Sequence[float],
                   sigma: Optional[Sequence[float]] = None) -> PowerLawFit:
     """Fit slope = a St^b + c over the flapping points (St > 0; St = 0 points are ignored).
 
     ``sigma`` (e.g. the slope SEs) weights the points and makes ``cov`` absolute. Needs >= 4
-    flapping points. b is bounded to [0.05, 8]; the start is the best linear fit over a few b.
+    flapping points. b is bounded to [0.5, 4] (the reduced model's St^2 and the paper's 1.66 and
+    1.77 lie well inside): with few points an unbounded b runs to a degenerate near-logarithm
+    whose constant c is meaningless. The start is the best linear fit over a few b.
     """
     st, y = np.asarray(strouhal, dtype=float), np.asarray(slope, dtype=float)
     if st.shape != y.shape:
@@ -271,7 +281,7 @@ def power_law_fit(strouhal: Sequence[float], slope: Sequence[float],
     with warnings.catch_warnings():
         warnings.simplefilter('ignore', OptimizeWarning)
         params, cov = curve_fit(_power, st, y, p0=(a0, b0, c0), sigma=sg, absolute_sigma=sg is not None,
-                                bounds=([-np.inf, 0.05, -np.inf], [np.inf, 8.0, np.inf]), max_nfev=10000)
+                                bounds=([-np.inf, B_MIN, -np.inf], [np.inf, B_MAX, np.inf]), max_nfev=10000)
     resid = y - _power(st, *params)
     return PowerLawFit(float(params[0]), float(params[1]), float(params[2]), np.asarray(cov),
                        int(st.size), float(np.sqrt(np.mean(resid ** 2))))

@@ -7,8 +7,8 @@ summary and footer only on close, and its reader refuses a file without the foot
 so after a kill -9 the file on disk is a valid MCAP *prefix*: complete records followed
 by at most one torn record. Recovery
 
-1. scans the top-level records and keeps the complete ones (the torn tail is dropped),
-2. appends a DataEnd record, an empty-summary Footer and the closing magic — an unindexed
+1. (``flap_analysis.mcapsalvage``, the analyzer's reader of torn files) keeps the complete
+   top-level records (the torn tail is dropped) and appends a DataEnd record, an empty-summary Footer and the closing magic — an unindexed
    but valid MCAP, which rosbags reads by a linear scan (messages are in time order,
    the recorder guarantees it),
 3. rewrites that into a properly indexed MCAP with the rosbags writer (so ``ros2 bag``,
@@ -31,45 +31,9 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.rosbag2.storage_mcap import McapReader
 from rosbags.typesys.store import Typestore
 
+from flap_analysis.mcapsalvage import salvage_copy
+
 from flap_sweep.bag_metadata import FileInfo, TopicCount
-
-MCAP_MAGIC = b'\x89MCAP0\r\n'
-OP_FOOTER, OP_DATA_END = 0x02, 0x0F
-
-
-def complete_prefix_length(path: Path) -> int:
-    """Bytes of ``path`` that form complete MCAP records (up to, not including, any DataEnd)."""
-    size = path.stat().st_size
-    with open(path, 'rb') as fh:
-        if fh.read(8) != MCAP_MAGIC:
-            raise ValueError(f'{path} is not an MCAP file (bad magic); it cannot be recovered')
-        pos = 8
-        while pos + 9 <= size:
-            fh.seek(pos)
-            head = fh.read(9)
-            op, length = head[0], int.from_bytes(head[1:], 'little')
-            if op in (OP_DATA_END, OP_FOOTER) or pos + 9 + length > size:
-                break
-            pos += 9 + length
-    return pos
-
-
-def repair_mcap(src: Path, dst: Path) -> int:
-    """Write to ``dst`` the complete records of ``src`` plus DataEnd, Footer, magic; return bytes dropped."""
-    keep = complete_prefix_length(src)
-    with open(src, 'rb') as fin, open(dst, 'wb') as fout:
-        remaining = keep
-        while remaining:
-            block = fin.read(min(remaining, 1 << 20))
-            if not block:
-                break
-            fout.write(block)
-            remaining -= len(block)
-        fout.write(bytes([OP_DATA_END]) + (4).to_bytes(8, 'little') + (0).to_bytes(4, 'little'))
-        # Footer: summary_start = 0 (no summary), summary_offset_start = 0, summary_crc = 0
-        fout.write(bytes([OP_FOOTER]) + (20).to_bytes(8, 'little') + bytes(20))
-        fout.write(MCAP_MAGIC)
-    return src.stat().st_size - keep
 
 
 def _rewrite_indexed(unindexed: Path, out_dir: Path, typestore: Typestore) -> Optional[FileInfo]:
@@ -139,7 +103,7 @@ def recover_segment(partial_dir: Path, bag_dir: Path, typestore: Typestore) -> O
         shutil.rmtree(work, ignore_errors=True)
         work.mkdir()
         repaired = work / 'repaired.mcap'
-        repair_mcap(mcap, repaired)
+        salvage_copy(mcap, repaired)
         info = _rewrite_indexed(repaired, work / name, typestore)
         if info is not None:
             info.path = f'{name}.mcap'
