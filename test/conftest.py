@@ -3,28 +3,18 @@ import os
 import sys
 from pathlib import Path
 
-# Before anything imports rclpy: a domain of our own and no traffic beyond this machine.
-# Several pytest sessions run at once on this machine: hold an flock on a per-domain lock
-# file for the whole session so two sessions never share a domain (pid % 70 alone collides).
-def _claim_domain() -> str:
-    import fcntl
-    start = os.getpid() % 70
-    for i in range(70):
-        domain = 30 + (start + i) % 70
-        fh = open(f'/tmp/flap-ros-domain-{domain}.lock', 'a')
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            fh.close()
-            continue
-        globals()['_domain_lock'] = fh   # keep it open (and locked) until the session ends
-        return str(domain)
-    return str(30 + start)
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+try:
+    from flap_common.domain import claim_domain
+except ImportError:  # workspace not sourced: the source tree has it
+    sys.path.insert(0, str(HERE.parent / 'src' / 'flap_common'))
+    from flap_common.domain import claim_domain
 
-
+# Before anything imports rclpy: a domain of our own (several pytest sessions may run at once
+# on this machine; each holds an flock on its domain) and no traffic beyond this machine.
 if 'ROS_DOMAIN_ID' not in os.environ:
-    os.environ['ROS_DOMAIN_ID'] = _claim_domain()
+    domain = claim_domain(30, 70)
+    os.environ['ROS_DOMAIN_ID'] = str(domain if domain is not None else 30 + os.getpid() % 70)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))

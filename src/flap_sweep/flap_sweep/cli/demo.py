@@ -24,6 +24,8 @@ import time
 from pathlib import Path
 from typing import Mapping, Optional, Sequence
 
+from flap_common.domain import claim_domain
+
 from flap_sweep.progress_display import ProgressDisplay, format_eta
 from flap_sweep.supervisor import (Interrupted, ProcessDied, ProcessSpec, StartupError,
                                    Supervisor)
@@ -139,19 +141,9 @@ def isolate_graph() -> str:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     if 'ROS_DOMAIN_ID' in os.environ:
         return os.environ['ROS_DOMAIN_ID']
-    import fcntl
-    for domain in range(1, 30):          # the tests use 30..99
-        fh = open(f'/tmp/flap-ros-domain-{domain}.lock', 'a')
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            fh.close()
-            continue
-        globals()['_domain_lock'] = fh
-        os.environ['ROS_DOMAIN_ID'] = str(domain)
-        return str(domain)
-    os.environ['ROS_DOMAIN_ID'] = '0'
-    return '0'
+    domain = claim_domain(1, 29, start=0)   # the tests use 30..99
+    os.environ['ROS_DOMAIN_ID'] = str(domain if domain is not None else 0)
+    return os.environ['ROS_DOMAIN_ID']
 
 
 def build_parser() -> argparse.ArgumentParser:
