@@ -2,7 +2,7 @@
 """Benchmark the offline analyzer's bag path; prints figures, asserts nothing.
 
 1. /ft/wrench decode on a 200k-sample MCAP it writes: rosbags raw read, rosbags per-message
-   deserialize_cdr, the bulk numpy decode of flap_analysis.cdr, and the whole reader on the
+   deserialize_cdr, the bulk numpy decode of flap_common.wrench_cdr, and the whole reader on the
    rosbags message path and on the chunk-wise MCAP path (samples/s, speed-ups).
 2. Peak memory (max RSS of a child process) of flap-analyze on a multi-trial bag and on one
    three times as long: streaming keeps it flat; also the most samples held at once.
@@ -26,7 +26,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from flap_analysis.bagreader import ContractReader
 from flap_analysis.bagwriter import ContractBagWriter
-from flap_analysis.cdr import decode_wrench_stamped
+from flap_common.wrench_cdr import decode_wrench_stamped
 from flap_analysis.synthetic import SetTruth, campaign_trials, write_campaign
 
 WT = 'geometry_msgs/msg/WrenchStamped'

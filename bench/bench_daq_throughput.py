@@ -31,7 +31,7 @@ def subscriber(mode: str, rate: float, duration: float, settle: float) -> None:
     from rclpy.experimental import EventsExecutor
 
     from flap_common.ros import qos
-    from flap_daq.cdr import decode_wrench_stamped
+    from flap_common.wrench_cdr import decode_wrench_stamped
     rclpy.init()
     node = rclpy.create_node('bench_subscriber')
     stamps: list[int] = []
@@ -63,7 +63,7 @@ def subscriber(mode: str, rate: float, duration: float, settle: float) -> None:
             deadline = t_first + settle + duration
     out: dict = {'mode': mode, 'rate_hz': rate}
     if mode == 'wrench':
-        st = np.array([decode_wrench_stamped(r)[0] for r in stamps], dtype=np.int64)
+        st = decode_wrench_stamped(stamps)[0] if stamps else np.empty(0, np.int64)
         rv = np.array(recv, dtype=np.int64)
         t_cut = st[0] + int(settle * 1e9) if len(st) else 0
         keep = st >= t_cut
@@ -96,7 +96,7 @@ def publish_cost(n: int = 20000) -> dict:
     from geometry_msgs.msg import WrenchStamped
 
     from flap_common.ros import qos
-    from flap_daq.cdr import WrenchStampedEncoder
+    from flap_common.wrench_cdr import WrenchStampedEncoder
     rclpy.init()
     node = rclpy.create_node('bench_publish_cost')
     pub = node.create_publisher(WrenchStamped, '/bench/publish_cost', qos.SENSOR)

@@ -35,7 +35,7 @@ def publisher(args) -> int:
     from geometry_msgs.msg import WrenchStamped
 
     from flap_analysis.bagwriter import ContractBagWriter
-    from flap_analysis.cdr import encode_wrench_stamped
+    from flap_common.wrench_cdr import encode_wrench_stamped
     from flap_analysis.synthetic import wrench_from_coefficients
     from flap_analysis.trialspec import TrialSpec
     from flap_common import topics as T

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from flap_analysis.cdr import CdrError, decode_wrench_stamped, encode_wrench_stamped
+from flap_common.wrench_cdr import CdrError, decode_wrench_stamped, encode_wrench_stamped
 
 WT = 'geometry_msgs/msg/WrenchStamped'
 

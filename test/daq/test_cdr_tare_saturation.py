@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from flap_daq.cdr import WrenchStampedEncoder, decode_wrench_stamped
+from flap_common.wrench_cdr import WrenchStampedEncoder, decode_one
 from flap_daq.saturation import SaturationMonitor
 from flap_daq.tare import MotorSnapshot, TareCollector, tare_refusal, unsteady_refusal
 
@@ -28,7 +28,7 @@ def test_encoder_matches_rclpy_serialisation(frame):
         assert raw[enc.data_offset:] == ref[enc.data_offset:]
         back = deserialize_message(raw, WrenchStamped)
         assert back.header.frame_id == frame and back.wrench.torque.z == row[5]
-        t2, vals = decode_wrench_stamped(raw)
+        t2, vals = decode_one(raw)
         assert t2 == t and np.array_equal(vals, row)
 
 

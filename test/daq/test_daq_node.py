@@ -8,7 +8,7 @@ import pytest
 from rosproc import NodeProcess, Probe, wait_for
 
 from flap_common.ros import qos
-from flap_daq.cdr import decode_wrench_stamped
+from flap_common.wrench_cdr import decode_one
 
 
 @pytest.fixture(scope='module')
@@ -39,7 +39,7 @@ def test_streams_9khz_every_sample_contiguous(probe):
         assert node.alive(), node.log()
         got = list(wrench)
     assert len(got) - start > 4.0 * 9000 * 0.7      # the rate (generously, under CPU load)
-    stamps = np.array([decode_wrench_stamped(r)[0] for r in got], dtype=np.int64)
+    stamps = np.array([decode_one(r)[0] for r in got], dtype=np.int64)
     d = np.diff(stamps)
     assert d.min() >= 111_110 and d.max() <= 111_112, (d.min(), d.max())   # no gap, no repeat
     span_s = (stamps[-1] - stamps[0]) / 1e9
@@ -57,7 +57,7 @@ def test_streams_9khz_every_sample_contiguous(probe):
     tb = b.header.stamp.sec * 10**9 + b.header.stamp.nanosec
     i = int(np.searchsorted(stamps, tb))
     if i < len(stamps) and stamps[i] == tb:
-        assert decode_wrench_stamped(got[i])[1][2] == b.fz[0]
+        assert decode_one(got[i])[1][2] == b.fz[0]
     s = status[-1]
     assert s.backend == 'sim' and s.ok and s.samples_dropped == 0 and not s.saturated
     assert 9000 * 0.5 < s.effective_rate_hz < 9000 * 1.5

@@ -24,7 +24,7 @@ from flap_common.timeutil import stamp_to_ns
 
 from .assembler import TrialAssembler, TrialWindow
 from .bagwriter import CONTRACT_TYPES
-from .cdr import CdrError, decode_wrench_stamped
+from flap_common.wrench_cdr import CdrError, decode_wrench_stamped
 from .mcapfast import eligible_chunks, read_chunk
 from .mcapsalvage import salvage_copy
 from .msgdefs import MessageTypeError, build_typestore

@@ -14,7 +14,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from flap_common import topics
 from flap_common.rig import Rig
 
-from .cdr import encode_wrench_stamped
+from flap_common.wrench_cdr import encode_wrench_stamped
 from .msgdefs import build_typestore
 from .trialspec import to_spec
 

@@ -25,7 +25,7 @@ from flap_common.rig import Rig
 
 from .assembler import END, TrialAssembler, TrialWindow
 from .campaign import Campaign
-from .cdr import CdrError, decode_wrench_stamped
+from flap_common.wrench_cdr import CdrError, decode_wrench_stamped
 from .records import SlopeRow, TrialRow
 from .reduction import reduce_trial
 

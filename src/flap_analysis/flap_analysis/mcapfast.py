@@ -14,7 +14,7 @@ from typing import BinaryIO, Iterator, Optional
 
 import numpy as np
 
-from .cdr import _group_dtype, _layout, decode_wrench_matrix
+from flap_common.wrench_cdr import _group_dtype, _layout, decode_wrench_matrix
 
 
 def _layout_size(frame_len: int) -> int:

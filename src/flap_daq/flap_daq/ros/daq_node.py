@@ -28,7 +28,7 @@ from flap_common.ros.params import ParameterError, declare
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
 from flap_daq.backend import Backend, BackendFault
 from flap_daq.calibration import GAMMA_SI_65_5_MAX, CalibrationError, load_calibration
-from flap_daq.cdr import WrenchStampedEncoder
+from flap_common.wrench_cdr import WrenchStampedEncoder
 from flap_daq.saturation import SaturationMonitor
 from flap_daq.sim_rig import BODY_CONFIGS
 from flap_daq.tare import AXES, MotorSnapshot, TareCollector, tare_refusal, unsteady_refusal

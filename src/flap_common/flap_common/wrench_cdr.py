@@ -1,4 +1,9 @@
-"""Bulk numpy decode of geometry_msgs/msg/WrenchStamped CDR records.
+"""Bulk numpy encode/decode of geometry_msgs/msg/WrenchStamped CDR records.
+
+One codec for the three places that handle raw /ft/wrench bytes: the DAQ publishes
+pre-serialised samples (skipping rclpy's per-message conversion, most of the cost at 9 kHz),
+the recorder and bag reader decode them in bulk, and the live analysis decodes its raw
+subscription with the very same function as the offline reader.
 
 Layout (CDR, 4-byte encapsulation header, alignment relative to the byte after it):
 ``enc(4) sec:int32 nanosec:uint32 frame_id:(uint32 len incl. NUL, chars) pad wrench:6*float64``.
@@ -111,3 +116,20 @@ def encode_wrench_stamped(t_ns: np.ndarray, w: np.ndarray, frame_id: str = 'ft_s
     blob = raw.tobytes()
     size = dt.itemsize
     return [blob[i * size:(i + 1) * size] for i in range(t.size)]
+
+
+def decode_one(record: Record) -> tuple[int, np.ndarray]:
+    """(stamp ns, the six values) of one record."""
+    t, w = decode_wrench_stamped([record])
+    return int(t[0]), w[0]
+
+
+class WrenchStampedEncoder:
+    """``encode_wrench_stamped`` bound to one frame_id, with the record layout exposed."""
+
+    def __init__(self, frame_id: str) -> None:
+        self.frame_id = frame_id
+        self.data_offset, self.size = _layout(len(frame_id.encode('utf-8')) + 1)
+
+    def encode(self, stamps_ns: np.ndarray, wrench: np.ndarray) -> list[bytes]:
+        return encode_wrench_stamped(stamps_ns, wrench, self.frame_id)
