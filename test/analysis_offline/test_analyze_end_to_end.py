@@ -111,7 +111,7 @@ def test_power_law_fit_in_the_summary(analyzed):
     """Truth: slope = A0 (1 + 1.5 (f/U)^2) with St = 2 R sin(theta_m) f / (1.01 U) -> b = 2."""
     import re
     out = analyzed[0]
-    m = re.search(r'Power law \(half\): d C_M_LE/d alpha = (\S+) St\^(\S+) \+ (\S+) per deg',
+    m = re.search(r'Power law \(half\): d C_M_LE/d alpha = (\S+) St\^(\S+) ([+-]\S+) per deg',
                   (out / 'summary.md').read_text())
     assert m, 'power-law line missing from summary.md'
     a, b, c = (float(x) for x in m.groups())

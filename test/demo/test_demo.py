@@ -79,7 +79,35 @@ def test_tiny_plan_end_to_end(tmp_path):
     assert len(trials) == 8
     assert list(out.glob('*.png')), 'no figures written'
     assert f'results in {out}/' in text
+    assert_live_results_equal_offline(out / 'bag')
     print(f'tiny demo took {took:.0f} s')
+
+
+def assert_live_results_equal_offline(bag: Path) -> None:
+    """The TrialResults analysis_node published during the run (recorded in the bag) equal,
+    to the bit, the offline reduction of the same bag (issue 7: one code path)."""
+    from rosbags.highlevel import AnyReader
+
+    from flap_analysis.bagreader import ContractReader
+    from flap_analysis.msgdefs import build_typestore
+    from flap_analysis.reduction import reduce_trial
+
+    store, _ = build_typestore()
+    live = {}
+    with AnyReader([bag], default_typestore=store) as reader:
+        conns = [c for c in reader.connections if c.topic == '/analysis/trial_result']
+        for conn, _t, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            live[msg.spec.trial_id] = msg
+    offline = {w.spec.trial_id: reduce_trial(w, w.rig) for _src, w in ContractReader([bag]).windows()}
+    assert len(live) == len(offline) == 8, (sorted(live), sorted(offline))
+    for tid, row in offline.items():
+        msg = live[tid]
+        assert msg.valid and row.valid, (tid, msg.message, row.message)
+        for field in ('cl', 'cd', 'cm_le', 'cl_std', 'cd_std', 'cm_le_std', 'strouhal'):
+            a, b = getattr(msg, field), getattr(row, field)
+            assert a == b or (a != a and b != b), f'{tid}.{field}: live {a!r} != offline {b!r}'
+        assert msg.n_wingbeats_used == row.n_wingbeats_used, tid
 
 
 def test_a_node_that_fails_to_start_is_named_and_nothing_is_left(tmp_path):

@@ -110,9 +110,11 @@ def plot_slopes(path: Path, slopes: Sequence[SlopeRow], rig: Rig, power_fits: di
             ax.plot([0], [a0 * PER_DEG], 'k*', ms=7)
         fit = power_fits.get((cfg, sub))
         if fit is not None:
-            grid = np.linspace(1e-3, float(np.nanmax(st)) * 1.05, 120)
+            flapping = st[np.isfinite(st) & (st > 0)]
+            # only over the flapping points it was fitted to: St -> 0 is gliding, not the fit's
+            grid = np.linspace(float(flapping.min()), float(flapping.max()), 120)
             ax.plot(grid, fit(grid) * PER_DEG, ':', color='tab:red', lw=1.5,
-                    label=f'{label}: {fit.a * PER_DEG:.3g} St^{fit.b:.2f} + {fit.c * PER_DEG:.3g}')
+                    label=f'{label}: {fit.a * PER_DEG:.3g} St^{fit.b:.2f} {fit.c * PER_DEG:+.3g}')
     ax.set_xlabel('Strouhal number St = 2 R sin(theta_m) f / U')
     ax.set_ylabel('d C_M_LE / d alpha [1/deg]')
     ax.set_title('Pitch stability slope (bars: +-1 SE)', fontsize=10)

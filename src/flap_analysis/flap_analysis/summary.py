@@ -45,7 +45,7 @@ def render_summary(*, bags: Sequence[str], rig: Rig, rig_source: str, rows: Sequ
     lines.append('')
     for (cfg, sub), fit in sorted(power_fits.items()):
         lines.append(f'Power law ({cfg}{"" if sub else ", no body subtraction"}): d C_M_LE/d alpha = '
-                     f'{fit.a * PER_DEG:.3g} St^{fit.b:.2f} + {fit.c * PER_DEG:.3g} per deg '
+                     f'{fit.a * PER_DEG:.3g} St^{fit.b:.2f} {fit.c * PER_DEG:+.3g} per deg '
                      f'({fit.n} flapping sets)'
                      + ('; b sits on its bound, so these points do not determine the exponent.'
                         if fit.b_at_bound else '.'))
