@@ -172,19 +172,19 @@ def test_zero_loss_against_the_real_daq_node(tmp_path):
 
 
 def test_a_stalled_recorder_catches_up_without_loss(tmp_path):
-    """A recorder frozen for 1.5 s (disk stall, CPU starvation) loses nothing: reliable QoS
-    with deep writer and reader histories carry it (here even 3.5 s stalls lost nothing)."""
+    """A recorder frozen for 5 s (disk stall, CPU starvation) loses nothing: reliable QoS
+    with deep writer and reader histories (qos.SENSOR) carry it."""
     bag = tmp_path / 'bag'
     rec = start_recorder(bag, tmp_path)
     try:
-        src = run_source(tmp_path, duration=4.0, trial_s=10.0)
+        src = run_source(tmp_path, duration=7.0, trial_s=10.0)
         wait_for(lambda: any(k > 9000 for k, _, _ in source_lines(src)), 60, '1 s of samples')
         rec.proc.send_signal(signal.SIGSTOP)
-        time.sleep(1.5)
+        time.sleep(5.0)
         rec.proc.send_signal(signal.SIGCONT)
         assert src.wait(timeout=90) == 0, src.log_path.read_text()
     finally:
         rec.proc.send_signal(signal.SIGCONT)
         assert rec.stop(timeout=30) == 0, rec.log()
     got = wrench_indices(read_bag(bag))
-    assert got == list(range(36000)), f'{36000 - len(set(got))} samples lost across the stall'
+    assert got == list(range(63000)), f'{63000 - len(set(got))} samples lost across the stall'

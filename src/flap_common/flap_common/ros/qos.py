@@ -1,7 +1,8 @@
 """QoS profiles of the flap graph: one per kind of traffic.
 
-- SENSOR: high-rate samples that must not be lost (F/T at 9 kHz). Reliable with a deep
-  history so a slow reader catches up instead of losing samples; volatile.
+- SENSOR: high-rate samples that must not be lost (F/T at 9 kHz). Reliable with a 10 s
+  history (90000 samples at 9 kHz) on both sides: a reliable writer drops what falls out of
+  its own history, so the writer's depth is what lets a stalled reader catch up; volatile.
 - STATE: periodic state where only the newest matters (motor state, tunnel state).
 - EVENTS: sparse, must-arrive messages (trial events, wingbeats, results).
 - LATCHED: configuration every late joiner and every bag must see (rig description,
@@ -10,7 +11,7 @@
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 SENSOR = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=20000,
+    history=HistoryPolicy.KEEP_LAST, depth=90000,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 STATE = QoSProfile(
