@@ -67,8 +67,13 @@ def plot_cm_vs_alpha(path: Path, rows: Sequence[TrialRow], wind_speed: Optional[
     sub = all(r.body_subtracted for m in groups.values() for r in m)
     ax.set_title(f'U = {wind_speed:g} m/s{", body subtracted" if sub else ""} (bars: +-1 SD across wingbeats)',
                  fontsize=10)
+    return _finish(fig, ax, path, legend_size=7)
+
+
+def _finish(fig, ax, path: Path, legend_size: int) -> Path:
+    """Grid, legend, save at the figures' common resolution, free the figure."""
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=legend_size)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -118,12 +123,7 @@ def plot_slopes(path: Path, slopes: Sequence[SlopeRow], rig: Rig, power_fits: di
     ax.set_xlabel('Strouhal number St = 2 R sin(theta_m) f / U')
     ax.set_ylabel('d C_M_LE / d alpha [1/deg]')
     ax.set_title('Pitch stability slope (bars: +-1 SE)', fontsize=10)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _finish(fig, ax, path, legend_size=6)
 
 
 def _plot_vs_st(path: Path, slopes: Sequence[SlopeRow], value: str, err: str, ylabel: str,
@@ -140,12 +140,7 @@ def _plot_vs_st(path: Path, slopes: Sequence[SlopeRow], value: str, err: str, yl
     ax.set_xlabel('Strouhal number St')
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _finish(fig, ax, path, legend_size=7)
 
 
 def write_figures(out_dir: Path, rows: Sequence[TrialRow], slopes: Sequence[SlopeRow], rig: Rig,
