@@ -203,6 +203,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     say(f'results folder: {out}/  (node logs in {out}/logs/)')
     domain = isolate_graph()
     say(f'ROS graph: domain {domain}, {os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"].lower()} discovery')
+    say(f'watch it live from another shell: source tools/env.sh && ROS_DOMAIN_ID={domain} '
+        f'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST flap-monitor --results {out}/monitor')
     sup = Supervisor(out / 'logs')
     display = ProgressDisplay()
     session = None
