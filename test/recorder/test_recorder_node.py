@@ -161,9 +161,12 @@ def test_zero_loss_against_the_real_daq_node(tmp_path):
     indices = [(b.first_index, len(b.fx)) for b in blocks]
     for (i0, n0), (i1, _) in zip(indices, indices[1:]):
         assert i1 == i0 + n0, 'the DAQ itself skipped samples'
-    # every sample the blocks account for, within the recorded span, is in /ft/wrench
+    # every sample the blocks account for, within the span both topics were recorded over, is in
+    # /ft/wrench (the two subscriptions match at slightly different times after start-up)
     block_stamps = [ns(b.header.stamp) + round(k * 1e9 / fs) for b in blocks for k in range(len(b.fx))]
-    span = [t for t in block_stamps if wrench[0] <= t <= wrench[-1]]
+    lo, hi = max(wrench[0], block_stamps[0]), min(wrench[-1], block_stamps[-1])
+    span = [t for t in block_stamps if lo <= t <= hi]
+    wrench = [t for t in wrench if lo <= t <= hi]
     assert len(span) > 1000
     assert len(wrench) == len(span), f'{len(span) - len(wrench)} samples missing from /ft/wrench'
     worst = max(abs(a - b) for a, b in zip(wrench, span))
