@@ -43,13 +43,8 @@ class MotorLimits:
 
     def check_frequency(self, frequency_hz: float) -> float:
         """Return the frequency if 0 <= f <= max_frequency_hz, else raise LimitError."""
-        f = _finite(frequency_hz, 'wingbeat frequency', 'Hz')
-        if f < 0.0:
-            raise LimitError(f'wingbeat frequency {f} Hz refused: below 0 Hz (use 0 to stop)')
-        if f > self.max_frequency_hz:
-            raise LimitError(f'wingbeat frequency {f} Hz refused: above the limit '
-                             f'max_frequency_hz = {self.max_frequency_hz} Hz')
-        return f
+        return _non_negative_up_to(frequency_hz, 'wingbeat frequency', 'Hz', self.max_frequency_hz,
+                                   'max_frequency_hz', ' (use 0 to stop)')
 
     def check_pitch(self, pitch_rad: float) -> float:
         """Return the pitch if inside [min - margin, max + margin], else raise LimitError."""
@@ -77,13 +72,19 @@ class TunnelLimits:
 
     def check_wind_speed(self, wind_speed_mps: float) -> float:
         """Return the speed if 0 <= U <= max_wind_speed_mps, else raise LimitError."""
-        u = _finite(wind_speed_mps, 'wind speed', 'm/s')
-        if u < 0.0:
-            raise LimitError(f'wind speed {u} m/s refused: below 0 m/s')
-        if u > self.max_wind_speed_mps:
-            raise LimitError(f'wind speed {u} m/s refused: above the limit '
-                             f'max_wind_speed_mps = {self.max_wind_speed_mps} m/s')
-        return u
+        return _non_negative_up_to(wind_speed_mps, 'wind speed', 'm/s', self.max_wind_speed_mps,
+                                   'max_wind_speed_mps')
+
+
+def _non_negative_up_to(value: float, what: str, unit: str, limit: float, limit_name: str,
+                        below_hint: str = '') -> float:
+    """``value`` if finite and 0 <= value <= limit, else LimitError naming the limit."""
+    v = _finite(value, what, unit)
+    if v < 0.0:
+        raise LimitError(f'{what} {v} {unit} refused: below 0 {unit}{below_hint}')
+    if v > limit:
+        raise LimitError(f'{what} {v} {unit} refused: above the limit {limit_name} = {limit} {unit}')
+    return v
 
 
 def _finite(value: float, what: str, unit: str) -> float:
