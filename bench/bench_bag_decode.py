@@ -20,14 +20,16 @@ import tempfile
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))  # test/support
+
 import numpy as np
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from flap_analysis.bagreader import ContractReader
-from flap_analysis.bagwriter import ContractBagWriter
+from support.bagwriter import ContractBagWriter
 from flap_common.wrench_cdr import decode_wrench_stamped
-from flap_analysis.synthetic import SetTruth, campaign_trials, write_campaign
+from support.synthetic import SetTruth, campaign_trials, write_campaign
 
 WT = 'geometry_msgs/msg/WrenchStamped'
 

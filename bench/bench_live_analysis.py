@@ -22,6 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))  # test/support
+
 ROOT = Path(__file__).resolve().parents[1]
 NODE = ROOT / 'install' / 'flap_analysis' / 'lib' / 'flap_analysis' / 'analysis_node'
 NS = 1_000_000_000
@@ -34,9 +36,9 @@ def publisher(args) -> int:
     from flap_msgs.msg import RigDescription, TrialEvent, TunnelState, Wingbeat
     from geometry_msgs.msg import WrenchStamped
 
-    from flap_analysis.bagwriter import ContractBagWriter
+    from support.bagwriter import ContractBagWriter
     from flap_common.wrench_cdr import encode_wrench_stamped
-    from flap_analysis.synthetic import wrench_from_coefficients
+    from support.synthetic import wrench_from_coefficients
     from flap_analysis.trialspec import TrialSpec
     from flap_common import topics as T
     from flap_common.rig import Rig

@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT / 'test' / 'recorder'))
 
 def bench_core(n: int) -> None:
     from bagtools import TS, wrench_cdr
-    from flap_sweep.bag_segments import SegmentedBag
+    from flap_bag.segments import SegmentedBag
     msgs = [wrench_cdr(k) for k in range(2000)]
     clock = [1_800_000_000 * 10**9]
     with tempfile.TemporaryDirectory() as tmp:

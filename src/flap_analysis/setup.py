@@ -26,7 +26,7 @@ setup(
             'analysis_node = flap_analysis.ros.analysis_node:main',
             'flap_analyze = flap_analysis.cli.analyze:main',
             'flap_qsbe = flap_analysis.cli.qsbe:main',
-            'flap_monitor = flap_analysis.cli.monitor:main',
+            'flap_monitor = flap_analysis.ros.monitor_cli:main',
         ],
     },
 )

@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>flap_common</exec_depend>
+  <exec_depend>flap_bag</exec_depend>
   <exec_depend>flap_msgs</exec_depend>
   <exec_depend>flap_analysis</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

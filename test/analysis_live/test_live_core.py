@@ -6,12 +6,12 @@ import pytest
 from rosbags.rosbag2 import Reader
 
 from flap_analysis.bagreader import ContractReader
-from flap_analysis.bagwriter import CONTRACT_TYPES
+from flap_bag.contract import CONTRACT_TYPES
 from flap_analysis.campaign import Campaign
 from flap_analysis.live_analysis import LiveAnalysis
-from flap_analysis.msgdefs import build_typestore
+from flap_bag.msgdefs import build_typestore
 from flap_analysis.reduction import reduce_trial
-from flap_analysis.synthetic import SetTruth, campaign_trials, write_campaign
+from support.synthetic import SetTruth, campaign_trials, write_campaign
 from flap_common import topics
 from flap_common.rig import Rig
 from flap_common.timeutil import stamp_to_ns

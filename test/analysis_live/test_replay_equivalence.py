@@ -15,7 +15,7 @@ from rosproc import NodeProcess, Probe, wait_for
 from flap_analysis.bagreader import ContractReader
 from flap_analysis.cli import analyze
 from flap_analysis.reduction import reduce_trial
-from flap_analysis.synthetic import SetTruth, campaign_trials, with_changes, write_campaign
+from support.synthetic import SetTruth, campaign_trials, with_changes, write_campaign
 from flap_common import topics
 from flap_common.rig import Rig
 

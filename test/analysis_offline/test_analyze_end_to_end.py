@@ -8,7 +8,7 @@ import pytest
 
 import truth
 from flap_analysis import qsbe
-from flap_analysis.synthetic import write_campaign
+from support.synthetic import write_campaign
 from flap_common.rig import Rig
 from rosproc import executable
 

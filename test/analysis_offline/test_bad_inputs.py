@@ -6,7 +6,7 @@ import os
 
 
 from flap_analysis.cli.analyze import main
-from flap_analysis.synthetic import SetTruth, campaign_trials, with_changes, write_campaign
+from support.synthetic import SetTruth, campaign_trials, with_changes, write_campaign
 from flap_common import topics
 
 SETS = {('half', 4.0, 0.0): SetTruth(-0.6, 0.0), ('half', 4.0, 3.0): SetTruth(-0.8, 0.0)}
@@ -43,7 +43,7 @@ def test_missing_contract_topic(tmp_path, capsys):
 def test_unknown_message_types(tmp_path, capsys, monkeypatch):
     bag = tmp_path / 'odd'
     write_campaign(bag, small_trials(), rate_hz=300)
-    from flap_analysis.bagwriter import ContractBagWriter
+    from support.bagwriter import ContractBagWriter
     odd = tmp_path / 'odd2'
     with ContractBagWriter(odd, types={topics.MOTOR_WINGBEAT: 'other_msgs/msg/Beat'},
                            without_definitions=(topics.TUNNEL_STATE,)) as w:
@@ -60,7 +60,7 @@ def test_unknown_message_types(tmp_path, capsys, monkeypatch):
 
 
 def test_undefined_flap_type_is_named(tmp_path, capsys, monkeypatch):
-    from flap_analysis.bagwriter import ContractBagWriter
+    from support.bagwriter import ContractBagWriter
     bag = tmp_path / 'bare'
     with ContractBagWriter(bag, without_definitions=(topics.MOTOR_WINGBEAT,)) as w:
         w.wingbeat(5, 1)
@@ -147,7 +147,7 @@ def test_bad_rig_file(tmp_path, capsys):
 
 
 def test_wrench_in_another_frame_is_flagged(tmp_path, capsys):
-    from flap_analysis.bagwriter import ContractBagWriter
+    from support.bagwriter import ContractBagWriter
     import numpy as np
     bag = tmp_path / 'frame'
     with ContractBagWriter(bag) as w:

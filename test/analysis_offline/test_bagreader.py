@@ -8,7 +8,7 @@ import pytest
 from flap_analysis.bagreader import ContractReader
 from flap_analysis.cli.analyze import run
 from flap_analysis.reduction import reduce_trial
-from flap_analysis.synthetic import SetTruth, campaign_trials, write_campaign
+from support.synthetic import SetTruth, campaign_trials, write_campaign
 from flap_common.rig import Rig
 from rosproc import executable
 
@@ -128,7 +128,7 @@ def test_chunked_numpy_path_equals_the_rosbags_path(tmp_path, one_bag):
 
 
 def test_chunk_path_handles_mixed_frame_ids_and_interleaved_topics(tmp_path):
-    from flap_analysis.bagwriter import ContractBagWriter
+    from support.bagwriter import ContractBagWriter
     rng = np.random.default_rng(9)
     bag = tmp_path / 'mixed'
     expect_t, expect_w = [], []
@@ -153,7 +153,7 @@ def test_chunk_path_handles_mixed_frame_ids_and_interleaved_topics(tmp_path):
     assert got[True] == got[False] and got[True]['/ft/wrench'] == sum(map(len, expect_t))
     # decode equality: run the chunk reader directly against the expected arrays
     from rosbags.rosbag2 import Reader
-    from flap_analysis.mcapfast import eligible_chunks, read_chunk
+    from flap_bag.mcapfast import eligible_chunks, read_chunk
     with Reader(bag) as r:
         st = r.storage.storages[0]
         chunks = eligible_chunks(st)

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flap_analysis.bagwriter import ContractBagWriter
-from flap_analysis.msgdefs import build_typestore, find_msg_dir, package_types
+from support.bagwriter import ContractBagWriter
+from flap_bag.msgdefs import build_typestore, find_msg_dir, package_types
 from rosbags.rosbag2 import Reader
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -44,7 +44,7 @@ def test_core_runs_without_rclpy_or_workspace(tmp_path):
     code = ('import sys; import flap_analysis.bagreader, flap_analysis.cli.analyze, flap_analysis.campaign;'
             'assert "rclpy" not in sys.modules, "rclpy imported"; print("ok")')
     env = {k: v for k, v in os.environ.items() if not k.startswith(('AMENT', 'COLCON', 'ROS'))}
-    env['PYTHONPATH'] = os.pathsep.join([str(ROOT / 'src' / 'flap_analysis'), str(ROOT / 'src' / 'flap_common')])
+    env['PYTHONPATH'] = os.pathsep.join(str(ROOT / 'src' / p) for p in ('flap_analysis', 'flap_bag', 'flap_common'))
     out = subprocess.run([sys.executable, '-c', code], env=env, cwd=tmp_path, capture_output=True,
                          text=True, timeout=120)
     assert out.returncode == 0, out.stderr
@@ -57,7 +57,7 @@ def test_a_bag_with_a_newer_trialspec_is_read_with_its_own_definition(tmp_path):
 
     from flap_analysis.bagreader import ContractReader
     from flap_analysis.reduction import reduce_trial
-    from flap_analysis.synthetic import SetTruth, campaign_trials, write_campaign
+    from support.synthetic import SetTruth, campaign_trials, write_campaign
 
     msg_dir = find_msg_dir()
     newer = get_typestore(Stores.ROS2_JAZZY)

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from flap_analysis.synthetic import SetTruth, campaign_trials
+from support.synthetic import SetTruth, campaign_trials
 
 ANGLES_DEG = (-12, -9, -6, -3, 0, 3, 6, 9, 12)
 ANGLES = [math.radians(a) for a in ANGLES_DEG]

@@ -89,7 +89,7 @@ def assert_live_results_equal_offline(bag: Path) -> None:
     from rosbags.highlevel import AnyReader
 
     from flap_analysis.bagreader import ContractReader
-    from flap_analysis.msgdefs import build_typestore
+    from flap_bag.msgdefs import build_typestore
     from flap_analysis.reduction import reduce_trial
 
     store, _ = build_typestore()

@@ -10,7 +10,7 @@ from flap_motor.backends.galil import GalilMotor
 from flap_motor.backends.galil_client import GalilClient, GalilError
 from flap_motor.backends.sim_pitch import SimPitchArm
 from flap_motor.controller import MotorController
-from flap_motor.kinematics import midstroke_phases
+from flap_common.kinematics import midstroke_phases
 from flap_motor.limits import MotorLimits
 from flap_motor.state_machine import Mode
 from flap_motor.watchdog import Watchdog

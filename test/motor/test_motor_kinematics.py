@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from flap_motor import kinematics as k
+from flap_common import kinematics as k
 
 AMP = math.pi / 6
 

@@ -12,7 +12,7 @@ from rosproc import NodeProcess, Probe, wait_for
 
 from flap_common.ros import qos
 from flap_common.timeutil import stamp_to_ns
-from flap_motor.kinematics import TWO_PI, extrapolate_phase
+from flap_common.kinematics import TWO_PI, extrapolate_phase
 from diagnostic_msgs.msg import DiagnosticArray
 from flap_msgs.msg import WingState, Wingbeat
 from flap_msgs.srv import SetPitch, SetWingbeat

@@ -4,7 +4,7 @@ import random
 
 import pytest
 
-from flap_motor.kinematics import extrapolate_phase, midstroke_phases, theta_of_phase, TWO_PI
+from flap_common.kinematics import extrapolate_phase, midstroke_phases, theta_of_phase, TWO_PI
 from flap_motor.ramp import NS, PhaseIntegrator
 
 

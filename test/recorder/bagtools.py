@@ -6,7 +6,7 @@ from pathlib import Path
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.storage_mcap import McapReader
 
-from flap_sweep.bag_types import flap_typestore
+from flap_bag.typestore import flap_typestore
 
 TS = flap_typestore()
 WRENCH = 'geometry_msgs/msg/WrenchStamped'

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from bagtools import TS, read_bag, read_segment, wrench_cdr, event_cdr, rig_cdr, wrench_indices
-from flap_sweep.bag_segments import BagError, SegmentedBag, recover
+from flap_bag.segments import BagError, SegmentedBag, recover
 
 RATE = 1000           # samples per second of fake time (the logic is time based)
 DT = 10**9 // RATE
@@ -104,7 +104,7 @@ CRASHER = textwrap.dedent('''
     sys.path.insert(0, {testdir!r})
     from pathlib import Path
     from bagtools import TS, wrench_cdr, rig_cdr
-    from flap_sweep.bag_segments import SegmentedBag
+    from flap_bag.segments import SegmentedBag
     clock = [1_800_000_000 * 10**9]
     bag = SegmentedBag(Path(sys.argv[1]), TS, clock_ns=lambda: clock[0], storage=sys.argv[2],
                        segment_max_s=2.0, flush_period_s=0.5)
@@ -241,7 +241,7 @@ def test_recover_command_line(tmp_path):
     script = tmp_path / 'crash.py'
     script.write_text(CRASHER.format(testdir=str(Path(__file__).parent)))
     subprocess.run([sys.executable, str(script), str(tmp_path / 'c'), 'mcap', str(9000 + 5000)])
-    cmd = [sys.executable, '-m', 'flap_sweep.bag_segments', 'recover', str(tmp_path / 'c')]
+    cmd = [sys.executable, '-m', 'flap_bag.segments', 'recover', str(tmp_path / 'c')]
     out = subprocess.run(cmd, capture_output=True, text=True)
     assert out.returncode == 0 and 'recovered 1 segment(s)' in out.stdout, out
     assert 'c_0.mcap' in out.stdout     # 1.6 s of samples: still the first segment

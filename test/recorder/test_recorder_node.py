@@ -11,7 +11,7 @@ import yaml
 
 from bagtools import TS, read_bag, read_segment, wrench_indices
 from rosproc import NodeProcess, wait_for
-from flap_sweep.bag_segments import recover
+from flap_bag.segments import recover
 
 SOURCE = str(Path(__file__).parent / 'wrench_source.py')
 READY = 'recording '

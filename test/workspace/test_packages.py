@@ -20,9 +20,23 @@ ROS_PACKAGES = {'rclpy', 'geometry_msgs', 'std_msgs', 'std_srvs', 'diagnostic_ms
                 'rcl_interfaces', 'action_msgs', 'sensor_msgs', 'rosidl_runtime_py'}
 
 
+# What each package may import from the others: flap_common and flap_bag are the ground floor,
+# the device packages stand on it, the analysis above them, the sweep (and its demo) on top.
+ALLOWED_FLAP_IMPORTS = {
+    'flap_common': {'flap_msgs'},
+    'flap_bag': {'flap_common', 'flap_msgs'},
+    'flap_daq': {'flap_common', 'flap_msgs'},
+    'flap_motor': {'flap_common', 'flap_msgs'},
+    'flap_analysis': {'flap_common', 'flap_bag', 'flap_msgs'},
+    'flap_sweep': {'flap_common', 'flap_bag', 'flap_analysis', 'flap_msgs'},
+}
+
+
 def test_expected_packages_exist():
-    for name in ('flap_msgs', 'flap_daq', 'flap_motor', 'flap_analysis', 'flap_sweep'):
+    for name in ('flap_msgs', 'flap_common', 'flap_bag', 'flap_daq', 'flap_motor', 'flap_analysis',
+                 'flap_sweep'):
         assert name in PACKAGES
+    assert set(PY_PACKAGES) <= set(ALLOWED_FLAP_IMPORTS), 'a new package needs its place in the layering'
 
 
 @pytest.mark.parametrize('name', PACKAGES)
@@ -83,6 +97,49 @@ def _core_modules(name: str) -> list[str]:
 
 
 @pytest.mark.parametrize('name', PY_PACKAGES)
+def test_package_imports_only_from_packages_below_it(name):
+    wrong = {}
+    for path in (SRC / name / name).rglob('*.py'):
+        for mod in _imports(path):
+            if mod.startswith('flap_') and mod != name and mod not in ALLOWED_FLAP_IMPORTS[name]:
+                wrong.setdefault(mod, []).append(str(path.relative_to(SRC)))
+    assert not wrong, f'{name} imports packages at or above its own level: {wrong}'
+
+
+@pytest.mark.parametrize('name', PY_PACKAGES)
+def test_only_ros_subpackage_imports_rclpy_anywhere_in_the_source(name):
+    """Read the source (AST, every import statement, lazy ones inside functions included)."""
+    offenders = []
+    for path in (SRC / name / name).rglob('*.py'):
+        rel = path.relative_to(SRC / name / name)
+        if rel.parts[0] == 'ros':
+            continue
+        if 'rclpy' in _imports(path):
+            offenders.append(str(path.relative_to(SRC)))
+    assert not offenders, f'rclpy imported outside {name}/ros/: {offenders}'
+
+
+def test_rclpy_guard_sees_a_lazy_import(tmp_path):
+    probe = tmp_path / 'lazy.py'
+    probe.write_text('def f():\n    import rclpy.node\n    from rclpy.executors import X\n')
+    assert 'rclpy' in _imports(probe)
+
+
+@pytest.mark.parametrize('name', PY_PACKAGES)
+def test_rosbags_users_say_so_and_the_pin_exists(name):
+    """rosbags has no rosdep key: a package that imports it names it in package.xml (the
+    comment pointing at requirements.txt) and requirements.txt pins it."""
+    users = [p for p in (SRC / name / name).rglob('*.py') if 'rosbags' in _imports(p)]
+    if not users:
+        return
+    assert 'rosbags' in (SRC / name / 'package.xml').read_text(), \
+        f'{name} imports rosbags ({users[0].name}) but its package.xml does not mention it'
+    pins = [line for line in (ROOT / 'requirements.txt').read_text().splitlines()
+            if line.startswith('rosbags==')]
+    assert pins, 'requirements.txt must pin rosbags'
+
+
+@pytest.mark.parametrize('name', PY_PACKAGES)
 def test_core_imports_without_rclpy(name):
     """Everything outside <pkg>/ros/ must import with rclpy made unimportable."""
     mods = _core_modules(name)
@@ -95,6 +152,7 @@ def test_core_imports_without_rclpy(name):
         'sys.meta_path.insert(0, Block())\n'
         f'sys.path.insert(0, {str(SRC / name)!r})\n'
         f'sys.path.insert(0, {str(SRC / "flap_common")!r})\n'
+        f'sys.path.insert(0, {str(SRC / "flap_bag")!r})\n'
         'import importlib\n'
         f'for m in {mods!r}:\n'
         '    importlib.import_module(m)\n'

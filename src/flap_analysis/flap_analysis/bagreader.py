@@ -23,11 +23,11 @@ from flap_common.rig import Rig
 from flap_common.timeutil import stamp_to_ns
 
 from .assembler import TrialAssembler, TrialWindow
-from .bagwriter import CONTRACT_TYPES
+from flap_bag.contract import CONTRACT_TYPES
 from flap_common.wrench_cdr import CdrError, decode_wrench_stamped
-from .mcapfast import eligible_chunks, read_chunk
-from .mcapsalvage import salvage_copy
-from .msgdefs import MessageTypeError, build_typestore
+from flap_bag.mcapfast import eligible_chunks, read_chunk
+from flap_bag.salvage import salvage_copy
+from flap_bag.msgdefs import MessageTypeError, build_typestore
 from .progress import Progress
 
 REQUIRED_TOPICS = (topics.FT_WRENCH, topics.MOTOR_WINGBEAT, topics.TUNNEL_STATE, topics.SWEEP_EVENTS)

@@ -3,7 +3,7 @@
 The device clock is t_k = t0 + k / fs (t0 = the node clock at start). Each ``read_block`` waits
 until the wall clock has passed the next block boundary, then returns every sample whose time has
 come. The wing phase of each sample is extrapolated from the latest wing state whose stamp is
-<= the sample's time (flap_motor.kinematics), so it agrees with /motor/wingbeat by construction.
+<= the sample's time (flap_common.kinematics), so it agrees with /motor/wingbeat by construction.
 """
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from flap_common.rig import Rig
 from flap_daq.backend import Backend, Block
 from flap_daq.calibration import GAMMA_SI_65_5_MAX
 from flap_daq.sim_rig import BODY_CONFIGS, RigPhysics, RigState
-from flap_motor.kinematics import extrapolate_phase, theta_of_phase
+from flap_common.kinematics import extrapolate_phase, theta_of_phase
 
 NS = 1_000_000_000
 

@@ -23,7 +23,7 @@ from typing import Optional, Sequence
 
 from flap_motor.backends.base import MotorReading
 from flap_motor.backends.galil_client import GalilClient
-from flap_motor.kinematics import KINEMATICS, TWO_PI, midstroke_phases
+from flap_common.kinematics import KINEMATICS, TWO_PI, midstroke_phases
 from flap_motor.ramp import NS, Crossing
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from flap_motor.backends.base import MotorReading
 from flap_motor.backends.sim_pitch import SimPitchArm
-from flap_motor.kinematics import KINEMATICS, TWO_PI, midstroke_phases
+from flap_common.kinematics import KINEMATICS, TWO_PI, midstroke_phases
 from flap_motor.ramp import PhaseIntegrator
 
 

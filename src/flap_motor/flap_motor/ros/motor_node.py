@@ -27,7 +27,7 @@ from flap_common.timeutil import ns_to_sec_nanosec
 from flap_motor.backends.sim_motor import SimMotor
 from flap_motor.backends.sim_pitch import SimPitchArm
 from flap_motor.controller import MotorController
-from flap_motor.kinematics import KINEMATICS, theta_of_phase
+from flap_common.kinematics import KINEMATICS, theta_of_phase
 from flap_motor.limits import LimitError, MotorLimits
 from flap_motor.state_machine import Mode
 from flap_motor.watchdog import Watchdog

@@ -262,8 +262,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         code = code or 1
     bag = out / 'bag'
     if (bag / '.writing').exists():
-        from flap_sweep.bag_segments import recover
-        from flap_sweep.bag_types import flap_typestore
+        from flap_bag.segments import recover
+        from flap_bag.typestore import flap_typestore
         got = recover(bag, flap_typestore())
         say(f'recovered {len(got)} unfinished bag segment(s) of {bag}')
     if code == 130 or args.no_analysis or not (bag / 'metadata.yaml').exists():

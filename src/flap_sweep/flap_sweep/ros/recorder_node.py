@@ -4,7 +4,7 @@ On a full ROS 2 install ``ros2 bag record`` works too; here there is no rosbag2,
 node subscribes to every recorded topic with ``raw=True`` (CDR bytes straight into the
 writer, nothing deserialised) on an EventsExecutor, and writes with rosbags.
 
-Bag layout (details in ``flap_sweep.bag_segments``)::
+Bag layout (details in ``flap_bag.segments``)::
 
     BAG/metadata.yaml      rosbag2 v9, lists the closed segments (rewritten atomically)
     BAG/BAG_<i>.mcap       closed segments, each a complete indexed MCAP (or .db3) file;
@@ -19,7 +19,7 @@ Messages carry the message definitions (ros2msg) and RIHS01 hashes of the flap_m
 standard types, and each topic the QoS its publishers offer, so ``ros2 bag``, Foxglove and
 PlotJuggler read the files. After a kill -9: restart the recorder on the same bag_path
 (it recovers the open segment and appends), or run
-``python -m flap_sweep.bag_segments recover BAG``; at most flush_period_s is lost.
+``python -m flap_bag.segments recover BAG``; at most flush_period_s is lost.
 
 Parameters: bag_path, storage (mcap|sqlite3), topics, segment_max_s, flush_period_s,
 roll_delay_s, roll_timeout_s, fsync. Logs ``recording <n> topics to <bag>`` once subscribed (the ready line).
@@ -38,8 +38,8 @@ from flap_common.ros.diagnostics import OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
 from flap_sweep import recorded_topics as RT
-from flap_sweep.bag_segments import BagError, SegmentedBag
-from flap_sweep.bag_types import flap_typestore
+from flap_bag.segments import BagError, SegmentedBag
+from flap_bag.typestore import flap_typestore
 
 SUBSCRIBE_QOS = {
     # qos.SENSOR with a 10 s reader history at 9 kHz: a recorder stalled by the disk or the

@@ -7,7 +7,7 @@ summary and footer only on close, and its reader refuses a file without the foot
 so after a kill -9 the file on disk is a valid MCAP *prefix*: complete records followed
 by at most one torn record. Recovery
 
-1. (``flap_analysis.mcapsalvage``, the analyzer's reader of torn files) keeps the complete
+1. (``flap_bag.salvage``, the analyzer's reader of torn files) keeps the complete
    top-level records (the torn tail is dropped) and appends a DataEnd record, an empty-summary Footer and the closing magic — an unindexed
    but valid MCAP, which rosbags reads by a linear scan (messages are in time order,
    the recorder guarantees it),
@@ -31,9 +31,9 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.rosbag2.storage_mcap import McapReader
 from rosbags.typesys.store import Typestore
 
-from flap_analysis.mcapsalvage import salvage_copy
+from flap_bag.salvage import salvage_copy
 
-from flap_sweep.bag_metadata import FileInfo, TopicCount
+from flap_bag.metadata import FileInfo, TopicCount
 
 
 def _rewrite_indexed(unindexed: Path, out_dir: Path, typestore: Typestore) -> Optional[FileInfo]:

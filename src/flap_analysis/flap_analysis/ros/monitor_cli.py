@@ -15,7 +15,11 @@ import time
 from pathlib import Path
 from typing import Optional, Sequence
 
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
 from flap_analysis.monitor_state import MonitorState
+from flap_analysis.ros.monitor_node import MonitorNode, spin_for
 
 PLOT_NAME = 'slope_vs_st.png'
 
@@ -60,11 +64,6 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         except OSError as exc:
             print(f'flap-monitor: error: cannot create --results {args.results}: {exc}', file=sys.stderr)
             return 2
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
-    from flap_analysis.ros.monitor_node import MonitorNode, spin_for
-
     rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stop = {'now': False}
     signal.signal(signal.SIGINT, lambda *_: stop.update(now=True))

@@ -1,6 +1,6 @@
 """The rosbags typestore the recorder writes with: ROS 2 Jazzy types plus flap_msgs.
 
-Built by ``flap_analysis.msgdefs`` (one definition of "the contract typestore" for the
+Built by ``flap_bag.msgdefs`` (one definition of "the contract typestore" for the
 writer and the analyzer) from flap_msgs' ``.msg`` files, so a bag carries the exact
 message definitions and RIHS01 type hashes that ``ros2 bag``, Foxglove and PlotJuggler
 expect (test_bag_segments checks the hashes against rosidl's generated JSON).
@@ -11,7 +11,7 @@ import functools
 
 from rosbags.typesys.store import Typestore
 
-from flap_analysis.msgdefs import build_typestore
+from flap_bag.msgdefs import build_typestore
 
 
 @functools.lru_cache(maxsize=1)

@@ -16,9 +16,9 @@ import numpy as np
 
 from flap_common.rig import Rig
 
-from .assembler import ABORT, END, START
-from .bagwriter import ContractBagWriter
-from .trialspec import TrialSpec
+from flap_analysis.assembler import ABORT, END, START
+from support.bagwriter import ContractBagWriter
+from flap_analysis.trialspec import TrialSpec
 
 NS = 1_000_000_000
 NOISE_SHAPE = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])   # torques [N m] ~ 0.1 x forces [N]

@@ -1,7 +1,8 @@
 """ContractBagWriter: write self-describing contract bags (rosbag2 mcap or sqlite3) with rosbags.
 
 The flap_msgs definitions are stored with each connection, so a reader needs no workspace.
-Used by the tests (synthetic bags), the live-node tests and possibly the recorder.
+Test-only: the synthetic campaigns of the tests and benchmarks. The product writes bags with
+``flap_bag.segments``.
 """
 from __future__ import annotations
 
@@ -13,20 +14,10 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from flap_common import topics
 from flap_common.rig import Rig
-
 from flap_common.wrench_cdr import encode_wrench_stamped
-from .msgdefs import build_typestore
-from .trialspec import to_spec
-
-WRENCH_T = 'geometry_msgs/msg/WrenchStamped'
-WINGBEAT_T = 'flap_msgs/msg/Wingbeat'
-TUNNEL_T = 'flap_msgs/msg/TunnelState'
-EVENT_T = 'flap_msgs/msg/TrialEvent'
-RIG_T = 'flap_msgs/msg/RigDescription'
-
-CONTRACT_TYPES = {topics.FT_WRENCH: WRENCH_T, topics.MOTOR_WINGBEAT: WINGBEAT_T,
-                  topics.TUNNEL_STATE: TUNNEL_T, topics.SWEEP_EVENTS: EVENT_T,
-                  topics.RIG_DESCRIPTION: RIG_T}
+from flap_bag.contract import CONTRACT_TYPES, EVENT_T, RIG_T, TUNNEL_T, WINGBEAT_T, WRENCH_T
+from flap_bag.msgdefs import build_typestore
+from flap_analysis.trialspec import to_spec
 
 
 class ContractBagWriter:

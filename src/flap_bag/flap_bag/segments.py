@@ -23,7 +23,7 @@ segment's start time as bag timestamp, so every segment is analysable alone.
 Crash safety: every ``flush_period_s`` the open segment's pending MCAP chunk is written out
 and flushed (SQLite: committed). After a kill -9 the closed segments and metadata.yaml are
 intact; ``recover(BAG)`` (run automatically when a recorder starts on an existing bag, or
-``python -m flap_sweep.bag_segments recover BAG``) turns the torn segment into a complete
+``python -m flap_bag.segments recover BAG``) turns the torn segment into a complete
 file holding everything up to the last flush, i.e. at most ``flush_period_s`` is lost.
 
 Bag timestamps are receive times (as ``ros2 bag record``), made non-decreasing; message
@@ -45,9 +45,9 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys.store import Typestore
 
 from flap_common.topics import FT_WRENCH, SWEEP_EVENTS
-from flap_sweep import bag_metadata
-from flap_sweep.bag_metadata import FileInfo, TopicCount
-from flap_sweep.bag_recovery import recover_segment
+from flap_bag import metadata as bag_metadata
+from flap_bag.metadata import FileInfo, TopicCount
+from flap_bag.recovery import recover_segment
 
 WRITING = '.writing'
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
@@ -349,9 +349,9 @@ class SegmentedBag:
 
 def _main(argv: list[str]) -> int:
     if len(argv) != 2 or argv[0] != 'recover':
-        print('usage: python -m flap_sweep.bag_segments recover BAG_DIR', file=sys.stderr)
+        print('usage: python -m flap_bag.segments recover BAG_DIR', file=sys.stderr)
         return 2
-    from flap_sweep.bag_types import flap_typestore
+    from flap_bag.typestore import flap_typestore
     bag = Path(argv[1])
     if not bag.is_dir():
         print(f'error: {bag} is not a bag directory', file=sys.stderr)
