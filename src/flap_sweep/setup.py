@@ -15,6 +15,9 @@ setup(
         ('bin', glob.glob('scripts/*')),
         # sweep plans (demo.yaml for make demo, paper.yaml = the paper's protocol)
         ('share/' + package_name + '/plans', glob.glob('plans/*.yaml')),
+        # `ros2 launch flap_sweep sim_rig.launch.py` / `lab_rig.launch.py` and the rig parameters
+        ('share/' + package_name + '/launch', glob.glob('launch/*.launch.py')),
+        ('share/' + package_name + '/config', glob.glob('config/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=False,

@@ -27,6 +27,7 @@ from typing import Mapping, Optional, Sequence
 from flap_common.domain import claim_domain
 
 from flap_sweep.progress_display import ProgressDisplay, format_eta
+from flap_sweep.sim_graph import sim_rig
 from flap_sweep.supervisor import (Interrupted, ProcessDied, ProcessSpec, StartupError,
                                    Supervisor)
 
@@ -62,36 +63,13 @@ def default_plan() -> Path:
 
 def graph(out: Path, node_params: Optional[Mapping[str, Mapping[str, object]]] = None
           ) -> list[ProcessSpec]:
-    """The demo's processes in start order, with their parameters, ready lines and stop groups.
-
-    Stop groups: sweep 0, motor+tunnel 1 (they ramp down), daq 2, analysis 3, recorder 4.
-    """
+    """The sim graph (``flap_sweep.sim_graph``) as supervised processes, with extra parameters."""
     extra = node_params or {}
-
-    def spec(name, package, exe, params, ready, group, stop_timeout_s=15.0):
-        params = {**params, **extra.get(name, {})}
-        return ProcessSpec(name, [ros_executable(package, exe), *ros_args(params)],
-                           ready_pattern=ready, ready_timeout_s=90.0, stop_group=group,
-                           stop_timeout_s=stop_timeout_s)
-    return [
-        spec('recorder', 'flap_sweep', 'recorder_node', {'bag_path': str(out / 'bag')},
-             r'recording \d+ topics', 4),
-        spec('daq', 'flap_daq', 'daq_node', {'backend': 'sim'}, r'backend streaming', 2),
-        # the sim rig as the demo plan's `estimate` section assumes it: 5 Hz/s wingbeat ramps,
-        # a 20 deg/s pitch arm (the defaults are the cautious values of the real robot)
-        spec('motor', 'flap_motor', 'motor_node', {'backend': 'sim', 'acceleration_hzps': 5.0,
-                                                   'pitch_rate_degps': 20.0, 'pitch_settle_s': 0.2},
-             r'motor_node ready', 1, stop_timeout_s=25.0),
-        # a small tunnel's fan: 0.5 s spin-up instead of the default 2 s keeps the demo short
-        spec('tunnel', 'flap_motor', 'tunnel_node', {'backend': 'sim', 'sim.tau_s': 0.5},
-             r'tunnel_node ready', 1, stop_timeout_s=15.0),
-        # live analysis from the 10 Hz sample blocks: the same numbers for a fraction of the
-        # CPU of a second 9 kHz subscriber (the recorder already takes every sample)
-        spec('analysis', 'flap_analysis', 'analysis_node', {'input': 'block'},
-             r'analysis_node: input', 3),
-        spec('sweep', 'flap_sweep', 'sweep_node', {'journal_dir': str(out), 'rig_mode': 'sim'},
-             r'sweep_node ready', 0, stop_timeout_s=20.0),
-    ]
+    return [ProcessSpec(n.name, [ros_executable(n.package, n.executable),
+                                 *ros_args({**n.params, **extra.get(n.name, {})})],
+                        ready_pattern=n.ready_pattern, ready_timeout_s=90.0,
+                        stop_group=n.stop_group, stop_timeout_s=n.stop_timeout_s)
+            for n in sim_rig(out)]
 
 
 def read_slopes(path: Path) -> list[dict]:

@@ -1,0 +1,35 @@
+"""The simulated rig (the `make demo` graph) on a full ROS 2 install.
+
+    ros2 launch flap_sweep sim_rig.launch.py out:=results/sim [namespace:=rig1]
+    flap-sweep src/flap_sweep/plans/demo.yaml          # from another shell
+
+The nodes and their parameters come from ``flap_sweep.sim_graph`` (the same table flap-demo
+supervises). Stop with Ctrl+C: each node brings its device to its safe state on SIGINT.
+"""
+from pathlib import Path
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+from flap_sweep.sim_graph import sim_rig
+
+
+def _nodes(context):
+    out = Path(LaunchConfiguration('out').perform(context)).expanduser()
+    namespace = LaunchConfiguration('namespace').perform(context)
+    return [Node(package=n.package, executable=n.executable, name=n.executable,
+                 namespace=namespace, parameters=[n.params], output='screen',
+                 sigterm_timeout=str(n.stop_timeout_s))
+            for n in sim_rig(out)]
+
+
+def generate_launch_description() -> LaunchDescription:
+    return LaunchDescription([
+        DeclareLaunchArgument('out', default_value='results/sim',
+                              description='results folder: the bag and the sweep journal go here'),
+        DeclareLaunchArgument('namespace', default_value='',
+                              description='ROS namespace of the whole graph (two rigs in one domain)'),
+        OpaqueFunction(function=_nodes),
+    ])
