@@ -45,13 +45,16 @@ class MotorController:
             return False, str(exc)
         try:
             self.backend.set_frequency(t_ns, f, self.limits.acceleration_hzps)
+        except ValueError as exc:   # refused before sending (e.g. a rate the device cannot do)
+            return False, f'set_wingbeat {f} Hz refused: {exc}'
         except Exception as exc:   # device error: latch FAULT, try to stop
             return False, self._device_fault(t_ns, f'set_wingbeat {f} Hz: {exc}')
         if f > 0:
             self.watchdog.arm(t_ns)
         else:
             self.watchdog.disarm()
-        return True, (f'ramping to {f} Hz at {self.limits.acceleration_hzps} Hz/s'
+        rate = getattr(self.backend, 'quantised_rate', lambda r: r)(self.limits.acceleration_hzps)
+        return True, (f'ramping to {f} Hz at {rate:g} Hz/s'
                       + ('' if f > 0 else ', parking the wings at midstroke'))
 
     def set_pitch(self, t_ns: int, pitch_rad: float) -> tuple[bool, str]:
@@ -96,12 +99,41 @@ class MotorController:
         if not self.sm.latched:
             return True, f'nothing to reset (mode {self.sm.mode.name})'
         moving = self._last.moving if self._last is not None else False
+        if self._last is not None and self._last.hold:
+            return False, f'reset refused: {self._last.hold}'
+        if self._last is not None and self._last.estop_input:
+            return False, 'reset refused: the hardware e-stop input is still active; release it'
         try:
             self.sm.reset(moving)
         except CommandRefused as exc:
             return False, str(exc)
         self._logs.append(('warn', 'reset: FAULT/ESTOP cleared, motor IDLE'))
         return True, 'reset: motor IDLE'
+
+    def set_limits(self, limits: MotorLimits) -> tuple[bool, str]:
+        """Apply new limits at once; refused if the current motion or setpoint violates them."""
+        last = self._last
+        if last is not None:
+            f = max(last.frequency_setpoint_hz, last.frequency_hz)
+            if f > limits.max_frequency_hz:
+                return False, (f'the wings run at {f:.3f} Hz, above the new max_frequency_hz = '
+                               f'{limits.max_frequency_hz} Hz: slow them down first')
+            for what, p in (('setpoint', last.pitch_setpoint_rad), ('angle', last.pitch_rad)):
+                if math.isnan(p):
+                    continue
+                try:
+                    limits.check_pitch(p)
+                except LimitError as exc:
+                    return False, f'the current pitch {what} is outside the new range: {exc}'
+        check = getattr(self.backend, 'quantised_rate', None)
+        if check is not None:
+            try:
+                check(limits.acceleration_hzps)
+                check(limits.estop_deceleration_hzps)
+            except ValueError as exc:
+                return False, str(exc)
+        self.limits = limits
+        return True, 'limits applied'
 
     def heartbeat(self, t_ns: int) -> None:
         self.watchdog.feed(t_ns)
@@ -119,6 +151,8 @@ class MotorController:
             reading = self.backend.poll(t_ns)
         except Exception as exc:
             reading = self._stale(t_ns, f'reading the controller failed: {exc}')
+        if reading.estop_input and self.sm.mode != Mode.ESTOP:
+            self.estop(t_ns, 'hardware e-stop input (galil.estop_input)')
         if reading.fault and not self.sm.latched:
             self._device_fault(t_ns, reading.fault)
         self._last = reading

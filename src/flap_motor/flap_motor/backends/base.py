@@ -22,10 +22,28 @@ class MotorReading:
     pitch_settled: bool
     crossings: list[Crossing] = field(default_factory=list)
     fault: str = ''           # non-empty: the device reports an error (latches FAULT)
+    hold: str = ''            # non-empty: a condition that still holds; /motor/reset waits for it
+    estop_input: bool = False  # the hardware e-stop input is active (latches ESTOP)
 
     @property
     def moving(self) -> bool:
         return self.frequency_hz > 0.0 or not self.frequency_settled
+
+
+class PitchArm(Protocol):
+    """The body pitch actuator: sim, akd, galil or manual. ``position`` is always measured."""
+
+    setpoint: float
+    simulated: bool
+
+    def command(self, t_ns: int, pitch_rad: float) -> None: ...
+
+    def update(self, t_ns: int) -> str:
+        """Read the device; return a fault text ('' if none)."""
+
+    def position(self, t_ns: int) -> float: ...
+
+    def settled(self, t_ns: int) -> bool: ...
 
 
 class MotorBackend(Protocol):

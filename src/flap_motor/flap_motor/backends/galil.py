@@ -1,206 +1,395 @@
-"""Wingbeat motor on a Galil DMC-41x3 axis (stepper in jog mode); pitch arm on a second Galil
-axis (GalilPitchAxis) or simulated.
+"""Wingbeat motor: a stepper on a Galil DMC-40x0 axis (the lab's DMC-4143 + AMP-43547).
 
-Frequency -> jog speed: counts/s = f * counts_per_wingbeat, where counts_per_wingbeat =
-counts_per_rev (steps x microsteps) * gear_ratio (motor revolutions per crank revolution).
-Ramp rate [Hz/s] -> AC/DC [counts/s^2] the same way. Commands: SH (servo here, enable),
-AC/DC/JG (accel, decel, jog speed), BG (begin; only when the axis stands still: MG _BG),
-ST (stop with DC), MO (motor off, after an e-stop once the axis stands still), and for
-parking SP/PR/BG (a relative move at low speed onto the next midstroke position).
-Read back: TP (position) gives the wing phase, phase = 2 pi (TP - top_counts) /
-counts_per_wingbeat, and TV (velocity) the frequency. Wingbeat instants are where TP crosses
-top_counts + n counts_per_wingbeat, interpolated linearly between two polls (so their
-accuracy is the poll latency jitter, about a millisecond, not the sim's exact roots).
-
-A start commanded while the axis is still stopping or parking is deferred: the axis finishes
-(or is stopped), then the jog begins (a Galil refuses BG while the axis moves).
+Follows the command reference, not habit:
+- A stepper's position is the count of steps output, ``TD`` (``RP`` the commanded reference);
+  ``TP``/``TV`` read an encoder, which only a fitted one (``encoder_counts_per_wingbeat``)
+  makes meaningful. Phase and wingbeat instants come from TD (or that encoder), the frequency
+  from the step count's slope over the last ``window_s``.
+- ``AC``/``DC`` are quantised by the controller to multiples of 1024 counts/s^2; values below
+  1024 are refused here before sending, and the ramp reported is the quantised one.
+- Continuous flapping is a jog (``JG``, ``BG``); speed and ``AC``/``DC`` change while jogging.
+  Parking on midstroke is a ``PR`` move, during which no ``DC``/``JG`` is sent: a new command
+  first stops it (``ST``) and waits. ``SH``/``MO``/``PR``/``BG`` only at rest, and "at rest" is
+  ``_TD == _RP`` with the moving bit clear (``KS`` smoothing emits the last steps after
+  ``_BG`` clears).
+- Every poll is one query (``MG _TD,_RP,_TS,_SC[,@IN[n]][,_TP]``): a limit switch, an
+  amplifier fault or an abort (TS bits, SC codes) becomes a fault with its meaning.
+- A dropped connection is a fault at once; the backend reconnects with backoff, stops the
+  axis, configures it again and only then lets ``/motor/reset`` clear the fault.
 """
 from __future__ import annotations
 
 import math
 import time
-from typing import Optional, Sequence
+from collections import deque
+from dataclasses import dataclass
+from typing import Callable, Optional, Sequence
 
 from flap_motor.backends.base import MotorReading
-from flap_motor.backends.galil_client import GalilClient
+from flap_motor.backends.galil_client import GalilClient, GalilConnectionError, GalilError
+from flap_motor.backends.galil_codes import (SC_FAULT, TS_MOTOR_OFF, TS_MOVING, limit_text,
+                                             sc_text)
 from flap_motor.kinematics import KINEMATICS, TWO_PI, midstroke_phases
 from flap_motor.ramp import NS, Crossing
 
+ACCEL_QUANTUM = 1024            # AC/DC resolution [counts/s^2]
+ACCEL_MAX = 1073740800
+STEPPER_MAX_SPEED = 6_000_000   # JG/SP limit for steppers [steps/s]
+SAMPLE_S = 0.001                # TM1000 servo sample (KS delays by ~3 KS samples)
 
-def _is_moving(client: GalilClient, axis: str) -> bool:
-    return client.query_float(f'MG _BG{axis}') != 0
+
+class GalilRefusal(ValueError):
+    """A value the controller would refuse, caught before sending."""
 
 
-class GalilPitchAxis:
-    """Body pitch on a Galil axis in position mode (PA/SP/BG, TP read back)."""
+def quantise_accel(counts_per_s2: float, what: str = 'AC/DC') -> int:
+    """The AC/DC value the controller keeps (rounded down to 1024); GalilRefusal below 1024."""
+    q = int(counts_per_s2 // ACCEL_QUANTUM) * ACCEL_QUANTUM
+    if q < ACCEL_QUANTUM or q > ACCEL_MAX:
+        raise GalilRefusal(f'{what} = {counts_per_s2:.0f} counts/s^2 is outside the Galil range '
+                           f'{ACCEL_QUANTUM}..{ACCEL_MAX} (rounded down to a multiple of 1024): '
+                           'raise the rate or check galil.counts_per_rev/galil.gear_ratio')
+    return q
 
-    def __init__(self, client: GalilClient, axis: str, counts_per_rad: float, zero_counts: float,
-                 rate_radps: float, settle_s: float, t_ns: int) -> None:
-        if not (counts_per_rad != 0 and math.isfinite(counts_per_rad)):
-            raise ValueError(f'pitch counts per radian must be non-zero, got {counts_per_rad!r}')
-        self.client, self.axis = client, axis
-        self.cpr, self.zero = float(counts_per_rad), float(zero_counts)
-        self.rate, self.settle_ns = rate_radps, int(round(settle_s * NS))
-        self.client.command(f'SH{axis}')
-        self._pos = self._read()
-        self.setpoint = self._pos
-        self._pending: Optional[float] = None
-        self._moving = False
-        self._arrived_ns: Optional[int] = int(t_ns) - self.settle_ns
 
-    def _read(self) -> float:
-        return (self.client.query_float(f'TP{self.axis}') - self.zero) / self.cpr
+@dataclass(frozen=True)
+class GalilAxisConfig:
+    """Axis set-up sent at every connect, as the lab's flapping_commands.dmc does each run."""
 
-    def command(self, t_ns: int, pitch_rad: float) -> None:
-        self.setpoint, self._arrived_ns = pitch_rad, None
-        if self._moving or _is_moving(self.client, self.axis):
-            self.client.command(f'ST{self.axis}')
-            self._pending, self._moving = pitch_rad, False
-        else:
-            self._begin(pitch_rad)
+    configure: bool = True
+    mt: float = -2.0     # stepper motor type
+    ag: int = 2          # amplifier gain
+    au: float = 9.0      # amplifier current loop
+    lc: int = 1          # low-current stepper mode at rest
+    ks: float = 16.0     # step smoothing
+    yb: int = 200        # full steps per motor revolution
 
-    def _begin(self, pitch_rad: float) -> None:
-        ax = self.axis
-        self.client.command(f'SP{ax}={max(1, int(round(abs(self.rate * self.cpr))))}')
-        self.client.command(f'PA{ax}={int(round(self.zero + pitch_rad * self.cpr))}')
-        self.client.command(f'BG{ax}')
-        self._pending, self._moving = None, True
+    def commands(self, axis: str) -> list[str]:
+        return [f'MT{axis}={self.mt:g}', f'AG{axis}={self.ag}', f'AU{axis}={self.au:g}',
+                f'LC{axis}={self.lc}', f'KS{axis}={self.ks:g}', f'YB{axis}={self.yb}']
 
-    def update(self, t_ns: int) -> None:
-        self._pos = self._read()
-        if self._pending is not None and not _is_moving(self.client, self.axis):
-            self._begin(self._pending)
-        elif self._moving and not _is_moving(self.client, self.axis):
-            self._moving, self._arrived_ns = False, int(t_ns)
 
-    def position(self, t_ns: int) -> float:
-        return self._pos
-
-    def settled(self, t_ns: int) -> bool:
-        return self._arrived_ns is not None and t_ns >= self._arrived_ns + self.settle_ns
+def _bg_ok(value: float) -> bool:
+    return value != 0
 
 
 class GalilMotor:
-    """MotorBackend for a Galil axis. Device errors raise GalilError (the node latches FAULT)."""
+    """MotorBackend for a Galil stepper axis. Device errors raise (the node latches FAULT)."""
 
     def __init__(self, client: GalilClient, axis: str, counts_per_wingbeat: float,
                  top_counts: float, kinematics: str, pitch, t_ns: int,
-                 park_speed_hz: float = 0.25) -> None:
+                 park_speed_hz: float = 0.25, config: GalilAxisConfig = GalilAxisConfig(),
+                 encoder_counts_per_wingbeat: float = 0.0, estop_input: int = 0,
+                 estop_active_low: bool = True, window_s: float = 0.25,
+                 settle_timeout_s: float = 30.0, clock: Callable[[], float] = time.monotonic) -> None:
         if kinematics not in KINEMATICS:
             raise ValueError(f'unknown kinematics {kinematics!r}; use one of {KINEMATICS}')
         if not (counts_per_wingbeat > 0 and math.isfinite(counts_per_wingbeat)):
             raise ValueError(f'counts per wingbeat must be > 0, got {counts_per_wingbeat!r}')
+        if not (encoder_counts_per_wingbeat >= 0 and math.isfinite(encoder_counts_per_wingbeat)):
+            raise ValueError('galil.encoder_counts_per_wingbeat must be >= 0 (0 = no encoder)')
         self.client, self.axis = client, axis
-        self.cpw, self.top = float(counts_per_wingbeat), float(top_counts)
+        self.cpw = float(counts_per_wingbeat)
+        self.enc_cpw = float(encoder_counts_per_wingbeat)
+        self.phase_cpw = self.enc_cpw or self.cpw          # counts of the phase source
+        self.top = float(top_counts)
         self.kinematics = kinematics
         self._parks: Sequence[float] = tuple(p / TWO_PI for p in midstroke_phases(kinematics))
         self.park_speed_hz = park_speed_hz
         self.pitch = pitch
+        self.config = config
+        self.estop_input, self.estop_active_low = int(estop_input), bool(estop_active_low)
+        self.window_ns = int(window_s * NS)
+        self._clock = clock
         self._setpoint = 0.0
-        self._rate = 0.0
-        self._state = 'idle'        # idle | jog | stopping | parking
-        self._begin_pending = False
+        self._rate = 0.0            # quantised ramp [Hz/s] of the current move
+        self._ramp_end_ns = 0
+        self._state = 'idle'        # idle | jog | stopping | parking | recovering
+        self._jog_stop = False      # the 'stopping' decelerates a jog (DC may still change)
+        self._pending: Optional[tuple[float, int]] = None   # (Hz, AC) to begin once at rest
         self._motor_off_pending = False
-        self.client.command(f'SH{axis}')
-        self._servo_on = True
-        tp = self.client.query_float(f'TP{axis}')
-        self._prev = (int(t_ns), tp)
-        self._count_at = math.floor((tp - self.top) / self.cpw)
+        self._servo_on = False
+        self._samples: deque[tuple[int, float]] = deque()
+        self._last_sc_fault: Optional[int] = None
+        self._fault_once = ''
+        self._lost = ''             # why the connection is down ('' = connected)
+        self._retry_at = 0.0
+        self._backoff = 0.5
+        self._last: Optional[MotorReading] = None
         self._index = 0
         self._last_cross_ns: Optional[int] = None
+        self._query = self._make_query()
+        self._in: Optional[float] = None
+        self._setup_blocking(settle_timeout_s)
+        pos, _, _, _, _ = self._read()
+        self._prev = (int(t_ns), pos)
+        self._count_at = math.floor((pos - self.top) / self.phase_cpw)
 
-    def _enable(self) -> None:
-        """Servo on again (SH) if an e-stop or fault switched the motor off (MO)."""
-        if not self._servo_on:
-            self.client.command(f'SH{self.axis}')
-            self._servo_on = True
+    # -- connect / configure ------------------------------------------------------------------
+    def _make_query(self) -> str:
+        ax = self.axis
+        parts = [f'_TD{ax}', f'_RP{ax}', f'_TS{ax}', f'_SC{ax}']
+        if self.estop_input:
+            parts.append(f'@IN[{self.estop_input}]')
+        if self.enc_cpw:
+            parts.append(f'_TP{ax}')
+        return 'MG ' + ','.join(parts)
 
-    def _counts(self, per_wingbeat: float) -> int:
-        return max(1, int(round(per_wingbeat * self.cpw)))
+    def _setup_blocking(self, timeout_s: float) -> None:
+        """Stop the axis, wait at rest, configure it and enable it (at start-up)."""
+        self.client.command(f'ST{self.axis}')
+        deadline = self._clock() + timeout_s
+        while not self._at_rest_now():
+            if self._clock() > deadline:
+                raise GalilError(f'ST{self.axis}', f'the axis did not come to rest within '
+                                 f'{timeout_s} s after ST')
+            time.sleep(0.02)
+        self._configure()
+
+    def _at_rest_now(self) -> bool:
+        td, rp, ts, _sc, _pos = self._raw()
+        return td == rp and not int(ts) & TS_MOVING
+
+    def _configure(self) -> None:
+        ax = self.axis
+        if self.config.configure:
+            self.client.command(f'MO{ax}')          # MT is not valid while the motor is on
+            for cmd in self.config.commands(ax):
+                self.client.command(cmd)
+        self.client.command(f'SH{ax}')
+        self._servo_on = True
+
+    def _raw(self) -> tuple[float, float, float, float, float]:
+        """TD, RP, TS, SC and the phase-source position, in one round trip."""
+        n = 4 + bool(self.estop_input) + bool(self.enc_cpw)
+        v = self.client.query_floats(self._query, n)
+        self._in = v[4] if self.estop_input else None
+        pos = v[-1] if self.enc_cpw else v[0]
+        return v[0], v[1], v[2], v[3], pos
+
+    def _read(self):
+        td, rp, ts, sc, pos = self._raw()
+        return pos, td, rp, int(ts), int(sc)
 
     # -- commands -----------------------------------------------------------------------------
+    def accel_counts(self, rate_hzps: float) -> int:
+        """AC/DC for a ramp rate [Hz/s], quantised; GalilRefusal if the controller cannot."""
+        return quantise_accel(rate_hzps * self.cpw, f'the ramp {rate_hzps} Hz/s as AC/DC')
+
+    def quantised_rate(self, rate_hzps: float) -> float:
+        return self.accel_counts(rate_hzps) / self.cpw
+
+    def _speed(self, frequency_hz: float) -> int:
+        counts = int(round(frequency_hz * self.cpw / 2.0)) * 2     # JG takes an even integer
+        if counts > STEPPER_MAX_SPEED:
+            raise GalilRefusal(f'{frequency_hz} Hz is {counts} steps/s, above the stepper '
+                               f'maximum {STEPPER_MAX_SPEED} steps/s')
+        return max(2, counts)
+
+    def _require_link(self) -> None:
+        if self._lost:
+            raise GalilConnectionError(self._lost)
+        if self._state == 'recovering':
+            raise GalilError('', 'the axis is being stopped after a reconnect; wait, then '
+                             '/motor/reset')
+
     def set_frequency(self, t_ns: int, frequency_hz: float, rate_hzps: float) -> None:
         if frequency_hz == 0.0:
             self.stop(t_ns, rate_hzps)
             return
-        a, ax = self._counts(rate_hzps), self.axis
-        self._enable()
-        if self._state == 'parking':       # a position move: stop it, then jog
-            self.client.command(f'ST{ax}')
-            self._state = 'stopping'
-        self.client.command(f'AC{ax}={a}')
-        self.client.command(f'DC{ax}={a}')
-        self.client.command(f'JG{ax}={self._counts(frequency_hz)}')
-        if self._state == 'jog':
-            pass                           # jogging: the new speed applies at once
-        elif _is_moving(self.client, ax):
-            self._begin_pending = True     # still stopping: begin once it stands still
-        else:
+        self._require_link()
+        a, jg, ax = self.accel_counts(rate_hzps), self._speed(frequency_hz), self.axis
+        self._motor_off_pending = False
+        if self._state == 'jog':             # jog mode: AC, DC and JG change while moving
+            self._send_jog(a, jg)
+            self._started(t_ns, frequency_hz, a)
+        elif self._state == 'idle':
+            self._enable()
+            self._send_jog(a, jg)
             self.client.command(f'BG{ax}')
             self._state = 'jog'
-        self._setpoint, self._rate = frequency_hz, rate_hzps
-        self._motor_off_pending = False
+            self._started(t_ns, frequency_hz, a)
+        else:                                # stopping or parking: begin once at rest
+            if self._state == 'parking':
+                self.client.command(f'ST{ax}')   # no DC/JG during a PR move
+                self._state, self._jog_stop = 'stopping', False
+            self._pending = (frequency_hz, a)
+            self._setpoint, self._rate = frequency_hz, a / self.cpw
+
+    def _send_jog(self, a: int, jg: int) -> None:
+        ax = self.axis
+        self.client.command(f'AC{ax}={a}')
+        self.client.command(f'DC{ax}={a}')
+        self.client.command(f'JG{ax}={jg}')
+
+    def _started(self, t_ns: int, frequency_hz: float, a: int) -> None:
+        f_now = self._last.frequency_hz if self._last is not None else 0.0
+        self._setpoint, self._rate = frequency_hz, a / self.cpw
+        ks_delay = 3 * self.config.ks * SAMPLE_S
+        self._ramp_end_ns = int(t_ns + (abs(frequency_hz - f_now) / self._rate + ks_delay) * NS)
 
     def stop(self, t_ns: int, rate_hzps: float) -> None:
         """Ramp down at ``rate_hzps``, then park at the next midstroke position."""
-        self._halt(rate_hzps)
+        self._halt(t_ns, rate_hzps)
 
     def estop(self, t_ns: int, rate_hzps: float) -> None:
-        """Stop at the e-stop deceleration; the motor is switched off (MO) once stopped."""
-        self._halt(rate_hzps)
+        """Stop at the e-stop deceleration; the motor is switched off (MO) once at rest."""
         self._motor_off_pending = True
+        self._halt(t_ns, rate_hzps)
 
-    def _halt(self, rate_hzps: float) -> None:
-        self._setpoint, self._rate, self._begin_pending = 0.0, rate_hzps, False
-        self.client.command(f'DC{self.axis}={self._counts(rate_hzps)}')
-        self.client.command(f'ST{self.axis}')
-        self._state = 'stopping'
+    def _halt(self, t_ns: int, rate_hzps: float) -> None:
+        self._setpoint, self._pending = 0.0, None
+        if self._lost or self._state == 'recovering':
+            return                           # nothing to send: the reconnect stops the axis
+        ax = self.axis
+        d = self.accel_counts(rate_hzps)
+        if self._state == 'jog' or (self._state == 'stopping' and self._jog_stop):
+            self.client.command(f'DC{ax}={d}')   # allowed: the axis is in jog mode
+            self.client.command(f'ST{ax}')
+            self._state, self._jog_stop, self._rate = 'stopping', True, d / self.cpw
+        elif self._state == 'parking':
+            if self._motor_off_pending:          # e-stop: abandon the park move (its own DC)
+                self.client.command(f'ST{ax}')
+                self._state, self._jog_stop = 'stopping', False
+        elif self._state == 'idle':
+            if self._motor_off_pending and self._servo_on:
+                self.client.command(f'MO{ax}')
+                self._servo_on, self._motor_off_pending = False, False
+
+    def _enable(self) -> None:
+        if not self._servo_on:
+            self.client.command(f'SH{self.axis}')
+            self._servo_on = True
 
     def set_pitch(self, t_ns: int, pitch_rad: float) -> None:
         self.pitch.command(t_ns, pitch_rad)
 
     # -- read back ----------------------------------------------------------------------------
     def poll(self, t_ns: int) -> MotorReading:
-        ax = self.axis
+        if self._lost:
+            self._try_reconnect()
+            if self._lost:
+                return self._stale(t_ns, self._lost, hold=self._lost)
         m0 = time.monotonic_ns()
-        tp = self.client.query_float(f'TP{ax}')
-        t_tp = int(t_ns) + (time.monotonic_ns() - m0) // 2   # TP sampled mid round trip
-        tv = self.client.query_float(f'TV{ax}')
-        f = abs(tv) / self.cpw
-        crossings = self._crossings(t_tp, tp)
-        if self._state in ('stopping', 'parking') and tv == 0 and not _is_moving(self.client, ax):
-            self._at_rest(tp)
-        update = getattr(self.pitch, 'update', None)
-        if update is not None:
-            update(t_ns)
-        if self._setpoint == 0:
-            settled = self._state == 'idle'
-            fdot = 0.0 if self._state != 'stopping' or tv == 0 else -self._rate
-        else:
-            settled = self._state == 'jog' and abs(f - self._setpoint) <= 0.002 * self._setpoint
-            fdot = 0.0 if settled else (self._rate if f < self._setpoint else -self._rate)
-        cycles = (tp - self.top) / self.cpw
-        return MotorReading(
+        try:
+            pos, td, rp, ts, sc = self._read()
+        except GalilConnectionError as exc:
+            return self._connection_lost(t_ns, exc)
+        t_pos = int(t_ns) + (time.monotonic_ns() - m0) // 2   # sampled mid round trip
+        at_rest = td == rp and not ts & TS_MOVING
+        f = self._frequency(t_pos, pos, at_rest)
+        crossings = self._crossings(t_pos, pos)
+        faults, hold = [], ''
+        if self._fault_once:
+            faults.append(self._fault_once)
+            self._fault_once = ''
+        limit = limit_text(ts)
+        if limit:
+            faults.append(limit)
+            hold = limit
+        if sc in SC_FAULT:
+            if self._last_sc_fault != sc:
+                self._last_sc_fault = sc
+                faults.append(sc_text(sc))
+        elif sc == 0:
+            self._last_sc_fault = None
+        estop_in = self._estop_active()
+        if estop_in:
+            hold = hold or f'e-stop input {self.estop_input} is active'
+        if at_rest and ts & TS_MOTOR_OFF:
+            self._servo_on = False
+        try:
+            if at_rest:
+                self._on_rest(t_ns, pos)
+        except GalilConnectionError as exc:
+            return self._connection_lost(t_ns, exc)
+        except GalilError as exc:
+            faults.append(str(exc))
+        if self._state == 'recovering':
+            hold = hold or 'reconnected: stopping and configuring the axis'
+        pitch_fault = self._update_pitch(t_ns)
+        if pitch_fault:
+            faults.append(pitch_fault)
+        hold = hold or getattr(self.pitch, 'hold', '')
+        settled, fdot = self._settled(t_ns, f)
+        cycles = (pos - self.top) / self.phase_cpw
+        reading = MotorReading(
             t_ns=int(t_ns), phase_rad=TWO_PI * (cycles - math.floor(cycles)), frequency_hz=f,
             frequency_rate_hzps=fdot, frequency_setpoint_hz=self._setpoint,
             frequency_settled=settled, pitch_rad=self.pitch.position(t_ns),
             pitch_setpoint_rad=self.pitch.setpoint, pitch_settled=self.pitch.settled(t_ns),
-            crossings=crossings)
+            crossings=crossings, fault='; '.join(faults), hold=hold, estop_input=estop_in)
+        self._last = reading
+        return reading
 
-    def _at_rest(self, tp: float) -> None:
-        """The axis stands still after a stop or a park move: begin, park, or switch off."""
+    def _estop_active(self) -> bool:
+        if not self.estop_input or self._in is None:
+            return False
+        return (self._in == 0) if self.estop_active_low else (self._in != 0)
+
+    def _update_pitch(self, t_ns: int) -> str:
+        update = getattr(self.pitch, 'update', None)
+        if update is None:
+            return ''
+        try:
+            return update(t_ns) or ''
+        except Exception as exc:   # the pitch arm's device: a fault, not a crash
+            return f'pitch arm: {exc}'
+
+    def _frequency(self, t_ns: int, pos: float, at_rest: bool) -> float:
+        """Step-count slope over the last window_s [Hz]; exactly 0 at rest."""
+        self._samples.append((t_ns, pos))
+        while len(self._samples) > 2 and self._samples[1][0] <= t_ns - self.window_ns:
+            self._samples.popleft()
+        if at_rest:
+            return 0.0
+        (t0, p0), (t1, p1) = self._samples[0], self._samples[-1]
+        if t1 <= t0:
+            return self._last.frequency_hz if self._last is not None else 0.0
+        return abs(p1 - p0) / self.phase_cpw / ((t1 - t0) / NS)
+
+    def _settled(self, t_ns: int, f: float) -> tuple[bool, float]:
+        if self._setpoint == 0.0:
+            stopping = self._state in ('stopping', 'parking') and f > 0
+            return self._state == 'idle', (-self._rate if stopping else 0.0)
+        if self._state != 'jog':
+            return False, 0.0
+        ramping = t_ns < self._ramp_end_ns
+        settled = not ramping and abs(f - self._setpoint) <= 0.01 * self._setpoint
+        fdot = 0.0 if not ramping else math.copysign(self._rate, self._setpoint - f)
+        return settled, fdot
+
+    def _on_rest(self, t_ns: int, pos: float) -> None:
+        """The axis stands still: finish a reconnect, begin, switch off or park."""
         ax = self.axis
-        if self._begin_pending:
+        if self._state == 'recovering':
+            self._configure()
+            self._state = 'idle'
+            self._servo_on = True
+        if self._state == 'jog':             # stopped under us (limit, abort): not jogging
+            self._state = 'idle'
+        if self._state == 'idle' and not self._pending and not self._motor_off_pending:
+            return
+        if self._pending is not None:
+            f, a = self._pending
+            self._pending = None
+            self._enable()
+            self._send_jog(a, self._speed(f))
             self.client.command(f'BG{ax}')
-            self._state, self._begin_pending = 'jog', False
+            self._state = 'jog'
+            self._started(t_ns, f, a)
         elif self._motor_off_pending:
-            self.client.command(f'MO{ax}')
+            if self._servo_on:
+                self.client.command(f'MO{ax}')
             self._state, self._motor_off_pending, self._servo_on = 'idle', False, False
         elif self._state == 'stopping':
-            delta = int(round(self._park_target(tp) - tp))
+            delta = int(round((self._park_target(pos) - pos) * self.cpw / self.phase_cpw))
             if delta >= 1:
                 self._enable()
-                self.client.command(f'SP{ax}={self._counts(self.park_speed_hz)}')
+                a = self.accel_counts(max(self._rate, self.park_speed_hz))
+                self.client.command(f'AC{ax}={a}')
+                self.client.command(f'DC{ax}={a}')
+                self.client.command(f'SP{ax}={self._speed(self.park_speed_hz)}')
                 self.client.command(f'PR{ax}={delta}')
                 self.client.command(f'BG{ax}')
                 self._state = 'parking'
@@ -209,22 +398,23 @@ class GalilMotor:
         else:
             self._state = 'idle'
 
-    def _park_target(self, tp: float) -> float:
-        """Next position (counts, forward) where the wing is at midstroke."""
-        cycles = (tp - self.top) / self.cpw
+    def _park_target(self, pos: float) -> float:
+        """Next position (phase counts, forward) where the wing is at midstroke."""
+        cycles = (pos - self.top) / self.phase_cpw
         base = math.floor(cycles)
         targets = [base + k + p for k in (0, 1) for p in self._parks]
-        return self.top + self.cpw * min(c for c in targets if c >= cycles - 0.5 / self.cpw)
+        return self.top + self.phase_cpw * min(c for c in targets
+                                               if c >= cycles - 0.5 / self.phase_cpw)
 
-    def _crossings(self, t_ns: int, tp: float) -> list[Crossing]:
+    def _crossings(self, t_ns: int, pos: float) -> list[Crossing]:
         t0, p0 = self._prev
-        self._prev = (t_ns, tp)
-        now = math.floor((tp - self.top) / self.cpw)
+        self._prev = (t_ns, pos)
+        now = math.floor((pos - self.top) / self.phase_cpw)
         out: list[Crossing] = []
         while self._count_at < now:          # forward motion only counts wingbeats
             n = self._count_at + 1
-            p_n = self.top + n * self.cpw
-            frac = (p_n - p0) / (tp - p0) if tp != p0 else 1.0
+            p_n = self.top + n * self.phase_cpw
+            frac = (p_n - p0) / (pos - p0) if pos != p0 else 1.0
             t_cross = t0 + int(round(min(max(frac, 0.0), 1.0) * (t_ns - t0)))
             period = ((t_cross - self._last_cross_ns) / NS if self._last_cross_ns is not None
                       else math.nan)
@@ -235,5 +425,44 @@ class GalilMotor:
             self._count_at = now
         return out
 
+    # -- connection loss ----------------------------------------------------------------------
+    def _connection_lost(self, t_ns: int, exc: Exception) -> MotorReading:
+        self._lost = (f'Galil connection lost ({exc}); the axis may still be moving: '
+                      'reconnecting, then the axis is stopped')
+        self._retry_at, self._backoff = self._clock() + 0.5, 0.5
+        return self._stale(t_ns, self._lost, hold=self._lost)
+
+    def _try_reconnect(self) -> None:
+        if self._clock() < self._retry_at:
+            return
+        try:
+            self.client.connect()
+            self.client.command(f'ST{self.axis}')
+        except (GalilConnectionError, GalilError) as exc:
+            self._backoff = min(self._backoff * 2, 5.0)
+            self._retry_at = self._clock() + self._backoff
+            self._lost = (f'Galil connection lost; reconnecting every {self._backoff:g} s '
+                          f'(last attempt: {exc})')
+            return
+        self._lost = ''
+        self._state, self._pending, self._setpoint = 'recovering', None, 0.0
+        self._motor_off_pending = False
+        self._samples.clear()
+        self._fault_once = 'Galil reconnected: the axis was stopped (ST) and is configured again'
+
+    def _stale(self, t_ns: int, fault: str, hold: str) -> MotorReading:
+        last = self._last
+        pitch_fault = self._update_pitch(t_ns)
+        fault = fault + (f'; {pitch_fault}' if pitch_fault else '')
+        if last is None:
+            return MotorReading(t_ns, 0.0, 0.0, 0.0, 0.0, False, self.pitch.position(t_ns),
+                                self.pitch.setpoint, False, [], fault, hold=hold)
+        return MotorReading(t_ns, last.phase_rad, last.frequency_hz, 0.0,
+                            last.frequency_setpoint_hz, False, self.pitch.position(t_ns),
+                            self.pitch.setpoint, False, [], fault, hold=hold)
+
     def close(self) -> None:
+        close = getattr(self.pitch, 'close', None)
+        if close is not None:
+            close()
         self.client.close()

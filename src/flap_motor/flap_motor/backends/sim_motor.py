@@ -1,9 +1,8 @@
 """Simulated wingbeat motor: stepper ramps through the exact phase integrator, wing kinematics
-(sinusoid or four-bar) and a simulated pitch arm. Its WingState feeds the DAQ simulator."""
+(sinusoid or four-bar) and any pitch arm (simulated or real). Its WingState feeds the DAQ simulator."""
 from __future__ import annotations
 
-from flap_motor.backends.base import MotorReading
-from flap_motor.backends.sim_pitch import SimPitchArm
+from flap_motor.backends.base import MotorReading, PitchArm
 from flap_motor.kinematics import KINEMATICS, TWO_PI, midstroke_phases
 from flap_motor.ramp import PhaseIntegrator
 
@@ -11,7 +10,7 @@ from flap_motor.ramp import PhaseIntegrator
 class SimMotor:
     """MotorBackend without hardware; parks the wings at midstroke when stopped."""
 
-    def __init__(self, t_ns: int, kinematics: str, pitch: SimPitchArm) -> None:
+    def __init__(self, t_ns: int, kinematics: str, pitch: PitchArm) -> None:
         if kinematics not in KINEMATICS:
             raise ValueError(f'unknown kinematics {kinematics!r}; use one of {KINEMATICS}')
         self.kinematics = kinematics
@@ -42,12 +41,19 @@ class SimMotor:
     def poll(self, t_ns: int) -> MotorReading:
         crossings = self.integrator.advance(t_ns)
         st = self.integrator.state(t_ns)
+        try:
+            fault = self.pitch.update(t_ns)
+        except Exception as exc:   # a real pitch arm beside the sim motor
+            fault = f'pitch arm: {exc}'
         return MotorReading(
             t_ns=t_ns, phase_rad=st.phase_rad, frequency_hz=st.frequency_hz,
             frequency_rate_hzps=st.frequency_rate_hzps, frequency_setpoint_hz=self._setpoint,
             frequency_settled=t_ns >= self.integrator.arrival_ns(),
             pitch_rad=self.pitch.position(t_ns), pitch_setpoint_rad=self.pitch.setpoint,
-            pitch_settled=self.pitch.settled(t_ns), crossings=crossings)
+            pitch_settled=self.pitch.settled(t_ns), crossings=crossings, fault=fault,
+            hold=getattr(self.pitch, 'hold', ''))
 
     def close(self) -> None:
-        pass
+        close = getattr(self.pitch, 'close', None)
+        if close is not None:
+            close()

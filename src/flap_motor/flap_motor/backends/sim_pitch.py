@@ -9,6 +9,9 @@ NS = 1_000_000_000
 class SimPitchArm:
     """Moves at ``rate_radps`` towards the setpoint; settled ``settle_s`` after arriving."""
 
+    simulated = True
+    hold = ''
+
     def __init__(self, t_ns: int, rate_radps: float, settle_s: float, pitch_rad: float = 0.0) -> None:
         if not (rate_radps > 0 and math.isfinite(rate_radps)):
             raise ValueError(f'pitch rate must be > 0 rad/s, got {rate_radps!r}')
@@ -35,3 +38,6 @@ class SimPitchArm:
 
     def settled(self, t_ns: int) -> bool:
         return t_ns >= self._arrive_ns + self.settle_ns
+
+    def update(self, t_ns: int) -> str:
+        return ''

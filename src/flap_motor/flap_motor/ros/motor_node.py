@@ -1,10 +1,16 @@
-"""motor_node: wingbeat motor and pitch arm (backend sim | galil).
+"""motor_node: wingbeat motor (backend sim | galil) and pitch arm (pitch_backend sim | akd |
+galil | manual).
 
 Services: /motor/set_wingbeat, /motor/set_pitch (accept or refuse at once), /motor/stop,
-/motor/estop (latches ESTOP), /motor/reset (clears FAULT/ESTOP once the wings stand still).
+/motor/estop (latches ESTOP), /motor/reset (clears FAULT/ESTOP once the wings stand still and
+no fault condition holds), /motor/confirm_pitch (manual pitch arm: the operator has moved it).
 Topics: /motor/wingbeat (one per wingbeat, stamp = top-of-stroke instant), /motor/state
-(WingState at state_rate_hz), /diagnostics. Subscribes /motor/heartbeat (std_msgs/Header,
-QoS STATE): the lease a commanding client must renew while the wings flap.
+(WingState at state_rate_hz; pitch_rad is always the measured angle), /diagnostics.
+Subscribes /motor/heartbeat (std_msgs/Header, QoS STATE): the lease a commanding client must
+renew while the wings flap.
+
+Parameters: the limits (DYNAMIC_LIMITS) may change at run time and take effect at once (a
+change the current motion violates is refused); every other parameter is read-only.
 """
 from __future__ import annotations
 
@@ -13,6 +19,7 @@ import time
 
 from flap_msgs.msg import WingState, Wingbeat
 from flap_msgs.srv import SetPitch, SetWingbeat
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
@@ -32,28 +39,46 @@ from flap_motor.limits import LimitError, MotorLimits
 from flap_motor.state_machine import Mode
 from flap_motor.watchdog import Watchdog
 
+MOTOR_CONFIRM_PITCH = '/motor/confirm_pitch'
+PITCH_BACKENDS = ('sim', 'akd', 'galil', 'manual')
+SIM_PITCH_WARNING = 'SIMULATED PITCH ARM'
+# parameter -> (MotorLimits field, to SI)
+DYNAMIC_LIMITS = {
+    'max_frequency_hz': ('max_frequency_hz', float),
+    'acceleration_hzps': ('acceleration_hzps', float),
+    'estop_deceleration_hzps': ('estop_deceleration_hzps', float),
+    'pitch_min_deg': ('pitch_min_rad', math.radians),
+    'pitch_max_deg': ('pitch_max_rad', math.radians),
+    'pitch_margin_deg': ('pitch_margin_rad', math.radians),
+}
+
+
+def _limits(values: dict, pitch_rate_degps: float) -> MotorLimits:
+    return MotorLimits(pitch_rate_radps=math.radians(pitch_rate_degps),
+                       **{field: conv(values[name]) for name, (field, conv) in DYNAMIC_LIMITS.items()})
+
+
 class MotorNode(Node):
     def __init__(self) -> None:
         super().__init__('motor_node')
         p = self._declare_parameters()
         now = self._now_ns()
         try:
-            limits = MotorLimits(
-                max_frequency_hz=p['max_frequency_hz'], acceleration_hzps=p['acceleration_hzps'],
-                estop_deceleration_hzps=p['estop_deceleration_hzps'],
-                pitch_min_rad=math.radians(p['pitch_min_deg']),
-                pitch_max_rad=math.radians(p['pitch_max_deg']),
-                pitch_margin_rad=math.radians(p['pitch_margin_deg']),
-                pitch_rate_radps=math.radians(p['pitch_rate_degps']))
+            limits = _limits(p, p['pitch_rate_degps'])
         except LimitError as exc:
             raise ParameterError(f'motor_node: {exc}') from exc
         self.amplitude = p['amplitude_rad']
-        pitch = SimPitchArm(now, limits.pitch_rate_radps, p['pitch_settle_s'])
+        self.backend_name = p['backend']
+        self.pitch_backend = self._pitch_backend_name(p)
+        client = None
+        if p['backend'] == 'galil':
+            client = self._galil_client()
+        pitch = self._pitch_arm(now, p, limits, client)
         if p['backend'] == 'sim':
             backend = SimMotor(now, p['kinematics'], pitch)
         else:
-            backend = self._galil_backend(now, p['kinematics'], pitch, limits, p['pitch_settle_s'])
-        self.backend_name = p['backend']
+            backend = self._galil_backend(now, p['kinematics'], pitch, client)
+        self.sim_pitch_beside_hardware = pitch.simulated and p['backend'] != 'sim'
         self.ctl = MotorController(backend, limits, Watchdog(p['watchdog_timeout_s']))
         if p['watchdog_timeout_s'] == 0:
             for _ in range(3):
@@ -63,6 +88,12 @@ class MotorNode(Node):
             self.get_logger().info(f'watchdog: while flapping, publish std_msgs/Header on '
                                    f'{topics.MOTOR_HEARTBEAT} at least every '
                                    f'{p["watchdog_timeout_s"]} s')
+        if self.sim_pitch_beside_hardware:
+            for _ in range(3):
+                self.get_logger().warn(f'{SIM_PITCH_WARNING}: the wingbeat motor is real '
+                                       f'(backend {self.backend_name}) but the pitch arm is '
+                                       'simulated (allow_sim_pitch:=true); pitch_rad is NOT the '
+                                       "model's pitch. Bench work only!")
 
         self.pub_state = self.create_publisher(WingState, topics.MOTOR_STATE, qos.STATE)
         self.pub_beat = self.create_publisher(Wingbeat, topics.MOTOR_WINGBEAT, qos.EVENTS)
@@ -73,36 +104,48 @@ class MotorNode(Node):
         self.create_service(Trigger, topics.MOTOR_STOP, self._on_stop)
         self.create_service(Trigger, topics.MOTOR_ESTOP, self._on_estop)
         self.create_service(Trigger, topics.MOTOR_RESET, self._on_reset)
+        self.create_service(Trigger, MOTOR_CONFIRM_PITCH, self._on_confirm_pitch)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self._last_tick = None
         self._index = 0
         self.create_timer(1.0 / p['state_rate_hz'], self._tick)
         self.create_timer(1.0, self._publish_diagnostics)
-        self.get_logger().info(f'motor_node ready: backend {self.backend_name}, kinematics '
-                               f'{backend.kinematics}, max {limits.max_frequency_hz} Hz')
+        self.get_logger().info(f'motor_node ready: backend {self.backend_name}, pitch_backend '
+                               f'{self.pitch_backend}, kinematics {backend.kinematics}, max '
+                               f'{limits.max_frequency_hz} Hz')
 
     # -- parameters ---------------------------------------------------------------------------
     def _declare_parameters(self) -> dict:
-        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        def d(name, default, description, *, dynamic=False, **kw):
+            return declare(self, name, default, description, read_only=not dynamic, **kw)
         return {
             'backend': d('backend', 'sim', 'wingbeat motor device: sim | galil', choices=('sim', 'galil')),
+            'pitch_backend': d('pitch_backend', '', 'pitch arm device: sim | akd (Kollmorgen AKD, '
+                               'Modbus TCP) | galil (a Galil axis) | manual (the operator, '
+                               f'{MOTOR_CONFIRM_PITCH}); default sim with backend sim, else '
+                               'required', choices=('',) + PITCH_BACKENDS),
+            'allow_sim_pitch': d('allow_sim_pitch', False, 'allow pitch_backend sim beside a '
+                                 'hardware wingbeat motor (bench work only)'),
             'kinematics': d('kinematics', 'fourbar', 'wing angle vs phase: sinusoid | fourbar '
                             '(the robot linkage)', choices=KINEMATICS),
             'amplitude_rad': d('amplitude_rad', Rig().amplitude_rad, 'stroke amplitude theta_m [rad]',
                                range=(0.01, 1.5)),
-            'max_frequency_hz': d('max_frequency_hz', 5.0, 'highest wingbeat frequency accepted [Hz]',
-                                  range=(0.1, 5.0)),
+            'max_frequency_hz': d('max_frequency_hz', 5.0, 'highest wingbeat frequency accepted '
+                                  '[Hz]; may change at run time', range=(0.1, 5.0), dynamic=True),
             'acceleration_hzps': d('acceleration_hzps', 2.0, 'wingbeat ramp rate for moves and '
-                                   'stops [Hz/s]', range=(0.05, 20.0)),
+                                   'stops [Hz/s]; may change at run time', range=(0.05, 20.0),
+                                   dynamic=True),
             'estop_deceleration_hzps': d('estop_deceleration_hzps', 10.0, 'e-stop deceleration, the '
-                                         'fastest safe stop [Hz/s]', range=(0.1, 50.0)),
-            'pitch_min_deg': d('pitch_min_deg', -16.0, 'lowest body pitch of the sweep [deg]',
-                               range=(-45.0, 45.0)),
-            'pitch_max_deg': d('pitch_max_deg', 16.0, 'highest body pitch of the sweep [deg]',
-                               range=(-45.0, 45.0)),
-            'pitch_margin_deg': d('pitch_margin_deg', 1.0, 'accepted beyond the pitch range [deg]',
-                                  range=(0.0, 5.0)),
-            'pitch_rate_degps': d('pitch_rate_degps', 5.0, 'pitch arm slew rate [deg/s]',
-                                  range=(0.1, 60.0)),
+                                         'fastest safe stop [Hz/s]; may change at run time',
+                                         range=(0.1, 50.0), dynamic=True),
+            'pitch_min_deg': d('pitch_min_deg', -16.0, 'lowest body pitch of the sweep [deg]; may '
+                               'change at run time', range=(-45.0, 45.0), dynamic=True),
+            'pitch_max_deg': d('pitch_max_deg', 16.0, 'highest body pitch of the sweep [deg]; may '
+                               'change at run time', range=(-45.0, 45.0), dynamic=True),
+            'pitch_margin_deg': d('pitch_margin_deg', 1.0, 'accepted beyond the pitch range [deg]; '
+                                  'may change at run time', range=(0.0, 5.0), dynamic=True),
+            'pitch_rate_degps': d('pitch_rate_degps', 5.0, 'pitch arm slew rate (sim and galil '
+                                  'pitch backends) [deg/s]', range=(0.1, 60.0)),
             'pitch_settle_s': d('pitch_settle_s', 0.5, 'settle time after a pitch move [s]',
                                 range=(0.0, 10.0)),
             'watchdog_timeout_s': d('watchdog_timeout_s', 2.0, 'heartbeat lease while flapping: no '
@@ -114,43 +157,156 @@ class MotorNode(Node):
                                     'stop on shutdown, beyond the ramp time [s]', range=(1.0, 120.0)),
         }
 
-    def _galil_backend(self, now: int, kin: str, pitch: SimPitchArm, limits: MotorLimits,
-                       settle_s: float):
-        from flap_motor.backends.galil import GalilMotor, GalilPitchAxis
-        from flap_motor.backends.galil_client import GalilClient, GalilError
-        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        host = d('galil.host', '192.168.1.10', 'Galil DMC-41x3 IP address')
+    def _ro(self, name, default, description, **kw):
+        return declare(self, name, default, description, read_only=True, **kw)
+
+    def _pitch_backend_name(self, p: dict) -> str:
+        name = p['pitch_backend'] or ('sim' if p['backend'] == 'sim' else '')
+        if not name:
+            raise ParameterError(
+                f'motor_node: backend {p["backend"]} needs pitch_backend: akd (the lab\'s '
+                'Kollmorgen drive), galil (a Galil axis) or manual (the operator moves the arm); '
+                'sim only with allow_sim_pitch:=true')
+        if name == 'sim' and p['backend'] != 'sim' and not p['allow_sim_pitch']:
+            raise ParameterError(
+                f'motor_node: pitch_backend sim beside the hardware backend {p["backend"]} would '
+                'report a simulated pitch angle as the model\'s: set pitch_backend akd|galil|manual, '
+                'or allow_sim_pitch:=true for bench work')
+        if name == 'galil' and p['backend'] != 'galil':
+            raise ParameterError('motor_node: pitch_backend galil needs backend galil (the pitch '
+                                 'axis is on the same controller)')
+        return name
+
+    def _pitch_arm(self, now: int, p: dict, limits: MotorLimits, client):
+        name, settle = self.pitch_backend, p['pitch_settle_s']
+        if name == 'sim':
+            return SimPitchArm(now, limits.pitch_rate_radps, settle)
+        if name == 'manual':
+            from flap_motor.backends.pitch_manual import ManualPitchArm
+            return ManualPitchArm(settle)
+        if name == 'akd':
+            return self._akd_pitch(now, settle)
+        return self._galil_pitch(now, limits, settle, client)
+
+    def _akd_pitch(self, now: int, settle: float):
+        from flap_motor.backends.pitch_akd import AkdConfig, AkdError, AkdPitchArm
+        d, dflt = self._ro, AkdConfig()
+        cfg = AkdConfig(
+            host=d('akd.host', dflt.host, 'Kollmorgen AKD pitch drive IP address'),
+            port=d('akd.port', dflt.port, 'AKD Modbus TCP port', range=(1, 65535)),
+            unit_id=d('akd.unit_id', dflt.unit_id, 'AKD Modbus unit id', range=(0, 255)),
+            counts_per_deg=d('akd.counts_per_deg', dflt.counts_per_deg, 'position counts per '
+                             'degree of body pitch (the lab: 16 x 29850.74)', range=(-1e9, 1e9)),
+            offset_counts=d('akd.offset_counts', dflt.offset_counts, 'added to the position '
+                            'register before scaling: angle = (POS + offset) / counts_per_deg '
+                            '(the lab\'s home offset)', range=(-1e15, 1e15)),
+            velocity_rpm=d('akd.velocity_rpm', dflt.velocity_rpm, 'motion task speed [rpm]',
+                           range=(0.1, 3000.0)),
+            accel_rpmps=d('akd.accel_rpmps', dflt.accel_rpmps, 'motion task acceleration and '
+                          'deceleration [rpm/s]', range=(1.0, 100000.0)),
+            tolerance_deg=d('akd.tolerance_deg', dflt.tolerance_deg, 'a move is complete within '
+                            'this of the target (and the moving bit clear) [deg]',
+                            range=(0.001, 5.0)),
+            timeout_s=d('akd.timeout_s', dflt.timeout_s, 'a move not complete after this is a '
+                        'FAULT [s]', range=(1.0, 600.0)),
+            io_timeout_s=d('akd.io_timeout_s', dflt.io_timeout_s, 'Modbus reply timeout [s]',
+                           range=(0.05, 10.0)))
+        try:
+            return AkdPitchArm(cfg, settle, now)
+        except (AkdError, OSError, ValueError) as exc:
+            raise ParameterError(f'motor_node: cannot start the AKD pitch arm at {cfg.host}:'
+                                 f'{cfg.port}: {exc}') from exc
+
+    def _galil_pitch(self, now: int, limits: MotorLimits, settle: float, client):
+        from flap_motor.backends.galil_client import GalilError
+        from flap_motor.backends.pitch_galil import GalilPitchAxis
+        d = self._ro
+        axis = d('galil.pitch_axis', '', 'Galil axis of the pitch arm (pitch_backend galil)',
+                 choices=('',) + tuple('ABCDEFGH'))
+        cpr = d('galil.pitch_counts_per_rad', 10000.0, 'pitch axis counts per radian of body '
+                'pitch (sign = direction)', range=(-1e9, 1e9))
+        zero = d('galil.pitch_zero_counts', 0.0, 'pitch axis position [counts] at alpha = 0',
+                 range=(-1e12, 1e12))
+        if not axis or axis == self.get_parameter('galil.axis').value:
+            raise ParameterError('motor_node: pitch_backend galil needs galil.pitch_axis, an axis '
+                                 'other than the wingbeat axis galil.axis')
+        try:
+            return GalilPitchAxis(client, axis, cpr, zero, limits.pitch_rate_radps, settle, now)
+        except (OSError, GalilError, RuntimeError, ValueError) as exc:
+            raise ParameterError(f'motor_node: cannot start the Galil pitch axis {axis}: {exc}') from exc
+
+    def _galil_client(self):
+        from flap_motor.backends.galil_client import GalilClient
+        d = self._ro
+        host = d('galil.host', '192.168.1.10', 'Galil DMC-40x0 IP address')
         port = d('galil.port', 23, 'Galil TCP port', range=(1, 65535))
         timeout = d('galil.timeout_s', 1.0, 'reply timeout per command [s]', range=(0.05, 10.0))
-        axis = d('galil.axis', 'A', 'wingbeat motor axis', choices=tuple('ABCDEFGH'))
-        counts = d('galil.counts_per_rev', 3200.0, 'stepper counts per motor revolution '
-                   '(steps x microsteps)', range=(1.0, 1e7))
-        gear = d('galil.gear_ratio', 1.0, 'motor revolutions per wingbeat (gearbox ratio)',
-                 range=(0.01, 1000.0))
-        top = d('galil.top_counts', 0.0, 'position [counts] at the top of the stroke (calibration)',
-                range=(-1e12, 1e12))
-        park = d('galil.park_speed_hz', 0.25, 'speed of the move onto midstroke after a stop [Hz]',
-                 range=(0.01, 2.0))
-        pitch_axis = d('galil.pitch_axis', '', 'Galil axis of the pitch arm; empty = simulated '
-                       'pitch arm', choices=('',) + tuple('ABCDEFGH'))
-        pitch_cpr = d('galil.pitch_counts_per_rad', 10000.0, 'pitch axis counts per radian of '
-                      'body pitch (sign = direction)', range=(-1e9, 1e9))
-        pitch_zero = d('galil.pitch_zero_counts', 0.0, 'pitch axis position [counts] at alpha = 0',
-                       range=(-1e12, 1e12))
-        if pitch_axis == axis:
-            raise ParameterError(f'motor_node: galil.pitch_axis {pitch_axis!r} is the wingbeat '
-                                 'axis galil.axis; use another axis or leave it empty (sim pitch)')
+        d('galil.axis', 'B', 'wingbeat motor axis (the lab: B)', choices=tuple('ABCDEFGH'))
         try:
-            client = GalilClient(host, port, timeout)
-            if pitch_axis:
-                pitch = GalilPitchAxis(client, pitch_axis, pitch_cpr, pitch_zero,
-                                       limits.pitch_rate_radps, settle_s, now)
-            return GalilMotor(client, axis=axis, counts_per_wingbeat=counts * gear,
-                              top_counts=top, kinematics=kin, pitch=pitch, t_ns=now,
-                              park_speed_hz=park)
-        except (OSError, GalilError, ValueError) as exc:
+            return GalilClient(host, port, timeout)
+        except OSError as exc:
             raise ParameterError(f'motor_node: cannot start the Galil backend at {host}:{port}: '
                                  f'{exc}; check galil.host/galil.port and the controller') from exc
+
+    def _galil_backend(self, now: int, kin: str, pitch, client):
+        from flap_motor.backends.galil import GalilAxisConfig, GalilMotor
+        from flap_motor.backends.galil_client import GalilError
+        d, dflt = self._ro, GalilAxisConfig()
+        axis = self.get_parameter('galil.axis').value
+        counts = d('galil.counts_per_rev', 51200.0, 'step counts per motor revolution (steps x '
+                   'microsteps; the lab: 200 x 256)', range=(1.0, 1e7))
+        gear = d('galil.gear_ratio', 1.0, 'motor revolutions per wingbeat (gearbox ratio)',
+                 range=(0.01, 1000.0))
+        top = d('galil.top_counts', 0.0, 'phase-source position [counts] at the top of the '
+                'stroke (calibration)', range=(-1e12, 1e12))
+        park = d('galil.park_speed_hz', 0.25, 'speed of the move onto midstroke after a stop [Hz]',
+                 range=(0.01, 2.0))
+        enc = d('galil.encoder_counts_per_wingbeat', 0.0, 'encoder counts (TP) per wingbeat where '
+                'an encoder is fitted; 0 = none: the phase comes from the step count TD',
+                range=(0.0, 1e9))
+        cfg = GalilAxisConfig(
+            configure=d('galil.configure', True, 'send MT, AG, AU, LC, KS, YB at connect (as the '
+                        'lab does every run)'),
+            mt=d('galil.mt', dflt.mt, 'MT motor type (stepper: +-2, +-2.5)'),
+            ag=d('galil.ag', dflt.ag, 'AG amplifier gain', range=(0, 3)),
+            au=d('galil.au', dflt.au, 'AU amplifier current loop setting'),
+            lc=d('galil.lc', dflt.lc, 'LC low-current stepper mode at rest', range=(0, 32767)),
+            ks=d('galil.ks', dflt.ks, 'KS step smoothing [samples]', range=(0.25, 64.0)),
+            yb=d('galil.yb', dflt.yb, 'YB full steps per motor revolution', range=(0, 9999)))
+        if cfg.mt not in (2.0, -2.0, 2.5, -2.5):
+            raise ParameterError(f'motor_node: galil.mt = {cfg.mt} is not a stepper motor type '
+                                 '(2, -2, 2.5, -2.5); the wingbeat motor is a stepper')
+        estop_in = d('galil.estop_input', 0, 'digital input of the hardware e-stop, polled every '
+                     'tick; 0 = none', range=(0, 96))
+        estop_low = d('galil.estop_active_low', True, 'the e-stop input reads 0 when pressed')
+        try:
+            return GalilMotor(client, axis=axis, counts_per_wingbeat=counts * gear,
+                              top_counts=top, kinematics=kin, pitch=pitch, t_ns=now,
+                              park_speed_hz=park, config=cfg, encoder_counts_per_wingbeat=enc,
+                              estop_input=estop_in, estop_active_low=estop_low)
+        except (OSError, GalilError, ValueError) as exc:
+            raise ParameterError(f'motor_node: cannot start the Galil backend at {client.host}:'
+                                 f'{client.port}: {exc}; check galil.host/galil.port and the '
+                                 'controller') from exc
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        """Run-time changes: only the limits, applied at once; everything else is read-only."""
+        changes = {}
+        for prm in params:
+            if prm.name not in DYNAMIC_LIMITS:
+                return SetParametersResult(successful=False, reason=(
+                    f'{prm.name} is read-only at run time: restart motor_node to change it'))
+            changes[prm.name] = prm.value
+        values = {name: self.get_parameter(name).value for name in DYNAMIC_LIMITS}
+        values.update(changes)
+        try:
+            limits = _limits(values, self.get_parameter('pitch_rate_degps').value)
+        except (LimitError, TypeError, ValueError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        ok, reason = self.ctl.set_limits(limits)
+        level = 'info' if ok else 'warn'
+        self._log([(level, f'parameters {changes}: ' + (reason if ok else f'refused: {reason}'))])
+        return SetParametersResult(successful=ok, reason=reason)
 
     # -- callbacks ----------------------------------------------------------------------------
     def _now_ns(self) -> int:
@@ -177,7 +333,28 @@ class MotorNode(Node):
 
     def _on_set_pitch(self, req, resp):
         resp.success, resp.message = self.ctl.set_pitch(self._now_ns(), req.pitch_rad)
+        if self.sim_pitch_beside_hardware:
+            resp.message += f' ({SIM_PITCH_WARNING})'
         self._log([('info' if resp.success else 'warn', f'set_pitch {req.pitch_rad}: {resp.message}')])
+        self._log_prompts()
+        return resp
+
+    def _log_prompts(self) -> None:
+        prompts = getattr(self.ctl.backend.pitch, 'prompts', None)
+        while prompts:
+            self.get_logger().warn(prompts.pop(0))
+
+    def _on_confirm_pitch(self, _req, resp):
+        confirm = getattr(self.ctl.backend.pitch, 'confirm', None)
+        if confirm is None:
+            resp.success, resp.message = False, (f'pitch_backend is {self.pitch_backend}: only the '
+                                                 'manual pitch arm is confirmed by the operator')
+        else:
+            try:
+                resp.success, resp.message = True, confirm(self._now_ns())
+            except RuntimeError as exc:
+                resp.success, resp.message = False, str(exc)
+        self._log([('info' if resp.success else 'warn', f'confirm_pitch: {resp.message}')])
         return resp
 
     def _on_stop(self, _req, resp):
@@ -231,14 +408,20 @@ class MotorNode(Node):
         r, wd = tick.reading, self.ctl.watchdog
         if tick.mode in (Mode.FAULT, Mode.ESTOP):
             level, text = ERROR, f'{tick.mode.name}: {tick.reason}'
+            if r.hold:
+                text += f' (still: {r.hold})'
         elif not wd.enabled:
             level, text = WARN, 'watchdog disabled (watchdog_timeout_s = 0)'
         elif self.ctl.watchdog_stops:
             level, text = WARN, f'{tick.mode.name}; the watchdog stopped the wings {self.ctl.watchdog_stops} time(s)'
         else:
             level, text = OK, tick.mode.name
+        if self.sim_pitch_beside_hardware:
+            level, text = max(level, WARN), f'{SIM_PITCH_WARNING} (allow_sim_pitch): {text}'
         self.diag.publish('wingbeat motor', level, text, {
-            'backend': self.backend_name, 'mode': tick.mode.name,
+            'backend': self.backend_name, 'pitch_backend': self.pitch_backend,
+            'pitch_simulated': self.ctl.backend.pitch.simulated, 'mode': tick.mode.name,
+            'hold': r.hold, 'estop_input': r.estop_input,
             'frequency_hz': f'{r.frequency_hz:.4f}', 'setpoint_hz': f'{r.frequency_setpoint_hz:.4f}',
             'pitch_rad': f'{r.pitch_rad:.4f}', 'watchdog_armed': wd.armed,
             'heartbeat_age_s': f'{wd.age_s(self._now_ns()):.3f}'})
