@@ -201,6 +201,10 @@ class GalilEmulator:
             ax = self.axes[name]
             return Axis(**{k: v for k, v in vars(ax).items() if k != 'hist'})
 
+    def clients(self) -> int:
+        with self._lock:
+            return len(self._conns)
+
     def set_input(self, n: int, value: int) -> None:
         with self._lock:
             self.inputs[n] = int(value)

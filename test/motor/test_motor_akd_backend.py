@@ -1,0 +1,101 @@
+"""AkdPitchArm against the AKD emulator (pymodbus server) on 127.0.0.1 (no ROS): the lab's
+register map and move sequence, the angle from the position register, and the faults."""
+import math
+import time
+
+import pytest
+
+from akd_emulator import AkdEmulator
+
+from flap_motor.backends.pitch_akd import AkdConfig, AkdError, AkdPitchArm
+
+OFFSET = 52238083
+CPD = 16 * 29850.74
+
+
+@pytest.fixture
+def emu():
+    e = AkdEmulator(position_counts=-OFFSET + int(round(2.0 * CPD)))   # the arm at 2 deg
+    yield e
+    e.close()
+
+
+def make_arm(emu, **kw):
+    return AkdPitchArm(AkdConfig(host='127.0.0.1', port=emu.port, **kw), settle_s=0.2,
+                       t_ns=time.monotonic_ns())
+
+
+def update_until(arm, pred, timeout, what):
+    deadline = time.monotonic() + timeout
+    faults = []
+    while time.monotonic() < deadline:
+        t = time.monotonic_ns()
+        f = arm.update(t)
+        if f:
+            faults.append(f)
+        if pred(t, faults):
+            return faults
+        time.sleep(0.02)
+    raise AssertionError(f'timed out after {timeout} s waiting for {what}; faults {faults}')
+
+
+def test_enable_move_sequence_and_measured_angle(emu):
+    arm = make_arm(emu)
+    assert emu.written('DRV.EN') == [1]
+    assert math.degrees(arm.position(0)) == pytest.approx(2.0, abs=1e-5)
+    arm.command(time.monotonic_ns(), math.radians(-5.0))
+    names = [n for n, _ in emu.writes[1:]]
+    assert names == ['MT.NUM', 'MT.LOAD', 'MT.ACC', 'MT.DEC', 'MT.V', 'MT.P', 'MT.CTRL',
+                     'MT.SET', 'MT.MOVE'], 'the lab order'
+    assert emu.written('MT.P') == [round(-7.0 * CPD)], 'relative to the measured position'
+    assert emu.written('MT.V') == [round(100 * 17476.3)]
+    assert emu.written('MT.ACC') == emu.written('MT.DEC') == [round(1000 * 17476.3)]
+    assert emu.written('MT.CTRL') == [1]
+    assert not arm.settled(time.monotonic_ns())
+    faults = update_until(arm, lambda t, f: arm.settled(t), 30, 'the move completes')
+    assert faults == []
+    assert math.degrees(arm.position(0)) == pytest.approx(-5.0, abs=0.05)
+    assert emu.refusals == []
+    arm.close()
+
+
+def test_limit_switch_is_a_fault_and_holds(emu):
+    arm = make_arm(emu)
+    arm.command(time.monotonic_ns(), math.radians(10.0))
+    emu.set_limit(2)
+    faults = update_until(arm, lambda t, f: f, 30, 'the limit fault')
+    assert 'limit switch active' in faults[0] and '618' in faults[0]
+    assert arm.hold and not arm.settled(time.monotonic_ns())
+    emu.set_limit(0)
+    update_until(arm, lambda t, f: not arm.hold, 30, 'the limit released')
+    arm.close()
+
+
+def test_drive_fault_stops_the_move_and_refuses_writes(emu):
+    arm = make_arm(emu)
+    arm.command(time.monotonic_ns(), math.radians(12.0))
+    time.sleep(0.1)
+    emu.inject_fault()
+    faults = update_until(arm, lambda t, f: f, 30, 'the move ended outside tolerance')
+    assert 'outside akd.tolerance_deg' in faults[0]
+    with pytest.raises(AkdError, match='refused writing'):
+        arm.command(time.monotonic_ns(), 0.0)
+    arm.close()
+
+
+def test_move_that_never_completes_times_out(emu):
+    arm = make_arm(emu, timeout_s=1.5)
+    emu.stall_next_move()
+    arm.command(time.monotonic_ns(), math.radians(4.0))
+    faults = update_until(arm, lambda t, f: f, 30, 'the timeout fault')
+    assert 'did not complete within akd.timeout_s = 1.5 s' in faults[0]
+    assert emu.moving, 'the drive still reports moving'
+    arm.close()
+
+
+def test_unreachable_drive_is_a_clear_error():
+    e = AkdEmulator()
+    port = e.port
+    e.close()
+    with pytest.raises(AkdError, match='akd.host'):
+        AkdPitchArm(AkdConfig(host='127.0.0.1', port=port, io_timeout_s=0.5), 0.0, 0)
