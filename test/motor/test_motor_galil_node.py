@@ -1,75 +1,164 @@
-"""motor_node with backend galil against the DMC emulator on 127.0.0.1, over DDS."""
+"""motor_node backend:=galil pitch_backend:=akd with the lab's parameter file, against the DMC
+and AKD emulators on 127.0.0.1, over DDS: a run, the faults, and the start-up refusals."""
+import math
+
 import pytest
 
+from akd_emulator import AkdEmulator
 from galil_emulator import GalilEmulator
-from rosproc import NodeProcess, Probe, wait_for
+from rosproc import ROOT, NodeProcess, Probe, wait_for
 
+from diagnostic_msgs.msg import DiagnosticArray
 from flap_common.ros import qos
 from flap_common.timeutil import stamp_to_ns
 from flap_msgs.msg import WingState, Wingbeat
-from flap_msgs.srv import SetWingbeat
+from flap_msgs.srv import SetPitch, SetWingbeat
 from std_srvs.srv import Trigger
 
-COUNTS, GEAR = 1600.0, 2.0
+LAB = str(ROOT / 'config' / 'lab_rig.yaml')
+CPD = 16 * 29850.74
+OFFSET = 52238083
 
 
-def test_galil_backend_commands_wingbeats_and_fault():
-    emu = GalilEmulator()
-    params = {'backend': 'galil', 'galil.host': '127.0.0.1', 'galil.port': emu.port,
-              'galil.counts_per_rev': COUNTS, 'galil.gear_ratio': GEAR,
-              'watchdog_timeout_s': 0.0, 'acceleration_hzps': 10.0}
+def lab_node(galil_port: int, akd_port: int, *more: str) -> NodeProcess:
+    """motor_node with config/lab_rig.yaml, pointed at the emulators."""
+    args = ['--ros-args', '--params-file', LAB, '-p', 'galil.host:=127.0.0.1',
+            '-p', f'galil.port:={galil_port}', '-p', 'akd.host:=127.0.0.1',
+            '-p', f'akd.port:={akd_port}', '-p', 'watchdog_timeout_s:=0.0']
+    for m in more:
+        args += ['-p', m]
+    return NodeProcess('flap_motor', 'motor_node', extra_args=args)
+
+
+def test_lab_rig_run_and_faults_against_the_emulators():
+    galil = GalilEmulator()
+    akd = AkdEmulator(position_counts=-OFFSET)          # the arm at 0 deg
     try:
-        with NodeProcess('flap_motor', 'motor_node', params) as node, Probe('galil_probe') as probe:
+        with lab_node(galil.port, akd.port) as node, Probe('lab_probe') as probe:
             states = probe.collect(WingState, '/motor/state', qos.STATE)
             beats = probe.collect(Wingbeat, '/motor/wingbeat', qos.EVENTS)
-            wait_for(lambda: states, 30, '/motor/state from the galil backend')
-            assert 'SHA' in emu.sent()
-            resp = probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=2.0))
+            diags = probe.collect(DiagnosticArray, '/diagnostics', qos.STATE)
+            wait_for(lambda: states, 60, '/motor/state from motor_node (galil + akd)')
+            for cmd in ('MTB=-2', 'AGB=2', 'AUB=9', 'LCB=1', 'KSB=16', 'YBB=200', 'SHB'):
+                assert cmd in galil.sent(), f'{cmd} sent at connect (the lab set-up)'
+            assert akd.written('DRV.EN') == [1]
+            call = lambda srv, name, req: probe.call(srv, name, req)  # noqa: E731
+
+            # pitch: the measured angle from the AKD position register, not the setpoint
+            resp = call(SetPitch, '/motor/set_pitch', SetPitch.Request(pitch_rad=math.radians(6)))
             assert resp.success, resp.message
-            cpw = COUNTS * GEAR
-            assert emu.sent('JGA=')[-1] == f'JGA={int(2.0 * cpw)}'
-            assert emu.sent('ACA=')[-1] == f'ACA={int(10.0 * cpw)}' and 'BGA' in emu.sent()
-            wait_for(lambda: states[-1].mode == WingState.RUNNING, 30, 'RUNNING on the Galil')
-            assert states[-1].frequency_hz == pytest.approx(2.0, rel=0.005)
+            assert akd.written('MT.P') == [round(6 * CPD)]
+            wait_for(lambda: abs(math.degrees(states[-1].pitch_rad) - 6) < 0.05, 60,
+                     'the AKD arm at 6 deg')
+            assert any(0.01 < math.degrees(s.pitch_rad) < 5.9 for s in states), \
+                'pitch_rad followed the ramp (a measurement), it did not jump to the setpoint'
+
+            # wingbeat: 2 Hz from the step counts, at the lab's quantised ramp
+            resp = call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=2.0))
+            assert resp.success, resp.message
+            assert galil.sent('ACB=')[-1] == f'ACB={3 * 51200}'
+            assert galil.sent('JGB=')[-1] == 'JGB=102400'
+            wait_for(lambda: states[-1].mode == WingState.RUNNING, 60, 'RUNNING at 2 Hz')
+            assert states[-1].frequency_hz == pytest.approx(2.0, rel=0.01)
+            assert states[-1].at_setpoint
             n0 = len(beats)
-            wait_for(lambda: len(beats) >= n0 + 5, 30, 'wingbeats from TP read back')
+            wait_for(lambda: len(beats) >= n0 + 5, 60, 'wingbeats from TD')
             stamps = [stamp_to_ns(b.header.stamp) for b in beats[n0:]]
-            period = (stamps[-1] - stamps[0]) / (len(stamps) - 1) / 1e9
-            assert period == pytest.approx(0.5, rel=0.02)   # TP-poll interpolated stamps
-            # an error reply: FAULT carrying the controller's TC1 text, the axis is stopped
-            emu.inject_error('JGA=', 21, 'Begin not valid with axis in motion')
-            resp = probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=3.0))
-            assert not resp.success and '21 Begin not valid with axis in motion' in resp.message
-            wait_for(lambda: states[-1].mode == WingState.FAULT, 30, 'FAULT')
-            assert '21 Begin not valid with axis in motion' in states[-1].fault
-            assert 'TC1' in emu.sent() and emu.sent('STA')
-            wait_for(lambda: states[-1].frequency_hz == 0 and states[-1].at_setpoint, 30,
-                     'axis stopped after the fault')
-            assert emu.sent('MOA'), 'motor switched off after the fault stop'
-            assert probe.call(Trigger, '/motor/reset', Trigger.Request()).success
-            wait_for(lambda: states[-1].mode == WingState.IDLE, 30, 'IDLE after reset')
-            assert 'FAULT' in node.log()
-            # after the reset it runs again (re-enabled with SH), and a stop parks at midstroke
-            n_sh = emu.sent().count('SHA')
-            assert probe.call(SetWingbeat, '/motor/set_wingbeat',
-                              SetWingbeat.Request(frequency_hz=1.0)).success
-            assert emu.sent().count('SHA') == n_sh + 1
-            wait_for(lambda: states[-1].mode == WingState.RUNNING, 30, 'RUNNING after reset')
-            assert probe.call(Trigger, '/motor/stop', Trigger.Request()).success
-            wait_for(lambda: states[-1].mode == WingState.IDLE, 30, 'IDLE (parked) after stop')
-            assert emu.sent('PRA='), 'a relative park move'
+            assert (stamps[-1] - stamps[0]) / (len(stamps) - 1) / 1e9 == pytest.approx(0.5, rel=0.02)
+            assert galil.axis('B').tp() == 0, 'no encoder: TP never moved, TD did'
+
+            # a limit switch: FAULT with its meaning; reset waits for the switch
+            galil.trip_limit('B', forward=True)
+            wait_for(lambda: states[-1].mode == WingState.FAULT, 60, 'FAULT on the limit')
+            assert 'forward limit switch active' in states[-1].fault
+            wait_for(lambda: states[-1].frequency_hz == 0, 60, 'the wings stopped')
+            resp = call(Trigger, '/motor/reset', Trigger.Request())
+            assert not resp.success and 'limit switch' in resp.message
+            galil.trip_limit('B', forward=True, active=False)
+            wait_for(lambda: call(Trigger, '/motor/reset', Trigger.Request()).success, 60,
+                     'reset once the switch is released')
+            wait_for(lambda: states[-1].mode == WingState.IDLE, 60, 'IDLE after reset')
+
+            # a lost connection: FAULT at once, reconnect, ST, then reset; no node restart
+            assert call(SetWingbeat, '/motor/set_wingbeat',
+                        SetWingbeat.Request(frequency_hz=1.0)).success
+            wait_for(lambda: states[-1].mode == WingState.RUNNING, 60, 'RUNNING at 1 Hz')
+            galil.offline = True
+            galil.drop_clients()
+            wait_for(lambda: states[-1].mode == WingState.FAULT, 60, 'FAULT on the lost link')
+            assert 'connection lost' in states[-1].fault
+            assert not call(Trigger, '/motor/reset', Trigger.Request()).success
+            n_st = len(galil.sent('STB'))
+            galil.offline = False
+            wait_for(lambda: len(galil.sent('STB')) > n_st, 60, 'ST after the reconnect')
+            wait_for(lambda: call(Trigger, '/motor/reset', Trigger.Request()).success, 60,
+                     'reset after the reconnect')
+            assert not galil.axis('B').profiling, 'the axis was stopped before the reset'
+            assert node.alive()
+
+            # the pitch arm's limit switch: FAULT too
+            akd.set_limit(1)
+            wait_for(lambda: states[-1].mode == WingState.FAULT, 60, 'FAULT on the AKD limit')
+            assert 'AKD limit switch active' in states[-1].fault
+            akd.set_limit(0)
+            wait_for(lambda: call(Trigger, '/motor/reset', Trigger.Request()).success, 60,
+                     'reset once the AKD limit is clear')
+
+            # a stop parks the wings at midstroke; nothing sent was refused
+            assert call(SetWingbeat, '/motor/set_wingbeat',
+                        SetWingbeat.Request(frequency_hz=1.0)).success
+            wait_for(lambda: states[-1].mode == WingState.RUNNING, 60, 'RUNNING again')
+            assert call(Trigger, '/motor/stop', Trigger.Request()).success
+            wait_for(lambda: states[-1].mode == WingState.IDLE, 60, 'IDLE (parked)')
             assert abs(states[-1].theta_rad) < 0.01, 'wings parked at midstroke'
+            assert galil.refused() == [] and akd.refusals == []
+            assert diags and all('SIMULATED PITCH ARM' not in d.status[0].message for d in diags)
     finally:
-        emu.close()
+        galil.close()
+        akd.close()
+
+
+def test_hardware_wingbeat_needs_an_explicit_pitch_backend():
+    galil = GalilEmulator()
+    try:
+        for extra, expect in (((), 'needs pitch_backend'),
+                              (('pitch_backend:=sim',), 'allow_sim_pitch:=true')):
+            args = ['--ros-args', '-p', 'backend:=galil', '-p', 'galil.host:=127.0.0.1',
+                    '-p', f'galil.port:={galil.port}']
+            for e in extra:
+                args += ['-p', e]
+            node = NodeProcess('flap_motor', 'motor_node', extra_args=args)
+            node.start()
+            assert node.wait(60) == 2, node.log()
+            assert expect in node.log()
+            node.stop()
+    finally:
+        galil.close()
+
+
+def test_allowed_sim_pitch_beside_the_galil_says_so_everywhere():
+    galil = GalilEmulator()
+    try:
+        params = {'backend': 'galil', 'pitch_backend': 'sim', 'allow_sim_pitch': True,
+                  'galil.host': '127.0.0.1', 'galil.port': galil.port, 'watchdog_timeout_s': 0.0}
+        with NodeProcess('flap_motor', 'motor_node', params) as node, Probe('simpitch') as probe:
+            diags = probe.collect(DiagnosticArray, '/diagnostics', qos.STATE)
+            wait_for(lambda: len(diags) >= 2, 60, 'diagnostics')
+            assert all('SIMULATED PITCH ARM' in d.status[0].message for d in diags)
+            resp = probe.call(SetPitch, '/motor/set_pitch', SetPitch.Request(pitch_rad=0.05))
+            assert resp.success and 'SIMULATED PITCH ARM' in resp.message
+            assert 'SIMULATED PITCH ARM' in node.log()
+    finally:
+        galil.close()
 
 
 def test_unreachable_galil_is_a_clear_start_error():
     emu = GalilEmulator()
     port = emu.port
     emu.close()
-    node = NodeProcess('flap_motor', 'motor_node', {'backend': 'galil', 'galil.host': '127.0.0.1',
-                                                    'galil.port': port})
+    node = NodeProcess('flap_motor', 'motor_node', {'backend': 'galil', 'pitch_backend': 'manual',
+                                                    'galil.host': '127.0.0.1', 'galil.port': port})
     node.start()
-    assert node.wait(30) == 2
+    assert node.wait(60) == 2
     assert 'cannot start the Galil backend' in node.log() and 'galil.host' in node.log()
     node.stop()

@@ -8,7 +8,7 @@ from flap_motor.backends.pitch_manual import ManualPitchArm
 
 def test_angle_counts_only_once_confirmed():
     arm = ManualPitchArm(settle_s=0.0)
-    assert math.isnan(arm.position(0)) and not arm.settled(0)
+    assert math.isnan(arm.position(0)) and arm.settled(0), 'unknown angle, no move asked for'
     with pytest.raises(RuntimeError, match='no pitch move is waiting'):
         arm.confirm(0)
     arm.command(1, math.radians(4.0))

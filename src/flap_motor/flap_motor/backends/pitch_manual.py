@@ -2,7 +2,8 @@
 
 ``set_pitch`` asks the operator to move the arm; the angle counts once they confirm it
 (``/motor/confirm_pitch``). The operator's confirmation is the measurement: until the first
-one the angle is unknown (NaN) and the arm never reports settled.
+one the angle is unknown (NaN); with no move asked for, the arm counts as settled (there is
+no setpoint to be away from), and after a ``set_pitch`` it is settled only once confirmed.
 """
 from __future__ import annotations
 
@@ -46,5 +47,4 @@ class ManualPitchArm:
         return self._confirmed
 
     def settled(self, t_ns: int) -> bool:
-        return (not self.pending and not math.isnan(self._confirmed)
-                and t_ns >= self._confirmed_ns + self.settle_ns)
+        return not self.pending and t_ns >= self._confirmed_ns + self.settle_ns

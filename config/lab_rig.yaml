@@ -1,0 +1,38 @@
+# The lab's rig (Gissler & Breuer; BreuerLab/wind-tunnel-Control-Daq, Flapperoo/), in ROS 2
+# --params-file format:  ros2 run flap_motor motor_node --ros-args --params-file config/lab_rig.yaml
+# Values from the lab's code; what it leaves open is listed in README.md under "confirm on the rig".
+motor_node:
+  ros__parameters:
+    backend: galil
+    pitch_backend: akd
+    kinematics: fourbar
+    max_frequency_hz: 5.0
+    acceleration_hzps: 3.0            # the lab: AC = DC = 3 x 51200 counts/s^2
+    estop_deceleration_hzps: 10.0
+    pitch_settle_s: 3.0               # the lab waited 3 s after each pitch move
+    watchdog_timeout_s: 2.0
+    galil.host: 192.168.1.20          # the lab code (run_trials.m); confirm on the rig
+    galil.port: 23
+    galil.axis: B
+    galil.configure: true
+    galil.mt: -2.0
+    galil.ag: 2
+    galil.au: 9.0
+    galil.lc: 1
+    galil.ks: 16.0
+    galil.yb: 200
+    galil.counts_per_rev: 51200.0     # 200 steps x 256 microsteps (AMP-43547)
+    galil.gear_ratio: 1.0
+    galil.top_counts: 0.0             # confirm on the rig: step count at the top of the stroke
+    galil.encoder_counts_per_wingbeat: 0.0
+    galil.estop_input: 0              # confirm on the rig: no e-stop input is wired in the lab's code
+    galil.estop_active_low: true
+    akd.host: 192.168.1.202
+    akd.port: 502
+    akd.unit_id: 1
+    akd.counts_per_deg: 477611.84     # 16 x 29850.74
+    akd.offset_counts: 52238083.0
+    akd.velocity_rpm: 100.0
+    akd.accel_rpmps: 1000.0
+    akd.tolerance_deg: 0.05
+    akd.timeout_s: 30.0
