@@ -232,3 +232,21 @@ def test_encoder_when_fitted_gives_the_phase():
         m.close()
     finally:
         emu.close()
+
+
+def test_galil_pitch_axis_reads_its_encoder_and_never_sends_refused_commands(emu):
+    from flap_motor.backends.pitch_galil import GalilPitchAxis
+    client = GalilClient('127.0.0.1', emu.port, timeout_s=2.0)
+    pitch = GalilPitchAxis(client, 'C', counts_per_rad=10000.0, zero_counts=0.0,
+                           rate_radps=0.5, settle_s=0.0, t_ns=now())
+    m = GalilMotor(client, axis='B', counts_per_wingbeat=CPW, top_counts=0.0,
+                   kinematics='fourbar', pitch=pitch, t_ns=now())
+    m.set_pitch(now(), 0.2)
+    poll_until(m, lambda r: 0.02 < r.pitch_rad < 0.18, 30, 'the pitch axis on its way (TP)')
+    m.set_pitch(now(), -0.1)              # during the move: ST first, PA once at rest
+    r = poll_until(m, lambda r: r.pitch_settled and r.pitch_setpoint_rad == -0.1, 30,
+                   'the pitch axis at -0.1 rad')
+    assert r.pitch_rad == pytest.approx(-0.1, abs=1e-4)
+    assert emu.sent('PAC=')[-1] == 'PAC=-1000'
+    assert emu.refused() == []
+    m.close()
