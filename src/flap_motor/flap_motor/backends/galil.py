@@ -69,10 +69,6 @@ class GalilAxisConfig:
                 f'LC{axis}={self.lc}', f'KS{axis}={self.ks:g}', f'YB{axis}={self.yb}']
 
 
-def _bg_ok(value: float) -> bool:
-    return value != 0
-
-
 class GalilMotor:
     """MotorBackend for a Galil stepper axis. Device errors raise (the node latches FAULT)."""
 
@@ -190,8 +186,8 @@ class GalilMotor:
         if self._lost:
             raise GalilConnectionError(self._lost)
         if self._state == 'recovering':
-            raise GalilError('', 'the axis is being stopped after a reconnect; wait, then '
-                             '/motor/reset')
+            raise GalilConnectionError('the Galil reconnected and the axis is being stopped and '
+                                       'configured; wait, then /motor/reset')
 
     def set_frequency(self, t_ns: int, frequency_hz: float, rate_hzps: float) -> None:
         if frequency_hz == 0.0:
