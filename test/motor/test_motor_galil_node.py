@@ -34,7 +34,8 @@ def test_lab_rig_run_and_faults_against_the_emulators():
     galil = GalilEmulator()
     akd = AkdEmulator(position_counts=-OFFSET)          # the arm at 0 deg
     try:
-        with lab_node(galil.port, akd.port) as node, Probe('lab_probe') as probe:
+        with lab_node(galil.port, akd.port, 'galil.estop_input:=5') as node, \
+                Probe('lab_probe') as probe:
             states = probe.collect(WingState, '/motor/state', qos.STATE)
             beats = probe.collect(Wingbeat, '/motor/wingbeat', qos.EVENTS)
             diags = probe.collect(DiagnosticArray, '/diagnostics', qos.STATE)
@@ -103,6 +104,19 @@ def test_lab_rig_run_and_faults_against_the_emulators():
             akd.set_limit(0)
             wait_for(lambda: call(Trigger, '/motor/reset', Trigger.Request()).success, 60,
                      'reset once the AKD limit is clear')
+
+            # the hardware e-stop input: ESTOP, stopped, motor off; reset once released
+            assert call(SetWingbeat, '/motor/set_wingbeat',
+                        SetWingbeat.Request(frequency_hz=2.0)).success
+            wait_for(lambda: states[-1].mode == WingState.RUNNING, 60, 'RUNNING before the e-stop')
+            galil.set_input(5, 0)
+            wait_for(lambda: states[-1].mode == WingState.ESTOP, 60, 'ESTOP from input 5')
+            assert 'e-stop input' in states[-1].fault
+            wait_for(lambda: not galil.axis('B').servo, 60, 'MO once the wings stopped')
+            assert not call(Trigger, '/motor/reset', Trigger.Request()).success
+            galil.set_input(5, 1)
+            wait_for(lambda: call(Trigger, '/motor/reset', Trigger.Request()).success, 60,
+                     'reset once the e-stop is released')
 
             # a stop parks the wings at midstroke; nothing sent was refused
             assert call(SetWingbeat, '/motor/set_wingbeat',

@@ -431,8 +431,8 @@ class GalilMotor:
     def _try_reconnect(self) -> None:
         if self._clock() < self._retry_at:
             return
-        try:
-            self.client.connect()
+        try:   # a short connect timeout: the attempt runs inside the node's tick
+            self.client.connect(connect_timeout_s=min(0.2, self.client.timeout_s))
             self.client.command(f'ST{self.axis}')
         except (GalilConnectionError, GalilError) as exc:
             self._backoff = min(self._backoff * 2, 5.0)

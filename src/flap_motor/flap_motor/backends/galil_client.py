@@ -48,12 +48,14 @@ class GalilClient:
     def connected(self) -> bool:
         return self._sock is not None
 
-    def connect(self) -> None:
+    def connect(self, connect_timeout_s: Optional[float] = None) -> None:
         """(Re)open the connection and mark unsolicited output (CW1); raise GalilConnectionError."""
         with self._lock:
             self._drop()
             try:
-                sock = socket.create_connection((self.host, self.port), timeout=self.timeout_s)
+                sock = socket.create_connection(
+                    (self.host, self.port), timeout=connect_timeout_s or self.timeout_s)
+                sock.settimeout(self.timeout_s)
             except OSError as exc:
                 raise GalilConnectionError(
                     f'cannot connect to the Galil at {self.host}:{self.port}: {exc}') from None
