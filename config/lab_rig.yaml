@@ -1,0 +1,1 @@
+../src/flap_sweep/config/lab_rig.yaml
