@@ -99,8 +99,9 @@ def test_lab_rig_run_and_faults_against_the_emulators():
 
             # the pitch arm's limit switch: FAULT too
             akd.set_limit(1)
-            wait_for(lambda: states[-1].mode == WingState.FAULT, 60, 'FAULT on the AKD limit')
-            assert 'AKD limit switch active' in states[-1].fault
+            # (a WingState from before the reset may still be the newest one: wait for the reason)
+            wait_for(lambda: states[-1].mode == WingState.FAULT
+                     and 'AKD limit switch active' in states[-1].fault, 60, 'FAULT on the AKD limit')
             akd.set_limit(0)
             wait_for(lambda: call(Trigger, '/motor/reset', Trigger.Request()).success, 60,
                      'reset once the AKD limit is clear')
