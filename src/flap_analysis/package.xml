@@ -17,8 +17,11 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- rosbags (PyPI, pinned in requirements.txt) reads and writes bags without rosbag2 -->
+  <!-- foxglove-sdk (PyPI, pinned in requirements.txt): foxglove_node's WebSocket server -->
+  <exec_depend>diagnostic_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- websockets (PyPI, pinned in requirements.txt): the test client of foxglove_node -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -13,6 +13,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         # command-line tools for people (on PATH after sourcing install/setup.bash)
         ('bin', glob.glob('scripts/*')),
+        ('share/' + package_name + '/foxglove', ['foxglove/flap_rig.json']),
     ],
     install_requires=['setuptools'],
     zip_safe=False,
@@ -27,6 +28,7 @@ setup(
             'flap_analyze = flap_analysis.cli.analyze:main',
             'flap_qsbe = flap_analysis.cli.qsbe:main',
             'flap_monitor = flap_analysis.cli.monitor:main',
+            'foxglove_node = flap_analysis.ros.foxglove_node:main',
         ],
     },
 )

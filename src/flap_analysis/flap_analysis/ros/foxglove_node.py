@@ -1,0 +1,169 @@
+"""foxglove_node (flap-foxglove): serve the graph's topics to the Foxglove app over the Foxglove
+WebSocket protocol (foxglove-sdk's server), as foxglove_bridge would on a full ROS install.
+
+Every channel carries raw CDR (message encoding ``cdr``) with a ``ros2msg`` schema (the full
+definition with its dependencies), so the app decodes flap_msgs types itself. Messages are
+forwarded as received (rclpy ``raw=True``: no decode/encode per message). /ft/wrench at 9 kHz
+is too much for a browser plot: /ft/wrench_preview carries its block means at
+``preview_rate_hz``, computed from the 10 Hz /ft/wrench_block; the full rate is opt-in
+(``full_rate_wrench``). A client that subscribes to a latched topic (/rig/description,
+/sweep/status, /ft/tare_offsets) gets its last message at once.
+
+    ros2 run flap_analysis foxglove_node [--ros-args -p port:=8765 -p address:=127.0.0.1]
+"""
+from __future__ import annotations
+
+import threading
+from typing import Optional
+
+import foxglove
+from foxglove import Channel, Schema
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+from flap_analysis.foxglove.block_cdr import BlockCdrError, decode_block
+from flap_analysis.foxglove.channels import (BLOCK_TYPE, FULL_RATE, LATCHED, PREVIEW, SENSOR, STATE,
+                                             ChannelSpec, served_channels)
+from flap_analysis.foxglove.decimator import BlockMeanDecimator
+from flap_analysis.foxglove.schemas import MESSAGE_ENCODING, SCHEMA_ENCODING, Ros2MsgSchemas, SchemaError
+from flap_common import topics
+from flap_common.ros import qos
+from flap_common.ros.main import run
+from flap_common.ros.params import ParameterError, declare
+from flap_common.wrench_cdr import encode_wrench_stamped
+
+LOOPBACK = ('127.0.0.1', 'localhost', '::1')
+
+
+def _qos(kind: str, full_rate: bool = False) -> QoSProfile:
+    if kind == LATCHED:
+        return qos.LATCHED
+    if kind == STATE:
+        return qos.STATE
+    if kind == SENSOR and not full_rate:      # 10 Hz blocks: a few seconds of history is plenty
+        return QoSProfile(history=qos.SENSOR.history, depth=100, reliability=qos.SENSOR.reliability,
+                          durability=qos.SENSOR.durability)
+    return qos.SENSOR if kind == SENSOR else qos.EVENTS
+
+
+def _ros_type(msgtype: str):
+    """The rclpy class of ``pkg/msg/Name`` (needed to create a subscription, raw or not)."""
+    import importlib
+    pkg, _, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+class FoxgloveNode(Node):
+    def __init__(self) -> None:
+        super().__init__('foxglove_node')
+        address = declare(self, 'address', '127.0.0.1', 'interface the WebSocket server binds to; '
+                          '0.0.0.0 opens the live view to the network', read_only=True)
+        port = declare(self, 'port', 8765, 'WebSocket port (0: any free port, logged)',
+                       range=(0, 65535), read_only=True)
+        rate = declare(self, 'preview_rate_hz', 500.0, '/ft/wrench_preview rate: block means of '
+                       '/ft/wrench_block samples [Hz]', range=(1.0, 10000.0), read_only=True)
+        self.full_rate = declare(self, 'full_rate_wrench', False, 'also serve /ft/wrench at the full '
+                                 'sample rate (9 kHz: heavy for the node and the browser)',
+                                 read_only=True)
+        try:
+            schemas = Ros2MsgSchemas()
+            specs = served_channels(self.full_rate)
+            defs = schemas.all({s.msgtype for s in (*specs, PREVIEW)})
+        except SchemaError as exc:
+            raise ParameterError(f'foxglove_node: {exc}') from exc
+        self._ctx = foxglove.Context()
+        self._latched: dict[str, bytes] = {}
+        self._lock = threading.Lock()
+        self._channels: dict[str, Channel] = {}
+        for spec in (*specs, PREVIEW):
+            self._channels[spec.topic] = Channel(
+                spec.topic, message_encoding=MESSAGE_ENCODING, context=self._ctx,
+                schema=Schema(name=spec.msgtype, encoding=SCHEMA_ENCODING,
+                              data=defs[spec.msgtype].encode('utf-8')))
+        self._latched_topics = {s.topic for s in specs if s.latched}
+        self._decimator = BlockMeanDecimator(rate)
+        self._preview = self._channels[PREVIEW.topic]
+        self._bad_blocks = 0
+        try:
+            self.server = foxglove.start_server(name='flap', host=address, port=port,
+                                                context=self._ctx, server_listener=_Listener(self))
+        except RuntimeError as exc:
+            if 'in use' in str(exc).lower():
+                raise ParameterError(
+                    f'foxglove_node: {address}:{port} is already in use (another flap-foxglove, '
+                    f'foxglove_bridge or flap-demo?): stop it or give another port, e.g. '
+                    f'--ros-args -p port:={port + 1}') from exc
+            raise ParameterError(f'foxglove_node: cannot serve on {address}:{port}: {exc}') from exc
+        self.port = self.server.port
+        for spec in specs:
+            self._subscribe(spec)
+        log = self.get_logger()
+        if address not in LOOPBACK:
+            log.warning(f'address {address}: the live view is open to the network (anyone who can '
+                        'reach this port sees the rig\'s data, unauthenticated)')
+        log.info(f'foxglove_node: serving {len(self._channels)} channels on ws://{address}:{self.port} '
+                 f'(preview {rate:g} Hz, full-rate /ft/wrench {"on" if self.full_rate else "off"})')
+
+    def _subscribe(self, spec: ChannelSpec) -> None:
+        channel = self._channels[spec.topic]
+        if spec.msgtype == BLOCK_TYPE:
+            def callback(data: bytes, channel=channel) -> None:
+                channel.log(data, log_time=self._now())
+                self._on_block(data)
+        elif spec.latched:
+            def callback(data: bytes, channel=channel, topic=spec.topic) -> None:
+                with self._lock:
+                    self._latched[topic] = data
+                    channel.log(data, log_time=self._now())
+        else:
+            def callback(data: bytes, channel=channel) -> None:
+                channel.log(data, log_time=self._now())
+        self.create_subscription(_ros_type(spec.msgtype), spec.topic, callback,
+                                 _qos(spec.qos_kind, full_rate=spec is FULL_RATE), raw=True)
+
+    def _now(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _on_block(self, data: bytes) -> None:
+        try:
+            block = decode_block(data)
+        except BlockCdrError as exc:
+            self._bad_blocks += 1
+            if self._bad_blocks == 1 or self._bad_blocks % 100 == 0:
+                self.get_logger().error(f'{topics.FT_BLOCK}: {exc} ({self._bad_blocks} skipped)')
+            return
+        t, w = self._decimator.add(block.stamp_ns, block.sample_rate_hz, block.first_index, block.wrench)
+        if len(t) == 0:
+            return
+        for stamp, record in zip(t.tolist(), encode_wrench_stamped(t, w, block.frame_id or topics.FT_FRAME)):
+            self._preview.log(record, log_time=stamp)
+
+    def send_latched(self, topic: str) -> None:
+        """Send a latched topic's last message (to every subscriber of that channel: the SDK
+        server is one sink, so a client already subscribed sees it once more)."""
+        if topic in self._latched_topics:
+            with self._lock:
+                data: Optional[bytes] = self._latched.get(topic)
+                if data is not None:
+                    self._channels[topic].log(data, log_time=self._now())
+
+    def safe_shutdown(self, executor) -> None:
+        self.server.stop()
+
+
+class _Listener:
+    """foxglove ServerListener (called on the server's thread)."""
+
+    def __init__(self, node: FoxgloveNode) -> None:
+        self.node = node
+
+    def on_subscribe(self, client, channel) -> None:
+        self.node.send_latched(channel.topic)
+
+
+def main(args=None) -> int:
+    return run(FoxgloveNode, args=args, events_executor=True)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
