@@ -64,7 +64,7 @@ def test_tiny_plan_end_to_end(tmp_path):
     assert 'sweep complete' in text, text
     assert '8/8 trials' in text, text
     pids = pids_of(text)
-    assert set(pids) == {'recorder', 'daq', 'motor', 'tunnel', 'analysis', 'sweep'}, text
+    assert set(pids) == {'recorder', 'daq', 'motor', 'tunnel', 'analysis', 'sweep', 'foxglove'}, text
     assert not [n for n, p in pids.items() if running(p)], 'processes left running'
     # the bag is complete and analysable, and the table was printed
     assert (out / 'bag' / 'metadata.yaml').exists() and not (out / 'bag' / '.writing').exists()

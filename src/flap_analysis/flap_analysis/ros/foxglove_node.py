@@ -102,7 +102,8 @@ class FoxgloveNode(Node):
             log.warning(f'address {address}: the live view is open to the network (anyone who can '
                         'reach this port sees the rig\'s data, unauthenticated)')
         log.info(f'foxglove_node: serving {len(self._channels)} channels on ws://{address}:{self.port} '
-                 f'(preview {rate:g} Hz, full-rate /ft/wrench {"on" if self.full_rate else "off"})')
+                 f'(preview {rate:g} Hz, full-rate /ft/wrench {"on" if self.full_rate else "off"}); '
+                 f'open {self.server.app_url()} with the layout flap_rig.json')
 
     def _subscribe(self, spec: ChannelSpec) -> None:
         channel = self._channels[spec.topic]

@@ -23,6 +23,7 @@ import sys
 import time
 from pathlib import Path
 from typing import Mapping, Optional, Sequence
+from urllib.parse import quote
 
 from flap_common.domain import claim_domain
 
@@ -64,7 +65,7 @@ def graph(out: Path, node_params: Optional[Mapping[str, Mapping[str, object]]] =
           ) -> list[ProcessSpec]:
     """The demo's processes in start order, with their parameters, ready lines and stop groups.
 
-    Stop groups: sweep 0, motor+tunnel 1 (they ramp down), daq 2, analysis 3, recorder 4.
+    Stop groups: sweep 0, motor+tunnel 1 (they ramp down), daq 2, analysis+foxglove 3, recorder 4.
     """
     extra = node_params or {}
 
@@ -91,7 +92,22 @@ def graph(out: Path, node_params: Optional[Mapping[str, Mapping[str, object]]] =
              r'analysis_node: input', 3),
         spec('sweep', 'flap_sweep', 'sweep_node', {'journal_dir': str(out), 'rig_mode': 'sim'},
              r'sweep_node ready', 0, stop_timeout_s=20.0),
+        # the Foxglove live view on ws://127.0.0.1:<port> (main picks a free port, see foxglove_port)
+        spec('foxglove', 'flap_analysis', 'foxglove_node', {'port': 8765}, r'serving \d+ channels', 3),
     ]
+
+
+def foxglove_port(preferred: int = 8765) -> int:
+    """``preferred`` when it is free on 127.0.0.1, else any free port (another demo has it)."""
+    import socket
+    for port in (preferred, 0):
+        with socket.socket() as s:
+            try:
+                s.bind(('127.0.0.1', port))
+            except OSError:
+                continue
+            return s.getsockname()[1]
+    return preferred
 
 
 def read_slopes(path: Path) -> list[dict]:
@@ -181,6 +197,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         plan = load_plan(str(plan_path))
         trials = expand(plan)
         node_params = _node_params(args.param)
+        node_params.setdefault('foxglove', {}).setdefault('port', str(foxglove_port()))
     except (PlanError, OSError, ValueError) as exc:
         print(f'flap-demo: error: {exc}', file=sys.stderr)
         return 2
@@ -205,6 +222,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     say(f'ROS graph: domain {domain}, {os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"].lower()} discovery')
     say(f'watch it live from another shell: source tools/env.sh && ROS_DOMAIN_ID={domain} '
         f'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST flap-monitor --results {out}/monitor')
+    ws_url = f'ws://127.0.0.1:{node_params["foxglove"]["port"]}'
+    say(f'or in Foxglove: open {ws_url} (https://app.foxglove.dev?ds=foxglove-websocket&ds.url='
+        f'{quote(ws_url, safe="")}) with the layout src/flap_analysis/foxglove/flap_rig.json')
     sup = Supervisor(out / 'logs')
     display = ProgressDisplay()
     session = None
