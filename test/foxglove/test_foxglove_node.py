@@ -219,3 +219,11 @@ def test_open_address_warns_and_full_rate_is_opt_in():
             client.wait(lambda: '/ft/wrench' in client.channels and '/ft/wrench_preview' in client.channels,
                         30, '/ft/wrench advertised')
             assert client.channels['/ft/wrench']['schemaName'] == 'geometry_msgs/msg/WrenchStamped'
+        # a change that cannot take effect on the running server is refused
+        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+        from rcl_interfaces.srv import SetParameters
+        with Probe('foxglove_param_probe') as probe:
+            req = SetParameters.Request(parameters=[Parameter(name='port', value=ParameterValue(
+                type=ParameterType.PARAMETER_INTEGER, integer_value=port + 1))])
+            res = probe.call(SetParameters, '/foxglove_node/set_parameters', req, timeout=30)
+            assert not res.results[0].successful and 'read-only' in res.results[0].reason.lower()
