@@ -136,6 +136,8 @@ class FoxgloveNode(Node):
         t, w = self._decimator.add(block.stamp_ns, block.sample_rate_hz, block.first_index, block.wrench)
         if len(t) == 0:
             return
+        # log time = the point's sample time: the 50 points of a block arrive at once, and a
+        # plot by receive time would draw them as a vertical stroke every 100 ms
         for stamp, record in zip(t.tolist(), encode_wrench_stamped(t, w, block.frame_id or topics.FT_FRAME)):
             self._preview.log(record, log_time=stamp)
 
