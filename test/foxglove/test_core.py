@@ -166,6 +166,16 @@ def test_layout_references_only_served_topics_and_real_fields():
     layout = json.loads(LAYOUT.read_text())
     served = {s.topic: s.msgtype for s in (*served_channels(True), PREVIEW)}
     store = rosbags_store()
+    scripts = {}                                 # user scripts: output topic -> input topics
+    for node in layout['userNodes'].values():
+        code = node['sourceCode']
+        out = re.search(r'export const output = "([^"]+)"', code).group(1)
+        inputs = re.search(r'export const inputs = \[([^\]]*)\]', code).group(1)
+        scripts[out] = re.findall(r'"(/[^"]+)"', inputs)
+        assert len(scripts[out]) == 1 and scripts[out][0] in served, (out, scripts[out])
+        fields = dict(store.fielddefs[served[scripts[out][0]]][1])
+        for field in re.findall(r'\bm\.(\w+)', code):   # the script reads real fields of its input
+            assert field in fields, f'user script {out}: {served[scripts[out][0]]} has no field {field}'
     panels = set(layout['configById'])
 
     def leaves(node):
@@ -174,6 +184,9 @@ def test_layout_references_only_served_topics_and_real_fields():
     seen = set()
     for path in _paths(layout['configById']):
         topic = re.match(r'(/[A-Za-z0-9_/]+?)(?=[.{]|$)', path).group(1)
+        if topic in scripts:
+            seen.update(scripts[topic])
+            continue
         assert topic in served, path
         seen.add(topic)
         fields = re.sub(r'\{[^}]*\}', '', path[len(topic):]).lstrip('.')
