@@ -65,6 +65,9 @@ class FoxgloveNode(Node):
         self.full_rate = declare(self, 'full_rate_wrench', False, 'also serve /ft/wrench at the full '
                                  'sample rate (9 kHz: heavy for the node and the browser)',
                                  read_only=True)
+        backlog = declare(self, 'client_queue', 20000, 'messages queued per client before the oldest '
+                          'are dropped (a browser that stalls; 20000 = 40 s of preview)',
+                          range=(64, 10_000_000), read_only=True)
         try:
             schemas = Ros2MsgSchemas()
             specs = served_channels(self.full_rate)
@@ -86,7 +89,8 @@ class FoxgloveNode(Node):
         self._bad_blocks = 0
         try:
             self.server = foxglove.start_server(name='flap', host=address, port=port,
-                                                context=self._ctx, server_listener=_Listener(self))
+                                                context=self._ctx, server_listener=_Listener(self),
+                                                message_backlog_size=backlog)
         except RuntimeError as exc:
             if 'in use' in str(exc).lower():
                 raise ParameterError(
