@@ -4,7 +4,7 @@
 Each entry names the node's package and executable, its parameters (the sim rig as the demo
 plan's ``estimate`` section assumes it), the log line that says it is ready, and its stop
 group: the sweep stops first (0), then the actuators ramp down (1), the DAQ (2), the analysis
-(3) and the recorder last (4), so nothing that is still measuring loses its recorder.
+and the Foxglove view (3) and the recorder last (4), so nothing that is still measuring loses its recorder.
 """
 from __future__ import annotations
 
@@ -45,4 +45,7 @@ def sim_rig(out: Path) -> list[GraphNode]:
                   r'analysis_node: input', 3),
         GraphNode('sweep', 'flap_sweep', 'sweep_node', {'journal_dir': str(out), 'rig_mode': 'sim'},
                   r'sweep_node ready', 0, stop_timeout_s=20.0),
+        # the Foxglove live view on ws://127.0.0.1:<port> (flap-demo picks a free port)
+        GraphNode('foxglove', 'flap_analysis', 'foxglove_node', {'port': 8765},
+                  r'serving \d+ channels', 3),
     ]

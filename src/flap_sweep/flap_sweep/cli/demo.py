@@ -23,6 +23,7 @@ import sys
 import time
 from pathlib import Path
 from typing import Mapping, Optional, Sequence
+from urllib.parse import quote
 
 from flap_common.domain import claim_domain
 
@@ -70,6 +71,19 @@ def graph(out: Path, node_params: Optional[Mapping[str, Mapping[str, object]]] =
                         ready_pattern=n.ready_pattern, ready_timeout_s=90.0,
                         stop_group=n.stop_group, stop_timeout_s=n.stop_timeout_s)
             for n in sim_rig(out)]
+
+
+def foxglove_port(preferred: int = 8765) -> int:
+    """``preferred`` when it is free on 127.0.0.1, else any free port (another demo has it)."""
+    import socket
+    for port in (preferred, 0):
+        with socket.socket() as s:
+            try:
+                s.bind(('127.0.0.1', port))
+            except OSError:
+                continue
+            return s.getsockname()[1]
+    return preferred
 
 
 def read_slopes(path: Path) -> list[dict]:
@@ -159,6 +173,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         plan = load_plan(str(plan_path))
         trials = expand(plan)
         node_params = _node_params(args.param)
+        node_params.setdefault('foxglove', {}).setdefault('port', str(foxglove_port()))
     except (PlanError, OSError, ValueError) as exc:
         print(f'flap-demo: error: {exc}', file=sys.stderr)
         return 2
@@ -183,6 +198,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     say(f'ROS graph: domain {domain}, {os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"].lower()} discovery')
     say(f'watch it live from another shell: source tools/env.sh && ROS_DOMAIN_ID={domain} '
         f'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST flap-monitor --results {out}/monitor')
+    ws_url = f'ws://127.0.0.1:{node_params["foxglove"]["port"]}'
+    say(f'or in Foxglove: open {ws_url} (https://app.foxglove.dev?ds=foxglove-websocket&ds.url='
+        f'{quote(ws_url, safe="")}) with the layout src/flap_analysis/foxglove/flap_rig.json')
     sup = Supervisor(out / 'logs')
     display = ProgressDisplay()
     session = None
