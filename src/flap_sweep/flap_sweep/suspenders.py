@@ -6,6 +6,7 @@ problem. An empty tuple means the sweep may go on.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Optional
 
@@ -50,6 +51,9 @@ def tripped(s: RigSnapshot, limits: Suspenders, state_stale_s: float = 2.0,
     if s.wind_hold_mps is not None:
         if s.tunnel_age_s is None or s.tunnel_age_s > state_stale_s:
             reasons.append('wind out of band: no /tunnel/state')
+        elif not math.isfinite(s.wind_speed_mps):
+            reasons.append('wind out of band: the tunnel reports no valid wind speed (a stale '
+                           'measurement or a fan fault: see /tunnel/state fault, /diagnostics)')
         elif abs(s.wind_speed_mps - s.wind_hold_mps) > limits.wind_band_mps:
             reasons.append(f'wind out of band: {s.wind_speed_mps:.2f} m/s vs the trial\'s '
                            f'{s.wind_hold_mps:.2f} m/s (band {limits.wind_band_mps:g} m/s)')

@@ -1,8 +1,13 @@
-"""tunnel_node: the wind tunnel fan (backend sim | manual).
+"""tunnel_node: the wind tunnel fan (backend sim | manual | abb) and the measured wind speed.
 
 /tunnel/set_wind_speed (flap_msgs/SetWindSpeed) accepts or refuses at once; /tunnel/state
-(flap_msgs/TunnelState, QoS STATE) at state_rate_hz; /tunnel/confirm (std_srvs/Trigger): the
-operator of a ``manual`` tunnel confirms the fan has reached the requested speed.
+(flap_msgs/TunnelState, QoS STATE) at state_rate_hz, with ``wind_speed_source`` saying what the
+speed is (pitot | operator | sim | setpoint) and ``fault`` why it is NaN; /tunnel/confirm
+(std_srvs/Trigger) and /tunnel/confirm_wind_speed (flap_msgs/SetWindSpeed: the speed the
+tunnel's display reads) for the operator; /tunnel/reset (std_srvs/Trigger) clears a drive fault.
+Subscribes /tunnel/dynamic_pressure, /tunnel/static_pressure (sensor_msgs/FluidPressure, Pa),
+/tunnel/temperature (sensor_msgs/Temperature, degC) and /motor/heartbeat (the fan's lease, the
+same std_msgs/Header the sweep sends the motor). /diagnostics for the drive's health.
 """
 from __future__ import annotations
 
@@ -10,113 +15,276 @@ import time
 
 from flap_msgs.msg import TunnelState
 from flap_msgs.srv import SetWindSpeed
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import FluidPressure, Temperature
+from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from flap_common import topics
 from flap_common.ros import qos
-from flap_common.ros.diagnostics import OK, WARN, DiagnosticsPublisher
+from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
 from flap_common.timeutil import ns_to_sec_nanosec
+from flap_motor.air import AirState
+from flap_motor.backends.abb_fan import AbbConfig, AbbFan
+from flap_motor.fan_calibration import CalibrationError, FanCalibration
 from flap_motor.limits import LimitError, TunnelLimits
-from flap_motor.tunnel import ManualTunnel, SimTunnel, air_density
+from flap_motor.pitot import PitotWind
+from flap_motor.tunnel import ManualTunnel, SimTunnel
+from flap_motor.tunnel_controller import TunnelController
+from flap_motor.watchdog import Watchdog
 
 
 class TunnelNode(Node):
     def __init__(self) -> None:
         super().__init__('tunnel_node')
-        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        # Every parameter but max_wind_speed_mps is read-only: a run-time set is refused by
+        # rclpy (never answered success while the node keeps the old value).
+        d = lambda *a, **k: declare(self, *a, read_only=True, **k)  # noqa: E731
         self.backend_name = d('backend', 'sim', 'tunnel fan: sim (first-order spin-up) | manual '
-                              '(operator sets the fan, confirms via /tunnel/confirm)',
-                              choices=('sim', 'manual'))
-        max_u = d('max_wind_speed_mps', 6.0, 'highest freestream speed accepted [m/s]', range=(0.1, 6.0))
+                              '(operator sets the fan, confirms via /tunnel/confirm) | abb (the '
+                              "lab's ABB drive, Modbus TCP)", choices=('sim', 'manual', 'abb'))
+        source = d('wind_source', '', 'what the reported wind speed is: pitot (/tunnel/dynamic_pressure)'
+                   ' | operator (confirmed value) | setpoint (NOT measured) | sim; default sim for '
+                   'backend sim, required otherwise', choices=('', 'sim', 'pitot', 'operator', 'setpoint'))
+        max_u = declare(self, 'max_wind_speed_mps', 6.0, 'highest freestream speed accepted [m/s] '
+                        '(applied at once; refused while the setpoint is above it)', range=(0.1, 6.0))
         tau = d('sim.tau_s', 2.0, 'sim fan spin-up time constant [s]', range=(0.01, 120.0))
-        band = d('at_setpoint_band_mps', 0.05, 'speed within this of the setpoint counts as '
-                 'at_setpoint [m/s]', range=(0.001, 1.0))
-        self.temperature_k = d('temperature_k', 293.15, 'air temperature [K]', range=(200.0, 350.0))
-        self.pressure_pa = d('pressure_pa', 101325.0, 'static pressure [Pa]', range=(50000.0, 120000.0))
-        self.shutdown_s = d('shutdown_timeout_s', 5.0, 'longest wait for the sim fan to spin '
-                            'down on shutdown [s]', range=(0.0, 60.0))
+        band = d('at_setpoint_band_mps', 0.05, 'measured speed within this of the setpoint counts '
+                 'as at_setpoint [m/s]', range=(0.001, 1.0))
+        temperature_k = d('temperature_k', 293.15, 'air temperature when /tunnel/temperature is '
+                          'not published [K]', range=(200.0, 350.0))
+        pressure_pa = d('pressure_pa', 101325.0, 'static pressure when /tunnel/static_pressure '
+                        'is not published [Pa]', range=(50000.0, 120000.0))
+        air_timeout = d('air_timeout_s', 10.0, 'a temperature/static pressure reading older than '
+                        'this is not used (the parameter stands in) [s]', range=(0.1, 3600.0))
+        wind_timeout = d('wind_timeout_s', 2.0, 'no /tunnel/dynamic_pressure for this long: the '
+                         'wind speed is unknown (fault, NaN) [s]', range=(0.05, 60.0))
+        neg_q = d('pitot.negative_limit_pa', 20.0, 'dynamic pressure below minus this is a fault '
+                  '(swapped tubes, bad zero); above it, q < 0 reads as 0 m/s [Pa]', range=(0.0, 1000.0))
+        wd = d('watchdog_timeout_s', 2.0, f'fan lease: while the fan is commanded above 0, a '
+               f'std_msgs/Header on {topics.MOTOR_HEARTBEAT} must arrive this often or the fan is '
+               'ramped down; 0 disables (bench work only) [s]', range=(0.0, 60.0))
+        self.shutdown_s = d('shutdown_timeout_s', 5.0, 'longest wait on shutdown for the sim fan '
+                            'to spin down or the drive to confirm the ramp stop [s]', range=(0.0, 60.0))
         rate = d('state_rate_hz', 20.0, f'{topics.TUNNEL_STATE} publish rate [Hz]', range=(1.0, 200.0))
-        try:
-            self.limits = TunnelLimits(max_wind_speed_mps=max_u)
-            self.rho = air_density(self.temperature_k, self.pressure_pa)
-        except (LimitError, ValueError) as exc:
-            raise ParameterError(f'tunnel_node: {exc}') from exc
+        abb = {k: d(f'abb.{k}', v, text, **kw) for k, v, text, kw in (
+            ('host', '192.168.1.1', 'ABB drive address (the lab network)', {}),
+            ('port', 502, 'Modbus TCP port', {'range': (1, 65535)}),
+            ('unit_id', 1, 'Modbus unit id', {'range': (0, 255)}),
+            ('ref1_per_rpm', 16.8, 'REF1 counts per fan rpm (20000 / parameter 1105 REF1 MAX)',
+             {'range': (0.01, 1000.0)}),
+            ('accel_time_s', 20.0, 'drive accel time 1 (parameter 2202), written at connect [s]',
+             {'range': (0.0, 1800.0)}),
+            ('decel_time_s', 20.0, 'drive decel time 1 (parameter 2203), written at connect [s]',
+             {'range': (0.0, 1800.0)}),
+            ('max_rpm', 500.0, 'highest fan speed commanded [rpm] (the lab confirms above 500)',
+             {'range': (1.0, 20000.0)}),
+            ('calibration_file', '', 'YAML `points: [[wind_speed_mps, fan_rpm], ...]` (required '
+             'for backend abb)', {}),
+            ('timeout_s', 0.5, 'Modbus request timeout [s]', {'range': (0.05, 10.0)}),
+            ('start_timeout_s', 5.0, 'start sequence must reach OPERATION ENABLED within [s]',
+             {'range': (0.5, 60.0)}),
+            ('step_s', 0.3, 'pause between the start sequence steps [s]', {'range': (0.1, 5.0)}))}
+
+        if not source:
+            if self.backend_name != 'sim':
+                raise ParameterError(f'tunnel_node: backend {self.backend_name} needs wind_source: '
+                                     'pitot (a pitot-static probe on /tunnel/dynamic_pressure), '
+                                     'operator (the operator confirms the speed) or setpoint '
+                                     '(no measurement: trials are marked "wind speed not measured")')
+            source = 'sim'
         now = self._now_ns()
-        self.tunnel = SimTunnel(now, tau, band) if self.backend_name == 'sim' else ManualTunnel()
+        try:
+            limits = TunnelLimits(max_wind_speed_mps=max_u)
+            air = AirState(temperature_k, pressure_pa, air_timeout)
+            pitot = PitotWind(wind_timeout, neg_q, topics.TUNNEL_DYNAMIC_PRESSURE) \
+                if source == 'pitot' else None
+            calibration = None
+            if self.backend_name == 'sim':
+                fan = SimTunnel(now, tau, band)
+            elif self.backend_name == 'manual':
+                fan = ManualTunnel()
+            else:
+                if not abb['calibration_file']:
+                    raise ParameterError('tunnel_node: backend abb needs abb.calibration_file (YAML '
+                                         '`points: [[wind_speed_mps, fan_rpm], ...]`, measured on the rig)')
+                calibration = FanCalibration.load(abb['calibration_file'])
+                fan = AbbFan(AbbConfig(**{k: abb[k] for k in (
+                    'host', 'port', 'unit_id', 'ref1_per_rpm', 'accel_time_s', 'decel_time_s',
+                    'max_rpm', 'timeout_s', 'start_timeout_s', 'step_s')}))
+            self.ctl = TunnelController(self.backend_name, source, fan, limits, air, Watchdog(wd),
+                                        band, pitot, calibration)
+        except (LimitError, ValueError, CalibrationError) as exc:
+            raise ParameterError(f'tunnel_node: {exc}') from exc
+        self.add_on_set_parameters_callback(self._on_params)
+
         self.pub = self.create_publisher(TunnelState, topics.TUNNEL_STATE, qos.STATE)
-        self.diag = DiagnosticsPublisher(self, hardware_id=f'tunnel-{self.backend_name}')
+        hw = f'abb-{abb["host"]}:{abb["port"]}' if self.backend_name == 'abb' else self.backend_name
+        self.diag = DiagnosticsPublisher(self, hardware_id=f'tunnel-{hw}')
         self.create_service(SetWindSpeed, topics.TUNNEL_SET_WIND, self._on_set)
         self.create_service(Trigger, topics.TUNNEL_CONFIRM, self._on_confirm)
+        self.create_service(SetWindSpeed, topics.TUNNEL_CONFIRM_WIND_SPEED, self._on_confirm_speed)
+        self.create_service(Trigger, topics.TUNNEL_RESET, self._on_reset)
+        self.create_subscription(Header, topics.MOTOR_HEARTBEAT, self._on_heartbeat, qos.STATE)
+        sensor = qos_profile_sensor_data   # best effort: matches reliable and best-effort sensors
+        self.create_subscription(FluidPressure, topics.TUNNEL_DYNAMIC_PRESSURE, self._on_q, sensor)
+        self.create_subscription(FluidPressure, topics.TUNNEL_STATIC_PRESSURE, self._on_p, sensor)
+        self.create_subscription(Temperature, topics.TUNNEL_TEMPERATURE, self._on_t, sensor)
+        self._tick_now = None
         self.create_timer(1.0 / rate, self._tick)
         self.create_timer(1.0, self._diagnostics)
-        self.get_logger().info(f'tunnel_node ready: backend {self.backend_name}, rho = '
-                               f'{self.rho:.4f} kg/m^3 (T = {self.temperature_k} K, p = {self.pressure_pa} Pa)')
+        log = self.get_logger()
+        if wd == 0:
+            log.warn('FAN WATCHDOG DISABLED (watchdog_timeout_s = 0): the fan keeps running when '
+                     'the client that set it dies. Bench work only')
+        else:
+            log.info(f'fan lease: while the fan runs, publish std_msgs/Header on '
+                     f'{topics.MOTOR_HEARTBEAT} at least every {wd} s')
+        if source == 'setpoint':
+            log.warn('wind_source setpoint: the wind speed is NOT MEASURED; /tunnel/state reports '
+                     'the commanded speed and at_setpoint stays false')
+        a = air.read(now)
+        log.info(f'tunnel_node ready: backend {self.backend_name}, wind_source {source}, rho = '
+                 f'{a.density_kgpm3:.4f} kg/m^3 from {a.source} (T = {a.temperature_k} K, '
+                 f'p = {a.pressure_pa} Pa)'
+                 + (f', calibration {calibration.source} ({calibration.range_text})' if calibration else ''))
+        self._last = self.ctl.tick(now)
+        self._emit(self._last.logs)
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
+    def _emit(self, logs) -> None:
+        log = self.get_logger()
+        for level, text in logs:
+            getattr(log, {'warn': 'warn', 'error': 'error'}.get(level, 'info'))(text)
+
+    # -- parameters ---------------------------------------------------------------------------
+    def _on_params(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name == 'max_wind_speed_mps':
+                ok, why = self.ctl.set_max_wind_speed(float(p.value))
+                if not ok:
+                    return SetParametersResult(successful=False, reason=why)
+                self.get_logger().info(f'max_wind_speed_mps is now {p.value} m/s')
+        return SetParametersResult(successful=True)
+
+    # -- services and subscriptions -----------------------------------------------------------
     def _on_set(self, req, resp):
-        try:
-            u = self.limits.check_wind_speed(req.wind_speed_mps)
-        except LimitError as exc:
-            resp.success, resp.message = False, str(exc)
-            self.get_logger().warn(f'set_wind_speed refused: {exc}')
-            return resp
-        self.tunnel.command(self._now_ns(), u)
-        resp.success = True
-        if isinstance(self.tunnel, ManualTunnel) and self.tunnel.pending:
-            resp.message = self.tunnel.prompt()
-            self.get_logger().warn(resp.message)
-        else:
-            resp.message = f'wind speed setpoint {u} m/s'
-            self.get_logger().info(resp.message)
+        resp.success, resp.message = self.ctl.set_wind_speed(self._now_ns(), req.wind_speed_mps)
+        log = self.get_logger()
+        (log.info if resp.success else log.warn)(
+            f'set_wind_speed {req.wind_speed_mps}: {"" if resp.success else "refused: "}{resp.message}')
+        self._emit(self.ctl._logs)
+        self.ctl._logs.clear()
         return resp
 
     def _on_confirm(self, _req, resp):
-        try:
-            resp.message = self.tunnel.confirm(self._now_ns())
-            resp.success = True
-        except RuntimeError as exc:
-            resp.success, resp.message = False, str(exc)
+        resp.success, resp.message = self.ctl.confirm(self._now_ns())
         self.get_logger().info(f'confirm: {resp.message}')
         return resp
 
+    def _on_confirm_speed(self, req, resp):
+        resp.success, resp.message = self.ctl.confirm(self._now_ns(), float(req.wind_speed_mps))
+        self.get_logger().info(f'confirm_wind_speed {req.wind_speed_mps}: {resp.message}')
+        return resp
+
+    def _on_reset(self, _req, resp):
+        resp.success, resp.message = self.ctl.reset(self._now_ns())
+        self.get_logger().info(f'reset: {resp.message}')
+        return resp
+
+    def _on_heartbeat(self, _msg: Header) -> None:
+        self.ctl.heartbeat(self._now_ns())
+
+    def _on_q(self, msg: FluidPressure) -> None:
+        if self.ctl.pitot is not None:
+            self.ctl.pitot.on_dynamic_pressure(self._now_ns(), msg.fluid_pressure)
+
+    def _complain(self, text) -> None:
+        if text:
+            self.get_logger().warn(text, throttle_duration_sec=10.0)
+
+    def _on_p(self, msg: FluidPressure) -> None:
+        self._complain(self.ctl.air.on_pressure_pa(self._now_ns(), msg.fluid_pressure))
+
+    def _on_t(self, msg: Temperature) -> None:
+        self._complain(self.ctl.air.on_temperature_celsius(self._now_ns(), msg.temperature))
+
+    # -- periodic -----------------------------------------------------------------------------
     def _tick(self) -> None:
         t = self._now_ns()
-        r = self.tunnel.read(t)
-        msg = TunnelState(wind_speed_mps=r.wind_speed_mps, air_density_kgpm3=self.rho,
-                          wind_speed_setpoint_mps=r.setpoint_mps, temperature_k=self.temperature_k,
-                          pressure_pa=self.pressure_pa, at_setpoint=r.at_setpoint)
+        r = self.ctl.tick(t)
+        self._emit(r.logs)
+        a = r.air
+        msg = TunnelState(wind_speed_mps=float(r.wind_speed_mps), air_density_kgpm3=a.density_kgpm3,
+                          wind_speed_setpoint_mps=r.setpoint_mps, temperature_k=a.temperature_k,
+                          pressure_pa=a.pressure_pa, at_setpoint=bool(r.at_setpoint),
+                          wind_speed_source=r.source, air_density_source=a.source, fault=r.fault)
         msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_sec_nanosec(t)
         msg.header.frame_id = 'tunnel'
         self.pub.publish(msg)
         self._last = r
 
     def _diagnostics(self) -> None:
-        r = self.tunnel.read(self._now_ns())
-        level, text = (WARN, 'waiting for the operator: ' + self.tunnel.prompt()) \
-            if r.waiting_for_operator else (OK, 'at setpoint' if r.at_setpoint else 'changing speed')
-        self.diag.publish('tunnel fan', level, text, {
-            'backend': self.backend_name, 'wind_speed_mps': f'{r.wind_speed_mps:.3f}',
-            'setpoint_mps': f'{r.setpoint_mps:.3f}', 'air_density_kgpm3': f'{self.rho:.4f}'})
+        r, ctl = self._last, self.ctl
+        if r.fault:
+            level, text = ERROR, r.fault
+        elif r.waiting_for_operator:
+            level, text = WARN, 'waiting for the operator: ' + ctl.prompt()
+        elif r.warnings:
+            level, text = WARN, '; '.join(r.warnings)
+        elif ctl.watchdog.timeout_ns == 0:
+            level, text = WARN, 'fan watchdog disabled (watchdog_timeout_s = 0)'
+        elif ctl.watchdog_stops:
+            level, text = WARN, f'the watchdog ramped the fan down {ctl.watchdog_stops} time(s)'
+        else:
+            level, text = OK, 'at setpoint' if r.at_setpoint else 'changing speed'
+        values = {'backend': self.backend_name, 'wind_source': r.source,
+                  'wind_speed_mps': f'{r.wind_speed_mps:.3f}', 'setpoint_mps': f'{r.setpoint_mps:.3f}',
+                  'air_density_kgpm3': f'{r.air.density_kgpm3:.4f}', 'air_density_source': r.air.source,
+                  'watchdog_armed': ctl.watchdog.armed,
+                  'heartbeat_age_s': f'{ctl.watchdog.age_s(self._now_ns()):.3f}'}
+        if ctl.pitot is not None:
+            values['dynamic_pressure_pa'] = f'{ctl.pitot.q_pa:.2f}'
+            values['dynamic_pressure_age_s'] = f'{ctl.pitot.age_s(self._now_ns()):.2f}'
+        values.update({f'fan.{k}': v for k, v in r.fan.items()})
+        self.diag.publish('tunnel fan', level, text, values)
 
+    # -- shutdown -----------------------------------------------------------------------------
     def safe_shutdown(self, executor) -> None:
-        """The sim fan ramps down (state keeps publishing); a manual tunnel asks the operator."""
-        if isinstance(self.tunnel, ManualTunnel):
-            if self.tunnel.setpoint > 0:
-                self.get_logger().warn('shutdown: OPERATOR, switch the tunnel fan off')
+        """Fan to 0: the sim ramps down (state keeps publishing), the ABB drive gets a ramp stop
+        (0x047E) confirmed by its status word, a manual tunnel asks the operator."""
+        log = self.get_logger()
+        ctl = self.ctl
+        if self.backend_name == 'manual':
+            if ctl.setpoint > 0:
+                log.warn('shutdown: OPERATOR, switch the tunnel fan off')
             return
-        self.tunnel.command(self._now_ns(), 0.0)
-        self.get_logger().info('shutdown: ramping the fan down')
+        ok, text = ctl.stop(self._now_ns(), 'shutdown')
+        (log.info if ok else log.error)(f'{text}; ramping the fan down')
         deadline = time.monotonic() + self.shutdown_s
         while time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-            if self.tunnel.read(self._now_ns()).at_setpoint:
+            if self.backend_name == 'sim' and self._last.at_setpoint:
                 break
-        self.get_logger().info(f'shutdown: fan at {self.tunnel.speed(self._now_ns()):.3f} m/s')
+            if self.backend_name == 'abb':
+                st = ctl._last_abb
+                if not ctl.fan.connected or (st is not None and not st.status.ready_ref):
+                    break
+        if self.backend_name == 'sim':
+            log.info(f'shutdown: fan at {ctl.fan.speed(self._now_ns()):.3f} m/s')
+        elif ctl.fan.connected and ctl._last_abb is not None and not ctl._last_abb.status.ready_ref:
+            log.info(f'shutdown: the drive confirms the ramp stop ({ctl._last_abb.status.describe()}, '
+                     f'{ctl._last_abb.actuals.speed_rpm:.0f} rpm, decelerating on its own ramp)')
+        else:
+            log.error('shutdown: the drive did not confirm the ramp stop. CHECK THE FAN')
+        if self.backend_name == 'abb':
+            ctl.fan.close()
 
 
 def main(args=None) -> int:
