@@ -43,6 +43,7 @@ class TrialWindow:
     tunnel_source: str               # 'window' | 'before-start' | 'none'
     rig: Rig = field(default_factory=Rig)
     problem: str = ''                # non-empty: the window cannot be reduced (why)
+    wind_not_measured: bool = False  # a state used says wind_speed_source 'setpoint'
 
     @property
     def trial_id(self) -> str:
@@ -144,9 +145,11 @@ class TrialAssembler:
         if len(self._wb_t) > 20000:
             self._prune()
 
-    def add_tunnel(self, t_ns: int, wind_speed_mps: float, air_density_kgpm3: float) -> None:
-        """Add one /tunnel/state."""
-        self._tun.append((int(t_ns), float(wind_speed_mps), float(air_density_kgpm3)))
+    def add_tunnel(self, t_ns: int, wind_speed_mps: float, air_density_kgpm3: float,
+                   wind_speed_source: str = '') -> None:
+        """Add one /tunnel/state (``wind_speed_source`` '' for bags from before that field)."""
+        self._tun.append((int(t_ns), float(wind_speed_mps), float(air_density_kgpm3),
+                          str(wind_speed_source)))
         self._latest_ns = max(self._latest_ns, int(t_ns))
         if len(self._tun) > 20000:
             self._prune()
@@ -265,7 +268,8 @@ class TrialAssembler:
             keep = np.ones(wb_t.size, bool)
             keep[1:] = wb_t[1:] != wb_t[:-1]
             wb_t, wb_i = wb_t[keep], wb_i[keep]
-        inside = [(u, r) for (tt, u, r) in self._tun if start <= tt <= end]
+        inside = [(u, r) for (tt, u, r, _) in self._tun if start <= tt <= end]
+        used = [s for (tt, _, _, s) in self._tun if start <= tt <= end]
         if inside:
             arr = np.asarray(inside)
             u, rho, src = float(arr[:, 0].mean()), float(arr[:, 1].mean()), 'window'
@@ -274,10 +278,11 @@ class TrialAssembler:
             if before:
                 last = max(before, key=lambda s: s[0])
                 u, rho, src = last[1], last[2], 'before-start'
+                used = [last[3]]
             else:
                 u, rho, src = float('nan'), float('nan'), 'none'
         return TrialWindow(win.spec, win.sweep_id, start, end, t, w, wb_t, wb_i, u, rho,
-                           len(inside), src, win.rig)
+                           len(inside), src, win.rig, wind_not_measured='setpoint' in used)
 
     def _prune(self) -> None:
         """Forget wingbeats/tunnel states no open or future window can use."""

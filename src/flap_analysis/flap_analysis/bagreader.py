@@ -325,7 +325,8 @@ class ContractReader:
             if topic == topics.MOTOR_WINGBEAT:
                 asm.add_wingbeat(stamp_to_ns(msg.header.stamp), int(msg.index))
             elif topic == topics.TUNNEL_STATE:
-                asm.add_tunnel(stamp_to_ns(msg.header.stamp), msg.wind_speed_mps, msg.air_density_kgpm3)
+                asm.add_tunnel(stamp_to_ns(msg.header.stamp), msg.wind_speed_mps, msg.air_density_kgpm3,
+                               getattr(msg, 'wind_speed_source', ''))
             elif topic == topics.SWEEP_EVENTS:
                 flush_wrench()
                 try:

@@ -115,7 +115,8 @@ class ContractBagWriter:
                log_ns: Optional[int] = None, **extra: Any) -> None:
         cls = self.store.types[TUNNEL_T]
         fields = {'wind_speed_setpoint_mps': wind_speed_mps, 'temperature_k': 293.15,
-                  'pressure_pa': 101325.0, 'at_setpoint': True, **extra}
+                  'pressure_pa': 101325.0, 'at_setpoint': True, 'wind_speed_source': 'sim',
+                  'air_density_source': 'parameters', 'fault': '', **extra}
         names = set(cls.__dataclass_fields__)
         msg = cls(header=self._header(t_ns), wind_speed_mps=float(wind_speed_mps),
                   air_density_kgpm3=float(air_density_kgpm3),

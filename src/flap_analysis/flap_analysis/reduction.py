@@ -20,6 +20,7 @@ from .assembler import NS, TrialWindow
 from .records import TrialRow
 
 GLIDE_BLOCK_S = 1.0
+WIND_NOT_MEASURED = 'wind speed not measured'
 MIN_FILL = 0.5   # a wingbeat with fewer samples than this fraction of the median count is a gap
 
 
@@ -50,7 +51,8 @@ def _row(win: TrialWindow, rig: Rig, **kw) -> TrialRow:
                 pitch_rad=spec.pitch_rad,
                 strouhal=rig.strouhal(spec.frequency_hz, u) if math.isfinite(u) else math.nan,
                 n_wingbeats_used=0, cl=math.nan, cd=math.nan, cm_le=math.nan, cn=math.nan,
-                nominal_wind_speed_mps=spec.wind_speed_mps, start_ns=int(win.start_ns))
+                nominal_wind_speed_mps=spec.wind_speed_mps, start_ns=int(win.start_ns),
+                wind_speed_note=WIND_NOT_MEASURED if win.wind_not_measured else '')
     base.update(kw)
     return TrialRow(**base)
 

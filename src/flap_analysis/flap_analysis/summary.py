@@ -16,6 +16,15 @@ def _g(x: float, fmt: str = '.4g') -> str:
     return 'nan' if not math.isfinite(x) else format(x, fmt)
 
 
+def _wind_not_measured(rows: Sequence[TrialRow]) -> list[str]:
+    ids = [r.trial_id for r in rows if r.wind_speed_note]
+    if not ids:
+        return []
+    return [f'**Wind speed not measured** in {len(ids)} trial(s) (the tunnel reported its setpoint, '
+            'wind_source setpoint; their coefficients use the commanded speed): '
+            + ', '.join(ids[:40]) + (' ...' if len(ids) > 40 else ''), '']
+
+
 def render_summary(*, bags: Sequence[str], rig: Rig, rig_source: str, rows: Sequence[TrialRow],
                    slopes: Sequence[SlopeRow], power_fits: dict, problems: Sequence[str],
                    figures: Sequence[Path], counts: dict) -> str:
@@ -31,6 +40,7 @@ def render_summary(*, bags: Sequence[str], rig: Rig, rig_source: str, rows: Sequ
              f'Trials: {len(rows)} ({len(valid)} valid, {len(invalid)} invalid); wings-on '
              f'{len(wings)}, body-only {len(valid) - len(wings)}, body-subtracted '
              f'{sum(r.body_subtracted for r in valid)}.', '',
+             *_wind_not_measured(rows),
              '## Stability slopes (per degree; QSBE given a0 from the gliding sets)', '',
              '| config | sub | U [m/s] | f [Hz] | St | n | slope | SE | QSBE full | QSBE red. | x_ac [c] | C_M_AC |',
              '|---|---|---|---|---|---|---|---|---|---|---|---|']

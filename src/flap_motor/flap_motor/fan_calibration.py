@@ -28,7 +28,7 @@ class FanCalibration:
             raise CalibrationError(f'fan calibration {source}: points must be pairs '
                                    f'[wind_speed_mps, fan_rpm] ({exc})') from exc
         if any(len(p) != 2 for p in points):
-            raise CalibrationError(f'fan calibration {source}: each point is [wind_speed_mps, fan_rpm]')
+            raise CalibrationError(f'fan calibration {source}: points must be pairs [wind_speed_mps, fan_rpm]')
         if len(pts) < 2:
             raise CalibrationError(f'fan calibration {source}: needs at least 2 points, got {len(pts)}')
         for u, rpm in pts:
