@@ -12,7 +12,8 @@ from std_srvs.srv import Trigger
 
 
 def test_sim_tunnel_spins_up_and_refuses_out_of_range():
-    params = {'sim.tau_s': 0.3, 'temperature_k': 300.0, 'pressure_pa': 95000.0}
+    params = {'sim.tau_s': 0.3, 'temperature_k': 300.0, 'pressure_pa': 95000.0,
+              'watchdog_timeout_s': 0.0}   # no lease holder in this test
     with NodeProcess('flap_motor', 'tunnel_node', params) as node, Probe('tunnel_probe') as probe:
         states = probe.collect(TunnelState, '/tunnel/state', qos.STATE)
         wait_for(lambda: states, 30, '/tunnel/state')
@@ -35,14 +36,15 @@ def test_sim_tunnel_spins_up_and_refuses_out_of_range():
 
 
 def test_manual_tunnel_waits_for_confirmation():
-    with NodeProcess('flap_motor', 'tunnel_node', {'backend': 'manual'}) as node, \
+    with NodeProcess('flap_motor', 'tunnel_node', {'backend': 'manual', 'wind_source': 'operator'}) as node, \
             Probe('tunnel_probe_manual') as probe:
         states = probe.collect(TunnelState, '/tunnel/state', qos.STATE)
         wait_for(lambda: states, 30, '/tunnel/state')
         resp = probe.call(SetWindSpeed, '/tunnel/set_wind_speed', SetWindSpeed.Request(wind_speed_mps=3.0))
         assert resp.success and '/tunnel/confirm' in resp.message
         wait_for(lambda: states[-1].wind_speed_setpoint_mps == 3.0, 30, 'setpoint')
-        assert not states[-1].at_setpoint and states[-1].wind_speed_mps == 0.0
+        assert not states[-1].at_setpoint and math.isnan(states[-1].wind_speed_mps)
+        assert states[-1].wind_speed_source == 'operator'
         assert 'OPERATOR' in node.log()
         resp = probe.call(Trigger, '/tunnel/confirm', Trigger.Request())
         assert resp.success and 'confirmed' in resp.message

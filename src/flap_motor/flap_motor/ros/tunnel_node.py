@@ -159,9 +159,14 @@ class TunnelNode(Node):
         return self.get_clock().now().nanoseconds
 
     def _emit(self, logs) -> None:
-        log = self.get_logger()
+        log = self.get_logger()   # one call site per severity (rclpy insists)
         for level, text in logs:
-            getattr(log, {'warn': 'warn', 'error': 'error'}.get(level, 'info'))(text)
+            if level == 'error':
+                log.error(text)
+            elif level == 'warn':
+                log.warn(text)
+            else:
+                log.info(text)
 
     # -- parameters ---------------------------------------------------------------------------
     def _on_params(self, params) -> SetParametersResult:
@@ -177,8 +182,10 @@ class TunnelNode(Node):
     def _on_set(self, req, resp):
         resp.success, resp.message = self.ctl.set_wind_speed(self._now_ns(), req.wind_speed_mps)
         log = self.get_logger()
-        (log.info if resp.success else log.warn)(
-            f'set_wind_speed {req.wind_speed_mps}: {"" if resp.success else "refused: "}{resp.message}')
+        if resp.success:
+            log.info(f'set_wind_speed {req.wind_speed_mps}: {resp.message}')
+        else:
+            log.warn(f'set_wind_speed {req.wind_speed_mps} refused: {resp.message}')
         self._emit(self.ctl._logs)
         self.ctl._logs.clear()
         return resp
@@ -266,7 +273,10 @@ class TunnelNode(Node):
                 log.warn('shutdown: OPERATOR, switch the tunnel fan off')
             return
         ok, text = ctl.stop(self._now_ns(), 'shutdown')
-        (log.info if ok else log.error)(f'{text}; ramping the fan down')
+        if ok:
+            log.info(f'{text}; ramping the fan down')
+        else:
+            log.error(f'{text}. CHECK THE FAN')
         deadline = time.monotonic() + self.shutdown_s
         while time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
