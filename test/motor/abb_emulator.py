@@ -33,6 +33,7 @@ CW, REF1, REF2, SW = 0, 1, 2, 3
 ACT0 = 101
 REF1MAX_REG = 1104
 ACC_REG, DEC_REG = 2201, 2202
+COMM_FUNC_REG, COMM_TIME_REG = 3017, 3018     # parameters 3018 COMM FAULT FUNC, 3019 COMM FAULT TIME
 FULL = 20000
 
 S_INHIBITED = 'SWITCH-ON INHIBITED'
@@ -70,6 +71,8 @@ class AbbDriveEmulator:
         self.fault_persistent = False
         self.remote = True
         self.alarm = False
+        self.comm_func, self.comm_time = 0, 30   # power-up: no comm-loss supervision
+        self._last_request = time.monotonic()
         self.history: list[int] = []
         self._t = time.monotonic()
         self._hang = threading.Event()
@@ -188,16 +191,33 @@ class AbbDriveEmulator:
             self.state = S_READY_RUN                       # operation inhibited: coast
 
     # -- Modbus -------------------------------------------------------------------------------
+    def _supervise(self) -> None:
+        """Parameter 3018 = 1 (FAULT): a silent fieldbus for 3019 trips the drive (fault 28)."""
+        if (self.comm_func == 1 and self.state not in (S_FAULT, S_INHIBITED, S_READY_ON)
+                and time.monotonic() - self._last_request > self.comm_time / 10.0):
+            self.state, self.fault_code = S_FAULT, 28      # SERIAL 1 ERR
+
+    async def _watch(self) -> None:
+        while True:
+            with self.lock:
+                self._update()
+                self._supervise()
+            await asyncio.sleep(0.05)
+
     async def _action(self, fc, start, address, count, registers, values):
         while self._hang.is_set():
             await asyncio.sleep(0.05)
         with self.lock:
             self._update()
+            self._supervise()
+            self._last_request = time.monotonic()
             if values is None:                  # read: refresh the live registers
                 registers[SW - start] = self._status_word()
                 registers[ACT0 - start:ACT0 - start + 5] = self._actuals()
                 registers[CW - start], registers[REF1 - start] = self.cw, self.ref1 & 0xFFFF
                 registers[ACC_REG - start], registers[DEC_REG - start] = self.acc, self.dec
+                registers[COMM_FUNC_REG - start] = self.comm_func
+                registers[COMM_TIME_REG - start] = self.comm_time
                 return None
             for i, v in enumerate(values):
                 addr = address + i
@@ -205,6 +225,8 @@ class AbbDriveEmulator:
                 if addr == REF1 and not -FULL <= signed <= FULL:
                     return ExcCodes.ILLEGAL_VALUE
                 if addr in (ACC_REG, DEC_REG) and not 0 <= v <= 18000:
+                    return ExcCodes.ILLEGAL_VALUE
+                if (addr == COMM_FUNC_REG and v > 3) or (addr == COMM_TIME_REG and v > 600):
                     return ExcCodes.ILLEGAL_VALUE
                 if addr == REF1MAX_REG:
                     return ExcCodes.ILLEGAL_ADDRESS     # not writable here (set on the panel)
@@ -219,6 +241,10 @@ class AbbDriveEmulator:
                     self.acc = v
                 elif addr == DEC_REG:
                     self.dec = v
+                elif addr == COMM_FUNC_REG:
+                    self.comm_func = v
+                elif addr == COMM_TIME_REG:
+                    self.comm_time = v
             return None
 
     def _device(self) -> SimDevice:
@@ -229,7 +255,8 @@ class AbbDriveEmulator:
             SimData(4, count=2, values=0, datatype=R, readonly=True),
             SimData(101, count=5, values=0, datatype=R, readonly=True),
             SimData(1104, count=1, values=self.ref1_max, datatype=R),
-            SimData(2201, count=2, values=0, datatype=R)])
+            SimData(2201, count=2, values=0, datatype=R),
+            SimData(3017, count=2, values=0, datatype=R)])
 
     # -- lifecycle and hooks ------------------------------------------------------------------
     def start(self) -> 'AbbDriveEmulator':
@@ -238,7 +265,11 @@ class AbbDriveEmulator:
         async def serve() -> None:
             self._server = ModbusTcpServer(self._device(), address=('127.0.0.1', self.port))
             asyncio.get_running_loop().call_soon(ready.set)
-            await self._server.serve_forever()
+            watch = asyncio.ensure_future(self._watch())
+            try:
+                await self._server.serve_forever()
+            finally:
+                watch.cancel()
 
         def run() -> None:
             self._loop = asyncio.new_event_loop()

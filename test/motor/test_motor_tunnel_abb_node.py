@@ -198,3 +198,32 @@ def test_abb_needs_a_wind_source_and_a_table(tmp_path):
                                                    'abb.calibration_file': str(bad)}) as node:
         assert node.wait(60) == 2
         assert 'not strictly increasing' in node.log() and 'bad.yaml' in node.log()
+
+
+def test_killed_node_the_drive_trips_on_its_own_and_the_restart_reports_it(tmp_path):
+    """kill -9 of tunnel_node: no lease can help, the drive's comm-loss function must."""
+    table = tmp_path / 'fan.yaml'
+    table.write_text('points: ' + str(TABLE) + '\n')
+    with AbbDriveEmulator() as drive:
+        params = {'backend': 'abb', 'wind_source': 'setpoint', 'abb.host': '127.0.0.1',
+                  'abb.port': drive.port, 'abb.calibration_file': str(table),
+                  'abb.accel_time_s': 1.0, 'abb.decel_time_s': 1.0, 'abb.step_s': 0.1,
+                  'abb.start_timeout_s': 20.0, 'abb.comm_fault_time_s': 1.0, 'watchdog_timeout_s': 0.0}
+        with Probe('tunnel_kill_probe') as probe:
+            states = probe.collect(TunnelState, '/tunnel/state', qos.STATE)
+            with NodeProcess('flap_motor', 'tunnel_node', params) as node:
+                wait_for(lambda: states and 'FAN WATCHDOG DISABLED' in node.log(), 60, 'node up')
+                assert (drive.comm_func, drive.comm_time) == (1, 10)
+                assert wind(probe, 2.0).success
+                wait_for(lambda: drive.speed > 100, 60, 'fan running')
+                node.proc.send_signal(signal.SIGKILL)
+                node.wait(30)
+                wait_for(lambda: drive.snapshot()['state'] == S_FAULT, 30, 'the drive trips on comm loss')
+                assert drive.fault_code == 28
+            states.clear()
+            with NodeProcess('flap_motor', 'tunnel_node', params) as node:
+                wait_for(lambda: states and 'tripped' in states[-1].fault, 60, 'restart reports the trip')
+                assert math.isnan(states[-1].wind_speed_mps)
+                resp = probe.call(Trigger, '/tunnel/reset', Trigger.Request(), timeout=30)
+                assert resp.success, resp.message
+                wait_for(lambda: states[-1].fault == '', 30, 'fault cleared')

@@ -19,7 +19,9 @@ from typing import Callable, Optional
 
 from flap_motor.backends.abb_profile import (CW_RAMP_STOP, CW_READY, CW_RESET_BIT, CW_RUN,
                                              MODBUS_EXCEPTIONS, N_ACTUALS, REF1_FULL_SCALE,
-                                             REG_ACCEL_TIME_1, REG_ACTUALS, REG_CONTROL_WORD,
+                                             COMM_FAULT_FUNC_FAULT, REG_ACCEL_TIME_1,
+                                             REG_ACTUALS, REG_COMM_FAULT_FUNC,
+                                             REG_COMM_FAULT_TIME, REG_CONTROL_WORD,
                                              REG_DECEL_TIME_1, REG_REF1, REG_REF1_MAX,
                                              REG_STATUS_WORD, Actuals, StatusWord)
 
@@ -46,6 +48,7 @@ class AbbConfig:
     timeout_s: float = 0.5
     step_s: float = 0.3
     start_timeout_s: float = 5.0
+    comm_fault_time_s: float = 0.0   # > 0: the drive trips when the fieldbus is silent this long
 
     def __post_init__(self) -> None:
         if not (self.ref1_per_rpm > 0 and math.isfinite(self.ref1_per_rpm)):
@@ -54,6 +57,9 @@ class AbbConfig:
             raise ValueError(f'abb.max_rpm = {self.max_rpm:g} rpm needs REF1 = '
                              f'{self.max_rpm * self.ref1_per_rpm:.0f} > {REF1_FULL_SCALE} (REF1 MAX) '
                              f'with abb.ref1_per_rpm = {self.ref1_per_rpm:g}; lower abb.max_rpm')
+        if not (0.0 <= self.comm_fault_time_s <= 60.0):
+            raise ValueError(f'abb.comm_fault_time_s must be 0..60 s (0 = leave the drive\'s '
+                             f'setting), got {self.comm_fault_time_s!r}')
         for name in ('accel_time_s', 'decel_time_s'):
             v = getattr(self, name)
             if not (0.0 <= v <= 1800.0):
@@ -150,6 +156,11 @@ class AbbFan:
             back = self._read(reg)[0]
             if back != value:
                 raise FanError(f'{self.where}: {name} time written {value} (0.1 s) but reads back {back}')
+        if self.cfg.comm_fault_time_s > 0:
+            # The drive's own watchdog: if this node dies (kill -9, host crash) the drive trips
+            # once the fieldbus is silent for this long, and the fan coasts down.
+            self._write(REG_COMM_FAULT_FUNC, COMM_FAULT_FUNC_FAULT)
+            self._write(REG_COMM_FAULT_TIME, int(round(self.cfg.comm_fault_time_s * 10)))
         self.ref1_max = self._read(REG_REF1_MAX)[0]
         implied = REF1_FULL_SCALE / self.cfg.ref1_per_rpm
         if abs(self.ref1_max - implied) > 0.02 * implied:
@@ -169,8 +180,11 @@ class AbbFan:
                                  'ramp stop sent (a new set_wind_speed starts it again)'))
         self._write(REG_REF1, 0)
         self.commanded_rpm, self.phase = 0.0, 'stopped'
+        comm = (f'comm-loss trip after {self.cfg.comm_fault_time_s:g} s' if self.cfg.comm_fault_time_s > 0
+                else "comm-loss function left as set on the drive")
         logs.append(('info', f'{self.where}: connected; accel {self.cfg.accel_time_s:g} s, decel '
-                             f'{self.cfg.decel_time_s:g} s, REF1 MAX {self.ref1_max}, {sw.describe()}'))
+                             f'{self.cfg.decel_time_s:g} s, REF1 MAX {self.ref1_max}, {comm}, '
+                             f'{sw.describe()}'))
         return logs
 
     def close(self) -> None:

@@ -15,6 +15,9 @@ N_ACTUALS = 5
 REG_REF1_MAX = 1104        # parameter 1105 REF1 MAX
 REG_ACCEL_TIME_1 = 2201    # parameter 2202 ACCELER TIME 1 [0.1 s]
 REG_DECEL_TIME_1 = 2202    # parameter 2203 DECELER TIME 1 [0.1 s]
+REG_COMM_FAULT_FUNC = 3017  # parameter 3018 COMM FAULT FUNC (1 = FAULT: trip, the fan coasts)
+REG_COMM_FAULT_TIME = 3018  # parameter 3019 COMM FAULT TIME [0.1 s]
+COMM_FAULT_FUNC_FAULT = 1
 REF1_FULL_SCALE = 20000    # REF1 20000 = parameter 1105 REF1 MAX
 
 # Control words (bit 10 REMOTE_CMD set: fieldbus control)

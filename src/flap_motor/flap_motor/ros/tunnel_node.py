@@ -88,7 +88,11 @@ class TunnelNode(Node):
             ('timeout_s', 0.5, 'Modbus request timeout [s]', {'range': (0.05, 10.0)}),
             ('start_timeout_s', 5.0, 'start sequence must reach OPERATION ENABLED within [s]',
              {'range': (0.5, 60.0)}),
-            ('step_s', 0.3, 'pause between the start sequence steps [s]', {'range': (0.1, 5.0)}))}
+            ('step_s', 0.3, 'pause between the start sequence steps [s]', {'range': (0.1, 5.0)}),
+            ('comm_fault_time_s', 0.0, "> 0: written to the drive at connect (parameters 3018 = "
+             "FAULT, 3019 = this) so the drive trips and the fan coasts down when this node stops "
+             "talking to it (killed, host crash); 0 leaves the drive's setting [s]",
+             {'range': (0.0, 60.0)}))}
 
         if not source:
             if self.backend_name != 'sim':
@@ -115,7 +119,7 @@ class TunnelNode(Node):
                 calibration = FanCalibration.load(abb['calibration_file'])
                 fan = AbbFan(AbbConfig(**{k: abb[k] for k in (
                     'host', 'port', 'unit_id', 'ref1_per_rpm', 'accel_time_s', 'decel_time_s',
-                    'max_rpm', 'timeout_s', 'start_timeout_s', 'step_s')}))
+                    'max_rpm', 'timeout_s', 'start_timeout_s', 'step_s', 'comm_fault_time_s')}))
             self.ctl = TunnelController(self.backend_name, source, fan, limits, air, Watchdog(wd),
                                         band, pitot, calibration)
         except (LimitError, ValueError, CalibrationError) as exc:
