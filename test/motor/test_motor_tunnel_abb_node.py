@@ -227,3 +227,24 @@ def test_killed_node_the_drive_trips_on_its_own_and_the_restart_reports_it(tmp_p
                 resp = probe.call(Trigger, '/tunnel/reset', Trigger.Request(), timeout=30)
                 assert resp.success, resp.message
                 wait_for(lambda: states[-1].fault == '', 30, 'fault cleared')
+
+
+def test_lab_rig_params_file_configures_the_drive_as_the_lab_does(tmp_path):
+    """config/lab_rig.yaml loads; only the address and the table are overridden for the emulator."""
+    from rosproc import ROOT
+    table = tmp_path / 'fan.yaml'
+    table.write_text('points: ' + str(TABLE) + '\n')
+    with AbbDriveEmulator() as drive:
+        args = ['--ros-args', '--params-file', str(ROOT / 'config' / 'lab_rig.yaml'),   # then overrides
+                '-p', 'abb.host:=127.0.0.1', '-p', f'abb.port:={drive.port}',
+                '-p', f'abb.calibration_file:={table}']
+        with NodeProcess('flap_motor', 'tunnel_node', extra_args=args) as node, \
+                Probe('tunnel_lab_probe') as probe:
+            states = probe.collect(TunnelState, '/tunnel/state', qos.STATE)
+            wait_for(lambda: states and 'connected' in node.log(), 60, 'connected')
+            assert (drive.acc, drive.dec) == (200, 200), 'the lab writes 20 s accel/decel at connect'
+            assert states[-1].wind_speed_source == 'pitot'
+            assert 'REF1 MAX 1190' in node.log() and 'REF1 MAX =' not in node.log()
+            resp = wind(probe, 4.9)          # 392 rpm: under the lab's 500 rpm
+            assert resp.success, resp.message
+            assert drive.ref1 == round(rpm_for(4.9) * 16.8)
