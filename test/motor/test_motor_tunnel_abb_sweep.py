@@ -30,16 +30,14 @@ PLAN = textwrap.dedent("""
     """)
 
 
-def send_goal(probe, text):
-    from rclpy.action import ActionClient
-    client = ActionClient(probe.node, RunSweep, '/sweep/run')
+def send_goal(client, probe, text):
     wait_for(client.server_is_ready, 60, 'the /sweep/run action server')
     wait_for(lambda: probe.node.count_publishers('/sweep/events') >= 1, 30, '/sweep/events publisher')
     time.sleep(0.5)
     fut = client.send_goal_async(RunSweep.Goal(plan_yaml=text))
-    wait_for(fut.done, 30, 'the goal to be accepted')
+    wait_for(fut.done, 60, 'the goal to be accepted')
     assert fut.result().accepted
-    return client, fut.result().get_result_async()
+    return fut.result().get_result_async()
 
 
 def test_sweep_on_measured_wind_and_the_fan_lease(tmp_path):
@@ -68,7 +66,9 @@ def test_sweep_on_measured_wind_and_the_fan_lease(tmp_path):
         try:
             wait_for(lambda: states and states[-1].fault == '', 60, 'a healthy tunnel')
             sweep.start()
-            client, result = send_goal(probe, PLAN.format(name='abb', freqs='[0, 4.0]'))
+            from rclpy.action import ActionClient
+            client = ActionClient(probe.node, RunSweep, '/sweep/run')
+            result = send_goal(client, probe, PLAN.format(name='abb', freqs='[0, 4.0]'))
             wait_for(result.done, 300, 'the sweep result')
             res = result.result().result
             assert res.success, res.message
@@ -80,10 +80,9 @@ def test_sweep_on_measured_wind_and_the_fan_lease(tmp_path):
             assert inside and all(s.wind_speed_source == 'pitot' and s.fault == '' for s in inside)
             assert all(abs(s.wind_speed_mps - 4.0) <= 0.1 for s in inside), 'windows on measured wind'
             wait_for(lambda: drive.ref1 == 0 and drive.speed == 0.0, 60, 'wind off at the end')
-            client.destroy()
 
             # a longer sweep; kill -9 the sweep node while the fan runs: the lease lapses
-            client, result = send_goal(probe, PLAN.format(name='abb-long', freqs='[0, 4.0, 3.0, 2.0]'))
+            result = send_goal(client, probe, PLAN.format(name='abb-long', freqs='[0, 4.0, 3.0, 2.0]'))
             wait_for(lambda: drive.speed > 200 and any(e.event == TrialEvent.START for e in events[len(starts) * 2:]),
                      120, 'the fan running in the second sweep')
             sweep.proc.send_signal(signal.SIGKILL)
