@@ -235,3 +235,17 @@ def test_setpoint_source_is_never_at_setpoint(drive):
     assert any('NOT MEASURED' in w for w in r.warnings)
     ctl.stop(now(), 'test')
     ctl.fan.close()
+
+
+def test_no_drive_on_the_network_is_reported_and_nothing_is_claimed():
+    from abb_emulator import free_port
+
+    class Nobody:
+        port = free_port()                          # nothing listens here
+    ctl, _ = controller(Nobody, timeout_s=0.2)
+    r = ctl.tick(now())
+    assert 'cannot connect' in r.fault and math.isnan(r.wind_speed_mps) and not r.at_setpoint
+    ok, msg = ctl.set_wind_speed(now(), 3.0)
+    assert not ok and 'not connected' in msg
+    ok, msg = ctl.set_wind_speed(now(), 0.0)
+    assert not ok and 'not connected' in msg, 'a stop that cannot be sent is not reported as done'

@@ -93,13 +93,10 @@ class TunnelController:
                     raise FanRefused(f'wind speed {u:g} m/s needs {rpm:.1f} rpm (table '
                                      f'{self.calibration.source}): above abb.max_rpm = '
                                      f'{self.fan.cfg.max_rpm:g} rpm')
-                if not self.fan.connected:
-                    if u > 0:
-                        raise FanRefused(f'{self.fan.where} is not connected (retrying): '
-                                         f'{self._conn_error or "no connection yet"}')
-                    msg = 'fan stopped (drive not connected)'
-                else:
-                    msg = self.fan.set_rpm(t_ns, rpm)
+                if not self.fan.connected:   # a stop cannot be confirmed either
+                    raise FanRefused(f'{self.fan.where} is not connected (retrying): '
+                                     f'{self._conn_error or "no connection yet"}')
+                msg = self.fan.set_rpm(t_ns, rpm)
             else:
                 self.fan.command(t_ns, u)
                 msg = f'wind speed setpoint {u:g} m/s'
@@ -184,6 +181,16 @@ class TunnelController:
         self._logs.append(('warn', f'reset: tunnel fault cleared ({old})'))
         return True, 'reset: tunnel fault cleared; the fan is stopped'
 
+    def drain_logs(self) -> list[tuple[str, str]]:
+        """Log lines produced by commands since the last tick (the node logs them)."""
+        logs, self._logs = self._logs, []
+        return logs
+
+    @property
+    def drive_status(self) -> Optional[AbbStatus]:
+        """The ABB drive's last polled status (None before the first poll or for other fans)."""
+        return self._last_abb
+
     def heartbeat(self, t_ns: int) -> None:
         self.watchdog.feed(t_ns)
 
@@ -220,6 +227,8 @@ class TunnelController:
             model_u = self.fan.speed(t_ns)
         waiting = self.needs_operator and self._pending()
         fault = self.latched
+        if self.backend == 'abb' and not self.fan.connected:
+            fault = fault or f'{self.fan.where} not connected: {self._conn_error}'
         if self.source == 'sim':
             u = model_u
             at = abs(u - self.setpoint) <= self.band
@@ -238,8 +247,6 @@ class TunnelController:
             u, at = self.setpoint, False
             warnings.append('wind speed NOT MEASURED (wind_source setpoint): the state reports the '
                             'commanded speed; trials are marked "wind speed not measured"')
-        if self.backend == 'abb' and not self.fan.connected:
-            fault = fault or f'{self.fan.where} not connected: {self._conn_error}'
         if fault != self._stale:
             if fault and not self.latched:
                 self._logs.append(('error', f'wind speed unknown: {fault}'))

@@ -190,8 +190,7 @@ class TunnelNode(Node):
             log.info(f'set_wind_speed {req.wind_speed_mps}: {resp.message}')
         else:
             log.warn(f'set_wind_speed {req.wind_speed_mps} refused: {resp.message}')
-        self._emit(self.ctl._logs)
-        self.ctl._logs.clear()
+        self._emit(self.ctl.drain_logs())
         return resp
 
     def _on_confirm(self, _req, resp):
@@ -287,14 +286,14 @@ class TunnelNode(Node):
             if self.backend_name == 'sim' and self._last.at_setpoint:
                 break
             if self.backend_name == 'abb':
-                st = ctl._last_abb
+                st = ctl.drive_status
                 if not ctl.fan.connected or (st is not None and not st.status.ready_ref):
                     break
         if self.backend_name == 'sim':
             log.info(f'shutdown: fan at {ctl.fan.speed(self._now_ns()):.3f} m/s')
-        elif ctl.fan.connected and ctl._last_abb is not None and not ctl._last_abb.status.ready_ref:
-            log.info(f'shutdown: the drive confirms the ramp stop ({ctl._last_abb.status.describe()}, '
-                     f'{ctl._last_abb.actuals.speed_rpm:.0f} rpm, decelerating on its own ramp)')
+        elif ctl.fan.connected and ctl.drive_status is not None and not ctl.drive_status.status.ready_ref:
+            log.info(f'shutdown: the drive confirms the ramp stop ({ctl.drive_status.status.describe()}, '
+                     f'{ctl.drive_status.actuals.speed_rpm:.0f} rpm, decelerating on its own ramp)')
         else:
             log.error('shutdown: the drive did not confirm the ramp stop. CHECK THE FAN')
         if self.backend_name == 'abb':
