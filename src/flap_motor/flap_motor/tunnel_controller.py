@@ -179,7 +179,7 @@ class TunnelController:
                                'clear the cause (see the panel), then reset again')
         old, self.latched = self.latched, ''
         self._logs.append(('warn', f'reset: tunnel fault cleared ({old})'))
-        return True, 'reset: tunnel fault cleared; the fan is stopped'
+        return True, 'tunnel fault cleared; the fan is stopped'
 
     def drain_logs(self) -> list[tuple[str, str]]:
         """Log lines produced by commands since the last tick (the node logs them)."""
@@ -251,7 +251,7 @@ class TunnelController:
             if fault and not self.latched:
                 self._logs.append(('error', f'wind speed unknown: {fault}'))
             elif not fault:
-                self._logs.append(('info', 'wind measurement valid again'))
+                self._logs.append(('info', 'tunnel healthy again: the wind speed is known'))
             self._stale = fault
         if fault:
             u, at = math.nan, False
