@@ -51,6 +51,17 @@ def test_lab_rig_names_existing_executables_and_its_parameter_file():
     assert "glob.glob('launch/*.launch.py')" in (SRC / 'flap_sweep' / 'setup.py').read_text()
 
 
+def _flatten(params: dict, prefix: str = '') -> dict:
+    """ROS 2 parameter files may nest: {'abb': {'host': x}} is the parameter 'abb.host'."""
+    out = {}
+    for key, value in params.items():
+        if isinstance(value, dict):
+            out.update(_flatten(value, f'{prefix}{key}.'))
+        else:
+            out[f'{prefix}{key}'] = value
+    return out
+
+
 def test_lab_parameter_file_sets_only_parameters_the_nodes_declare():
     """A typo in the parameter file would be silently ignored by the node: catch it here."""
     data = yaml.safe_load((SRC / 'flap_sweep' / 'config' / 'lab_rig.yaml').read_text())
@@ -58,10 +69,13 @@ def test_lab_parameter_file_sets_only_parameters_the_nodes_declare():
                'recorder_node': 'flap_sweep', 'analysis_node': 'flap_analysis', 'sweep_node': 'flap_sweep'}
     for node, section in data.items():
         assert node in sources, f'lab_rig.yaml: unknown node {node!r}'
-        params = section['ros__parameters']
+        params = _flatten(section['ros__parameters'])
         text = ''.join(p.read_text() for p in (SRC / sources[node] / sources[node]).rglob('*.py'))
         for key in params:
-            assert f"'{key}'" in text, f'lab_rig.yaml: {node} declares no parameter {key!r}'
+            prefix, _, leaf = key.rpartition('.')
+            # declared by its full name, or in a table under f'{prefix}.{{k}}' with the leaf as key
+            declared = f"'{key}'" in text or (prefix and f"f'{prefix}.{{" in text and f"'{leaf}'" in text)
+            assert declared, f'lab_rig.yaml: {node} declares no parameter {key!r}'
 
 
 @pytest.mark.skipif(importlib.util.find_spec('launch_ros') is None,
