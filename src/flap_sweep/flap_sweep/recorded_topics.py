@@ -25,6 +25,7 @@ KNOWN_TOPICS: dict[str, RecordedTopic] = {t.name: t for t in (
     RecordedTopic(T.MOTOR_WINGBEAT, 'flap_msgs/msg/Wingbeat', EVENTS),
     RecordedTopic(T.TUNNEL_STATE, 'flap_msgs/msg/TunnelState', STATE),
     RecordedTopic(T.SWEEP_EVENTS, 'flap_msgs/msg/TrialEvent', EVENTS),
+    RecordedTopic(T.SWEEP_DRIFT_OFFSETS, 'flap_msgs/msg/DriftOffsets', EVENTS),
     RecordedTopic(T.RIG_DESCRIPTION, 'flap_msgs/msg/RigDescription', LATCHED),
     RecordedTopic(T.FT_TARE_OFFSETS, 'geometry_msgs/msg/WrenchStamped', LATCHED),
     RecordedTopic(T.FT_STATUS, 'flap_msgs/msg/DaqStatus', STATE),

@@ -19,8 +19,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Any, Iterable, Optional, Sequence
 
+from flap_sweep import drift as drift_check
 from flap_sweep import steps as st
+from flap_sweep.drift import drift_of, offsets_of  # noqa: F401  (drift_of: public here since before)
 from flap_sweep.plan import Plan
+from flap_sweep.plan.estimate import EtaTracker
 from flap_sweep.trials import TrialSpec
 
 MAX_CONSECUTIVE_FAILURES = 3
@@ -139,12 +142,6 @@ class Counts:
     repeats: int = 0         # drift repeats
 
 
-def drift_of(before: Sequence[float], after: Sequence[float]) -> tuple[float, float]:
-    """Largest offset change of the forces [N] and of the torques [N m] (Fx Fy Fz Tx Ty Tz)."""
-    d = [abs(float(a) - float(b)) for a, b in zip(after, before)]
-    return max(d[:3]), max(d[3:6])
-
-
 class SweepMachine:
     """Sequences the trials of a plan; see the module docstring for the phases."""
 
@@ -174,10 +171,13 @@ class SweepMachine:
         self._failure_message = ''
         self._last_offsets: Optional[list[float]] = None
         self._ref_offsets: Optional[list[float]] = None
+        self._last_offsets_ns: Optional[int] = None
+        self._ref_offsets_ns: Optional[int] = None
+        self._wind_on: dict[str, tuple] = {}       # Offsets 'before' / 'after': (offsets, stamp_ns)
         self._record: Optional[dict] = None
         self._rig_after_current = st.UNKNOWN
         self.result: Optional[Finished] = None
-        self._eta_cache: Optional[tuple] = None
+        self._eta = EtaTracker(plan)
 
     # ------------------------------------------------------------------ read-only views
     @property
@@ -209,24 +209,23 @@ class SweepMachine:
         """The wind the trial holds now (for the wind-band suspender), or None when not held."""
         if self.phase != 'TRIAL' or self.current is None or isinstance(self.step, (st.SetWind, st.MakeSafe)):
             return None
+        if self.current.wind_off and self.rig.wind_speed_mps == 0.0:
+            return None        # U = 0: the fan is off, there is no wind to hold
         return self.rig.wind_speed_mps
 
     def eta_s(self) -> float:
-        """Estimated time to the end of the sweep [s]."""
+        """Estimated time to the end of the sweep [s]; O(1) per call (plan.estimate.EtaTracker)."""
         if self.done:
             return 0.0
         rig = self.rig
         total = 0.0
-        rest = self.queue
+        skip = 0
         if self.current is not None and self.phase == 'TRIAL':
             total += st.steps_time_s(self.plan, self.steps[self.step_i:], rig)
-            rig, rest = self._rig_after_current, self.queue[1:]
+            rig, skip = self._rig_after_current, 1
         elif self.phase == 'SUSPENDED' or self.phase == 'RESUME_SETTLE':
             total += self.plan.settle.resume_s
-        key = (len(rest), rest[0].trial_id if rest else '', rig)
-        if self._eta_cache is None or self._eta_cache[0] != key:   # a long plan takes ~0.4 s
-            self._eta_cache = (key, st.estimate_duration_s(self.plan, rest, rig))
-        return total + self._eta_cache[1]
+        return total + self._eta.remaining_s(self.queue, rig, skip)
 
     # ------------------------------------------------------------------ the one entry point
     def handle(self, event: object) -> list:
@@ -296,7 +295,8 @@ class SweepMachine:
         self.current = spec
         self.attempts[spec.trial_id] = self.attempts.get(spec.trial_id, 0) + 1
         self._record = None
-        self._ref_offsets = None
+        self._ref_offsets = self._ref_offsets_ns = None
+        self._wind_on = {}
         steps, self._rig_after_current = st.trial_steps(self.plan, spec, self.rig)
         out.append(TrialStarted(spec, self.attempts[spec.trial_id]))
         self._run(steps, out)
@@ -323,10 +323,12 @@ class SweepMachine:
                           tare_key=None)
         if isinstance(step, st.Tare) and self.current is not None:
             rig = replace(rig, tare_key=st.tare_key(self.current))
-            self._last_offsets = list(data) if data is not None else None
+            self._last_offsets, self._last_offsets_ns = offsets_of(data)
+        if isinstance(step, st.Offsets):
+            self._wind_on[step.when] = offsets_of(data)
         if isinstance(step, st.Record):
             self._record = dict(data or {})
-            self._ref_offsets = self._last_offsets
+            self._ref_offsets, self._ref_offsets_ns = self._last_offsets, self._last_offsets_ns
         if isinstance(step, st.MakeSafe):
             rig = replace(rig, tare_key=None)
         self.rig = rig
@@ -372,11 +374,15 @@ class SweepMachine:
         assert spec is not None
         outcome: dict = {'attempt': self.attempts[spec.trial_id], 'window': self._record,
                          'accepted': True, 'drift_exceeded': False}
-        post = self._last_offsets
-        if self.plan.tare.post_trial and post is not None and self._ref_offsets is not None:
-            df, dt = drift_of(self._ref_offsets, post)
-            exceeded = df > self.plan.drift.max_force_n or dt > self.plan.drift.max_torque_nm
-            outcome.update(drift_force_n=df, drift_torque_nm=dt, drift_exceeded=exceeded)
+        bracket = self._bracket()
+        if bracket is not None:
+            rec = self._record or {}
+            d = drift_check.check(self.plan.drift, bracket['before'], bracket['after'], spec.pitch_rad,
+                                  spec.wind_speed_mps, self.plan.rig_or_default,
+                                  rec.get('air_density_kgpm3'))
+            exceeded = d.pop('drift_exceeded')
+            why = d.pop('drift_why')
+            outcome.update(d, drift_exceeded=exceeded, offsets=bracket)
             if exceeded:
                 n = self.drift_repeats.get(spec.trial_id, 0)
                 if self.plan.drift.policy == 'repeat' and n < self.plan.drift.max_repeats:
@@ -384,13 +390,13 @@ class SweepMachine:
                     self.counts.repeats += 1
                     outcome.update(accepted=False, repeat=True)
                     out.append(TrialCompleted(spec, outcome))
-                    out.append(AbortWindow(spec, f'drift {df:.4g} N / {dt:.4g} N m beyond the threshold: repeating'))
+                    out.append(AbortWindow(spec, f'drift beyond the threshold ({why}): repeating'))
                     self._consecutive_failures = 0
                     self.phase = 'TRIAL'
                     self._next_trial(out)          # the same trial stays first in the queue
                     return
                 self.counts.marked += 1
-        elif self.plan.tare.post_trial:
+        elif self.plan.tare.brackets_trials:
             outcome['drift'] = 'unknown: offsets not reported'
         self.queue.pop(0)
         self.completed_specs.append(spec)
@@ -398,6 +404,22 @@ class SweepMachine:
         self._consecutive_failures = 0
         out.append(TrialCompleted(spec, outcome))
         self._next_trial(out)
+
+    def _bracket(self) -> Optional[dict]:
+        """The offsets before and after the trial just recorded (for the drift check and the
+        drift record in the bag), or None when either is missing."""
+        if self.plan.tare.drift_offsets == 'wind_on':
+            (before, b_ns), (after, a_ns) = (self._wind_on.get(k, (None, None)) for k in ('before', 'after'))
+            method = 'wind_on'
+        elif self.plan.tare.post_trial:
+            before, b_ns, after, a_ns = self._ref_offsets, self._ref_offsets_ns, self._last_offsets, self._last_offsets_ns
+            method = 'wind_off'
+        else:
+            return None
+        if before is None or after is None:
+            return None
+        return {'method': method, 'before': list(before), 'before_ns': b_ns, 'after': list(after),
+                'after_ns': a_ns, 'correct': self.plan.drift.correct}
 
     def _abort_current(self, reason: str, final: bool, out: list) -> None:
         """End the running trial early (window ABORT if it was open)."""

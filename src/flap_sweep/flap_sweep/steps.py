@@ -49,6 +49,14 @@ class Tare:
 
 
 @dataclass(frozen=True)
+class Offsets:
+    """Mean load over ``seconds`` with the wind on and the wings parked, before or after a
+    trial's window (tare.drift_offsets: wind_on); done carries {'offsets', 'stamp_ns'}."""
+    when: str                # 'before' | 'after'
+    seconds: float
+
+
+@dataclass(frozen=True)
 class Record:
     """Open the window (START), close it (END) after the wingbeats / gliding duration."""
     spec: TrialSpec
@@ -61,11 +69,11 @@ class MakeSafe:
     reason: str
 
 
-Step = Union[SetRig, SetWind, SetPitch, SetWingbeat, Settle, Tare, Record, MakeSafe]
+Step = Union[SetRig, SetWind, SetPitch, SetWingbeat, Settle, Tare, Offsets, Record, MakeSafe]
 
 STEP_STATES = {
     SetRig: 'RIG_CHANGE', SetWind: 'SET_WIND', SetPitch: 'SET_PITCH', SetWingbeat: 'SET_WINGBEAT',
-    Settle: 'SETTLE', Tare: 'TARE', Record: 'RECORD', MakeSafe: 'MAKE_SAFE',
+    Settle: 'SETTLE', Tare: 'TARE', Offsets: 'OFFSETS', Record: 'RECORD', MakeSafe: 'MAKE_SAFE',
 }
 
 
@@ -75,6 +83,8 @@ def state_name(step: Step) -> str:
         return 'SPIN_DOWN' if step.frequency_hz == 0.0 else 'SPIN_UP'
     if isinstance(step, Tare):
         return 'POST_TARE' if step.when == 'post' else 'TARE'
+    if isinstance(step, Offsets):
+        return f'OFFSETS_{step.when.upper()}'
     if isinstance(step, Settle):
         return f'SETTLE_{step.what.upper()}'
     return STEP_STATES[type(step)]
@@ -104,7 +114,10 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
 
     Order: (rig change) -> set wind -> set pitch -> (tare) -> spin up -> settle -> record ->
     spin down -> (post-tare). A tare (always wind off) sets the pitch first, tares with the
-    tunnel at 0 m/s, then brings the wind up. Steps whose target the rig already holds are left out.
+    tunnel at 0 m/s, then brings the wind up. With tare.drift_offsets wind_on, offsets with the
+    wind on and the wings parked are taken just before spin-up and after spin-down instead of a
+    post-tare. A U = 0 trial never turns the fan on (no wind step, no wind settle once the fan
+    is off). Steps whose target the rig already holds are left out.
     """
     steps: list[Step] = []
     s = plan.settle
@@ -145,9 +158,18 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
         rig = replace(rig, tare_key=tare_key(spec))
     wind(spec.wind_speed_mps)
     pitch(spec.pitch_rad)
+    wind_on_offsets = plan.tare.drift_offsets == 'wind_on'
+    if wind_on_offsets:
+        wingbeat(0.0, settle=False)
+        steps.append(Offsets('before', s.tare_s))
     wingbeat(spec.frequency_hz, settle=True)
     steps.append(Record(spec))
-    if plan.tare.post_trial:
+    if wind_on_offsets:
+        if rig.frequency_hz != 0.0:
+            wingbeat(0.0, settle=False)
+            steps.append(Settle(s.tare_s, 'wings'))
+        steps.append(Offsets('after', s.tare_s))
+    elif plan.tare.post_trial:
         wingbeat(0.0, settle=False)
         wind(0.0)
         steps.extend([Settle(s.tare_s, 'tare'), Tare('post')])
@@ -199,6 +221,8 @@ def step_time_s(plan: Plan, step: Step, rig: RigState) -> float:
         return e.overhead_s + abs(step.frequency_hz - (rig.frequency_hz or 0.0)) / e.wingbeat_ramp_hz_per_s
     if isinstance(step, Tare):
         return e.overhead_s + e.tare_s
+    if isinstance(step, Offsets):
+        return e.overhead_s + step.seconds
     if isinstance(step, SetRig):
         return e.overhead_s + e.rig_change_s
     if isinstance(step, Record):

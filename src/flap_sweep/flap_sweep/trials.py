@@ -1,4 +1,9 @@
-"""Expansion of a plan into the ordered list of trials, with stable trial ids."""
+"""Expansion of a plan into the ordered list of trials, with stable trial ids.
+
+The matrix is the product of the plan's loops in ``plan.order``, less the ``exclude``d
+conditions; an angle listed twice (``duplicate_angles: repeat``) is run again with ``-r2``
+(``-r3``, ...) appended to its trial id, so both windows count in the analysis.
+"""
 from __future__ import annotations
 
 import itertools
@@ -6,7 +11,7 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any, Iterable, Mapping
 
-from flap_sweep.plan import Plan, PlanError
+from flap_sweep.plan import LOOPS, Plan, PlanError
 
 
 @dataclass(frozen=True)
@@ -18,12 +23,17 @@ class TrialSpec:
     wind_speed_mps: float
     frequency_hz: float        # 0 = gliding, wings held at midstroke
     pitch_rad: float
-    n_wingbeats: int           # wingbeats to average; 0 when gliding
+    n_wingbeats: int           # wingbeats to average (per frequency, plan.n_wingbeats_at); 0 when gliding
     duration_s: float          # window length of a gliding trial; 0 when flapping
 
     @property
     def gliding(self) -> bool:
         return self.frequency_hz == 0.0
+
+    @property
+    def wind_off(self) -> bool:
+        """U = 0: the fan stays off; no wind check, no coefficients (mean wrenches only)."""
+        return self.wind_speed_mps == 0.0
 
     @property
     def pitch_deg(self) -> float:
@@ -49,47 +59,67 @@ class TrialSpec:
 
 
 def trial_id(body_config: str, wings_attached: bool, wind_speed_mps: float, frequency_hz: float,
-             pitch_rad: float) -> str:
-    """A readable id that depends only on the trial's conditions (not on its place in the order)."""
+             pitch_rad: float, repeat: int = 1) -> str:
+    """A readable id that depends only on the trial's conditions (not on its place in the order);
+    ``repeat`` >= 2 (an angle listed again) appends ``-r<repeat>``."""
     wings = 'wings' if wings_attached else 'body'
     deg = round(math.degrees(pitch_rad), 3) + 0.0   # + 0.0 turns -0.0 into 0.0
-    return f'{body_config}-{wings}-U{wind_speed_mps:.2f}-f{frequency_hz:.2f}-a{deg:+07.3f}'
+    base = f'{body_config}-{wings}-U{wind_speed_mps:.2f}-f{frequency_hz:.2f}-a{deg:+07.3f}'
+    return base if repeat <= 1 else f'{base}-r{repeat}'
 
 
 def make_spec(plan: Plan, body_config: str, wings_attached: bool, wind_speed_mps: float,
-              frequency_hz: float, pitch_rad: float) -> TrialSpec:
+              frequency_hz: float, pitch_rad: float, repeat: int = 1) -> TrialSpec:
     gliding = frequency_hz == 0.0
     return TrialSpec(
-        trial_id=trial_id(body_config, wings_attached, wind_speed_mps, frequency_hz, pitch_rad),
+        trial_id=trial_id(body_config, wings_attached, wind_speed_mps, frequency_hz, pitch_rad, repeat),
         body_config=body_config, wings_attached=wings_attached, wind_speed_mps=wind_speed_mps,
         frequency_hz=frequency_hz, pitch_rad=pitch_rad,
-        n_wingbeats=0 if gliding else plan.n_wingbeats,
+        n_wingbeats=plan.n_wingbeats_at(frequency_hz),
         duration_s=plan.gliding_window_s if gliding else 0.0)
 
 
 def expand(plan: Plan) -> list[TrialSpec]:
     """All trials of ``plan`` in run order (``plan.order`` lists the loops outermost first)."""
+    # the angle loop runs over (angle, occurrence) so a repeated angle keeps its own id
+    occurrences: dict[float, int] = {}
+    angle_items = []
+    for a in plan.angles_rad:
+        occurrences[a] = occurrences.get(a, 0) + 1
+        angle_items.append((a, occurrences[a]))
     values = {
         'body_config': plan.body_configs,
         'wings': plan.wings,
         'wind_speed': plan.wind_speeds_mps,
         'frequency': plan.frequencies_hz,
-        'angle': plan.angles_rad,
+        'angle': angle_items,
     }
     loops = [list(values[loop]) for loop in plan.order]
     combos = _serpentine(loops) if plan.serpentine else itertools.product(*loops)
+    pos = {loop: plan.order.index(loop) for loop in LOOPS}
+    used = [0] * len(plan.exclude)
     trials: list[TrialSpec] = []
     for combo in combos:
-        v = dict(zip(plan.order, combo))
-        trials.append(make_spec(plan, v['body_config'], v['wings'], v['wind_speed'],
-                                v['frequency'], v['angle']))
-    seen: dict[str, int] = {}
-    problems = []
+        body, wings, u, f = (combo[pos['body_config']], combo[pos['wings']], combo[pos['wind_speed']],
+                             combo[pos['frequency']])
+        angle, repeat = combo[pos['angle']]
+        hit = False
+        for i, ex in enumerate(plan.exclude):
+            if ex.matches(body, wings, u, f, angle):
+                used[i] += 1
+                hit = True
+        if not hit:
+            trials.append(make_spec(plan, body, wings, u, f, angle, repeat))
+    problems = [f'exclude[{i}]: matches no trial of the matrix (a typo? values must be listed '
+                'exactly as in the plan\'s loops)' for i, n in enumerate(used) if n == 0]
+    seen: set[str] = set()
     for t in trials:
         if t.trial_id in seen:
             problems.append(f'angles_deg: two angles round to the same trial id {t.trial_id!r}; '
                             'keep angles at least 0.001 deg apart')
-        seen[t.trial_id] = 1
+        seen.add(t.trial_id)
+    if not trials:
+        problems.append('exclude: every trial of the matrix is excluded')
     if problems:
         raise PlanError(sorted(set(problems)))
     return trials

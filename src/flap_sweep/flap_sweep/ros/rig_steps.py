@@ -17,6 +17,7 @@ from rcl_interfaces.srv import SetParameters
 from std_srvs.srv import Trigger
 
 from flap_sweep import steps as st
+from flap_sweep.drift import OffsetCapture
 from flap_sweep.window import Window
 
 Gen = Generator[None, None, Any]
@@ -125,7 +126,23 @@ def tare(node) -> Gen:
     deadline = _mono() + 2.0
     while node.offsets_time <= t0 and _mono() < deadline:
         yield
-    return list(node.offsets) if node.offsets_time > t0 else None
+    if node.offsets_time <= t0:
+        return None
+    return {'offsets': list(node.offsets), 'stamp_ns': node.offsets_stamp_ns}
+
+
+def wind_on_offsets(node, step: st.Offsets) -> Gen:
+    """Mean tared load over ``step.seconds`` from /ft/wrench_block (wind on, wings parked)."""
+    capture = OffsetCapture()
+    node.offset_captures.append(capture)
+    try:
+        yield from settle(step.seconds)
+    finally:
+        node.offset_captures.remove(capture)
+    if capture.n == 0:
+        raise StepError(f'no {node.block_topic} samples in {step.seconds:g} s for the offsets '
+                        f'{step.when} the trial (is daq_node publishing blocks?)')
+    return {'offsets': capture.mean(), 'stamp_ns': capture.mid_ns(), 'n_samples': capture.n}
 
 
 def set_rig(node, step: st.SetRig) -> Gen:
@@ -157,7 +174,9 @@ def record(node, spec) -> Gen:
         yield
     node.close_window(window)
     stamps = window.stamps
+    tunnel = node.tunnel_state
     return {'start_ns': window.start_ns, 'end_ns': window.end_ns,
+            'air_density_kgpm3': float(tunnel.air_density_kgpm3) if tunnel is not None else None,
             'n_complete_wingbeats': window.n_complete_wingbeats,
             'mean_period_s': ((stamps[-1] - stamps[0]) / 1e9 / (len(stamps) - 1)) if len(stamps) > 1 else None}
 
@@ -194,6 +213,8 @@ def run_step(node, step: st.Step) -> Gen:
         return settle(step.seconds)
     if isinstance(step, st.Tare):
         return tare(node)
+    if isinstance(step, st.Offsets):
+        return wind_on_offsets(node, step)
     if isinstance(step, st.SetRig):
         return set_rig(node, step)
     if isinstance(step, st.Record):

@@ -5,7 +5,8 @@ summary; cancel = safe stop (wings to zero, wind off, idle). Services /sweep/pau
 /sweep/resume (std_srvs/Trigger: at the next safe point), /sweep/confirm_rig_change (Trigger:
 the operator confirms wings on/off or a body swap, rig_mode operator). Publishes
 /sweep/events (TrialEvent START/END around each averaging window, ABORT), /sweep/status
-(SweepStatus, latched), /rig/description (latched) and /motor/heartbeat (the motor lease).
+(SweepStatus, latched), /rig/description (latched), /motor/heartbeat (the motor lease) and
+/sweep/drift_offsets (DriftOffsets: the offsets before and after each completed trial).
 
 The sequencing lives in the pure flap_sweep.state_machine; flap_sweep.ros.rig_steps carries
 out each step; flap_sweep.suspenders decides when to hold the sweep. A journal next to the bag
@@ -18,8 +19,8 @@ from typing import Optional
 
 import rclpy
 from flap_msgs.action import RunSweep
-from flap_msgs.msg import (DaqStatus, RigDescription, StabilitySlope, SweepStatus, TrialEvent,
-                           TrialSpec as TrialSpecMsg, TunnelState, WingState, Wingbeat)
+from flap_msgs.msg import (DaqStatus, DriftOffsets, RigDescription, StabilitySlope, SweepStatus, TrialEvent,
+                           TrialSpec as TrialSpecMsg, TunnelState, WingState, Wingbeat, WrenchBlock)
 from flap_msgs.srv import SetPitch, SetWindSpeed, SetWingbeat
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.srv import SetParameters
@@ -106,6 +107,7 @@ class SweepNode(Node):
         self.pub_status = self.create_publisher(SweepStatus, topics.SWEEP_STATUS, qos.LATCHED)
         self.pub_rig = self.create_publisher(RigDescription, topics.RIG_DESCRIPTION, qos.LATCHED)
         self.pub_heartbeat = self.create_publisher(Header, topics.MOTOR_HEARTBEAT, qos.STATE)
+        self.pub_drift = self.create_publisher(DriftOffsets, topics.SWEEP_DRIFT_OFFSETS, qos.EVENTS)
 
         self.motor_state: Optional[WingState] = None
         self.motor_time = 0.0
@@ -115,6 +117,9 @@ class SweepNode(Node):
         self.ft_time = 0.0
         self.offsets: list[float] = [0.0] * 6
         self.offsets_time = 0.0
+        self.offsets_stamp_ns: Optional[int] = None
+        self.offset_captures: list = []      # wind-on offsets being taken (rig_steps.wind_on_offsets)
+        self.block_topic = topics.FT_BLOCK
         self.last_wingbeat_time = 0.0
         self.window: Optional[Window] = None
         self._rig_change_request: Optional[str] = None
@@ -125,6 +130,7 @@ class SweepNode(Node):
         self.create_subscription(DaqStatus, topics.FT_STATUS, self._on_ft_status, qos.STATE)
         self.create_subscription(WrenchStamped, topics.FT_TARE_OFFSETS, self._on_offsets, qos.LATCHED)
         self.create_subscription(Wingbeat, topics.MOTOR_WINGBEAT, self._on_wingbeat, qos.EVENTS)
+        self.create_subscription(WrenchBlock, topics.FT_BLOCK, self._on_block, qos.SENSOR)
         self.create_subscription(StabilitySlope, topics.ANALYSIS_STABILITY, self._on_stability, qos.EVENTS)
 
         self.cli_wind = self.create_client(SetWindSpeed, topics.TUNNEL_SET_WIND)
@@ -186,6 +192,12 @@ class SweepNode(Node):
         f, t = msg.wrench.force, msg.wrench.torque
         self.offsets = [f.x, f.y, f.z, t.x, t.y, t.z]
         self.offsets_time = time.monotonic()
+        self.offsets_stamp_ns = stamp_to_ns(msg.header.stamp) or self.now_ns()
+
+    def _on_block(self, msg: WrenchBlock) -> None:
+        for capture in self.offset_captures:
+            capture.add_block(stamp_to_ns(msg.header.stamp), msg.sample_rate_hz,
+                              (msg.fx, msg.fy, msg.fz, msg.tx, msg.ty, msg.tz))
 
     def _on_wingbeat(self, msg: Wingbeat) -> None:
         if self.window is not None:
@@ -370,6 +382,7 @@ class SweepNode(Node):
                                        f'(attempt {e.attempt}): {e.spec.describe()}')
             elif isinstance(e, sm.TrialCompleted):
                 r.journal.trial_completed(e.spec, e.outcome)
+                self._publish_drift(r, e)
             elif isinstance(e, sm.TrialAborted):
                 r.journal.trial_aborted(e.spec, e.reason, e.final)
                 self.get_logger().warn(f'trial {e.spec.trial_id} aborted: {e.reason}')
@@ -463,6 +476,19 @@ class SweepNode(Node):
         msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_sec_nanosec(stamp_ns)
         msg.header.frame_id = topics.FT_FRAME
         self.pub_events.publish(msg)
+
+    def _publish_drift(self, r: _Run, e: sm.TrialCompleted) -> None:
+        """The offsets that bracketed the trial, for the bag (flap_analysis.drift_correction)."""
+        b = e.outcome.get('offsets')
+        if not b:
+            return
+        msg = DriftOffsets(sweep_id=r.sweep_id, trial_id=e.spec.trial_id, method=b['method'],
+                           correct=b['correct'], accepted=bool(e.outcome.get('accepted', True)),
+                           before_ns=int(b['before_ns'] or 0), before=[float(x) for x in b['before']],
+                           after_ns=int(b['after_ns'] or 0), after=[float(x) for x in b['after']])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = topics.FT_FRAME
+        self.pub_drift.publish(msg)
 
     def _publish_rig(self, rig: Rig) -> None:
         serial = self.ft_status.sensor_serial if self.ft_status and self.ft_status.sensor_serial else rig.sensor_serial

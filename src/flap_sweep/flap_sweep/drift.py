@@ -1,0 +1,102 @@
+"""The drift check of one trial: offsets after vs before, in N / N m and in coefficient units.
+
+Offsets are six floats (Fx Fy Fz Tx Ty Tz, sensor axes). The coefficient thresholds use the
+analysis's definitions (flap_analysis.reduction.coefficients): lift = Fx sin(a) + Fz cos(a),
+pitch moment about the leading edge M_LE = -Ty - le_offset * Fz, divided by q S (and c) at the
+trial's q = 0.5 rho U^2; a wind-off trial (U = 0) has no q, so only the N / N m limits apply.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Optional, Sequence
+
+from flap_common.rig import Rig
+
+from flap_sweep.plan import DriftPolicy
+
+DEFAULT_AIR_DENSITY_KGPM3 = 1.204     # dry air at 20 C, 1 atm, when no tunnel state says better
+
+
+def offsets_of(data: Any) -> tuple[Optional[list[float]], Optional[int]]:
+    """(offsets, stamp_ns) from a Tare/Offsets step's done data: a dict
+    {'offsets': [6], 'stamp_ns': int}, a bare list of 6 floats, or None."""
+    if data is None:
+        return None, None
+    if isinstance(data, dict):
+        off = data.get('offsets')
+        stamp = data.get('stamp_ns')
+        return (list(map(float, off)) if off is not None else None,
+                int(stamp) if stamp is not None else None)
+    return list(map(float, data)), None
+
+
+def drift_of(before: Sequence[float], after: Sequence[float]) -> tuple[float, float]:
+    """Largest offset change of the forces [N] and of the torques [N m] (Fx Fy Fz Tx Ty Tz)."""
+    d = [abs(float(a) - float(b)) for a, b in zip(after, before)]
+    return max(d[:3]), max(d[3:6])
+
+
+def coefficient_drift(before: Sequence[float], after: Sequence[float], pitch_rad: float,
+                      q_pa: float, rig: Rig) -> tuple[float, float]:
+    """(|delta C_M,LE|, |delta C_L|) of the offset change at dynamic pressure ``q_pa``."""
+    d = [float(a) - float(b) for a, b in zip(after, before)]
+    fx, fz, ty = d[0], d[2], d[4]
+    m_le = -ty - rig.le_offset_m * fz
+    lift = fx * math.sin(pitch_rad) + fz * math.cos(pitch_rad)
+    qs = q_pa * rig.wing_area_m2
+    return abs(m_le) / (qs * rig.chord_m), abs(lift) / qs
+
+
+def check(policy: DriftPolicy, before: Sequence[float], after: Sequence[float], pitch_rad: float,
+          wind_speed_mps: float, rig: Rig, air_density_kgpm3: Optional[float] = None) -> dict:
+    """Every drift figure of one trial and whether a threshold is exceeded (``why`` names it)."""
+    df, dt = drift_of(before, after)
+    out: dict = {'drift_force_n': df, 'drift_torque_nm': dt}
+    why = []
+    if df > policy.max_force_n:
+        why.append(f'{df:.4g} N > {policy.max_force_n:g} N')
+    if dt > policy.max_torque_nm:
+        why.append(f'{dt:.4g} N m > {policy.max_torque_nm:g} N m')
+    rho = air_density_kgpm3 if air_density_kgpm3 and math.isfinite(air_density_kgpm3) and air_density_kgpm3 > 0 \
+        else DEFAULT_AIR_DENSITY_KGPM3
+    if wind_speed_mps > 0:
+        q = 0.5 * rho * wind_speed_mps ** 2
+        dcm, dcl = coefficient_drift(before, after, pitch_rad, q, rig)
+        out.update(drift_dcm=dcm, drift_dcl=dcl, drift_q_pa=q)
+        if policy.max_dcm is not None and dcm > policy.max_dcm:
+            why.append(f'dC_M {dcm:.4g} > {policy.max_dcm:g}')
+        if policy.max_dcl is not None and dcl > policy.max_dcl:
+            why.append(f'dC_L {dcl:.4g} > {policy.max_dcl:g}')
+    elif policy.max_dcm is not None or policy.max_dcl is not None:
+        out['drift_coefficients'] = 'not checked: wind off (U = 0), no dynamic pressure'
+    out['drift_exceeded'] = bool(why)
+    out['drift_why'] = '; '.join(why)
+    return out
+
+
+class OffsetCapture:
+    """Running mean of F/T blocks while a wind-on offset is taken (no samples kept)."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.sums = [0.0] * 6
+        self.first_ns: Optional[int] = None
+        self.last_ns: Optional[int] = None
+
+    def add_block(self, stamp_ns: int, rate_hz: float, columns: Sequence[Sequence[float]]) -> None:
+        """One WrenchBlock: first-sample stamp, rate and the six columns fx fy fz tx ty tz."""
+        n = len(columns[0])
+        if n == 0:
+            return
+        for j in range(6):
+            self.sums[j] += float(sum(columns[j]))
+        self.n += n
+        if self.first_ns is None:
+            self.first_ns = int(stamp_ns)
+        self.last_ns = int(stamp_ns + (n - 1) * 1e9 / rate_hz) if rate_hz > 0 else int(stamp_ns)
+
+    def mean(self) -> list[float]:
+        return [s / self.n for s in self.sums]
+
+    def mid_ns(self) -> int:
+        return (self.first_ns + self.last_ns) // 2

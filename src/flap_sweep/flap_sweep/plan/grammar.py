@@ -1,0 +1,191 @@
+"""Sweep plan: the YAML file an experimenter writes, parsed and validated as a whole.
+
+Angles are degrees in the file (as the paper reports them) and radians everywhere after
+``load_plan``. Validation collects every problem with its key path before anything moves:
+``PlanError.problems`` is the full list. The matrix keys (angle lists, per-frequency
+``n_wingbeats``, ``exclude``) are described in matrix.py; src/flap_sweep/README.md has the
+whole grammar.
+
+A minimal plan (everything else has the paper's defaults)::
+
+    name: my_sweep
+    wind_speeds_mps: [0, 4.0]        # 0 = wind off (fan stays off; coefficients undefined)
+    frequencies_hz: [0, 2.0]         # 0 = gliding (wings held at midstroke)
+    angles_deg: {from: -16, to: 16, count: 49}
+"""
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+import math
+from typing import Any, Mapping
+
+import yaml
+
+from flap_common.rig import Rig
+
+from . import matrix
+from .checker import Checker
+from .model import (DEFAULT_ORDER, DRIFT_CORRECTIONS, DRIFT_OFFSETS, DRIFT_POLICIES,
+                    DUPLICATE_ANGLES, LOOPS, MAX_FREQUENCY_HZ, MAX_WIND_SPEED_MPS, TARE_WHEN,
+                    DriftPolicy, Estimate, Plan, PlanError, Settle, Suspenders, TarePolicy)
+
+_TOP_KEYS = {
+    'name', 'body_configs', 'wings', 'wind_speeds_mps', 'frequencies_hz', 'angles_deg',
+    'n_wingbeats', 'gliding_window_s', 'order', 'settle', 'tare', 'drift', 'suspenders',
+    'estimate', 'rig', 'early_stop', 'spin_down_between_trials', 'serpentine', 'wind_off_at_end',
+    'exclude', 'duplicate_angles',
+}
+
+
+def _digest(data: Mapping) -> str:
+    text = json.dumps(data, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _tare(c: Checker, data: Mapping) -> TarePolicy:
+    t = c.section(data, 'tare', set(TarePolicy.__dataclass_fields__))
+    when = c.choice(t, 'when', 'new_angle', TARE_WHEN, 'tare.')
+    offsets = c.choice(t, 'drift_offsets', 'wind_off', DRIFT_OFFSETS, 'tare.')
+    # wind-on offsets replace the post-trial tare (that is their point: no fan ramp per trial)
+    post = c.boolean(t, 'post_trial', when != 'never' and offsets == 'wind_off', 'tare.')
+    if when == 'never' and post:
+        c.add('tare.post_trial', 'tare.when: never means no tare at all; remove post_trial or pick another tare.when')
+    if offsets == 'wind_on' and post:
+        c.add('tare.post_trial', 'drift_offsets: wind_on takes the after-trial offsets with the wind on; '
+                                 'a post-trial tare (wind off) on top would ramp the fan twice per trial: '
+                                 'set post_trial: false')
+    return TarePolicy(when=when, post_trial=post, drift_offsets=offsets)
+
+
+def _drift(c: Checker, data: Mapping, tare: TarePolicy) -> DriftPolicy:
+    d = c.section(data, 'drift', set(DriftPolicy.__dataclass_fields__))
+
+    def optional(key: str):
+        return c.number(d, key, None, 'drift.', lo=0.0, hi=1e3, lo_open=True) if key in d else None
+    drift = DriftPolicy(max_force_n=c.number(d, 'max_force_n', 0.05, 'drift.', lo=0.0, hi=1e4, lo_open=True),
+                        max_torque_nm=c.number(d, 'max_torque_nm', 0.005, 'drift.', lo=0.0, hi=1e3, lo_open=True),
+                        max_dcm=optional('max_dcm'), max_dcl=optional('max_dcl'),
+                        policy=c.choice(d, 'policy', 'repeat', DRIFT_POLICIES, 'drift.'),
+                        max_repeats=c.number(d, 'max_repeats', 1, 'drift.', lo=0, hi=100, integer=True),
+                        correct=c.choice(d, 'correct', 'none', DRIFT_CORRECTIONS, 'drift.'))
+    if d and not tare.brackets_trials:
+        c.add('drift', 'a drift check needs offsets before and after each trial: set '
+                       'tare.post_trial: true or tare.drift_offsets: wind_on, or remove the drift section')
+    return drift
+
+
+def parse_plan(data: Any, source: str = 'plan') -> Plan:
+    """Validate a plan mapping (parsed YAML); raise PlanError listing every problem."""
+    c = Checker()
+    if not isinstance(data, Mapping):
+        raise PlanError([f'(top level): a plan must be a YAML mapping, got {type(data).__name__}'], source)
+    for unknown in sorted(set(data) - _TOP_KEYS, key=str):
+        close = difflib.get_close_matches(str(unknown), sorted(_TOP_KEYS), n=1)
+        hint = f'did you mean {close[0]!r}? ' if close else ''
+        c.add(str(unknown), f'unknown key; {hint}known keys are {sorted(_TOP_KEYS)}')
+
+    name = data.get('name', 'sweep')
+    if not isinstance(name, str) or not name or not all(ch.isalnum() or ch in '-_.' for ch in name):
+        c.add('name', f'must be a non-empty word of letters, digits, - _ . (it names the journal), got {name!r}')
+        name = 'sweep'
+
+    bodies = data.get('body_configs', ['half'])
+    if isinstance(bodies, str):
+        bodies = [bodies]
+    if not isinstance(bodies, list) or not bodies:
+        c.add('body_configs', f'must be a non-empty list of names like [half, full, tail], got {bodies!r}')
+        bodies = []
+    else:
+        for i, b in enumerate(bodies):
+            if not isinstance(b, str) or not b or not all(ch.isalnum() or ch in '-_' for ch in b):
+                c.add(f'body_configs[{i}]', f'must be a word like half, full, tail; got {b!r}')
+        bodies = [b for b in bodies if isinstance(b, str)]
+        c.unique(bodies, 'body_configs')
+
+    wings = data.get('wings', [True, False])
+    if isinstance(wings, bool):
+        wings = [wings]
+    if not isinstance(wings, list) or not wings or not all(isinstance(w, bool) for w in wings):
+        c.add('wings', f'must be a list of true (wings attached) / false (body-only replicate), got {wings!r}')
+        wings = []
+    else:
+        c.unique(wings, 'wings')
+
+    winds = c.number_list(data, 'wind_speeds_mps', 'wind_speeds_mps', 0.0, MAX_WIND_SPEED_MPS, 'm/s')
+    freqs = c.number_list(data, 'frequencies_hz', 'frequencies_hz', 0.0, MAX_FREQUENCY_HZ, 'Hz')
+    duplicates = c.choice(data, 'duplicate_angles', 'error', DUPLICATE_ANGLES, '')
+    angles_deg = matrix.angles(c, data, duplicates)
+    n_wingbeats, by_hz = matrix.wingbeats(c, data, freqs)
+    exclude = matrix.exclusions(c, data)
+    gliding_s = c.number(data, 'gliding_window_s', 10.0, '', lo=0.0, hi=3600.0, lo_open=True)
+
+    order = data.get('order', list(DEFAULT_ORDER))
+    if not isinstance(order, list) or sorted(map(str, order)) != sorted(LOOPS):
+        c.add('order', f'must list each loop exactly once, outermost first: {list(LOOPS)}; got {order!r}')
+        order = list(DEFAULT_ORDER)
+
+    s = c.section(data, 'settle', set(Settle.__dataclass_fields__))
+    settle = Settle(**{k: c.number(s, k, getattr(Settle(), k), 'settle.', lo=0.0, hi=3600.0)
+                       for k in Settle.__dataclass_fields__})
+    tare = _tare(c, data)
+    drift = _drift(c, data, tare)
+
+    u = c.section(data, 'suspenders', set(Suspenders.__dataclass_fields__))
+    suspenders = Suspenders(
+        wind_band_mps=c.number(u, 'wind_band_mps', 0.3, 'suspenders.', lo=0.0, hi=MAX_WIND_SPEED_MPS, lo_open=True),
+        sensor_stale_s=c.number(u, 'sensor_stale_s', 3.0, 'suspenders.', lo=0.0, hi=600.0, lo_open=True),
+        max_trips_per_trial=c.number(u, 'max_trips_per_trial', 3, 'suspenders.', lo=1, hi=1000, integer=True))
+
+    e = c.section(data, 'estimate', set(Estimate.__dataclass_fields__))
+    est_default = Estimate()
+    estimate = Estimate(**{k: c.number(e, k, getattr(est_default, k), 'estimate.', lo=0.0, hi=1e5,
+                                       lo_open=k.endswith('_per_s'))
+                           for k in Estimate.__dataclass_fields__})
+
+    rig = None
+    if data.get('rig') is not None:
+        r = data['rig']
+        if not isinstance(r, Mapping):
+            c.add('rig', 'must be a mapping of rig fields (chord_m, span_m, ...)')
+        else:
+            try:
+                rig = Rig.from_mapping(r)
+            except (TypeError, ValueError) as exc:
+                c.add('rig', str(exc))
+
+    early_stop = c.boolean(data, 'early_stop', False, '')
+    spin_down = c.boolean(data, 'spin_down_between_trials', True, '')
+    serpentine = c.boolean(data, 'serpentine', False, '')
+    wind_off_at_end = c.boolean(data, 'wind_off_at_end', True, '')
+
+    if c.problems:
+        raise PlanError(c.problems, source)
+    return Plan(name=name, body_configs=tuple(bodies), wings=tuple(wings),
+                wind_speeds_mps=tuple(winds), frequencies_hz=tuple(freqs),
+                angles_rad=tuple(math.radians(a) for a in angles_deg),
+                n_wingbeats=int(n_wingbeats), gliding_window_s=gliding_s, order=tuple(order),
+                settle=settle, tare=tare, drift=drift, suspenders=suspenders, estimate=estimate,
+                rig=rig, early_stop=early_stop, spin_down_between_trials=spin_down, serpentine=serpentine,
+                wind_off_at_end=wind_off_at_end, digest=_digest(data), wingbeats_by_hz=by_hz,
+                exclude=tuple(exclude), duplicate_angles=duplicates)
+
+
+def parse_plan_text(text: str, source: str = 'plan') -> Plan:
+    """Parse YAML text, then validate (a YAML syntax error is a PlanError too)."""
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise PlanError([f'(YAML): {exc}'.replace('\n', ' ')], source) from exc
+    return parse_plan(data, source)
+
+
+def load_plan(path: str) -> Plan:
+    """Read and validate a plan file."""
+    try:
+        with open(path, encoding='utf-8') as fh:
+            text = fh.read()
+    except OSError as exc:
+        raise PlanError([f'(file): cannot read {path}: {exc.strerror}'], path) from exc
+    return parse_plan_text(text, path)

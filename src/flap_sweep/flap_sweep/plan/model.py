@@ -1,0 +1,160 @@
+"""The validated plan: dataclasses in SI units and radians (the grammar lives in grammar.py)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+from flap_common.rig import Rig
+
+# Limits of the paper's rig (Table 1): nothing outside them is ever commanded.
+MAX_WIND_SPEED_MPS = 6.0
+MAX_FREQUENCY_HZ = 5.0
+MAX_ABS_PITCH_DEG = 16.0
+
+LOOPS = ('body_config', 'wings', 'wind_speed', 'angle', 'frequency')
+DEFAULT_ORDER = ('body_config', 'wings', 'wind_speed', 'angle', 'frequency')
+TARE_WHEN = ('new_angle', 'every_trial', 'never')
+DRIFT_OFFSETS = ('wind_off', 'wind_on')
+DRIFT_POLICIES = ('mark', 'repeat')
+DRIFT_CORRECTIONS = ('none', 'linear')
+DUPLICATE_ANGLES = ('error', 'repeat')
+
+
+class PlanError(ValueError):
+    """A plan that cannot run; ``problems`` lists every problem as 'key.path: what is wrong'."""
+
+    def __init__(self, problems: list[str], source: str = 'plan') -> None:
+        self.problems = list(problems)
+        self.source = source
+        lines = '\n'.join(f'  - {p}' for p in self.problems)
+        super().__init__(f'{source}: {len(self.problems)} problem(s), nothing was moved:\n{lines}')
+
+
+@dataclass(frozen=True)
+class Settle:
+    """Waits after each move before the next step [s]."""
+    wind_s: float = 5.0          # after the tunnel reports its setpoint
+    pitch_s: float = 2.0         # after the pitch arm reaches its angle
+    wingbeat_s: float = 3.0      # after the wingbeat reaches its frequency, before the window
+    tare_s: float = 1.0          # wings still, before a tare
+    resume_s: float = 5.0        # after a suspender clears, before the trial is redone
+    rig_change_s: float = 2.0    # after a rig change (wings on/off, body config)
+
+
+@dataclass(frozen=True)
+class TarePolicy:
+    """When the F/T sensor is tared (always wings still and wind off: a tare in the wind would
+    subtract the very load being measured; at each angle, since gravity's share changes).
+
+    ``when``: ``new_angle`` (the paper: at each new angle / rig change), ``every_trial`` or
+    ``never``. ``post_trial``: tare again after every trial (wind off) so the offsets before
+    and after each trial bracket it and can be checked for drift. ``drift_offsets``: where the
+    before/after offsets come from: ``wind_off`` (those tares) or ``wind_on`` (the lab's
+    run_trials.m: the mean load with the wind on and the wings parked, just before spin-up and
+    just after spin-down; no tare, no fan ramp per trial).
+    """
+    when: str = 'new_angle'
+    post_trial: bool = True
+    drift_offsets: str = 'wind_off'
+
+    @property
+    def brackets_trials(self) -> bool:
+        """True when every trial gets offsets before and after (a drift check is possible)."""
+        return self.post_trial or self.drift_offsets == 'wind_on'
+
+
+@dataclass(frozen=True)
+class DriftPolicy:
+    """Offsets after vs before a trial beyond a threshold mark the trial; ``repeat`` redoes it.
+
+    Thresholds in N / N m always; in coefficient units (``max_dcm``: pitch moment about the
+    leading edge, ``max_dcl``: lift, both at the trial's q) when given and the trial has wind.
+    ``correct: linear``: the offline analysis removes the drift linearly in time between the
+    before and the after offsets (flap_analysis.drift_correction).
+    """
+    max_force_n: float = 0.05
+    max_torque_nm: float = 0.005
+    max_dcm: Optional[float] = None
+    max_dcl: Optional[float] = None
+    policy: str = 'repeat'
+    max_repeats: int = 1
+    correct: str = 'none'
+
+
+@dataclass(frozen=True)
+class Suspenders:
+    """Conditions that pause the sweep and make the rig safe until they clear."""
+    wind_band_mps: float = 0.3       # |U - setpoint| beyond this while a trial holds the wind
+    sensor_stale_s: float = 3.0      # no /ft/status (or not ok) for this long
+    max_trips_per_trial: int = 3     # then the trial is given up as failed
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Rig speeds used only to estimate the duration (the nodes' own ramps rule the real run)."""
+    wind_ramp_mps_per_s: float = 0.5
+    pitch_rate_deg_per_s: float = 5.0
+    wingbeat_ramp_hz_per_s: float = 1.0
+    tare_s: float = 1.0
+    rig_change_s: float = 60.0       # an operator swapping wings / bodies (sim: ~1 s)
+    overhead_s: float = 0.5          # service calls and messaging per step
+
+
+@dataclass(frozen=True)
+class Exclusion:
+    """Trials matching every given condition are left out of the matrix (None: any value)."""
+    body_config: Optional[str] = None
+    wings: Optional[bool] = None
+    wind_speed_mps: Optional[float] = None
+    frequency_hz: Optional[float] = None
+    angle_rad: Optional[float] = None
+    reason: str = ''
+
+    def matches(self, body_config: str, wings: bool, wind_speed_mps: float, frequency_hz: float,
+                pitch_rad: float) -> bool:
+        return ((self.body_config is None or self.body_config == body_config)
+                and (self.wings is None or self.wings == wings)
+                and (self.wind_speed_mps is None or self.wind_speed_mps == wind_speed_mps)
+                and (self.frequency_hz is None or self.frequency_hz == frequency_hz)
+                and (self.angle_rad is None or abs(self.angle_rad - pitch_rad) < 1e-9))
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A validated plan (SI units, radians)."""
+    name: str
+    body_configs: tuple[str, ...]
+    wings: tuple[bool, ...]
+    wind_speeds_mps: tuple[float, ...]
+    frequencies_hz: tuple[float, ...]
+    angles_rad: tuple[float, ...]        # run order; an angle listed twice is run twice (duplicate_angles: repeat)
+    n_wingbeats: int = 180               # the default count; per frequency: n_wingbeats_at(f)
+    gliding_window_s: float = 10.0
+    order: tuple[str, ...] = DEFAULT_ORDER
+    settle: Settle = field(default_factory=Settle)
+    tare: TarePolicy = field(default_factory=TarePolicy)
+    drift: DriftPolicy = field(default_factory=DriftPolicy)
+    suspenders: Suspenders = field(default_factory=Suspenders)
+    estimate: Estimate = field(default_factory=Estimate)
+    rig: Optional[Rig] = None            # None: the paper defaults
+    early_stop: bool = False             # skip remaining angles once /analysis/stability says so
+    spin_down_between_trials: bool = True
+    serpentine: bool = False             # reverse the inner loops on every other pass
+    wind_off_at_end: bool = True
+    digest: str = ''                     # sha256 of the normalised plan, for the journal
+    wingbeats_by_hz: tuple[tuple[float, int], ...] = ()   # (frequency, count) overriding n_wingbeats
+    exclude: tuple[Exclusion, ...] = ()
+    duplicate_angles: str = 'error'
+
+    @property
+    def rig_or_default(self) -> Rig:
+        return self.rig or Rig()
+
+    def n_wingbeats_at(self, frequency_hz: float) -> int:
+        """Wingbeats to average at ``frequency_hz`` (0 for gliding)."""
+        if frequency_hz == 0.0:
+            return 0
+        for f, n in self.wingbeats_by_hz:
+            if f == frequency_hz:
+                return n
+        return self.n_wingbeats
