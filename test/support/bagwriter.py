@@ -31,7 +31,7 @@ class ContractBagWriter:
 
     def __init__(self, path: Union[str, Path], storage: str = 'mcap',
                  topics_: Optional[list[str]] = None, types: Optional[dict[str, str]] = None,
-                 without_definitions: tuple = ()) -> None:
+                 without_definitions: tuple = (), drift_offsets: bool = False) -> None:
         plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}.get(storage)
         if plugin is None:
             raise ValueError(f'storage must be "mcap" or "sqlite3", got {storage!r}')
@@ -45,6 +45,7 @@ class ContractBagWriter:
         self._conns: dict[str, Any] = {}
         self._types = {**CONTRACT_TYPES, **(types or {})}
         self._bare = set(without_definitions)
+        self._drift = drift_offsets      # also open /sweep/drift_offsets (flap_msgs/DriftOffsets)
 
     def __enter__(self) -> 'ContractBagWriter':
         self.open()
@@ -62,6 +63,9 @@ class ContractBagWriter:
                                                                  rihs01='RIHS01_' + '0' * 64)
             else:
                 self._conns[topic] = self._writer.add_connection(topic, msgtype, typestore=self.store)
+        if self._drift:
+            self._conns[topics.SWEEP_DRIFT_OFFSETS] = self._writer.add_connection(
+                topics.SWEEP_DRIFT_OFFSETS, 'flap_msgs/msg/DriftOffsets', typestore=self.store)
 
     def close(self) -> None:
         self._writer.close()
@@ -127,3 +131,13 @@ class ContractBagWriter:
     def rig(self, t_ns: int, rig: Rig, log_ns: Optional[int] = None) -> None:
         msg = self.store.types[RIG_T](**rig.to_dict())
         self._write(topics.RIG_DESCRIPTION, msg, t_ns, log_ns)
+
+    def drift_offsets(self, t_ns: int, sweep_id: str, trial_id: str, before_ns: int, before, after_ns: int,
+                      after, correct: str = 'linear', method: str = 'wind_on', accepted: bool = True) -> None:
+        """One /sweep/drift_offsets record (needs ``drift_offsets=True``)."""
+        msg = self.store.types['flap_msgs/msg/DriftOffsets'](
+            header=self._header(t_ns, topics.FT_FRAME), sweep_id=sweep_id, trial_id=trial_id,
+            method=method, correct=correct, accepted=accepted, before_ns=int(before_ns),
+            before=np.asarray(before, np.float64), after_ns=int(after_ns), after=np.asarray(after, np.float64))
+        raw = self.store.serialize_cdr(msg, 'flap_msgs/msg/DriftOffsets')
+        self._writer.write(self._conns[topics.SWEEP_DRIFT_OFFSETS], int(t_ns), bytes(raw))

@@ -15,7 +15,7 @@ from .records import SlopeRow, TrialRow
 
 TRIAL_COLUMNS = ('trial_id', 'body_config', 'wings_attached', 'wind_speed_mps', 'frequency_hz',
                  'pitch_deg', 'strouhal', 'n_wingbeats_used', 'cl', 'cd', 'cm_le', 'cm_le_std',
-                 'body_subtracted')
+                 'body_subtracted', 'drift_corrected')
 SLOPE_COLUMNS = ('body_config', 'wind_speed_mps', 'frequency_hz', 'strouhal', 'n_angles',
                  'slope_per_deg', 'slope_se_per_deg', 'intercept', 'body_subtracted',
                  'qsbe_full_per_deg', 'qsbe_reduced_per_deg', 'x_ac_chord')
@@ -36,7 +36,7 @@ def trial_record(row: TrialRow) -> dict:
             'frequency_hz': row.frequency_hz, 'pitch_deg': math.degrees(row.pitch_rad),
             'strouhal': row.strouhal, 'n_wingbeats_used': row.n_wingbeats_used, 'cl': row.cl,
             'cd': row.cd, 'cm_le': row.cm_le, 'cm_le_std': row.cm_le_std,
-            'body_subtracted': row.body_subtracted}
+            'body_subtracted': row.body_subtracted, 'drift_corrected': row.drift_corrected}
 
 
 def slope_record(s: SlopeRow) -> dict:

@@ -36,6 +36,7 @@ class TrialRow:
     start_ns: int = 0            # window START stamp (ordering, provenance)
     source: str = ''             # where the trial came from (bag path), for messages
     nominal_wind_speed_mps: float = math.nan  # spec U; stability sets group on it (NaN: cluster measured U)
+    drift_corrected: bool = False   # linear drift correction applied (drift_correction.py)
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from flap_common.rig import Rig
 
 from ..bagreader import ContractReader
 from ..campaign import Campaign, power_fits
+from ..drift_correction import DriftCorrector
 from ..reduction import reduce_trial
 
 
@@ -33,6 +34,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--se-target-per-deg', type=float, default=None,
                    help='mark sets whose slope SE is at or below this [1/deg]')
     p.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
+    p.add_argument('--drift-correction', choices=('plan', 'linear', 'none'), default='plan',
+                   help='linear drift correction between each trial\'s before/after offsets: as the '
+                        'plan asked (drift.correct, the default), for every trial, or none')
     return p
 
 
@@ -41,12 +45,15 @@ def _warn(msg: str) -> None:
 
 
 def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: bool = False,
-        se_target_per_rad: Optional[float] = None, figures: bool = True) -> dict:
+        se_target_per_rad: Optional[float] = None, figures: bool = True,
+        drift_correction: str = 'plan') -> dict:
     """The analysis behind the CLI; returns what was written and found (for tests and tools)."""
     reader = ContractReader(list(bags), rig=rig, progress=progress)
     campaign = Campaign(rig)
+    drift = DriftCorrector.from_bags(list(bags), drift_correction)
     for source, window in reader.windows():
-        campaign.add(replace(reduce_trial(window), source=source))
+        window, corrected = drift.apply(window)
+        campaign.add(replace(reduce_trial(window), source=source, drift_corrected=corrected))
     if rig is None:
         rig = reader.assembler.rig
         rig_source = ('/rig/description in ' + ', '.join(reader.rig_sources)) if reader.rig_sources \
@@ -58,6 +65,7 @@ def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: boo
     problems += [f'{r.source}: {r.message}' if r.source else r.message for r in campaign.invalid_rows]
     problems += [f'trial {tid!r} (sweep {sid!r}): ABORTed, not reduced' for sid, tid in reader.assembler.aborted]
     problems += reader.assembler.notes
+    problems += drift.notes
     rows = campaign.all_rows()
     problems += campaign.notes
     slopes = []
@@ -112,7 +120,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         se = args.se_target_per_deg / (math.pi / 180.0)
     try:
         result = run(args.bags, Path(args.out), rig=rig, progress=args.progress, se_target_per_rad=se,
-                     figures=not args.no_figures)
+                     figures=not args.no_figures, drift_correction=args.drift_correction)
     except OSError as exc:
         _warn(f'cannot write to {args.out}: {exc}')
         return 2
