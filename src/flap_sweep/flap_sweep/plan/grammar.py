@@ -39,8 +39,17 @@ _TOP_KEYS = {
 }
 
 
+def _keys_as_text(value: Any) -> Any:
+    """Mapping keys as text (n_wingbeats mixes 'default' with frequencies) so they sort."""
+    if isinstance(value, Mapping):
+        return {str(k): _keys_as_text(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_keys_as_text(v) for v in value]
+    return value
+
+
 def _digest(data: Mapping) -> str:
-    text = json.dumps(data, sort_keys=True, default=str)
+    text = json.dumps(_keys_as_text(data), sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
