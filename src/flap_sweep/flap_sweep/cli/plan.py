@@ -10,8 +10,8 @@ import sys
 from typing import Optional
 
 from flap_sweep.plan import PlanError, load_plan
-from flap_sweep.steps import count_steps
-from flap_sweep.trials import estimate_duration_s, expand
+from flap_sweep.plan.estimate import survey
+from flap_sweep.trials import expand
 
 
 def format_duration(seconds: float) -> str:
@@ -39,18 +39,35 @@ def main(argv: Optional[list[str]] = None) -> int:
     except PlanError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 1
-    duration = estimate_duration_s(plan, trials)
-    steps = count_steps(plan, trials)
+    info = survey(plan, trials)
+    duration, steps = info['duration_s'], info['steps']
     n_flap = sum(not t.gliding for t in trials)
+    n_off = sum(t.wind_off for t in trials)
+    n_sets = len({t.set_key() for t in trials})
+    repeats = sum(t.trial_id.rsplit('-', 1)[-1].startswith('r') for t in trials)
     print(f'plan {plan.name!r} ({args.plan}): OK')
     print(f'  trials: {len(trials)} ({n_flap} flapping, {len(trials) - n_flap} gliding; '
-          f'{sum(not t.wings_attached for t in trials)} body-only replicates)')
-    print(f'  estimated duration: {format_duration(duration)} ({duration:.0f} s)')
+          f'{sum(not t.wings_attached for t in trials)} body-only replicates; {n_off} wind off)')
+    print(f'  estimated duration: {format_duration(duration)} ({duration:.0f} s; recording '
+          f'{format_duration(info["record_s"])})')
+    print(f'  matrix: {n_sets} (body, wings, U, f) sets, {len(plan.angles_rad)} angles'
+          + (f' ({repeats} repeated-angle trials)' if repeats else '')
+          + (f', {len(plan.exclude)} exclusion(s)' if plan.exclude else ''))
+    wb = sorted({(t.frequency_hz, t.n_wingbeats) for t in trials if not t.gliding})
+    if len({n for _, n in wb}) > 1:
+        print('  wingbeats per trial: ' + ', '.join(f'{f:g} Hz: {n}' for f, n in wb))
     print(f'  loop order (outermost first): {", ".join(plan.order)}')
     print(f'  rig moves: {steps["SetWind"]} tunnel speed changes (wind-off tares included), '
           f'{steps["SetPitch"]} pitch moves, {steps["SetWingbeat"]} wingbeat changes, '
-          f'{steps["Tare"]} tares, {steps["SetRig"]} rig changes (wings on/off, body)')
-    print(f'  tare (wind off): {plan.tare.when}, post-trial {"yes" if plan.tare.post_trial else "no"}')
+          f'{steps["Tare"]} tares, {steps["Offsets"]} wind-on offsets, '
+          f'{steps["SetRig"]} rig changes (wings on/off, body)')
+    d = plan.drift
+    coeff = ', '.join(f'{k} {v:g}' for k, v in (('dC_M', d.max_dcm), ('dC_L', d.max_dcl)) if v is not None)
+    print(f'  tare (wind off): {plan.tare.when}, post-trial {"yes" if plan.tare.post_trial else "no"}; '
+          f'drift offsets {plan.tare.drift_offsets}')
+    if plan.tare.brackets_trials:
+        print(f'  drift: {d.max_force_n:g} N / {d.max_torque_nm:g} N m' + (f', {coeff}' if coeff else '')
+              + f' -> {d.policy}; correction {d.correct}')
     if args.list:
         try:
             for i, t in enumerate(trials):

@@ -68,3 +68,27 @@ class EtaTracker:
         # from the real state brings it back onto the chain in practice
         steps, _ = st.trial_steps(plan, self._specs[k + 1], after)
         return total + st.steps_time_s(plan, steps, after) + self._suffix[k + 2]
+
+
+def survey(plan: Plan, trials: Sequence, rig: st.RigState = st.UNKNOWN) -> dict:
+    """One pass over the run order: estimated duration [s] (final steps included), the time
+    spent recording windows [s] and how many steps of each kind (SetWind, SetPitch,
+    SetWingbeat, Tare, Offsets, SetRig, Record) the run takes."""
+    counts = {'SetWind': 0, 'SetPitch': 0, 'SetWingbeat': 0, 'Tare': 0, 'Offsets': 0, 'SetRig': 0,
+              'Record': 0}
+    total = record = 0.0
+    for spec in trials:
+        steps, after = st.trial_steps(plan, spec, rig)
+        for step in steps:
+            total += st.step_time_s(plan, step, rig)
+            rig = st.apply(rig, step)
+            name = type(step).__name__
+            if name in counts:
+                counts[name] += 1
+        record += st.record_time_s(spec)
+        rig = after
+    for step in st.final_steps(plan, rig):
+        total += st.step_time_s(plan, step, rig)
+        rig = st.apply(rig, step)
+        counts[type(step).__name__] += 1
+    return {'duration_s': total, 'record_s': record, 'steps': counts}
