@@ -120,3 +120,17 @@ def test_the_paper_plan_is_the_labs_matrix():
     assert repeats == [-8, 8, 12]
     assert sum(t.wind_off for t in trials) == 10 * 49 * 6
     assert plan.tare.drift_offsets == 'wind_on' and plan.drift.max_dcm is not None
+
+
+def test_progress_shows_half_degrees_and_wind_off():
+    import io
+    from types import SimpleNamespace as NS
+    from flap_sweep.progress_display import ProgressDisplay, format_angle
+    assert [format_angle(a) for a in (-7.5, 13.5, 2.0, -0.0, 0.25)] == ['-7.5', '+13.5', '+2', '+0', '+0.25']
+    out = io.StringIO()
+    spec = NS(trial_id='t', wind_speed_mps=0.0, frequency_hz=0.1, pitch_rad=math.radians(-7.5),
+              wings_attached=True)
+    ProgressDisplay(out, tty=False).feedback(NS(trial_index=0, n_trials=14112, spec=spec, state='RECORD',
+                                                eta_s=338 * 3600.0))
+    line = out.getvalue()
+    assert 'wind off, f 0.1 Hz, alpha -7.5 deg' in line and 'ETA 338:00:00' in line

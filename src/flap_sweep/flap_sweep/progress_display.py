@@ -16,6 +16,12 @@ from typing import Optional, TextIO
 NOTABLE_STATES = ('SUSPENDED', 'PAUSED', 'DONE', 'FAILED', 'CANCELLED', 'ABORTED')
 
 
+def format_angle(deg: float) -> str:
+    """'+2', '-7.5', '+13.5': the lab's half-degree angles stay readable (no '-8' for -7.5)."""
+    text = f'{deg:+.2f}'.rstrip('0').rstrip('.')
+    return '+0' if text in ('-0', '+0') else text
+
+
 def format_eta(seconds: float) -> str:
     if not math.isfinite(seconds):
         return '?'
@@ -45,8 +51,9 @@ class ProgressDisplay:
         spec = fb.spec
         self.trial_index, self.n_trials = int(fb.trial_index), int(fb.n_trials)
         width = len(str(fb.n_trials))
-        what = (f'U {spec.wind_speed_mps:g} m/s, f {spec.frequency_hz:g} Hz, '
-                f'alpha {math.degrees(spec.pitch_rad):+.0f} deg, '
+        wind = 'wind off' if spec.wind_speed_mps == 0.0 else f'U {spec.wind_speed_mps:g} m/s'
+        what = (f'{wind}, f {spec.frequency_hz:g} Hz, '
+                f'alpha {format_angle(math.degrees(spec.pitch_rad))} deg, '
                 f'{"wings" if spec.wings_attached else "body only"}')
         line = (f'[{fb.trial_index + 1:>{width}}/{fb.n_trials}] {fb.state:<12} {what:<46} '
                 f'ETA {format_eta(fb.eta_s)}  elapsed {format_eta(time.monotonic() - self.started)}')
