@@ -1,6 +1,7 @@
 """sweep_node with the lab's drift protocol over DDS (sim rig): wind-on offsets before and after
 each trial from /ft/wrench_block, one /sweep/drift_offsets record per completed trial whose
-offsets bracket the trial's window, and a wind-off (U = 0) trial that never turns the fan on."""
+offsets bracket the trial's window, a wind-off (U = 0) trial that never turns the fan on, and
+the recorder's bag through flap-analyze: the wind-on trials come out drift-corrected."""
 import textwrap
 import time
 
@@ -65,15 +66,23 @@ def test_wind_on_offsets_bracket_every_window_and_reach_the_bag_topic(rig, tmp_p
     plan_file = tmp_path / 'windon.yaml'
     plan_file.write_text(PLAN)
     feedback = []
-    with NodeProcess('flap_sweep', 'sweep_node', {'journal_dir': str(tmp_path),
-                                                  'startup_timeout_s': 30.0}) as sweep:
-        wait_for(lambda: probe.node.count_publishers('/sweep/drift_offsets') >= 1, 30,
-                 'the /sweep/drift_offsets publisher')
-        time.sleep(0.5)
-        result = run_sweep(plan_path=str(plan_file), on_feedback=feedback.append, timeout_s=150)
-        assert result.success, result.message + '\n' + sweep.log()[-3000:]
-        wait_for(lambda: len([d for d in got['drift'] if d.sweep_id == 'windon']) >= 4, 10,
-                 'four drift records')
+    recorder = NodeProcess('flap_sweep', 'recorder_node', {'bag_path': str(tmp_path / 'bag')},
+                           log_dir=tmp_path)
+    try:
+        recorder.start()
+        wait_for(lambda: 'recording ' in recorder.log() or not recorder.alive(), 60, 'the recorder ready line')
+        assert recorder.alive(), recorder.log()
+        with NodeProcess('flap_sweep', 'sweep_node', {'journal_dir': str(tmp_path),
+                                                      'startup_timeout_s': 30.0}) as sweep:
+            wait_for(lambda: probe.node.count_publishers('/sweep/drift_offsets') >= 1, 30,
+                     'the /sweep/drift_offsets publisher')
+            time.sleep(0.5)
+            result = run_sweep(plan_path=str(plan_file), on_feedback=feedback.append, timeout_s=150)
+            assert result.success, result.message + '\n' + sweep.log()[-3000:]
+            wait_for(lambda: len([d for d in got['drift'] if d.sweep_id == 'windon']) >= 4, 10,
+                     'four drift records')
+    finally:
+        recorder.stop(timeout=30)
     assert result.n_completed == 4
     assert {'OFFSETS_BEFORE', 'OFFSETS_AFTER'} <= {f.state for f in feedback}
     events = [e for e in got['events'] if e.sweep_id == 'windon' and stamp_to_ns(e.header.stamp) >= t0]
@@ -96,3 +105,10 @@ def test_wind_on_offsets_bracket_every_window_and_reach_the_bag_topic(rig, tmp_p
     assert len(outcomes) == 4 and all(o['offsets']['method'] == 'wind_on' for o in outcomes)
     assert all('drift_dcm' in o for o in outcomes if o.get('drift_q_pa')) and \
         sum('drift_dcm' in o for o in outcomes) == 2          # coefficient check only with wind
+
+    from flap_analysis.cli.analyze import run
+    out = run([str(tmp_path / 'bag')], tmp_path / 'out', figures=False)
+    rows = {r.trial_id: r for r in out['rows']}
+    wind_on = [tid for tid in windows if '-U4.00-' in tid]
+    assert all(rows[tid].valid and rows[tid].drift_corrected for tid in wind_on), \
+        [(tid, rows.get(tid)) for tid in wind_on]
