@@ -35,7 +35,7 @@ def test_output_files_and_exact_columns(analyzed):
     with open(out / 'trials.csv') as fh:
         assert fh.readline().strip() == ('trial_id,body_config,wings_attached,wind_speed_mps,frequency_hz,'
                                          'pitch_deg,strouhal,n_wingbeats_used,cl,cd,cm_le,cm_le_std,'
-                                         'body_subtracted')
+                                         'body_subtracted,drift_corrected')
     with open(out / 'slopes.csv') as fh:
         assert fh.readline().strip() == ('body_config,wind_speed_mps,frequency_hz,strouhal,n_angles,'
                                          'slope_per_deg,slope_se_per_deg,intercept,body_subtracted,'

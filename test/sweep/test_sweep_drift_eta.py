@@ -158,3 +158,21 @@ def test_eta_after_a_suspension_and_an_early_stop():
         st.estimate_duration_s(plan, m.queue[1:], m._rig_after_current))
     rig.run_to_end()
     assert m.done and m.eta_s() == 0.0
+
+
+def test_tare_once_keeps_one_reference_for_the_whole_run():
+    plan = parse_plan({'name': 'mounting', 'wings': [False], 'wind_speeds_mps': [0.0], 'frequencies_hz': [0.0],
+                       'angles_deg': [-4, 0, 4], 'gliding_window_s': 1.0, 'settle': SETTLE,
+                       'tare': {'when': 'once'}})
+    assert not plan.tare.post_trial
+    rig, trials = start(plan)
+    rig.run_until(lambda: rig.m.counts.completed == 2)
+    rig.feed(sm.Suspend(('sensor stale',)))         # a make-safe loses the tare key, not the reference
+    rig.complete()
+    rig.feed(sm.Clear())
+    rig.run_to_end()
+    assert rig.m.counts.completed == 3 and len(rig.steps_of(st.Tare)) == 1
+    with pytest.raises(Exception) as info:
+        parse_plan({'name': 'x', 'wind_speeds_mps': [0.0], 'frequencies_hz': [0.0], 'angles_deg': [0],
+                    'tare': {'when': 'once', 'post_trial': True}})
+    assert 'tare.post_trial' in str(info.value)

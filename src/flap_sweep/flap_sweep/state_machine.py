@@ -322,7 +322,7 @@ class SweepMachine:
             rig = replace(rig, body_config=step.body_config, wings_attached=step.wings_attached,
                           tare_key=None)
         if isinstance(step, st.Tare) and self.current is not None:
-            rig = replace(rig, tare_key=st.tare_key(self.current))
+            rig = replace(rig, tare_key=st.tare_key(self.current), tared=True)
             self._last_offsets, self._last_offsets_ns = offsets_of(data)
         if isinstance(step, st.Offsets):
             self._wind_on[step.when] = offsets_of(data)

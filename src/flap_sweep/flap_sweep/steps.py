@@ -99,6 +99,7 @@ class RigState:
     pitch_rad: Optional[float] = None
     frequency_hz: Optional[float] = None
     tare_key: Optional[tuple] = None     # conditions of the last tare
+    tared: bool = False                  # a tare was taken this run (tare.when: once)
 
 
 UNKNOWN = RigState()
@@ -123,7 +124,8 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
     s = plan.settle
     rig_change = rig.body_config != spec.body_config or rig.wings_attached != spec.wings_attached
     tare_needed = (plan.tare.when == 'every_trial'
-                   or (plan.tare.when == 'new_angle' and rig.tare_key != tare_key(spec)))
+                   or (plan.tare.when == 'new_angle' and rig.tare_key != tare_key(spec))
+                   or (plan.tare.when == 'once' and not rig.tared))
 
     def wind(target: float) -> None:
         nonlocal rig
@@ -155,7 +157,7 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
         wind(0.0)
         pitch(spec.pitch_rad)
         steps.extend([Settle(s.tare_s, 'tare'), Tare('pre')])
-        rig = replace(rig, tare_key=tare_key(spec))
+        rig = replace(rig, tare_key=tare_key(spec), tared=True)
     wind(spec.wind_speed_mps)
     pitch(spec.pitch_rad)
     wind_on_offsets = plan.tare.drift_offsets == 'wind_on'

@@ -58,9 +58,12 @@ def _tare(c: Checker, data: Mapping) -> TarePolicy:
     when = c.choice(t, 'when', 'new_angle', TARE_WHEN, 'tare.')
     offsets = c.choice(t, 'drift_offsets', 'wind_off', DRIFT_OFFSETS, 'tare.')
     # wind-on offsets replace the post-trial tare (that is their point: no fan ramp per trial)
-    post = c.boolean(t, 'post_trial', when != 'never' and offsets == 'wind_off', 'tare.')
+    post = c.boolean(t, 'post_trial', when not in ('never', 'once') and offsets == 'wind_off', 'tare.')
     if when == 'never' and post:
         c.add('tare.post_trial', 'tare.when: never means no tare at all; remove post_trial or pick another tare.when')
+    if when == 'once' and post:
+        c.add('tare.post_trial', 'tare.when: once keeps the first tare for the whole run; a post-trial '
+                                 'tare would replace it: remove post_trial or pick another tare.when')
     if offsets == 'wind_on' and post:
         c.add('tare.post_trial', 'drift_offsets: wind_on takes the after-trial offsets with the wind on; '
                                  'a post-trial tare (wind off) on top would ramp the fan twice per trial: '

@@ -13,7 +13,7 @@ MAX_ABS_PITCH_DEG = 16.0
 
 LOOPS = ('body_config', 'wings', 'wind_speed', 'angle', 'frequency')
 DEFAULT_ORDER = ('body_config', 'wings', 'wind_speed', 'angle', 'frequency')
-TARE_WHEN = ('new_angle', 'every_trial', 'never')
+TARE_WHEN = ('new_angle', 'every_trial', 'once', 'never')
 DRIFT_OFFSETS = ('wind_off', 'wind_on')
 DRIFT_POLICIES = ('mark', 'repeat')
 DRIFT_CORRECTIONS = ('none', 'linear')
@@ -46,8 +46,9 @@ class TarePolicy:
     """When the F/T sensor is tared (always wings still and wind off: a tare in the wind would
     subtract the very load being measured; at each angle, since gravity's share changes).
 
-    ``when``: ``new_angle`` (the paper: at each new angle / rig change), ``every_trial`` or
-    ``never``. ``post_trial``: tare again after every trial (wind off) so the offsets before
+    ``when``: ``new_angle`` (the paper: at each new angle / rig change), ``every_trial``,
+    ``once`` (before the first trial of this run only: a wind-off mounting calibration keeps one
+    gravity reference) or ``never``. ``post_trial``: tare again after every trial (wind off) so the offsets before
     and after each trial bracket it and can be checked for drift. ``drift_offsets``: where the
     before/after offsets come from: ``wind_off`` (those tares) or ``wind_on`` (the lab's
     run_trials.m: the mean load with the wind on and the wings parked, just before spin-up and
