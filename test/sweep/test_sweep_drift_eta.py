@@ -176,3 +176,18 @@ def test_tare_once_keeps_one_reference_for_the_whole_run():
         parse_plan({'name': 'x', 'wind_speeds_mps': [0.0], 'frequencies_hz': [0.0], 'angles_deg': [0],
                     'tare': {'when': 'once', 'post_trial': True}})
     assert 'tare.post_trial' in str(info.value)
+
+
+def test_coefficient_drift_of_a_yawed_sensor_is_taken_in_the_body_frame():
+    from types import SimpleNamespace
+    from flap_sweep.drift import to_body
+    base = Rig()
+    yawed = SimpleNamespace(le_offset_m=base.le_offset_m, wing_area_m2=base.wing_area_m2,
+                            chord_m=base.chord_m, sensor_rpy_rad=(0.0, 0.0, math.pi))
+    # a sensor turned half a turn about z sees the body's +Ty as -Ty (and +Fx as -Fx)
+    assert to_body([1, 0, 0, 0, 1, 0], (0, 0, math.pi)) == pytest.approx([-1, 0, 0, 0, -1, 0], abs=1e-12)
+    body_drift = [0.0, 0, 0.01, 0, 0.002, 0]
+    sensor_drift = [0.0, 0, 0.01, 0, -0.002, 0]
+    q = 0.5 * 1.2 * 16
+    assert coefficient_drift([0] * 6, sensor_drift, 0.1, q, yawed) == \
+        pytest.approx(coefficient_drift([0] * 6, body_drift, 0.1, q, base))

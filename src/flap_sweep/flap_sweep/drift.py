@@ -4,6 +4,8 @@ Offsets are six floats (Fx Fy Fz Tx Ty Tz, sensor axes). The coefficient thresho
 analysis's definitions (flap_analysis.reduction.coefficients): lift = Fx sin(a) + Fz cos(a),
 pitch moment about the leading edge M_LE = -Ty - le_offset * Fz, divided by q S (and c) at the
 trial's q = 0.5 rho U^2; a wind-off trial (U = 0) has no q, so only the N / N m limits apply.
+A rig that carries the sensor's mounting (``sensor_rpy_rad``: roll, pitch, yaw of the sensor
+axes in the body frame, R = Rz Ry Rx) has the drift rotated into the body frame first.
 """
 from __future__ import annotations
 
@@ -36,10 +38,25 @@ def drift_of(before: Sequence[float], after: Sequence[float]) -> tuple[float, fl
     return max(d[:3]), max(d[3:6])
 
 
+def to_body(d: Sequence[float], rpy: Sequence[float]) -> list[float]:
+    """A sensor-axes wrench [fx fy fz tx ty tz] in the body frame: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = (float(v) for v in rpy)
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    rot = [[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+           [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+           [-sp, cp * sr, cp * cr]]
+    f, t = d[:3], d[3:6]
+    return ([sum(rot[i][j] * f[j] for j in range(3)) for i in range(3)]
+            + [sum(rot[i][j] * t[j] for j in range(3)) for i in range(3)])
+
+
 def coefficient_drift(before: Sequence[float], after: Sequence[float], pitch_rad: float,
                       q_pa: float, rig: Rig) -> tuple[float, float]:
     """(|delta C_M,LE|, |delta C_L|) of the offset change at dynamic pressure ``q_pa``."""
     d = [float(a) - float(b) for a, b in zip(after, before)]
+    rpy = getattr(rig, 'sensor_rpy_rad', None)
+    if rpy is not None and any(float(v) != 0.0 for v in rpy):
+        d = to_body(d, rpy)
     fx, fz, ty = d[0], d[2], d[4]
     m_le = -ty - rig.le_offset_m * fz
     lift = fx * math.sin(pitch_rad) + fz * math.cos(pitch_rad)

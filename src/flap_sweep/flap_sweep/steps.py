@@ -2,7 +2,8 @@
 
 A step is a command the sweep driver carries out and reports back as done or failed:
 ``SetWind`` returns once the tunnel reports the setpoint, ``SetWingbeat`` once the motor runs
-at the frequency (0: stopped at midstroke), ``Record`` once the averaging window is closed.
+at the frequency (0: stopped at midstroke), ``Offsets`` once the mean load with the wind on
+and the wings parked is taken, ``Record`` once the averaging window is closed.
 The state machine only sequences steps; it never waits or talks to hardware itself.
 """
 from __future__ import annotations
