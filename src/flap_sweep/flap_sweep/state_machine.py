@@ -412,7 +412,8 @@ class SweepMachine:
             (before, b_ns), (after, a_ns) = (self._wind_on.get(k, (None, None)) for k in ('before', 'after'))
             method = 'wind_on'
         elif self.plan.tare.post_trial:
-            before, b_ns, after, a_ns = self._ref_offsets, self._ref_offsets_ns, self._last_offsets, self._last_offsets_ns
+            before, b_ns = self._ref_offsets, self._ref_offsets_ns
+            after, a_ns = self._last_offsets, self._last_offsets_ns
             method = 'wind_off'
         else:
             return None
