@@ -274,6 +274,9 @@ class SweepNode(Node):
             return self._refuse(goal_handle, f'sweep_id {sweep_id!r}: use letters, digits, - _ . only')
         path = journal_path(self.journal_dir, sweep_id)
         missing = await self._wait_for_rig(goal_handle)
+        if plan.tare.drift_offsets == 'wind_on' and self.count_publishers(topics.FT_BLOCK) == 0:
+            missing.append(f'no {topics.FT_BLOCK} publisher: tare.drift_offsets wind_on averages it '
+                           '(daq_node publishes it)')
         if goal_handle.is_cancel_requested:
             goal_handle.canceled()
             return RunSweep.Result(success=False, message='cancelled before the first trial; nothing was moved',
