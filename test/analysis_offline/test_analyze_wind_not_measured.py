@@ -41,7 +41,7 @@ def test_setpoint_windows_are_marked_wind_speed_not_measured(tmp_path):
         header = fh.readline().strip().split(',')
         fh.seek(0)
         rows = {r['trial_id']: r for r in csv.DictReader(fh)}
-    assert header[-1] == 'wind_speed_note' and header[:13][-1] == 'body_subtracted'
+    assert 'wind_speed_note' in header[13:] and header[:13][-1] == 'body_subtracted'   # appended, none renamed
     assert rows['unmeasured']['wind_speed_note'] == 'wind speed not measured'
     assert rows['measured']['wind_speed_note'] == ''
     for r in rows.values():     # the numbers themselves are reduced as before

@@ -37,6 +37,7 @@ class TrialRow:
     source: str = ''             # where the trial came from (bag path), for messages
     nominal_wind_speed_mps: float = math.nan  # spec U; stability sets group on it (NaN: cluster measured U)
     wind_speed_note: str = ''    # 'wind speed not measured' when the tunnel reported its setpoint
+    drift_corrected: bool = False   # linear drift correction applied (drift_correction.py)
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,8 @@
 
 A step is a command the sweep driver carries out and reports back as done or failed:
 ``SetWind`` returns once the tunnel reports the setpoint, ``SetWingbeat`` once the motor runs
-at the frequency (0: stopped at midstroke), ``Record`` once the averaging window is closed.
+at the frequency (0: stopped at midstroke), ``Offsets`` once the mean load with the wind on
+and the wings parked is taken, ``Record`` once the averaging window is closed.
 The state machine only sequences steps; it never waits or talks to hardware itself.
 """
 from __future__ import annotations
@@ -49,6 +50,14 @@ class Tare:
 
 
 @dataclass(frozen=True)
+class Offsets:
+    """Mean load over ``seconds`` with the wind on and the wings parked, before or after a
+    trial's window (tare.drift_offsets: wind_on); done carries {'offsets', 'stamp_ns'}."""
+    when: str                # 'before' | 'after'
+    seconds: float
+
+
+@dataclass(frozen=True)
 class Record:
     """Open the window (START), close it (END) after the wingbeats / gliding duration."""
     spec: TrialSpec
@@ -61,11 +70,11 @@ class MakeSafe:
     reason: str
 
 
-Step = Union[SetRig, SetWind, SetPitch, SetWingbeat, Settle, Tare, Record, MakeSafe]
+Step = Union[SetRig, SetWind, SetPitch, SetWingbeat, Settle, Tare, Offsets, Record, MakeSafe]
 
 STEP_STATES = {
     SetRig: 'RIG_CHANGE', SetWind: 'SET_WIND', SetPitch: 'SET_PITCH', SetWingbeat: 'SET_WINGBEAT',
-    Settle: 'SETTLE', Tare: 'TARE', Record: 'RECORD', MakeSafe: 'MAKE_SAFE',
+    Settle: 'SETTLE', Tare: 'TARE', Offsets: 'OFFSETS', Record: 'RECORD', MakeSafe: 'MAKE_SAFE',
 }
 
 
@@ -75,6 +84,8 @@ def state_name(step: Step) -> str:
         return 'SPIN_DOWN' if step.frequency_hz == 0.0 else 'SPIN_UP'
     if isinstance(step, Tare):
         return 'POST_TARE' if step.when == 'post' else 'TARE'
+    if isinstance(step, Offsets):
+        return f'OFFSETS_{step.when.upper()}'
     if isinstance(step, Settle):
         return f'SETTLE_{step.what.upper()}'
     return STEP_STATES[type(step)]
@@ -89,6 +100,7 @@ class RigState:
     pitch_rad: Optional[float] = None
     frequency_hz: Optional[float] = None
     tare_key: Optional[tuple] = None     # conditions of the last tare
+    tared: bool = False                  # a tare was taken this run (tare.when: once)
 
 
 UNKNOWN = RigState()
@@ -104,13 +116,17 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
 
     Order: (rig change) -> set wind -> set pitch -> (tare) -> spin up -> settle -> record ->
     spin down -> (post-tare). A tare (always wind off) sets the pitch first, tares with the
-    tunnel at 0 m/s, then brings the wind up. Steps whose target the rig already holds are left out.
+    tunnel at 0 m/s, then brings the wind up. With tare.drift_offsets wind_on, offsets with the
+    wind on and the wings parked are taken just before spin-up and after spin-down instead of a
+    post-tare. A U = 0 trial never turns the fan on (no wind step, no wind settle once the fan
+    is off). Steps whose target the rig already holds are left out.
     """
     steps: list[Step] = []
     s = plan.settle
     rig_change = rig.body_config != spec.body_config or rig.wings_attached != spec.wings_attached
     tare_needed = (plan.tare.when == 'every_trial'
-                   or (plan.tare.when == 'new_angle' and rig.tare_key != tare_key(spec)))
+                   or (plan.tare.when == 'new_angle' and rig.tare_key != tare_key(spec))
+                   or (plan.tare.when == 'once' and not rig.tared))
 
     def wind(target: float) -> None:
         nonlocal rig
@@ -142,12 +158,21 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
         wind(0.0)
         pitch(spec.pitch_rad)
         steps.extend([Settle(s.tare_s, 'tare'), Tare('pre')])
-        rig = replace(rig, tare_key=tare_key(spec))
+        rig = replace(rig, tare_key=tare_key(spec), tared=True)
     wind(spec.wind_speed_mps)
     pitch(spec.pitch_rad)
+    wind_on_offsets = plan.tare.drift_offsets == 'wind_on'
+    if wind_on_offsets:
+        wingbeat(0.0, settle=False)
+        steps.append(Offsets('before', s.tare_s))
     wingbeat(spec.frequency_hz, settle=True)
     steps.append(Record(spec))
-    if plan.tare.post_trial:
+    if wind_on_offsets:
+        if rig.frequency_hz != 0.0:
+            wingbeat(0.0, settle=False)
+            steps.append(Settle(s.tare_s, 'wings'))
+        steps.append(Offsets('after', s.tare_s))
+    elif plan.tare.post_trial:
         wingbeat(0.0, settle=False)
         wind(0.0)
         steps.extend([Settle(s.tare_s, 'tare'), Tare('post')])
@@ -199,6 +224,8 @@ def step_time_s(plan: Plan, step: Step, rig: RigState) -> float:
         return e.overhead_s + abs(step.frequency_hz - (rig.frequency_hz or 0.0)) / e.wingbeat_ramp_hz_per_s
     if isinstance(step, Tare):
         return e.overhead_s + e.tare_s
+    if isinstance(step, Offsets):
+        return e.overhead_s + step.seconds
     if isinstance(step, SetRig):
         return e.overhead_s + e.rig_change_s
     if isinstance(step, Record):
