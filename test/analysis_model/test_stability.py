@@ -65,8 +65,12 @@ def test_fit_sets_recovers_slopes_a0_and_qsbe_predictions():
         assert s.n_angles == len(ALPHAS)
         assert s.slope_se_per_rad < 0.01
     w4, w6 = 1 / g4.slope_se_per_rad ** 2, 1 / g6.slope_se_per_rad ** 2
-    a0 = (w4 * g4.slope_per_rad + w6 * g6.slope_per_rad) / (w4 + w6)
+    weighted = (w4 * g4.slope_per_rad + w6 * g6.slope_per_rad) / (w4 + w6)
+    a0 = (g4.slope_per_rad + g6.slope_per_rad) / 2          # default: the lab's plain mean
     assert fl.a0_per_rad == pytest.approx(a0, rel=1e-12)
+    assert weighted != pytest.approx(a0, rel=1e-9)
+    by_weight = {(s.wind_speed_mps, s.frequency_hz): s for s in stability.fit_sets(rows, RIG, a0_weighting='weighted')}
+    assert by_weight[(4.0, 3.0)].a0_per_rad == pytest.approx(weighted, rel=1e-12)
     st = 2 * 0.313 * 0.5 * 3.0 / 4.0
     assert fl.strouhal == pytest.approx(st)
     assert fl.qsbe_full_per_rad == pytest.approx(a0 * ref.slope_factor(st), rel=1e-7)
@@ -88,8 +92,8 @@ def test_per_u_a0_uses_the_gliding_set_at_the_same_speed():
     by = {(s.wind_speed_mps, s.frequency_hz): s for s in stability.fit_sets(rows, RIG, a0_mode='per_u')}
     g4, g6 = by[(4.0, 0.0)], by[(6.0, 0.0)]
     assert by[(6.0, 2.0)].a0_per_rad == g6.slope_per_rad
-    w4, w6 = g4.slope_se_per_rad ** -2, g6.slope_se_per_rad ** -2   # no gliding at 5 m/s: pooled
-    assert by[(5.0, 2.0)].a0_per_rad == pytest.approx((w4 * g4.slope_per_rad + w6 * g6.slope_per_rad) / (w4 + w6))
+    # no gliding at 5 m/s: pooled (plain mean by default)
+    assert by[(5.0, 2.0)].a0_per_rad == pytest.approx((g4.slope_per_rad + g6.slope_per_rad) / 2)
     with pytest.raises(ValueError, match='a0_mode'):
         stability.fit_sets(rows, RIG, a0_mode='nearest')
 

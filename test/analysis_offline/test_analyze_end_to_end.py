@@ -24,7 +24,7 @@ def analyzed(tmp_path_factory):
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     with open(out / 'slopes.csv') as fh:
-        slopes = list(csv.DictReader(fh))
+        slopes = [s for s in csv.DictReader(fh) if s['body_subtracted'] == 'true']   # raw rows: test_paper_fits
     with open(out / 'trials.csv') as fh:
         trials = list(csv.DictReader(fh))
     return out, slopes, trials, proc
@@ -33,19 +33,19 @@ def analyzed(tmp_path_factory):
 def test_output_files_and_exact_columns(analyzed):
     out, slopes, trials, proc = analyzed
     with open(out / 'trials.csv') as fh:
-        assert fh.readline().strip() == ('trial_id,body_config,wings_attached,wind_speed_mps,frequency_hz,'
-                                         'pitch_deg,strouhal,n_wingbeats_used,cl,cd,cm_le,cm_le_std,'
-                                         'body_subtracted')
+        assert fh.readline().strip().startswith('trial_id,body_config,wings_attached,wind_speed_mps,frequency_hz,'
+                                                'pitch_deg,strouhal,n_wingbeats_used,cl,cd,cm_le,cm_le_std,'
+                                                'body_subtracted,')   # new columns are appended
     with open(out / 'slopes.csv') as fh:
-        assert fh.readline().strip() == ('body_config,wind_speed_mps,frequency_hz,strouhal,n_angles,'
-                                         'slope_per_deg,slope_se_per_deg,intercept,body_subtracted,'
-                                         'qsbe_full_per_deg,qsbe_reduced_per_deg,x_ac_chord')
+        assert fh.readline().strip().startswith('body_config,wind_speed_mps,frequency_hz,strouhal,n_angles,'
+                                                'slope_per_deg,slope_se_per_deg,intercept,body_subtracted,'
+                                                'qsbe_full_per_deg,qsbe_reduced_per_deg,x_ac_chord,')
     for name in ('cm_le_vs_alpha.png', 'slope_vs_strouhal.png', 'x_ac_vs_strouhal.png', 'cm_ac_vs_strouhal.png'):
         assert (out / name).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n', name
     summary = (out / 'summary.md').read_text()
     assert 'Power law (half)' in summary and 'Problems (0)' in summary
     assert len(trials) == 2 * 6 * 9 and len(slopes) == 6
-    assert '6 slope sets' in proc.stdout
+    assert '12 slope sets' in proc.stdout      # each set body-subtracted and raw
 
 
 def test_trials_are_cycle_averaged_and_body_subtracted(analyzed):
@@ -96,8 +96,7 @@ def test_aerodynamic_centre(analyzed):
 def test_qsbe_columns_follow_a0_from_the_gliding_sets(analyzed):
     _, slopes, _, _ = analyzed
     glide = [s for s in slopes if float(s['frequency_hz']) == 0]
-    w = np.array([1 / float(s['slope_se_per_deg']) ** 2 for s in glide])
-    a0 = float(np.dot(w, [float(s['slope_per_deg']) for s in glide]) / w.sum())
+    a0 = float(np.mean([float(s['slope_per_deg']) for s in glide]))     # the lab's plain mean
     assert a0 * 180 / math.pi == pytest.approx(truth.A0, abs=4 * truth.expected_slope_se())
     for s in slopes:
         st = float(s['strouhal'])
@@ -111,10 +110,11 @@ def test_power_law_fit_in_the_summary(analyzed):
     """Truth: slope = A0 (1 + 1.5 (f/U)^2) with St = 2 R sin(theta_m) f / (1.01 U) -> b = 2."""
     import re
     out = analyzed[0]
-    m = re.search(r'Power law \(half\): d C_M_LE/d alpha = (\S+) St\^(\S+) ([+-]\S+) per deg',
+    m = re.search(r'Power law \(half\), experiment, unweighted: d C_M_LE/d alpha = (\S+) St\^(\S+) ([+-]) (\S+) per deg',
                   (out / 'summary.md').read_text())
     assert m, 'power-law line missing from summary.md'
-    a, b, c = (float(x) for x in m.groups())
+    a, b = float(m.group(1)), float(m.group(2))
+    c = float(m.group(3) + m.group(4))
     k = 1.5 * (1.01 / (2 * 0.313 * 0.5)) ** 2
     assert b == pytest.approx(2.0, abs=0.15)
     assert a == pytest.approx(truth.A0 * k * math.pi / 180, rel=0.15)

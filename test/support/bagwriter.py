@@ -125,5 +125,7 @@ class ContractBagWriter:
         self._write(topics.SWEEP_EVENTS, msg, t_ns, log_ns)
 
     def rig(self, t_ns: int, rig: Rig, log_ns: Optional[int] = None) -> None:
-        msg = self.store.types[RIG_T](**rig.to_dict())
+        fields = rig.to_dict()
+        fields['sensor_rpy_rad'] = np.asarray(rig.sensor_rpy_rad, dtype=np.float64)
+        msg = self.store.types[RIG_T](**fields)
         self._write(topics.RIG_DESCRIPTION, msg, t_ns, log_ns)

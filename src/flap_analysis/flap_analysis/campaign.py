@@ -101,7 +101,7 @@ class Campaign:
         """(rows to fit, wings-on rows left out of the fit) after body subtraction."""
         sets: dict[tuple, list[TrialRow]] = defaultdict(list)
         for r in self.valid_rows:
-            if r.wings_attached:
+            if r.wings_attached and not r.wind_off:   # wind-off trials have no coefficients
                 sets[(r.body_config, round(_nominal_u(r), 6), round(r.frequency_hz, 6))].append(r)
         fit: list[TrialRow] = []
         left_out: list[TrialRow] = []

@@ -1,8 +1,15 @@
-"""CSV outputs of flap-analyze: trials.csv and slopes.csv with exactly the columns of issue 3.
+"""Outputs of flap-analyze: trials.csv and slopes.csv (issue 3's columns first, new ones appended,
+none renamed) and the same tables as MATLAB files (results/trials.mat, slopes.mat).
 
 Angles and slopes are converted to degrees where the column name says ``_deg``; NaN is written
 as ``nan``. trials.csv holds the valid trials (wings-on rows as fitted, i.e. body-subtracted
-where a replicate exists; body-only replicates as measured); invalid trials go to problems.
+where a replicate exists; body-only replicates and wind-off trials as measured); invalid trials
+go to problems. slopes.csv has a row per set and reading: raw (body_subtracted false) for every
+set, body-subtracted where replicates exist.
+
+The .mat files hold one 1 x N struct array each (``trials``, ``slopes``) whose fields are the CSV
+columns (numbers as double, flags as logical, names as char), so the lab's MATLAB scripts load a
+campaign with ``load('slopes.mat'); [slopes.strouhal]``.
 """
 from __future__ import annotations
 
@@ -15,10 +22,17 @@ from .records import SlopeRow, TrialRow
 
 TRIAL_COLUMNS = ('trial_id', 'body_config', 'wings_attached', 'wind_speed_mps', 'frequency_hz',
                  'pitch_deg', 'strouhal', 'n_wingbeats_used', 'cl', 'cd', 'cm_le', 'cm_le_std',
-                 'body_subtracted')
+                 'body_subtracted',
+                 # appended by issue 12 (never rename or reorder the ones above)
+                 'cn', 'cl_std', 'cd_std', 'air_density_kgpm3', 'nominal_wind_speed_mps', 'sweep_id',
+                 'wind_off', 'wind_off_subtracted', 'fx_n', 'fy_n', 'fz_n', 'tx_nm', 'ty_nm', 'tz_nm')
 SLOPE_COLUMNS = ('body_config', 'wind_speed_mps', 'frequency_hz', 'strouhal', 'n_angles',
                  'slope_per_deg', 'slope_se_per_deg', 'intercept', 'body_subtracted',
-                 'qsbe_full_per_deg', 'qsbe_reduced_per_deg', 'x_ac_chord')
+                 'qsbe_full_per_deg', 'qsbe_reduced_per_deg', 'x_ac_chord',
+                 # appended by issue 12
+                 'x_ac_err_chord', 'cm_ac', 'cm_ac_se', 'slope_eff_per_deg', 'slope_eff_se_per_deg',
+                 'a0_per_deg', 'deviation_se', 'cn_slope_per_deg', 'n_trials', 'effective_wind',
+                 'reduced_convention', 'a0_weighting')
 PER_DEG = math.pi / 180.0
 
 
@@ -36,7 +50,12 @@ def trial_record(row: TrialRow) -> dict:
             'frequency_hz': row.frequency_hz, 'pitch_deg': math.degrees(row.pitch_rad),
             'strouhal': row.strouhal, 'n_wingbeats_used': row.n_wingbeats_used, 'cl': row.cl,
             'cd': row.cd, 'cm_le': row.cm_le, 'cm_le_std': row.cm_le_std,
-            'body_subtracted': row.body_subtracted}
+            'body_subtracted': row.body_subtracted, 'cn': row.cn, 'cl_std': row.cl_std,
+            'cd_std': row.cd_std, 'air_density_kgpm3': row.air_density_kgpm3,
+            'nominal_wind_speed_mps': row.nominal_wind_speed_mps, 'sweep_id': row.sweep_id,
+            'wind_off': row.wind_off, 'wind_off_subtracted': row.wind_off_subtracted,
+            'fx_n': row.fx_n, 'fy_n': row.fy_n, 'fz_n': row.fz_n, 'tx_nm': row.tx_nm,
+            'ty_nm': row.ty_nm, 'tz_nm': row.tz_nm}
 
 
 def slope_record(s: SlopeRow) -> dict:
@@ -45,7 +64,16 @@ def slope_record(s: SlopeRow) -> dict:
             'slope_per_deg': s.slope_per_rad * PER_DEG, 'slope_se_per_deg': s.slope_se_per_rad * PER_DEG,
             'intercept': s.intercept, 'body_subtracted': s.body_subtracted,
             'qsbe_full_per_deg': s.qsbe_full_per_rad * PER_DEG,
-            'qsbe_reduced_per_deg': s.qsbe_reduced_per_rad * PER_DEG, 'x_ac_chord': s.x_ac_chord}
+            'qsbe_reduced_per_deg': s.qsbe_reduced_per_rad * PER_DEG, 'x_ac_chord': s.x_ac_chord,
+            'x_ac_err_chord': s.x_ac_err_chord, 'cm_ac': s.cm_ac, 'cm_ac_se': s.cm_ac_se,
+            'slope_eff_per_deg': s.slope_eff_per_rad * PER_DEG,
+            'slope_eff_se_per_deg': s.slope_eff_se_per_rad * PER_DEG, 'a0_per_deg': s.a0_per_rad * PER_DEG,
+            'deviation_se': s.deviation_se,
+            'cn_slope_per_deg': float(s.extra.get('cn_slope_per_rad', math.nan)) * PER_DEG,
+            'n_trials': int(s.extra.get('n_trials', 0)),
+            'effective_wind': str(s.extra.get('effective_wind', 'rms')),
+            'reduced_convention': str(s.extra.get('reduced_convention', 'small_angle')),
+            'a0_weighting': str(s.extra.get('a0_weighting', 'mean'))}
 
 
 def _write(path: Path, columns: tuple, records: Iterable[dict]) -> Path:
@@ -65,6 +93,29 @@ def write_trials_csv(path: Union[str, Path], rows: Iterable[TrialRow]) -> Path:
 
 def write_slopes_csv(path: Union[str, Path], slopes: Iterable[SlopeRow]) -> Path:
     return _write(Path(path), SLOPE_COLUMNS, (slope_record(s) for s in slopes))
+
+
+def _write_mat(path: Path, name: str, columns: tuple, records: list[dict]) -> Path:
+    import numpy as np
+    from scipy.io import savemat
+    path.parent.mkdir(parents=True, exist_ok=True)
+    struct = np.zeros((1, len(records)), dtype=[(c, object) for c in columns])
+    for i, rec in enumerate(records):
+        for c in columns:
+            v = rec[c]
+            struct[0, i][c] = v if isinstance(v, str) else np.array(v)
+    savemat(path, {name: struct}, do_compression=True, oned_as='row')
+    return path
+
+
+def write_trials_mat(path: Union[str, Path], rows: Iterable[TrialRow]) -> Path:
+    """trials.mat: struct array ``trials`` with the trials.csv columns as fields (valid rows)."""
+    return _write_mat(Path(path), 'trials', TRIAL_COLUMNS, [trial_record(r) for r in rows if r.valid])
+
+
+def write_slopes_mat(path: Union[str, Path], slopes: Iterable[SlopeRow]) -> Path:
+    """slopes.mat: struct array ``slopes`` with the slopes.csv columns as fields."""
+    return _write_mat(Path(path), 'slopes', SLOPE_COLUMNS, [slope_record(s) for s in slopes])
 
 
 def read_csv(path: Union[str, Path]) -> list[dict]:

@@ -192,17 +192,25 @@ def reduced_coefficients(amplitude_rad: float = DEFAULT_AMPLITUDE_RAD, span_rati
     return float(j0(th)), c2
 
 
+REDUCED_CONVENTIONS = ('small_angle', 'as_plotted')
+
+
 def slope_factor_reduced(strouhal: ArrayLike, amplitude_rad: ArrayLike = DEFAULT_AMPLITUDE_RAD,
                          span_ratio: ArrayLike = DEFAULT_SPAN_RATIO, *,
-                         gliding_at_zero: bool = True) -> NDArray | float:
+                         gliding_at_zero: bool = True,
+                         convention: Literal['small_angle', 'as_plotted'] = 'small_angle') -> NDArray | float:
     """Reduced (Bessel) model factor J0(theta_m) + (2 pi^2/3)(lhat^2-3 lhat+3) J1(theta_m)/theta_m St_sa^2.
 
-    ``strouhal`` is Table 1's St, converted to St_sa before use. St == 0 gives 1 with
+    ``strouhal`` is Table 1's St. ``convention='small_angle'`` (default) converts it to St_sa
+    before use (the model's own variable); ``'as_plotted'`` puts Table 1's St straight into the
+    printed 0.93 + 3.95 St^2 as the paper's figure does. St == 0 gives 1 with
     ``gliding_at_zero`` (as :func:`slope_factor_full`). Inputs broadcast.
     """
+    if convention not in REDUCED_CONVENTIONS:
+        raise ValueError(f'qsbe: reduced convention must be one of {REDUCED_CONVENTIONS}, got {convention!r}')
     st, th, lh = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (strouhal, amplitude_rad, span_ratio)))
     _check(st, th, lh)
-    st_sa = small_angle_strouhal(st, th)
+    st_sa = small_angle_strouhal(st, th) if convention == 'small_angle' else st
     safe = np.where(th == 0, 1.0, th)
     j1_over = np.where(th == 0, 0.5, j1(safe) / safe)
     out = j0(th) + 2.0 * np.pi ** 2 / 3.0 * (lh * lh - 3.0 * lh + 3.0) * j1_over * st_sa ** 2

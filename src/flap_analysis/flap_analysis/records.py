@@ -36,6 +36,15 @@ class TrialRow:
     start_ns: int = 0            # window START stamp (ordering, provenance)
     source: str = ''             # where the trial came from (bag path), for messages
     nominal_wind_speed_mps: float = math.nan  # spec U; stability sets group on it (NaN: cluster measured U)
+    # mean wrench in body axes (after the sensor mounting rotation) [N, N m]; wind-off trials carry only this
+    fx_n: float = math.nan
+    fy_n: float = math.nan
+    fz_n: float = math.nan
+    tx_nm: float = math.nan
+    ty_nm: float = math.nan
+    tz_nm: float = math.nan
+    wind_off: bool = False                    # U = 0 by the spec: coefficients undefined, mean wrench only
+    wind_off_subtracted: bool = False         # the matching wind-off trial's mean wrench was subtracted
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,12 @@ the mean of its samples in [stamp_k, stamp_k+1) and the trial value is the mean 
 so periodic content cancels cycle by cycle. Gliding trials (f = 0) average the whole window;
 their std is that of 1 s block means. Anything that would need silent patching gives an
 invalid row whose message names the trial and the problem.
+
+/ft/wrench is in the sensor's own axes: every mean wrench is rotated into the body frame by the
+rig's mounting (F_b = R F_s, T_b = R T_s, R = Rz(yaw) Ry(pitch) Rx(roll)) before M, L, D, N are
+formed; the rotation is linear, so rotating the means equals averaging rotated samples.
+Wind-off trials (the spec's U = 0) have no q: they are reduced to their mean body wrench only
+(coefficients NaN), for the wind-off subtraction (``Campaign(wind_off_subtract=True)``).
 """
 from __future__ import annotations
 
@@ -23,9 +29,18 @@ GLIDE_BLOCK_S = 1.0
 MIN_FILL = 0.5   # a wingbeat with fewer samples than this fraction of the median count is a gap
 
 
+def to_body(w_sensor: np.ndarray, rig: Rig) -> np.ndarray:
+    """(k, 6) wrenches from ft_sensor axes into body axes (identity when the sensor is aligned)."""
+    w = np.atleast_2d(np.asarray(w_sensor, dtype=float))
+    if rig.sensor_aligned:
+        return w
+    r = rig.sensor_rotation
+    return np.concatenate([w[:, :3] @ r.T, w[:, 3:] @ r.T], axis=1)
+
+
 def coefficients(mean_w: np.ndarray, alpha_rad: float, wind_speed_mps: float,
                  air_density_kgpm3: float, rig: Rig) -> dict[str, np.ndarray]:
-    """cl, cd, cm_le, cn from mean wrenches (k, 6) in ft_sensor (DESIGN.md definitions)."""
+    """cl, cd, cm_le, cn from mean wrenches (k, 6) in BODY axes (DESIGN.md definitions)."""
     w = np.atleast_2d(mean_w)
     fx, fz, ty = w[:, 0], w[:, 2], w[:, 4]
     m = -ty
@@ -55,6 +70,11 @@ def _row(win: TrialWindow, rig: Rig, **kw) -> TrialRow:
     return TrialRow(**base)
 
 
+def _wrench_fields(mean_body: np.ndarray) -> dict[str, float]:
+    m = np.asarray(mean_body, dtype=float).reshape(-1)
+    return dict(zip(('fx_n', 'fy_n', 'fz_n', 'tx_nm', 'ty_nm', 'tz_nm'), (float(v) for v in m)))
+
+
 def invalid_row(win: TrialWindow, rig: Rig, message: str, **kw) -> TrialRow:
     return _row(win, rig, valid=False, message=message, **kw)
 
@@ -76,6 +96,8 @@ def reduce_trial(window: TrialWindow, rig: Optional[Rig] = None) -> TrialRow:
     if win.problem:
         return invalid_row(win, rig, win.problem)
     u, rho = win.wind_speed_mps, win.air_density_kgpm3
+    if spec.wind_speed_mps == 0:
+        return _reduce_wind_off(win, rig, name)
     if win.tunnel_source == 'none':
         return invalid_row(win, rig, f'{name}: no /tunnel/state before or inside the window: '
                                      'cannot form q = 0.5 rho U^2')
@@ -92,7 +114,7 @@ def reduce_trial(window: TrialWindow, rig: Optional[Rig] = None) -> TrialRow:
         if n_bad:
             return invalid_row(win, rig, f'{name}: {n_bad} NaN/inf values in /ft/wrench inside '
                                          'the window (not averaged)')
-        mean = w.mean(axis=0)
+        mean = to_body(w.mean(axis=0), rig)
         coeff = coefficients(mean, spec.pitch_rad, u, rho, rig)
         blocks = ((t - t[0]) // int(GLIDE_BLOCK_S * NS)).astype(np.int64)
         nblk = int(blocks[-1]) + 1
@@ -103,21 +125,45 @@ def reduce_trial(window: TrialWindow, rig: Optional[Rig] = None) -> TrialRow:
             sums = np.stack([np.bincount(blocks, weights=w[:, j], minlength=nblk) for j in range(6)], 1)
             bm = sums[full] / counts[full, None]
             if bm.shape[0] >= 2:
-                c = coefficients(bm, spec.pitch_rad, u, rho, rig)
+                c = coefficients(to_body(bm, rig), spec.pitch_rad, u, rho, rig)
                 stds = {k: float(np.std(c[k], ddof=1)) for k in stds}
         return _row(win, rig, n_wingbeats_used=0, cl=float(coeff['cl'][0]), cd=float(coeff['cd'][0]),
                     cm_le=float(coeff['cm_le'][0]), cn=float(coeff['cn'][0]), cl_std=stds['cl'],
-                    cd_std=stds['cd'], cm_le_std=stds['cm_le'], message=note)
+                    cd_std=stds['cd'], cm_le_std=stds['cm_le'], message=note, **_wrench_fields(mean[0]))
 
+    try:
+        n, raw = _beat_means(win, name)
+    except _NotAveraged as exc:
+        return invalid_row(win, rig, str(exc), **exc.kw)
+    per_beat = to_body(raw, rig)
+    c = coefficients(per_beat, spec.pitch_rad, u, rho, rig)
+    mean = {k: float(v.mean()) for k, v in c.items()}
+    std = {k: float(np.std(c[k], ddof=1)) if n >= 2 else math.nan for k in ('cl', 'cd', 'cm_le')}
+    return _row(win, rig, n_wingbeats_used=n, cl=mean['cl'], cd=mean['cd'], cm_le=mean['cm_le'],
+                cn=mean['cn'], cl_std=std['cl'], cd_std=std['cd'], cm_le_std=std['cm_le'],
+                message=note, **_wrench_fields(per_beat.mean(axis=0)))
+
+
+class _NotAveraged(Exception):
+    """Why a flapping window cannot be averaged (message, extra row fields)."""
+
+    def __init__(self, message: str, **kw) -> None:
+        super().__init__(message)
+        self.kw = kw
+
+
+def _beat_means(win: TrialWindow, name: str) -> tuple[int, np.ndarray]:
+    """(n, (n, 6) per-wingbeat mean sensor wrenches) over the first n complete wingbeats."""
+    spec, t, w = win.spec, win.t_ns, win.wrench
     n = int(spec.n_wingbeats)
     if n <= 0:
-        return invalid_row(win, rig, f'{name}: flapping trial (f = {spec.frequency_hz} Hz) asks '
-                                     f'for n_wingbeats = {n}: nothing to average')
+        raise _NotAveraged(f'{name}: flapping trial (f = {spec.frequency_hz} Hz) asks '
+                           f'for n_wingbeats = {n}: nothing to average')
     beats = complete_wingbeats(win.wingbeat_ns, win.wingbeat_index)
     if beats.shape[0] < n:
-        return invalid_row(win, rig, f'{name}: only {beats.shape[0]} complete wingbeats inside the '
-                                     f'window ({win.wingbeat_ns.size} /motor/wingbeat stamps), '
-                                     f'{n} asked: not averaged', n_wingbeats_used=int(beats.shape[0]))
+        raise _NotAveraged(f'{name}: only {beats.shape[0]} complete wingbeats inside the '
+                           f'window ({win.wingbeat_ns.size} /motor/wingbeat stamps), '
+                           f'{n} asked: not averaged', n_wingbeats_used=int(beats.shape[0]))
     beats = beats[:n]
     lo = np.searchsorted(t, beats[:, 0], 'left')
     hi = np.searchsorted(t, beats[:, 1], 'left')
@@ -126,21 +172,37 @@ def reduce_trial(window: TrialWindow, rig: Optional[Rig] = None) -> TrialRow:
     gaps = np.flatnonzero(counts < max(1.0, MIN_FILL * med))
     if gaps.size:
         k = int(gaps[0])
-        return invalid_row(win, rig, f'{name}: /ft/wrench samples missing in {gaps.size} of the {n} '
-                                     f'wingbeats (wingbeat {k}: {int(counts[k])} samples, median '
-                                     f'{med:.0f}): not averaged')
+        raise _NotAveraged(f'{name}: /ft/wrench samples missing in {gaps.size} of the {n} '
+                           f'wingbeats (wingbeat {k}: {int(counts[k])} samples, median '
+                           f'{med:.0f}): not averaged')
     used = w[lo[0]:hi[-1]]
     n_bad = int(np.count_nonzero(~np.isfinite(used)))
     if n_bad:
-        return invalid_row(win, rig, f'{name}: {n_bad} NaN/inf values in /ft/wrench in the '
-                                     f'{n} averaged wingbeats (not averaged)')
+        raise _NotAveraged(f'{name}: {n_bad} NaN/inf values in /ft/wrench in the '
+                           f'{n} averaged wingbeats (not averaged)')
     cs = np.zeros((t.size + 1, 6))
     np.cumsum(w[lo[0]:hi[-1]], axis=0, out=cs[lo[0] + 1:hi[-1] + 1])
     cs[hi[-1] + 1:] = cs[hi[-1]]
-    per_beat = (cs[hi] - cs[lo]) / counts[:, None]
-    c = coefficients(per_beat, spec.pitch_rad, u, rho, rig)
-    mean = {k: float(v.mean()) for k, v in c.items()}
-    std = {k: float(np.std(c[k], ddof=1)) if n >= 2 else math.nan for k in ('cl', 'cd', 'cm_le')}
-    return _row(win, rig, n_wingbeats_used=n, cl=mean['cl'], cd=mean['cd'], cm_le=mean['cm_le'],
-                cn=mean['cn'], cl_std=std['cl'], cd_std=std['cd'], cm_le_std=std['cm_le'],
-                message=note)
+    return n, (cs[hi] - cs[lo]) / counts[:, None]
+
+
+def _reduce_wind_off(win: TrialWindow, rig: Rig, name: str) -> TrialRow:
+    """Wind-off trial (spec U = 0): the mean body wrench only; q = 0, so no coefficients."""
+    spec, w = win.spec, win.wrench
+    if w.shape[0] == 0:
+        return invalid_row(win, rig, f'{name}: no /ft/wrench samples inside the window', wind_off=True)
+    if spec.gliding:
+        n_bad = int(np.count_nonzero(~np.isfinite(w)))
+        if n_bad:
+            return invalid_row(win, rig, f'{name}: {n_bad} NaN/inf values in /ft/wrench inside '
+                                         'the window (not averaged)', wind_off=True)
+        n, mean = 0, w.mean(axis=0)
+    else:
+        try:
+            n, per_beat = _beat_means(win, name)
+        except _NotAveraged as exc:
+            return invalid_row(win, rig, str(exc), wind_off=True, **exc.kw)
+        mean = per_beat.mean(axis=0)
+    return _row(win, rig, n_wingbeats_used=n, wind_off=True,
+                message='wind off (U = 0): mean wrench only, no coefficients',
+                **_wrench_fields(to_body(mean, rig)[0]))

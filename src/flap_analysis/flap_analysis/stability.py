@@ -6,8 +6,15 @@ Sets are (body_config, body_subtracted, nominal U, f). Only valid wings-attached
 new set) within each (body_config, body_subtracted, f) and the set's U is the cluster mean.
 
 a0 is taken from the gliding (f = 0) sets of the same body_config and body_subtracted, *pooled*
-by default: the inverse-variance weighted mean of their slopes (the paper finds a0 independent of
-Re, Fig. S3). ``a0_mode='per_u'`` uses the gliding set at the same nominal U (pooled if missing).
+by default (the paper finds a0 independent of Re, Fig. S3): the plain mean of their slopes, as the
+lab's scripts take it (``a0_weighting='mean'``), or the inverse-variance weighted mean
+(``a0_weighting='weighted'``). ``a0_mode='per_u'`` uses the gliding set at the same nominal U
+(pooled if missing).
+
+The reduced model's Strouhal convention (``reduced_convention``): ``'small_angle'`` (default)
+evaluates the model with the small-angle St_sa = St theta_m / sin theta_m from Table 1's St, which
+reproduces the paper's 11-63 % gains; ``'as_plotted'`` uses the paper's printed 0.93 + 3.95 St^2
+with Table 1's St directly (its Fig. stability_slopes curve).
 
 Aerodynamic centre: the moment about a point x chords aft of the LE is cm' = cm_le + cn x
 (M' = M + N x, eq. 13). Least squares is linear in the data, so the regression slope of cm' is
@@ -19,7 +26,8 @@ scatter about that mean (SE of the mean) and the x_ac error propagated through e
 (mean(cn) * x_err), in quadrature.
 
 The effective-wind re-normalisation multiplies the slope by (U / u_eff)^2 with the paper's mean
-effective wind (eq. 12, which is the RMS over span and cycle).
+effective wind: its closed form (eq. 12) is the RMS over span and cycle (``effective_wind='rms'``,
+the default); ``'mean'`` uses the true mean <|u_eff|> (by quadrature, slightly lower).
 """
 from __future__ import annotations
 
@@ -141,24 +149,24 @@ def group_sets(rows: Iterable[TrialRow], wind_tolerance_mps: float = 0.25) -> di
     return dict(sorted(sets.items(), key=lambda kv: (kv[0][0], kv[0][1], kv[0][2], kv[0][3])))
 
 
-def _weighted_mean(slopes: list[float], ses: list[float]) -> float:
+def _weighted_mean(slopes: list[float], ses: list[float], weighted: bool = True) -> float:
     if not slopes:
         return NAN
-    if all(_finite(s) and s > 0 for s in ses):
+    if weighted and all(_finite(s) and s > 0 for s in ses):
         w = np.array([1.0 / (s * s) for s in ses])
         return float(np.dot(w, slopes) / w.sum())
     return float(np.mean(slopes))
 
 
-def _a0_table(gliding: dict[tuple, LinearFit], mode: str, u_tolerance: float):
-    """a0(config, sub, U) from the gliding fits: pooled or per U (pooled fallback)."""
+def _a0_table(gliding: dict[tuple, LinearFit], mode: str, u_tolerance: float, weighted: bool = False):
+    """a0(config, sub, U) from the gliding fits: pooled (plain or weighted mean) or per U."""
     pooled: dict[tuple, float] = {}
     grouped: dict[tuple, list[tuple[float, LinearFit]]] = defaultdict(list)
     for (config, sub, u), fit in gliding.items():
         if math.isfinite(fit.slope):
             grouped[(config, sub)].append((u, fit))
     for key, fits in grouped.items():
-        pooled[key] = _weighted_mean([f.slope for _, f in fits], [f.slope_se for _, f in fits])
+        pooled[key] = _weighted_mean([f.slope for _, f in fits], [f.slope_se for _, f in fits], weighted)
 
     def lookup(config: str, sub: bool, u: float) -> float:
         if mode == 'per_u':
@@ -171,7 +179,10 @@ def _a0_table(gliding: dict[tuple, LinearFit], mode: str, u_tolerance: float):
 
 def fit_sets(rows: list[TrialRow], rig: Rig, se_target: Optional[float] = None, *,
              a0_mode: Literal['pooled', 'per_u'] = 'pooled',
-             wind_tolerance_mps: float = 0.25) -> list[SlopeRow]:
+             wind_tolerance_mps: float = 0.25,
+             a0_weighting: Literal['mean', 'weighted'] = 'mean',
+             reduced_convention: Literal['small_angle', 'as_plotted'] = 'small_angle',
+             effective_wind: Literal['rms', 'mean'] = 'rms') -> list[SlopeRow]:
     """One SlopeRow per (body_config, body_subtracted, nominal U, f) set of valid wings-on rows.
 
     ``se_target`` (per radian) sets ``se_target_met`` when the slope SE is at or below it (needs
@@ -180,12 +191,16 @@ def fit_sets(rows: list[TrialRow], rig: Rig, se_target: Optional[float] = None, 
     """
     if a0_mode not in ('pooled', 'per_u'):
         raise ValueError("fit_sets: a0_mode must be 'pooled' or 'per_u'")
+    if a0_weighting not in ('mean', 'weighted'):
+        raise ValueError("fit_sets: a0_weighting must be 'mean' or 'weighted'")
+    if effective_wind not in ('rms', 'mean'):
+        raise ValueError("fit_sets: effective_wind must be 'rms' or 'mean'")
     if se_target is not None and not (math.isfinite(se_target) and se_target > 0):
         raise ValueError(f'fit_sets: se_target must be a positive number per radian, got {se_target!r}')
     sets = group_sets(rows, wind_tolerance_mps)
     fits = {key: linear_fit([r.pitch_rad for r in m], [r.cm_le for r in m]) for key, m in sets.items()}
     gliding = {(c, s, u): fit for (c, s, u, f), fit in fits.items() if f == 0}
-    a0_of = _a0_table(gliding, a0_mode, wind_tolerance_mps)
+    a0_of = _a0_table(gliding, a0_mode, wind_tolerance_mps, a0_weighting == 'weighted')
     out: list[SlopeRow] = []
     for key, members in sets.items():
         config, sub, u, f = key
@@ -195,8 +210,10 @@ def fit_sets(rows: list[TrialRow], rig: Rig, se_target: Optional[float] = None, 
         a0 = a0_of(config, sub, u)
         have_st = _finite(st) and st >= 0
         full = a0 * qsbe.slope_factor_full(st, rig.amplitude_rad, rig.span_ratio) if have_st else NAN
-        reduced = a0 * qsbe.slope_factor_reduced(st, rig.amplitude_rad, rig.span_ratio) if have_st else NAN
-        eff2 = qsbe.mean_effective_wind_ratio(st, rig.amplitude_rad, rig.span_ratio) ** 2 if have_st else NAN
+        reduced = a0 * qsbe.slope_factor_reduced(st, rig.amplitude_rad, rig.span_ratio,
+                                                 convention=reduced_convention) if have_st else NAN
+        eff2 = qsbe.mean_effective_wind_ratio(st, rig.amplitude_rad, rig.span_ratio,
+                                              kind=effective_wind) ** 2 if have_st else NAN
         ac = aerodynamic_centre([r.pitch_rad for r in members], [r.cm_le for r in members],
                                 [r.cn for r in members])
         deviation = (fit.slope - full) / fit.slope_se if _finite(fit.slope_se) and fit.slope_se > 0 else NAN
@@ -210,7 +227,9 @@ def fit_sets(rows: list[TrialRow], rig: Rig, se_target: Optional[float] = None, 
             slope_eff_per_rad=fit.slope / eff2, slope_eff_se_per_rad=fit.slope_se / eff2,
             a0_per_rad=a0, deviation_se=deviation, se_target_met=met,
             extra={'n_trials': len(members), 'cn_slope_per_rad': ac.cn_slope,
-                   'trial_ids': [r.trial_id for r in members], 'a0_mode': a0_mode}))
+                   'trial_ids': [r.trial_id for r in members], 'a0_mode': a0_mode,
+                   'a0_weighting': a0_weighting, 'reduced_convention': reduced_convention,
+                   'effective_wind': effective_wind}))
     return out
 
 

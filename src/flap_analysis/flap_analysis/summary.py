@@ -16,9 +16,39 @@ def _g(x: float, fmt: str = '.4g') -> str:
     return 'nan' if not math.isfinite(x) else format(x, fmt)
 
 
+def _readings(slopes: Sequence[SlopeRow], rig: Rig, options) -> list[str]:
+    """How the paper's ambiguous choices were read, with both numbers where the paper has two."""
+    from . import qsbe
+    conv = getattr(options, 'reduced_convention', 'small_angle')
+    eff = getattr(options, 'effective_wind', 'rms')
+    a0w = getattr(options, 'a0_weighting', 'mean')
+    c0s, c2s = qsbe.reduced_coefficients(rig.amplitude_rad, rig.span_ratio, convention='small_angle')
+    _, c2t = qsbe.reduced_coefficients(rig.amplitude_rad, rig.span_ratio, convention='table')
+    out = ['## Readings of the paper used here', '',
+           f'- a0 (the gliding slope that scales the model): {"plain mean of the gliding sets (the lab)" if a0w == "mean" else "inverse-variance weighted mean of the gliding sets"}.',
+           f'- Power law a St^b + c: {"weighted by 1/SE^2" if getattr(options, "weighted_power_law", False) else "unweighted least squares (the lab: fit(..., power2))"}, '
+           'pooled over wind speeds, St = 0 excluded; the same fit of the full QSBE model at the same (U, f) points.']
+    a0s = sorted({s.a0_per_rad for s in slopes if math.isfinite(s.a0_per_rad)})
+    quote = ''
+    if a0s:
+        a0 = a0s[0] * PER_DEG
+        quote = (f' With this campaign\'s a0 = {a0:.4f}/deg the St^2 term is {a0 * c2t:.3f} St^2 (small-angle St inside) '
+                 f'vs {a0 * c2s:.3f} St^2 (as plotted) per degree; the paper: -0.130 vs -0.12.')
+    out.append(f'- Reduced model: {"the printed " + format(c0s, ".2f") + " + " + format(c2s, ".2f") + " St^2 with Table 1 St (--reduced-as-plotted)" if conv == "as_plotted" else "small-angle St inside the model, Table 1 St outside (= " + format(c0s, ".2f") + " + " + format(c2t, ".2f") + " St^2 in Table 1 St; reproduces the paper gains)"}.'
+               + quote)
+    out.append(f'- Effective wind of the grey points (slope_eff): the {"RMS over span and cycle, eq. 12 closed form" if eff == "rms" else "true mean |u_eff| over span and cycle (quadrature)"} '
+               f'(`--effective-wind {"mean" if eff == "rms" else "rms"}` for the other).')
+    out.append(f'- Wind-off (U = 0) trials: mean wrench only; {"subtracted from the matching wind-on trials" if getattr(options, "wind_off_subtract", False) else "not subtracted (--subtract-wind-off to remove the wings gravity/inertia bias)"}.')
+    if not rig.sensor_aligned:
+        out.append(f'- Sensor mounting: wrenches rotated into the body frame by sensor_rpy_rad = '
+                   f'[{", ".join(format(math.degrees(v), ".3f") for v in rig.sensor_rpy_rad)}] deg (roll, pitch, yaw).')
+    return out + ['']
+
+
 def render_summary(*, bags: Sequence[str], rig: Rig, rig_source: str, rows: Sequence[TrialRow],
-                   slopes: Sequence[SlopeRow], power_fits: dict, problems: Sequence[str],
-                   figures: Sequence[Path], counts: dict) -> str:
+                   slopes: Sequence[SlopeRow], power_fits, problems: Sequence[str],
+                   figures: Sequence, counts: dict, options=None,
+                   skipped_figures: Sequence[tuple[str, str]] = ()) -> str:
     valid = [r for r in rows if r.valid]
     invalid = [r for r in rows if not r.valid]
     wings = [r for r in valid if r.wings_attached]
@@ -30,7 +60,7 @@ def render_summary(*, bags: Sequence[str], rig: Rig, rig_source: str, rows: Sequ
              f'LE offset = {rig.le_offset_m} m', '',
              f'Trials: {len(rows)} ({len(valid)} valid, {len(invalid)} invalid); wings-on '
              f'{len(wings)}, body-only {len(valid) - len(wings)}, body-subtracted '
-             f'{sum(r.body_subtracted for r in valid)}.', '',
+             f'{sum(r.body_subtracted for r in valid)}, wind-off {sum(r.wind_off for r in valid)}.', '',
              '## Stability slopes (per degree; QSBE given a0 from the gliding sets)', '',
              '| config | sub | U [m/s] | f [Hz] | St | n | slope | SE | QSBE full | QSBE red. | x_ac [c] | C_M_AC |',
              '|---|---|---|---|---|---|---|---|---|---|---|---|']
@@ -43,13 +73,24 @@ def render_summary(*, bags: Sequence[str], rig: Rig, rig_source: str, rows: Sequ
     if not slopes:
         lines.append('| (no set could be fitted) |||||||||||| ')
     lines.append('')
-    for (cfg, sub), fit in sorted(power_fits.items()):
-        lines.append(f'Power law ({cfg}{"" if sub else ", no body subtraction"}): d C_M_LE/d alpha = '
-                     f'{fit.a * PER_DEG:.3g} St^{fit.b:.2f} {fit.c * PER_DEG:+.3g} per deg '
-                     f'({fit.n} flapping sets)'
+    from .fits import per_degree
+    data_fits = getattr(power_fits, 'data', power_fits)
+    qsbe_fits = getattr(power_fits, 'qsbe', {})
+    how = 'weighted' if getattr(power_fits, 'weighted', False) else 'unweighted'
+    for (cfg, sub), fit in sorted(data_fits.items()):
+        lines.append(f'Power law ({cfg}{"" if sub else ", no body subtraction"}), experiment, {how}: '
+                     f'd C_M_LE/d alpha = {per_degree(fit)} per deg ({fit.n} flapping sets)'
                      + ('; b sits on its bound, so these points do not determine the exponent.'
                         if fit.b_at_bound else '.'))
-    lines += ['', '## Figures', ''] + [f'- `{p.name}`' for p in figures]
+        model = qsbe_fits.get((cfg, sub))
+        if model is not None:
+            lines.append(f'Power law ({cfg}{"" if sub else ", no body subtraction"}), full QSBE at the same (U, f): '
+                         f'd C_M_LE/d alpha = {per_degree(model)} per deg.')
+    lines.append('(The paper, half body, subtracted: experiment -0.087 St^1.66 - 0.027, QSBE -0.082 St^1.77 - 0.028 per deg.)')
+    lines += [''] + _readings(slopes, rig, options)
+    lines += ['## Figures', '']
+    lines += [f'- `{f.name}`: {getattr(f, "caption", "")}' for f in figures]
+    lines += [f'- not drawn: `{name}` ({why})' for name, why in skipped_figures]
     lines += ['', f'## Problems ({len(problems)})', '']
     lines += [f'- {p}' for p in problems[:40]] or ['- none']
     if len(problems) > 40:

@@ -20,6 +20,8 @@ class Rig:
     wing_area_m2: float = 2 * 0.10 * 0.25
     le_offset_m: float = 0.063      # sensor centre to leading edge along +x
     sensor_serial: str = field(default='FT43243')
+    # ft_sensor axes in the body frame: roll, pitch, yaw about fixed x, y, z (REP 103); F_b = R F_s
+    sensor_rpy_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         for name in ('chord_m', 'span_m', 'tip_radius_m', 'wing_area_m2'):
@@ -32,6 +34,23 @@ class Rig:
             raise ValueError(f'rig: span_m ({self.span_m}) cannot exceed tip_radius_m ({self.tip_radius_m})')
         if not math.isfinite(self.le_offset_m):
             raise ValueError('rig: le_offset_m must be finite')
+        try:
+            rpy = tuple(float(v) for v in self.sensor_rpy_rad)
+        except (TypeError, ValueError):
+            rpy = ()
+        if len(rpy) != 3 or not all(math.isfinite(v) for v in rpy):
+            raise ValueError('rig: sensor_rpy_rad must be three finite angles [roll, pitch, yaw] in radians, '
+                             f'got {self.sensor_rpy_rad!r}')
+        object.__setattr__(self, 'sensor_rpy_rad', rpy)
+
+    @property
+    def sensor_rotation(self):
+        """R = Rz(yaw) Ry(pitch) Rx(roll): ft_sensor axes to body axes (F_b = R F_s)."""
+        return rotation_rpy(*self.sensor_rpy_rad)
+
+    @property
+    def sensor_aligned(self) -> bool:
+        return self.sensor_rpy_rad == (0.0, 0.0, 0.0)
 
     @property
     def span_ratio(self) -> float:
@@ -58,8 +77,13 @@ class Rig:
 
     @classmethod
     def from_msg(cls, msg: Any) -> 'Rig':
-        """Build from a flap_msgs/RigDescription (or anything with the same attributes)."""
-        return cls(**{f.name: getattr(msg, f.name) for f in fields(cls)})
+        """Build from a flap_msgs/RigDescription (or anything with the same attributes).
+
+        A description recorded before ``sensor_rpy_rad`` existed means an aligned sensor."""
+        values = {f.name: getattr(msg, f.name) for f in fields(cls) if hasattr(msg, f.name)}
+        if 'sensor_rpy_rad' in values:
+            values['sensor_rpy_rad'] = tuple(float(v) for v in values['sensor_rpy_rad'])
+        return cls(**values)
 
     @classmethod
     def from_yaml(cls, path: str) -> 'Rig':
@@ -70,3 +94,14 @@ class Rig:
             raise ValueError(f'{path}: a rig file must be a mapping of rig fields')
         data = data.get('rig', data)
         return cls.from_mapping(data)
+
+
+def rotation_rpy(roll: float, pitch: float, yaw: float):
+    """3x3 numpy R = Rz(yaw) Ry(pitch) Rx(roll) (fixed axes x, y, z; REP 103)."""
+    import numpy as np
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                              math.cos(yaw), math.sin(yaw))
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    return rz @ ry @ rx

@@ -6,3 +6,4 @@ float64 amplitude_rad           # theta_m = pi/6 [rad]
 float64 wing_area_m2            # S = 2 c l [m^2]
 float64 le_offset_m             # sensor centre to leading edge along x = 0.063 [m]
 string sensor_serial
+float64[3] sensor_rpy_rad

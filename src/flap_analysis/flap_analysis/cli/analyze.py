@@ -1,6 +1,7 @@
 """flap-analyze: reduce contract bags to trials.csv, slopes.csv, figures and summary.md.
 
-    flap-analyze BAG [BAG...] --out DIR [--rig rig.yaml] [--progress]
+    flap-analyze BAG [BAG...] --out DIR [--rig rig.yaml] [--progress] [--figures paper]
+    flap-analyze BAG --mounting          # fit sensor_rpy_rad from a wind-off pitch sweep
 
 BAG: rosbag2 directories, .mcap/.db3 files, or directories of them (split bags are merged in
 time order). Problems are reported on stderr naming the bag or trial; good trials are still
@@ -18,7 +19,8 @@ from typing import Optional, Sequence
 from flap_common.rig import Rig
 
 from ..bagreader import ContractReader
-from ..campaign import Campaign, power_fits
+from ..campaign import Campaign
+from ..paper_fits import FitOptions, fit_slopes
 from ..reduction import reduce_trial
 
 
@@ -26,13 +28,29 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='flap-analyze', description=__doc__.split('\n\n')[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('bags', nargs='+', metavar='BAG', help='rosbag2 dir, .mcap/.db3 file, or a directory of them')
-    p.add_argument('--out', required=True, metavar='DIR', help='output directory (created)')
+    p.add_argument('--out', metavar='DIR', help='output directory (created; required unless --mounting)')
     p.add_argument('--rig', metavar='rig.yaml', help='rig geometry override (else /rig/description, '
                                                       'else the paper\'s rig)')
     p.add_argument('--progress', action='store_true', help='progress bar on stderr even when not a tty')
     p.add_argument('--se-target-per-deg', type=float, default=None,
                    help='mark sets whose slope SE is at or below this [1/deg]')
     p.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
+    paper = p.add_argument_group('the paper\'s readings (defaults: the lab\'s scripts)')
+    paper.add_argument('--figures', choices=('default', 'paper'), default='default',
+                       help='paper: also every data figure of the paper the bags support')
+    paper.add_argument('--weighted-fit', action='store_true',
+                       help='weight the power law a St^b + c by 1/SE^2 (default: unweighted, the lab\'s power2)')
+    paper.add_argument('--a0-weighted', action='store_true',
+                       help='a0 = inverse-variance weighted mean of the gliding slopes (default: plain mean)')
+    paper.add_argument('--reduced-as-plotted', action='store_true',
+                       help='reduced model = the printed 0.93 + 3.95 St^2 with Table 1\'s St '
+                            '(default: the model\'s small-angle St inside)')
+    paper.add_argument('--effective-wind', choices=('rms', 'mean'), default='rms',
+                       help='u_eff for the re-normalised (grey) slopes: rms = eq. 12\'s closed form (default)')
+    paper.add_argument('--subtract-wind-off', action='store_true',
+                       help='subtract the matching wind-off (U = 0) trial\'s mean wrench from each wind-on trial')
+    p.add_argument('--mounting', action='store_true',
+                   help='fit the sensor mounting (sensor_rpy_rad) from a wind-off pitch sweep and print it')
     return p
 
 
@@ -41,8 +59,10 @@ def _warn(msg: str) -> None:
 
 
 def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: bool = False,
-        se_target_per_rad: Optional[float] = None, figures: bool = True) -> dict:
+        se_target_per_rad: Optional[float] = None, figures: bool = True,
+        options: Optional[FitOptions] = None, paper_figures: bool = False) -> dict:
     """The analysis behind the CLI; returns what was written and found (for tests and tools)."""
+    options = replace(options or FitOptions(), se_target_per_rad=se_target_per_rad)
     reader = ContractReader(list(bags), rig=rig, progress=progress)
     campaign = Campaign(rig)
     for source, window in reader.windows():
@@ -54,40 +74,45 @@ def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: boo
     else:
         rig_source = 'override (--rig)'
     campaign.rig = rig
+    wind_off_notes: list[str] = []
+    if options.wind_off_subtract:
+        from ..windoff import subtract_wind_off
+        campaign.rows, wind_off_notes = subtract_wind_off(campaign.rows, rig)
     problems = [str(i) for i in reader.issues]
     problems += [f'{r.source}: {r.message}' if r.source else r.message for r in campaign.invalid_rows]
     problems += [f'trial {tid!r} (sweep {sid!r}): ABORTed, not reduced' for sid, tid in reader.assembler.aborted]
     problems += reader.assembler.notes
     rows = campaign.all_rows()
-    problems += campaign.notes
+    problems += campaign.notes + wind_off_notes
+    from ..fits import CampaignFits
     slopes = []
     fit_notes: list[str] = []
-    fits: dict = {}
+    fits = CampaignFits(weighted=options.weighted_power_law)
     if any(r.valid and r.wings_attached for r in rows):
         try:
-            slopes = campaign.fit(se_target=se_target_per_rad)
+            slopes, fits = fit_slopes(campaign.wings_rows(), campaign.rows, rig, options, fit_notes)
         except ValueError as exc:
             fit_notes.append(f'stability fit failed: {exc}')
-        fits = power_fits(slopes, fit_notes)
     problems += fit_notes
 
-    from ..outputs import write_slopes_csv, write_trials_csv
+    from ..outputs import write_slopes_csv, write_slopes_mat, write_trials_csv, write_trials_mat
     out.mkdir(parents=True, exist_ok=True)
-    written = [write_trials_csv(out / 'trials.csv', rows), write_slopes_csv(out / 'slopes.csv', slopes)]
-    figs = []
+    written = [write_trials_csv(out / 'trials.csv', rows), write_slopes_csv(out / 'slopes.csv', slopes),
+               write_trials_mat(out / 'trials.mat', rows), write_slopes_mat(out / 'slopes.mat', slopes)]
+    figs, skipped = [], []
     if figures:
         from ..figures import write_figures
         try:
-            figs = write_figures(out, rows, slopes, rig, fits)
+            figs, skipped = write_figures(out, rows, slopes, rig, fits, paper=paper_figures, options=options)
         except Exception as exc:  # a figure must never lose the numbers
             problems.append(f'figures failed: {type(exc).__name__}: {exc}')
     from ..summary import render_summary
     (out / 'summary.md').write_text(render_summary(
         bags=reader.bags_read or [str(b) for b in bags], rig=rig, rig_source=rig_source, rows=rows,
-        slopes=slopes, power_fits=fits, problems=problems, figures=figs, counts=reader.counts),
-        encoding='utf-8')
+        slopes=slopes, power_fits=fits, problems=problems, figures=figs, counts=reader.counts,
+        options=options, skipped_figures=skipped), encoding='utf-8')
     (out / 'problems.txt').write_text(''.join(p + '\n' for p in problems), encoding='utf-8')
-    written += figs + [out / 'summary.md', out / 'problems.txt']
+    written += [f.path for f in figs] + [out / 'summary.md', out / 'problems.txt']
     return {'rows': rows, 'slopes': slopes, 'problems': problems, 'written': written,
             'power_fits': fits, 'reader': reader, 'rig': rig}
 
@@ -110,9 +135,18 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             _warn('--se-target-per-deg must be a positive number')
             return 2
         se = args.se_target_per_deg / (math.pi / 180.0)
+    if args.mounting:
+        return _mounting(args.bags, rig, args.progress)
+    if not args.out:
+        _warn('--out DIR is required (except with --mounting)')
+        return 2
+    options = FitOptions(weighted_power_law=args.weighted_fit,
+                         a0_weighting='weighted' if args.a0_weighted else 'mean',
+                         reduced_convention='as_plotted' if args.reduced_as_plotted else 'small_angle',
+                         effective_wind=args.effective_wind, wind_off_subtract=args.subtract_wind_off)
     try:
         result = run(args.bags, Path(args.out), rig=rig, progress=args.progress, se_target_per_rad=se,
-                     figures=not args.no_figures)
+                     figures=not args.no_figures, options=options, paper_figures=args.figures == 'paper')
     except OSError as exc:
         _warn(f'cannot write to {args.out}: {exc}')
         return 2
@@ -124,6 +158,22 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if not valid:
         _warn('nothing usable: no trial could be reduced (see the messages above)')
         return 1
+    return 0
+
+
+def _mounting(bags: Sequence[str], rig: Optional[Rig], progress: bool) -> int:
+    """--mounting: fit sensor_rpy_rad from the bags' wind-off still trials and print it."""
+    from ..mounting import fit_mounting, wind_off_means
+    reader = ContractReader(list(bags), rig=rig, progress=progress)
+    alpha, means, notes = wind_off_means(win for _, win in reader.windows())
+    for note in [str(i) for i in reader.issues] + notes:
+        _warn(note)
+    try:
+        fit = fit_mounting(alpha, means)
+    except ValueError as exc:
+        _warn(f'{exc} (found {alpha.size} wind-off still angles: U = 0 and f = 0 in the trial specs)')
+        return 1
+    print(fit.report())
     return 0
 
 

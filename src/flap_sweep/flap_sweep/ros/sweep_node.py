@@ -469,7 +469,8 @@ class SweepNode(Node):
         self.pub_rig.publish(RigDescription(
             chord_m=rig.chord_m, span_m=rig.span_m, tip_radius_m=rig.tip_radius_m,
             amplitude_rad=rig.amplitude_rad, wing_area_m2=rig.wing_area_m2,
-            le_offset_m=rig.le_offset_m, sensor_serial=serial))
+            le_offset_m=rig.le_offset_m, sensor_serial=serial,
+            sensor_rpy_rad=[float(v) for v in rig.sensor_rpy_rad]))
 
     def _status_if_changed(self, r: _Run) -> None:
         if r.machine.state != r.last_state:
