@@ -14,7 +14,7 @@ from typing import Iterable, Optional, Union
 
 import numpy as np
 
-from flap_common.rig import Rig
+from flap_common.rig import Rig, rotation_rpy
 
 from flap_analysis.assembler import ABORT, END, START
 from support.bagwriter import ContractBagWriter
@@ -37,6 +37,7 @@ class SyntheticTrial:
     drop_wingbeats_after: Optional[int] = None  # stop wingbeat messages after this many
     nan_samples: int = 0                        # put NaNs into this many samples
     abort: bool = False                         # end with ABORT instead of END
+    body_wrench: tuple = ()                     # extra mean [fx fy fz tx ty tz] in body axes (e.g. gravity)
 
 
 def wrench_from_coefficients(cl: float, cd: float, cm_le: float, alpha: float, u: float,
@@ -55,13 +56,19 @@ def write_campaign(path: Union[str, Path], trials: Iterable[SyntheticTrial], rig
                    rate_hz: float = 1000.0, noise: float = 0.05, periodic: float = 0.5,
                    seed: int = 0, sweep_id: str = 'synthetic', storage: str = 'mcap',
                    write_rig: bool = True, topics_: Optional[list[str]] = None,
-                   t0_s: float = 100.0, gap_s: float = 0.3, wrench_lag_s: float = 0.0) -> list[SyntheticTrial]:
+                   t0_s: float = 100.0, gap_s: float = 0.3, wrench_lag_s: float = 0.0,
+                   sensor_rpy_rad: Optional[tuple] = None) -> list[SyntheticTrial]:
     """Write all trials, one after another, to a new bag at ``path``; returns the trials.
 
     Bag (log) time is the stamp, except that /ft/wrench is logged ``wrench_lag_s`` after its
     stamps, as a recorder starved of CPU receives it; messages are written in log-time order.
+    ``sensor_rpy_rad`` mounts the cell like that (F_s = R^T F_b) and, unless ``rig`` says
+    otherwise, records it in /rig/description.
     """
     rig = rig or Rig()
+    if sensor_rpy_rad is not None and rig.sensor_aligned:
+        rig = replace(rig, sensor_rpy_rad=tuple(sensor_rpy_rad))
+    rot = rotation_rpy(*(sensor_rpy_rad if sensor_rpy_rad is not None else (0.0, 0.0, 0.0)))
     rng = np.random.default_rng(seed)
     trials = list(trials)
     t = int(t0_s * NS)
@@ -77,6 +84,9 @@ def write_campaign(path: Union[str, Path], trials: Iterable[SyntheticTrial], rig
             u = tr.wind_speed_mps if math.isfinite(tr.wind_speed_mps) else s.wind_speed_mps
             mean = wrench_from_coefficients(tr.cl, tr.cd, tr.cm_le, s.pitch_rad, u,
                                             tr.air_density_kgpm3, rig)
+            if tr.body_wrench:
+                mean = mean + np.asarray(tr.body_wrench, dtype=float)
+            mean = np.concatenate([rot.T @ mean[:3], rot.T @ mean[3:]])     # body -> sensor axes
             if s.gliding:
                 length = s.duration_s
                 beats = np.empty(0)
