@@ -54,8 +54,10 @@ BODIES = {
 class SectionModel:
     """The sim's 2D section: attached thin-airfoil flow, smooth stall to a flat plate."""
 
-    stall_rad: float = math.radians(50.0)   # the LEV of a flapping wing delays stall
-    stall_width_rad: float = math.radians(8.0)
+    # the LEV of a flapping wing delays stall; 65 +- 6 deg (issue 12) puts a full sim campaign over
+    # the paper's matrix within 20 % of its fitted a and c (50 +- 8 bent the high-St slopes)
+    stall_rad: float = math.radians(65.0)
+    stall_width_rad: float = math.radians(6.0)
     cd0: float = 0.02
     aspect_ratio: float = 2.5
     oswald: float = 0.8
@@ -92,7 +94,8 @@ class RigPhysics:
     """Six-axis load on the sensor for a given rig state (``loads``), plus noise and drift."""
 
     def __init__(self, rig: Rig = Rig(), seed: int = 0, n_elements: int = 16,
-                 wing_mass_kg: float = 0.010, section: SectionModel = SectionModel()) -> None:
+                 wing_mass_kg: float = 0.010, section: SectionModel = SectionModel(),
+                 wing_cm_radius_m: float = 0.143) -> None:
         self.rig = rig
         self.section = section
         self.wing_mass_kg = wing_mass_kg
@@ -100,7 +103,7 @@ class RigPhysics:
         edges = np.linspace(root, rig.tip_radius_m, n_elements + 1)
         self.r = 0.5 * (edges[1:] + edges[:-1])          # element radii
         self.dr = float(edges[1] - edges[0])
-        self.r_cm = root + 0.5 * rig.span_m
+        self.r_cm = wing_cm_radius_m      # the lab's measured wing centre of mass (not mid-span)
         self.x_le = rig.le_offset_m
         rng = np.random.default_rng([int(seed), 7])
         # ATI Gamma SI-65-5 like noise (1 sigma) and thermal drift per axis
