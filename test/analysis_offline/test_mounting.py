@@ -135,3 +135,18 @@ def test_ignoring_the_mounting_gets_the_slopes_wrong(yawed, tmp_path):
                     - truth.SETS[(s['body_config'], float(s['wind_speed_mps']), float(s['frequency_hz']))].slope_cm)
                 for s in _slopes(out))
     assert worst > 0.05
+
+
+def test_the_mounting_plan_is_a_wind_off_49_angle_sweep_without_per_angle_tares():
+    from pathlib import Path
+    from flap_sweep.plan import load_plan
+    plan = load_plan(Path(__file__).resolve().parents[2] / 'src' / 'flap_sweep' / 'plans' / 'mounting.yaml')
+    assert plan.wind_speeds_mps == (0.0,) and plan.frequencies_hz == (0.0,)
+    assert len(plan.angles_rad) == 49 and plan.tare.when != 'new_angle' and plan.tare.when != 'every_trial'
+    deg = np.degrees(plan.angles_rad)
+    assert deg.min() == pytest.approx(-16) and deg.max() == pytest.approx(16)
+    assert np.sum(np.abs(deg) <= 8) == 33                        # denser within +-8 deg
+    # the angles the plan gives are enough for the fit to pin the mounting to 0.1 deg
+    w = model(np.array([*LAB_MOUNTING, 6.0, 0.04, 0.0, -0.03]), np.array(plan.angles_rad))
+    fit = fit_mounting(plan.angles_rad, w + np.random.default_rng(1).normal(0, 1e-4, w.shape))
+    assert max(np.degrees(fit.rpy_se_rad)) < 0.1
