@@ -267,6 +267,8 @@ def plot_glide(path: Path, rows: Sequence[TrialRow], slopes: Sequence[SlopeRow])
         if rs:
             a = np.degrees([r.pitch_rad for r in rs])
             ax1.plot(a, [r.cm_le for r in rs], 'o-', ms=3, lw=0.8, color=colours[u], label=f'U = {u:g} m/s')
+    if not ax1.lines:
+        ax1.text(0.5, 0.5, 'no gliding trial rows given', ha='center', va='center', transform=ax1.transAxes)
     for i, cfg in enumerate(sorted({s.body_config for s in glide_sets})):
         mine = sorted((s for s in glide_sets if s.body_config == cfg), key=lambda s: s.wind_speed_mps)
         u = np.array([s.wind_speed_mps for s in mine])

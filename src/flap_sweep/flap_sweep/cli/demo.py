@@ -282,6 +282,7 @@ def analyze(bag: Path, out: Path, code: int, say) -> int:
     from flap_analysis.cli.analyze import main as analyze_main
     rc = analyze_main([str(bag), '--out', str(out)])
     rows = read_slopes(out / 'slopes.csv')
+    rows = [r for r in rows if r.get('body_subtracted') == 'true'] or rows   # slopes.csv also has the raw rows
     if rows:
         say('\npitch stability slope vs Strouhal number (slopes per degree; QSBE = quasi-steady '
             'blade-element prediction):')
