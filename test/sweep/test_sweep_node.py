@@ -132,6 +132,7 @@ def test_sweep_runs_a_tiny_plan_with_windows_bracketing_the_wingbeats(rig, tmp_p
         wait_for(lambda: rigdesc, 10, 'latched /rig/description')
     assert status[-1].state == 'DONE' and status[-1].n_completed == 4 and status[-1].sweep_id == 'tiny'
     assert rigdesc[-1].chord_m == pytest.approx(0.10) and rigdesc[-1].sensor_serial == 'SIM-GAMMA'
+    assert list(rigdesc[-1].sensor_rpy_rad) == [0.0, 0.0, 0.0]        # the plan left the mounting aligned
 
     events = [e for e in events_of(got['events'], t0) if e.sweep_id == 'tiny']
     assert [e.event for e in events] == [TrialEvent.START, TrialEvent.END] * 4

@@ -11,6 +11,7 @@ CONTRACT = {
                    ('spec', 'flap_msgs/TrialSpec')],
     'RigDescription': [('chord_m', 'double'), ('span_m', 'double'), ('tip_radius_m', 'double'),
                        ('amplitude_rad', 'double'), ('wing_area_m2', 'double'),
-                       ('le_offset_m', 'double'), ('sensor_serial', 'string')],
+                       ('le_offset_m', 'double'), ('sensor_serial', 'string'),
+                       ('sensor_rpy_rad', 'double[3]')],
 }
 CONSTANTS = {'TrialEvent': {'START': 0, 'END': 1, 'ABORT': 2}}
