@@ -218,6 +218,10 @@ def plot_grand_stability(path: Path, slopes: Sequence[SlopeRow]) -> Path:
                      label=f'{cfg} {label} = {xc:.2f} c' if len(usable) == 1 else f'{cfg} {label}')
     ax1.set_xlabel(ST_LABEL)
     ax1.set_ylabel('x_AC [chords aft of the LE]')
+    fig.suptitle('Aerodynamic centre and centre-of-mass stability: ' + ', '.join(
+        f'{c} ({_reading(ss)}, {len(ss)} sets)' for c, ss in usable.items()), fontsize=9)
+    shade_bio_band(ax1, label=False)
+    shade_bio_band(ax2, label=False)
     ax1.set_title('(a) aerodynamic centre (bars: the paper\'s shift measure)', fontsize=9)
     ax2.axhline(0, color='k', lw=0.6)
     ax2.set_xlabel(ST_LABEL)
@@ -328,7 +332,10 @@ def plot_variants_vs_data(path: Path, slopes: Sequence[SlopeRow], rig: Rig) -> P
     fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), sharey=True)
     names = {'no_cos': '(a) no cos(theta) term', 'geometric_aoa': '(b) geometric alpha, not alpha_eff',
              'no_wind': '(c) no effective-wind term'}
+    fig.suptitle(f'{cfg}, {_reading(ss)}, {len(ss)} sets: the data against the QSBE model variants '
+                 f'(a0 = {a0 * PER_DEG:.4f}/deg from the gliding sets)', fontsize=9)
     for ax, v in zip(axes, ('no_cos', 'geometric_aoa', 'no_wind')):
+        shade_bio_band(ax, label=False)
         var = a0 * np.asarray(qsbe.slope_factor_full(grid, rig.amplitude_rad, rig.span_ratio, v)) * PER_DEG
         ax.errorbar(st, y, yerr=np.where(np.isfinite(e), e, 0), fmt='o', color='tab:red', ms=4, capsize=2,
                     label=f'{cfg} data ({_reading(ss)})')
