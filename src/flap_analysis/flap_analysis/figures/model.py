@@ -103,7 +103,7 @@ def plot_amplitude_study(path: Path, rig: Rig) -> Path:
         colour = cmap(i / (len(AMPLITUDES_DEG) - 1))
         ax1.plot(st, full, color=colour, label=f'theta_m = {a} deg')
         ax2.plot(c0 - 1 + c2 * st ** 2, full, color=colour, label=f'theta_m = {a} deg')
-    x = np.linspace(-0.3, 2.0, 10)
+    x = np.linspace(-0.3, 1.7, 10)
     ax2.plot(x, 1 + x, 'k--', lw=0.8, label='reduced model: factor = 1 + x')
     shade_bio_band(ax1)
     ax1.set_xlabel(ST_LABEL)
@@ -112,8 +112,8 @@ def plot_amplitude_study(path: Path, rig: Rig) -> Path:
     ax2.set_xlabel('reduced-model scaling x = J0(theta_m) - 1 + c2(theta_m) St^2')
     ax2.set_ylabel('pitch stiffness factor (full model)')
     ax2.set_title('(b) reduced-model scaling: collapse at low St', fontsize=9)
-    ax2.set_xlim(-0.3, 2.0)
-    ax2.set_ylim(0.5, 3.5)
+    ax2.set_xlim(-0.3, 1.7)
+    ax2.set_ylim(0.6, 2.4)
     return finish(fig, [ax1, ax2], path)
 
 
