@@ -114,7 +114,7 @@ def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: boo
     (out / 'problems.txt').write_text(''.join(p + '\n' for p in problems), encoding='utf-8')
     written += [f.path for f in figs] + [out / 'summary.md', out / 'problems.txt']
     return {'rows': rows, 'slopes': slopes, 'problems': problems, 'written': written,
-            'power_fits': fits, 'reader': reader, 'rig': rig}
+            'power_fits': fits, 'reader': reader, 'rig': rig, 'skipped_figures': skipped}
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -152,6 +152,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return 2
     for p in result['problems']:
         _warn(p)
+    for name, why in result['skipped_figures']:
+        _warn(f'figure {name} not drawn: {why}')
     valid = [r for r in result['rows'] if r.valid]
     print(f'flap-analyze: {len(result["rows"])} trials ({len(valid)} valid), '
           f'{len(result["slopes"])} slope sets -> {args.out}')
