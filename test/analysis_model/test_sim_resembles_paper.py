@@ -31,10 +31,12 @@ N_PHASE = 128
 def _state(u, f, alphas, kinematics):
     ph = 2 * np.pi * np.arange(N_PHASE) / N_PHASE
     h = 1e-4
-    th = theta_of_phase(ph, RIG.amplitude_rad, kinematics) if f else np.zeros_like(ph)
-    dth = (theta_of_phase(ph + h, RIG.amplitude_rad, kinematics) - theta_of_phase(ph - h, RIG.amplitude_rad, kinematics)) / (2 * h)
-    ddth = (theta_of_phase(ph + h, RIG.amplitude_rad, kinematics) - 2 * th
-            + theta_of_phase(ph - h, RIG.amplitude_rad, kinematics)) / h ** 2 if f else np.zeros_like(ph)
+
+    def theta(p):
+        return theta_of_phase(p, RIG.amplitude_rad, kinematics)
+    th = theta(ph) if f else np.zeros_like(ph)
+    dth = (theta(ph + h) - theta(ph - h)) / (2 * h)
+    ddth = (theta(ph + h) - 2 * th + theta(ph - h)) / h ** 2 if f else np.zeros_like(ph)
     w = 2 * np.pi * f
     n = alphas.size * N_PHASE
     rep = lambda v: np.tile(v, alphas.size)  # noqa: E731

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Sequence
 
 from flap_common.rig import Rig
@@ -21,27 +20,46 @@ def _readings(slopes: Sequence[SlopeRow], rig: Rig, options) -> list[str]:
     from . import qsbe
     conv = getattr(options, 'reduced_convention', 'small_angle')
     eff = getattr(options, 'effective_wind', 'rms')
-    a0w = getattr(options, 'a0_weighting', 'mean')
-    c0s, c2s = qsbe.reduced_coefficients(rig.amplitude_rad, rig.span_ratio, convention='small_angle')
-    _, c2t = qsbe.reduced_coefficients(rig.amplitude_rad, rig.span_ratio, convention='table')
-    out = ['## Readings of the paper used here', '',
-           f'- a0 (the gliding slope that scales the model): {"plain mean of the gliding sets (the lab)" if a0w == "mean" else "inverse-variance weighted mean of the gliding sets"}.',
-           f'- Power law a St^b + c: {"weighted by 1/SE^2" if getattr(options, "weighted_power_law", False) else "unweighted least squares (the lab: fit(..., power2))"}, '
-           'pooled over wind speeds, St = 0 excluded; the same fit of the full QSBE model at the same (U, f) points.']
+    c0, c2_printed = qsbe.reduced_coefficients(rig.amplitude_rad, rig.span_ratio, convention='small_angle')
+    _, c2_table = qsbe.reduced_coefficients(rig.amplitude_rad, rig.span_ratio, convention='table')
+    if getattr(options, 'a0_weighting', 'mean') == 'mean':
+        a0_text = 'plain mean of the gliding sets (the lab)'
+    else:
+        a0_text = 'inverse-variance weighted mean of the gliding sets (--a0-weighted)'
+    if getattr(options, 'weighted_power_law', False):
+        fit_text = 'weighted by 1/SE^2 (--weighted-fit)'
+    else:
+        fit_text = 'unweighted least squares (the lab: fit(..., power2))'
+    if conv == 'as_plotted':
+        reduced_text = f'the printed {c0:.2f} + {c2_printed:.2f} St^2 with Table 1 St (--reduced-as-plotted)'
+    else:
+        reduced_text = (f'small-angle St inside the model, Table 1 St outside (= {c0:.2f} + {c2_table:.2f} St^2 '
+                        'in Table 1 St; reproduces the paper gains)')
     a0s = sorted({s.a0_per_rad for s in slopes if math.isfinite(s.a0_per_rad)})
-    quote = ''
     if a0s:
         a0 = a0s[0] * PER_DEG
-        quote = (f' With this campaign\'s a0 = {a0:.4f}/deg the St^2 term is {a0 * c2t:.3f} St^2 (small-angle St inside) '
-                 f'vs {a0 * c2s:.3f} St^2 (as plotted) per degree; the paper: -0.130 vs -0.12.')
-    out.append(f'- Reduced model: {"the printed " + format(c0s, ".2f") + " + " + format(c2s, ".2f") + " St^2 with Table 1 St (--reduced-as-plotted)" if conv == "as_plotted" else "small-angle St inside the model, Table 1 St outside (= " + format(c0s, ".2f") + " + " + format(c2t, ".2f") + " St^2 in Table 1 St; reproduces the paper gains)"}.'
-               + quote)
-    out.append(f'- Effective wind of the grey points (slope_eff): the {"RMS over span and cycle, eq. 12 closed form" if eff == "rms" else "true mean |u_eff| over span and cycle (quadrature)"} '
-               f'(`--effective-wind {"mean" if eff == "rms" else "rms"}` for the other).')
-    out.append(f'- Wind-off (U = 0) trials: mean wrench only; {"subtracted from the matching wind-on trials" if getattr(options, "wind_off_subtract", False) else "not subtracted (--subtract-wind-off to remove the wings gravity/inertia bias)"}.')
+        reduced_text += (f'. With this campaign\'s a0 = {a0:.4f}/deg the St^2 term is {a0 * c2_table:.3f} St^2 '
+                         f'(small-angle St inside) vs {a0 * c2_printed:.3f} St^2 (as plotted) per degree; '
+                         'the paper: -0.130 vs -0.12')
+    if eff == 'rms':
+        eff_text = 'the RMS over span and cycle, eq. 12 closed form (`--effective-wind mean` for the mean)'
+    else:
+        eff_text = 'the true mean |u_eff| over span and cycle, by quadrature (`--effective-wind rms` for eq. 12)'
+    if getattr(options, 'wind_off_subtract', False):
+        off_text = 'subtracted from the matching wind-on trials (--subtract-wind-off)'
+    else:
+        off_text = 'not subtracted (--subtract-wind-off removes the wings gravity/inertia bias)'
+    out = ['## Readings of the paper used here', '',
+           f'- a0 (the gliding slope that scales the model): {a0_text}.',
+           f'- Power law a St^b + c: {fit_text}, pooled over wind speeds, St = 0 excluded; the same fit '
+           'of the full QSBE model at the same (U, f) points.',
+           f'- Reduced model: {reduced_text}.',
+           f'- Effective wind of the grey points (slope_eff): {eff_text}.',
+           f'- Wind-off (U = 0) trials: mean wrench only; {off_text}.']
     if not rig.sensor_aligned:
-        out.append(f'- Sensor mounting: wrenches rotated into the body frame by sensor_rpy_rad = '
-                   f'[{", ".join(format(math.degrees(v), ".3f") for v in rig.sensor_rpy_rad)}] deg (roll, pitch, yaw).')
+        deg = ', '.join(format(math.degrees(v), '.3f') for v in rig.sensor_rpy_rad)
+        out.append(f'- Sensor mounting: wrenches rotated into the body frame by sensor_rpy_rad = [{deg}] deg '
+                   '(roll, pitch, yaw).')
     return out + ['']
 
 
