@@ -126,7 +126,7 @@ def test_stability_slopes_equal_the_offline_fit(bag, live):
     path, _ = bag
     _results, slopes, log = live
     _, result = offline(path)
-    fits = result['slopes']
+    fits = [s for s in result['slopes'] if s.body_subtracted]   # offline also fits every set raw
     last = {}
     for m in slopes:
         last[(m.body_config, m.wind_speed_mps, m.frequency_hz)] = m
