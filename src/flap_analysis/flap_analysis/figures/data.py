@@ -24,14 +24,15 @@ class Skip(Exception):
 
 
 def choose_wind_speed(rows: Sequence[TrialRow]) -> Optional[float]:
-    """The nominal U with the most distinct frequencies among wings-on rows (ties: lowest U)."""
+    """The nominal U with the most distinct frequencies among wings-on rows (ties: nearest the
+    paper's 4 m/s, then the lower)."""
     freqs: dict[float, set] = defaultdict(set)
     for r in rows:
         if r.valid and r.wings_attached and not r.wind_off:
             freqs[round(nominal_u(r), 3)].add(round(r.frequency_hz, 3))
     if not freqs:
         return None
-    return sorted(freqs, key=lambda u: (-len(freqs[u]), u))[0]
+    return sorted(freqs, key=lambda u: (-len(freqs[u]), abs(u - 4.0), u))[0]
 
 
 def preferred(slopes: Sequence[SlopeRow]) -> dict[str, list[SlopeRow]]:
