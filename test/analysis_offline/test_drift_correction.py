@@ -92,7 +92,7 @@ def test_flap_analyze_reads_the_offsets_from_the_bag_and_marks_the_trial(tmp_pat
     out = run([str(bag)], tmp_path / 'out', figures=False)
     row = next(r for r in out['rows'] if r.trial_id == SPEC.trial_id)
     assert row.drift_corrected and row.cm_le == pytest.approx(TRUTH['cm_le'], abs=1e-9)
-    assert TRIAL_COLUMNS[-1] == 'drift_corrected'
+    assert 'drift_corrected' in TRIAL_COLUMNS[13:]          # appended after the original columns
     assert read_csv(tmp_path / 'out' / 'trials.csv')[0]['drift_corrected'] == 'true'
     plain = run([str(bag)], tmp_path / 'plain', figures=False, drift_correction='none')
     row = next(r for r in plain['rows'] if r.trial_id == SPEC.trial_id)
