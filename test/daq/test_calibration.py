@@ -6,7 +6,7 @@ import pytest
 
 from flap_daq.calibration import CalibrationError, load_calibration
 
-FIXTURES = Path(__file__).resolve().parents[2] / '..' / 'shared' / 'fixtures' / 'ati'
+FIXTURES = Path(__file__).resolve().parents[1] / 'fixtures' / 'ati'
 GAMMA = FIXTURES / 'FT43243-gamma-ip65-SI-65-5.cal'
 NANO = FIXTURES / 'FT9042-nano17-SI-12-0.12.cal'
 

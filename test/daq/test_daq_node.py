@@ -186,7 +186,7 @@ def test_sim_rig_parameters_at_run_time(probe):
         assert node.alive(), node.log()
 
 
-GAMMA_CAL = (__import__('pathlib').Path(__file__).resolve().parents[2] / '..' / 'shared' / 'fixtures'
+GAMMA_CAL = (__import__('pathlib').Path(__file__).resolve().parents[1] / 'fixtures'
              / 'ati' / 'FT43243-gamma-ip65-SI-65-5.cal')
 
 

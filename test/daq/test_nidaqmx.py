@@ -8,7 +8,7 @@ from flap_daq.backend import BackendFault
 from flap_daq.backends.nidaqmx_backend import NidaqmxBackend
 from flap_daq.calibration import load_calibration
 
-CAL = load_calibration(Path(__file__).resolve().parents[2] / '..' / 'shared' / 'fixtures' / 'ati'
+CAL = load_calibration(Path(__file__).resolve().parents[1] / 'fixtures' / 'ati'
                        / 'FT43243-gamma-ip65-SI-65-5.cal')
 
 
