@@ -22,6 +22,8 @@ class Block:
     t0_ns: int
     sample_rate_hz: float
     data: np.ndarray            # (n, 6) Fx Fy Fz Tx Ty Tz in N and N m, untared
+    gauge_fraction: Optional[np.ndarray] = None   # (6,) peak |gauge V| / input range, if known
+    status: int = 0             # sensor status word (OR of the block's records; 0 = healthy)
 
     def __len__(self) -> int:
         return int(self.data.shape[0])
@@ -37,7 +39,11 @@ class Health:
     """Counters a backend keeps for /diagnostics and /ft/status."""
 
     samples_read: int = 0
-    samples_dropped: int = 0
+    samples_dropped: int = 0    # lost: gaps in the device counter / sequence
+    samples_duplicate: int = 0  # duplicate or reordered records dropped (Net F/T)
+    overruns: int = 0           # device buffer overruns / FIFO overflows
+    status_errors: int = 0      # records with a non-zero sensor status word
+    last_status: int = 0        # the latest non-zero status word
     faults: int = 0
     reconnects: int = 0
     ok: bool = True

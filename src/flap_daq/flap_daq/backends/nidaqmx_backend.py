@@ -1,12 +1,25 @@
-"""NI USB-6341 (or any DAQmx device) through the ``nidaqmx`` package.
+"""NI USB-6341 (or any DAQmx device) through the ``nidaqmx`` package (NI's nidaqmx 1.7 API).
 
-Six differential AI channels, continuous hardware-timed acquisition at ``sample_rate_hz``,
-block reads with ``AnalogMultiChannelReader.read_many_sample`` (about ``block_rate_hz`` per s),
-gauge volts -> F/T through the ATI calibration matrix. A buffer overrun (DAQmx error -200279)
-is a fault: it is reported (BackendFault, health) and never swallowed; ``restart`` re-arms the
-task and the lost samples are counted from the device clock.
+Six AI voltage channels (lab: ``Dev1/ai0:5``, differential), continuous hardware-timed
+acquisition at ``sample_rate_hz``, block reads with ``AnalogMultiChannelReader.read_many_sample``
+(about ``block_rate_hz`` per s), gauge volts -> F/T through the ATI calibration matrix.
 
-``nidaqmx`` is imported lazily in ``open_nidaqmx_task`` so the package works without it.
+What the DAQmx reference says, and what this backend does about it:
+
+- A read that times out raises ``DaqReadError`` (-200284) whose ``samps_per_chan_read`` samples
+  were already consumed from the buffer: they are kept (a short block), never dropped.
+- The read timeout is always longer than a block period (``block_rate_hz`` may be 1).
+- -200279 (samples no longer available: the buffer overran) and -200361 (device FIFO
+  overflow) are overruns: the samples read before the error are kept, then the fault is
+  reported (BackendFault, ``health.overruns``); ``restart`` re-arms the task and places it on
+  the device clock, so the gap is stamped and counted in ``samples_dropped``, never joined.
+- The ``.cal``'s ``OutputRange`` is the gauge voltage span: the input range defaults to
+  +-OutputRange/2 (FT43243: +-5 V, FT43242: +-10 V).
+- Each block carries its per-gauge peak |V| / range, so a saturating gauge is seen even when
+  the resolved wrench looks in range.
+
+``nidaqmx`` is imported lazily (``import_nidaqmx``) so the package works without it; tests pass
+a fake module with the same API. ``API_USED`` lists every attribute the backend touches.
 """
 from __future__ import annotations
 
@@ -19,33 +32,49 @@ from flap_daq.backend import Backend, BackendFault, Block
 from flap_daq.calibration import Calibration
 
 NS = 1_000_000_000
-OVERRUN = -200279           # DAQmx: the application is not keeping up with the hardware
+OVERRUN = -200279           # DAQmx: samples no longer available (the buffer overran)
+FIFO_OVERFLOW = -200361     # DAQmx: the device's onboard FIFO overflowed
+OVERRUN_CODES = (OVERRUN, FIFO_OVERFLOW)
 TIMEOUT_CODE = -200284      # DAQmx: some or all samples were not available before the timeout
 
+# Lab terminal configuration names -> nidaqmx.constants.TerminalConfiguration members.
+TERMINAL_CONFIGS = {'differential': 'DIFF', 'rse': 'RSE', 'nrse': 'NRSE',
+                    'pseudo_differential': 'PSEUDO_DIFF'}
 
-def open_nidaqmx_task(device: str, channels: str, sample_rate_hz: float, buffer_samples: int,
-                      range_v: float) -> tuple[Any, Any]:
-    """Create, configure and start a DAQmx task; returns (task, AnalogMultiChannelReader)."""
+# Every attribute of the nidaqmx package this module uses (checked against the real package).
+API_USED = (
+    'Task', 'Task.ai_channels', 'Task.timing', 'Task.in_stream', 'Task.start', 'Task.stop',
+    'Task.close',
+    'task.collections.AIChannelCollection.add_ai_voltage_chan',
+    'task.Timing.cfg_samp_clk_timing',
+    'constants.AcquisitionType.CONTINUOUS',
+    *(f'constants.TerminalConfiguration.{m}' for m in TERMINAL_CONFIGS.values()),
+    'stream_readers.AnalogMultiChannelReader',
+    'stream_readers.AnalogMultiChannelReader.read_many_sample',
+    'errors.DaqError', 'errors.DaqError.error_code',
+    'errors.DaqReadError', 'errors.DaqReadError.samps_per_chan_read',
+)
+# Keyword arguments the backend passes, per call (checked against the real signatures).
+KWARGS_USED = {
+    'task.collections.AIChannelCollection.add_ai_voltage_chan': ('terminal_config', 'min_val',
+                                                                 'max_val'),
+    'task.Timing.cfg_samp_clk_timing': ('sample_mode', 'samps_per_chan'),
+    'stream_readers.AnalogMultiChannelReader.read_many_sample': ('number_of_samples_per_channel',
+                                                                 'timeout'),
+}
+
+
+def import_nidaqmx() -> Any:
+    """The real nidaqmx module (with its submodules loaded), or a clear BackendFault."""
     try:
         import nidaqmx
-        from nidaqmx.constants import AcquisitionType, TerminalConfiguration
-        from nidaqmx.stream_readers import AnalogMultiChannelReader
+        import nidaqmx.constants
+        import nidaqmx.errors
+        import nidaqmx.stream_readers  # noqa: F401 - loads the submodule attribute
     except ImportError as exc:
         raise BackendFault('backend nidaqmx needs the nidaqmx Python package and NI-DAQmx '
                            'driver (pip install nidaqmx); use backend:=sim without hardware') from exc
-    task = nidaqmx.Task()
-    try:
-        task.ai_channels.add_ai_voltage_chan(
-            f'{device}/{channels}', terminal_config=TerminalConfiguration.DIFF,
-            min_val=-range_v, max_val=range_v)
-        task.timing.cfg_samp_clk_timing(sample_rate_hz, sample_mode=AcquisitionType.CONTINUOUS,
-                                        samps_per_chan=buffer_samples)
-        reader = AnalogMultiChannelReader(task.in_stream)
-        task.start()
-    except Exception:
-        task.close()
-        raise
-    return task, reader
+    return nidaqmx
 
 
 def _error_code(exc: BaseException) -> Optional[int]:
@@ -58,41 +87,73 @@ class NidaqmxBackend(Backend):
 
     def __init__(self, calibration: Calibration, device: str = 'Dev1', channels: str = 'ai0:5',
                  sample_rate_hz: float = 9000.0, block_rate_hz: float = 10.0,
-                 buffer_s: float = 2.0, open_task: Callable[..., tuple[Any, Any]] = open_nidaqmx_task,
+                 buffer_s: float = 2.0, range_v: float = 0.0,
+                 terminal_config: str = 'differential',
+                 api: Optional[Callable[[], Any]] = None,
                  clock_ns: Callable[[], int] = time.time_ns) -> None:
         super().__init__(sample_rate_hz, calibration.rated_max, calibration.serial)
+        if terminal_config not in TERMINAL_CONFIGS:
+            raise ValueError(f'nidaqmx.terminal_config {terminal_config!r} is unknown; use one '
+                             f'of {sorted(TERMINAL_CONFIGS)}')
+        span = calibration.output_range_v
+        self.range_v = float(range_v) if range_v > 0 else (span / 2.0 if span > 0 else 10.0)
         self.cal = calibration
-        self.device, self.channels = device, channels
+        self.device, self.channels, self.terminal_config = device, channels, terminal_config
         self.block_n = max(1, int(round(sample_rate_hz / block_rate_hz)))
+        self.block_period_s = self.block_n / self.sample_rate_hz
         self.buffer_samples = max(int(buffer_s * sample_rate_hz), 4 * self.block_n)
-        self.open_task = open_task
+        self.api = api or import_nidaqmx
         self.clock_ns = clock_ns
         self.task: Any = None
         self.reader: Any = None
         self.t0_ns: Optional[int] = None     # device clock origin (first start)
-        self._epoch_ns = 0                   # when the current task started
         self._epoch_index = 0                # sample index of the current task's first sample
         self._read = 0                       # samples read from the current task
+        self._pending_fault: Optional[str] = None
         self._buf = np.zeros((6, self.block_n), dtype=np.float64)
 
+    # ---- task ---------------------------------------------------------------------------
+    def _open(self) -> None:
+        nidaqmx = self.api()
+        task = nidaqmx.Task()
+        try:
+            task.ai_channels.add_ai_voltage_chan(
+                f'{self.device}/{self.channels}',
+                terminal_config=getattr(nidaqmx.constants.TerminalConfiguration,
+                                        TERMINAL_CONFIGS[self.terminal_config]),
+                min_val=-self.range_v, max_val=self.range_v)
+            task.timing.cfg_samp_clk_timing(
+                self.sample_rate_hz, sample_mode=nidaqmx.constants.AcquisitionType.CONTINUOUS,
+                samps_per_chan=self.buffer_samples)
+            reader = nidaqmx.stream_readers.AnalogMultiChannelReader(task.in_stream)
+            task.start()
+        except Exception:
+            task.close()
+            raise
+        self.task, self.reader = task, reader
+
     def start(self) -> None:
-        range_v = self.cal.output_range_v if self.cal.output_range_v > 0 else 10.0
-        self.task, self.reader = self.open_task(self.device, self.channels, self.sample_rate_hz,
-                                                self.buffer_samples, range_v)
+        try:
+            self._open()
+        except BackendFault:
+            raise
+        except Exception as exc:   # DaqError from a missing device, a bad channel, ...
+            raise BackendFault(f'DAQmx could not start {self.device}/{self.channels} '
+                               f'(error {_error_code(exc)}): {exc}') from exc
         now = int(self.clock_ns())
         if self.t0_ns is None:
             self.t0_ns = now
             self._epoch_index = 0
         else:   # a restart: place the new task on the same device clock, count the gap
             expected = self._epoch_index + self._read
-            index = int(round((now - self.t0_ns) * self.sample_rate_hz / NS))
-            index = max(index, expected)
+            index = max(int(round((now - self.t0_ns) * self.sample_rate_hz / NS)), expected)
             with self.health.lock:
                 self.health.samples_dropped += index - expected
             self._epoch_index = index
-        self._epoch_ns = now
         self._read = 0
-        self.health.good(f'acquiring {self.device}/{self.channels} at {self.sample_rate_hz:g} Hz')
+        self._pending_fault = None
+        self.health.good(f'acquiring {self.device}/{self.channels} at {self.sample_rate_hz:g} Hz, '
+                         f'+-{self.range_v:g} V {self.terminal_config}')
 
     def stop(self) -> None:
         if self.task is not None:
@@ -101,31 +162,46 @@ class NidaqmxBackend(Backend):
             finally:
                 self.task.close()
                 self.task = None
+                self.reader = None
 
     def restart(self) -> None:
-        """Re-arm after a fault (overrun)."""
+        """Re-arm after a fault (overrun); the gap is counted from the device clock."""
         self.stop()
         self.start()
         with self.health.lock:
             self.health.reconnects += 1
 
+    # ---- reading ------------------------------------------------------------------------
+    def read_timeout_s(self, timeout_s: float) -> float:
+        """DAQmx read timeout: never shorter than two block periods (plus slack)."""
+        return max(float(timeout_s), 2.0 * self.block_period_s + 0.5)
+
     def read_block(self, timeout_s: float) -> Optional[Block]:
+        if self._pending_fault is not None:
+            msg, self._pending_fault = self._pending_fault, None
+            raise BackendFault(msg)
         if self.reader is None:
             raise BackendFault('nidaqmx backend not started')
+        fault = None
         try:
             n = self.reader.read_many_sample(self._buf, number_of_samples_per_channel=self.block_n,
-                                             timeout=timeout_s)
+                                             timeout=self.read_timeout_s(timeout_s))
         except Exception as exc:   # nidaqmx.errors.DaqReadError / DaqError carry error_code
             code = _error_code(exc)
-            if code == TIMEOUT_CODE:
-                return None
-            if code == OVERRUN:
-                msg = (f'DAQmx buffer overrun (error {OVERRUN}) on {self.device}: samples were '
-                       'lost; the node did not read fast enough (lower sample_rate_hz or load)')
-            else:
-                msg = f'DAQmx read failed on {self.device} (error {code}): {exc}'
-            self.health.fault(msg)
-            raise BackendFault(msg) from exc
+            n = int(getattr(exc, 'samps_per_chan_read', 0) or 0)   # consumed: keep them
+            if code in OVERRUN_CODES:
+                what = 'buffer overrun' if code == OVERRUN else 'device FIFO overflow'
+                fault = (f'DAQmx {what} (error {code}) on {self.device}: samples were lost; '
+                         'the acquisition restarts and the gap is counted')
+                with self.health.lock:
+                    self.health.overruns += 1
+            elif code != TIMEOUT_CODE:
+                fault = f'DAQmx read failed on {self.device} (error {code}): {exc}'
+            if fault is not None:
+                self.health.fault(fault)
+                if n <= 0:
+                    raise BackendFault(fault) from exc
+                self._pending_fault = fault          # hand out the good samples first
         n = int(n) if n is not None else self.block_n
         if n <= 0:
             return None
@@ -135,4 +211,6 @@ class NidaqmxBackend(Backend):
         with self.health.lock:
             self.health.samples_read += n
         t0 = self.t0_ns + int(round(index * NS / self.sample_rate_hz))
-        return Block(index, t0, self.sample_rate_hz, self.cal.volts_to_wrench(volts))
+        gauge = np.abs(volts).max(axis=0) / self.range_v
+        return Block(index, t0, self.sample_rate_hz, self.cal.volts_to_wrench(volts),
+                     gauge_fraction=gauge)
