@@ -1,15 +1,26 @@
-"""An ATI Net F/T RDT emulator on 127.0.0.1, written from ATI's protocol description.
+"""An ATI Net F/T emulator on 127.0.0.1, written from ATI's protocol description.
 
-Listens on UDP; on a start request (0x1234, command 2, count) it streams 36-byte records
-(big-endian uint32 rdt_sequence from 1, uint32 ft_sequence, uint32 status, 6 int32 counts),
-one per datagram. ``drop`` lists rdt_sequence values it will not send (a lost packet).
+- UDP RDT: on a start request (0x1234, command 2, count) it streams 36-byte records (big-endian
+  uint32 rdt_sequence from 1, uint32 ft_sequence, uint32 status, 6 int32 counts), one per
+  datagram; command 0 stops. Requests with another header are ignored, as the box does.
+  ``drop`` lists rdt_sequence values it never sends (a lost packet), ``duplicate`` ones it sends
+  twice, ``reorder`` ones it sends after their successor (swapped), ``status`` maps
+  rdt_sequence -> status word (non-zero = a sensor fault bit).
+- TCP 49151-style command port: a 20-byte READCALINFO request (first byte 1) gets the 24-byte
+  reply (u16 0x1234, u8 force units, u8 torque units, u32 counts per force, u32 counts per
+  torque, 6 x u16 scale factors); anything else is answered by closing the connection.
+- HTTP: GET /netftapi2.xml returns cfgcpf, cfgcpt, scfgfu, scfgtu, comrdtrate; other paths 404.
 """
 from __future__ import annotations
 
+import http.server
 import socket
 import struct
 import threading
 import time
+
+FORCE_UNIT_NAMES = {1: 'lbf', 2: 'N', 3: 'klbf', 4: 'kN', 5: 'kgf', 6: 'gf'}
+TORQUE_UNIT_NAMES = {1: 'lbf-in', 2: 'lbf-ft', 3: 'Nm', 4: 'Nmm', 5: 'kgf-cm', 6: 'kNm'}
 
 
 def counts_for(seq: int) -> tuple[int, ...]:
@@ -18,25 +29,99 @@ def counts_for(seq: int) -> tuple[int, ...]:
 
 
 class RdtEmulator:
-    def __init__(self, n_records: int = 3000, rate_hz: float = 7000.0, drop=(), stop_after=None):
+    def __init__(self, n_records: int = 3000, rate_hz: float = 7000.0, drop=(), stop_after=None,
+                 duplicate=(), reorder=(), status=None, counts_per_force: int = 1_000_000,
+                 counts_per_torque: int = 1_000_000, force_units: int = 2, torque_units: int = 3):
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(('127.0.0.1', 0))
         self.port = self.sock.getsockname()[1]
         self.n_records, self.rate_hz = n_records, rate_hz
-        self.drop = set(drop)
+        self.drop, self.duplicate, self.reorder = set(drop), set(duplicate), set(reorder)
+        self.status = dict(status or {})
+        self.cpf, self.cpt = int(counts_per_force), int(counts_per_torque)
+        self.force_units, self.torque_units = int(force_units), int(torque_units)
         self.requests: list[tuple[int, int, int]] = []
+        self.calinfo_requests = 0
         self.streams_started = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._serve, daemon=True)
+        # TCP command port (READCALINFO)
+        self.tcp = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.tcp.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self.tcp.bind(('127.0.0.1', 0))
+        self.tcp.listen(4)
+        self.calinfo_port = self.tcp.getsockname()[1]
+        self._tcp_thread = threading.Thread(target=self._serve_tcp, daemon=True)
+        # HTTP (netftapi2.xml)
+        emu = self
+
+        class Handler(http.server.BaseHTTPRequestHandler):
+            def do_GET(self):  # noqa: N802 - http.server's name
+                if self.path != '/netftapi2.xml':
+                    self.send_error(404)
+                    return
+                body = emu.netftapi2().encode()
+                self.send_response(200)
+                self.send_header('Content-Type', 'text/xml')
+                self.send_header('Content-Length', str(len(body)))
+                self.end_headers()
+                self.wfile.write(body)
+
+            def log_message(self, *args):
+                pass
+
+        self.http = http.server.HTTPServer(('127.0.0.1', 0), Handler)
+        self.http_port = self.http.server_address[1]
+        self._http_thread = threading.Thread(target=self.http.serve_forever,
+                                             kwargs={'poll_interval': 0.05}, daemon=True)
+
+    def netftapi2(self) -> str:
+        return ('<?xml version="1.0" encoding="utf-8"?><netft>'
+                f'<cfgcpf>{self.cpf}</cfgcpf><cfgcpt>{self.cpt}</cfgcpt>'
+                f'<scfgfu>{FORCE_UNIT_NAMES[self.force_units]}</scfgfu>'
+                f'<scfgtu>{TORQUE_UNIT_NAMES[self.torque_units]}</scfgtu>'
+                f'<comrdtrate>{self.rate_hz:g}</comrdtrate></netft>')
 
     def __enter__(self):
         self._thread.start()
+        self._tcp_thread.start()
+        self._http_thread.start()
         return self
 
     def __exit__(self, *exc):
         self._stop.set()
+        self.http.shutdown()
+        self.http.server_close()
         self._thread.join(timeout=3)
+        self._tcp_thread.join(timeout=3)
         self.sock.close()
+        self.tcp.close()
+
+    def _serve_tcp(self) -> None:
+        self.tcp.settimeout(0.05)
+        while not self._stop.is_set():
+            try:
+                conn, _ = self.tcp.accept()
+            except socket.timeout:
+                continue
+            except OSError:
+                return
+            with conn:
+                conn.settimeout(2.0)
+                data = b''
+                try:
+                    while len(data) < 20:
+                        chunk = conn.recv(20 - len(data))
+                        if not chunk:
+                            break
+                        data += chunk
+                except socket.timeout:
+                    continue
+                if len(data) != 20 or data[0] != 1:
+                    continue                       # not READCALINFO: hang up
+                self.calinfo_requests += 1
+                conn.sendall(struct.pack('>HBBII6H', 0x1234, self.force_units, self.torque_units,
+                                         self.cpf, self.cpt, *([1] * 6)))
 
     def _serve(self) -> None:
         self.sock.settimeout(0.05)
@@ -47,6 +132,8 @@ class RdtEmulator:
                 continue
             except OSError:
                 return
+            if len(data) < 8:
+                continue
             header, command, count = struct.unpack('>HHI', data[:8])
             self.requests.append((header, command, count))
             if header != 0x1234 or command != 2:
@@ -54,14 +141,24 @@ class RdtEmulator:
             self.streams_started += 1
             self._stream(peer, count or self.n_records)
 
+    def _record(self, seq: int) -> bytes:
+        return struct.pack('>III6i', seq, 4 * seq, self.status.get(seq, 0), *counts_for(seq))
+
     def _stream(self, peer, count: int) -> None:
         t0 = time.monotonic()
+        held = None
         for seq in range(1, count + 1):
             if self._stop.is_set():
                 return
-            if seq not in self.drop:
-                rec = struct.pack('>III6i', seq, 4 * seq, 0, *counts_for(seq))
-                self.sock.sendto(rec, peer)
+            if seq in self.reorder and held is None:
+                held = seq                          # send it after the next one
+            elif seq not in self.drop:
+                self.sock.sendto(self._record(seq), peer)
+                if seq in self.duplicate:
+                    self.sock.sendto(self._record(seq), peer)
+                if held is not None:
+                    self.sock.sendto(self._record(held), peer)
+                    held = None
             if seq % 50 == 0:        # pace in bursts of 50 at the nominal rate
                 lag = t0 + seq / self.rate_hz - time.monotonic()
                 if lag > 0:

@@ -1,9 +1,12 @@
-"""Net F/T backend against the RDT emulator on loopback, including a dropped packet."""
+"""Net F/T backend against the emulator on loopback: RDT loss, duplicates, reordering,
+status words, and the configuration read from the box (READCALINFO, netftapi2.xml)."""
 import time
 
 import numpy as np
 import pytest
 
+from flap_daq import rdt
+from flap_daq.backend import BackendFault
 from flap_daq.backends.netft import NetFTBackend
 from rdt_emulator import RdtEmulator, counts_for
 
@@ -63,7 +66,7 @@ def test_counts_per_unit_parameters():
 def test_reconnects_when_the_stream_stops():
     with RdtEmulator(n_records=200) as emu:
         be = NetFTBackend('127.0.0.1', emu.port, sample_rate_hz=1000, block_rate_hz=10,
-                          stale_s=0.3)
+                          stale_s=0.3, calinfo_port=emu.calinfo_port)
         be.start()
         try:
             first = read_all(be, 200)
@@ -88,3 +91,89 @@ def test_reconnects_when_the_stream_stops():
 def test_rate_above_rdt_limit_refused():
     with pytest.raises(ValueError, match='7000'):
         NetFTBackend('127.0.0.1', 1, sample_rate_hz=9000)
+
+
+def test_counts_units_and_rate_read_from_the_box():
+    with RdtEmulator(n_records=300, rate_hz=1000, counts_per_force=100_000,
+                     counts_per_torque=2_000_000) as emu:
+        be = NetFTBackend('127.0.0.1', emu.port, block_rate_hz=10,
+                          calinfo_port=emu.calinfo_port, http_port=emu.http_port)
+        be.start()
+        try:
+            blocks = read_all(be, 300)
+        finally:
+            be.stop()
+    assert emu.calinfo_requests == 1
+    assert be.sample_rate_hz == 1000.0 and be.block_n == 100
+    assert be.cpf == 1e5 and be.cpt == 2e6 and be.calinfo.units == 'N / N-m'
+    np.testing.assert_allclose(blocks[0].data[0],
+                               np.array(counts_for(1)) / [1e5, 1e5, 1e5, 2e6, 2e6, 2e6])
+
+
+def test_given_parameters_skip_the_box_queries():
+    with RdtEmulator(n_records=100, rate_hz=1000) as emu:
+        be = NetFTBackend('127.0.0.1', emu.port, sample_rate_hz=1000, counts_per_force=1e6,
+                          counts_per_torque=1e6, calinfo_port=1, http_port=1)
+        be.start()                                      # nothing listens on port 1: not asked
+        try:
+            assert sum(len(b) for b in read_all(be, 100)) == 100
+        finally:
+            be.stop()
+    assert emu.calinfo_requests == 0
+
+
+@pytest.mark.parametrize('force_units, torque_units, words', [(1, 1, 'lbf / lbf-in'),
+                                                              (2, 4, 'N / N-mm')])
+def test_non_si_units_are_refused(force_units, torque_units, words):
+    with RdtEmulator(n_records=10, force_units=force_units, torque_units=torque_units) as emu:
+        be = NetFTBackend('127.0.0.1', emu.port, calinfo_port=emu.calinfo_port,
+                          http_port=emu.http_port)
+        with pytest.raises(BackendFault, match='N and N-m') as err:
+            be.start()
+    assert words in str(err.value) and emu.streams_started == 0
+
+
+def test_unreachable_box_is_a_clear_fault():
+    with pytest.raises(BackendFault, match='READCALINFO'):
+        NetFTBackend('127.0.0.1', 1, calinfo_port=1).start()
+
+
+def test_duplicates_and_reordered_records_are_dropped_and_counted():
+    # 100 and 200 sent twice; 300 sent after 301 (then its difference is 2^32 - 1: older)
+    with RdtEmulator(n_records=1000, rate_hz=7000, duplicate={100, 200}, reorder={300}) as emu:
+        be = NetFTBackend('127.0.0.1', emu.port, sample_rate_hz=7000, counts_per_force=1e6,
+                          counts_per_torque=1e6, block_rate_hz=10)
+        be.start()
+        try:
+            blocks = read_all(be, 999)
+        finally:
+            be.stop()
+    idx = np.concatenate([b.first_index + np.arange(len(b)) for b in blocks])
+    assert len(idx) == 999 and np.all(np.diff(idx) >= 1)         # no repeated index
+    assert 299 not in idx                                        # 300's slot: lost
+    assert be.health.samples_duplicate == 3 and be.health.samples_dropped == 1
+    data = np.concatenate([b.data for b in blocks])
+    expect = np.array([counts_for(int(i) + 1) for i in idx], dtype=float) / 1e6
+    np.testing.assert_allclose(data, expect)                     # each index its own record
+
+
+def test_status_word_is_a_sensor_fault():
+    with RdtEmulator(n_records=700, rate_hz=7000, status={350: 0x80010000}) as emu:
+        be = NetFTBackend('127.0.0.1', emu.port, sample_rate_hz=7000, counts_per_force=1e6,
+                          counts_per_torque=1e6, block_rate_hz=10, status_hold_s=30.0)
+        be.start()
+        try:
+            blocks = read_all(be, 700)
+        finally:
+            be.stop()
+    assert sum(len(b) for b in blocks) == 700                    # the samples still arrive
+    assert be.health.status_errors == 1 and be.health.last_status == 0x80010000
+    assert not be.health.ok and '0x80010000' in be.health.message
+    assert any(b.status == 0x80010000 for b in blocks)
+
+
+def test_sequence_step_rules():
+    assert rdt.sequence_step(5, 6) == 1 and rdt.sequence_step(5, 8) == 3
+    assert rdt.sequence_step(5, 5) == 0 and rdt.sequence_step(6, 5) == 0
+    assert rdt.sequence_step(0xFFFFFFFF, 0) == 1                # wrap-around is not a restart
+    assert rdt.sequence_step(1, 1 + 2**31) == 0 and rdt.sequence_step(1, 2**31) == 2**31 - 1

@@ -36,22 +36,35 @@ def tare_refusal(motor: Optional[MotorSnapshot], saturated: bool) -> Optional[st
 
 
 class TareCollector:
-    """Collects the next ``n`` raw samples fed to it (thread-safe) and averages them."""
+    """Collects the next ``n`` raw samples stamped at or after ``not_before_ns`` (thread-safe).
 
-    def __init__(self, n: int) -> None:
+    Only settled data counts: samples taken before the tare was asked for (or before the settle
+    stamp the caller gives) are skipped, however recently they arrived.
+    """
+
+    def __init__(self, n: int, not_before_ns: int = 0) -> None:
         if n < 1:
             raise ValueError('tare needs at least one sample')
         self.n = int(n)
+        self.not_before_ns = int(not_before_ns)
         self._sum = np.zeros(6)
         self._sumsq = np.zeros(6)
         self._count = 0
+        self.skipped = 0
+        self.first_ns: Optional[int] = None
         self._done = threading.Event()
         self._lock = threading.Lock()
 
-    def feed(self, raw: np.ndarray) -> None:
+    def feed(self, raw: np.ndarray, stamps_ns: Optional[np.ndarray] = None) -> None:
         with self._lock:
             if self._done.is_set():
                 return
+            if stamps_ns is not None:
+                start = int(np.searchsorted(stamps_ns, self.not_before_ns, side='left'))
+                self.skipped += start
+                raw, stamps_ns = raw[start:], stamps_ns[start:]
+                if self.first_ns is None and len(stamps_ns):
+                    self.first_ns = int(stamps_ns[0])
             take = raw[: self.n - self._count]
             self._sum += take.sum(axis=0)
             self._sumsq += np.square(take).sum(axis=0)

@@ -17,13 +17,15 @@ from flap_common.ros.params import ParameterError
 
 
 def run(node_factory: Callable[[], object], args: Optional[list[str]] = None,
-        events_executor: bool = False) -> int:
+        events_executor: bool = False, multi_threaded: bool = False) -> int:
     """Create the node, spin until SIGINT/SIGTERM, run its safe shutdown, return an exit code."""
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stop = {'requested': False}
     if events_executor:
         from rclpy.experimental import EventsExecutor  # not imported by `import rclpy`
         executor = EventsExecutor()
+    elif multi_threaded:   # a node whose slow service must not hold up its other callbacks
+        executor = rclpy.executors.MultiThreadedExecutor(num_threads=2)
     else:
         executor = rclpy.executors.SingleThreadedExecutor()
 

@@ -25,3 +25,11 @@ EVENTS = QoSProfile(
 LATCHED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def blocks(block_rate_hz: float, seconds: float = 10.0) -> QoSProfile:
+    """SENSOR for batched samples (/ft/wrench_block): the history holds ``seconds`` of blocks,
+    not 90000 messages (a stalled reader must not cost gigabytes of history)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=max(10, int(round(seconds * block_rate_hz))),
+        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

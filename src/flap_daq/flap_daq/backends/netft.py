@@ -1,13 +1,22 @@
-"""ATI Net F/T over UDP RDT: streaming, sequence-gap loss counting, reconnect.
+"""ATI Net F/T over UDP RDT: configuration from the box, sequence accounting, sensor status.
 
-Sample index = records since start, counted from the box's ``rdt_sequence`` (so a lost
-datagram advances the index and is counted as dropped). RDT carries no time stamps: sample k
-is stamped t0 + k / fs with t0 the host clock when the first record arrived.
+At start, what is not given as a parameter is read from the box: counts per force / torque
+and units by TCP 49151 READCALINFO, the RDT output rate from ``netftapi2.xml`` (comrdtrate).
+Units other than N and N-m are refused (this backend does not convert counts in other units).
+
+Sample index = records since start, counted from the box's ``rdt_sequence``: a gap is counted
+as lost samples (``samples_dropped``) and advances the index; a duplicate or reordered record
+(difference 0, or >= 2^31 modulo 2^32) is dropped and counted (``samples_duplicate``); only a
+real restart (our reconnect) resets the sequence. A non-zero status word is a sensor fault:
+counted, latched in ``health.last_status``, and health is not ok for ``status_hold_s``.
+RDT carries no time stamps: sample k is stamped t0 + k / fs with t0 the host clock when the
+first record arrived.
 """
 from __future__ import annotations
 
 import socket
 import time
+import urllib.request
 from typing import Callable, Optional
 
 import numpy as np
@@ -18,35 +27,111 @@ from flap_daq.backend import Backend, BackendFault, Block
 NS = 1_000_000_000
 
 
+def read_calinfo(host: str, port: int = rdt.CALINFO_PORT, timeout_s: float = 3.0) -> rdt.CalInfo:
+    """READCALINFO over TCP: counts per force / torque and units."""
+    with socket.create_connection((host, port), timeout=timeout_s) as s:
+        s.sendall(rdt.CALINFO_REQUEST)
+        reply = b''
+        while len(reply) < rdt.CALINFO_REPLY.size:
+            chunk = s.recv(rdt.CALINFO_REPLY.size - len(reply))
+            if not chunk:
+                break
+            reply += chunk
+    return rdt.parse_calinfo(reply)
+
+
+def read_rdt_rate(host: str, port: int = 80, timeout_s: float = 3.0) -> float:
+    """The RDT output rate [Hz] from the box's ``netftapi2.xml`` (comrdtrate)."""
+    with urllib.request.urlopen(f'http://{host}:{port}/netftapi2.xml', timeout=timeout_s) as r:
+        fields = rdt.parse_netftapi2(r.read().decode('utf-8', 'replace'))
+    if not fields['comrdtrate']:
+        raise ValueError('netftapi2.xml has no comrdtrate')
+    return float(fields['comrdtrate'])
+
+
 class NetFTBackend(Backend):
     name = 'netft'
 
-    def __init__(self, host: str, port: int = rdt.RDT_PORT, sample_rate_hz: float = 7000.0,
-                 counts_per_force: float = 1e6, counts_per_torque: float = 1e6,
+    def __init__(self, host: str, port: int = rdt.RDT_PORT,
+                 sample_rate_hz: Optional[float] = None,
+                 counts_per_force: Optional[float] = None,
+                 counts_per_torque: Optional[float] = None,
                  rated_max: Optional[np.ndarray] = None, serial: str = '',
                  block_rate_hz: float = 10.0, stale_s: float = 1.0,
+                 calinfo_port: int = rdt.CALINFO_PORT, http_port: int = 80,
+                 status_hold_s: float = 2.0,
                  clock_ns: Callable[[], int] = time.time_ns) -> None:
-        if sample_rate_hz > rdt.MAX_RATE_HZ:
-            raise ValueError(f'Net F/T RDT streams at most {rdt.MAX_RATE_HZ:.0f} Hz; '
-                             f'set sample_rate_hz <= {rdt.MAX_RATE_HZ:.0f} (got {sample_rate_hz})')
-        if counts_per_force <= 0 or counts_per_torque <= 0:
-            raise ValueError('counts_per_force and counts_per_torque must be positive')
-        super().__init__(sample_rate_hz,
+        if sample_rate_hz is not None:
+            self._check_rate(sample_rate_hz)
+        for name, v in (('counts_per_force', counts_per_force), ('counts_per_torque', counts_per_torque)):
+            if v is not None and v <= 0:
+                raise ValueError(f'{name} must be positive (or not given: read from the box)')
+        super().__init__(sample_rate_hz or 0.0,
                          rated_max if rated_max is not None else np.full(6, np.inf), serial)
+        self.host = host
         self.address = (host, int(port))
-        self.cpf, self.cpt = float(counts_per_force), float(counts_per_torque)
-        self.block_n = max(1, int(round(sample_rate_hz / block_rate_hz)))
+        self.calinfo_port, self.http_port = int(calinfo_port), int(http_port)
+        self.cpf = float(counts_per_force) if counts_per_force else None
+        self.cpt = float(counts_per_torque) if counts_per_torque else None
+        self.calinfo: Optional[rdt.CalInfo] = None
+        self.block_rate_hz = float(block_rate_hz)
+        self.block_n = 1
         self.stale_s = stale_s
+        self.status_hold_s = status_hold_s
         self.clock_ns = clock_ns
         self.sock: Optional[socket.socket] = None
         self._last_seq: Optional[int] = None
         self._next_index = 0
         self.t0_ns: Optional[int] = None
         self._last_rx = 0.0
-        self.status_errors = 0
+        self._status_until = 0.0
+        self._old_run = 0                       # consecutive duplicate/reordered records
         self._pending: Optional[tuple[int, np.ndarray]] = None
         self._reanchor = False
+        self._configured = False
 
+    @staticmethod
+    def _check_rate(rate: float) -> None:
+        if not 0 < rate <= rdt.MAX_RATE_HZ:
+            raise ValueError(f'Net F/T RDT streams at most {rdt.MAX_RATE_HZ:.0f} Hz; '
+                             f'set the rate <= {rdt.MAX_RATE_HZ:.0f} (got {rate})')
+
+    # ---- configuration ------------------------------------------------------------------
+    def configure(self) -> None:
+        """Read from the box what was not given (READCALINFO, netftapi2.xml); refuse non-SI."""
+        if self.cpf is None or self.cpt is None:
+            try:
+                info = read_calinfo(self.host, self.calinfo_port)
+            except (OSError, ValueError) as exc:
+                raise BackendFault(f'Net F/T {self.host}: READCALINFO on TCP {self.calinfo_port} '
+                                   f'failed ({exc}); check netft.host, or give '
+                                   'netft.counts_per_force and netft.counts_per_torque') from exc
+            if not info.is_si:
+                raise BackendFault(f'Net F/T {self.host} reports units {info.units}; this node '
+                                   'does not convert: set the box to N and N-m (its Settings '
+                                   'page) and restart')
+            if info.counts_per_force <= 0 or info.counts_per_torque <= 0:
+                raise BackendFault(f'Net F/T {self.host}: READCALINFO gave counts per force '
+                                   f'{info.counts_per_force}, per torque {info.counts_per_torque}')
+            self.calinfo = info
+            self.cpf = self.cpf or float(info.counts_per_force)
+            self.cpt = self.cpt or float(info.counts_per_torque)
+        if not self.sample_rate_hz:
+            try:
+                rate = read_rdt_rate(self.host, self.http_port)
+            except (OSError, ValueError) as exc:
+                raise BackendFault(f'Net F/T {self.host}: could not read the RDT rate from '
+                                   f'http://{self.host}:{self.http_port}/netftapi2.xml ({exc}); '
+                                   'give netft.rdt_rate_hz') from exc
+            try:
+                self._check_rate(rate)
+            except ValueError as exc:
+                raise BackendFault(f'Net F/T {self.host}: {exc}') from exc
+            self.sample_rate_hz = rate
+        self.block_n = max(1, int(round(self.sample_rate_hz / self.block_rate_hz)))
+        self._configured = True
+
+    # ---- stream -------------------------------------------------------------------------
     def _open(self) -> None:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
@@ -55,8 +140,11 @@ class NetFTBackend(Backend):
         self._last_rx = time.monotonic()
 
     def start(self) -> None:
+        if not self._configured:
+            self.configure()
         self._open()
-        self.health.good(f'requested RDT stream from {self.address[0]}:{self.address[1]}')
+        self.health.good(f'requested RDT stream from {self.address[0]}:{self.address[1]} at '
+                         f'{self.sample_rate_hz:g} Hz')
 
     def stop(self) -> None:
         if self.sock is not None:
@@ -72,12 +160,58 @@ class NetFTBackend(Backend):
         self.stop()
         self._open()
         self._last_seq = None       # a new stream restarts rdt_sequence at 1
+        self._old_run = 0
         self._reanchor = True       # place its first record on the host clock
         with self.health.lock:
             self.health.reconnects += 1
 
     def restart(self) -> None:
         self.reconnect()
+
+    def _accept(self, recs: np.ndarray) -> tuple[int, np.ndarray]:
+        """Sequence accounting of one datagram: (records lost before the first kept one,
+        kept records). Duplicates / reordered records are dropped and counted."""
+        keep = np.ones(len(recs), dtype=bool)
+        gap_before = 0
+        seen_kept = False
+        for i, seq in enumerate(recs['rdt_sequence'].tolist()):
+            if self._last_seq is None:
+                step = 1
+            else:
+                step = rdt.sequence_step(self._last_seq, seq)
+            if step == 0:
+                keep[i] = False
+                self._old_run += 1
+                continue
+            self._old_run = 0
+            if step > 1:
+                if seen_kept:       # a gap inside a datagram (buffered mode): keep it simple
+                    with self.health.lock:
+                        self.health.samples_dropped += step - 1
+                    self._next_index += step - 1
+                else:
+                    gap_before = step - 1
+            seen_kept = True
+            self._last_seq = seq
+        dup = int(np.count_nonzero(~keep))
+        if dup:
+            with self.health.lock:
+                self.health.samples_duplicate += dup
+        return gap_before, recs[keep]
+
+    def _check_status(self, recs: np.ndarray) -> int:
+        status = recs['status']
+        bad = np.nonzero(status)[0]
+        if bad.size == 0:
+            return 0
+        word = int(status[bad[-1]])
+        with self.health.lock:
+            self.health.status_errors += int(bad.size)
+            self.health.last_status = word
+        self._status_until = time.monotonic() + self.status_hold_s
+        self.health.fault(f'Net F/T sensor fault: status word 0x{word:08x} '
+                          '(see the Net F/T manual; check the sensor, cable and the box)')
+        return int(np.bitwise_or.reduce(status))
 
     def read_block(self, timeout_s: float) -> Optional[Block]:
         """Up to one block of contiguous records; a gap ends the block (next call continues)."""
@@ -86,6 +220,7 @@ class NetFTBackend(Backend):
         chunks: list[np.ndarray] = []
         first_index = None
         got = 0
+        status = 0
         if self._pending is not None:          # records that arrived after a gap last time
             gap, recs = self._pending
             self._pending = None
@@ -94,6 +229,7 @@ class NetFTBackend(Backend):
                 self.health.samples_dropped += gap
             first_index = self._next_index
             chunks.append(rdt.counts_to_si(recs['counts'], self.cpf, self.cpt))
+            status |= self._check_status(recs)
             got = len(recs)
             self._next_index += got
         while got < self.block_n:
@@ -117,27 +253,31 @@ class NetFTBackend(Backend):
             self._last_rx = time.monotonic()
             if self.t0_ns is None:
                 self.t0_ns = int(self.clock_ns())
-            elif self._reanchor:
+                self._reanchor = False
+            if self._reanchor:
                 # after a reconnect the box sampled on while we were not listening: those
                 # samples are lost; index the new stream by elapsed host time
                 self._reanchor = False
                 index = int(round((self.clock_ns() - self.t0_ns) * self.sample_rate_hz / NS))
+                gap_now, kept = self._accept(recs)
                 if got:
-                    self._pending = (max(0, index - self._next_index), recs)
-                    self._last_seq = int(recs['rdt_sequence'][-1])
+                    self._pending = (max(0, index - self._next_index), kept)
                     break
                 if index > self._next_index:
                     with self.health.lock:
                         self.health.samples_dropped += index - self._next_index
                     self._next_index = index
-            if np.any(recs['status'] != 0):
-                self.status_errors += int(np.count_nonzero(recs['status']))
-            gap = 0
-            if self._last_seq is not None:
-                gap = rdt.sequence_gap(self._last_seq, int(recs['rdt_sequence'][0]))
-                if gap < 0 or gap > 1_000_000:   # stream restarted: not a loss
-                    gap = 0
-            self._last_seq = int(recs['rdt_sequence'][-1])
+                recs, gap = kept, 0
+            else:
+                gap, recs = self._accept(recs)
+                if self._old_run > max(self.block_n, 100):
+                    # only old records for a while: the box restarted its sequence without us
+                    self.health.fault(f'Net F/T {self.address[0]}: {self._old_run} records older '
+                                      'than the last one; restarting the stream')
+                    self._try_reconnect()
+                    break
+            if len(recs) == 0:
+                continue
             if gap and got:
                 # close this block before the gap; keep the new records for the next call
                 self._pending = (gap, recs)
@@ -149,6 +289,7 @@ class NetFTBackend(Backend):
             if first_index is None:
                 first_index = self._next_index
             chunks.append(rdt.counts_to_si(recs['counts'], self.cpf, self.cpt))
+            status |= self._check_status(recs)
             got += len(recs)
             self._next_index += len(recs)
         if not chunks:
@@ -157,11 +298,13 @@ class NetFTBackend(Backend):
                                   'reconnecting')
                 self._try_reconnect()
             return None
-        self.health.good('streaming')
+        if status == 0 and time.monotonic() >= self._status_until:
+            self.health.good('streaming')
         data = np.concatenate(chunks)
         with self.health.lock:
             self.health.samples_read += data.shape[0]
-        return Block(first_index, self._time_of(first_index), self.sample_rate_hz, data)
+        return Block(first_index, self._time_of(first_index), self.sample_rate_hz, data,
+                     status=status)
 
     def _time_of(self, index: int) -> int:
         return int(self.t0_ns + round(index * NS / self.sample_rate_hz))

@@ -138,8 +138,10 @@ class NidaqmxBackend(Backend):
         except BackendFault:
             raise
         except Exception as exc:   # DaqError from a missing device, a bad channel, ...
-            raise BackendFault(f'DAQmx could not start {self.device}/{self.channels} '
-                               f'(error {_error_code(exc)}): {exc}') from exc
+            raise BackendFault(f'nidaqmx: DAQmx could not start {self.device}/{self.channels} '
+                               f'(error {_error_code(exc)}): {exc}; check the NI-DAQmx driver, '
+                               'nidaqmx.device and nidaqmx.channels, or use backend:=sim '
+                               'without hardware') from exc
         now = int(self.clock_ns())
         if self.t0_ns is None:
             self.t0_ns = now

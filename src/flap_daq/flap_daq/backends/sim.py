@@ -38,6 +38,24 @@ class WingSample:
     pitch_rad: float
 
 
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """REP 103 fixed-axis roll, pitch, yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                              math.cos(yaw), math.sin(yaw))
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def to_sensor_axes(body: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """(n, 6) body-frame wrench -> sensor axes: F_s = R^T F_b, T_s = R^T T_b (same origin)."""
+    out = np.empty_like(body)
+    out[:, :3] = body[:, :3] @ rotation       # row vectors: (R^T f)^T = f^T R
+    out[:, 3:] = body[:, 3:] @ rotation
+    return out
+
+
 # Wings held at midstroke (theta = 0) when no motor has spoken yet.
 IDLE_WING = WingSample(0, math.pi / 2, 0.0, 0.0, math.pi / 6, 'sinusoid', 0.0)
 
@@ -50,8 +68,11 @@ class SimBackend(Backend):
     def __init__(self, sample_rate_hz: float, block_rate_hz: float, seed: int = 0,
                  rig: Rig = Rig(), wings_attached: bool = True, body_config: str = 'half',
                  rated_max: np.ndarray = GAMMA_SI_65_5_MAX, serial: str = 'SIM-GAMMA',
-                 clock_ns: Callable[[], int] = time.time_ns, history_s: float = 2.0) -> None:
+                 clock_ns: Callable[[], int] = time.time_ns, history_s: float = 2.0,
+                 sensor_rpy_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
         super().__init__(sample_rate_hz, rated_max, serial)
+        # the load cell's axes in the body: the rig's loads (body frame) are measured as R^T F_b
+        self.sensor_rotation = rpy_matrix(*sensor_rpy_rad)
         self.block_rate_hz = float(block_rate_hz)
         self.physics = RigPhysics(rig, seed=seed)
         self.clock_ns = clock_ns
@@ -166,4 +187,6 @@ class SimBackend(Backend):
                          np.full(n, wind), np.full(n, rho))
         data = self.physics.measure(state, (t_ns - self.t0_ns) / NS + 60.0,
                                     self.wings_attached, self.body_config)
+        if not np.array_equal(self.sensor_rotation, np.eye(3)):
+            data = to_sensor_axes(data, self.sensor_rotation)
         return Block(first_index, int(t_ns[0]), self.sample_rate_hz, data)

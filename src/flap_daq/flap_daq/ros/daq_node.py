@@ -1,9 +1,18 @@
 """daq_node: F/T acquisition -> /ft/wrench (every sample), /ft/wrench_block, /ft/status, tare.
 
-A dedicated acquisition thread reads blocks from the backend, applies the tare offsets, checks
-saturation and publishes: the block as one flap_msgs/WrenchBlock, and every sample as a
-WrenchStamped pre-serialised to CDR (stamp = the sample's device time). The executor thread
-handles the tare service, the status timer, parameter changes and (sim) motor/tunnel states.
+Two threads of its own, so that no reader can stall acquisition:
+
+- acquisition reads blocks from the backend, feeds a tare in progress, checks saturation,
+  applies the tare offsets and puts the block in a bounded ring (``flap_daq.ring``); it never
+  touches DDS.
+- publishing takes blocks from the ring and publishes them: the block as one
+  flap_msgs/WrenchBlock, every sample as a WrenchStamped pre-serialised to CDR (stamp = the
+  sample's device time). A DDS ``publish`` may block (a killed reader's shared-memory buffers,
+  a stalled reliable reader); then the ring fills, its oldest blocks are dropped and counted
+  (``samples_publish_dropped``), and acquisition goes on.
+
+The executor (multi-threaded) handles the status timer, parameters and (sim) motor/tunnel
+states; the tare service has its own callback group, so a tare never holds those up.
 """
 from __future__ import annotations
 
@@ -11,11 +20,13 @@ import array
 import math
 import threading
 import time
+from collections import deque
 from typing import Optional
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
@@ -26,15 +37,17 @@ from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
-from flap_daq.backend import Backend, BackendFault
+from flap_daq.backend import Backend, BackendFault, Block
 from flap_daq.calibration import GAMMA_SI_65_5_MAX, CalibrationError, load_calibration
 from flap_common.wrench_cdr import WrenchStampedEncoder
+from flap_daq.ring import BlockRing
 from flap_daq.saturation import SaturationMonitor
 from flap_daq.sim_rig import BODY_CONFIGS
 from flap_daq.tare import AXES, MotorSnapshot, TareCollector, tare_refusal, unsteady_refusal
 from flap_msgs.msg import DaqStatus, TunnelState, WingState, WrenchBlock
 
 BACKENDS = ('sim', 'nidaqmx', 'netft')
+TERMINAL_CONFIG_NAMES = ('differential', 'rse', 'nrse', 'pseudo_differential')
 MODE_NAMES = {0: 'IDLE', 1: 'RAMPING', 2: 'RUNNING', 3: 'FAULT', 4: 'ESTOP'}
 
 
@@ -48,41 +61,54 @@ class DaqNode(Node):
         self.encoder = WrenchStampedEncoder(self.frame_id)
         self.saturation = SaturationMonitor(
             np.where(np.isfinite(self.backend.rated_max), self.backend.rated_max, 1e300),
-            p['saturation_fraction'])
+            p['saturation_fraction'], p['saturation_gauge_fraction'])
         self.tare_samples = p['tare_samples']
+        self.tare_settle_s = p['tare_settle_s']
+        self.tare_not_before_ns = p['tare_not_before_ns']
+        self.min_rate_fraction = p['min_rate_fraction']
         self.publish_samples = p['publish_samples']
+        self.block_rate_hz = p['block_rate_hz']
         self.offsets = np.zeros(6)
         self._offsets_lock = threading.Lock()
         self._tare: Optional[TareCollector] = None
         self._motor: Optional[MotorSnapshot] = None
-        self.samples_total = 0
+        self.samples_acquired = 0       # read from the backend (acquisition thread)
+        self.samples_total = 0          # published (publishing thread)
         self._last_index: Optional[int] = None
         self.stream_gaps = 0
         self.late_blocks = 0            # published > 2 block periods after their last sample
         self._late_ns = int(2e9 / p['block_rate_hz'] + 50e6)
-        self._status_prev = (time.monotonic(), 0)
+        self._rate_window_s = max(2.0, 3.0 / p['block_rate_hz'])
+        self._rate_hist: deque[tuple[float, int]] = deque()
+        self._status_periods = 0
 
         self.pub_wrench = self.create_publisher(WrenchStamped, topics.FT_WRENCH, qos.SENSOR)
-        self.pub_block = self.create_publisher(WrenchBlock, topics.FT_BLOCK, qos.SENSOR)
+        self.pub_block = self.create_publisher(WrenchBlock, topics.FT_BLOCK,
+                                               qos.blocks(p['block_rate_hz']))
         self.pub_status = self.create_publisher(DaqStatus, topics.FT_STATUS, qos.STATE)
         self.pub_offsets = self.create_publisher(WrenchStamped, topics.FT_TARE_OFFSETS, qos.LATCHED)
         self.diag = DiagnosticsPublisher(self, hardware_id=self.backend.serial or self.backend_name)
         self.create_subscription(WingState, topics.MOTOR_STATE, self._on_wing_state, qos.STATE)
         self.create_subscription(TunnelState, topics.TUNNEL_STATE, self._on_tunnel, qos.STATE)
-        self.create_service(Trigger, '~/tare', self._on_tare)
+        self.create_service(Trigger, '~/tare', self._on_tare,
+                            callback_group=MutuallyExclusiveCallbackGroup())
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0, self._publish_status)
         self._publish_offsets()
 
         try:
             self.backend.start()
-        except (BackendFault, OSError) as exc:
+        except (BackendFault, OSError, ValueError) as exc:
             raise ParameterError(f'daq_node: backend {self.backend_name} failed to start: {exc}') from exc
+        fs = self.backend.sample_rate_hz        # Net F/T: the box's RDT rate
+        self.ring: BlockRing = BlockRing(max(1, int(p['publish_buffer_s'] * fs)))
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._acquire, name='daq-acquire', daemon=True)
+        self._pub_thread = threading.Thread(target=self._publish_loop, name='daq-publish', daemon=True)
+        self._pub_thread.start()
         self._thread.start()
         self.get_logger().info(
-            f'{self.backend_name} backend streaming {self.backend.sample_rate_hz:g} Hz, '
+            f'{self.backend_name} backend streaming {fs:g} Hz, '
             f'sensor {self.backend.serial or "?"}, frame {self.frame_id}')
 
     # ---- parameters -------------------------------------------------------------------
@@ -93,17 +119,37 @@ class DaqNode(Node):
         d['sample_rate_hz'] = declare(self, 'sample_rate_hz', 9000.0,
                                       'Sample rate [Hz] (the paper: 9000; Net F/T at most 7000)',
                                       range=(1.0, 100000.0), read_only=True)
-        d['block_rate_hz'] = declare(self, 'block_rate_hz', 10.0,
-                                     'Blocks read (and WrenchBlocks published) per second',
+        d['block_rate_hz'] = declare(self, 'block_rate_hz', 50.0,
+                                     'Blocks read (and WrenchBlocks published) per second; a '
+                                     'sample waits up to one block period before it is published',
                                      range=(1.0, 200.0), read_only=True)
         d['cal_file'] = declare(self, 'cal_file', '',
                                 'ATI .cal file of the sensor (required for nidaqmx; gives rated '
                                 'ranges and serial for all backends)', read_only=True)
         d['tare_samples'] = declare(self, 'tare_samples', 4500,
                                     'Samples averaged by ~/tare', range=(1, 10_000_000))
+        d['tare_settle_s'] = declare(self, 'tare_settle_s', 0.0,
+                                     '~/tare averages only samples stamped at least this long '
+                                     'after the request', range=(0.0, 600.0))
+        d['tare_not_before_ns'] = declare(self, 'tare_not_before_ns', 0,
+                                          '~/tare averages only samples stamped at or after this '
+                                          'time [ns since the epoch] (the rig settled); 0 = unused',
+                                          range=(0, 2**63 - 1))
+        d['min_rate_fraction'] = declare(self, 'min_rate_fraction', 0.9,
+                                         '/ft/status ok = false and /diagnostics ERROR while the '
+                                         'published rate is below this fraction of sample_rate_hz',
+                                         range=(0.0, 1.0))
+        d['publish_buffer_s'] = declare(self, 'publish_buffer_s', 10.0,
+                                        'Seconds of samples acquisition holds for the publishing '
+                                        'thread (then the oldest are dropped and counted)',
+                                        range=(0.1, 600.0), read_only=True)
         d['saturation_fraction'] = declare(self, 'saturation_fraction', 0.8,
                                            'Fraction of the rated range above which an axis is '
                                            'saturated', range=(0.05, 1.0), read_only=True)
+        d['saturation_gauge_fraction'] = declare(self, 'saturation_gauge_fraction', 0.95,
+                                                 'Fraction of the input range above which a gauge '
+                                                 'voltage is saturated (nidaqmx)',
+                                                 range=(0.05, 1.0), read_only=True)
         d['seed'] = declare(self, 'seed', 0, 'Seed of the sim backend (noise, drift)',
                             range=(0, 2**31 - 1), read_only=True)
         d['frame_id'] = declare(self, 'frame_id', topics.FT_FRAME, 'frame_id of the wrench stamps',
@@ -112,16 +158,33 @@ class DaqNode(Node):
                                   read_only=True)
         d['netft.port'] = declare(self, 'netft.port', 49152, 'Net F/T RDT UDP port',
                                   range=(1, 65535), read_only=True)
-        d['netft.counts_per_force'] = declare(self, 'netft.counts_per_force', 1e6,
-                                              'Net F/T counts per N (its configuration page)',
-                                              range=(1.0, 1e12), read_only=True)
-        d['netft.counts_per_torque'] = declare(self, 'netft.counts_per_torque', 1e6,
-                                               'Net F/T counts per N m (its configuration page)',
-                                               range=(1.0, 1e12), read_only=True)
+        d['netft.counts_per_force'] = declare(self, 'netft.counts_per_force', 0.0,
+                                              'Net F/T counts per N; 0 = read from the box '
+                                              '(TCP READCALINFO)', range=(0.0, 1e12), read_only=True)
+        d['netft.counts_per_torque'] = declare(self, 'netft.counts_per_torque', 0.0,
+                                               'Net F/T counts per N m; 0 = read from the box',
+                                               range=(0.0, 1e12), read_only=True)
+        d['netft.rdt_rate_hz'] = declare(self, 'netft.rdt_rate_hz', 0.0,
+                                         'Net F/T RDT output rate [Hz]; 0 = read from the box '
+                                         '(netftapi2.xml comrdtrate)', range=(0.0, 7000.0),
+                                         read_only=True)
+        d['netft.calinfo_port'] = declare(self, 'netft.calinfo_port', 49151,
+                                          'Net F/T TCP command port (READCALINFO)',
+                                          range=(1, 65535), read_only=True)
+        d['netft.http_port'] = declare(self, 'netft.http_port', 80,
+                                       'Net F/T web server port (netftapi2.xml)',
+                                       range=(1, 65535), read_only=True)
         d['nidaqmx.device'] = declare(self, 'nidaqmx.device', 'Dev1', 'DAQmx device name',
                                       read_only=True)
         d['nidaqmx.channels'] = declare(self, 'nidaqmx.channels', 'ai0:5',
-                                        'Six differential AI channels, gauges G0..G5', read_only=True)
+                                        'Six AI channels, gauges G0..G5', read_only=True)
+        d['nidaqmx.terminal_config'] = declare(self, 'nidaqmx.terminal_config', 'differential',
+                                               'AI terminal configuration',
+                                               choices=tuple(TERMINAL_CONFIG_NAMES), read_only=True)
+        d['nidaqmx.range_v'] = declare(self, 'nidaqmx.range_v', 0.0,
+                                       'AI input range +-V; 0 = +-OutputRange/2 of the .cal '
+                                       '(OutputRange is the span)', range=(0.0, 10.0),
+                                       read_only=True)
         d['publish_samples'] = declare(self, 'publish_samples', True,
                                        'Publish every sample on /ft/wrench (false: blocks only, '
                                        'for rates beyond what per-sample messages sustain)',
@@ -130,16 +193,20 @@ class DaqNode(Node):
                                           'Sim rig: wings on (false = body-only replicate)')
         d['sim.body_config'] = declare(self, 'sim.body_config', 'half',
                                        'Sim rig body configuration', choices=BODY_CONFIGS)
+        d['sim.sensor_rpy_rad'] = declare(self, 'sim.sensor_rpy_rad', [0.0, 0.0, 0.0],
+                                          'Sim rig: orientation of the load cell axes in the body '
+                                          '(roll, pitch, yaw; R = Rz Ry Rx); /ft/wrench is in the '
+                                          'sensor axes', read_only=True)
+        rpy = list(d['sim.sensor_rpy_rad'])
+        if len(rpy) != 3 or not all(math.isfinite(float(v)) for v in rpy):
+            raise ParameterError(f"daq_node: parameter 'sim.sensor_rpy_rad'={rpy} must be three "
+                                 'finite angles [rad] (roll, pitch, yaw)')
         if not d['frame_id'].strip():
             raise ParameterError("daq_node: parameter 'frame_id' is empty; use ft_sensor")
         fs = d['sample_rate_hz']
         if d['block_rate_hz'] > fs:
             raise ParameterError(f"daq_node: block_rate_hz={d['block_rate_hz']} exceeds "
                                  f'sample_rate_hz={fs}; a block holds at least one sample')
-        if d['backend'] == 'netft' and fs > 7000.0:
-            raise ParameterError(f'daq_node: sample_rate_hz={fs:g} is above what Net F/T RDT '
-                                 'can stream (7000 Hz); set sample_rate_hz:=7000 or lower '
-                                 '(and the same rate on the Net F/T)')
         if d['backend'] == 'nidaqmx' and not d['cal_file']:
             raise ParameterError('daq_node: backend nidaqmx needs cal_file (the sensor\'s ATI .cal '
                                  'file) to turn gauge volts into forces')
@@ -159,14 +226,21 @@ class DaqNode(Node):
             from flap_daq.backends.sim import SimBackend
             return SimBackend(fs, br, seed=p['seed'], rig=Rig(), rated_max=rated,
                               serial=serial or 'SIM-GAMMA', wings_attached=p['sim.wings_attached'],
-                              body_config=p['sim.body_config'])
+                              body_config=p['sim.body_config'],
+                              sensor_rpy_rad=tuple(float(v) for v in p['sim.sensor_rpy_rad']))
         if p['backend'] == 'netft':
             from flap_daq.backends.netft import NetFTBackend
-            return NetFTBackend(p['netft.host'], p['netft.port'], fs,
-                                p['netft.counts_per_force'], p['netft.counts_per_torque'],
-                                rated_max=rated, serial=serial, block_rate_hz=br)
+            return NetFTBackend(p['netft.host'], p['netft.port'],
+                                p['netft.rdt_rate_hz'] or None,
+                                p['netft.counts_per_force'] or None,
+                                p['netft.counts_per_torque'] or None,
+                                rated_max=rated, serial=serial, block_rate_hz=br,
+                                calinfo_port=p['netft.calinfo_port'],
+                                http_port=p['netft.http_port'])
         from flap_daq.backends.nidaqmx_backend import NidaqmxBackend
-        return NidaqmxBackend(self.calibration, p['nidaqmx.device'], p['nidaqmx.channels'], fs, br)
+        return NidaqmxBackend(self.calibration, p['nidaqmx.device'], p['nidaqmx.channels'], fs, br,
+                              range_v=p['nidaqmx.range_v'],
+                              terminal_config=p['nidaqmx.terminal_config'])
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         for prm in params:
@@ -178,6 +252,12 @@ class DaqNode(Node):
         for prm in params:
             if prm.name == 'tare_samples':
                 self.tare_samples = int(prm.value)
+            elif prm.name == 'tare_settle_s':
+                self.tare_settle_s = float(prm.value)
+            elif prm.name == 'tare_not_before_ns':
+                self.tare_not_before_ns = int(prm.value)
+            elif prm.name == 'min_rate_fraction':
+                self.min_rate_fraction = float(prm.value)
         if self.backend_name == 'sim':
             cfg = {'sim.wings_attached': self.backend.wings_attached,
                    'sim.body_config': self.backend.body_config}
@@ -208,8 +288,8 @@ class DaqNode(Node):
             try:
                 block = self.backend.read_block(timeout_s=0.5)
             except BackendFault as exc:
+                # health says ERROR on the next status; no DDS traffic from this thread
                 self.get_logger().error(f'F/T backend fault: {exc}')
-                self._publish_diag(ERROR, str(exc))
                 self._stop.wait(1.0)
                 if self._stop.is_set():
                     break
@@ -225,20 +305,37 @@ class DaqNode(Node):
                 continue
             if block is None or len(block) == 0:
                 continue
-            self._handle(block)
+            self._ingest(block)
 
-    def _handle(self, block) -> None:
+    def _ingest(self, block: Block) -> None:
+        """Acquisition side: tare, saturation, offsets, then hand the block to the ring."""
         raw = block.data
+        stamps = block.stamps_ns()
         tare = self._tare
         if tare is not None:
-            tare.feed(raw)
-        self.saturation.update(raw)
+            tare.feed(raw, stamps)
+        self.saturation.update(raw, block.gauge_fraction)
         with self._offsets_lock:
             tared = raw - self.offsets
         if self._last_index is not None and block.first_index != self._last_index:
             self.stream_gaps += 1
         self._last_index = block.first_index + len(block)
-        stamps = block.stamps_ns()
+        self.samples_acquired += len(block)
+        self.ring.put((block, stamps, tared), len(block))
+
+    def _publish_loop(self) -> None:
+        """Publishing side: may block in DDS without holding up acquisition."""
+        while not self._stop.is_set():
+            item = self.ring.get(0.2)
+            if item is None:
+                continue
+            try:
+                self._publish_block(*item)
+            except Exception as exc:   # e.g. the context shutting down under us
+                if not self._stop.is_set():
+                    self.get_logger().error(f'publishing failed: {exc!r}')
+
+    def _publish_block(self, block: Block, stamps: np.ndarray, tared: np.ndarray) -> None:
         msg = WrenchBlock()
         msg.header.frame_id = self.frame_id
         sec, nsec = ns_to_sec_nanosec(int(stamps[0]))
@@ -247,11 +344,11 @@ class DaqNode(Node):
         msg.first_index = int(block.first_index)
         cols = np.ascontiguousarray(tared.T)
         msg.fx, msg.fy, msg.fz, msg.tx, msg.ty, msg.tz = (array.array('d', c.tobytes()) for c in cols)
-        self.pub_block.publish(msg)
-        if self.publish_samples:
+        if self.publish_samples:        # samples first: the latency that matters is theirs
             publish = self.pub_wrench.publish
             for raw_msg in self.encoder.encode(stamps, tared):
                 publish(raw_msg)
+        self.pub_block.publish(msg)
         self.samples_total += len(block)
         if time.time_ns() - int(stamps[-1]) > self._late_ns:
             self.late_blocks += 1
@@ -260,14 +357,19 @@ class DaqNode(Node):
     def _on_tare(self, request, response):
         reason = tare_refusal(self._motor, self.saturation.saturated)
         if reason is None:
-            collector = TareCollector(self.tare_samples)
+            # only settled data: stamped after the request (+ tare_settle_s) and after the
+            # settle stamp the sweep may have set
+            not_before = max(time.time_ns() + int(self.tare_settle_s * 1e9), self.tare_not_before_ns)
+            collector = TareCollector(self.tare_samples, not_before)
             self._tare = collector
-            timeout = self.tare_samples / self.backend.sample_rate_hz * 3 + 5.0
+            wait_s = max(0.0, (not_before - time.time_ns()) / 1e9)
+            timeout = wait_s + self.tare_samples / self.backend.sample_rate_hz * 3 + 5.0
             done = collector.wait(timeout)
             self._tare = None
             if not done:
-                reason = (f'refused: only {collector.count} of {self.tare_samples} samples arrived '
-                          f'in {timeout:.1f} s; is the backend streaming? (see /diagnostics)')
+                reason = (f'refused: only {collector.count} of {self.tare_samples} samples stamped '
+                          f'after the settle time arrived in {timeout:.1f} s; is the backend '
+                          'streaming? (see /diagnostics); tare again')
             elif self.saturation.saturated:
                 reason = tare_refusal(None, True)
             else:
@@ -283,8 +385,9 @@ class DaqNode(Node):
             self.offsets = offsets
         self._publish_offsets()
         response.success = True
-        response.message = 'tared over {} samples: {}'.format(
-            self.tare_samples, ', '.join(f'{a}={v:.6g}' for a, v in zip(AXES, offsets)))
+        response.message = 'tared over {} samples from t={} ns: {}'.format(
+            self.tare_samples, collector.first_ns,
+            ', '.join(f'{a}={v:.6g}' for a, v in zip(AXES, offsets)))
         self.get_logger().info(response.message)
         return response
 
@@ -298,36 +401,62 @@ class DaqNode(Node):
         self.pub_offsets.publish(msg)
 
     # ---- status -------------------------------------------------------------------------
-    def _publish_status(self) -> None:
+    def _rate(self) -> float:
+        """Published samples per second over the last ``_rate_window_s``."""
         now, total = time.monotonic(), self.samples_total
-        t_prev, n_prev = self._status_prev
-        self._status_prev = (now, total)
-        rate = (total - n_prev) / (now - t_prev) if now > t_prev else 0.0
+        hist = self._rate_hist
+        hist.append((now, total))
+        while len(hist) > 2 and now - hist[1][0] >= self._rate_window_s:
+            hist.popleft()
+        t0, n0 = hist[0]
+        return (total - n0) / (now - t0) if now > t0 else 0.0
+
+    def _publish_status(self) -> None:
+        rate = self._rate()
+        self._status_periods += 1
         load = self.saturation.take_period()
+        gauge = self.saturation.take_gauge_period()
         h = self.backend.health
+        fs = float(self.backend.sample_rate_hz)
+        # the first period after start has no full window yet
+        slow = self._status_periods > 1 and rate < self.min_rate_fraction * fs
+        ok = bool(h.ok) and not slow
+        text = h.message
+        if slow and h.ok:
+            text = (f'effective rate {rate:.0f} Hz is below {self.min_rate_fraction:.0%} of '
+                    f'{fs:g} Hz (acquired {self.samples_acquired}, published {self.samples_total}, '
+                    f'dropped for publishing {self.ring.dropped_samples})')
         msg = DaqStatus()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.frame_id
         msg.backend = self.backend_name
         msg.sensor_serial = self.backend.serial
-        msg.sample_rate_hz = float(self.backend.sample_rate_hz)
+        msg.sample_rate_hz = fs
         msg.effective_rate_hz = float(rate)
-        msg.samples_total = int(total)
+        msg.samples_total = int(self.samples_total)
         msg.samples_dropped = int(h.samples_dropped)
         msg.saturated = bool(self.saturation.saturated)
         msg.load_fraction = [float(min(v, 1e9)) for v in load]
-        msg.ok = bool(h.ok)
-        msg.message = h.message
+        msg.ok = ok
+        msg.message = text
+        msg.min_rate_fraction = float(self.min_rate_fraction)
+        msg.samples_acquired = int(self.samples_acquired)
+        msg.samples_publish_dropped = int(self.ring.dropped_samples)
+        msg.samples_duplicate = int(h.samples_duplicate)
+        msg.overruns = int(h.overruns)
+        msg.stream_gaps = int(self.stream_gaps)
+        msg.gauge_saturated = bool(self.saturation.saturated_gauges)
+        msg.gauge_fraction = [float(v) for v in gauge]
+        msg.sensor_status = int(h.last_status) & 0xFFFFFFFF
+        msg.status_errors = int(h.status_errors)
         self.pub_status.publish(msg)
-        level, text = OK, h.message
-        if not h.ok:
+        level = OK
+        if not ok:
             level = ERROR
         elif self.saturation.saturated:
-            level = WARN
-            axes = ', '.join(AXES[i] for i in self.saturation.saturated_axes)
-            text = f'saturated: {axes} above {self.saturation.fraction:.0%} of rated range'
-        elif np.any(load > self.saturation.fraction):
-            level, text = WARN, 'an axis exceeded the saturation fraction in the last period'
+            level, text = WARN, 'saturated: ' + self.saturation.describe()
+        elif np.any(load > self.saturation.fraction) or np.any(gauge >= self.saturation.gauge_fraction):
+            level, text = WARN, 'an axis or gauge exceeded its saturation fraction in the last period'
         self._publish_diag(level, text, rate=rate, load=load)
 
     def _publish_diag(self, level: int, text: str, rate: float = math.nan,
@@ -335,9 +464,13 @@ class DaqNode(Node):
         h = self.backend.health
         values = {
             'backend': self.backend_name, 'sample_rate_hz': self.backend.sample_rate_hz,
-            'effective_rate_hz': f'{rate:.1f}', 'samples_total': self.samples_total,
-            'samples_dropped': h.samples_dropped, 'stream_gaps': self.stream_gaps,
-            'late_blocks': self.late_blocks,
+            'effective_rate_hz': f'{rate:.1f}', 'min_rate_fraction': self.min_rate_fraction,
+            'samples_acquired': self.samples_acquired, 'samples_total': self.samples_total,
+            'samples_dropped': h.samples_dropped,
+            'samples_publish_dropped': self.ring.dropped_samples,
+            'samples_duplicate': h.samples_duplicate, 'overruns': h.overruns,
+            'sensor_status': f'0x{h.last_status:08x}', 'status_errors': h.status_errors,
+            'stream_gaps': self.stream_gaps, 'late_blocks': self.late_blocks,
             'faults': h.faults, 'reconnects': h.reconnects,
             'saturated': self.saturation.saturated,
             'tare_offsets': ' '.join(f'{v:.6g}' for v in self.offsets)}
@@ -349,12 +482,14 @@ class DaqNode(Node):
     def safe_shutdown(self, executor) -> None:
         """Stop the acquisition thread and release the device."""
         self._stop.set()
+        self.ring.close()
         self._thread.join(timeout=3.0)
+        self._pub_thread.join(timeout=3.0)
         self.backend.stop()
 
 
 def main(args=None) -> int:
-    return run(DaqNode, args=args)
+    return run(DaqNode, args=args, multi_threaded=True)
 
 
 if __name__ == '__main__':
