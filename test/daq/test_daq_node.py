@@ -129,7 +129,7 @@ def test_tare_refused_while_flapping(probe):
 @pytest.mark.parametrize('params, words', [
     ({'sample_rate_hz': -5.0}, 'sample_rate_hz'),
     ({'backend': 'labview'}, 'backend'),
-    ({'backend': 'netft'}, '7000'),
+    ({'backend': 'netft', 'netft.rdt_rate_hz': 9000.0}, '7000'),
     ({'backend': 'nidaqmx'}, 'cal_file'),
     ({'sim.body_config': 'wingless'}, 'sim.body_config'),
     ({'cal_file': '/nonexistent.cal'}, 'not found'),
@@ -228,9 +228,8 @@ def test_netft_backend_node_against_emulator(probe):
     status = probe.collect(DaqStatus, '/ft/status', qos.STATE)
     # drop rdt_sequence 21000 (index 20999), 3 s into the stream, after discovery has settled
     with RdtEmulator(n_records=28000, rate_hz=7000, drop={21000}) as emu:
-        params = {'backend': 'netft', 'sample_rate_hz': 7000.0, 'netft.host': '127.0.0.1',
-                  'netft.port': emu.port, 'netft.counts_per_force': 1e6,
-                  'netft.counts_per_torque': 1e6}
+        params = {'backend': 'netft', 'netft.host': '127.0.0.1', 'netft.port': emu.port,
+                  'netft.calinfo_port': emu.calinfo_port, 'netft.http_port': emu.http_port}
         with NodeProcess('flap_daq', 'daq_node', params) as node:
             wait_for(lambda: any(b.first_index > 22000 for b in blocks), 40, 'netft blocks past the drop')
             wait_for(lambda: any(s.backend == 'netft' and s.samples_dropped == 1 for s in status),
@@ -246,9 +245,9 @@ def test_netft_backend_node_against_emulator(probe):
 
 
 def test_nidaqmx_without_driver_is_a_clear_start_error():
-    import importlib.util
-    if importlib.util.find_spec('nidaqmx') is not None:
-        pytest.skip('nidaqmx installed here')
+    import ctypes.util
+    if ctypes.util.find_library('nidaqmx'):
+        pytest.skip('the NI-DAQmx driver is installed here')
     node = NodeProcess('flap_daq', 'daq_node', {'backend': 'nidaqmx', 'cal_file': str(GAMMA_CAL)}).start()
     try:
         code = node.wait(timeout=30)
