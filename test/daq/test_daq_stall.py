@@ -1,0 +1,72 @@
+"""No reader can stall acquisition: a SIGSTOPped, then kill -9'd subscriber process.
+
+Measured from the node's own counters on /ft/status (rates by counting samples between
+status stamps, never by timing a sleep): acquisition keeps its rate throughout, what the
+publishing thread could not send is counted, health goes ERROR while the published rate is
+low, and the stream recovers once the dead reader is gone.
+"""
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+from rosproc import NodeProcess, Probe, wait_for
+
+from flap_common.ros import qos
+
+HERE = Path(__file__).resolve().parent
+FS = 9000.0
+
+
+def acquired_rate(a, b) -> float:
+    dt = (b.header.stamp.sec - a.header.stamp.sec) + (b.header.stamp.nanosec - a.header.stamp.nanosec) / 1e9
+    return (b.samples_acquired - a.samples_acquired) / dt
+
+
+def test_stopped_then_killed_subscriber_never_stalls_acquisition():
+    from flap_msgs.msg import DaqStatus
+    probe = Probe('stall_probe')
+    status = probe.collect(DaqStatus, '/ft/status', qos.STATE)
+    sub = None
+    try:
+        with NodeProcess('flap_daq', 'daq_node', {'sample_rate_hz': FS,
+                                                  'publish_buffer_s': 3.0}) as node:
+            sub = subprocess.Popen([sys.executable, str(HERE / 'subscriber_proc.py')],
+                                   stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                                   env=os.environ.copy(), start_new_session=True)
+            assert sub.stdout.readline().strip() == 'ready'
+            wait_for(lambda: len(status) >= 3, 30, '/ft/status')
+            before = status[-1]
+            os.kill(sub.pid, signal.SIGSTOP)
+            n0 = len(status)
+            wait_for(lambda: len(status) >= n0 + 8, 60, '/ft/status while the reader is stopped')
+            stopped = status[n0:]
+            os.kill(sub.pid, signal.SIGKILL)
+            sub.wait(timeout=10)
+            n1 = len(status)
+            wait_for(lambda: len(status) >= n1 + 8, 60, '/ft/status after the reader was killed')
+            killed = status[n1:]
+            # acquisition never slowed down, whatever the publisher went through
+            seq = [before] + stopped + killed
+            assert acquired_rate(seq[0], seq[-1]) > 0.9 * FS
+            for a, b in zip(seq, seq[3:]):                     # 3 s windows, under CPU load
+                assert acquired_rate(a, b) > 0.7 * FS, (a.samples_acquired, b.samples_acquired)
+            last = killed[-1]
+            assert last.samples_dropped == 0 and last.stream_gaps == 0
+            # every acquired sample is published, dropped-and-counted, or still in the ring
+            held = last.samples_acquired - last.samples_total - last.samples_publish_dropped
+            assert 0 <= held <= 3.0 * FS + FS / 5, held
+            # when the published rate fell, the status said so (and /diagnostics ERROR with it)
+            for s in stopped + killed:
+                if s.effective_rate_hz < s.min_rate_fraction * FS and s is not stopped[0]:
+                    assert not s.ok and 'below' in s.message
+            # the stream comes back once the dead reader is gone (its lease expires)
+            wait_for(lambda: status[-1].ok and status[-1].effective_rate_hz > 0.9 * FS, 120,
+                     'the published rate to recover after the kill')
+            assert node.alive(), node.log()
+    finally:
+        if sub is not None and sub.poll() is None:
+            os.kill(sub.pid, signal.SIGKILL)
+            sub.wait(timeout=10)
+        probe.close()
