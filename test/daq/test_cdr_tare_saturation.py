@@ -65,3 +65,32 @@ def test_saturation_fraction_and_period():
     np.testing.assert_allclose(s.take_period(), [0.79, 0, 0.85, 0, 0, 0.1])
     assert not s.update(np.zeros((1, 6)))
     np.testing.assert_allclose(s.take_period(), 0)
+
+
+def test_tare_collector_skips_samples_stamped_before_the_settle_stamp():
+    import numpy as np
+    from flap_daq.tare import TareCollector
+    stamps = np.arange(100, dtype=np.int64) * 1000
+    raw = np.zeros((100, 6))
+    raw[:50] = 7.0                        # before settling: the old pitch's offset
+    raw[50:] = 1.0
+    c = TareCollector(30, not_before_ns=50_000)
+    c.feed(raw[:40], stamps[:40])         # all before the stamp: nothing counts
+    assert c.count == 0 and not c.wait(0) and c.skipped == 40
+    c.feed(raw[40:], stamps[40:])
+    assert c.wait(0) and c.count == 30 and c.first_ns == 50_000
+    np.testing.assert_allclose(c.offsets(), 1.0)
+
+
+def test_sensor_axes_rotation_is_r_transpose():
+    import math
+    import numpy as np
+    from flap_daq.backends.sim import rpy_matrix, to_sensor_axes
+    # yaw 90 deg: the sensor x axis points along body y; a body +y force reads +x in the sensor
+    r = rpy_matrix(0.0, 0.0, math.pi / 2)
+    np.testing.assert_allclose(r @ [1, 0, 0], [0, 1, 0], atol=1e-12)
+    w = to_sensor_axes(np.array([[0.0, 2.0, 0.0, 0.0, 0.0, 3.0]]), r)
+    np.testing.assert_allclose(w, [[2.0, 0.0, 0.0, 0.0, 0.0, 3.0]], atol=1e-12)
+    # roll then pitch then yaw about fixed axes: R = Rz Ry Rx, checked on one vector by hand
+    r = rpy_matrix(math.pi / 2, math.pi / 2, 0.0)
+    np.testing.assert_allclose(r @ [0, 1, 0], [1, 0, 0], atol=1e-12)   # Rx: y->z, Ry: z->x

@@ -133,6 +133,8 @@ def test_tare_refused_while_flapping(probe):
     ({'backend': 'nidaqmx'}, 'cal_file'),
     ({'sim.body_config': 'wingless'}, 'sim.body_config'),
     ({'cal_file': '/nonexistent.cal'}, 'not found'),
+    ({'sim.sensor_rpy_rad': [0.0, 1.0]}, 'sim.sensor_rpy_rad'),
+    ({'nidaqmx.terminal_config': 'diff'}, 'nidaqmx.terminal_config'),
 ])
 def test_bad_parameter_refused_at_start(params, words):
     node = NodeProcess('flap_daq', 'daq_node', params).start()
@@ -222,19 +224,29 @@ def DiagnosticStatus_WARN():
 
 
 def test_netft_backend_node_against_emulator(probe):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rdt_emulator import RdtEmulator, counts_for
     DaqStatus, _, WrenchBlock, _, _ = msgs()
     blocks = probe.collect(WrenchBlock, '/ft/wrench_block', qos.SENSOR)
     status = probe.collect(DaqStatus, '/ft/status', qos.STATE)
-    # drop rdt_sequence 21000 (index 20999), 3 s into the stream, after discovery has settled
-    with RdtEmulator(n_records=28000, rate_hz=7000, drop={21000}) as emu:
+    diags = probe.collect(DiagnosticArray, '/diagnostics', qos.STATE)
+    # drop rdt_sequence 21000 (index 20999), 3 s into the stream, after discovery has settled;
+    # 24000 sent twice; a status word on 25000. Rate and counts come from the box.
+    with RdtEmulator(n_records=35000, rate_hz=7000, drop={21000}, duplicate={24000},
+                     status={25000: 0x80000001}) as emu:
         params = {'backend': 'netft', 'netft.host': '127.0.0.1', 'netft.port': emu.port,
                   'netft.calinfo_port': emu.calinfo_port, 'netft.http_port': emu.http_port}
         with NodeProcess('flap_daq', 'daq_node', params) as node:
             wait_for(lambda: any(b.first_index > 22000 for b in blocks), 40, 'netft blocks past the drop')
             wait_for(lambda: any(s.backend == 'netft' and s.samples_dropped == 1 for s in status),
                      10, 'netft status counting the dropped record')
+            wait_for(lambda: any(s.sensor_status == 0x80000001 and not s.ok for s in status), 20,
+                     'the sensor fault on /ft/status')
+            wait_for(lambda: any(st.level == DiagnosticStatus.ERROR and 'status word' in st.message
+                                 for d in diags for st in d.status), 15, '/diagnostics ERROR')
             assert node.alive(), node.log()
+    s = [s for s in status if s.sensor_status][-1]
+    assert s.samples_duplicate == 1 and s.status_errors == 1 and s.sample_rate_hz == 7000.0
     bl = [b for b in blocks if b.sample_rate_hz == 7000.0]
     for b in bl:                          # index i carries rdt_sequence i + 1
         assert b.fx[0] == pytest.approx(counts_for(b.first_index + 1)[0] / 1e6)
@@ -242,6 +254,28 @@ def test_netft_backend_node_against_emulator(probe):
     idx = np.concatenate([b.first_index + np.arange(len(b.fx)) for b in bl])
     assert 20999 not in idx and 20998 in idx and 21000 in idx
     assert np.all(np.diff(idx) >= 1)
+
+
+def test_sim_sensor_mounting_rotates_the_wrench_into_sensor_axes(probe):
+    """sim.sensor_rpy_rad yaw 180 deg: Fz (weight) unchanged, Fx and Ty flip sign."""
+    _, _, WrenchBlock, _, _ = msgs()
+    blocks = probe.collect(WrenchBlock, '/ft/wrench_block', qos.SENSOR)
+
+    def mean_of(params):
+        del blocks[:]
+        with NodeProcess('flap_daq', 'daq_node', {'seed': 2, **params}) as node:
+            wait_for(lambda: len(blocks) >= 30, 30, 'wrench blocks')
+            assert node.alive(), node.log()
+        got = blocks[10:30]
+        return np.array([[np.mean(b.fx), np.mean(b.fy), np.mean(b.fz), np.mean(b.tx),
+                          np.mean(b.ty), np.mean(b.tz)] for b in got]).mean(axis=0)
+
+    aligned = mean_of({})
+    yawed = mean_of({'sim.sensor_rpy_rad': [0.0, 0.0, float(np.pi)]})
+    assert abs(aligned[2]) > 1.0                             # the rig's weight on Fz
+    assert yawed[2] == pytest.approx(aligned[2], abs=0.02)
+    assert yawed[4] == pytest.approx(-aligned[4], abs=2e-3)  # Ty flips: R^T about z by pi
+    assert yawed[0] == pytest.approx(-aligned[0], abs=0.02)
 
 
 def test_nidaqmx_without_driver_is_a_clear_start_error():
@@ -254,3 +288,75 @@ def test_nidaqmx_without_driver_is_a_clear_start_error():
     finally:
         node.stop()
     assert code == 2 and 'nidaqmx' in node.log() and 'backend:=sim' in node.log()
+
+
+def _set_params(probe, values):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    params = []
+    for name, value in values.items():
+        v = ParameterValue()
+        if isinstance(value, float):
+            v.type, v.double_value = ParameterType.PARAMETER_DOUBLE, value
+        else:
+            v.type, v.integer_value = ParameterType.PARAMETER_INTEGER, int(value)
+        params.append(Parameter(name=name, value=v))
+    res = probe.call(SetParameters, '/daq_node/set_parameters',
+                     SetParameters.Request(parameters=params), timeout=30).results
+    assert all(r.successful for r in res), [r.reason for r in res]
+
+
+def test_tare_uses_only_settled_samples_and_never_blocks_the_executor(probe):
+    """A 3 s tare: /ft/status and the parameter services keep answering meanwhile; the tare
+    averages only samples stamped after the settle stamp; too few of them = refused."""
+    from rcl_interfaces.srv import GetParameters
+    DaqStatus, _, _, _, Trigger = msgs()
+    status = probe.collect(DaqStatus, '/ft/status', qos.STATE)
+    with NodeProcess('flap_daq', 'daq_node', {'tare_samples': 27000, 'seed': 3}) as node:
+        wait_for(lambda: len(status) >= 2, 30, '/ft/status')
+        settle_ns = time.time_ns() + 2_000_000_000          # "the rig settles in 2 s"
+        _set_params(probe, {'tare_not_before_ns': settle_ns})
+        client = probe.node.create_client(Trigger, '/daq_node/tare')
+        assert client.wait_for_service(timeout_sec=30)
+        n_status = len(status)
+        future = client.call_async(Trigger.Request())
+        # while the tare collects (>= 2 s settle + 3 s of samples) the executor serves others
+        get = probe.call(GetParameters, '/daq_node/get_parameters',
+                         GetParameters.Request(names=['tare_samples']), timeout=30)
+        assert get.values[0].integer_value == 27000
+        assert not future.done()
+        wait_for(lambda: len(status) >= n_status + 2, 30, '/ft/status during the tare')
+        assert not future.done()
+        wait_for(future.done, 60, 'the tare response')
+        resp = future.result()
+        assert resp.success, resp.message
+        first = int(resp.message.split('from t=')[1].split(' ')[0])
+        assert settle_ns <= first < settle_ns + 1_000_000_000 // 50 + 1   # first sample after it
+        # refusal: a settle stamp the node cannot reach in its tare timeout
+        _set_params(probe, {'tare_not_before_ns': 0, 'tare_timeout_s': 0.5})
+        resp = probe.call(Trigger, '/daq_node/tare', Trigger.Request(), timeout=30)
+        assert not resp.success and 'only' in resp.message and 'of 27000' in resp.message
+        assert node.alive(), node.log()
+
+
+def test_low_effective_rate_is_an_error():
+    """min_rate_fraction 1.0 with a rate the sim cannot exceed: ok goes false, /diagnostics ERROR."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    DaqStatus, _, _, _, _ = msgs()
+    p = Probe('rate_probe')
+    try:
+        status = p.collect(DaqStatus, '/ft/status', qos.STATE)
+        diags = p.collect(DiagnosticArray, '/diagnostics', qos.STATE)
+        with NodeProcess('flap_daq', 'daq_node', {'min_rate_fraction': 0.9}) as node:
+            wait_for(lambda: len(status) >= 3 and status[-1].ok, 30, 'healthy /ft/status')
+            # the published rate sits a hair below or above 9000: 1.0 x 9000 trips on any deficit
+            _set_params(p, {'min_rate_fraction': 1.0})
+            wait_for(lambda: any(not s.ok and 'below' in s.message for s in status), 30,
+                     'ok = false on a low rate')
+            bad = [s for s in status if not s.ok][-1]
+            assert bad.effective_rate_hz < 9000.0 and bad.min_rate_fraction == 1.0
+            wait_for(lambda: any(st.level == DiagnosticStatus.ERROR and 'below' in st.message
+                                 for d in diags for st in d.status), 15, '/diagnostics ERROR')
+            assert node.alive(), node.log()
+    finally:
+        p.close()

@@ -65,6 +65,7 @@ class DaqNode(Node):
         self.tare_samples = p['tare_samples']
         self.tare_settle_s = p['tare_settle_s']
         self.tare_not_before_ns = p['tare_not_before_ns']
+        self.tare_timeout_s = p['tare_timeout_s']
         self.min_rate_fraction = p['min_rate_fraction']
         self.publish_samples = p['publish_samples']
         self.block_rate_hz = p['block_rate_hz']
@@ -135,6 +136,10 @@ class DaqNode(Node):
                                           '~/tare averages only samples stamped at or after this '
                                           'time [ns since the epoch] (the rig settled); 0 = unused',
                                           range=(0, 2**63 - 1))
+        d['tare_timeout_s'] = declare(self, 'tare_timeout_s', 0.0,
+                                      '~/tare gives up (refuses) after this long without enough '
+                                      'settled samples; 0 = 3x the tare window + 5 s',
+                                      range=(0.0, 3600.0))
         d['min_rate_fraction'] = declare(self, 'min_rate_fraction', 0.9,
                                          '/ft/status ok = false and /diagnostics ERROR while the '
                                          'published rate is below this fraction of sample_rate_hz',
@@ -254,6 +259,8 @@ class DaqNode(Node):
                 self.tare_samples = int(prm.value)
             elif prm.name == 'tare_settle_s':
                 self.tare_settle_s = float(prm.value)
+            elif prm.name == 'tare_timeout_s':
+                self.tare_timeout_s = float(prm.value)
             elif prm.name == 'tare_not_before_ns':
                 self.tare_not_before_ns = int(prm.value)
             elif prm.name == 'min_rate_fraction':
@@ -361,12 +368,20 @@ class DaqNode(Node):
             # settle stamp the sweep may have set
             not_before = max(time.time_ns() + int(self.tare_settle_s * 1e9), self.tare_not_before_ns)
             collector = TareCollector(self.tare_samples, not_before)
-            self._tare = collector
             wait_s = max(0.0, (not_before - time.time_ns()) / 1e9)
-            timeout = wait_s + self.tare_samples / self.backend.sample_rate_hz * 3 + 5.0
-            done = collector.wait(timeout)
-            self._tare = None
-            if not done:
+            timeout = wait_s + (self.tare_timeout_s or
+                                self.tare_samples / self.backend.sample_rate_hz * 3 + 5.0)
+            if wait_s > 600.0:
+                reason = (f'refused: the settle stamp tare_not_before_ns is {wait_s:.0f} s in the '
+                          'future; set it to when the rig settled (ns since the epoch) or 0')
+                done = False
+            else:
+                self._tare = collector
+                done = collector.wait(timeout)
+                self._tare = None
+            if reason is not None:
+                pass
+            elif not done:
                 reason = (f'refused: only {collector.count} of {self.tare_samples} samples stamped '
                           f'after the settle time arrived in {timeout:.1f} s; is the backend '
                           'streaming? (see /diagnostics); tare again')
