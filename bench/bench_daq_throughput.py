@@ -8,6 +8,8 @@ time - sample stamp (p50 / p99). Then the same for WrenchBlock at --block-rate-h
 
     python bench/bench_daq_throughput.py --duration 60            # the issue's 60 s figure
     python bench/bench_daq_throughput.py --duration 10 --rates 9000 12000
+    python bench/bench_daq_throughput.py --rates 9000 --block-rate-hz 10 --node ./old_daq_node
+                                                    # compare another build under the same load
 """
 from __future__ import annotations
 
@@ -128,10 +130,11 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def run_one(mode: str, rate: float, duration: float, block_rate: float, env: dict) -> dict:
+def run_one(mode: str, rate: float, duration: float, block_rate: float, env: dict,
+            node_cmd: list[str]) -> dict:
     params = ['-p', f'sample_rate_hz:={float(rate)!r}', '-p', f'block_rate_hz:={float(block_rate)!r}',
               '-p', f'publish_samples:={"true" if mode == "wrench" else "false"}']
-    node = subprocess.Popen([str(EXE), '--ros-args', *params], env=env,
+    node = subprocess.Popen([*node_cmd, '--ros-args', *params], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(1.5)
@@ -163,14 +166,16 @@ def main() -> int:
                     help='per-sample WrenchStamped rates to try, ascending')
     ap.add_argument('--block-samples-hz', type=float, default=50000,
                     help='sample rate carried as WrenchBlock only')
-    ap.add_argument('--block-rate-hz', type=float, default=10)
+    ap.add_argument('--block-rate-hz', type=float, default=50,
+                    help="daq_node's block_rate_hz (its default: 50)")
+    ap.add_argument('--node', default=str(EXE), help='daq_node executable to measure')
     ap.add_argument('--subscriber', choices=('wrench', 'block'), help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.subscriber:
         subscriber(a.subscriber, a.rates[0], a.duration, settle=1.0)
         return 0
-    if not EXE.exists():
-        print(f'{EXE} missing: run `make setup` first', file=sys.stderr)
+    if not Path(a.node).exists():
+        print(f'{a.node} missing: run `make setup` first', file=sys.stderr)
         return 1
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env = {**os.environ, 'ROS_DOMAIN_ID': os.environ.get('BENCH_DOMAIN_ID', str(random.randint(100, 110))),
@@ -181,13 +186,13 @@ def main() -> int:
     print(f'# daq_node -> subscriber process, {a.duration:g} s per rate, {os.cpu_count()} cores, '
           f'load average {os.getloadavg()[0]:.1f} at start')
     for rate in a.rates:
-        r = run_one('wrench', rate, a.duration, a.block_rate_hz, env)
+        r = run_one('wrench', rate, a.duration, a.block_rate_hz, env, [a.node])
         print(json.dumps(r), flush=True)
         if r.get('lost') == 0 and r.get('received', 0) > 0:
             best = rate
         else:
             break
-    r = run_one('block', a.block_samples_hz, a.duration, a.block_rate_hz, env)
+    r = run_one('block', a.block_samples_hz, a.duration, a.block_rate_hz, env, [a.node])
     print(json.dumps(r), flush=True)
     print(f'highest per-sample WrenchStamped rate with zero loss: {best} Hz')
     print(f'WrenchBlock at {a.block_samples_hz:g} samples/s: lost {r.get("lost")} of {r.get("expected")}')

@@ -16,6 +16,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- nidaqmx (PyPI, pinned in requirements.txt) for backend:=nidaqmx only; imported lazily -->
 
   <test_depend>python3-pytest</test_depend>
 
