@@ -8,7 +8,7 @@ time - sample stamp (p50 / p99). Then the same for WrenchBlock at --block-rate-h
 
     python bench/bench_daq_throughput.py --duration 60            # the issue's 60 s figure
     python bench/bench_daq_throughput.py --duration 10 --rates 9000 12000
-    python bench/bench_daq_throughput.py --rates 9000 --block-rate-hz 10 --node ./old_daq_node
+    python bench/bench_daq_throughput.py --rates 9000 --node ./old_daq_node
                                                     # compare another build under the same load
 """
 from __future__ import annotations
@@ -131,8 +131,9 @@ def cpu_seconds(pid: int) -> float:
 
 
 def run_one(mode: str, rate: float, duration: float, block_rate: float, env: dict,
-            node_cmd: list[str]) -> dict:
+            node_cmd: list[str], read_rate: float = 0.0) -> dict:
     params = ['-p', f'sample_rate_hz:={float(rate)!r}', '-p', f'block_rate_hz:={float(block_rate)!r}',
+              *(['-p', f'read_rate_hz:={float(read_rate)!r}'] if read_rate else []),
               '-p', f'publish_samples:={"true" if mode == "wrench" else "false"}']
     node = subprocess.Popen([*node_cmd, '--ros-args', *params], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -166,8 +167,10 @@ def main() -> int:
                     help='per-sample WrenchStamped rates to try, ascending')
     ap.add_argument('--block-samples-hz', type=float, default=50000,
                     help='sample rate carried as WrenchBlock only')
-    ap.add_argument('--block-rate-hz', type=float, default=50,
-                    help="daq_node's block_rate_hz (its default: 50)")
+    ap.add_argument('--block-rate-hz', type=float, default=10,
+                    help="daq_node's block_rate_hz (WrenchBlocks/s, its default: 10)")
+    ap.add_argument('--read-rate-hz', type=float, default=0.0,
+                    help="daq_node's read_rate_hz (device reads/s; 0 = its default, 50)")
     ap.add_argument('--node', default=str(EXE), help='daq_node executable to measure')
     ap.add_argument('--subscriber', choices=('wrench', 'block'), help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -186,13 +189,13 @@ def main() -> int:
     print(f'# daq_node -> subscriber process, {a.duration:g} s per rate, {os.cpu_count()} cores, '
           f'load average {os.getloadavg()[0]:.1f} at start')
     for rate in a.rates:
-        r = run_one('wrench', rate, a.duration, a.block_rate_hz, env, [a.node])
+        r = run_one('wrench', rate, a.duration, a.block_rate_hz, env, [a.node], a.read_rate_hz)
         print(json.dumps(r), flush=True)
         if r.get('lost') == 0 and r.get('received', 0) > 0:
             best = rate
         else:
             break
-    r = run_one('block', a.block_samples_hz, a.duration, a.block_rate_hz, env, [a.node])
+    r = run_one('block', a.block_samples_hz, a.duration, a.block_rate_hz, env, [a.node], a.read_rate_hz)
     print(json.dumps(r), flush=True)
     print(f'highest per-sample WrenchStamped rate with zero loss: {best} Hz')
     print(f'WrenchBlock at {a.block_samples_hz:g} samples/s: lost {r.get("lost")} of {r.get("expected")}')

@@ -77,7 +77,7 @@ def test_tare_zeroes_wind_off_mean_and_is_latched(probe):
         def stamped_after():
             return [b for b in list(blocks)
                     if b.header.stamp.sec * 10**9 + b.header.stamp.nanosec > t_resp]
-        wait_for(lambda: len(stamped_after()) >= 20, 20, 'blocks after the tare')
+        wait_for(lambda: len(stamped_after()) >= 8, 20, 'blocks after the tare')
         after = stamped_after()
         fz = np.concatenate([np.asarray(b.fz) for b in after])
         fx = np.concatenate([np.asarray(b.fx) for b in after])
@@ -126,11 +126,11 @@ def test_tare_refused_while_flapping(probe):
             def flapping_blocks():
                 return [b for b in list(blocks)
                         if b.header.stamp.sec * 10**9 + b.header.stamp.nanosec > t_flap]
-            wait_for(lambda: len(flapping_blocks()) >= 25, 30, 'blocks while flapping')
+            wait_for(lambda: len(flapping_blocks()) >= 5, 30, 'blocks while flapping')
         finally:
             probe.node.destroy_timer(timer)
         # the sim follows the motor state: 3 Hz flapping -> ~1 N wing inertia on Fz
-        fz = np.concatenate([np.asarray(b.fz) for b in flapping_blocks()[:25]])   # 0.5 s
+        fz = np.concatenate([np.asarray(b.fz) for b in flapping_blocks()[:5]])   # 0.5 s
         assert fz.std() > 0.3
         assert node.alive(), node.log()
 
@@ -190,15 +190,15 @@ def test_sim_rig_parameters_at_run_time(probe):
 
     with NodeProcess('flap_daq', 'daq_node') as node:
         wait_for(lambda: len(blocks) >= 2, 30, 'wrench blocks')
-        with_wings = mean_fz(20)
+        with_wings = mean_fz(5)
         assert set_param('sim.wings_attached', False).successful
-        without = mean_fz(20)
+        without = mean_fz(5)
         # two 10 g wings weigh 0.196 N (wind off, alpha = 0)
         assert with_wings - without == pytest.approx(-2 * 0.010 * 9.80665, abs=0.02)
         bad = set_param('sim.body_config', 'wingless')
         assert not bad.successful and 'half' in bad.reason
         assert set_param('sim.body_config', 'tail').successful
-        assert abs(mean_fz(20) - without) > 0.1           # the tail body is heavier
+        assert abs(mean_fz(5) - without) > 0.1           # the tail body is heavier
         assert node.alive(), node.log()
 
 
@@ -345,7 +345,7 @@ def test_tare_uses_only_settled_samples_and_never_blocks_the_executor(probe):
         resp = future.result()
         assert resp.success, resp.message
         first = int(resp.message.split('from t=')[1].split(' ')[0])
-        assert settle_ns <= first < settle_ns + 1_000_000_000 // 50 + 1   # first sample after it
+        assert 0 <= first - settle_ns < 111_112          # the first sample at or after it
         # refusal: a settle stamp the node cannot reach in its tare timeout
         _set_params(probe, {'tare_not_before_ns': 0, 'tare_timeout_s': 0.5})
         resp = probe.call(Trigger, '/daq_node/tare', Trigger.Request(), timeout=30)

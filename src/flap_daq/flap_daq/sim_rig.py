@@ -121,6 +121,8 @@ class RigPhysics:
     # ---- the pieces -------------------------------------------------------------------
     def wing_aero(self, s: RigState) -> np.ndarray:
         """(n, 6) aerodynamic load of both wings (symmetric: Fx, Fz, Ty only)."""
+        if not (np.any(s.wind_mps) or np.any(s.theta_dot)):
+            return np.zeros((s.theta.shape[0], 6))   # no air speed: exactly zero (wind off, parked)
         th = s.theta[:, None]
         r = self.r[None, :]
         a = s.pitch[:, None]
@@ -197,6 +199,8 @@ class RigPhysics:
 
     def gearbox(self, s: RigState) -> np.ndarray:
         """(n, 6) vibration harmonics of the drive, phase-locked to the wingbeat."""
+        if not np.any(s.frequency_hz):
+            return np.zeros((s.phase.shape[0], 6))   # drive at rest: exactly zero
         f2 = (s.frequency_hz ** 2)[:, None]
         out = np.zeros((s.phase.shape[0], 6))
         for k, order in enumerate(self.gear_orders):

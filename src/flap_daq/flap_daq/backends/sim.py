@@ -73,6 +73,7 @@ class SimBackend(Backend):
         super().__init__(sample_rate_hz, rated_max, serial)
         # the load cell's axes in the body: the rig's loads (body frame) are measured as R^T F_b
         self.sensor_rotation = rpy_matrix(*sensor_rpy_rad)
+        self._rotated = not np.array_equal(self.sensor_rotation, np.eye(3))
         self.block_rate_hz = float(block_rate_hz)
         self.physics = RigPhysics(rig, seed=seed)
         self.clock_ns = clock_ns
@@ -156,7 +157,7 @@ class SimBackend(Backend):
         idx = np.searchsorted(np.asarray(stamps, dtype=np.int64), t_ns, side='right') - 1
         idx = np.maximum(idx, 0)
         h = 1e-4
-        for j in np.unique(idx):
+        for j in ((idx[0],) if idx[0] == idx[-1] else np.unique(idx)):   # sorted: one state is common
             w = wings[int(j)]
             sel = idx == j
             dt = (t_ns[sel] - (w.stamp_ns if w is not IDLE_WING else t_ns[sel])) / NS
@@ -187,6 +188,6 @@ class SimBackend(Backend):
                          np.full(n, wind), np.full(n, rho))
         data = self.physics.measure(state, (t_ns - self.t0_ns) / NS + 60.0,
                                     self.wings_attached, self.body_config)
-        if not np.array_equal(self.sensor_rotation, np.eye(3)):
+        if self._rotated:
             data = to_sensor_axes(data, self.sensor_rotation)
         return Block(first_index, int(t_ns[0]), self.sample_rate_hz, data)

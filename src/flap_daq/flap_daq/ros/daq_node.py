@@ -78,8 +78,10 @@ class DaqNode(Node):
         self._last_index: Optional[int] = None
         self.stream_gaps = 0
         self.late_blocks = 0            # published > 2 block periods after their last sample
-        self._late_ns = int(2e9 / p['block_rate_hz'] + 50e6)
+        self._late_ns = int(2e9 / p['read_rate_hz'] + 50e6)
         self._rate_window_s = max(2.0, 3.0 / p['block_rate_hz'])
+        self._block_parts: list = []    # the reads of the WrenchBlock being assembled
+        self._block_held = 0
         self._rate_hist: deque[tuple[float, int]] = deque()
         self._status_periods = 0
 
@@ -102,6 +104,8 @@ class DaqNode(Node):
         except (BackendFault, OSError, ValueError) as exc:
             raise ParameterError(f'daq_node: backend {self.backend_name} failed to start: {exc}') from exc
         fs = self.backend.sample_rate_hz        # Net F/T: the box's RDT rate
+        self.read_samples = max(1, int(round(fs / p['read_rate_hz'])))
+        self.block_samples = max(self.read_samples, int(round(fs / p['block_rate_hz'])))
         self.ring: BlockRing = BlockRing(max(1, int(p['publish_buffer_s'] * fs)))
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._acquire, name='daq-acquire', daemon=True)
@@ -120,10 +124,16 @@ class DaqNode(Node):
         d['sample_rate_hz'] = declare(self, 'sample_rate_hz', 9000.0,
                                       'Sample rate [Hz] (the paper: 9000; Net F/T at most 7000)',
                                       range=(1.0, 100000.0), read_only=True)
-        d['block_rate_hz'] = declare(self, 'block_rate_hz', 50.0,
-                                     'Blocks read (and WrenchBlocks published) per second; a '
-                                     'sample waits up to one block period before it is published',
+        d['block_rate_hz'] = declare(self, 'block_rate_hz', 10.0,
+                                     'WrenchBlocks published per second',
                                      range=(1.0, 200.0), read_only=True)
+        d['read_rate_hz'] = declare(self, 'read_rate_hz', 0.0,
+                                    'Device reads per second: a sample waits up to one read '
+                                    'period before /ft/wrench carries it (latency); at least '
+                                    'block_rate_hz; 0 = max(50, block_rate_hz)',
+                                    range=(0.0, 200.0), read_only=True)
+        if d['read_rate_hz'] == 0.0:
+            d['read_rate_hz'] = max(50.0, d['block_rate_hz'])
         d['cal_file'] = declare(self, 'cal_file', '',
                                 'ATI .cal file of the sensor (required for nidaqmx; gives rated '
                                 'ranges and serial for all backends)', read_only=True)
@@ -209,6 +219,13 @@ class DaqNode(Node):
         if not d['frame_id'].strip():
             raise ParameterError("daq_node: parameter 'frame_id' is empty; use ft_sensor")
         fs = d['sample_rate_hz']
+        if d['read_rate_hz'] < d['block_rate_hz']:
+            raise ParameterError(f"daq_node: read_rate_hz={d['read_rate_hz']} is below "
+                                 f"block_rate_hz={d['block_rate_hz']}; a WrenchBlock is made of "
+                                 'whole reads: raise read_rate_hz or lower block_rate_hz')
+        if d['read_rate_hz'] > fs:
+            raise ParameterError(f"daq_node: read_rate_hz={d['read_rate_hz']} exceeds "
+                                 f'sample_rate_hz={fs}; a read holds at least one sample')
         if d['block_rate_hz'] > fs:
             raise ParameterError(f"daq_node: block_rate_hz={d['block_rate_hz']} exceeds "
                                  f'sample_rate_hz={fs}; a block holds at least one sample')
@@ -224,7 +241,7 @@ class DaqNode(Node):
         return d
 
     def _make_backend(self, p: dict) -> Backend:
-        fs, br = p['sample_rate_hz'], p['block_rate_hz']
+        fs, br = p['sample_rate_hz'], p['read_rate_hz']     # the backend reads at read_rate_hz
         rated = self.calibration.rated_max if self.calibration else GAMMA_SI_65_5_MAX
         serial = self.calibration.serial if self.calibration else ''
         if p['backend'] == 'sim':
@@ -343,22 +360,38 @@ class DaqNode(Node):
                     self.get_logger().error(f'publishing failed: {exc!r}')
 
     def _publish_block(self, block: Block, stamps: np.ndarray, tared: np.ndarray) -> None:
+        """Every sample now (latency); the read joins the WrenchBlock being assembled."""
+        if self.publish_samples:
+            publish = self.pub_wrench.publish
+            for raw_msg in self.encoder.encode(stamps, tared):
+                publish(raw_msg)
+        parts = self._block_parts
+        if parts and parts[-1][0].first_index + len(parts[-1][0]) != block.first_index:
+            self._flush_block()                     # a WrenchBlock holds contiguous samples only
+            parts = self._block_parts
+        parts.append((block, stamps, tared))
+        self._block_held += len(block)
+        if self._block_held >= self.block_samples - self.read_samples // 2:
+            self._flush_block()
+        self.samples_total += len(block)
+        if time.time_ns() - int(stamps[-1]) > self._late_ns:
+            self.late_blocks += 1
+
+    def _flush_block(self) -> None:
+        parts, self._block_parts, self._block_held = self._block_parts, [], 0
+        if not parts:
+            return
+        first, stamps = parts[0][0], parts[0][1]
+        tared = parts[0][2] if len(parts) == 1 else np.concatenate([t for _, _, t in parts])
         msg = WrenchBlock()
         msg.header.frame_id = self.frame_id
         sec, nsec = ns_to_sec_nanosec(int(stamps[0]))
         msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
-        msg.sample_rate_hz = float(block.sample_rate_hz)
-        msg.first_index = int(block.first_index)
+        msg.sample_rate_hz = float(first.sample_rate_hz)
+        msg.first_index = int(first.first_index)
         cols = np.ascontiguousarray(tared.T)
         msg.fx, msg.fy, msg.fz, msg.tx, msg.ty, msg.tz = (array.array('d', c.tobytes()) for c in cols)
-        if self.publish_samples:        # samples first: the latency that matters is theirs
-            publish = self.pub_wrench.publish
-            for raw_msg in self.encoder.encode(stamps, tared):
-                publish(raw_msg)
         self.pub_block.publish(msg)
-        self.samples_total += len(block)
-        if time.time_ns() - int(stamps[-1]) > self._late_ns:
-            self.late_blocks += 1
 
     # ---- tare -------------------------------------------------------------------------
     def _on_tare(self, request, response):
@@ -500,6 +533,11 @@ class DaqNode(Node):
         self.ring.close()
         self._thread.join(timeout=3.0)
         self._pub_thread.join(timeout=3.0)
+        if not self._pub_thread.is_alive():
+            try:
+                self._flush_block()             # the last partial WrenchBlock
+            except Exception:                   # the context may be gone already
+                pass
         self.backend.stop()
 
 
