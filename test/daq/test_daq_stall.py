@@ -35,7 +35,11 @@ def test_stopped_then_killed_subscriber_never_stalls_acquisition():
             sub = subprocess.Popen([sys.executable, str(HERE / 'subscriber_proc.py')],
                                    stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
                                    env=os.environ.copy(), start_new_session=True)
-            assert sub.stdout.readline().strip() == 'ready'
+            for line in sub.stdout:        # Fast DDS may print its own warnings first
+                if line.strip() == 'ready':
+                    break
+            else:
+                raise AssertionError('the subscriber process exited before any sample')
             wait_for(lambda: len(status) >= 3, 30, '/ft/status')
             before = status[-1]
             os.kill(sub.pid, signal.SIGSTOP)
@@ -59,8 +63,12 @@ def test_stopped_then_killed_subscriber_never_stalls_acquisition():
             assert 0 <= held <= 3.0 * FS + FS / 5, held
             # when the published rate fell, the status said so (and /diagnostics ERROR with it)
             for s in stopped + killed:
-                if s.effective_rate_hz < s.min_rate_fraction * FS and s is not stopped[0]:
+                if s.effective_rate_hz < s.min_rate_fraction * FS:
                     assert not s.ok and 'below' in s.message
+            for a, b in zip(seq, seq[1:]):                     # and while it dropped samples
+                if b.samples_publish_dropped > a.samples_publish_dropped:
+                    assert not b.ok and 'dropped for publishing' in b.message
+            assert last.samples_publish_dropped > 0 and not all(s.ok for s in stopped + killed)
             # the stream comes back once the dead reader is gone (its lease expires)
             wait_for(lambda: status[-1].ok and status[-1].effective_rate_hz > 0.9 * FS, 120,
                      'the published rate to recover after the kill')

@@ -79,7 +79,8 @@ class DaqNode(Node):
         self.stream_gaps = 0
         self.late_blocks = 0            # published > 2 block periods after their last sample
         self._late_ns = int(2e9 / p['read_rate_hz'] + 50e6)
-        self._rate_window_s = max(2.0, 3.0 / p['block_rate_hz'])
+        self._rate_window_s = max(3.0, 3.0 / p['read_rate_hz'])
+        self._dropped_prev = 0
         self._block_parts: list = []    # the reads of the WrenchBlock being assembled
         self._block_held = 0
         self._rate_hist: deque[tuple[float, int]] = deque()
@@ -150,7 +151,7 @@ class DaqNode(Node):
                                       '~/tare gives up (refuses) after this long without enough '
                                       'settled samples; 0 = 3x the tare window + 5 s',
                                       range=(0.0, 3600.0))
-        d['min_rate_fraction'] = declare(self, 'min_rate_fraction', 0.9,
+        d['min_rate_fraction'] = declare(self, 'min_rate_fraction', 0.5,
                                          '/ft/status ok = false and /diagnostics ERROR while the '
                                          'published rate is below this fraction of sample_rate_hz',
                                          range=(0.0, 1.0))
@@ -468,12 +469,18 @@ class DaqNode(Node):
         fs = float(self.backend.sample_rate_hz)
         # the first period after start has no full window yet
         slow = self._status_periods > 1 and rate < self.min_rate_fraction * fs
-        ok = bool(h.ok) and not slow
+        dropped = self.ring.dropped_samples
+        dropping = dropped > self._dropped_prev        # samples lost to a stalled publisher now
+        self._dropped_prev = dropped
+        ok = bool(h.ok) and not slow and not dropping
         text = h.message
-        if slow and h.ok:
-            text = (f'effective rate {rate:.0f} Hz is below {self.min_rate_fraction:.0%} of '
-                    f'{fs:g} Hz (acquired {self.samples_acquired}, published {self.samples_total}, '
-                    f'dropped for publishing {self.ring.dropped_samples})')
+        if h.ok and (slow or dropping):
+            text = (f'effective rate {rate:.0f} Hz' +
+                    (f' is below {self.min_rate_fraction:.0%} of {fs:g} Hz' if slow else '') +
+                    (' and' if slow and dropping else '') +
+                    (' samples dropped for publishing' if dropping else '') +
+                    f' (acquired {self.samples_acquired}, published {self.samples_total}, '
+                    f'dropped for publishing {dropped}): a reader is stalling the stream')
         msg = DaqStatus()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.frame_id
