@@ -147,11 +147,12 @@ def test_start_failure_is_a_clear_fault():
     assert dev.tasks[0].closed
 
 
-def test_missing_driver_is_a_clear_fault():
-    if importlib.util.find_spec('nidaqmx') is not None:
-        pytest.skip('nidaqmx installed here')
+def test_missing_package_or_driver_is_a_clear_fault():
+    import ctypes.util
+    if importlib.util.find_spec('nidaqmx') is not None and ctypes.util.find_library('nidaqmx'):
+        pytest.skip('the NI-DAQmx driver is installed here')
     be = NidaqmxBackend(CAL)
-    with pytest.raises(BackendFault, match='pip install nidaqmx'):
+    with pytest.raises(BackendFault, match='backend:=sim'):   # no package, or no NI driver
         be.start()
 
 
