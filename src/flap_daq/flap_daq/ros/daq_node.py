@@ -69,6 +69,7 @@ class DaqNode(Node):
         self.min_rate_fraction = p['min_rate_fraction']
         self.publish_samples = p['publish_samples']
         self.block_rate_hz = p['block_rate_hz']
+        self.drain_s = 5.0                      # at exit, publish the ring's backlog for up to this
         self.offsets = np.zeros(6)
         self._offsets_lock = threading.Lock()
         self._tare: Optional[TareCollector] = None
@@ -108,7 +109,8 @@ class DaqNode(Node):
         self.read_samples = max(1, int(round(fs / p['read_rate_hz'])))
         self.block_samples = max(self.read_samples, int(round(fs / p['block_rate_hz'])))
         self.ring: BlockRing = BlockRing(max(1, int(p['publish_buffer_s'] * fs)))
-        self._stop = threading.Event()
+        self._stop = threading.Event()          # acquisition
+        self._stop_pub = threading.Event()      # publishing (after the ring is drained)
         self._thread = threading.Thread(target=self._acquire, name='daq-acquire', daemon=True)
         self._pub_thread = threading.Thread(target=self._publish_loop, name='daq-publish', daemon=True)
         self._pub_thread.start()
@@ -155,7 +157,7 @@ class DaqNode(Node):
                                          '/ft/status ok = false and /diagnostics ERROR while the '
                                          'published rate is below this fraction of sample_rate_hz',
                                          range=(0.0, 1.0))
-        d['publish_buffer_s'] = declare(self, 'publish_buffer_s', 10.0,
+        d['publish_buffer_s'] = declare(self, 'publish_buffer_s', 60.0,
                                         'Seconds of samples acquisition holds for the publishing '
                                         'thread (then the oldest are dropped and counted)',
                                         range=(0.1, 600.0), read_only=True)
@@ -346,18 +348,20 @@ class DaqNode(Node):
             self.stream_gaps += 1
         self._last_index = block.first_index + len(block)
         self.samples_acquired += len(block)
-        self.ring.put((block, stamps, tared), len(block))
+        # the ring holds the tared samples only (the raw ones are not needed any more)
+        slim = Block(block.first_index, block.t0_ns, block.sample_rate_hz, tared)
+        self.ring.put((slim, stamps, tared), len(block))
 
     def _publish_loop(self) -> None:
         """Publishing side: may block in DDS without holding up acquisition."""
-        while not self._stop.is_set():
+        while not self._stop_pub.is_set():
             item = self.ring.get(0.2)
             if item is None:
                 continue
             try:
                 self._publish_block(*item)
             except Exception as exc:   # e.g. the context shutting down under us
-                if not self._stop.is_set():
+                if not self._stop_pub.is_set():
                     self.get_logger().error(f'publishing failed: {exc!r}')
 
     def _publish_block(self, block: Block, stamps: np.ndarray, tared: np.ndarray) -> None:
@@ -535,17 +539,24 @@ class DaqNode(Node):
 
     # ---- shutdown -------------------------------------------------------------------------
     def safe_shutdown(self, executor) -> None:
-        """Stop the acquisition thread and release the device."""
+        """Stop acquisition, publish what the ring still holds (bounded), release the device."""
         self._stop.set()
-        self.ring.close()
         self._thread.join(timeout=3.0)
+        self.backend.stop()
+        deadline = time.monotonic() + self.drain_s   # readers (the recorder) stop after us
+        while self.ring.held_samples and self._pub_thread.is_alive() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        left = self.ring.held_samples
+        if left:
+            self.get_logger().warning(f'{left} acquired samples were not published before exit')
+        self._stop_pub.set()
+        self.ring.close()
         self._pub_thread.join(timeout=3.0)
         if not self._pub_thread.is_alive():
             try:
                 self._flush_block()             # the last partial WrenchBlock
             except Exception:                   # the context may be gone already
                 pass
-        self.backend.stop()
 
 
 def main(args=None) -> int:
