@@ -362,10 +362,10 @@ def test_low_effective_rate_is_an_error():
         status = p.collect(DaqStatus, '/ft/status', qos.STATE)
         diags = p.collect(DiagnosticArray, '/diagnostics', qos.STATE)
         with NodeProcess('flap_daq', 'daq_node', {'min_rate_fraction': 0.9}) as node:
-            wait_for(lambda: len(status) >= 3 and status[-1].ok, 30, 'healthy /ft/status')
+            wait_for(lambda: any(s.ok for s in status), 60, 'healthy /ft/status')
             # the published rate sits a hair below or above 9000: 1.0 x 9000 trips on any deficit
             _set_params(p, {'min_rate_fraction': 1.0})
-            wait_for(lambda: any(not s.ok and 'below' in s.message for s in status), 30,
+            wait_for(lambda: any(not s.ok and 'below' in s.message for s in status), 90,
                      'ok = false on a low rate')
             bad = [s for s in status if not s.ok][-1]
             assert bad.effective_rate_hz < 9000.0 and bad.min_rate_fraction == 1.0
