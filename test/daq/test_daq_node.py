@@ -32,13 +32,12 @@ def test_streams_9khz_every_sample_contiguous(probe):
     status = probe.collect(DaqStatus, '/ft/status', qos.STATE)
     with NodeProcess('flap_daq', 'daq_node', {'sample_rate_hz': 9000.0}) as node:
         wait_for(lambda: len(wrench) > 0, 30, 'first /ft/wrench sample')
-        start = len(wrench)
-        time.sleep(4.0)
+        start = len(wrench)                           # 4 s of samples, counted not timed
+        wait_for(lambda: len(wrench) >= start + 4 * 9000, 120, '36000 more samples')
         n_blocks = len(blocks)
         wait_for(lambda: len(status) >= 2, 10, '/ft/status')
         assert node.alive(), node.log()
         got = list(wrench)
-    assert len(got) - start > 4.0 * 9000 * 0.7      # the rate (generously, under CPU load)
     stamps = np.array([decode_one(r)[0] for r in got], dtype=np.int64)
     d = np.diff(stamps)
     assert d.min() >= 111_110 and d.max() <= 111_112, (d.min(), d.max())   # no gap, no repeat
@@ -73,9 +72,13 @@ def test_tare_zeroes_wind_off_mean_and_is_latched(probe):
         resp = probe.call(Trigger, '/daq_node/tare', Trigger.Request(), timeout=30)
         assert resp.success, resp.message
         assert 'Fz=' in resp.message
-        n0 = len(blocks)
-        wait_for(lambda: len(blocks) >= n0 + 8, 20, 'blocks after the tare')
-        after = blocks[n0 + 2:]
+        t_resp = time.time_ns()                        # blocks stamped after: tared for sure
+
+        def stamped_after():
+            return [b for b in list(blocks)
+                    if b.header.stamp.sec * 10**9 + b.header.stamp.nanosec > t_resp]
+        wait_for(lambda: len(stamped_after()) >= 8, 20, 'blocks after the tare')
+        after = stamped_after()
         fz = np.concatenate([np.asarray(b.fz) for b in after])
         fx = np.concatenate([np.asarray(b.fx) for b in after])
         ty = np.concatenate([np.asarray(b.ty) for b in after])
@@ -115,13 +118,19 @@ def test_tare_refused_while_flapping(probe):
         timer = probe.node.create_timer(0.01, flap)
         try:
             time.sleep(1.0)
+            t_flap = time.time_ns()
             resp = probe.call(Trigger, '/daq_node/tare', Trigger.Request(), timeout=30)
+            assert not resp.success
+            assert 'flapping' in resp.message and 'RUNNING' in resp.message
+
+            def flapping_blocks():
+                return [b for b in list(blocks)
+                        if b.header.stamp.sec * 10**9 + b.header.stamp.nanosec > t_flap]
+            wait_for(lambda: len(flapping_blocks()) >= 5, 30, 'blocks while flapping')
         finally:
             probe.node.destroy_timer(timer)
-        assert not resp.success
-        assert 'flapping' in resp.message and 'RUNNING' in resp.message
         # the sim follows the motor state: 3 Hz flapping -> ~1 N wing inertia on Fz
-        fz = np.concatenate([np.asarray(b.fz) for b in blocks[-5:]])
+        fz = np.concatenate([np.asarray(b.fz) for b in flapping_blocks()[:5]])   # 0.5 s
         assert fz.std() > 0.3
         assert node.alive(), node.log()
 
@@ -129,10 +138,12 @@ def test_tare_refused_while_flapping(probe):
 @pytest.mark.parametrize('params, words', [
     ({'sample_rate_hz': -5.0}, 'sample_rate_hz'),
     ({'backend': 'labview'}, 'backend'),
-    ({'backend': 'netft'}, '7000'),
+    ({'backend': 'netft', 'netft.rdt_rate_hz': 9000.0}, '7000'),
     ({'backend': 'nidaqmx'}, 'cal_file'),
     ({'sim.body_config': 'wingless'}, 'sim.body_config'),
     ({'cal_file': '/nonexistent.cal'}, 'not found'),
+    ({'sim.sensor_rpy_rad': [0.0, 1.0]}, 'sim.sensor_rpy_rad'),
+    ({'nidaqmx.terminal_config': 'diff'}, 'nidaqmx.terminal_config'),
 ])
 def test_bad_parameter_refused_at_start(params, words):
     node = NodeProcess('flap_daq', 'daq_node', params).start()
@@ -168,25 +179,30 @@ def test_sim_rig_parameters_at_run_time(probe):
         return probe.call(SetParameters, '/daq_node/set_parameters', req, timeout=30).results[0]
 
     def mean_fz(n_after):
-        n0 = len(blocks)
-        wait_for(lambda: len(blocks) >= n0 + n_after, 20, 'blocks')
-        return np.concatenate([np.asarray(b.fz) for b in blocks[n0 + 1:n0 + n_after]]).mean()
+        """Mean Fz of the first n_after blocks stamped after now (the change is in effect)."""
+        t0 = time.time_ns()
+
+        def after():
+            return [b for b in list(blocks)
+                    if b.header.stamp.sec * 10**9 + b.header.stamp.nanosec > t0]
+        wait_for(lambda: len(after()) >= n_after, 30, 'blocks')
+        return np.concatenate([np.asarray(b.fz) for b in after()[:n_after]]).mean()
 
     with NodeProcess('flap_daq', 'daq_node') as node:
         wait_for(lambda: len(blocks) >= 2, 30, 'wrench blocks')
-        with_wings = mean_fz(4)
+        with_wings = mean_fz(5)
         assert set_param('sim.wings_attached', False).successful
-        without = mean_fz(4)
+        without = mean_fz(5)
         # two 10 g wings weigh 0.196 N (wind off, alpha = 0)
         assert with_wings - without == pytest.approx(-2 * 0.010 * 9.80665, abs=0.02)
         bad = set_param('sim.body_config', 'wingless')
         assert not bad.successful and 'half' in bad.reason
         assert set_param('sim.body_config', 'tail').successful
-        assert abs(mean_fz(4) - without) > 0.1           # the tail body is heavier
+        assert abs(mean_fz(5) - without) > 0.1           # the tail body is heavier
         assert node.alive(), node.log()
 
 
-GAMMA_CAL = (__import__('pathlib').Path(__file__).resolve().parents[2] / 'test' / 'fixtures'
+GAMMA_CAL = (__import__('pathlib').Path(__file__).resolve().parents[1] / 'fixtures'
              / 'ati' / 'FT43243-gamma-ip65-SI-65-5.cal')
 
 
@@ -222,20 +238,29 @@ def DiagnosticStatus_WARN():
 
 
 def test_netft_backend_node_against_emulator(probe):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rdt_emulator import RdtEmulator, counts_for
     DaqStatus, _, WrenchBlock, _, _ = msgs()
     blocks = probe.collect(WrenchBlock, '/ft/wrench_block', qos.SENSOR)
     status = probe.collect(DaqStatus, '/ft/status', qos.STATE)
-    # drop rdt_sequence 21000 (index 20999), 3 s into the stream, after discovery has settled
-    with RdtEmulator(n_records=28000, rate_hz=7000, drop={21000}) as emu:
-        params = {'backend': 'netft', 'sample_rate_hz': 7000.0, 'netft.host': '127.0.0.1',
-                  'netft.port': emu.port, 'netft.counts_per_force': 1e6,
-                  'netft.counts_per_torque': 1e6}
+    diags = probe.collect(DiagnosticArray, '/diagnostics', qos.STATE)
+    # drop rdt_sequence 21000 (index 20999), 3 s into the stream, after discovery has settled;
+    # 24000 sent twice; a status word on 25000. Rate and counts come from the box.
+    with RdtEmulator(n_records=35000, rate_hz=7000, drop={21000}, duplicate={24000},
+                     status={25000: 0x80000001}) as emu:
+        params = {'backend': 'netft', 'netft.host': '127.0.0.1', 'netft.port': emu.port,
+                  'netft.calinfo_port': emu.calinfo_port, 'netft.http_port': emu.http_port}
         with NodeProcess('flap_daq', 'daq_node', params) as node:
             wait_for(lambda: any(b.first_index > 22000 for b in blocks), 40, 'netft blocks past the drop')
             wait_for(lambda: any(s.backend == 'netft' and s.samples_dropped == 1 for s in status),
                      10, 'netft status counting the dropped record')
+            wait_for(lambda: any(s.sensor_status == 0x80000001 and not s.ok for s in status), 20,
+                     'the sensor fault on /ft/status')
+            wait_for(lambda: any(st.level == DiagnosticStatus.ERROR and 'status word' in st.message
+                                 for d in diags for st in d.status), 15, '/diagnostics ERROR')
             assert node.alive(), node.log()
+    s = [s for s in status if s.sensor_status][-1]
+    assert s.samples_duplicate == 1 and s.status_errors == 1 and s.sample_rate_hz == 7000.0
     bl = [b for b in blocks if b.sample_rate_hz == 7000.0]
     for b in bl:                          # index i carries rdt_sequence i + 1
         assert b.fx[0] == pytest.approx(counts_for(b.first_index + 1)[0] / 1e6)
@@ -245,13 +270,107 @@ def test_netft_backend_node_against_emulator(probe):
     assert np.all(np.diff(idx) >= 1)
 
 
+def test_sim_sensor_mounting_rotates_the_wrench_into_sensor_axes(probe):
+    """sim.sensor_rpy_rad yaw 180 deg: Fz (weight) unchanged, Fx and Ty flip sign."""
+    _, _, WrenchBlock, _, _ = msgs()
+    blocks = probe.collect(WrenchBlock, '/ft/wrench_block', qos.SENSOR)
+
+    def mean_of(params):
+        del blocks[:]
+        with NodeProcess('flap_daq', 'daq_node', {'seed': 2, **params}) as node:
+            wait_for(lambda: len(blocks) >= 30, 30, 'wrench blocks')
+            assert node.alive(), node.log()
+        got = blocks[10:30]
+        return np.array([[np.mean(b.fx), np.mean(b.fy), np.mean(b.fz), np.mean(b.tx),
+                          np.mean(b.ty), np.mean(b.tz)] for b in got]).mean(axis=0)
+
+    aligned = mean_of({})
+    yawed = mean_of({'sim.sensor_rpy_rad': [0.0, 0.0, float(np.pi)]})
+    assert abs(aligned[2]) > 1.0                             # the rig's weight on Fz
+    assert yawed[2] == pytest.approx(aligned[2], abs=0.02)
+    assert yawed[4] == pytest.approx(-aligned[4], abs=2e-3)  # Ty flips: R^T about z by pi
+    assert yawed[0] == pytest.approx(-aligned[0], abs=0.02)
+
+
 def test_nidaqmx_without_driver_is_a_clear_start_error():
-    import importlib.util
-    if importlib.util.find_spec('nidaqmx') is not None:
-        pytest.skip('nidaqmx installed here')
+    import ctypes.util
+    if ctypes.util.find_library('nidaqmx'):
+        pytest.skip('the NI-DAQmx driver is installed here')
     node = NodeProcess('flap_daq', 'daq_node', {'backend': 'nidaqmx', 'cal_file': str(GAMMA_CAL)}).start()
     try:
         code = node.wait(timeout=30)
     finally:
         node.stop()
     assert code == 2 and 'nidaqmx' in node.log() and 'backend:=sim' in node.log()
+
+
+def _set_params(probe, values):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    params = []
+    for name, value in values.items():
+        v = ParameterValue()
+        if isinstance(value, float):
+            v.type, v.double_value = ParameterType.PARAMETER_DOUBLE, value
+        else:
+            v.type, v.integer_value = ParameterType.PARAMETER_INTEGER, int(value)
+        params.append(Parameter(name=name, value=v))
+    res = probe.call(SetParameters, '/daq_node/set_parameters',
+                     SetParameters.Request(parameters=params), timeout=30).results
+    assert all(r.successful for r in res), [r.reason for r in res]
+
+
+def test_tare_uses_only_settled_samples_and_never_blocks_the_executor(probe):
+    """A 3 s tare: /ft/status and the parameter services keep answering meanwhile; the tare
+    averages only samples stamped after the settle stamp; too few of them = refused."""
+    from rcl_interfaces.srv import GetParameters
+    DaqStatus, _, _, _, Trigger = msgs()
+    status = probe.collect(DaqStatus, '/ft/status', qos.STATE)
+    with NodeProcess('flap_daq', 'daq_node', {'tare_samples': 27000, 'seed': 3}) as node:
+        wait_for(lambda: len(status) >= 2, 30, '/ft/status')
+        settle_ns = time.time_ns() + 2_000_000_000          # "the rig settles in 2 s"
+        _set_params(probe, {'tare_not_before_ns': settle_ns})
+        client = probe.node.create_client(Trigger, '/daq_node/tare')
+        assert client.wait_for_service(timeout_sec=30)
+        n_status = len(status)
+        future = client.call_async(Trigger.Request())
+        # while the tare collects (>= 2 s settle + 3 s of samples) the executor serves others
+        get = probe.call(GetParameters, '/daq_node/get_parameters',
+                         GetParameters.Request(names=['tare_samples']), timeout=30)
+        assert get.values[0].integer_value == 27000
+        assert not future.done()
+        wait_for(lambda: len(status) >= n_status + 2, 30, '/ft/status during the tare')
+        assert not future.done()
+        wait_for(future.done, 60, 'the tare response')
+        resp = future.result()
+        assert resp.success, resp.message
+        first = int(resp.message.split('from t=')[1].split(' ')[0])
+        assert 0 <= first - settle_ns < 111_112          # the first sample at or after it
+        # refusal: a settle stamp the node cannot reach in its tare timeout
+        _set_params(probe, {'tare_not_before_ns': 0, 'tare_timeout_s': 0.5})
+        resp = probe.call(Trigger, '/daq_node/tare', Trigger.Request(), timeout=30)
+        assert not resp.success and 'only' in resp.message and 'of 27000' in resp.message
+        assert node.alive(), node.log()
+
+
+def test_low_effective_rate_is_an_error():
+    """min_rate_fraction 1.0 with a rate the sim cannot exceed: ok goes false, /diagnostics ERROR."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    DaqStatus, _, _, _, _ = msgs()
+    p = Probe('rate_probe')
+    try:
+        status = p.collect(DaqStatus, '/ft/status', qos.STATE)
+        diags = p.collect(DiagnosticArray, '/diagnostics', qos.STATE)
+        with NodeProcess('flap_daq', 'daq_node', {'min_rate_fraction': 0.9}) as node:
+            wait_for(lambda: any(s.ok for s in status), 60, 'healthy /ft/status')
+            # the published rate sits a hair below or above 9000: 1.0 x 9000 trips on any deficit
+            _set_params(p, {'min_rate_fraction': 1.0})
+            wait_for(lambda: any(not s.ok and 'below' in s.message for s in status), 90,
+                     'ok = false on a low rate')
+            bad = [s for s in status if not s.ok][-1]
+            assert bad.effective_rate_hz < 9000.0 and bad.min_rate_fraction == 1.0
+            wait_for(lambda: any(st.level == DiagnosticStatus.ERROR and 'below' in st.message
+                                 for d in diags for st in d.status), 15, '/diagnostics ERROR')
+            assert node.alive(), node.log()
+    finally:
+        p.close()
