@@ -17,6 +17,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TrialResult.msg"
   "msg/StabilitySlope.msg"
   "msg/SweepStatus.msg"
+  "msg/StabilityTable.msg"
   "srv/SetWingbeat.srv"
   "srv/SetPitch.srv"
   "srv/SetWindSpeed.srv"

@@ -13,7 +13,7 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Iterator, Optional, Sequence, Union
+from typing import Callable, Iterable, Iterator, Optional, Sequence, Union
 
 import numpy as np
 from rosbags.rosbag2 import Reader
@@ -24,11 +24,11 @@ from flap_common.timeutil import stamp_to_ns
 
 from .assembler import TrialAssembler, TrialWindow
 from flap_bag.contract import CONTRACT_TYPES
-from flap_common.wrench_cdr import CdrError, decode_wrench_stamped
 from flap_bag.mcapfast import eligible_chunks, read_chunk
 from flap_bag.salvage import salvage_copy
 from flap_bag.msgdefs import MessageTypeError, build_typestore
 from .progress import Progress
+from .wrench_input import decode_records
 
 REQUIRED_TOPICS = (topics.FT_WRENCH, topics.MOTOR_WINGBEAT, topics.TUNNEL_STATE, topics.SWEEP_EVENTS)
 BAG_SUFFIXES = ('.mcap', '.db3')
@@ -94,12 +94,13 @@ class ContractReader:
     def __init__(self, paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None,
                  progress: Optional[bool] = False, batch: int = 4096,
                  assembler: Optional[TrialAssembler] = None, fast: bool = True,
-                 prebuffer_s: float = 30.0) -> None:
+                 prebuffer_s: float = 30.0, on_progress: Optional[Callable[[int], None]] = None) -> None:
         self.issues: list[BagIssue] = []
         self.rig_override = rig
         self.progress = progress
         self.batch = int(batch)
         self.fast = fast                 # chunk-wise numpy path for indexed MCAP (mcapfast.py)
+        self.on_progress = on_progress   # called with the messages read so far (parallel runs)
         # A bag holds everything: wait for the F/T stream however far it lags the events
         # (grace off), and keep ``prebuffer_s`` of samples for a START logged late.
         self.assembler = assembler or TrialAssembler(rig=rig, prebuffer_s=prebuffer_s, grace_s=None)
@@ -277,15 +278,15 @@ class ContractReader:
         pending: list[bytes] = []
         source_of: dict[tuple[str, str], str] = {}
         done = 0
-        shown = 0
+        shown = shown_cb = 0
 
         def flush_wrench() -> None:
             if not pending:
                 return
-            try:
-                t, w = decode_wrench_stamped(pending)
-            except CdrError:
-                t, w = self._decode_slowly(pending, current_source)
+            t, w, errors = decode_records(pending)
+            if errors:
+                self.issues.append(BagIssue(current_source, f'{topics.FT_WRENCH}: {len(errors)} corrupt '
+                                                            'records skipped'))
             self.max_buffered = max(self.max_buffered, asm.buffered_samples() + len(pending))
             pending.clear()
             asm.add_wrench(t, w)
@@ -297,6 +298,9 @@ class ContractReader:
             current_source = source
             if done - shown >= 4096:
                 bar.update(done)
+                if self.on_progress is not None and done - shown_cb >= 262144:
+                    self.on_progress(done)
+                    shown_cb = done
                 shown = done
             if kind == 'wrench':
                 flush_wrench()
@@ -346,6 +350,8 @@ class ContractReader:
         flush_wrench()
         bar.update(done, force=True)
         bar.close()
+        if self.on_progress is not None:
+            self.on_progress(done)
         yield from self._pop(asm, source_of)
         for win in asm.flush():
             yield source_of.pop((win.sweep_id, win.spec.trial_id), ','.join(self.bags_read)), win
@@ -356,23 +362,6 @@ class ContractReader:
     def _pop(self, asm: TrialAssembler, source_of: dict) -> Iterator[tuple[str, TrialWindow]]:
         for win in asm.pop_complete():
             yield source_of.pop((win.sweep_id, win.spec.trial_id), '?'), win
-
-    def _decode_slowly(self, records: list, source: str) -> tuple[np.ndarray, np.ndarray]:
-        """Per-record fallback when a batch holds a bad record: keep the good ones."""
-        ts, ws, bad = [], [], 0
-        for raw in records:
-            try:
-                t, w = decode_wrench_stamped([raw])
-            except CdrError:
-                bad += 1
-                continue
-            ts.append(t)
-            ws.append(w)
-        if bad:
-            self.issues.append(BagIssue(source, f'{topics.FT_WRENCH}: {bad} corrupt records skipped'))
-        if not ts:
-            return np.empty(0, np.int64), np.empty((0, 6))
-        return np.concatenate(ts), np.concatenate(ws)
 
 
 def iter_windows(paths: Iterable[Union[str, Path]], rig: Optional[Rig] = None,

@@ -11,12 +11,20 @@ A wings-on trial matches a body-only replicate with the same body_config and nom
 alpha within tolerances. In a (body_config, U, f) set where only some wings-on trials have a
 replicate, those without one are left out of the fit (``notes`` names them); a set without any
 replicate is fitted raw (body_subtracted false), as the paper's "no body subtraction" data.
+
+Everything is indexed so that one more trial costs what the sets it touches hold, not what the
+campaign holds (the paper's 14,112 trials are refitted live after every trial): valid rows sit
+in buckets of (body_config, alpha / alpha_tol), so replicates are looked up among a few dozen
+rows; every wings-on row caches its replicates, updated when a body-only row arrives or is
+replaced; every set caches its body-subtracted rows. ``fit_changed`` refits only the sets a new
+row touched (with the gliding sets a0 needs), giving exactly the rows ``fit`` gives for them.
 """
 from __future__ import annotations
 
+import bisect
 import math
 from collections import defaultdict
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from typing import Iterable, Optional
 
 from flap_common.rig import Rig
@@ -26,9 +34,38 @@ from .records import SlopeRow, TrialRow
 SUBTRACTED = ('cl', 'cd', 'cm_le', 'cn')
 STDS = ('cl_std', 'cd_std', 'cm_le_std')
 
+SetKey = tuple[str, float, float]          # (body_config, nominal U rounded, f rounded)
+Group = tuple[str, bool, float]            # (body_config, body_subtracted, f rounded)
+
 
 def _nominal_u(row: TrialRow) -> float:
     return row.nominal_wind_speed_mps if math.isfinite(row.nominal_wind_speed_mps) else row.wind_speed_mps
+
+
+def _set_key(row: TrialRow) -> SetKey:
+    return (row.body_config, round(_nominal_u(row), 6), round(row.frequency_hz, 6))
+
+
+@dataclass
+class _Set:
+    """One (body_config, U, f) set of valid wings-on rows and its cached subtraction."""
+
+    members: list[int] = field(default_factory=list)     # row indices, sorted
+    fit: list[TrialRow] = field(default_factory=list)     # rows it contributes to the fit
+    left_out: list[TrialRow] = field(default_factory=list)
+    note: str = ''
+    subtracted: bool = False
+    dirty: bool = True
+
+
+@dataclass
+class FitUpdate:
+    """What ``fit_changed`` refitted: the new rows of the sets in ``covered`` (the full fit's rows
+    for exactly those (body_config, body_subtracted, f) groups; a set of a covered group that is
+    not in ``slopes`` no longer exists)."""
+
+    slopes: list[SlopeRow]
+    covered: set[Group]
 
 
 class Campaign:
@@ -36,35 +73,55 @@ class Campaign:
 
     def __init__(self, rig: Optional[Rig] = None, u_tol_mps: float = 0.05, u_tol_rel: float = 0.02,
                  f_tol_hz: float = 0.01, alpha_tol_rad: float = math.radians(0.05)) -> None:
+        if not alpha_tol_rad > 0:
+            raise ValueError('alpha_tol_rad must be > 0')
         self.rig = rig or Rig()
         self.u_tol_mps, self.u_tol_rel = u_tol_mps, u_tol_rel
         self.f_tol_hz, self.alpha_tol_rad = f_tol_hz, alpha_tol_rad
         self.rows: list[TrialRow] = []
         self._index: dict[tuple[str, str], int] = {}
-        self.notes: list[str] = []
+        self._repeat_notes: list[str] = []
+        # buckets (body_config, floor(alpha / tol)) -> {row index: row}, valid rows only
+        self._bodies: dict[tuple, dict[int, TrialRow]] = defaultdict(dict)
+        self._ons: dict[tuple, dict[int, TrialRow]] = defaultdict(dict)
+        self._reps: dict[int, list[int]] = {}            # wings-on row index -> replicate indices
+        self._sets: dict[SetKey, _Set] = {}
+        self._set_of: dict[int, SetKey] = {}
+        self._touched: set[Group] = set()                # groups to refit in fit_changed
 
+    # ----- input --------------------------------------------------------------------------
     def add(self, row: TrialRow) -> None:
         """Add a row. A trial id seen before in the same sweep is a repeat (the sweep redoes a
-        trial after a drift check or a suspender): the later window replaces the earlier one,
-        unless the later one is invalid and the earlier valid. Either way ``notes`` says so."""
+        trial after a drift check or a suspender, or a later night records it again): the later
+        window replaces the earlier one, unless the later one is invalid and the earlier valid.
+        Either way ``notes`` says so."""
         key = (row.sweep_id, row.trial_id)
         idx = self._index.get(key)
         if idx is None:
             self._index[key] = len(self.rows)
             self.rows.append(row)
+            self._insert(len(self.rows) - 1, row)
             return
         old = self.rows[idx]
         if row.valid or not old.valid:
+            self._remove(idx, old)
             self.rows[idx] = row
-            self.notes.append(f'trial {row.trial_id!r} was recorded again: the later window replaces '
-                              'the earlier one')
+            self._insert(idx, row)
+            self._repeat_notes.append(f'trial {row.trial_id!r} was recorded again: the later window '
+                                      'replaces the earlier one')
         else:
-            self.notes.append(f'trial {row.trial_id!r} was recorded again but the repeat is invalid '
-                              f'({row.message}); the earlier valid window is kept')
+            self._repeat_notes.append(f'trial {row.trial_id!r} was recorded again but the repeat is '
+                                      f'invalid ({row.message}); the earlier valid window is kept')
 
     def extend(self, rows: Iterable[TrialRow]) -> None:
         for row in rows:
             self.add(row)
+
+    @property
+    def notes(self) -> list[str]:
+        """Repeats, then the sets with wings-on rows left out (in the order the sets appeared)."""
+        self._refresh()
+        return self._repeat_notes + [s.note for _, s in self._ordered_sets() if s.note]
 
     @property
     def valid_rows(self) -> list[TrialRow]:
@@ -74,6 +131,71 @@ class Campaign:
     def invalid_rows(self) -> list[TrialRow]:
         return [r for r in self.rows if not r.valid]
 
+    # ----- index --------------------------------------------------------------------------
+    def _bucket(self, row: TrialRow) -> Optional[tuple]:
+        if not math.isfinite(row.pitch_rad):
+            return None                      # never matches anything
+        return (row.body_config, math.floor(row.pitch_rad / self.alpha_tol_rad))
+
+    def _near(self, table: dict, row: TrialRow) -> Iterable[tuple[int, TrialRow]]:
+        b = self._bucket(row)
+        if b is None:
+            return
+        for k in (b[1] - 1, b[1], b[1] + 1):
+            yield from table.get((b[0], k), {}).items()
+
+    def _insert(self, idx: int, row: TrialRow) -> None:
+        if not row.valid:
+            return
+        b = self._bucket(row)
+        if row.wings_attached:
+            if b is not None:
+                self._ons[b][idx] = row
+            self._reps[idx] = sorted(j for j, body in self._near(self._bodies, row)
+                                     if self._matches(row, body))
+            key = _set_key(row)
+            s = self._sets.setdefault(key, _Set())
+            bisect.insort(s.members, idx)
+            self._set_of[idx] = key
+            self._mark(key)
+        else:
+            if b is not None:
+                self._bodies[b][idx] = row
+            for i, on in self._near(self._ons, row):
+                if self._matches(on, row):
+                    bisect.insort(self._reps[i], idx)
+                    self._mark(self._set_of[i])
+
+    def _remove(self, idx: int, row: TrialRow) -> None:
+        if not row.valid:
+            return
+        b = self._bucket(row)
+        if row.wings_attached:
+            if b is not None:
+                self._ons[b].pop(idx, None)
+            self._reps.pop(idx, None)
+            key = self._set_of.pop(idx)
+            s = self._sets[key]
+            s.members.remove(idx)
+            self._mark(key)
+            if not s.members:
+                self._refresh_set(s)          # its groups are already marked; then forget it
+                del self._sets[key]
+        else:
+            if b is not None:
+                self._bodies[b].pop(idx, None)
+            for i, on in self._near(self._ons, row):
+                reps = self._reps[i]
+                if idx in reps:
+                    reps.remove(idx)
+                    self._mark(self._set_of[i])
+
+    def _mark(self, key: SetKey) -> None:
+        s = self._sets[key]
+        s.dirty = True
+        self._touched.add((key[0], s.subtracted, key[2]))     # the group as it was fitted last
+
+    # ----- body subtraction ---------------------------------------------------------------
     def _matches(self, on: TrialRow, body: TrialRow) -> bool:
         u1, u2 = _nominal_u(on), _nominal_u(body)
         return (body.body_config == on.body_config
@@ -82,8 +204,9 @@ class Campaign:
                 and abs(on.pitch_rad - body.pitch_rad) <= self.alpha_tol_rad)
 
     def replicates(self, row: TrialRow) -> list[TrialRow]:
-        """Valid body-only rows matching a wings-on row."""
-        return [b for b in self.valid_rows if not b.wings_attached and self._matches(row, b)]
+        """Valid body-only rows matching a wings-on row (in the order they were added)."""
+        return [self.rows[j] for j in sorted(j for j, body in self._near(self._bodies, row)
+                                             if self._matches(row, body))]
 
     @staticmethod
     def subtract(on: TrialRow, bodies: list[TrialRow]) -> TrialRow:
@@ -97,27 +220,43 @@ class Campaign:
         msg = '; '.join(x for x in (on.message, f'body replicate {ids} subtracted') if x)
         return replace(on, body_subtracted=True, message=msg, **vals)
 
+    def _refresh_set(self, s: _Set) -> None:
+        members = [self.rows[i] for i in s.members]
+        reps = [[self.rows[j] for j in self._reps[i]] for i in s.members]
+        key = _set_key(members[0]) if members else None
+        s.note, s.left_out = '', []
+        if not any(reps):
+            s.fit, s.subtracted = members, False          # no replicate at all: the set stays raw
+        else:
+            s.fit = [self.subtract(r, b) for r, b in zip(members, reps) if b]
+            s.subtracted = True
+            missing = [r for r, b in zip(members, reps) if not b]
+            if missing:
+                s.left_out = missing
+                s.note = (f'set {key[0]} U={key[1]:g} m/s f={key[2]:g} Hz: no valid body replicate '
+                          f'for {", ".join(r.trial_id for r in missing)}; left out of the '
+                          'body-subtracted fit (reported unsubtracted in trials.csv)')
+        if key is not None:
+            self._touched.add((key[0], s.subtracted, key[2]))  # the group as it is fitted now
+        s.dirty = False
+
+    def _refresh(self) -> None:
+        for s in self._sets.values():
+            if s.dirty:
+                self._refresh_set(s)
+
+    def _ordered_sets(self) -> list[tuple[SetKey, _Set]]:
+        """Sets in the order of their first valid wings-on row (the order rows arrived)."""
+        return sorted(self._sets.items(), key=lambda kv: kv[1].members[0])
+
     def _split(self) -> tuple[list[TrialRow], list[TrialRow]]:
         """(rows to fit, wings-on rows left out of the fit) after body subtraction."""
-        sets: dict[tuple, list[TrialRow]] = defaultdict(list)
-        for r in self.valid_rows:
-            if r.wings_attached:
-                sets[(r.body_config, round(_nominal_u(r), 6), round(r.frequency_hz, 6))].append(r)
+        self._refresh()
         fit: list[TrialRow] = []
         left_out: list[TrialRow] = []
-        self.notes = [n for n in self.notes if not n.startswith('set ')]
-        for key, members in sets.items():
-            reps = [self.replicates(r) for r in members]
-            if not any(reps):
-                fit.extend(members)                 # no replicate at all: the set stays raw
-                continue
-            missing = [r for r, b in zip(members, reps) if not b]
-            fit.extend(self.subtract(r, b) for r, b in zip(members, reps) if b)
-            if missing:
-                left_out.extend(missing)
-                self.notes.append(f'set {key[0]} U={key[1]:g} m/s f={key[2]:g} Hz: no valid body replicate '
-                                  f'for {", ".join(r.trial_id for r in missing)}; left out of the '
-                                  'body-subtracted fit (reported unsubtracted in trials.csv)')
+        for _, s in self._ordered_sets():
+            fit.extend(s.fit)
+            left_out.extend(s.left_out)
         return fit, left_out
 
     def wings_rows(self) -> list[TrialRow]:
@@ -133,9 +272,39 @@ class Campaign:
         fitted = {(r.sweep_id, r.trial_id, r.start_ns): r for r in self.wings_rows()}
         return [fitted.get((r.sweep_id, r.trial_id, r.start_ns), r) for r in self.rows]
 
+    # ----- fits ---------------------------------------------------------------------------
     def fit(self, se_target: Optional[float] = None) -> list[SlopeRow]:
         from . import stability
         return stability.fit_sets(self.wings_rows(), self.rig, se_target=se_target)
+
+    def fit_changed(self, se_target: Optional[float] = None) -> FitUpdate:
+        """Refit only the groups touched since the last call; the rows equal ``fit``'s for them.
+
+        A set is fitted within its (body_config, body_subtracted, f) group (sets with a NaN
+        nominal U are clustered on measured U within it); a changed gliding set changes a0, so it
+        touches every group of its (body_config, body_subtracted). The gliding rows a0 needs are
+        fitted along.
+        """
+        from . import stability
+        self._refresh()
+        touched, self._touched = self._touched, set()
+        if not touched:
+            return FitUpdate([], set())
+        a0_moved = {(c, sub) for c, sub, f in touched if f == 0}
+        covered = set(touched)
+        glide: set[tuple] = set()
+        for key, s in self._sets.items():
+            group = (key[0], s.subtracted, key[2])
+            if (key[0], s.subtracted) in a0_moved:
+                covered.add(group)
+        for c, sub, _ in covered:
+            glide.add((c, sub, 0.0))
+        chosen = [s for key, s in self._ordered_sets()
+                  if (key[0], s.subtracted, key[2]) in covered or (key[0], s.subtracted, key[2]) in glide]
+        rows = [r for s in chosen for r in s.fit]
+        slopes = stability.fit_sets(rows, self.rig, se_target=se_target) if rows else []
+        out = [r for r in slopes if (r.body_config, r.body_subtracted, round(r.frequency_hz, 6)) in covered]
+        return FitUpdate(out, covered)
 
 
 def power_fits(slopes: Iterable[SlopeRow], notes: Optional[list] = None) -> dict:

@@ -11,7 +11,9 @@ window's U is the mean of the tunnel states inside it), or ``settle_s`` of wall 
 
 One TrialResult per trial: the trial as measured (``body_subtracted`` false). Body subtraction is
 a property of a whole (config, U, f) set and shows on the slopes, which are re-published whenever
-a set changes (a new point, its body replicates completed, a new a0).
+a set changes (a new point, its body replicates completed, a new a0). Only the sets a trial
+touches are refitted (``Campaign.fit_changed``), and only their (body_config, body_subtracted)
+power laws, so a refit costs the same at the 14,112th trial as at the 100th.
 """
 from __future__ import annotations
 
@@ -24,10 +26,10 @@ import numpy as np
 from flap_common.rig import Rig
 
 from .assembler import END, TrialAssembler, TrialWindow
-from .campaign import Campaign
-from flap_common.wrench_cdr import CdrError, decode_wrench_stamped
+from .campaign import Campaign, power_fits
 from .records import SlopeRow, TrialRow
-from .reduction import reduce_trial
+from .reduction import invalid_row, reduce_trial
+from .wrench_input import decode_records
 
 SetKey = tuple[str, float, float]
 
@@ -49,6 +51,7 @@ class LiveUpdate:
 
     trials: list[tuple[TrialRow, TrialWindow]] = field(default_factory=list)
     slopes: list[SlopeRow] = field(default_factory=list)
+    removed: list[SetKey] = field(default_factory=list)   # sets that no longer exist
 
 
 class LiveAnalysis:
@@ -70,7 +73,9 @@ class LiveAnalysis:
         self._ends: list[tuple[int, float]] = []      # (END stamp, wall time seen) not yet popped
         self._latest_tunnel_ns = -(2 ** 62)
         self._published: dict[SetKey, tuple] = {}
-        self.current: dict[SetKey, SlopeRow] = {}     # latest fit of every set (for republishing)
+        self.current: dict[SetKey, SlopeRow] = {}     # latest fit of every set (the full table)
+        self._power: dict[tuple[str, bool], Any] = {}       # (config, body_subtracted) -> PowerLawFit
+        self._power_dirty: set[tuple[str, bool]] = set()
         self.samples_in = 0
         self.corrupt_records = 0
         self.trials_out = 0
@@ -98,28 +103,13 @@ class LiveAnalysis:
         if not self._pending:
             return
         records, self._pending = self._pending, []
-        try:
-            t, w = decode_wrench_stamped(records)
-        except CdrError:
-            t, w = self._decode_each(records)
+        t, w, errors = decode_records(records)
+        for exc in errors:
+            self.corrupt_records += 1
+            if self.corrupt_records <= 5:
+                self.notes.append(f'/ft/wrench: corrupt record skipped ({exc})')
         self.samples_in += int(t.size)
         self.assembler.add_wrench(t, w)
-
-    def _decode_each(self, records: list[bytes]) -> tuple[np.ndarray, np.ndarray]:
-        ts, ws = [], []
-        for raw in records:
-            try:
-                t, w = decode_wrench_stamped([raw])
-            except CdrError as exc:
-                self.corrupt_records += 1
-                if self.corrupt_records <= 5:
-                    self.notes.append(f'/ft/wrench: corrupt record skipped ({exc})')
-                continue
-            ts.append(t)
-            ws.append(w)
-        if not ts:
-            return np.empty(0, np.int64), np.empty((0, 6))
-        return np.concatenate(ts), np.concatenate(ws)
 
     def add_wingbeat(self, t_ns: int, index: int) -> None:
         self.assembler.add_wingbeat(t_ns, index)
@@ -151,13 +141,54 @@ class LiveAnalysis:
             return update
         done_ends = {w.end_ns for w in windows}
         self._ends = [(e, s) for e, s in self._ends if e not in done_ends]
+        rows = []
         for win in windows:
             row = self._reduce(win)
-            self.campaign.add(row)
+            rows.append(row)
             update.trials.append((row, win))
         self.trials_out += len(windows)
-        update.slopes = self._changed_slopes()
+        update.slopes, update.removed = self.add_rows(rows)
         return update
+
+    def add_rows(self, rows: list[TrialRow]) -> tuple[list[SlopeRow], list[SetKey]]:
+        """Add reduced trials to the campaign and refit what they touched.
+
+        Returns (slope sets whose content changed, sets that vanished); ``current`` is brought
+        up to date, the touched power laws are refitted on the next ``power_law_fits``.
+        """
+        for row in rows:
+            self.campaign.add(row)
+        fit = self.campaign.fit_changed(se_target=self.se_target)
+        removed = [k for k, r in self.current.items()
+                   if (r.body_config, r.body_subtracted, round(r.frequency_hz, 6)) in fit.covered]
+        for k in removed:
+            del self.current[k]
+        changed = []
+        for row in fit.slopes:
+            key, sig = set_key(row), _signature(row)
+            self.current[key] = row
+            if self._published.get(key) != sig:
+                self._published[key] = sig
+                changed.append(row)
+        removed = [k for k in removed if k not in self.current]
+        for k in removed:
+            self._published.pop(k, None)
+        self._power_dirty |= {(r.body_config, r.body_subtracted) for r in changed} | {(c, s) for c, s, _ in fit.covered}
+        return changed, removed
+
+    def power_law_fits(self) -> dict[tuple[str, bool], Any]:
+        """{(config, body_subtracted): PowerLawFit} of slope = a St^b + c, as ``power_fits`` gives
+        for the full table; refits only the groups whose sets changed since the last call."""
+        groups, self._power_dirty = self._power_dirty, set()
+        if groups:
+            members = [r for k, r in sorted(self.current.items()) if (r.body_config, r.body_subtracted) in groups]
+            fits = power_fits(members)        # a group too small to fit is no news
+            for g in groups:
+                if g in fits:
+                    self._power[g] = fits[g]
+                else:
+                    self._power.pop(g, None)
+        return dict(self._power)
 
     def _reduce(self, win: TrialWindow) -> TrialRow:
         """reduce_trial, but a bug in it costs one trial (reported invalid), not the node."""
@@ -167,24 +198,7 @@ class LiveAnalysis:
             message = (f'trial {win.spec.trial_id!r}: reduction failed ({type(exc).__name__}: {exc}); '
                        'please report this with the bag')
             self.notes.append(message)
-            s, nan = win.spec, math.nan
-            return TrialRow(trial_id=s.trial_id, sweep_id=win.sweep_id, body_config=s.body_config,
-                            wings_attached=s.wings_attached, wind_speed_mps=win.wind_speed_mps,
-                            air_density_kgpm3=win.air_density_kgpm3, frequency_hz=s.frequency_hz,
-                            pitch_rad=s.pitch_rad, strouhal=nan, n_wingbeats_used=0, cl=nan, cd=nan,
-                            cm_le=nan, cn=nan, valid=False, message=message,
-                            nominal_wind_speed_mps=s.wind_speed_mps, start_ns=int(win.start_ns))
-
-    def _changed_slopes(self) -> list[SlopeRow]:
-        changed = []
-        fits = self.campaign.fit(se_target=self.se_target)
-        self.current = {set_key(row): row for row in fits}
-        for row in fits:
-            key, sig = set_key(row), _signature(row)
-            if self._published.get(key) != sig:
-                self._published[key] = sig
-                changed.append(row)
-        return changed
+            return invalid_row(win, win.rig, message)
 
     def slopes(self) -> list[SlopeRow]:
         """The latest fit of every set (not only the changed ones), sorted by set."""

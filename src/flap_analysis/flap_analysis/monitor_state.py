@@ -2,7 +2,9 @@
 
 Pure: messages arrive as plain dicts (field name -> value, nested messages as dicts), so the
 view can be tested and rendered without ROS. Slopes are per radian on the topics and shown per
-degree, as the paper does.
+degree, as the paper does. /analysis/stability brings the sets that changed; the latched
+/analysis/stability_table brings the whole table to a monitor that joins late. Both carry each
+set's change stamp, so whichever arrives first, the newer content of a set wins.
 """
 from __future__ import annotations
 
@@ -28,6 +30,15 @@ def _age(t: Optional[float], now: float) -> str:
         return 'never'
     dt = max(0.0, now - t)
     return f'{dt:.0f} s ago' if dt < 120 else f'{dt / 60:.0f} min ago'
+
+
+def _stamp_ns(msg: Mapping[str, Any]) -> int:
+    stamp = (msg.get('header') or {}).get('stamp') or {}
+    return int(stamp.get('sec', 0)) * 1_000_000_000 + int(stamp.get('nanosec', 0))
+
+
+def _slope_key(msg: Mapping[str, Any]) -> SlopeKey:
+    return (str(msg['body_config']), float(msg['wind_speed_mps']), float(msg['frequency_hz']))
 
 
 def _eta(seconds: float) -> str:
@@ -65,9 +76,22 @@ class MonitorState:
         self.seen['trial'] = time.time() if now is None else now
 
     def on_stability(self, msg: Mapping[str, Any], now: Optional[float] = None) -> None:
-        key = (str(msg['body_config']), float(msg['wind_speed_mps']), float(msg['frequency_hz']))
-        self.slopes[key] = dict(msg)
+        key = _slope_key(msg)
+        old = self.slopes.get(key)
+        if old is None or _stamp_ns(msg) >= _stamp_ns(old):
+            self.slopes[key] = dict(msg)
         self.seen['stability'] = time.time() if now is None else now
+
+    def on_stability_table(self, msg: Mapping[str, Any], now: Optional[float] = None) -> None:
+        """The full table: every set in it (unless a newer message for it came already); sets
+        not in it that are older than the table no longer exist."""
+        rows = list(msg.get('slopes') or [])
+        for row in rows:
+            self.on_stability(row, now)
+        keep = {_slope_key(r) for r in rows}
+        made = _stamp_ns(msg)
+        for key in [k for k, v in self.slopes.items() if k not in keep and _stamp_ns(v) <= made]:
+            del self.slopes[key]
 
     def on_rig(self, msg: Mapping[str, Any], now: Optional[float] = None) -> None:
         self.rig = dict(msg)

@@ -24,6 +24,7 @@ SWEEP_CONFIRM_RIG_CHANGE = '/sweep/confirm_rig_change'
 RIG_DESCRIPTION = '/rig/description'
 ANALYSIS_TRIAL_RESULT = '/analysis/trial_result'
 ANALYSIS_STABILITY = '/analysis/stability'
+ANALYSIS_STABILITY_TABLE = '/analysis/stability_table'   # latched: the full table
 DIAGNOSTICS = '/diagnostics'
 
 FT_FRAME = 'ft_sensor'

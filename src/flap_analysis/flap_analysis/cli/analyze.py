@@ -1,9 +1,10 @@
 """flap-analyze: reduce contract bags to trials.csv, slopes.csv, figures and summary.md.
 
-    flap-analyze BAG [BAG...] --out DIR [--rig rig.yaml] [--progress]
+    flap-analyze BAG [BAG...] --out DIR [--rig rig.yaml] [--progress] [--jobs N | --scheduler tcp://HOST:PORT]
 
 BAG: rosbag2 directories, .mcap/.db3 files, or directories of them (split bags are merged in
-time order). Problems are reported on stderr naming the bag or trial; good trials are still
+time order; several bags, e.g. one per night, form one campaign and are reduced in parallel,
+one bag per worker). Problems are reported on stderr naming the bag or trial; good trials are still
 reported. Exit code: 0 when at least one trial was usable, 1 when nothing was, 2 for bad usage.
 """
 from __future__ import annotations
@@ -11,15 +12,13 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from dataclasses import replace
 from pathlib import Path
 from typing import Optional, Sequence
 
 from flap_common.rig import Rig
 
-from ..bagreader import ContractReader
 from ..campaign import Campaign, power_fits
-from ..reduction import reduce_trial
+from ..parallel import default_jobs, read_campaign
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -33,6 +32,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--se-target-per-deg', type=float, default=None,
                    help='mark sets whose slope SE is at or below this [1/deg]')
     p.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
+    p.add_argument('--jobs', type=int, default=None, metavar='N',
+                   help='worker processes, one bag at a time each (default: the number of cores)')
+    p.add_argument('--scheduler', metavar='tcp://HOST:PORT',
+                   help='reduce the bags on this Dask distributed cluster instead (bags on a shared '
+                        'file system)')
     return p
 
 
@@ -41,14 +45,14 @@ def _warn(msg: str) -> None:
 
 
 def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: bool = False,
-        se_target_per_rad: Optional[float] = None, figures: bool = True) -> dict:
+        se_target_per_rad: Optional[float] = None, figures: bool = True, jobs: int = 1,
+        scheduler: Optional[str] = None) -> dict:
     """The analysis behind the CLI; returns what was written and found (for tests and tools)."""
-    reader = ContractReader(list(bags), rig=rig, progress=progress)
+    reader = read_campaign(list(bags), rig=rig, jobs=jobs, scheduler=scheduler, progress=progress)
     campaign = Campaign(rig)
-    for source, window in reader.windows():
-        campaign.add(replace(reduce_trial(window), source=source))
+    campaign.extend(reader.rows)
     if rig is None:
-        rig = reader.assembler.rig
+        rig = reader.rig
         rig_source = ('/rig/description in ' + ', '.join(reader.rig_sources)) if reader.rig_sources \
             else 'paper defaults (no /rig/description in the bags)'
     else:
@@ -56,8 +60,8 @@ def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: boo
     campaign.rig = rig
     problems = [str(i) for i in reader.issues]
     problems += [f'{r.source}: {r.message}' if r.source else r.message for r in campaign.invalid_rows]
-    problems += [f'trial {tid!r} (sweep {sid!r}): ABORTed, not reduced' for sid, tid in reader.assembler.aborted]
-    problems += reader.assembler.notes
+    problems += [f'trial {tid!r} (sweep {sid!r}): ABORTed, not reduced' for sid, tid in reader.aborted]
+    problems += reader.notes
     rows = campaign.all_rows()
     problems += campaign.notes
     slopes = []
@@ -110,9 +114,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             _warn('--se-target-per-deg must be a positive number')
             return 2
         se = args.se_target_per_deg / (math.pi / 180.0)
+    if args.jobs is not None and args.jobs < 1:
+        _warn('--jobs must be at least 1')
+        return 2
     try:
         result = run(args.bags, Path(args.out), rig=rig, progress=args.progress, se_target_per_rad=se,
-                     figures=not args.no_figures)
+                     figures=not args.no_figures, jobs=args.jobs or default_jobs(), scheduler=args.scheduler)
+    except RuntimeError as exc:       # the Dask scheduler cannot be reached
+        _warn(str(exc))
+        return 2
     except OSError as exc:
         _warn(f'cannot write to {args.out}: {exc}')
         return 2

@@ -3,7 +3,10 @@
 Subscribes /ft/wrench (raw CDR, decoded in batches by the offline decoder) or /ft/wrench_block,
 /motor/wingbeat, /tunnel/state, /sweep/events and /rig/description; reduces every trial when its
 END has arrived and its data is complete, with the offline analyzer's code (LiveAnalysis), and
-publishes /analysis/trial_result per trial and /analysis/stability for every set that changed.
+publishes /analysis/trial_result per trial and /analysis/stability for every set that changed
+(only those: nothing is re-sent periodically). The full table is latched on
+/analysis/stability_table (StabilityTable), re-published when something changed and at most
+every ``table_period_s``, so a monitor that joins late gets every set at once.
 Spun by the EventsExecutor (the SingleThreadedExecutor cannot keep up with 9 kHz here).
 """
 from __future__ import annotations
@@ -11,8 +14,8 @@ from __future__ import annotations
 import math
 import time
 
-import numpy as np
-from flap_msgs.msg import RigDescription, StabilitySlope, TrialEvent, TrialResult, TunnelState, Wingbeat, WrenchBlock
+from flap_msgs.msg import (RigDescription, StabilitySlope, StabilityTable, TrialEvent, TrialResult, TunnelState,
+                           Wingbeat, WrenchBlock)
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -24,8 +27,9 @@ from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
 
-from flap_analysis.live_analysis import LiveAnalysis
+from flap_analysis.live_analysis import LiveAnalysis, set_key
 from flap_analysis.records import SlopeRow, TrialRow
+from flap_analysis.wrench_input import block_arrays
 
 DEG = math.pi / 180.0
 
@@ -87,13 +91,17 @@ class AnalysisNode(Node):
         batch = declare(self, 'batch', 2048, 'raw /ft/wrench records decoded per batch', range=(1, 100000))
         period = declare(self, 'poll_period_s', 0.05, 'how often complete trials are looked for [s]',
                          range=(0.005, 5.0))
-        republish = declare(self, 'republish_period_s', 15.0, 'also re-publish every set on '
-                            '/analysis/stability this often, for monitors that joined late [s]; 0 = off',
-                            range=(0.0, 3600.0))
+        self.table_period = declare(self, 'table_period_s', 1.0, 'at most this often the full table '
+                                    'is re-published on the latched /analysis/stability_table, and only '
+                                    'when a set changed [s]', range=(0.0, 600.0))
         self.live = LiveAnalysis(rig=Rig(), se_target_per_rad=(se_deg / DEG) if se_deg > 0 else None,
                                  prebuffer_s=prebuffer, grace_s=grace, settle_s=settle, batch=batch)
         self.pub_trial = self.create_publisher(TrialResult, topics.ANALYSIS_TRIAL_RESULT, qos.EVENTS)
         self.pub_slope = self.create_publisher(StabilitySlope, topics.ANALYSIS_STABILITY, qos.EVENTS)
+        self.pub_table = self.create_publisher(StabilityTable, topics.ANALYSIS_STABILITY_TABLE, qos.LATCHED)
+        self._stamp_of: dict = {}            # set key -> stamp of its last /analysis/stability message
+        self._table_dirty = False
+        self._table_sent = -math.inf
         if source == 'wrench':
             self.create_subscription(WrenchStamped, topics.FT_WRENCH, self.live.add_wrench_raw,
                                      deep_sensor_qos(backlog), raw=True)
@@ -106,19 +114,13 @@ class AnalysisNode(Node):
         self.create_subscription(TrialEvent, topics.SWEEP_EVENTS, self._on_event, qos.EVENTS)
         self.create_subscription(RigDescription, topics.RIG_DESCRIPTION, self._on_rig, qos.LATCHED)
         self.create_timer(period, self._poll)
-        if republish > 0:
-            self.create_timer(republish, self._republish)
         self.get_logger().info(f'analysis_node: input {source}, se_target_per_deg {se_deg or "off"}')
 
     # ----- inputs -------------------------------------------------------------------------
     def _on_block(self, msg: WrenchBlock) -> None:
-        n = len(msg.fx)
-        if n == 0 or msg.sample_rate_hz <= 0:
+        if len(msg.fx) == 0 or msg.sample_rate_hz <= 0:
             return
-        t0 = stamp_to_ns(msg.header.stamp)
-        t = t0 + np.round(np.arange(n) * (1e9 / msg.sample_rate_hz)).astype(np.int64)
-        w = np.column_stack([np.asarray(getattr(msg, k), dtype=float) for k in ('fx', 'fy', 'fz', 'tx', 'ty', 'tz')])
-        self.live.add_wrench(t, w)
+        self.live.add_wrench(*block_arrays(msg))
 
     def _on_wingbeat(self, msg: Wingbeat) -> None:
         self.live.add_wingbeat(stamp_to_ns(msg.header.stamp), int(msg.index))
@@ -153,15 +155,24 @@ class AnalysisNode(Node):
             else:
                 self.get_logger().warn(f'trial {row.trial_id}: INVALID: {row.message}')
         for slope in update.slopes:
+            self._stamp_of[set_key(slope)] = now
             self.pub_slope.publish(stability_msg(slope, now))
+        for key in update.removed:
+            self._stamp_of.pop(key, None)
+        self._table_dirty |= bool(update.slopes or update.removed)
+        wall = time.monotonic()
+        if self._table_dirty and wall - self._table_sent >= self.table_period:
+            self._publish_table(now)
+            self._table_sent, self._table_dirty = wall, False
         for note in self.live.notes:
             self.get_logger().warn(note)
         self.live.notes.clear()
 
-    def _republish(self) -> None:
-        now = self.get_clock().now().nanoseconds
-        for slope in self.live.slopes():
-            self.pub_slope.publish(stability_msg(slope, now))
+    def _publish_table(self, now: int) -> None:
+        msg = StabilityTable()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_sec_nanosec(now)
+        msg.slopes = [stability_msg(s, self._stamp_of.get(set_key(s), now)) for s in self.live.slopes()]
+        self.pub_table.publish(msg)
 
 
 def main(args=None) -> int:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from flap_msgs.msg import DaqStatus, RigDescription, StabilitySlope, SweepStatus, TrialResult
+from flap_msgs.msg import DaqStatus, RigDescription, StabilitySlope, StabilityTable, SweepStatus, TrialResult
 from rclpy.node import Node
 
 from flap_common import topics
@@ -30,6 +30,7 @@ class MonitorNode(Node):
                 (DaqStatus, topics.FT_STATUS, state.on_daq_status, qos.STATE),
                 (TrialResult, topics.ANALYSIS_TRIAL_RESULT, state.on_trial_result, qos.EVENTS),
                 (StabilitySlope, topics.ANALYSIS_STABILITY, state.on_stability, qos.EVENTS),
+                (StabilityTable, topics.ANALYSIS_STABILITY_TABLE, state.on_stability_table, qos.LATCHED),
                 (RigDescription, topics.RIG_DESCRIPTION, state.on_rig, qos.LATCHED)]
         for cls, topic, handler, profile in subs:
             self.create_subscription(cls, topic, lambda m, h=handler: h(to_dict(m), time.time()), profile)
