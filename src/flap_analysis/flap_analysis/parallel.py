@@ -1,7 +1,8 @@
 """Reduce a campaign's bags in parallel: local worker processes or a Dask distributed cluster.
 
-The unit of work is one input bag (a night: a rosbag2 directory with all its segments, or a bare
-.mcap/.db3 file). A worker streams its bag through its own ContractReader and TrialAssembler and
+The unit of work is one input bag (a night: a rosbag2 directory with all its segments; bare
+.mcap/.db3 files of one directory are one unit, merged in time order as split files of one
+recording). A worker streams its bag through its own ContractReader and TrialAssembler and
 returns the reduced TrialRows, never the samples, so memory is bounded per worker by what one
 bag's reader holds (a chunk and the open windows). The parent merges the units into one
 campaign: rows in order of their window's START (ties: input order), so a trial recorded again
@@ -57,7 +58,9 @@ class CampaignReading:
     rig: Rig = field(default_factory=Rig)
     aborted: list[tuple[str, str]] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
-    n_messages: int = 0
+    n_messages: int = 0                  # messages the workers read
+    progress_total: int = 0              # messages the bags' indexes announced (the bar's 100 %)
+    progress_done: int = 0               # what the bar counted, summed over the workers
 
 
 _QUEUE = None          # a worker's progress queue (set by the pool initializer)
@@ -68,14 +71,14 @@ def _init_worker(q) -> None:
     _QUEUE = q
 
 
-def reduce_unit(index: int, path: str, rig: Optional[Rig] = None, prebuffer_s: float = 30.0,
+def reduce_unit(index: int, paths: Sequence[str], rig: Optional[Rig] = None, prebuffer_s: float = 30.0,
                 report: Optional[Callable[[int, int], None]] = None) -> UnitResult:
     """Read one bag and reduce its windows (runs in a worker; ``report(index, done)`` counts)."""
     if report is None and _QUEUE is not None:
         q = _QUEUE
         report = lambda i, done: q.put((i, done))  # noqa: E731
     cb = (lambda done: report(index, done)) if report is not None else None
-    reader = ContractReader([path], rig=rig, progress=False, prebuffer_s=prebuffer_s, on_progress=cb)
+    reader = ContractReader(list(paths), rig=rig, progress=False, prebuffer_s=prebuffer_s, on_progress=cb)
     rows = [replace(reduce_trial(win), source=source) for source, win in reader.windows()]
     own_rig = reader.assembler.rig if (reader.rig_sources and rig is None) else None
     return UnitResult(index, rows, reader.issues, reader.counts, reader.max_buffered, reader.rig_sources,
@@ -83,15 +86,31 @@ def reduce_unit(index: int, path: str, rig: Optional[Rig] = None, prebuffer_s: f
                       sum(reader.counts.values()))
 
 
-def _unit_size(path: Path) -> int:
-    """Messages in a bag from its index/metadata (0 when it cannot be opened: then the worker
-    reports the problem)."""
-    try:
-        from rosbags.rosbag2 import Reader
-        with Reader(path) as r:
-            return int(r.message_count)
-    except Exception:  # noqa: BLE001 - only a progress estimate
-        return 0
+def _unit_size(paths: Sequence[str]) -> int:
+    """Messages in a unit from the bags' index/metadata (a bag that cannot be opened counts 0:
+    its worker reports the problem)."""
+    from rosbags.rosbag2 import Reader
+    total = 0
+    for path in paths:
+        try:
+            with Reader(Path(path)) as r:
+                total += int(r.message_count)
+        except Exception:  # noqa: BLE001 - only a progress estimate
+            pass
+    return total
+
+
+def units_of(paths: Sequence[Path]) -> list[list[str]]:
+    """Units of work: each bag directory alone; bare files of one directory together."""
+    units: list[list[str]] = []
+    last_dir = None
+    for p in paths:
+        if p.is_file() and last_dir == p.parent and units:
+            units[-1].append(str(p.resolve()))
+        else:
+            units.append([str(p.resolve())])
+        last_dir = p.parent if p.is_file() else None
+    return units
 
 
 def default_jobs() -> int:
@@ -109,8 +128,8 @@ def read_campaign(paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None, 
     if jobs < 1:
         raise ValueError(f'jobs must be >= 1, got {jobs}')
     issues: list[BagIssue] = []
-    units = [str(p.resolve()) for p in expand_inputs(paths, issues)]
-    sizes = [_unit_size(Path(u)) for u in units]
+    units = units_of(expand_inputs(paths, issues))
+    sizes = [_unit_size(u) for u in units]
     bar = Progress(sum(sizes), 'flap-analyze', enabled=progress or None)
     done = [0] * len(units)
 
@@ -126,10 +145,12 @@ def read_campaign(paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None, 
         results = _run_local(units, rig, prebuffer_s, jobs, count)
     bar.update(sum(done), force=True)
     bar.close()
-    return merge(results, issues)
+    out = merge(results, issues)
+    out.progress_total, out.progress_done = sum(sizes), sum(done)
+    return out
 
 
-def _run_local(units: list[str], rig: Optional[Rig], prebuffer_s: float, jobs: int,
+def _run_local(units: list[list[str]], rig: Optional[Rig], prebuffer_s: float, jobs: int,
                count: Callable[[int, int], None]) -> list[UnitResult]:
     ctx = mp.get_context('forkserver' if 'forkserver' in mp.get_all_start_methods() else 'spawn')
     q = ctx.Queue()
@@ -154,7 +175,7 @@ def _run_local(units: list[str], rig: Optional[Rig], prebuffer_s: float, jobs: i
     return results
 
 
-def _run_dask(units: list[str], rig: Optional[Rig], prebuffer_s: float, scheduler: str,
+def _run_dask(units: list[list[str]], rig: Optional[Rig], prebuffer_s: float, scheduler: str,
               count: Callable[[int, int], None]) -> list[UnitResult]:
     try:
         from distributed import Client, as_completed
