@@ -28,6 +28,8 @@ def test_window_collects_prebuffered_and_late_samples():
     asm.add_event(13 * NS, END, 's', SPEC)        # END before the last samples arrive
     assert asm.pop_complete() == []               # wrench has not reached END yet
     asm.add_wrench(*samples(12.0, 13.2))
+    assert asm.pop_complete() == []               # nor has /tunnel/state: a state may still come
+    asm.add_tunnel(int(13.1 * NS), 4.5, 1.2)      # after END: not averaged
     (win,) = asm.pop_complete()
     assert win.start_ns == 10 * NS and win.end_ns == 13 * NS
     assert win.t_ns[0] == 10 * NS and win.t_ns[-1] == 13 * NS
@@ -51,6 +53,7 @@ def test_shuffled_chunks_and_duplicates_give_sorted_unique_samples():
     asm.add_tunnel(int(2.5 * NS), 6.0, 1.3)
     asm.add_event(int(2.9 * NS), END, 's', SPEC)
     asm.add_wingbeat(int(3.5 * NS), 9)             # wingbeat past END: wingbeats are known
+    asm.add_tunnel(int(3.0 * NS), 9.0, 9.0)        # the tunnel stream passes END
     (win,) = asm.pop_complete()
     assert np.all(np.diff(win.t_ns) > 0) and win.t_ns.size == 1901
     assert win.tunnel_source == 'window' and win.wind_speed_mps == pytest.approx(5.5)
@@ -94,6 +97,7 @@ def test_memory_is_bounded_by_open_windows():
         asm.add_event(int(t0 * NS), START, 's', TrialSpec(**{**glide.__dict__, 'trial_id': f'g{k}'}))
         for a in np.arange(t0, t0 + 3.0, 0.1):
             asm.add_wrench(*samples(a, a + 0.1))
+            asm.add_tunnel(int(a * NS), 4.0, 1.2)
             peak = max(peak, asm.buffered_samples())
             if abs(a - (t0 + 2.0)) < 1e-9:
                 asm.add_event(int((t0 + 2.0) * NS), END, 's',
@@ -134,3 +138,36 @@ def test_flapping_window_closes_when_the_wrench_is_past_end_without_wingbeats():
     asm.add_wrench(*samples(3.5, 4.1))
     (win,) = asm.pop_complete()
     assert win.t_ns[-1] == 3 * NS
+
+
+def test_a_tunnel_state_that_arrives_after_the_samples_past_end_is_still_averaged():
+    """Issue 13.5: a recorder (or node) may get a /tunnel/state stamped inside the window after
+    samples stamped past END; the window waits for the tunnel stream, as the live node does, so
+    the bag's reduction averages the same states as the live one."""
+    asm = TrialAssembler(prebuffer_s=2.0, grace_s=None)
+    glide = TrialSpec(trial_id='g', body_config='half', wings_attached=False, wind_speed_mps=4.0,
+                      frequency_hz=0.0, duration_s=1.0)
+    asm.add_tunnel(int(0.95 * NS), 4.0, 1.2)
+    asm.add_event(1 * NS, START, 's', glide)
+    asm.add_tunnel(int(1.5 * NS), 4.0, 1.2)
+    asm.add_wrench(*samples(1.0, 2.5))
+    asm.add_event(2 * NS, END, 's', glide)
+    assert asm.pop_complete() == []               # samples are past END, the tunnel is not
+    asm.add_tunnel(int(1.95 * NS), 4.3, 1.21)     # late, stamped inside the window
+    asm.add_tunnel(int(2.05 * NS), 9.9, 9.9)
+    (win,) = asm.pop_complete()
+    assert win.n_tunnel_states == 2 and win.wind_speed_mps == pytest.approx(4.15)
+    assert win.air_density_kgpm3 == pytest.approx(1.205)
+
+
+def test_a_dead_tunnel_stream_delays_a_window_by_the_wrench_grace_only():
+    asm = TrialAssembler(prebuffer_s=2.0, grace_s=None, wrench_grace_s=2.0)
+    glide = TrialSpec(trial_id='g', frequency_hz=0.0, duration_s=1.0)
+    asm.add_tunnel(int(1.5 * NS), 4.0, 1.2)
+    asm.add_event(1 * NS, START, 's', glide)
+    asm.add_event(2 * NS, END, 's', glide)
+    asm.add_wrench(*samples(1.0, 3.9))
+    assert asm.pop_complete() == []
+    asm.add_wrench(*samples(3.9, 4.1))            # 2 s of samples past END: close without the tunnel
+    (win,) = asm.pop_complete()
+    assert win.wind_speed_mps == 4.0 and win.n_tunnel_states == 1

@@ -101,6 +101,9 @@ def assert_live_results_equal_offline(bag: Path) -> None:
             live[msg.spec.trial_id] = msg
     offline = {w.spec.trial_id: reduce_trial(w, w.rig) for _src, w in ContractReader([bag]).windows()}
     assert len(live) == len(offline) == 8, (sorted(live), sorted(offline))
+    # every trial, body-only and wings-on, gliding and flapping (issue 13.5: a body-only one differed)
+    assert {(r.wings_attached, r.frequency_hz > 0) for r in offline.values()} == \
+        {(True, True), (True, False), (False, True), (False, False)}
     for tid, row in offline.items():
         msg = live[tid]
         assert msg.valid and row.valid, (tid, msg.message, row.message)
@@ -108,6 +111,7 @@ def assert_live_results_equal_offline(bag: Path) -> None:
             a, b = getattr(msg, field), getattr(row, field)
             assert a == b or (a != a and b != b), f'{tid}.{field}: live {a!r} != offline {b!r}'
         assert msg.n_wingbeats_used == row.n_wingbeats_used, tid
+        assert (msg.body_subtracted, msg.message) == (row.body_subtracted, row.message), tid
 
 
 def test_a_node_that_fails_to_start_is_named_and_nothing_is_left(tmp_path):

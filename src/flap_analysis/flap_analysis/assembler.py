@@ -5,8 +5,11 @@ samples that arrive before their START are kept in a rolling pre-buffer of ``pre
 samples that arrive after the END event (the F/T stream may lag the events by many seconds in a
 bag recorded on a busy machine) are still collected until the wrench stream itself has passed
 END. A window then closes when its wingbeats are known (a wingbeat at or after END, or enough of
-them), or once the wrench is ``wrench_grace_s`` past END; ``grace_s`` (None: off) closes it at
-the latest when *any* stream is that far past END, for a live node whose F/T stream died.
+them) and the /tunnel/state stream has passed END too (the window's U is the mean of the states
+inside it, and a state may reach the recorder, or the node, after samples stamped later), or once
+the wrench is ``wrench_grace_s`` past END; ``grace_s`` (None: off) closes it at the latest when
+*any* stream is that far past END, for a live node whose F/T stream died. The offline reader and
+the live node close windows by this one rule, so both average the same tunnel states.
 Only samples that may belong to a window are kept: memory is bounded by the open windows.
 """
 from __future__ import annotations
@@ -58,9 +61,15 @@ class _Open:
     end_ns: Optional[int] = None
     t_chunks: list = field(default_factory=list)
     w_chunks: list = field(default_factory=list)
+    n: int = 0                                  # samples in t_chunks
+
+    def take(self, t: np.ndarray, w: np.ndarray) -> None:
+        self.t_chunks.append(t)
+        self.w_chunks.append(w)
+        self.n += len(t)
 
     def n_samples(self) -> int:
-        return sum(len(t) for t in self.t_chunks)
+        return self.n
 
 
 def _empty_window(spec: TrialSpec, sweep_id: str, start_ns: int, end_ns: int, rig: Rig,
@@ -81,7 +90,8 @@ class TrialAssembler:
         self._pre_ns = int(prebuffer_s * NS)
         self._grace_ns = None if grace_s is None or grace_s == float('inf') else int(grace_s * NS)
         self._wrench_grace_ns = int(wrench_grace_s * NS)
-        self._pre: deque = deque()             # (t, w) chunks of recent samples
+        self._pre: deque = deque()             # (t, w, tmax) chunks of recent samples
+        self._n_pre = 0                        # samples in _pre
         self._open: dict[tuple[str, str], _Open] = {}
         self._done: list[TrialWindow] = []
         self._wb_t: list[int] = []
@@ -90,6 +100,7 @@ class TrialAssembler:
         self._latest_ns = -(2 ** 62)           # latest stamp on any stream
         self._latest_sample_ns = -(2 ** 62)
         self._latest_wb_ns = -(2 ** 62)
+        self._latest_tunnel_ns = -(2 ** 62)
         self.aborted: list[tuple[str, str]] = []   # (sweep_id, trial_id) of ABORTed windows
         self.notes: list[str] = []                 # non-fatal remarks (duplicate START, ...)
 
@@ -102,16 +113,18 @@ class TrialAssembler:
     def rig(self) -> Rig:
         return self._rig
 
-    def add_wrench(self, t_ns: np.ndarray, w: np.ndarray) -> None:
-        """Add samples: int64 stamps (n,) and wrenches (n, 6)."""
+    def add_wrench(self, t_ns: np.ndarray, w: np.ndarray, owned: bool = False) -> None:
+        """Add samples: int64 stamps (n,) and wrenches (n, 6). ``owned``: the caller hands the
+        arrays over and never changes them (no defensive copy; the bag reader's fresh arrays)."""
         t = np.asarray(t_ns, dtype=np.int64).reshape(-1)
         w = np.asarray(w, dtype=np.float64)
         if w.ndim != 2 or w.shape[1] != 6 or w.shape[0] != t.shape[0]:
             raise ValueError(f'add_wrench: need t (n,) and w (n, 6), got {t.shape} and {w.shape}')
         if t.size == 0:
             return
-        t = t.copy()
-        w = w.copy()
+        if not owned:
+            t = t.copy()
+            w = w.copy()
         tmax = int(t.max())
         tmin = int(t.min())
         for win in self._open.values():
@@ -122,17 +135,16 @@ class TrialAssembler:
             if end is not None:
                 sel &= t <= end
             if sel.all():
-                win.t_chunks.append(t)
-                win.w_chunks.append(w)
+                win.take(t, w)
             elif sel.any():
-                win.t_chunks.append(t[sel])
-                win.w_chunks.append(w[sel])
+                win.take(t[sel], w[sel])
         self._pre.append((t, w, tmax))
+        self._n_pre += t.size
         self._latest_sample_ns = max(self._latest_sample_ns, tmax)
         self._latest_ns = max(self._latest_ns, tmax)
         horizon = self._latest_sample_ns - self._pre_ns
         while self._pre and self._pre[0][2] < horizon:
-            self._pre.popleft()
+            self._n_pre -= self._pre.popleft()[0].size
 
     def add_wingbeat(self, t_ns: int, index: int = -1) -> None:
         """Add one /motor/wingbeat (stamp = top of stroke) with its counter."""
@@ -148,6 +160,7 @@ class TrialAssembler:
         """Add one /tunnel/state."""
         self._tun.append((int(t_ns), float(wind_speed_mps), float(air_density_kgpm3)))
         self._latest_ns = max(self._latest_ns, int(t_ns))
+        self._latest_tunnel_ns = max(self._latest_tunnel_ns, int(t_ns))
         if len(self._tun) > 20000:
             self._prune()
 
@@ -167,8 +180,7 @@ class TrialAssembler:
             for t, w, tmax in self._pre:
                 if tmax >= t_ns:
                     sel = t >= t_ns
-                    win.t_chunks.append(t[sel])
-                    win.w_chunks.append(w[sel])
+                    win.take(t[sel], w[sel])
             self._open[key] = win
         elif event == END:
             win = self._open.get(key)
@@ -202,7 +214,8 @@ class TrialAssembler:
         self._done = []
         for key in [k for k, w in self._open.items() if w.end_ns is not None and self._is_complete(w)]:
             out.append(self._finalize(self._open.pop(key)))
-        self._prune()
+        if out or len(self._wb_t) + len(self._tun) > 2000:
+            self._prune()      # what is kept beyond the horizon never changes a window: prune lazily
         return out
 
     def flush(self) -> list[TrialWindow]:
@@ -218,6 +231,7 @@ class TrialAssembler:
                                          'inside the window)'))
         self._open.clear()
         self._pre.clear()
+        self._n_pre = 0
         return out
 
     def open_windows(self) -> int:
@@ -225,7 +239,7 @@ class TrialAssembler:
 
     def buffered_samples(self) -> int:
         """Samples held right now (pre-buffer + open windows): the memory bound."""
-        return sum(len(c[0]) for c in self._pre) + sum(w.n_samples() for w in self._open.values())
+        return self._n_pre + sum(w.n for w in self._open.values())
 
     # ----- internals ----------------------------------------------------------------------
     def _is_complete(self, win: _Open) -> bool:
@@ -234,9 +248,11 @@ class TrialAssembler:
             return True
         if self._latest_sample_ns < end:
             return False
-        if win.spec.gliding or self._latest_wb_ns >= end:
-            return True
         if self._latest_sample_ns >= end + self._wrench_grace_ns:
+            return True
+        if self._latest_tunnel_ns < end:
+            return False
+        if win.spec.gliding or self._latest_wb_ns >= end:
             return True
         inside = sum(1 for t in self._wb_t if win.start_ns <= t <= end)
         return inside >= win.spec.n_wingbeats + 1
@@ -247,12 +263,14 @@ class TrialAssembler:
             t = np.concatenate(win.t_chunks)
             w = np.concatenate(win.w_chunks)
             sel = (t >= start) & (t <= end)
-            t, w = t[sel], w[sel]
-            order = np.argsort(t, kind='stable')
-            t, w = t[order], w[order]
-            keep = np.ones(t.size, bool)
-            keep[1:] = t[1:] != t[:-1]
-            t, w = t[keep], w[keep]
+            if not sel.all():
+                t, w = t[sel], w[sel]
+            if t.size > 1 and not bool(np.all(t[1:] > t[:-1])):     # the usual case is sorted already
+                order = np.argsort(t, kind='stable')
+                t, w = t[order], w[order]
+                keep = np.ones(t.size, bool)
+                keep[1:] = t[1:] != t[:-1]
+                t, w = t[keep], w[keep]
         else:
             t, w = np.empty(0, np.int64), np.empty((0, 6))
         wb_t = np.asarray(self._wb_t, np.int64)

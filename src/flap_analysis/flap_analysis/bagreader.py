@@ -24,7 +24,7 @@ from flap_common.timeutil import stamp_to_ns
 
 from .assembler import TrialAssembler, TrialWindow
 from flap_bag.contract import CONTRACT_TYPES
-from flap_bag.mcapfast import eligible_chunks, read_chunk
+from flap_bag.mcapfast import eligible_chunks, first_message, read_chunk
 from flap_bag.salvage import salvage_copy
 from flap_bag.msgdefs import MessageTypeError, build_typestore
 from .progress import Progress
@@ -184,7 +184,9 @@ class ContractReader:
         if not wrench:
             return
         try:
-            _, _, raw = next(iter(bag.reader.messages(connections=wrench)))
+            raw = self._first_fast(bag, wrench) if self.fast else None
+            if raw is None:
+                _, _, raw = next(iter(bag.reader.messages(connections=wrench)))
             frame = self.store.deserialize_cdr(raw, CONTRACT_TYPES[topics.FT_WRENCH]).header.frame_id
         except Exception:
             return                      # read problems are reported when streaming
@@ -192,6 +194,16 @@ class ContractReader:
             self.issues.append(BagIssue(str(bag.path), f'{topics.FT_WRENCH} is in frame {frame!r}, the '
                                                        f'contract says {topics.FT_FRAME!r}: the moments and '
                                                        'wind axes assume ft_sensor (check the DAQ setup)'))
+
+    def _first_fast(self, bag: _Bag, conns: list) -> Optional[bytes]:
+        """The first message of ``conns`` through the chunk index (indexed MCAP), else None."""
+        plan = self._fast_plan(bag)
+        if not plan:
+            return None
+        storage, chunks, _, _ = plan[0]
+        wanted = {(c.topic, c.msgtype) for c in conns}
+        ids = {c.id for c in getattr(storage, 'connections', []) if (c.topic, c.msgtype) in wanted}
+        return first_message(storage, chunks, ids)
 
     def _stream(self, k: int, bag: _Bag) -> Iterator[tuple]:
         """Items ``(sort_ns, k, seq, source, kind, payload)`` of one bag in log-time order.
@@ -289,7 +301,7 @@ class ContractReader:
                                                             'records skipped'))
             self.max_buffered = max(self.max_buffered, asm.buffered_samples() + len(pending))
             pending.clear()
-            asm.add_wrench(t, w)
+            asm.add_wrench(t, w, owned=True)
             self.max_buffered = max(self.max_buffered, asm.buffered_samples())
 
         current_source = ''
@@ -308,7 +320,7 @@ class ContractReader:
                 done += t.size
                 self.counts[topics.FT_WRENCH] += t.size
                 self.max_buffered = max(self.max_buffered, asm.buffered_samples() + t.size)
-                asm.add_wrench(t, w)
+                asm.add_wrench(t, w, owned=True)
                 yield from self._pop(asm, source_of)
                 continue
             topic, raw = payload

@@ -109,7 +109,7 @@ class LiveAnalysis:
             if self.corrupt_records <= 5:
                 self.notes.append(f'/ft/wrench: corrupt record skipped ({exc})')
         self.samples_in += int(t.size)
-        self.assembler.add_wrench(t, w)
+        self.assembler.add_wrench(t, w, owned=True)
 
     def add_wingbeat(self, t_ns: int, index: int) -> None:
         self.assembler.add_wingbeat(t_ns, index)

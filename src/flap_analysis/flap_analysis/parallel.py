@@ -182,7 +182,7 @@ def _run_dask(units: list[list[str]], rig: Optional[Rig], prebuffer_s: float, sc
     except ImportError as exc:     # pragma: no cover - distributed is pinned in requirements.txt
         raise RuntimeError('--scheduler needs dask.distributed (pip install -r requirements.txt)') from exc
     try:
-        client = Client(scheduler, timeout=30)
+        client = Client(scheduler, timeout=10)
     except (OSError, TimeoutError, ValueError) as exc:
         raise RuntimeError(f'cannot reach the Dask scheduler {scheduler}: {exc} (is the cluster up, '
                            'and is the address tcp://HOST:PORT?)') from exc

@@ -75,8 +75,9 @@ def _decode_wrench_runs(buf: bytes, u8: np.ndarray, off: np.ndarray, lens: np.nd
     n = off.size
     t_out = np.empty(n, np.int64)
     w_out = np.empty((n, 6), np.float64)
-    order = np.argsort(off, kind='stable')
-    o, ln = off[order], lens[order]
+    in_order = n < 2 or bool(np.all(off[1:] > off[:-1]))
+    order = None if in_order else np.argsort(off, kind='stable')
+    o, ln = (off, lens) if in_order else (off[order], lens[order])
     brk = np.flatnonzero((o[1:] != o[:-1] + 9 + ln[:-1]) | (ln[1:] != ln[:-1])) + 1
     bounds = np.concatenate([[0], brk, [n]])
     for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
@@ -94,7 +95,7 @@ def _decode_wrench_runs(buf: bytes, u8: np.ndarray, off: np.ndarray, lens: np.nd
             if np.all(check['e0'] == 0) and np.all(check['e1'] == head[1]) and np.all(check['flen'] == fl):
                 view = np.ndarray((b - a,), dtype=_group_dtype(fl, head[1] == 0), buffer=buf,
                                   offset=start, strides=(stride,))
-        rows = order[a:b]
+        rows = slice(a, b) if in_order else order[a:b]
         if view is not None:
             t_out[rows] = view['sec'].astype(np.int64) * 1_000_000_000 + view['nsec']
             w_out[rows] = view['w']
@@ -104,14 +105,46 @@ def _decode_wrench_runs(buf: bytes, u8: np.ndarray, off: np.ndarray, lens: np.nd
     return t_out, w_out
 
 
-def read_chunk(storage, chunk, wrench_ids: set, other_ids: set) -> ChunkItems:
-    """Decode one chunk: wrench channels in bulk, the other wanted channels as raw bytes."""
+def _chunk_data(storage, chunk) -> bytes:
+    """The chunk's records, decompressed (rosbags' decompressor, CRC checked)."""
     from rosbags.rosbag2.storage_mcap import decompress
     bio = storage.bio
     crc = int.from_bytes(_read(bio, chunk.chunk_start_offset + 9 + 24, 4), 'little')
     data = _read(bio, chunk.chunk_start_offset + 9 + 40 + len(chunk.compression), chunk.compressed_size)
-    buf = decompress(data, chunk.compression, chunk.uncompressed_size, crc)
+    return decompress(data, chunk.compression, chunk.uncompressed_size, crc)
+
+
+def _u64_at(buf: bytes, size: int) -> np.ndarray:
+    """A view whose element i is the little-endian uint64 at byte i of ``buf`` (overlapping,
+    read-only): one fancy index then reads a header field of every record."""
+    return np.ndarray((max(size - 7, 0),), dtype='<u8', buffer=buf, strides=(1,))
+
+
+def first_message(storage, chunks: list, channel_ids: set) -> Optional[bytes]:
+    """The first (by log time) message of ``channel_ids`` in the first chunk holding one."""
+    for chunk in chunks:
+        wanted = [cid for cid in chunk.message_index_offsets if cid in channel_ids]
+        if not wanted:
+            continue
+        firsts = [idx[0] for idx in (_index(storage.bio, chunk.message_index_offsets[c]) for c in wanted)
+                  if idx.size]
+        if not firsts:
+            continue
+        off = int(min(firsts, key=lambda row: (int(row[0]), int(row[1])))[1])
+        buf = _chunk_data(storage, chunk)
+        if off + MSG_HEADER > len(buf) or buf[off] != 0x05:
+            raise ValueError('message index does not match the chunk records')
+        length = int.from_bytes(buf[off + 1:off + 9], 'little')
+        return bytes(buf[off + MSG_HEADER:off + 9 + length])
+    return None
+
+
+def read_chunk(storage, chunk, wrench_ids: set, other_ids: set) -> ChunkItems:
+    """Decode one chunk: wrench channels in bulk, the other wanted channels as raw bytes."""
+    bio = storage.bio
+    buf = _chunk_data(storage, chunk)
     u8 = np.frombuffer(buf, np.uint8)
+    u64 = _u64_at(buf, u8.size)
     logs, ts, ws = [], [], []
     others: list = []
     for cid, where in chunk.message_index_offsets.items():
@@ -123,10 +156,10 @@ def read_chunk(storage, chunk, wrench_ids: set, other_ids: set) -> ChunkItems:
         off = idx[:, 1].astype(np.int64)
         if np.any(off + MSG_HEADER > u8.size):
             raise ValueError('message index points past the end of its chunk')
-        lens = u8[off[:, None] + 1 + np.arange(8)].copy().view('<u8').ravel().astype(np.int64)
+        lens = u64[off + 1].astype(np.int64)
         if np.any(u8[off] != 0x05) or np.any(off + 9 + lens > u8.size):
             raise ValueError('message index does not match the chunk records')
-        log = u8[off[:, None] + 9 + 2 + 4 + np.arange(8)].copy().view('<u8').ravel().astype(np.int64)
+        log = u64[off + 9 + 2 + 4].astype(np.int64)
         if cid in wrench_ids:
             t, w = _decode_wrench_runs(buf, u8, off, lens)
             logs.append(log)
@@ -136,9 +169,11 @@ def read_chunk(storage, chunk, wrench_ids: set, other_ids: set) -> ChunkItems:
             for o, ln, lg in zip(off.tolist(), lens.tolist(), log.tolist()):
                 others.append((lg, cid, bytes(buf[o + MSG_HEADER:o + 9 + ln])))
     if logs:
-        log = np.concatenate(logs)
-        order = np.argsort(log, kind='stable')
-        log, t, w = log[order], np.concatenate(ts)[order], np.concatenate(ws)[order]
+        log, t, w = (logs[0], ts[0], ws[0]) if len(logs) == 1 else \
+            (np.concatenate(logs), np.concatenate(ts), np.concatenate(ws))
+        if log.size > 1 and not bool(np.all(log[1:] >= log[:-1])):     # usually in order already
+            order = np.argsort(log, kind='stable')
+            log, t, w = log[order], t[order], w[order]
     else:
         log, t, w = np.empty(0, np.int64), np.empty(0, np.int64), np.empty((0, 6))
     others.sort(key=lambda m: m[0])
