@@ -9,7 +9,7 @@ sampling the resident memory of its process tree, and prints samples/s (total an
 the speed-up, peak memory (whole tree and largest process), the load average during each run, and
 the extrapolation of the paper's 7e9 samples to 8 workers.
 
-    python bench/bench_analyze_parallel.py [--bags 8] [--jobs 1 2] [--keep DIR]
+    python bench/bench_analyze_parallel.py [--bags 8] [--jobs 1 2] [--repeat 2] [--keep DIR]
 """
 from __future__ import annotations
 
@@ -65,7 +65,9 @@ def tree_rss_kb(root: int) -> tuple[int, int]:
 def run_cli(bags: list[Path], jobs: int, out: Path) -> dict:
     cmd = [sys.executable, '-m', 'flap_analysis.cli.analyze', *map(str, bags), '--out', str(out),
            '--jobs', str(jobs), '--no-figures']
+    import resource
     load0 = os.getloadavg()[0]
+    ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     peak = [0, 0]
@@ -82,9 +84,11 @@ def run_cli(bags: list[Path], jobs: int, out: Path) -> dict:
     wall = time.perf_counter() - t0
     stop.set()
     th.join()
+    ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)      # the CLI and its workers, all waited for
+    cpu = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
     if proc.returncode != 0:
         raise SystemExit(f'flap-analyze --jobs {jobs} failed ({proc.returncode}):\n{stderr[-2000:]}')
-    return {'wall': wall, 'tree_mb': peak[0] / 1024, 'proc_mb': peak[1] / 1024, 'load0': load0,
+    return {'wall': wall, 'cpu': cpu, 'tree_mb': peak[0] / 1024, 'proc_mb': peak[1] / 1024, 'load0': load0,
             'load1': os.getloadavg()[0], 'stdout': stdout.strip()}
 
 
@@ -93,6 +97,7 @@ def main() -> int:
     p.add_argument('--bags', type=int, default=8)
     p.add_argument('--rate', type=float, default=9000.0)
     p.add_argument('--jobs', type=int, nargs='+', default=[1, 2])
+    p.add_argument('--repeat', type=int, default=2, help='runs per --jobs value (the fastest counts)')
     p.add_argument('--keep', metavar='DIR', help='write/reuse the nights here instead of a temp dir')
     args = p.parse_args()
     from rosbags.rosbag2 import Reader
@@ -117,14 +122,20 @@ def main() -> int:
         print(f'campaign: {len(bags)} bags, {samples / 1e6:.1f} M samples, {size / 1e9:.2f} GB; '
               f'{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} before the runs')
         results = {}
+        for rep in range(args.repeat):
+            for jobs in args.jobs:               # alternated, so a change of load hits both
+                res = run_cli(bags, jobs, base / f'out-j{jobs}')
+                print(f'  run {rep + 1} --jobs {jobs}: {res["wall"]:.1f} s wall, load average {res["load0"]:.1f}')
+                if jobs not in results or res['wall'] < results[jobs]['wall']:
+                    results[jobs] = res
         for jobs in args.jobs:
-            res = run_cli(bags, jobs, base / f'out-j{jobs}')
-            results[jobs] = res
+            res = results[jobs]
             rate = samples / res['wall']
-            print(f'--jobs {jobs}: {res["wall"]:6.1f} s  {rate / 1e6:5.2f} M samples/s  '
-                  f'({rate / jobs / 1e6:.2f} M/s per worker)  peak memory {res["tree_mb"]:.0f} MB '
-                  f'(largest process {res["proc_mb"]:.0f} MB)  load average {res["load0"]:.1f} -> '
-                  f'{res["load1"]:.1f}')
+            print(f'--jobs {jobs}: {res["wall"]:6.1f} s wall  {rate / 1e6:5.2f} M samples/s '
+                  f'({rate / jobs / 1e6:.2f} M/s per worker)  {res["cpu"]:.1f} CPU-s: '
+                  f'{samples / res["cpu"] / 1e6:.2f} M samples per CPU-second  peak memory '
+                  f'{res["tree_mb"]:.0f} MB (largest process {res["proc_mb"]:.0f} MB)  load average '
+                  f'{res["load0"]:.1f} -> {res["load1"]:.1f}')
         same = len({(base / f'out-j{j}' / 'slopes.csv').read_bytes() + (base / f'out-j{j}' / 'trials.csv').read_bytes()
                     for j in args.jobs}) == 1
         print(f'outputs identical across --jobs: {same}')
@@ -132,11 +143,13 @@ def main() -> int:
             top = max(results)
             speedup = results[1]['wall'] / results[top]['wall']
             print(f'speed-up --jobs {top} vs --jobs 1: {speedup:.2f}x (target >= 1.7 on 2 cores)')
-            per_worker = samples / results[1]['wall']
             eff = speedup / top
-            t8 = 7e9 / (per_worker * 8 * eff)
-            print(f'paper campaign, 7e9 samples on 8 workers at {per_worker / 1e6:.2f} M/s per worker and '
-                  f'{100 * eff:.0f} % parallel efficiency: {t8 / 60:.1f} min (target < 10 min)')
+            for what, per_worker in (('wall clock here', samples / results[1]['wall']),
+                                     ('per CPU-second (an unloaded core)', samples / results[1]['cpu'])):
+                t8 = 7e9 / (per_worker * 8 * min(eff, 1.0))
+                print(f'paper campaign, 7e9 samples on 8 workers at {per_worker / 1e6:.2f} M/s per worker '
+                      f'({what}) and {100 * min(eff, 1.0):.0f} % parallel efficiency: {t8 / 60:.1f} min '
+                      '(target < 10 min)')
         return 0 if same else 1
     finally:
         if not args.keep:

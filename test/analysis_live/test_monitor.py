@@ -133,3 +133,21 @@ def test_flap_monitor_refreshes_screen_and_png_until_sigint(tmp_path):
 def test_flap_monitor_bad_arguments():
     out = subprocess.run([str(MONITOR), '--once', '--wait', '-1'], capture_output=True, text=True, timeout=30)
     assert out.returncode == 2 and '--wait' in out.stderr
+
+
+def _stamped(fields, sec):
+    return {**fields, 'header': {'stamp': {'sec': sec, 'nanosec': 0}, 'frame_id': ''}}
+
+
+def test_a_late_monitor_takes_the_latched_table_and_keeps_newer_updates():
+    m = MonitorState()
+    m.on_stability(_stamped(slope(f=3.0, s=-2.5), 20), now=1.0)         # an update newer than the table
+    m.on_stability(_stamped(slope(f=9.0), 5), now=1.0)                  # a set the table no longer has
+    table = {'header': {'stamp': {'sec': 10, 'nanosec': 0}},
+             'slopes': [_stamped(slope(f=3.0, s=-2.0), 8), _stamped(slope(f=4.0, s=-3.0), 9),
+                        _stamped(slope(f=0.0, st=0.0, s=A0), 7)]}
+    m.on_stability_table(table, now=2.0)
+    got = {k[2]: r['slope_per_rad'] for k, r in m.slopes.items()}
+    assert got == {3.0: -2.5, 4.0: -3.0, 0.0: A0}
+    text = m.render(now=3.0)
+    assert len([line for line in text.splitlines() if line.startswith('  half')]) == 3

@@ -70,13 +70,19 @@ def live(bag):
                     os.killpg(replay.pid, signal.SIGKILL)   # our replayer, by its own id
                 out = replay.communicate(timeout=10)[0]
             assert 'replay done' in out, out
+            # a monitor that joins now gets the whole table at once from the latched topic
+            from flap_common.ros import qos
+            from flap_msgs.msg import StabilityTable
+            with Probe('late_probe') as late:
+                tables = late.collect(StabilityTable, topics.ANALYSIS_STABILITY_TABLE, qos.LATCHED)
+                wait_for(lambda: len(tables) >= 1, 60, f'a latched /analysis/stability_table\n{node.log()}')
             log = node.log()
-        return list(results), list(slopes), log
+        return list(results), list(slopes), log, tables[-1]
 
 
 def test_trial_results_equal_the_offline_reduction_exactly(bag, live):
     path, trials = bag
-    results, _slopes, log = live
+    results, _slopes, log, _ = live
     rows, _ = offline(path)
     assert len(results) == len(trials) == len(rows), log
     by_id = {r.spec.trial_id: r for r in results}
@@ -96,7 +102,7 @@ def test_trial_results_equal_the_offline_reduction_exactly(bag, live):
 def test_trial_results_give_flap_analyzes_trials_csv_rows(bag, live):
     """flap-analyze's rows: body-only and invalid as measured, wings-on minus the replicate."""
     path, _ = bag
-    results, _slopes, _log = live
+    results, _slopes, _log, _ = live
     _, result = offline(path)
     by_id = {r.spec.trial_id: r for r in results}
     subtracted = 0
@@ -114,7 +120,7 @@ def test_trial_results_give_flap_analyzes_trials_csv_rows(bag, live):
 
 
 def test_missing_wingbeats_reported_invalid_not_averaged(live):
-    results, _, _ = live
+    results, _, _, _ = live
     bad = [r for r in results if r.spec.trial_id == BAD]
     assert len(bad) == 1
     assert not bad[0].valid and 'wingbeats' in bad[0].message and math.isnan(bad[0].cm_le)
@@ -124,15 +130,27 @@ def test_missing_wingbeats_reported_invalid_not_averaged(live):
 
 def test_stability_slopes_equal_the_offline_fit(bag, live):
     path, _ = bag
-    _results, slopes, log = live
+    _results, slopes, log, table = live
     _, result = offline(path)
     fits = result['slopes']
     last = {}
     for m in slopes:
         last[(m.body_config, m.wind_speed_mps, m.frequency_hz)] = m
     assert set(last) == {(f.body_config, f.wind_speed_mps, f.frequency_hz) for f in fits}, log
+    late = {(m.body_config, m.wind_speed_mps, m.frequency_hz): m for m in table.slopes}
+    assert late.keys() == last.keys() and len(table.slopes) == len(fits)
+    seen: dict = {}                                           # changed sets only: never the same twice
+    for m in slopes:
+        key, body = (m.body_config, m.wind_speed_mps, m.frequency_hz), repr([getattr(m, k) for k in (
+            'n_angles', 'slope_per_rad', 'slope_se_per_rad', 'qsbe_full_per_rad', 'body_subtracted', 'se_target_met')])
+        assert seen.get(key) != body, f'{key} re-sent unchanged'
+        seen[key] = body
     for f in fits:
         m = last[(f.body_config, f.wind_speed_mps, f.frequency_hz)]
+        t = late[(f.body_config, f.wind_speed_mps, f.frequency_hz)]
+        assert t.header.stamp == m.header.stamp               # the set's change stamp, both ways
+        assert all(same(getattr(t, k), getattr(m, k)) for k in ('slope_per_rad', 'slope_se_per_rad',
+                                                                 'qsbe_full_per_rad', 'deviation_se'))
         for name in ('strouhal', 'slope_per_rad', 'slope_se_per_rad', 'intercept', 'qsbe_full_per_rad',
                      'qsbe_reduced_per_rad', 'x_ac_chord', 'deviation_se'):
             assert same(getattr(m, name), getattr(f, name)), (name, getattr(m, name), getattr(f, name))

@@ -152,7 +152,9 @@ def read_campaign(paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None, 
 
 def _run_local(units: list[list[str]], rig: Optional[Rig], prebuffer_s: float, jobs: int,
                count: Callable[[int, int], None]) -> list[UnitResult]:
-    ctx = mp.get_context('forkserver' if 'forkserver' in mp.get_all_start_methods() else 'spawn')
+    # fork: workers start at once with the modules loaded, and are this process's own children
+    # (their CPU shows in its rusage); spawn where there is no fork
+    ctx = mp.get_context('fork' if 'fork' in mp.get_all_start_methods() else 'spawn')
     q = ctx.Queue()
     with ProcessPoolExecutor(max_workers=min(jobs, len(units)), mp_context=ctx,
                              initializer=_init_worker, initargs=(q,)) as pool:
