@@ -163,3 +163,20 @@ def test_bad_inputs():
     assert live.corrupt_records == 1 and 'corrupt' in live.notes[0]
     with pytest.raises(ValueError, match='unknown TrialEvent'):
         live.add_event(0, 7, 's', {'trial_id': 'x'}, 0.0)
+
+
+def test_waits_for_a_late_rig_description_before_reducing(bag):
+    """DDS does not order topics: a latched /rig/description may come after the first END.
+    Reducing then would use the default geometry (live != offline); the core waits for it."""
+    path, _ = bag
+    streams = messages(path)
+    live = LiveAnalysis(prebuffer_s=1e4, grace_s=1e4, settle_s=5.0)
+    for topic in (topics.FT_WRENCH, topics.MOTOR_WINGBEAT, topics.TUNNEL_STATE, topics.SWEEP_EVENTS):
+        for m in streams[topic]:
+            feed(live, topic, m, 0.0)
+    assert live.poll(1.0).trials == []                   # no rig yet, settle time not over
+    for m in streams[topics.RIG_DESCRIPTION]:
+        feed(live, topics.RIG_DESCRIPTION, m, 1.0)
+    update = live.poll(1.5)
+    assert [r for r, _ in update.trials] == offline(path)[0]
+    assert update.trials and all(w.rig == RIG for _, w in update.trials)

@@ -120,7 +120,9 @@ def test_flap_monitor_refreshes_screen_and_png_until_sigint(tmp_path):
             while not png.exists() and time.monotonic() < deadline:
                 time.sleep(0.2)
             first = png.stat().st_mtime_ns
-            time.sleep(1.5)
+            deadline = time.monotonic() + 60               # a loaded machine renders slowly: wait, don't time
+            while png.stat().st_mtime_ns == first and time.monotonic() < deadline:
+                time.sleep(0.2)
             assert png.stat().st_mtime_ns > first          # rewritten periodically
         finally:
             proc.send_signal(signal.SIGINT)

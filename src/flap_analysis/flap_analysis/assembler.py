@@ -105,9 +105,15 @@ class TrialAssembler:
         self.notes: list[str] = []                 # non-fatal remarks (duplicate START, ...)
 
     # ----- inputs -------------------------------------------------------------------------
-    def set_rig(self, rig: Rig) -> None:
-        """Geometry in force from now on (windows take the rig in force at their END)."""
+    def set_rig(self, rig: Rig, first: bool = False) -> None:
+        """Geometry in force from now on (windows take the rig in force at their END).
+
+        ``first``: the first rig a live node hears of; windows still open (END included) take it
+        too, since a recorder had it before them (latched) even if DDS delivered it after."""
         self._rig = rig
+        if first:
+            for win in self._open.values():
+                win.rig = rig
 
     @property
     def rig(self) -> Rig:

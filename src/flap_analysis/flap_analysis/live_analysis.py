@@ -7,7 +7,8 @@ slopes. So a bag replayed into the node gives the very numbers ``flap-analyze`` 
 
 Over DDS the topics are not ordered against each other, so before asking the assembler for
 finished windows this core waits until the tunnel stream has also passed every pending END (the
-window's U is the mean of the tunnel states inside it), or ``settle_s`` of wall time went by.
+window's U is the mean of the tunnel states inside it), and until a /rig/description has arrived
+(a latched rig may come after the first trials' events), or ``settle_s`` of wall time went by.
 
 One TrialResult per trial: the trial as measured (``body_subtracted`` false). Body subtraction is
 a property of a whole (config, U, f) set and shows on the slopes, which are re-published whenever
@@ -72,6 +73,7 @@ class LiveAnalysis:
         self._pending: list[bytes] = []
         self._ends: list[tuple[int, float]] = []      # (END stamp, wall time seen) not yet popped
         self._latest_tunnel_ns = -(2 ** 62)
+        self._rig_seen = False
         self._published: dict[SetKey, tuple] = {}
         self.current: dict[SetKey, SlopeRow] = {}     # latest fit of every set (the full table)
         self._power: dict[tuple[str, bool], Any] = {}       # (config, body_subtracted) -> PowerLawFit
@@ -84,7 +86,8 @@ class LiveAnalysis:
     # ----- inputs -------------------------------------------------------------------------
     def set_rig(self, rig: Rig) -> None:
         self.flush_wrench()
-        self.assembler.set_rig(rig)
+        self.assembler.set_rig(rig, first=not self._rig_seen)
+        self._rig_seen = True
         self.campaign.rig = rig
 
     def add_wrench_raw(self, record: bytes) -> None:
@@ -127,7 +130,7 @@ class LiveAnalysis:
 
     # ----- outputs ------------------------------------------------------------------------
     def _settled(self, wall_s: float) -> bool:
-        return all(self._latest_tunnel_ns >= end or wall_s - seen >= self.settle_s
+        return all((self._latest_tunnel_ns >= end and self._rig_seen) or wall_s - seen >= self.settle_s
                    for end, seen in self._ends)
 
     def poll(self, wall_s: float) -> LiveUpdate:
