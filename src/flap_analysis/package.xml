@@ -18,7 +18,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- rosbags (PyPI, pinned in requirements.txt) reads and writes bags without rosbag2 -->
-  <!-- dask + distributed (PyPI, pinned in requirements.txt): flap-analyze --scheduler only -->
+  <!-- dask and distributed (PyPI, pinned in requirements.txt): only for the scheduler option of flap-analyze -->
 
   <test_depend>python3-pytest</test_depend>
 
