@@ -144,12 +144,16 @@ def main() -> int:
             speedup = results[1]['wall'] / results[top]['wall']
             print(f'speed-up --jobs {top} vs --jobs 1: {speedup:.2f}x (target >= 1.7 on 2 cores)')
             eff = speedup / top
-            for what, per_worker in (('wall clock here', samples / results[1]['wall']),
-                                     ('per CPU-second (an unloaded core)', samples / results[1]['cpu'])):
-                t8 = 7e9 / (per_worker * 8 * min(eff, 1.0))
+            cpu_eff = results[1]['cpu'] / results[top]['cpu']     # what running in parallel costs in CPU
+            print(f'CPU for the same work: {results[1]["cpu"]:.1f} s at --jobs 1, {results[top]["cpu"]:.1f} s '
+                  f'at --jobs {top}: on {top} free cores the speed-up would be {top * cpu_eff:.2f}x (wall-clock '
+                  'speed-up on a loaded machine measures the other users as much as this code)')
+            for what, per_worker, e in (('wall clock here', samples / results[1]['wall'], min(eff, 1.0)),
+                                        ('per CPU-second, i.e. a free core', samples / results[1]['cpu'],
+                                         min(cpu_eff, 1.0))):
+                t8 = 7e9 / (per_worker * 8 * e)
                 print(f'paper campaign, 7e9 samples on 8 workers at {per_worker / 1e6:.2f} M/s per worker '
-                      f'({what}) and {100 * min(eff, 1.0):.0f} % parallel efficiency: {t8 / 60:.1f} min '
-                      '(target < 10 min)')
+                      f'({what}) and {100 * e:.0f} % parallel efficiency: {t8 / 60:.1f} min (target < 10 min)')
         return 0 if same else 1
     finally:
         if not args.keep:
