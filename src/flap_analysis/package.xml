@@ -20,6 +20,7 @@
   <!-- rosbags (PyPI, pinned in requirements.txt) reads and writes bags without rosbag2 -->
   <!-- foxglove-sdk (PyPI, pinned in requirements.txt): foxglove_node's WebSocket server -->
   <exec_depend>diagnostic_msgs</exec_depend>
+  <!-- dask and distributed (PyPI, pinned in requirements.txt): only for the scheduler option of flap-analyze -->
 
   <test_depend>python3-pytest</test_depend>
   <!-- websockets (PyPI, pinned in requirements.txt): the test client of foxglove_node -->

@@ -18,6 +18,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/StabilitySlope.msg"
   "msg/SweepStatus.msg"
   "msg/DriftOffsets.msg"
+  "msg/StabilityTable.msg"
   "srv/SetWingbeat.srv"
   "srv/SetPitch.srv"
   "srv/SetWindSpeed.srv"

@@ -1,10 +1,12 @@
 """flap-analyze: reduce contract bags to trials.csv, slopes.csv, figures and summary.md.
 
     flap-analyze BAG [BAG...] --out DIR [--rig rig.yaml] [--progress] [--figures paper]
+                 [--jobs N | --scheduler tcp://HOST:PORT]
     flap-analyze BAG --mounting          # fit sensor_rpy_rad from a wind-off pitch sweep
 
 BAG: rosbag2 directories, .mcap/.db3 files, or directories of them (split bags are merged in
-time order). Problems are reported on stderr naming the bag or trial; good trials are still
+time order; several bags, e.g. one per night, form one campaign and are reduced in parallel,
+one bag per worker). Problems are reported on stderr naming the bag or trial; good trials are still
 reported. Exit code: 0 when at least one trial was usable, 1 when nothing was, 2 for bad usage.
 """
 from __future__ import annotations
@@ -20,9 +22,8 @@ from flap_common.rig import Rig
 
 from ..bagreader import ContractReader
 from ..campaign import Campaign
-from ..drift_correction import DriftCorrector
 from ..paper_fits import FitOptions, fit_slopes
-from ..reduction import reduce_trial
+from ..parallel import default_jobs, read_campaign
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -55,6 +56,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help='subtract the matching wind-off (U = 0) trial\'s mean wrench from each wind-on trial')
     p.add_argument('--mounting', action='store_true',
                    help='fit the sensor mounting (sensor_rpy_rad) from a wind-off pitch sweep and print it')
+    p.add_argument('--jobs', type=int, default=None, metavar='N',
+                   help='worker processes, one bag at a time each (default: the number of cores)')
+    p.add_argument('--scheduler', metavar='tcp://HOST:PORT',
+                   help='reduce the bags on this Dask distributed cluster instead (bags on a shared '
+                        'file system)')
     return p
 
 
@@ -65,17 +71,15 @@ def _warn(msg: str) -> None:
 def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: bool = False,
         se_target_per_rad: Optional[float] = None, figures: bool = True,
         drift_correction: str = 'plan', options: Optional[FitOptions] = None,
-        paper_figures: bool = False) -> dict:
+        paper_figures: bool = False, jobs: int = 1, scheduler: Optional[str] = None) -> dict:
     """The analysis behind the CLI; returns what was written and found (for tests and tools)."""
     options = replace(options or FitOptions(), se_target_per_rad=se_target_per_rad)
-    reader = ContractReader(list(bags), rig=rig, progress=progress)
+    reader = read_campaign(list(bags), rig=rig, jobs=jobs, scheduler=scheduler, progress=progress,
+                           drift_correction=drift_correction)
     campaign = Campaign(rig)
-    drift = DriftCorrector.from_bags(list(bags), drift_correction)
-    for source, window in reader.windows():
-        window, corrected = drift.apply(window)
-        campaign.add(replace(reduce_trial(window), source=source, drift_corrected=corrected))
+    campaign.extend(reader.rows)
     if rig is None:
-        rig = reader.assembler.rig
+        rig = reader.rig
         rig_source = ('/rig/description in ' + ', '.join(reader.rig_sources)) if reader.rig_sources \
             else 'paper defaults (no /rig/description in the bags)'
     else:
@@ -87,9 +91,8 @@ def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: boo
         campaign.rows, wind_off_notes = subtract_wind_off(campaign.rows, rig)
     problems = [str(i) for i in reader.issues]
     problems += [f'{r.source}: {r.message}' if r.source else r.message for r in campaign.invalid_rows]
-    problems += [f'trial {tid!r} (sweep {sid!r}): ABORTed, not reduced' for sid, tid in reader.assembler.aborted]
-    problems += reader.assembler.notes
-    problems += drift.notes
+    problems += [f'trial {tid!r} (sweep {sid!r}): ABORTed, not reduced' for sid, tid in reader.aborted]
+    problems += reader.notes
     rows = campaign.all_rows()
     problems += campaign.notes + wind_off_notes
     from ..fits import CampaignFits
@@ -148,6 +151,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if not args.out:
         _warn('--out DIR is required (except with --mounting)')
         return 2
+    if args.jobs is not None and args.jobs < 1:
+        _warn('--jobs must be at least 1')
+        return 2
     options = FitOptions(weighted_power_law=args.weighted_fit,
                          a0_weighting='weighted' if args.a0_weighted else 'mean',
                          reduced_convention='as_plotted' if args.reduced_as_plotted else 'small_angle',
@@ -155,7 +161,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     try:
         result = run(args.bags, Path(args.out), rig=rig, progress=args.progress, se_target_per_rad=se,
                      figures=not args.no_figures, drift_correction=args.drift_correction,
-                     options=options, paper_figures=args.figures == 'paper')
+                     options=options, paper_figures=args.figures == 'paper',
+                     jobs=args.jobs or default_jobs(), scheduler=args.scheduler)
+    except RuntimeError as exc:       # the Dask scheduler cannot be reached
+        _warn(str(exc))
+        return 2
     except OSError as exc:
         _warn(f'cannot write to {args.out}: {exc}')
         return 2
