@@ -3,11 +3,12 @@ SHELL := /bin/bash
 ENV := source tools/env.sh
 PYTEST_ARGS ?=
 
-.PHONY: setup build demo test bench clean help
+.PHONY: setup build demo test test-faults bench clean help
 
 help:
 	@echo "make demo   simulated tunnel experiment end to end (bootstraps first)"
 	@echo "make test   the whole test suite (bootstraps first)"
+	@echo "make test-faults  kill -9 each node mid-sweep and check nothing is lost (a few minutes)"
 	@echo "make setup  create/refresh .venv (if no ROS 2 Jazzy is sourced) and colcon build"
 	@echo "make bench  run the benchmarks under bench/ and print their figures"
 
@@ -20,7 +21,10 @@ demo: setup
 	@$(ENV) && flap-demo
 
 test: setup
-	@$(ENV) && python -m pytest test $(PYTEST_ARGS)
+	@$(ENV) && python -m pytest test --ignore=test/faults $(PYTEST_ARGS)
+
+test-faults: setup
+	@$(ENV) && python -m pytest test/faults $(PYTEST_ARGS)
 
 bench: setup
 	@$(ENV) && for b in bench/bench_*.py; do echo "== $$b"; python $$b || exit 1; done

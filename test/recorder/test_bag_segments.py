@@ -249,3 +249,45 @@ def test_recover_command_line(tmp_path):
     assert 'recovered 0 segment(s)' in again.stdout
     bad = subprocess.run(cmd[:-1] + [str(tmp_path / 'nope')], capture_output=True, text=True)
     assert bad.returncode == 2 and 'not a bag directory' in bad.stderr
+
+
+def test_a_trial_is_confirmed_only_when_its_segment_holds_it_whole(tmp_path):
+    """START, END and gap-free samples in a closed segment: confirmed (callback + metadata);
+    a trial with a hole in its samples, one whose START the bag never saw (recorder restarted)
+    and an aborted one: never."""
+    clock = FakeClock()
+    got = []
+    bag = make_bag(tmp_path / 'run', clock, roll_delay_s=0.2, on_trial_closed=got.append)
+    bag.open()
+    k = stream(bag, clock, 0, RATE // 2)
+    # whole
+    start = clock.t
+    bag.write('/sweep/events', event_cdr(0, 'whole', start))
+    k = stream(bag, clock, k, RATE)
+    end = clock.t
+    bag.write('/sweep/events', event_cdr(1, 'whole', end))
+    assert got == []                                   # not before its segment is closed
+    k = stream(bag, clock, k, RATE // 2)
+    assert [(t.trial_id, t.start_ns, t.end_ns) for t in got] == [('whole', start, end)]
+    assert got[0].segment == 'run_0.mcap' and got[0].n_samples >= RATE
+    assert TS.deserialize_cdr(got[0].event, 'flap_msgs/msg/TrialEvent').spec.trial_id == 'whole'
+    # a hole of 0.3 s in the samples (a stalled or killed DAQ)
+    bag.write('/sweep/events', event_cdr(0, 'holed', clock.t))
+    k = stream(bag, clock, k, RATE // 4)
+    clock.t += 3 * RATE // 10 * DT                     # nothing arrives for 0.3 s
+    k = stream(bag, clock, k + 300, RATE // 4)
+    bag.write('/sweep/events', event_cdr(1, 'holed', clock.t))
+    k = stream(bag, clock, k, RATE // 2)
+    # the recorder came up after START: END alone
+    bag.write('/sweep/events', event_cdr(1, 'no-start', clock.t))
+    k = stream(bag, clock, k, RATE // 2)
+    # aborted after END (the sweep's own check failed)
+    bag.write('/sweep/events', event_cdr(0, 'aborted', clock.t))
+    k = stream(bag, clock, k, RATE // 4)
+    bag.write('/sweep/events', event_cdr(1, 'aborted', clock.t))
+    bag.write('/sweep/events', event_cdr(2, 'aborted', clock.t))
+    k = stream(bag, clock, k, RATE // 2)
+    bag.close()
+    assert [t.trial_id for t in got] == ['whole']
+    meta = (tmp_path / 'run' / 'metadata.yaml').read_text()
+    assert f'sweep/whole@{end}' in meta and 'holed' not in meta

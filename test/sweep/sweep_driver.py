@@ -57,7 +57,8 @@ class FakeRig:
             self.n_tares += 1
             return self.offsets(self.n_tares)
         if isinstance(step, st.Record):
-            return {'start_ns': 1, 'end_ns': 2, 'n_complete_wingbeats': step.spec.n_wingbeats}
+            return {'start_ns': 1, 'end_ns': 2, 'n_complete_wingbeats': step.spec.n_wingbeats,
+                    'complete': True}
         return None
 
     def complete(self) -> list:

@@ -7,6 +7,7 @@ from flap_sweep.trials import TrialSpec
 
 A = TrialSpec('a', 'half', True, 4.0, 2.0, 0.1, 10, 0.0)
 B = TrialSpec('b', 'half', False, 4.0, 0.0, 0.1, 0, 5.0)
+WHOLE = {'start_ns': 1, 'end_ns': 2, 'complete': True, 'samples_ok': True, 'recorded': True}
 
 
 def test_lines_are_complete_json_and_resume_counts_accepted(tmp_path):
@@ -17,7 +18,7 @@ def test_lines_are_complete_json_and_resume_counts_accepted(tmp_path):
         j.trial_started(A, 1)
         j.trial_completed(A, {'accepted': False, 'repeat': True})
         j.trial_started(A, 2)
-        j.trial_completed(A, {'accepted': True})
+        j.trial_completed(A, {'accepted': True, 'window': WHOLE})
         j.trial_started(B, 1)
         j.trial_aborted(B, 'suspended: x', False)
     lines = path.read_text().splitlines()
@@ -30,7 +31,7 @@ def test_lines_are_complete_json_and_resume_counts_accepted(tmp_path):
 def test_a_changed_spec_is_not_skipped(tmp_path):
     path = tmp_path / 'j.jsonl'
     with Journal(path) as j:
-        j.trial_completed(A, {'accepted': True})
+        j.trial_completed(A, {'accepted': True, 'window': WHOLE})
     records, _ = read_journal(path)
     assert completed_ids(records, [A]) == {'a'}
     assert completed_ids(records, [replace(A, n_wingbeats=180)]) == set()
@@ -39,9 +40,19 @@ def test_a_changed_spec_is_not_skipped(tmp_path):
 def test_torn_and_garbage_lines_are_reported_not_fatal(tmp_path):
     path = tmp_path / 'j.jsonl'
     with Journal(path) as j:
-        j.trial_completed(A, {'accepted': True})
+        j.trial_completed(A, {'accepted': True, 'window': WHOLE})
     with open(path, 'a') as fh:
         fh.write('[1, 2]\n{"event": "trial_completed", "trial_id": "b", "spe')
     records, warnings = read_journal(path)
     assert len(records) == 1 and len(warnings) == 2
     assert read_journal(tmp_path / 'missing.jsonl') == ([], [])
+
+
+def test_a_completion_without_verified_data_is_redone_on_resume(tmp_path):
+    # e.g. a journal of a sweep that closed a window on the wingbeat count while the DAQ was dead
+    path = tmp_path / 'j.jsonl'
+    with Journal(path) as j:
+        j.trial_completed(A, {'accepted': True, 'window': {'start_ns': 1, 'end_ns': 2}})
+        j.trial_completed(B, {'accepted': True, 'window': {**WHOLE, 'complete': False}})
+    records, _ = read_journal(path)
+    assert completed_ids(records, [A, B]) == set()

@@ -385,3 +385,62 @@ def test_wind_hold_only_while_a_trial_holds_the_wind():
     assert holds['RECORD'] == {4.0}
     assert holds['SET_WIND'] == {None}
     assert holds['TARE'] == {0.0}
+
+
+class IncompleteRig(FakeRig):
+    """Answers Record with ``complete: False`` the first ``n_bad`` times (samples or bag missing)."""
+
+    def __init__(self, machine, n_bad):
+        super().__init__(machine)
+        self.n_bad = n_bad
+
+    def done_data(self, step):
+        data = super().done_data(step)
+        if isinstance(step, st.Record) and self.n_bad > 0:
+            self.n_bad -= 1
+            data = {**data, 'complete': False, 'incomplete': 'no F/T samples for 0.8 s of the window'}
+        return data
+
+
+def test_a_window_without_its_data_is_redone_never_completed():
+    plan = make_plan(angles_deg=[0.0, 2.0])
+    trials = expand(plan)
+    rig = IncompleteRig(sm.SweepMachine(plan, trials), n_bad=2)
+    rig.feed(sm.Start())
+    rig.run_to_end()
+    aborted = rig.of(sm.TrialAborted)
+    assert [a.final for a in aborted] == [False, False]
+    assert all('data incomplete: no F/T samples' in a.reason for a in aborted)
+    assert [a.spec for a in rig.of(sm.AbortWindow)] == [trials[0], trials[0]]
+    completed = rig.of(sm.TrialCompleted)
+    assert [c.spec for c in completed] == trials              # each completed exactly once
+    assert [s.attempt for s in rig.of(sm.TrialStarted)] == [1, 2, 3, 1]
+    assert rig.m.result.success and rig.m.counts.completed == 2 and rig.m.counts.failed == 0
+
+
+def test_a_window_that_never_gets_its_data_is_given_up_after_the_redos():
+    plan = make_plan()
+    trials = expand(plan)
+    rig = IncompleteRig(sm.SweepMachine(plan, trials), n_bad=100)
+    rig.feed(sm.Start())
+    rig.run_to_end()
+    aborted = rig.of(sm.TrialAborted)
+    assert len(aborted) == sm.MAX_DATA_REDOS + 1 and aborted[-1].final
+    assert 'given up' in aborted[-1].reason
+    assert not rig.of(sm.TrialCompleted) and rig.m.counts.failed == 1 and not rig.m.result.success
+
+
+def test_after_make_safe_the_pitch_and_wind_are_recommanded():
+    # a suspend may be a restarted motor (pitch back at 0) or tunnel: the redo must command
+    # both again even though the sweep had set them before
+    rig, trials = start(make_plan(tare={'when': 'never', 'post_trial': False}, frequencies_hz=[1.0, 2.0]))
+    rig.run_until(lambda: rig.m.state == 'RECORD' and rig.m.current == trials[1])
+    rig.feed(sm.Suspend(('motor_node restarted: re-commanding the rig and re-taring',)))
+    rig.complete()
+    rig.feed(sm.Clear())
+    rig.complete()
+    redo = []
+    while rig.m.state != 'RECORD':
+        redo.append(rig.step)
+        rig.complete()
+    assert st.SetPitch(0.0) in redo and st.SetWind(4.0) in redo and st.SetWingbeat(2.0) in redo

@@ -1,4 +1,5 @@
 """The averaging window: END after the (n+1)-th wingbeat plus a margin; gliding by duration."""
+import pytest
 from flap_sweep.steps import window_margin_s
 from flap_sweep.trials import TrialSpec
 from flap_sweep.window import NS, Window
@@ -37,3 +38,29 @@ def test_gliding_window_is_its_duration():
     w.add_wingbeat(6 * NS)
     assert w.end_ns == int(6.5 * NS) and w.stamps == []
     assert w.closed(int(6.5 * NS)) and not w.closed(int(6.4 * NS))
+
+
+def test_sample_coverage_finds_the_gaps_inside_a_window():
+    from flap_sweep.window import SampleCoverage
+    cov = SampleCoverage()
+    rate, n = 1000.0, 100                     # blocks of 0.1 s
+    t0 = 10 * NS
+    for k in range(30):                       # 3 s of samples, block 12..19 missing (0.8 s)
+        if not 12 <= k < 20:
+            cov.add_block(t0 + k * n * NS // 1000, n, rate)
+    assert cov.latest_ns == t0 + 3 * NS - NS // 1000
+    assert cov.gaps(t0 + NS // 10, t0 + NS) == []                       # before the hole
+    gaps = cov.gaps(t0, t0 + int(2.5 * NS))
+    assert len(gaps) == 1
+    a, b = gaps[0]
+    assert (b - a) / NS == pytest.approx(0.801, abs=1e-6)               # last sample to next sample
+    # a window reaching past the newest sample is not covered
+    assert cov.gaps(t0 + 2 * NS, t0 + 4 * NS)[-1][1] == t0 + 4 * NS
+    # a window before any sample: all of it is a gap
+    assert cov.gaps(0, NS) == [(0, NS)]
+    # the tolerance is in sample periods: a hole of 4 periods passes at 5, fails at 3
+    cov2 = SampleCoverage()
+    cov2.add_block(0, 10, rate)
+    cov2.add_block(13 * NS // 1000, 10, rate)    # samples 10, 11, 12 missing: 4 periods apart
+    assert cov2.gaps(0, 22 * NS // 1000, 5.0) == []
+    assert len(cov2.gaps(0, 22 * NS // 1000, 3.0)) == 1

@@ -26,6 +26,13 @@ intact; ``recover(BAG)`` (run automatically when a recorder starts on an existin
 ``python -m flap_bag.segments recover BAG``) turns the torn segment into a complete
 file holding everything up to the last flush, i.e. at most ``flush_period_s`` is lost.
 
+Whole trials: a trial whose START and END events are in one segment, with /ft/wrench samples
+from START to END and no gap above ``max_gap_periods`` sample periods, is *whole*. When its
+segment closes, ``on_trial_closed(TrialClosed)`` is called (the recorder republishes the END
+event on /recorder/trials, latched, so the sweep completes the trial only then) and
+metadata.yaml lists it in custom_data ``flap.whole_trials``. A trial that started before the
+recorder did (a restart) or lost samples is never confirmed: the sweep redoes it.
+
 Bag timestamps are receive times (as ``ros2 bag record``), made non-decreasing; message
 header stamps are untouched.
 """
@@ -52,7 +59,56 @@ from flap_bag.recovery import recover_segment
 WRITING = '.writing'
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 EXTENSIONS = {'mcap': '.mcap', 'sqlite3': '.db3'}
-TRIAL_END, TRIAL_ABORT = 1, 2
+TRIAL_START, TRIAL_END, TRIAL_ABORT = 0, 1, 2
+
+
+@dataclass
+class TrialClosed:
+    """A trial window held whole by a closed segment; ``event`` is the END event's CDR."""
+    sweep_id: str
+    trial_id: str
+    start_ns: int
+    end_ns: int
+    segment: str
+    n_samples: int
+    event: bytes
+
+
+class TrialWatch:
+    """Checks that the samples of one trial window [START, END] arrived without gaps."""
+
+    def __init__(self, sweep_id: str, trial_id: str, start_ns: int) -> None:
+        self.sweep_id, self.trial_id, self.start_ns = sweep_id, trial_id, int(start_ns)
+        self.end_ns: Optional[int] = None
+        self.event = b''
+        self.first: Optional[int] = None     # first sample stamp >= START - ...
+        self.last: Optional[int] = None
+        self.before: Optional[int] = None    # latest sample stamp before START
+        self.n = 0
+        self.max_gap = 0
+
+    def sample(self, stamp_ns: int) -> None:
+        if stamp_ns < self.start_ns:
+            self.before = stamp_ns
+            return
+        if self.end_ns is not None and self.last is not None and self.last >= self.end_ns:
+            return                            # the window's samples are all in
+        prev = self.last if self.last is not None else self.before
+        if prev is not None and stamp_ns > prev:
+            self.max_gap = max(self.max_gap, stamp_ns - prev)
+        if self.first is None:
+            self.first = stamp_ns
+        self.last = max(stamp_ns, self.last or stamp_ns)
+        self.n += 1
+
+    def whole(self, max_gap_periods: float) -> bool:
+        """END seen, samples from START (or just before) to past END, no gap too long."""
+        if self.end_ns is None or self.first is None or self.last is None or self.n < 2:
+            return False
+        period = (self.last - self.first) / (self.n - 1)
+        tol = max_gap_periods * period
+        lead = self.first - (self.before if self.before is not None else self.start_ns)
+        return self.last >= self.end_ns and self.max_gap <= tol and lead <= tol
 
 
 def header_stamp_ns(cdr: bytes) -> int:
@@ -117,7 +173,8 @@ class SegmentedBag:
                  segment_max_s: float = 60.0, flush_period_s: float = 1.0,
                  roll_delay_s: float = 0.5, roll_timeout_s: float = 10.0,
                  sample_topic: str = FT_WRENCH, fsync: bool = False,
-                 clock_ns: Callable[[], int] = time.time_ns) -> None:
+                 clock_ns: Callable[[], int] = time.time_ns, max_gap_periods: float = 5.0,
+                 on_trial_closed: Optional[Callable[[TrialClosed], None]] = None) -> None:
         if storage not in STORAGES:
             raise BagError(f'storage {storage!r} unknown: use one of {sorted(STORAGES)}')
         for name, value in (('segment_max_s', segment_max_s), ('flush_period_s', flush_period_s)):
@@ -151,6 +208,11 @@ class SegmentedBag:
         self._in_trial = False
         self._roll_at_ns: Optional[int] = None
         self._roll_after_stamp: Optional[int] = None
+        self.max_gap_periods = max_gap_periods
+        self.on_trial_closed = on_trial_closed
+        self.whole_trials: list[TrialClosed] = []     # confirmed since this recorder started
+        self._watch: Optional[TrialWatch] = None      # the open window
+        self._ended: list[TrialWatch] = []            # ended windows in the open segment
 
     # -- set-up ---------------------------------------------------------------------------
     def register(self, topic: str, msgtype: str, offered_qos: Sequence[Qos] = (),
@@ -206,9 +268,14 @@ class SegmentedBag:
             self._latched_cache[topic] = bytes(data)
         if topic == SWEEP_EVENTS:
             self._on_trial_event(data, t_ns)
-        elif (topic == self.sample_topic and self._roll_after_stamp is not None
-              and header_stamp_ns(data) >= self._roll_after_stamp):
-            self._roll_at_ns = t_ns            # the trial's samples are all in: roll now
+        elif topic == self.sample_topic:
+            stamp = header_stamp_ns(data)
+            if self._watch is not None:
+                self._watch.sample(stamp)
+            for watch in self._ended:
+                watch.sample(stamp)
+            if self._roll_after_stamp is not None and stamp >= self._roll_after_stamp:
+                self._roll_at_ns = t_ns        # the trial's samples are all in: roll now
         self.tick(t_ns)
 
     def _write(self, topic: str, data: bytes, t_ns: int) -> None:
@@ -231,10 +298,20 @@ class SegmentedBag:
 
     def _on_trial_event(self, data: bytes, t_ns: int) -> None:
         msg = self.typestore.deserialize_cdr(bytes(data), 'flap_msgs/msg/TrialEvent')
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        watch, self._watch = self._watch, None
+        if msg.event == TRIAL_START:
+            self._watch = TrialWatch(msg.sweep_id, msg.spec.trial_id, stamp)
+        elif (msg.event == TRIAL_END and watch is not None and watch.trial_id == msg.spec.trial_id
+              and watch.sweep_id == msg.sweep_id):
+            watch.end_ns, watch.event = stamp, bytes(data)
+            self._ended.append(watch)
+        elif msg.event == TRIAL_ABORT:
+            self._ended = [w for w in self._ended if not (w.trial_id == msg.spec.trial_id
+                                                          and w.sweep_id == msg.sweep_id)]
         if msg.event in (TRIAL_END, TRIAL_ABORT):
             self._in_trial = False
             if self.sample_topic in self.topics:
-                stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
                 self._roll_after_stamp = stamp + self.roll_delay_ns
                 self._roll_at_ns = t_ns + self.roll_timeout_ns
             else:
@@ -318,13 +395,22 @@ class SegmentedBag:
             os.replace(src, dst)
             self.closed.append(FileInfo(dst.name, self._segment_start, self._segment_end,
                                         count, topics))
+            whole = [TrialClosed(w.sweep_id, w.trial_id, w.start_ns, w.end_ns, dst.name, w.n, w.event)
+                     for w in self._ended if w.whole(self.max_gap_periods)]
+            self.whole_trials.extend(whole)
             self._write_metadata()
+            for trial in whole:
+                if self.on_trial_closed is not None:
+                    self.on_trial_closed(trial)
+        self._ended = []
         shutil.rmtree(writer.path, ignore_errors=True)
         self._segment_index += 1
 
     def _write_metadata(self) -> None:
         data = bag_metadata.render(self.closed, self.storage,
                                    {'flap.recorder': 'flap_sweep recorder_node',
+                                    'flap.whole_trials': ' '.join(
+                                        f'{t.sweep_id}/{t.trial_id}@{t.end_ns}' for t in self.whole_trials),
                                     'flap.segments': 'split at trial END and at most every '
                                                      f'{self.segment_max_ns / 1e9:g} s outside trials'},
                                    base_topics=self.base_topics)

@@ -119,6 +119,9 @@ def read_journal(path: os.PathLike | str) -> tuple[list[dict], list[str]]:
 def completed_ids(records: Iterable[dict], trials: Optional[Iterable[TrialSpec]] = None) -> set[str]:
     """Trials accepted as completed in the current epoch of the journal.
 
+    Only a completion whose window was verified whole (``outcome.window.complete`` True:
+    samples throughout and, with a recorder, held by a closed bag segment) counts; older or
+    unverified entries are redone by a resume, since the analysis may not be able to use them.
     With ``trials``, a journal entry counts only if its spec equals the plan's spec of the same
     id (so a plan edited to, say, more wingbeats reruns those trials).
     """
@@ -127,12 +130,17 @@ def completed_ids(records: Iterable[dict], trials: Optional[Iterable[TrialSpec]]
         ev = rec.get('event')
         if ev == 'sweep_started' and not rec.get('resume', False):
             done.clear()
-        elif ev == 'trial_completed' and rec.get('outcome', {}).get('accepted', True):
+        elif ev == 'trial_completed' and _verified(rec.get('outcome') or {}):
             done[rec['trial_id']] = rec.get('spec', {})
     if trials is None:
         return set(done)
     wanted = {t.trial_id: t.to_dict() for t in trials}
     return {tid for tid, spec in done.items() if tid in wanted and _same_spec(spec, wanted[tid])}
+
+
+def _verified(outcome: dict) -> bool:
+    window = outcome.get('window')
+    return bool(outcome.get('accepted', True)) and isinstance(window, dict) and window.get('complete') is True
 
 
 def _same_spec(a: dict, b: dict) -> bool:

@@ -13,6 +13,10 @@ saturated, wind out of band, motor fault): abort the trial, MAKE_SAFE -> SUSPEND
 then RESUME_SETTLE and the interrupted trial is redone from the start. Cancel: abort the trial,
 MAKE_SAFE (STOPPING) -> CANCELLED. A failed step fails the trial, makes the rig safe and goes
 on; ``MAX_CONSECUTIVE_FAILURES`` in a row, or a failed MAKE_SAFE, ends the sweep as FAILED.
+A trial whose Record data says ``complete: False`` (samples missing in the window, or the
+recorder did not confirm it holds the window whole) is never completed: it is redone
+(``MAX_DATA_REDOS`` times at most). After a MAKE_SAFE the pitch and wind are re-commanded
+and the next trial re-tares: a node may have restarted with its state lost.
 """
 from __future__ import annotations
 
@@ -24,6 +28,7 @@ from flap_sweep.plan import Plan
 from flap_sweep.trials import TrialSpec
 
 MAX_CONSECUTIVE_FAILURES = 3
+MAX_DATA_REDOS = 3                 # a trial whose data is not whole is redone this often, then failed
 EARLY_STOP_WIND_TOL_MPS = 0.25     # /analysis/stability's U may be a measured mean
 EARLY_STOP_FREQ_TOL_HZ = 1e-3
 
@@ -167,6 +172,7 @@ class SweepMachine:
         self.attempts: dict[str, int] = {}
         self.trips: dict[str, int] = {}
         self.drift_repeats: dict[str, int] = {}
+        self.data_redos: dict[str, int] = {}
         self.pause_requested = False
         self.suspend_reasons: tuple[str, ...] = ()
         self._cleared_while_safing = False
@@ -328,7 +334,9 @@ class SweepMachine:
             self._record = dict(data or {})
             self._ref_offsets = self._last_offsets
         if isinstance(step, st.MakeSafe):
-            rig = replace(rig, tare_key=None)
+            # a suspend may mean a node restarted: re-command pitch and wind, re-tare
+            rig = replace(rig, tare_key=None, pitch_rad=None,
+                          wind_speed_mps=0.0 if step.wind_off else None)
         self.rig = rig
 
     def _on_done(self, data: Any, out: list) -> None:
@@ -372,6 +380,9 @@ class SweepMachine:
         assert spec is not None
         outcome: dict = {'attempt': self.attempts[spec.trial_id], 'window': self._record,
                          'accepted': True, 'drift_exceeded': False}
+        if self._record is not None and self._record.get('complete') is False:
+            self._redo_incomplete(spec, str(self._record.get('incomplete', 'data incomplete')), out)
+            return
         post = self._last_offsets
         if self.plan.tare.post_trial and post is not None and self._ref_offsets is not None:
             df, dt = drift_of(self._ref_offsets, post)
@@ -397,6 +408,28 @@ class SweepMachine:
         self.counts.completed += 1
         self._consecutive_failures = 0
         out.append(TrialCompleted(spec, outcome))
+        self._next_trial(out)
+
+    def _redo_incomplete(self, spec: TrialSpec, why: str, out: list) -> None:
+        """The window's data is not whole (samples missing, not in the bag): redo the trial."""
+        n = self.data_redos.get(spec.trial_id, 0) + 1
+        self.data_redos[spec.trial_id] = n
+        give_up = n > MAX_DATA_REDOS
+        reason = f'data incomplete: {why}' + ('; redone too often, given up' if give_up else '; redoing it')
+        out.append(AbortWindow(spec, reason))
+        out.append(TrialAborted(spec, reason, give_up))
+        self.current = None
+        if give_up:
+            self.queue.pop(0)
+            self.counts.failed += 1
+            self._consecutive_failures += 1
+            if self._consecutive_failures >= MAX_CONSECUTIVE_FAILURES:
+                self._failure_message = f'{self._consecutive_failures} trials failed in a row, last: {reason}'
+                self.phase = 'STOPPING_FAILED'
+                self._run([st.MakeSafe(self.plan.wind_off_at_end, 'sweep failed')], out)
+                self.state = 'STOPPING'
+                return
+        self.phase = 'TRIAL'
         self._next_trial(out)
 
     def _abort_current(self, reason: str, final: bool, out: list) -> None:

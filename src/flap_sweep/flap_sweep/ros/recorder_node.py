@@ -21,6 +21,10 @@ PlotJuggler read the files. After a kill -9: restart the recorder on the same ba
 (it recovers the open segment and appends), or run
 ``python -m flap_bag.segments recover BAG``; at most flush_period_s is lost.
 
+Each trial the bag holds whole (START, END and gap-free /ft/wrench samples in one closed
+segment) is confirmed by republishing its END event on /recorder/trials (latched, depth 100):
+the sweep completes a trial only once this confirmation arrives.
+
 Parameters: bag_path, storage (mcap|sqlite3), topics, segment_max_s, flush_period_s,
 roll_delay_s, roll_timeout_s, fsync. Logs ``recording <n> topics to <bag>`` once subscribed (the ready line).
 """
@@ -33,6 +37,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
+from flap_msgs.msg import TrialEvent
+
+from flap_common import topics as T
 from flap_common.ros import qos as flap_qos
 from flap_common.ros.diagnostics import OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
@@ -111,6 +118,13 @@ class RecorderNode(Node):
                                  range=(0.0, 600.0))
         fsync = declare(self, 'fsync', False,
                         'fsync every flush (survives power loss, costs disk latency)')
+        max_gap_periods = declare(self, 'max_gap_periods', 5.0,
+                                  'a trial is confirmed whole only if no gap between its /ft/wrench '
+                                  'samples exceeds this many sample periods', range=(1.0, 1e6))
+        self._pub_trials = self.create_publisher(
+            TrialEvent, T.RECORDER_TRIALS,
+            QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL))
         try:
             self._topics = RT.resolve(topics)
         except ValueError as exc:
@@ -121,7 +135,8 @@ class RecorderNode(Node):
             self.bag = SegmentedBag(Path(bag_path), flap_typestore(), storage=storage,
                                     segment_max_s=segment_max_s, flush_period_s=flush_period_s,
                                     roll_delay_s=roll_delay_s, roll_timeout_s=roll_timeout_s,
-                                    fsync=fsync)
+                                    fsync=fsync, max_gap_periods=max_gap_periods,
+                                    on_trial_closed=self._confirm_trial)
             for topic in self._topics:
                 self.bag.register(topic.name, topic.msgtype, latched=topic.latched)
             self.bag.open()
@@ -146,6 +161,15 @@ class RecorderNode(Node):
         self.get_logger().info(
             f'recording {len(self._topics)} topics to {bag_path} ({storage}, segments '
             f'<= {segment_max_s:g} s outside trials, flush every {flush_period_s:g} s)')
+
+    def _confirm_trial(self, trial) -> None:
+        try:
+            self._pub_trials.publish(trial.event)       # the END event's CDR, as received
+        except Exception as exc:     # shutting down: the bag itself lists the trial
+            self.get_logger().warning(f'could not confirm trial {trial.trial_id}: {exc}')
+            return
+        self.get_logger().info(f'trial {trial.trial_id} is whole in {trial.segment} '
+                               f'({trial.n_samples} samples)')
 
     def _callback_for(self, name: str):
         bag = self.bag

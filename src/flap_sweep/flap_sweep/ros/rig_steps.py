@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Callable, Generator
+from typing import Any, Callable, Generator, Optional
 
 from flap_msgs.srv import SetPitch, SetWindSpeed, SetWingbeat
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -117,15 +117,37 @@ def set_wingbeat(node, target: float) -> Gen:
     yield from wait_until(there, node.motor_timeout_s, what)
 
 
+def rig_at_rest_for_tare(node) -> bool:
+    """Fresh states say: pitch at its setpoint, wings still, tunnel commanded to and at 0 m/s."""
+    now = _mono()
+    m, t = node.motor_state, node.tunnel_state
+    if m is None or t is None or now - node.motor_time > 1.0 or now - node.tunnel_time > 1.0:
+        return False
+    return (m.mode == MODE_IDLE and m.frequency_hz == 0.0 and m.at_setpoint
+            and abs(m.pitch_rad - m.pitch_setpoint_rad) < PITCH_TOL_RAD
+            and t.wind_speed_setpoint_mps == 0.0 and t.at_setpoint)
+
+
 def tare(node) -> Gen:
-    t0 = _mono()
-    resp = yield from call(node.cli_tare, Trigger.Request(), 'tare', node.tare_timeout_s)
-    if not resp.success:
-        raise StepError(f'the tare was refused: {resp.message}')
-    deadline = _mono() + 2.0
-    while node.offsets_time <= t0 and _mono() < deadline:
-        yield
-    return list(node.offsets) if node.offsets_time > t0 else None
+    """Ask the DAQ for a tare once the rig is at rest; a refusal (success=False, e.g. not
+    enough settled samples yet) is retried ``tare_retries`` times, ``tare_retry_s`` apart."""
+    last = ''
+    for attempt in range(1, node.tare_retries + 1):
+        yield from wait_until(lambda: rig_at_rest_for_tare(node), node.motor_timeout_s,
+                              'the rig to be at rest for the tare (pitch at its setpoint, wings '
+                              'still, wind 0 m/s)')
+        t0 = _mono()
+        resp = yield from call(node.cli_tare, Trigger.Request(), 'tare', node.tare_timeout_s)
+        if resp.success:
+            deadline = _mono() + 2.0
+            while node.offsets_time <= t0 and _mono() < deadline:
+                yield
+            return list(node.offsets) if node.offsets_time > t0 else None
+        last = resp.message
+        node.get_logger().warning(f'tare attempt {attempt}/{node.tare_retries} refused: {last}; '
+                                  f'retrying in {node.tare_retry_s:g} s')
+        yield from settle(node.tare_retry_s)
+    raise StepError(f'the tare was refused {node.tare_retries} times, last: {last}')
 
 
 def set_rig(node, step: st.SetRig) -> Gen:
@@ -150,36 +172,129 @@ def set_rig(node, step: st.SetRig) -> Gen:
 
 
 def record(node, spec) -> Gen:
-    """Open the window now (START), close it when the wingbeats / duration are in (END)."""
+    """Open the window now (START), close it when the wingbeats / duration are in (END), then
+    check its data is whole: samples throughout, and the recorder holding START to END."""
     window = Window(spec, node.now_ns())
     node.open_window(window)
     while not window.closed(node.now_ns()):
         yield
     node.close_window(window)
     stamps = window.stamps
-    return {'start_ns': window.start_ns, 'end_ns': window.end_ns,
-            'n_complete_wingbeats': window.n_complete_wingbeats,
-            'mean_period_s': ((stamps[-1] - stamps[0]) / 1e9 / (len(stamps) - 1)) if len(stamps) > 1 else None}
+    facts = {'start_ns': window.start_ns, 'end_ns': window.end_ns,
+             'n_complete_wingbeats': window.n_complete_wingbeats,
+             'mean_period_s': ((stamps[-1] - stamps[0]) / 1e9 / (len(stamps) - 1)) if len(stamps) > 1 else None}
+    facts.update((yield from verify_window(node, window)))
+    return facts
+
+
+def verify_window(node, window: Window) -> Gen:
+    """Facts about the window's data; ``complete`` False (``incomplete`` says why) makes the
+    state machine redo the trial instead of completing it."""
+    start, end = window.start_ns, window.end_ns
+    cov = node.coverage
+    deadline = _mono() + node.data_timeout_s
+    while (cov.latest_ns or 0) < end and _mono() < deadline:     # samples lag the events
+        yield
+    gaps = cov.gaps(start, end, node.max_sample_gap_periods)
+    problems = []
+    if gaps:
+        worst = max(gaps, key=lambda g: g[1] - g[0])
+        problems.append(f'no F/T samples for {(worst[1] - worst[0]) / 1e9:.3f} s of the window '
+                        f'({len(gaps)} gap(s), {sum(b - a for a, b in gaps) / 1e9:.3f} s in all)')
+    recorded = None
+    if not problems and node.recorder_expected():
+        deadline = _mono() + node.recorder_timeout_s
+        key = (node.current_sweep_id(), window.spec.trial_id, int(end))
+        while key not in node.recorder_closed and _mono() < deadline:
+            yield
+        recorded = key in node.recorder_closed
+        if not recorded:
+            problems.append(f'the recorder did not confirm within {node.recorder_timeout_s:g} s that a '
+                            'closed bag segment holds the window whole (START to END with its samples)')
+    return {'samples_ok': not gaps, 'sample_gaps_s': [round((b - a) / 1e9, 4) for a, b in gaps[:5]],
+            'recorded': recorded, 'complete': not problems, 'incomplete': '; '.join(problems)}
+
+
+def _rig_state(node) -> str:
+    """The rig as the sweep last heard it, for a MAKE_SAFE that could not be confirmed."""
+    now = _mono()
+    m, t = node.motor_state, node.tunnel_state
+    wings = ('unknown (no /motor/state)' if m is None else
+             f'{m.frequency_hz:.2f} Hz, mode {m.mode}, last /motor/state {now - node.motor_time:.1f} s ago')
+    fan = ('unknown (no /tunnel/state)' if t is None else
+           f'{t.wind_speed_mps:.2f} m/s (setpoint {t.wind_speed_setpoint_mps:.2f}), last /tunnel/state '
+           f'{now - node.tunnel_time:.1f} s ago')
+    return f'wings {wings}; fan {fan}'
+
+
+class _Resender:
+    """One command re-sent every ``every_s`` until an answer says success (a call to a dead
+    server never answers: it is dropped and sent again, to whichever server is up now)."""
+
+    def __init__(self, client, make_request: Callable[[], Any], every_s: float) -> None:
+        self.client, self.make_request, self.every_s = client, make_request, every_s
+        self.future = None
+        self.sent_at = -1e9
+        self.answered_at: Optional[float] = None     # monotonic time of the successful answer
+        self.last_refusal = ''
+
+    def poll(self, accept_refusal: Callable[[], bool] = lambda: False) -> None:
+        if self.answered_at is not None:
+            return
+        if self.future is not None and self.future.done():
+            resp = self.future.result()
+            self.future = None
+            if resp is not None and (resp.success or accept_refusal()):
+                self.answered_at = _mono()
+                return
+            self.last_refusal = resp.message if resp is not None else 'the call failed'
+        if _mono() - self.sent_at >= self.every_s:
+            if self.future is not None:
+                self.future.cancel()
+                self.future = None
+            if self.client.service_is_ready():
+                self.future = self.client.call_async(self.make_request())
+                self.sent_at = _mono()
 
 
 def make_safe(node, step: st.MakeSafe) -> Gen:
-    """Wings to zero (and the wind off): return once the wings stand still."""
-    resp = yield from call(node.cli_stop, Trigger.Request(), 'stop the wings', node.service_timeout_s)
-    latched = node.motor_state is not None and node.motor_state.mode in (MODE_FAULT, MODE_ESTOP)
-    if not resp.success and not latched:
-        raise StepError(f'the motor refused to stop: {resp.message}')
-    if step.wind_off:
-        resp = yield from call(node.cli_wind, SetWindSpeed.Request(wind_speed_mps=0.0), 'wind off',
-                               node.service_timeout_s)
-        if not resp.success:
-            raise StepError(f'the tunnel refused 0 m/s: {resp.message}')
+    """Wings to zero (and the wind off), re-sent until each actuator confirms: an answer that
+    says success, then a fresh state at rest (the re-sends pick up a restarted motor or tunnel
+    node). Past ``make_safe_timeout_s`` the step fails, naming the rig state."""
     t0 = _mono()
+    every = node.make_safe_resend_s
+    wings = _Resender(node.cli_stop, Trigger.Request, every)
+    wind = (_Resender(node.cli_wind, lambda: SetWindSpeed.Request(wind_speed_mps=0.0), every)
+            if step.wind_off else None)
 
-    def still() -> bool:
+    def latched() -> bool:
+        return node.motor_state is not None and node.motor_state.mode in (MODE_FAULT, MODE_ESTOP)
+
+    def wings_still() -> bool:
         s = node.motor_state
-        return (s is not None and _fresh(node.motor_time, t0) and s.frequency_hz == 0.0
-                and s.mode in (MODE_IDLE, MODE_FAULT, MODE_ESTOP))
-    yield from wait_until(still, node.motor_timeout_s, 'the wings to stand still')
+        return (wings.answered_at is not None and s is not None and node.motor_time > wings.answered_at
+                and s.frequency_hz == 0.0 and s.mode in (MODE_IDLE, MODE_FAULT, MODE_ESTOP))
+
+    def wind_off() -> bool:
+        s = node.tunnel_state
+        return wind is None or (wind.answered_at is not None and s is not None
+                                and node.tunnel_time > wind.answered_at
+                                and s.wind_speed_setpoint_mps == 0.0)
+    while True:
+        wings.poll(latched)
+        if wind is not None:
+            wind.poll()
+        if wings_still() and wind_off():
+            return None
+        if _mono() - t0 > node.make_safe_timeout_s:
+            pending = [what for what, ok in (('the wings did not confirm the stop', wings_still()),
+                                             ('the tunnel did not confirm 0 m/s', wind_off())) if not ok]
+            refused = '; '.join(f'{n} refused: {r.last_refusal}' for n, r in (('motor', wings), ('tunnel', wind))
+                                if r is not None and r.last_refusal)
+            raise StepError(f'MAKE_SAFE not confirmed after {node.make_safe_timeout_s:g} s of re-sending: '
+                            + ', '.join(pending) + (f' ({refused})' if refused else '')
+                            + f'. Rig state: {_rig_state(node)}')
+        yield
 
 
 def run_step(node, step: st.Step) -> Gen:

@@ -7,11 +7,14 @@
     flap-sweep PLAN.yaml [--sweep-id ID] [--resume]      (= python -m flap_sweep.ros.sweep_client)
 
 Ctrl+C (KeyboardInterrupt) while waiting cancels the goal (the sweep node stops the wings)
-and waits for the cancel to finish before re-raising.
+and waits for the cancel to finish before re-raising. A sweep node that vanishes (killed, or
+hung: no feedback for ``silence_s``; it sends feedback every second) raises SweepServerLost
+naming the journal and the command that resumes the plan; flap-sweep then exits with 3.
 """
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 import time
 from typing import Callable, Optional
@@ -34,6 +37,42 @@ def print_progress(feedback) -> None:
           f'{spec.trial_id:<34} ETA {format_eta(feedback.eta_s)}', flush=True)
 
 
+class SweepServerLost(RuntimeError):
+    """The sweep node went away during the sweep; ``journal_path`` and ``resume_command`` say how
+    to go on (the journal keeps every completed trial)."""
+
+    def __init__(self, message: str, journal_path: str = '', resume_command: str = '') -> None:
+        super().__init__(message)
+        self.journal_path, self.resume_command = journal_path, resume_command
+
+
+def _plan_name(plan_path: str, plan_yaml: str) -> str:
+    from flap_sweep.plan import PlanError, load_plan, parse_plan_text
+    try:
+        return (parse_plan_text(plan_yaml, 'plan') if plan_yaml.strip() else load_plan(plan_path)).name
+    except (PlanError, OSError):
+        return ''
+
+
+def _journal_dir(node, executor, timeout_s: float = 5.0) -> str:
+    """The sweep node's journal_dir parameter ('' if it does not answer in time)."""
+    from rcl_interfaces.srv import GetParameters
+    client = node.create_client(GetParameters, '/sweep_node/get_parameters')
+    try:
+        deadline = time.monotonic() + timeout_s
+        while not client.service_is_ready() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+        if not client.service_is_ready():
+            return ''
+        future = client.call_async(GetParameters.Request(names=['journal_dir']))
+        while not future.done() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+        values = future.result().values if future.done() and future.result() else []
+        return values[0].string_value if values else ''
+    finally:
+        node.destroy_client(client)
+
+
 class _DedupPrinter:
     def __init__(self, inner: Callable) -> None:
         self.inner, self.last = inner, None
@@ -47,7 +86,8 @@ class _DedupPrinter:
 
 def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resume: bool = False,
               on_feedback: Optional[Callable] = print_progress, timeout_s: Optional[float] = None,
-              server_timeout_s: float = 30.0, node=None):
+              server_timeout_s: float = 30.0, node=None, silence_s: float = 10.0,
+              startup_silence_s: float = 180.0, plan_name_hint: str = ''):
     """Send a RunSweep goal, follow its feedback, return the RunSweep.Result.
 
     ``plan_path`` is read by the sweep node (same machine); ``plan_yaml`` sends the text itself.
@@ -55,7 +95,10 @@ def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resu
     existing rclpy node to use (its context must be initialised, and nobody else may spin it);
     default: a private context and node. Raises TimeoutError if the server does not appear
     within ``server_timeout_s`` or the sweep exceeds ``timeout_s`` (the goal is then cancelled),
-    and RuntimeError if the goal is rejected (another sweep runs).
+    RuntimeError if the goal is rejected (another sweep runs), and SweepServerLost if the
+    action server disappears, or sends no feedback for ``silence_s`` once the sweep has begun
+    (``startup_silence_s`` before: the node may wait for the rig first). ``plan_name_hint``:
+    the plan file to name in the resume command when only ``plan_yaml`` is sent.
     """
     import rclpy
     from rclpy.action import ActionClient
@@ -73,6 +116,12 @@ def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resu
     executor.add_node(node)
     client = ActionClient(node, RunSweep, topics.SWEEP_RUN)
     printer = _DedupPrinter(on_feedback) if on_feedback else None
+    heard = {'at': 0.0}
+
+    def on_fb(message) -> None:
+        heard['at'] = time.monotonic()
+        if printer:
+            printer(message.feedback)
 
     def spin_until(future, deadline: Optional[float]) -> bool:
         while not future.done():
@@ -88,16 +137,51 @@ def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resu
                 raise TimeoutError(f'no sweep_node: action {topics.SWEEP_RUN} did not appear within '
                                    f'{server_timeout_s:g} s (start flap_sweep sweep_node)')
             executor.spin_once(timeout_sec=0.1)
+        from flap_sweep.journal import journal_path
+        sid = sweep_id or _plan_name(plan_path, plan_yaml)
+        jdir = _journal_dir(node, executor)
+        journal = str(journal_path(jdir, sid)) if jdir and sid else '(unknown: see the sweep_node log)'
+        plan_arg = shlex.quote(plan_path or plan_name_hint or 'PLAN.yaml')
+        resume_cmd = (f'flap-sweep {plan_arg}' + (f' --sweep-id {shlex.quote(sweep_id)}' if sweep_id else '')
+                      + ' --resume')
         goal = RunSweep.Goal(plan_yaml=plan_yaml, plan_path=plan_path, sweep_id=sweep_id, resume=resume)
-        send = client.send_goal_async(goal, feedback_callback=(lambda m: printer(m.feedback)) if printer else None)
+        send = client.send_goal_async(goal, feedback_callback=on_fb)
         if not spin_until(send, time.monotonic() + server_timeout_s):
             raise TimeoutError('the sweep node did not answer the goal')
         handle = send.result()
         if not handle.accepted:
             raise RuntimeError('the sweep node rejected the goal: a sweep is already running')
         result_future = handle.get_result_async()
+        accepted_at = time.monotonic()
+        gone_since = {'at': None}
+
+        def lost() -> Optional[str]:
+            now = time.monotonic()
+            if client.server_is_ready():
+                gone_since['at'] = None
+            elif gone_since['at'] is None:
+                gone_since['at'] = now
+            elif now - gone_since['at'] > 3.0:
+                return f'the action server {topics.SWEEP_RUN} disappeared'
+            if heard['at'] and now - heard['at'] > silence_s:
+                return f'no feedback from the sweep node for {now - heard["at"]:.0f} s (killed or hung)'
+            if not heard['at'] and now - accepted_at > startup_silence_s:
+                return f'no feedback from the sweep node {startup_silence_s:g} s after the goal was accepted'
+            return None
+
+        def spin_result(deadline: Optional[float]) -> bool:
+            while not result_future.done():
+                if deadline is not None and time.monotonic() > deadline:
+                    return False
+                why = lost()
+                if why:
+                    raise SweepServerLost(f'{why}; the sweep did not finish. The journal keeps the completed '
+                                          f'trials: {journal}. Restart sweep_node, then: {resume_cmd}',
+                                          journal, resume_cmd)
+                executor.spin_once(timeout_sec=0.1)
+            return True
         try:
-            finished = spin_until(result_future, None if timeout_s is None else time.monotonic() + timeout_s)
+            finished = spin_result(None if timeout_s is None else time.monotonic() + timeout_s)
         except KeyboardInterrupt:
             _cancel(handle, result_future, spin_until)
             raise
@@ -130,9 +214,15 @@ def main(argv: Optional[list[str]] = None) -> int:
     with open(args.plan, encoding='utf-8') as fh:
         text = fh.read()
     try:
-        result = run_sweep(plan_yaml=text, sweep_id=args.sweep_id, resume=args.resume)
+        result = run_sweep(plan_yaml=text, sweep_id=args.sweep_id, resume=args.resume,
+                           plan_name_hint=args.plan)
     except KeyboardInterrupt:
         return 130
+    except SweepServerLost as exc:
+        print(f'error: {exc}', file=sys.stderr, flush=True)
+        print(f'FAILED: the sweep node vanished\njournal: {exc.journal_path}\nresume with: {exc.resume_command}',
+              flush=True)
+        return 3
     except (TimeoutError, RuntimeError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 1

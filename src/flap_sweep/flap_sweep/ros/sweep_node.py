@@ -5,7 +5,15 @@ summary; cancel = safe stop (wings to zero, wind off, idle). Services /sweep/pau
 /sweep/resume (std_srvs/Trigger: at the next safe point), /sweep/confirm_rig_change (Trigger:
 the operator confirms wings on/off or a body swap, rig_mode operator). Publishes
 /sweep/events (TrialEvent START/END around each averaging window, ABORT), /sweep/status
-(SweepStatus, latched), /rig/description (latched) and /motor/heartbeat (the motor lease).
+(SweepStatus, latched), /rig/description (latched) and /motor/heartbeat (the motor lease, and
+the fan lease if the tunnel listens to it).
+
+Crash safety: a trial is journaled completed only once its window is whole: the
+/ft/wrench_block stamps cover [START, END] without a gap over max_sample_gap_periods, and
+(once a recorder is seen, or recorder_confirm required) the recorder confirmed on
+/recorder/trials that a closed bag segment holds it; otherwise the trial is redone. A rig node
+that comes back with a new publisher (restarted) suspends the sweep once, so the rig is made
+safe, re-commanded and re-tared. MAKE_SAFE re-sends the stops until each actuator confirms.
 
 The sequencing lives in the pure flap_sweep.state_machine; flap_sweep.ros.rig_steps carries
 out each step; flap_sweep.suspenders decides when to hold the sweep. A journal next to the bag
@@ -19,12 +27,13 @@ from typing import Optional
 import rclpy
 from flap_msgs.action import RunSweep
 from flap_msgs.msg import (DaqStatus, RigDescription, StabilitySlope, SweepStatus, TrialEvent,
-                           TrialSpec as TrialSpecMsg, TunnelState, WingState, Wingbeat)
+                           TrialSpec as TrialSpecMsg, TunnelState, WingState, Wingbeat, WrenchBlock)
 from flap_msgs.srv import SetPitch, SetWindSpeed, SetWingbeat
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
@@ -41,11 +50,18 @@ from flap_sweep.plan import PlanError, load_plan, parse_plan_text
 from flap_sweep.ros.rig_steps import StepError, run_step
 from flap_sweep.suspenders import RigSnapshot, tripped
 from flap_sweep.trials import TrialSpec, expand
-from flap_sweep.window import Window
+from flap_sweep.window import SampleCoverage, Window
 
 SWEEP_PAUSE = topics.SWEEP_PAUSE
 SWEEP_RESUME = topics.SWEEP_RESUME
 SWEEP_CONFIRM_RIG = topics.SWEEP_CONFIRM_RIG_CHANGE
+RECORDER_TRIALS = topics.RECORDER_TRIALS
+# the sweep's lease on the actuators: the motor watches /motor/heartbeat; a tunnel fan lease
+# may listen on a topic of its own
+HEARTBEAT_TOPICS = tuple(dict.fromkeys((topics.MOTOR_HEARTBEAT,
+                                        getattr(topics, 'TUNNEL_HEARTBEAT', topics.MOTOR_HEARTBEAT))))
+WATCHED_NODES = ((topics.FT_STATUS, 'daq_node'), (topics.MOTOR_STATE, 'motor_node'),
+                 (topics.TUNNEL_STATE, 'tunnel_node'))
 
 
 def spec_to_msg(spec: Optional[TrialSpec]) -> TrialSpecMsg:
@@ -98,6 +114,25 @@ class SweepNode(Node):
                                    'the rig nodes (states and services) [s]', range=(0.5, 600.0))
         self.state_stale_s = d('state_stale_s', 3.0, 'motor/tunnel state older than this trips a '
                                'suspender [s]', range=(0.1, 60.0))
+        self.make_safe_timeout_s = d('make_safe_timeout_s', 60.0, 'MAKE_SAFE re-sends the stop commands '
+                                     'this long until every actuator confirms, then fails the sweep [s]',
+                                     range=(1.0, 3600.0))
+        self.make_safe_resend_s = d('make_safe_resend_s', 1.0, 'MAKE_SAFE re-sends an unanswered stop '
+                                    'command this often [s]', range=(0.1, 60.0))
+        self.tare_retries = d('tare_retries', 5, 'a refused tare (e.g. not enough settled samples) is '
+                              'asked for this many times in all', range=(1, 100))
+        self.tare_retry_s = d('tare_retry_s', 1.0, 'wait between tare attempts [s]', range=(0.0, 60.0))
+        self.data_timeout_s = d('data_timeout_s', 5.0, 'after END, longest wait for the F/T samples '
+                                'to reach the END stamp [s]', range=(0.1, 600.0))
+        self.max_sample_gap_periods = d('max_sample_gap_periods', 5.0, 'a gap between F/T samples '
+                                        'longer than this many sample periods makes the trial '
+                                        'incomplete (redone)', range=(1.0, 1e6))
+        self.recorder_confirm = d('recorder_confirm', 'auto', 'wait for the recorder to confirm each '
+                                  'window is whole in the bag before completing the trial: auto = once '
+                                  'a recorder has been seen; required; off', choices=('auto', 'required', 'off'))
+        self.recorder_timeout_s = d('recorder_timeout_s', 15.0, 'longest wait for that confirmation '
+                                    '(the recorder closes a segment up to roll_timeout_s after END) [s]',
+                                    range=(0.1, 600.0))
         hb_rate = d('heartbeat_rate_hz', 10.0, f'{topics.MOTOR_HEARTBEAT} rate (the motor lease) [Hz]',
                     range=(5.0, 100.0))
         tick_rate = d('tick_rate_hz', 50.0, 'state machine poll rate [Hz]', range=(5.0, 500.0))
@@ -105,7 +140,7 @@ class SweepNode(Node):
         self.pub_events = self.create_publisher(TrialEvent, topics.SWEEP_EVENTS, qos.EVENTS)
         self.pub_status = self.create_publisher(SweepStatus, topics.SWEEP_STATUS, qos.LATCHED)
         self.pub_rig = self.create_publisher(RigDescription, topics.RIG_DESCRIPTION, qos.LATCHED)
-        self.pub_heartbeat = self.create_publisher(Header, topics.MOTOR_HEARTBEAT, qos.STATE)
+        self.pub_heartbeats = [self.create_publisher(Header, t, qos.STATE) for t in HEARTBEAT_TOPICS]
 
         self.motor_state: Optional[WingState] = None
         self.motor_time = 0.0
@@ -119,6 +154,10 @@ class SweepNode(Node):
         self.window: Optional[Window] = None
         self._rig_change_request: Optional[str] = None
         self._rig_change_ok = False
+        self.coverage = SampleCoverage()
+        self.recorder_closed: set[tuple[str, str, int]] = set()
+        self.recorder_seen = False
+        self._publisher_gids: dict[str, set[bytes]] = {}
 
         self.create_subscription(WingState, topics.MOTOR_STATE, self._on_motor, qos.STATE)
         self.create_subscription(TunnelState, topics.TUNNEL_STATE, self._on_tunnel, qos.STATE)
@@ -126,6 +165,13 @@ class SweepNode(Node):
         self.create_subscription(WrenchStamped, topics.FT_TARE_OFFSETS, self._on_offsets, qos.LATCHED)
         self.create_subscription(Wingbeat, topics.MOTOR_WINGBEAT, self._on_wingbeat, qos.EVENTS)
         self.create_subscription(StabilitySlope, topics.ANALYSIS_STABILITY, self._on_stability, qos.EVENTS)
+        self.create_subscription(WrenchBlock, topics.FT_BLOCK, self._on_block,
+                                 QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+                                            reliability=ReliabilityPolicy.RELIABLE))
+        self.create_subscription(TrialEvent, RECORDER_TRIALS, self._on_recorder_trial,
+                                 QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                                            reliability=ReliabilityPolicy.RELIABLE,
+                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
 
         self.cli_wind = self.create_client(SetWindSpeed, topics.TUNNEL_SET_WIND)
         self.cli_pitch = self.create_client(SetPitch, topics.MOTOR_SET_PITCH)
@@ -162,6 +208,15 @@ class SweepNode(Node):
         self._publish_event(TrialEvent.END, window.spec, window.end_ns)
         self.window = None
 
+    def current_sweep_id(self) -> str:
+        return self.run.sweep_id if self.run is not None else ''
+
+    def recorder_expected(self) -> bool:
+        """Whether a window must be confirmed by the recorder before its trial completes."""
+        if self.recorder_confirm == 'auto':
+            return self.recorder_seen
+        return self.recorder_confirm == 'required'
+
     def request_rig_change(self, what: str) -> None:
         self._rig_change_request, self._rig_change_ok = what, False
         self.get_logger().warn(f'OPERATOR: set the rig to {what}, then call {SWEEP_CONFIRM_RIG}')
@@ -191,6 +246,13 @@ class SweepNode(Node):
         if self.window is not None:
             self.last_wingbeat_time = time.monotonic()
             self.window.add_wingbeat(stamp_to_ns(msg.header.stamp))
+
+    def _on_block(self, msg: WrenchBlock) -> None:
+        self.coverage.add_block(stamp_to_ns(msg.header.stamp), len(msg.fx), msg.sample_rate_hz)
+
+    def _on_recorder_trial(self, msg: TrialEvent) -> None:
+        self.recorder_seen = True
+        self.recorder_closed.add((msg.sweep_id, msg.spec.trial_id, stamp_to_ns(msg.header.stamp)))
 
     def _on_stability(self, msg: StabilitySlope) -> None:
         if self.run is not None and self.run.plan.early_stop and msg.se_target_met:
@@ -288,6 +350,8 @@ class SweepNode(Node):
         self._feed(sm.Start())
         try:
             await r.finished
+            if machine.phase == 'FAILED' and plan.wind_off_at_end:
+                await self._wind_off_after_failure()
         finally:
             result = self._result(r)
             journal.sweep_finished(result.success, result.message, n_completed=result.n_completed,
@@ -310,6 +374,8 @@ class SweepNode(Node):
         deadline = time.monotonic() + self.startup_timeout_s
         while not goal_handle.is_cancel_requested:
             missing = []
+            if self.count_publishers(RECORDER_TRIALS) > 0:
+                self.recorder_seen = True
             for name, t in (('/ft/status (daq_node)', self.ft_time), ('/motor/state (motor_node)', self.motor_time),
                             ('/tunnel/state (tunnel_node)', self.tunnel_time)):
                 if t == 0.0:
@@ -327,6 +393,19 @@ class SweepNode(Node):
                 return missing
             await self._sleep(0.1)
         return []
+
+    async def _wind_off_after_failure(self, timeout_s: float = 15.0) -> None:
+        """A failed sweep (e.g. a MAKE_SAFE the motor never confirmed) still turns the fan off."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            ts = self.tunnel_state
+            if ts is not None and ts.wind_speed_setpoint_mps == 0.0 and time.monotonic() - self.tunnel_time < 1.0:
+                return
+            if self.cli_wind.service_is_ready():
+                self.cli_wind.call_async(SetWindSpeed.Request(wind_speed_mps=0.0))
+            await self._sleep(1.0)
+        self.get_logger().error('the sweep failed and the tunnel did not confirm 0 m/s: CHECK THE FAN '
+                                '(its lease stops it once the sweep heartbeat lapses)')
 
     async def _sleep(self, seconds: float) -> None:
         future = Future()
@@ -456,7 +535,8 @@ class SweepNode(Node):
             return
         msg = Header(frame_id=self.get_name())
         msg.stamp = self.get_clock().now().to_msg()
-        self.pub_heartbeat.publish(msg)
+        for pub in self.pub_heartbeats:
+            pub.publish(msg)
 
     def _publish_event(self, kind: int, spec: TrialSpec, stamp_ns: int) -> None:
         msg = TrialEvent(event=kind, sweep_id=self.run.sweep_id if self.run else '', spec=spec_to_msg(spec))
@@ -477,8 +557,25 @@ class SweepNode(Node):
             self._publish_status(r)
 
     def _periodic(self) -> None:
+        if self.count_publishers(RECORDER_TRIALS) > 0:
+            self.recorder_seen = True
+        self._watch_restarts()
         if self.run is not None:
             self._publish_status(self.run)
+
+    def _watch_restarts(self) -> None:
+        """A rig node that comes back with a new publisher lost its state (the DAQ its tare, the
+        motor its pitch): suspend once, so the rig is made safe, re-commanded and re-tared."""
+        for topic, name in WATCHED_NODES:
+            gids = {bytes(i.endpoint_gid) for i in self.get_publishers_info_by_topic(topic)}
+            known = self._publisher_gids.setdefault(topic, set())
+            new = gids - known
+            known |= gids
+            if new and len(known) > len(new) and self.run is not None and not self.run.machine.done:
+                reason = f'{name} restarted: re-commanding the rig and re-taring'
+                self.get_logger().error(f'SUSPENDED: {reason}')
+                self.run.suspended = True          # the next suspender check clears it
+                self._feed(sm.Suspend((reason,)))
 
     def _publish_status(self, r: Optional[_Run], final: Optional[_Run] = None) -> None:
         msg = SweepStatus()

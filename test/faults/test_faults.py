@@ -1,0 +1,140 @@
+"""Fault injection: the sim graph as separate processes, a 3-trial plan sent with flap-sweep,
+and mid-window (second trial, RECORD) a `kill -9` of one node, which is then restarted.
+
+Each fault must cost at most the trial it hit: the plan completes (with --resume where the
+sweep itself died), flap-analyze's trials.csv holds every trial once, valid and within noise of
+an undisturbed run; every trial the journal calls completed has its whole window in the bag;
+the fan and the wings end at rest. Run with `make test-faults` (a few minutes).
+
+Depends on the other halves of issue 16 (marked below): the recorder kill needs a DAQ that a
+dead reader cannot stall (DAQ fix), the fan-lease check a tunnel_node with watchdog_timeout_s.
+"""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip('rclpy')
+
+from faultrig import N_TRIALS, WATCHDOG_S, FaultRig, window_samples_ok  # noqa: E402
+from rosproc import ROOT, wait_for  # noqa: E402
+
+SWEEP_ID = 'faults'
+TUNNEL_SRC = ROOT / 'src' / 'flap_motor' / 'flap_motor' / 'ros' / 'tunnel_node.py'
+HAS_FAN_LEASE = 'watchdog_timeout_s' in TUNNEL_SRC.read_text()
+
+
+def check_run(rig: FaultRig, rows: list[dict]) -> list[dict]:
+    """Journal and bag agree: every trial journaled completed has its whole window recorded."""
+    records = rig.journal(SWEEP_ID)
+    stamps = rig.sample_stamps()
+    completed = [r for r in records if r['event'] == 'trial_completed' and r['outcome'].get('accepted', True)]
+    assert sorted({r['trial_id'] for r in completed}) == sorted(r['trial_id'] for r in rows)
+    for rec in completed:
+        w = rec['outcome']['window']
+        assert w['complete'] is True and w['recorded'] is True and w['samples_ok'] is True, rec
+        problem = window_samples_ok(stamps, w['start_ns'], w['end_ns'])
+        assert problem == '', f'{rec["trial_id"]} journaled completed but the bag has {problem}'
+    return records
+
+
+def by_id(rows: list[dict]) -> dict[str, dict]:
+    ids = [r['trial_id'] for r in rows]
+    assert len(ids) == len(set(ids)) == N_TRIALS, ids
+    return {r['trial_id']: r for r in rows}
+
+
+def assert_within_noise(rows: list[dict], baseline: dict[str, dict]) -> None:
+    got = by_id(rows)
+    assert set(got) == set(baseline)
+    for tid, ref in baseline.items():
+        row = got[tid]
+        for key in ('cl', 'cd', 'cm_le'):
+            a, b = float(row[key]), float(ref[key])
+            # cycle averages over n wingbeats: the noise of the mean, plus what the sim's
+            # slow drift and a different wing phase at START can move it
+            std = max(float(row['cm_le_std']), float(ref['cm_le_std']))
+            tol = max(0.02, 0.05 * abs(b), 4 * std / math.sqrt(int(ref['n_wingbeats_used'])))
+            assert abs(a - b) <= tol, f'{tid} {key}: {a:.4f} vs {b:.4f} undisturbed (tol {tol:.4f})'
+
+
+@pytest.fixture(scope='module')
+def baseline(tmp_path_factory) -> dict[str, dict]:
+    """The undisturbed run: the reference the faulted runs must reproduce."""
+    out = tmp_path_factory.mktemp('baseline')
+    with FaultRig(out) as rig:
+        sweep = rig.flap_sweep(rig.plan_file(SWEEP_ID))
+        code = rig.finish(sweep)
+        assert code == 0, rig.output(sweep) + rig.logs()
+        assert f'OK: sweep done: {N_TRIALS} trials completed' in rig.output(sweep)
+        rig.at_rest()
+        rig.stop_recorder()
+        rows = rig.analyze()
+        records = check_run(rig, rows)
+    assert sum(r['event'] == 'trial_started' for r in records) == N_TRIALS   # nothing redone
+    return by_id(rows)
+
+
+VICTIMS = [
+    pytest.param('recorder', id='recorder', marks=pytest.mark.daq_fix),
+    pytest.param('daq', id='daq'),
+    pytest.param('motor', id='motor'),
+    pytest.param('tunnel', id='tunnel'),
+    pytest.param('sweep', id='sweep_node'),
+]
+
+
+@pytest.mark.parametrize('victim', VICTIMS)
+def test_kill9_mid_window_costs_at_most_that_trial(victim, baseline, tmp_path):
+    with FaultRig(tmp_path) as rig:
+        plan = rig.plan_file(SWEEP_ID)
+        sweep = rig.flap_sweep(plan)
+        rig.wait_state(1, 'RECORD')
+        time.sleep(0.3)                              # inside the second trial's window
+        rig.kill9(victim)
+        if victim == 'sweep':
+            # the client notices, says so, names the journal and the resume command
+            code = rig.finish(sweep, timeout=90)
+            text = rig.output(sweep)
+            assert code == 3, text
+            assert 'vanished' in text and f'{SWEEP_ID}.journal.jsonl' in text and '--resume' in text, text
+            # the motor lease stops the wings without the sweep
+            wait_for(lambda: rig.motor[-1].frequency_hz == 0.0, 60, 'the motor watchdog to stop the wings')
+        else:
+            time.sleep(1.0)
+        rig.start(victim)
+        runs = 1
+        if victim != 'sweep':
+            code = rig.finish(sweep)
+        if code != 0:
+            print(rig.output(sweep))
+            sweep = rig.flap_sweep(plan, resume=True)
+            code = rig.finish(sweep)
+            runs += 1
+        assert code == 0, rig.output(sweep) + rig.logs()
+        assert runs == (2 if victim == 'sweep' else 1), 'a fault outside the sweep node must not fail the sweep'
+        rig.at_rest()
+        rig.stop_recorder()
+        rows = rig.analyze()
+        records = check_run(rig, rows)
+    assert_within_noise(rows, baseline)
+    starts = [r['trial_id'] for r in records if r['event'] == 'trial_started']
+    # the fault costs the trial it hit (and, at most, the one after, if it hit between them)
+    assert len(starts) <= N_TRIALS + 2, starts
+
+
+@pytest.mark.fan_lease
+@pytest.mark.skipif(not HAS_FAN_LEASE, reason='needs the tunnel fan lease (issue 16, tunnel part): '
+                    'tunnel_node has no watchdog_timeout_s yet')
+def test_the_fan_stops_when_the_sweep_node_dies(tmp_path):
+    with FaultRig(tmp_path) as rig:
+        sweep = rig.flap_sweep(rig.plan_file(SWEEP_ID))
+        rig.wait_state(0, 'RECORD')
+        assert rig.tunnel[-1].wind_speed_setpoint_mps > 0
+        rig.kill9('sweep')
+        wait_for(lambda: rig.tunnel[-1].wind_speed_mps < 0.05 and rig.motor[-1].frequency_hz == 0.0,
+                 60, 'the fan lease and the motor lease to stop the fan and the wings')
+        assert rig.finish(sweep, timeout=90) == 3
