@@ -6,14 +6,20 @@ sweep itself died), flap-analyze's trials.csv holds every trial once, valid and 
 an undisturbed run; every trial the journal calls completed has its whole window in the bag;
 the fan and the wings end at rest. Run with `make test-faults` (a few minutes).
 
-Depends on the other halves of issue 16 (marked below): the recorder kill needs a DAQ that a
-dead reader cannot stall (DAQ fix), the fan-lease check a tunnel_node with watchdog_timeout_s.
+Each case prints what the fault cost (and appends it as JSON to $FLAP_FAULT_REPORT if set):
+the README's "Crash safety" table comes from these lines.
+
+Depends on the other halves of issue 16: the recorder kill is marked daq_fix (a DAQ that a dead
+reader cannot stall; today's DAQ stalls for a while and the sweep redoes the trials it cost);
+in the sweep_node kill, the fan check runs only once tunnel_node has the fan lease
+(watchdog_timeout_s), otherwise the case says it was skipped.
 """
 from __future__ import annotations
 
+import json
 import math
+import os
 import time
-from pathlib import Path
 
 import pytest
 
@@ -61,13 +67,28 @@ def assert_within_noise(rows: list[dict], baseline: dict[str, dict]) -> None:
             assert abs(a - b) <= tol, f'{tid} {key}: {a:.4f} vs {b:.4f} undisturbed (tol {tol:.4f})'
 
 
+def report(**fields) -> None:
+    line = json.dumps(fields)
+    print('FAULT-COST', line)
+    path = os.environ.get('FLAP_FAULT_REPORT')
+    if path:
+        with open(path, 'a') as fh:
+            fh.write(line + '\n')
+
+
+def aborts(records: list[dict]) -> list[str]:
+    return [r['reason'] for r in records if r['event'] == 'trial_aborted']
+
+
 @pytest.fixture(scope='module')
 def baseline(tmp_path_factory) -> dict[str, dict]:
     """The undisturbed run: the reference the faulted runs must reproduce."""
     out = tmp_path_factory.mktemp('baseline')
     with FaultRig(out) as rig:
+        t0 = time.monotonic()
         sweep = rig.flap_sweep(rig.plan_file(SWEEP_ID))
         code = rig.finish(sweep)
+        took = time.monotonic() - t0
         assert code == 0, rig.output(sweep) + rig.logs()
         assert f'OK: sweep done: {N_TRIALS} trials completed' in rig.output(sweep)
         rig.at_rest()
@@ -75,7 +96,10 @@ def baseline(tmp_path_factory) -> dict[str, dict]:
         rows = rig.analyze()
         records = check_run(rig, rows)
     assert sum(r['event'] == 'trial_started' for r in records) == N_TRIALS   # nothing redone
-    return by_id(rows)
+    report(victim='none', sweep_s=round(took, 1), trials_redone=0)
+    rows = by_id(rows)
+    rows['_sweep_s'] = took
+    return rows
 
 
 VICTIMS = [
@@ -89,20 +113,32 @@ VICTIMS = [
 
 @pytest.mark.parametrize('victim', VICTIMS)
 def test_kill9_mid_window_costs_at_most_that_trial(victim, baseline, tmp_path):
+    baseline = dict(baseline)
+    baseline_s = baseline.pop('_sweep_s')
+    cost: dict = {'victim': victim}
     with FaultRig(tmp_path) as rig:
         plan = rig.plan_file(SWEEP_ID)
+        t0 = time.monotonic()
         sweep = rig.flap_sweep(plan)
         rig.wait_state(1, 'RECORD')
         time.sleep(0.3)                              # inside the second trial's window
+        t_kill = time.monotonic()
         rig.kill9(victim)
         if victim == 'sweep':
+            # the motor lease stops the wings without the sweep
+            wait_for(lambda: rig.motor[-1].frequency_hz == 0.0, 60, 'the motor watchdog to stop the wings')
+            cost['wings_stopped_after_s'] = round(time.monotonic() - t_kill, 2)
+            if HAS_FAN_LEASE:      # needs the tunnel fan lease (issue 16, tunnel part)
+                wait_for(lambda: rig.tunnel[-1].wind_speed_mps < 0.05, 60, 'the fan lease to stop the fan')
+                cost['fan_stopped_after_s'] = round(time.monotonic() - t_kill, 2)
+            else:
+                cost['fan_stopped_after_s'] = 'not checked: tunnel_node has no fan lease yet'
             # the client notices, says so, names the journal and the resume command
             code = rig.finish(sweep, timeout=90)
+            cost['client_exit_after_s'] = round(time.monotonic() - t_kill, 2)
             text = rig.output(sweep)
             assert code == 3, text
             assert 'vanished' in text and f'{SWEEP_ID}.journal.jsonl' in text and '--resume' in text, text
-            # the motor lease stops the wings without the sweep
-            wait_for(lambda: rig.motor[-1].frequency_hz == 0.0, 60, 'the motor watchdog to stop the wings')
         else:
             time.sleep(1.0)
         rig.start(victim)
@@ -116,25 +152,17 @@ def test_kill9_mid_window_costs_at_most_that_trial(victim, baseline, tmp_path):
             runs += 1
         assert code == 0, rig.output(sweep) + rig.logs()
         assert runs == (2 if victim == 'sweep' else 1), 'a fault outside the sweep node must not fail the sweep'
+        cost['sweep_s'] = round(time.monotonic() - t0, 1)
+        cost['extra_s'] = round(cost['sweep_s'] - baseline_s, 1)
         rig.at_rest()
         rig.stop_recorder()
         rows = rig.analyze()
         records = check_run(rig, rows)
     assert_within_noise(rows, baseline)
     starts = [r['trial_id'] for r in records if r['event'] == 'trial_started']
-    # the fault costs the trial it hit (and, at most, the one after, if it hit between them)
-    assert len(starts) <= N_TRIALS + 2, starts
-
-
-@pytest.mark.fan_lease
-@pytest.mark.skipif(not HAS_FAN_LEASE, reason='needs the tunnel fan lease (issue 16, tunnel part): '
-                    'tunnel_node has no watchdog_timeout_s yet')
-def test_the_fan_stops_when_the_sweep_node_dies(tmp_path):
-    with FaultRig(tmp_path) as rig:
-        sweep = rig.flap_sweep(rig.plan_file(SWEEP_ID))
-        rig.wait_state(0, 'RECORD')
-        assert rig.tunnel[-1].wind_speed_setpoint_mps > 0
-        rig.kill9('sweep')
-        wait_for(lambda: rig.tunnel[-1].wind_speed_mps < 0.05 and rig.motor[-1].frequency_hz == 0.0,
-                 60, 'the fan lease and the motor lease to stop the fan and the wings')
-        assert rig.finish(sweep, timeout=90) == 3
+    cost['trial_attempts_redone'] = len(starts) - N_TRIALS
+    cost['why'] = aborts(records)
+    report(**cost)
+    # the fault costs the trial it hit: redone (a restart detected later may redo it once more)
+    assert len(set(r['trial_id'] for r in records if r['event'] == 'trial_aborted')) <= 1, cost
+    assert len(starts) <= N_TRIALS + 3, starts

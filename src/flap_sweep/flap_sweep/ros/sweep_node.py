@@ -223,7 +223,7 @@ class SweepNode(Node):
 
     def rig_change_confirmed(self) -> bool:
         if self._rig_change_ok:
-            self._rig_change_request, self._rig_change_ok = None, False
+            self._rig_change_ok = False
             return True
         return False
 
@@ -282,6 +282,7 @@ class SweepNode(Node):
         else:
             self._rig_change_ok = True
             resp.success, resp.message = True, f'rig change confirmed: {self._rig_change_request}'
+            self._rig_change_request = None      # a second confirmation has nothing to confirm
         return resp
 
     # ------------------------------------------------------------------ action
