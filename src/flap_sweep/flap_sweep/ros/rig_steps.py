@@ -136,6 +136,11 @@ def tare(node) -> Gen:
         yield from wait_until(lambda: rig_at_rest_for_tare(node), node.motor_timeout_s,
                               'the rig to be at rest for the tare (pitch at its setpoint, wings '
                               'still, wind 0 m/s)')
+        # a DAQ that lags (a stalled publisher catching up) would tare on samples from before
+        # the rig came to rest: wait until samples taken after this moment have arrived
+        rest_ns = node.now_ns()
+        yield from wait_until(lambda: (node.coverage.latest_ns or 0) >= rest_ns, node.tare_timeout_s,
+                              'F/T samples taken after the rig came to rest (the DAQ lags or is silent)')
         t0 = _mono()
         resp = yield from call(node.cli_tare, Trigger.Request(), 'tare', node.tare_timeout_s)
         if resp.success:

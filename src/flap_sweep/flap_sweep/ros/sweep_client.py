@@ -86,7 +86,7 @@ class _DedupPrinter:
 
 def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resume: bool = False,
               on_feedback: Optional[Callable] = print_progress, timeout_s: Optional[float] = None,
-              server_timeout_s: float = 30.0, node=None, silence_s: float = 10.0,
+              server_timeout_s: float = 30.0, node=None, silence_s: float = 6.0,
               startup_silence_s: float = 180.0, plan_name_hint: str = ''):
     """Send a RunSweep goal, follow its feedback, return the RunSweep.Result.
 

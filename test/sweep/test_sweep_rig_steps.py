@@ -1,0 +1,166 @@
+"""rig_steps without DDS: MAKE_SAFE re-sends until a (restarted) server confirms, or fails naming
+the rig state; a refused tare is retried; the window check redoes a window without its data."""
+import time
+from types import SimpleNamespace
+
+import pytest
+
+pytest.importorskip('rclpy')
+
+from flap_sweep import steps as st  # noqa: E402
+from flap_sweep.ros import rig_steps as rs  # noqa: E402
+from flap_sweep.trials import TrialSpec  # noqa: E402
+from flap_sweep.window import NS, SampleCoverage, Window  # noqa: E402
+
+
+class Future:
+    def __init__(self):
+        self.value, self.cancelled = None, False
+
+    def done(self):
+        return self.value is not None
+
+    def result(self):
+        return self.value
+
+    def cancel(self):
+        self.cancelled = True
+
+
+class Server:
+    """A service client whose server may be dead (calls never answer) or answer ``reply()``."""
+
+    def __init__(self, reply=None):
+        self.reply, self.calls, self.ready = reply, [], True
+        self.srv_name = '/fake'
+
+    def service_is_ready(self):
+        return self.ready
+
+    def call_async(self, request):
+        f = Future()
+        self.calls.append((request, f))
+        if self.reply is not None:
+            f.value = self.reply()
+        return f
+
+
+def motor(freq=0.0, mode=0, pitch=0.0):
+    return SimpleNamespace(frequency_hz=freq, mode=mode, at_setpoint=True, pitch_rad=pitch,
+                           pitch_setpoint_rad=pitch, frequency_setpoint_hz=0.0)
+
+
+def tunnel(u=0.0, sp=0.0):
+    return SimpleNamespace(wind_speed_mps=u, wind_speed_setpoint_mps=sp, at_setpoint=True)
+
+
+def make_node(**kw):
+    log = SimpleNamespace(warning=lambda *a: None)
+    node = SimpleNamespace(make_safe_timeout_s=30.0, make_safe_resend_s=0.05, motor_timeout_s=5.0,
+                           service_timeout_s=5.0, tare_timeout_s=5.0, tare_retries=3, tare_retry_s=0.01,
+                           motor_state=motor(4.0, 2), motor_time=time.monotonic(),
+                           tunnel_state=tunnel(4.0, 4.0), tunnel_time=time.monotonic(),
+                           offsets=[0.0] * 6, offsets_time=0.0, get_logger=lambda: log)
+    node.__dict__.update(kw)
+    return node
+
+
+def drive(gen, node, each=lambda: None, limit_s=20.0):
+    deadline = time.monotonic() + limit_s
+    while time.monotonic() < deadline:
+        each()
+        try:
+            next(gen)
+        except StopIteration as stop:
+            return stop.value
+        time.sleep(0.005)
+    raise AssertionError('the step did not end')
+
+
+def ok():
+    return SimpleNamespace(success=True, message='')
+
+
+def test_make_safe_resends_to_a_restarted_motor_until_it_confirms():
+    stop, wind = Server(), Server(ok)            # the motor server is dead: calls never answer
+    node = make_node(cli_stop=stop, cli_wind=wind)
+    t0 = time.monotonic()
+
+    def world():
+        if time.monotonic() - t0 > 0.3 and stop.reply is None:     # a new motor_node comes up
+            stop.reply = ok
+        node.tunnel_time = node.motor_time = time.monotonic()
+        if wind.calls:
+            node.tunnel_state = tunnel(3.0, 0.0)
+        if stop.reply is not None and any(f.done() for _, f in stop.calls):
+            node.motor_state = motor(0.0, 0)
+    drive(rs.make_safe(node, st.MakeSafe(True, 'motor state stale')), node, world)
+    assert len(stop.calls) >= 3 and stop.calls[0][1].cancelled      # re-sent, old calls dropped
+    assert stop.calls[-1][1].done() and len(wind.calls) == 1
+
+
+def test_make_safe_fails_after_its_deadline_naming_the_rig_state():
+    stop = Server()
+    stop.ready = False                            # no motor server at all
+    node = make_node(cli_stop=stop, cli_wind=Server(ok), make_safe_timeout_s=0.3)
+    with pytest.raises(rs.StepError) as err:
+        drive(rs.make_safe(node, st.MakeSafe(False, 'x')), node)
+    msg = str(err.value)
+    assert 'the wings did not confirm the stop' in msg and 'wings 4.00 Hz' in msg and 'fan 4.00 m/s' in msg
+
+
+def test_a_refused_tare_is_retried_and_a_tare_waits_for_the_rig_at_rest():
+    answers = [SimpleNamespace(success=False, message='refused: only 40 of 200 settled samples'),
+               SimpleNamespace(success=False, message='refused: only 120 of 200 settled samples'), ok()]
+    tare = Server(lambda: answers.pop(0))
+    cov = SampleCoverage()
+    node = make_node(cli_tare=tare, motor_state=motor(1.0, 1), tunnel_state=tunnel(0.0, 0.0),
+                     coverage=cov, now_ns=time.time_ns)
+    t0 = time.monotonic()
+
+    def world():
+        node.tunnel_time = node.motor_time = time.monotonic()
+        if time.monotonic() - t0 > 0.4:           # the DAQ catches up only now
+            cov.add_block(time.time_ns(), 10, 1000.0)
+        if time.monotonic() - t0 < 0.4:
+            assert not tare.calls, 'tared before samples from the rig at rest arrived'
+        if time.monotonic() - t0 > 0.2:
+            node.motor_state = motor(0.0, 0)      # the wings have stopped
+        if tare.calls and tare.calls[-1][1].value.success:
+            node.offsets, node.offsets_time = [1.0] * 6, time.monotonic()
+    assert drive(rs.tare(node), node, world) == [1.0] * 6
+    assert len(tare.calls) == 3 and not answers
+    cov2 = SampleCoverage()
+    node2 = make_node(cli_tare=Server(lambda: SimpleNamespace(success=False, message='no')),
+                      motor_state=motor(0.0, 0), tunnel_state=tunnel(0.0, 0.0), coverage=cov2,
+                      now_ns=time.time_ns)
+
+    def world2():
+        node2.motor_time = node2.tunnel_time = time.monotonic()
+        cov2.add_block(time.time_ns() + NS // 100, 10, 1000.0)
+    with pytest.raises(rs.StepError, match='refused 3 times, last: no'):
+        drive(rs.tare(node2), node2, world2)
+
+
+def test_the_window_check_wants_samples_throughout_and_the_recorder_confirmation():
+    spec = TrialSpec('t', 'half', True, 4.0, 4.0, 0.0, 2, 0.0)
+    w = Window(spec, 10 * NS)
+    for t in (10.1, 10.35, 10.6):
+        w.add_wingbeat(int(t * NS))
+    cov = SampleCoverage()
+    for k in range(30):                           # 9.9 .. 10.9 s at 1 kHz, 0.2 s missing
+        if k not in (10, 11, 12, 13):
+            cov.add_block(int(9.9 * NS) + k * NS // 30, 33, 1000.0)
+    node = make_node(coverage=cov, data_timeout_s=0.1, max_sample_gap_periods=5.0,
+                     recorder_expected=lambda: True, recorder_timeout_s=0.1, recorder_closed=set(),
+                     current_sweep_id=lambda: 's')
+    facts = drive(rs.verify_window(node, w), node)
+    assert facts['complete'] is False and 'no F/T samples for' in facts['incomplete']
+    cov2 = SampleCoverage()
+    cov2.add_block(int(9.9 * NS), 1000, 1000.0)
+    node.coverage = cov2
+    facts = drive(rs.verify_window(node, w), node)
+    assert facts['samples_ok'] and facts['complete'] is False and 'recorder did not confirm' in facts['incomplete']
+    node.recorder_closed.add(('s', 't', w.end_ns))
+    facts = drive(rs.verify_window(node, w), node)
+    assert facts['complete'] is True and facts['recorded'] is True
