@@ -10,7 +10,7 @@ pytest.importorskip('rclpy')
 from flap_sweep import steps as st  # noqa: E402
 from flap_sweep.ros import rig_steps as rs  # noqa: E402
 from flap_sweep.trials import TrialSpec  # noqa: E402
-from flap_sweep.window import NS, SampleCoverage, Window  # noqa: E402
+from flap_sweep.window import NS, SampleCounter, Window  # noqa: E402
 
 
 class Future:
@@ -113,15 +113,17 @@ def test_a_refused_tare_is_retried_and_a_tare_waits_for_the_rig_at_rest():
     answers = [SimpleNamespace(success=False, message='refused: only 40 of 200 settled samples'),
                SimpleNamespace(success=False, message='refused: only 120 of 200 settled samples'), ok()]
     tare = Server(lambda: answers.pop(0))
-    cov = SampleCoverage()
+    cnt = SampleCounter()
     node = make_node(cli_tare=tare, motor_state=motor(1.0, 1), tunnel_state=tunnel(0.0, 0.0),
-                     coverage=cov, now_ns=time.time_ns)
+                     counter=cnt, now_ns=time.time_ns)
     t0 = time.monotonic()
 
     def world():
         node.tunnel_time = node.motor_time = time.monotonic()
-        if time.monotonic() - t0 > 0.4:           # the DAQ catches up only now
-            cov.add_block(time.time_ns(), 10, 1000.0)
+        if time.monotonic() - t0 > 0.4:           # the DAQ streams at its rate only now
+            cnt.add_status(time.time_ns(), 0, 1000.0, 1000.0)
+        else:
+            cnt.add_status(time.time_ns(), 0, 1000.0, 30.0)
         if time.monotonic() - t0 < 0.4:
             assert not tare.calls, 'tared before samples from the rig at rest arrived'
         if time.monotonic() - t0 > 0.2:
@@ -130,14 +132,14 @@ def test_a_refused_tare_is_retried_and_a_tare_waits_for_the_rig_at_rest():
             node.offsets, node.offsets_time = [1.0] * 6, time.monotonic()
     assert drive(rs.tare(node), node, world) == [1.0] * 6
     assert len(tare.calls) == 3 and not answers
-    cov2 = SampleCoverage()
+    cnt2 = SampleCounter()
     node2 = make_node(cli_tare=Server(lambda: SimpleNamespace(success=False, message='no')),
-                      motor_state=motor(0.0, 0), tunnel_state=tunnel(0.0, 0.0), coverage=cov2,
+                      motor_state=motor(0.0, 0), tunnel_state=tunnel(0.0, 0.0), counter=cnt2,
                       now_ns=time.time_ns)
 
     def world2():
         node2.motor_time = node2.tunnel_time = time.monotonic()
-        cov2.add_block(time.time_ns() + NS // 100, 10, 1000.0)
+        cnt2.add_status(time.time_ns() + NS // 100, 0, 1000.0, 1000.0)
     with pytest.raises(rs.StepError, match='refused 3 times, last: no'):
         drive(rs.tare(node2), node2, world2)
 
@@ -147,18 +149,18 @@ def test_the_window_check_wants_samples_throughout_and_the_recorder_confirmation
     w = Window(spec, 10 * NS)
     for t in (10.1, 10.35, 10.6):
         w.add_wingbeat(int(t * NS))
-    cov = SampleCoverage()
-    for k in range(30):                           # 9.9 .. 10.9 s at 1 kHz, 0.2 s missing
-        if k not in (10, 11, 12, 13):
-            cov.add_block(int(9.9 * NS) + k * NS // 30, 33, 1000.0)
-    node = make_node(coverage=cov, data_timeout_s=0.1, max_sample_gap_periods=5.0,
+    cnt = SampleCounter()
+    for k, total in enumerate([0, 1000, 1100, 2100]):     # 9, 10, 11, 12 s: 0.9 s missing
+        cnt.add_status((9 + k) * NS, total, 1000.0, 1000.0)
+    node = make_node(counter=cnt, data_timeout_s=0.1, sample_slack_s=0.3,
                      recorder_expected=lambda: True, recorder_timeout_s=0.1, recorder_closed=set(),
                      current_sweep_id=lambda: 's')
     facts = drive(rs.verify_window(node, w), node)
-    assert facts['complete'] is False and 'no F/T samples for' in facts['incomplete']
-    cov2 = SampleCoverage()
-    cov2.add_block(int(9.9 * NS), 1000, 1000.0)
-    node.coverage = cov2
+    assert facts['complete'] is False and 'F/T samples were published' in facts['incomplete']
+    cnt2 = SampleCounter()
+    for k in range(4):
+        cnt2.add_status((9 + k) * NS, 1000 * k, 1000.0, 1000.0)
+    node.counter = cnt2
     facts = drive(rs.verify_window(node, w), node)
     assert facts['samples_ok'] and facts['complete'] is False and 'recorder did not confirm' in facts['incomplete']
     node.recorder_closed.add(('s', 't', w.end_ns))

@@ -40,27 +40,32 @@ def test_gliding_window_is_its_duration():
     assert w.closed(int(6.5 * NS)) and not w.closed(int(6.4 * NS))
 
 
-def test_sample_coverage_finds_the_gaps_inside_a_window():
-    from flap_sweep.window import SampleCoverage
-    cov = SampleCoverage()
-    rate, n = 1000.0, 100                     # blocks of 0.1 s
-    t0 = 10 * NS
-    for k in range(30):                       # 3 s of samples, block 12..19 missing (0.8 s)
-        if not 12 <= k < 20:
-            cov.add_block(t0 + k * n * NS // 1000, n, rate)
-    assert cov.latest_ns == t0 + 3 * NS - NS // 1000
-    assert cov.gaps(t0 + NS // 10, t0 + NS) == []                       # before the hole
-    gaps = cov.gaps(t0, t0 + int(2.5 * NS))
-    assert len(gaps) == 1
-    a, b = gaps[0]
-    assert (b - a) / NS == pytest.approx(0.801, abs=1e-6)               # last sample to next sample
-    # a window reaching past the newest sample is not covered
-    assert cov.gaps(t0 + 2 * NS, t0 + 4 * NS)[-1][1] == t0 + 4 * NS
-    # a window before any sample: all of it is a gap
-    assert cov.gaps(0, NS) == [(0, NS)]
-    # the tolerance is in sample periods: a hole of 4 periods passes at 5, fails at 3
-    cov2 = SampleCoverage()
-    cov2.add_block(0, 10, rate)
-    cov2.add_block(13 * NS // 1000, 10, rate)    # samples 10, 11, 12 missing: 4 periods apart
-    assert cov2.gaps(0, 22 * NS // 1000, 5.0) == []
-    assert len(cov2.gaps(0, 22 * NS // 1000, 3.0)) == 1
+
+def test_sample_counter_wants_the_daq_streaming_through_the_window():
+    from flap_sweep.window import SampleCounter
+    rate = 1000.0
+
+    def counter(totals):
+        c = SampleCounter()
+        for k, total in enumerate(totals):          # one status a second, stamps 10, 11, ... s
+            c.add_status((10 + k) * NS, total, rate, rate)
+        return c
+    start, end = int(11.5 * NS), int(13.2 * NS)
+    steady = counter([1000 * k for k in range(6)])
+    assert steady.check(start, end) == ''
+    assert steady.check(start, int(20 * NS)).startswith('no /ft/status after END')
+    assert steady.check(int(5 * NS), end).startswith('no /ft/status from before START')
+    # a stall of 0.8 s inside the window, not caught up before the closing status
+    stalled = counter([0, 1000, 2000, 2200, 3200, 4200])
+    why = stalled.check(start, end)
+    assert why.startswith('only 2200 of ~3000') and '0.80 s missing' in why
+    # ... caught up before it: every sample exists with its true stamp
+    assert counter([0, 1000, 2000, 2200, 4000, 5000]).check(start, end) == ''
+    # a DAQ killed and restarted inside the window: its counter starts again
+    restarted = counter([0, 1000, 2000, 400, 1400, 2400])
+    assert 'restarted' in restarted.check(start, end)
+    assert steady.check(start, end, slack_s=0.0) == ''
+    c = counter([0, 1000])
+    assert c.streaming_since(11 * NS) and not c.streaming_since(int(11.5 * NS))
+    c.add_status(12 * NS, 1100, rate, 100.0)          # stalled: effective 100 Hz of 1000
+    assert not c.streaming_since(11 * NS)

@@ -55,48 +55,55 @@ class Window:
         return self.stamps[-1] if self.stamps else self.start_ns
 
 
-class SampleCoverage:
-    """Which stretches of time the F/T samples cover, from the /ft/wrench_block headers.
 
-    A block of ``n`` samples at ``rate`` stamped ``t0`` holds samples at t0 + k / rate. A
-    window [START, END] is covered when samples run from START to END with no gap between
-    consecutive samples longer than ``max_gap_periods`` sample periods. Old blocks are
-    forgotten after ``keep_s`` so the memory stays bounded.
+class SampleCounter:
+    """Whether the DAQ kept streaming through a window, from its ~1 Hz /ft/status counters.
+
+    No extra reader on the 9 kHz stream: each DaqStatus gives (stamp, samples_total, rate). A
+    window [START, END] passes when statuses bracket it, the counter never went back (a
+    restarted DAQ starts from 0) and it grew by the configured rate over the bracket, less
+    ``slack_s`` of samples (the counter moves a block at a time). A DAQ that stalled and
+    caught up before the closing status passes: its samples exist, with their true stamps.
     """
 
-    def __init__(self, keep_s: float = 300.0) -> None:
-        self.keep_ns = int(keep_s * NS)
-        self._blocks: list[tuple[int, int, float]] = []   # (first stamp, last stamp, period ns)
+    def __init__(self, keep: int = 900) -> None:
+        self.keep = keep
+        self._points: list[tuple[int, int, float, float]] = []   # (stamp, total, rate, effective)
 
-    def add_block(self, stamp_ns: int, n_samples: int, rate_hz: float) -> None:
-        if n_samples <= 0 or rate_hz <= 0:
-            return
-        period = NS / rate_hz
-        first = int(stamp_ns)
-        self._blocks.append((first, first + int(round((n_samples - 1) * period)), period))
-        if len(self._blocks) > 1 and first < self._blocks[-2][0]:
-            self._blocks.sort()
-        horizon = self._blocks[-1][1] - self.keep_ns
-        while self._blocks and self._blocks[0][1] < horizon:
-            self._blocks.pop(0)
+    def add_status(self, stamp_ns: int, samples_total: int, rate_hz: float, effective_hz: float) -> None:
+        self._points.append((int(stamp_ns), int(samples_total), float(rate_hz), float(effective_hz)))
+        if len(self._points) > self.keep:
+            del self._points[: len(self._points) - self.keep]
 
     @property
-    def latest_ns(self) -> Optional[int]:
-        """Stamp of the newest sample seen, or None."""
-        return max((b[1] for b in self._blocks), default=None)
+    def latest(self) -> Optional[tuple[int, int, float, float]]:
+        return self._points[-1] if self._points else None
 
-    def gaps(self, start_ns: int, end_ns: int, max_gap_periods: float = 5.0) -> list[tuple[int, int]]:
-        """The stretches inside [start_ns, end_ns] without samples, longer than the tolerance."""
-        inside = [b for b in self._blocks if b[1] >= start_ns and b[0] <= end_ns]
-        if not inside:
-            return [(int(start_ns), int(end_ns))]
-        tol = max_gap_periods * max(b[2] for b in inside)
-        out: list[tuple[int, int]] = []
-        reach = int(start_ns)               # samples are known up to here
-        for first, last, _ in inside:
-            if first - reach > tol:
-                out.append((reach, first))
-            reach = max(reach, last)
-        if end_ns - reach > tol:
-            out.append((reach, int(end_ns)))
-        return out
+    def has_status_after(self, stamp_ns: int) -> bool:
+        return bool(self._points) and self._points[-1][0] >= stamp_ns
+
+    def streaming_since(self, stamp_ns: int, fraction: float = 0.5) -> bool:
+        """A status stamped after ``stamp_ns`` reports an effective rate near the configured one
+        (neither stalled nor catching up a backlog)."""
+        p = self.latest
+        return (p is not None and p[0] >= stamp_ns and p[2] > 0
+                and fraction * p[2] <= p[3] <= p[2] / fraction)
+
+    def check(self, start_ns: int, end_ns: int, slack_s: float = 0.3) -> str:
+        """'' if the DAQ streamed throughout [start_ns, end_ns], else why not."""
+        before = [p for p in self._points if p[0] <= start_ns]
+        after = [p for p in self._points if p[0] >= end_ns]
+        if not before:
+            return 'no /ft/status from before START'
+        if not after:
+            return 'no /ft/status after END (the DAQ stopped?)'
+        span = [p for p in self._points if before[-1][0] <= p[0] <= after[0][0]]
+        if any(b[1] < a[1] for a, b in zip(span, span[1:])):
+            return 'the DAQ restarted inside the window (its sample counter went back)'
+        s0, s1 = span[0], span[-1]
+        expected = s0[2] * (s1[0] - s0[0]) / NS
+        got = s1[1] - s0[1]
+        if got < expected - s0[2] * slack_s:
+            return (f'only {got} of ~{expected:.0f} F/T samples were published between the statuses '
+                    f'around the window ({(expected - got) / s0[2]:.2f} s missing)')
+        return ''

@@ -136,11 +136,12 @@ def tare(node) -> Gen:
         yield from wait_until(lambda: rig_at_rest_for_tare(node), node.motor_timeout_s,
                               'the rig to be at rest for the tare (pitch at its setpoint, wings '
                               'still, wind 0 m/s)')
-        # a DAQ that lags (a stalled publisher catching up) would tare on samples from before
-        # the rig came to rest: wait until samples taken after this moment have arrived
+        # a stalled or lagging DAQ would tare on samples from before the rig came to rest:
+        # wait for a status after this moment that reports it streaming at its rate
         rest_ns = node.now_ns()
-        yield from wait_until(lambda: (node.coverage.latest_ns or 0) >= rest_ns, node.tare_timeout_s,
-                              'F/T samples taken after the rig came to rest (the DAQ lags or is silent)')
+        yield from wait_until(lambda: node.counter.streaming_since(rest_ns), node.tare_timeout_s,
+                              'a /ft/status after the rig came to rest that reports the DAQ streaming '
+                              'at its configured rate')
         t0 = _mono()
         resp = yield from call(node.cli_tare, Trigger.Request(), 'tare', node.tare_timeout_s)
         if resp.success:
@@ -196,16 +197,12 @@ def verify_window(node, window: Window) -> Gen:
     """Facts about the window's data; ``complete`` False (``incomplete`` says why) makes the
     state machine redo the trial instead of completing it."""
     start, end = window.start_ns, window.end_ns
-    cov = node.coverage
+    counter = node.counter
     deadline = _mono() + node.data_timeout_s
-    while (cov.latest_ns or 0) < end and _mono() < deadline:     # samples lag the events
+    while not counter.has_status_after(end) and _mono() < deadline:    # ~1 Hz statuses
         yield
-    gaps = cov.gaps(start, end, node.max_sample_gap_periods)
-    problems = []
-    if gaps:
-        worst = max(gaps, key=lambda g: g[1] - g[0])
-        problems.append(f'no F/T samples for {(worst[1] - worst[0]) / 1e9:.3f} s of the window '
-                        f'({len(gaps)} gap(s), {sum(b - a for a, b in gaps) / 1e9:.3f} s in all)')
+    why = counter.check(start, end, node.sample_slack_s)
+    problems = [why] if why else []
     recorded = None
     if not problems and node.recorder_expected():
         deadline = _mono() + node.recorder_timeout_s
@@ -216,8 +213,7 @@ def verify_window(node, window: Window) -> Gen:
         if not recorded:
             problems.append(f'the recorder did not confirm within {node.recorder_timeout_s:g} s that a '
                             'closed bag segment holds the window whole (START to END with its samples)')
-    return {'samples_ok': not gaps, 'sample_gaps_s': [round((b - a) / 1e9, 4) for a, b in gaps[:5]],
-            'recorded': recorded, 'complete': not problems, 'incomplete': '; '.join(problems)}
+    return {'samples_ok': not why, 'recorded': recorded, 'complete': not problems, 'incomplete': '; '.join(problems)}
 
 
 def _rig_state(node) -> str:

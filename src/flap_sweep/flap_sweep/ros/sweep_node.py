@@ -8,8 +8,9 @@ the operator confirms wings on/off or a body swap, rig_mode operator). Publishes
 (SweepStatus, latched), /rig/description (latched) and /motor/heartbeat (the motor lease, and
 the fan lease if the tunnel listens to it).
 
-Crash safety: a trial is journaled completed only once its window is whole: the
-/ft/wrench_block stamps cover [START, END] without a gap over max_sample_gap_periods, and
+Crash safety: a trial is journaled completed only once its window is whole: the /ft/status
+counters around it show the DAQ streamed throughout (no restart, at most sample_slack_s
+missing), and
 (once a recorder is seen, or recorder_confirm required) the recorder confirmed on
 /recorder/trials that a closed bag segment holds it; otherwise the trial is redone. A rig node
 that comes back with a new publisher (restarted) suspends the sweep once, so the rig is made
@@ -27,7 +28,7 @@ from typing import Optional
 import rclpy
 from flap_msgs.action import RunSweep
 from flap_msgs.msg import (DaqStatus, RigDescription, StabilitySlope, SweepStatus, TrialEvent,
-                           TrialSpec as TrialSpecMsg, TunnelState, WingState, Wingbeat, WrenchBlock)
+                           TrialSpec as TrialSpecMsg, TunnelState, WingState, Wingbeat)
 from flap_msgs.srv import SetPitch, SetWindSpeed, SetWingbeat
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.srv import SetParameters
@@ -50,7 +51,7 @@ from flap_sweep.plan import PlanError, load_plan, parse_plan_text
 from flap_sweep.ros.rig_steps import StepError, run_step
 from flap_sweep.suspenders import RigSnapshot, tripped
 from flap_sweep.trials import TrialSpec, expand
-from flap_sweep.window import SampleCoverage, Window
+from flap_sweep.window import SampleCounter, Window
 
 SWEEP_PAUSE = topics.SWEEP_PAUSE
 SWEEP_RESUME = topics.SWEEP_RESUME
@@ -122,11 +123,11 @@ class SweepNode(Node):
         self.tare_retries = d('tare_retries', 5, 'a refused tare (e.g. not enough settled samples) is '
                               'asked for this many times in all', range=(1, 100))
         self.tare_retry_s = d('tare_retry_s', 1.0, 'wait between tare attempts [s]', range=(0.0, 60.0))
-        self.data_timeout_s = d('data_timeout_s', 5.0, 'after END, longest wait for the F/T samples '
-                                'to reach the END stamp [s]', range=(0.1, 600.0))
-        self.max_sample_gap_periods = d('max_sample_gap_periods', 5.0, 'a gap between F/T samples '
-                                        'longer than this many sample periods makes the trial '
-                                        'incomplete (redone)', range=(1.0, 1e6))
+        self.data_timeout_s = d('data_timeout_s', 5.0, 'after END, longest wait for a /ft/status '
+                                'stamped after it [s]', range=(0.1, 600.0))
+        self.sample_slack_s = d('sample_slack_s', 0.5, 'a window whose /ft/status counters show more '
+                                'than this many seconds of samples missing is incomplete (redone) [s]',
+                                range=(0.0, 60.0))
         self.recorder_confirm = d('recorder_confirm', 'auto', 'wait for the recorder to confirm each '
                                   'window is whole in the bag before completing the trial: auto = once '
                                   'a recorder has been seen; required; off', choices=('auto', 'required', 'off'))
@@ -154,7 +155,7 @@ class SweepNode(Node):
         self.window: Optional[Window] = None
         self._rig_change_request: Optional[str] = None
         self._rig_change_ok = False
-        self.coverage = SampleCoverage()
+        self.counter = SampleCounter()
         self.recorder_closed: set[tuple[str, str, int]] = set()
         self.recorder_seen = False
         self._publisher_gids: dict[str, set[bytes]] = {}
@@ -165,9 +166,6 @@ class SweepNode(Node):
         self.create_subscription(WrenchStamped, topics.FT_TARE_OFFSETS, self._on_offsets, qos.LATCHED)
         self.create_subscription(Wingbeat, topics.MOTOR_WINGBEAT, self._on_wingbeat, qos.EVENTS)
         self.create_subscription(StabilitySlope, topics.ANALYSIS_STABILITY, self._on_stability, qos.EVENTS)
-        self.create_subscription(WrenchBlock, topics.FT_BLOCK, self._on_block,
-                                 QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
-                                            reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(TrialEvent, RECORDER_TRIALS, self._on_recorder_trial,
                                  QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                                             reliability=ReliabilityPolicy.RELIABLE,
@@ -236,6 +234,8 @@ class SweepNode(Node):
 
     def _on_ft_status(self, msg: DaqStatus) -> None:
         self.ft_status, self.ft_time = msg, time.monotonic()
+        self.counter.add_status(stamp_to_ns(msg.header.stamp), msg.samples_total, msg.sample_rate_hz,
+                                msg.effective_rate_hz)
 
     def _on_offsets(self, msg: WrenchStamped) -> None:
         f, t = msg.wrench.force, msg.wrench.torque
@@ -246,9 +246,6 @@ class SweepNode(Node):
         if self.window is not None:
             self.last_wingbeat_time = time.monotonic()
             self.window.add_wingbeat(stamp_to_ns(msg.header.stamp))
-
-    def _on_block(self, msg: WrenchBlock) -> None:
-        self.coverage.add_block(stamp_to_ns(msg.header.stamp), len(msg.fx), msg.sample_rate_hz)
 
     def _on_recorder_trial(self, msg: TrialEvent) -> None:
         self.recorder_seen = True
