@@ -59,8 +59,11 @@ def test_sample_counter_wants_the_daq_streaming_through_the_window():
     stalled = counter([0, 1000, 2000, 2200, 3200, 4200])
     why = stalled.check(start, end)
     assert why.startswith('only 2200 of ~3000') and '0.80 s missing' in why
-    # ... caught up before it: every sample exists with its true stamp
-    assert counter([0, 1000, 2000, 2200, 4000, 5000]).check(start, end) == ''
+    # ... or caught up before it: the statuses show the stall and the burst
+    c = SampleCounter()
+    for k, (total, eff) in enumerate([(0, 1000), (1000, 1000), (2000, 1000), (2200, 200), (4000, 1800)]):
+        c.add_status((10 + k) * NS, total, rate, eff)
+    assert 'not streaming steadily' in c.check(start, end) and '200 Hz of 1000 Hz' in c.check(start, end)
     # a DAQ killed and restarted inside the window: its counter starts again
     restarted = counter([0, 1000, 2000, 400, 1400, 2400])
     assert 'restarted' in restarted.check(start, end)

@@ -61,9 +61,11 @@ class SampleCounter:
 
     No extra reader on the 9 kHz stream: each DaqStatus gives (stamp, samples_total, rate). A
     window [START, END] passes when statuses bracket it, the counter never went back (a
-    restarted DAQ starts from 0) and it grew by the configured rate over the bracket, less
-    ``slack_s`` of samples (the counter moves a block at a time). A DAQ that stalled and
-    caught up before the closing status passes: its samples exist, with their true stamps.
+    restarted DAQ starts from 0), it grew by the configured rate over the bracket, less
+    ``slack_s`` of samples (the counter moves a block at a time), and every status in the
+    bracket reports an effective rate within a factor 2 of the configured one: a DAQ that
+    stalled or is catching up a backlog makes the trial be redone (its samples may be late
+    or, with the sim, computed from a stale rig state).
     """
 
     def __init__(self, keep: int = 900) -> None:
@@ -101,6 +103,11 @@ class SampleCounter:
         if any(b[1] < a[1] for a, b in zip(span, span[1:])):
             return 'the DAQ restarted inside the window (its sample counter went back)'
         s0, s1 = span[0], span[-1]
+        unsteady = [p for p in span[1:] if p[2] > 0 and not 0.5 * p[2] <= p[3] <= 2.0 * p[2]]
+        if unsteady:
+            p = unsteady[0]
+            return (f'the DAQ was not streaming steadily around the window (effective rate '
+                    f'{p[3]:.0f} Hz of {p[2]:.0f} Hz: stalled, or catching up a backlog)')
         expected = s0[2] * (s1[0] - s0[0]) / NS
         got = s1[1] - s0[1]
         if got < expected - s0[2] * slack_s:
