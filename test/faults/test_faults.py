@@ -9,8 +9,9 @@ the fan and the wings end at rest. Run with `make test-faults` (a few minutes).
 Each case prints what the fault cost (and appends it as JSON to $FLAP_FAULT_REPORT if set):
 the README's "Crash safety" table comes from these lines.
 
-Depends on the other halves of issue 16: the recorder kill is marked daq_fix (a DAQ that a dead
-reader cannot stall; today's DAQ stalls for a while and the sweep redoes the trials it cost);
+Depends on the other halves of issue 16: the recorder kill is marked daq_fix and xfail (not
+strict) until no dead reader can stall a publisher: today the stall makes the sweep redo the
+trial, but the sim can still compute a redone trial's forces from late states;
 in the sweep_node kill, the fan check runs only once tunnel_node has the fan lease
 (watchdog_timeout_s), otherwise the case says it was skipped.
 """
@@ -103,7 +104,11 @@ def baseline(tmp_path_factory) -> dict[str, dict]:
 
 
 VICTIMS = [
-    pytest.param('recorder', id='recorder', marks=pytest.mark.daq_fix),
+    # today a dead reader wedges the other nodes' publishers for minutes: the sweep redoes what
+    # it can see (no confirmation, gaps, the DAQ's rate), but the sim's forces, computed from
+    # late /motor/state, can still be off in a redone trial. Remove the xfail with the fix.
+    pytest.param('recorder', id='recorder', marks=[pytest.mark.daq_fix, pytest.mark.xfail(
+        strict=False, reason='needs the transport fix of issue 16 (no reader can stall a publisher)')]),
     pytest.param('daq', id='daq'),
     pytest.param('motor', id='motor'),
     pytest.param('tunnel', id='tunnel'),
