@@ -123,7 +123,7 @@ def test_a_refused_tare_is_retried_and_a_tare_waits_for_the_rig_at_rest():
         if time.monotonic() - t0 > 0.4:           # the DAQ streams at its rate only now
             cnt.add_status(time.time_ns(), 0, 1000.0, 1000.0)
         else:
-            cnt.add_status(time.time_ns(), 0, 1000.0, 30.0)
+            cnt.add_status(time.time_ns(), 0, 1000.0, 30.0)    # stalled
         if time.monotonic() - t0 < 0.4:
             assert not tare.calls, 'tared before samples from the rig at rest arrived'
         if time.monotonic() - t0 > 0.2:
@@ -150,13 +150,13 @@ def test_the_window_check_wants_samples_throughout_and_the_recorder_confirmation
     for t in (10.1, 10.35, 10.6):
         w.add_wingbeat(int(t * NS))
     cnt = SampleCounter()
-    for k, total in enumerate([0, 1000, 1100, 2100]):     # 9, 10, 11, 12 s: 0.9 s missing
-        cnt.add_status((9 + k) * NS, total, 1000.0, 1000.0)
-    node = make_node(counter=cnt, data_timeout_s=0.1, sample_slack_s=0.3,
+    for k, (total, eff) in enumerate([(0, 1e3), (1000, 1e3), (1010, 10.0), (2010, 1e3)]):   # stalled
+        cnt.add_status((9 + k) * NS, total, 1000.0, eff)
+    node = make_node(counter=cnt, data_timeout_s=0.1, min_sample_fraction=0.25,
                      recorder_expected=lambda: True, recorder_timeout_s=0.1, recorder_closed=set(),
                      current_sweep_id=lambda: 's')
     facts = drive(rs.verify_window(node, w), node)
-    assert facts['complete'] is False and 'F/T samples were published' in facts['incomplete']
+    assert facts['complete'] is False and 'the DAQ stalled' in facts['incomplete']
     cnt2 = SampleCounter()
     for k in range(4):
         cnt2.add_status((9 + k) * NS, 1000 * k, 1000.0, 1000.0)

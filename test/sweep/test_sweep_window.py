@@ -45,30 +45,28 @@ def test_sample_counter_wants_the_daq_streaming_through_the_window():
     from flap_sweep.window import SampleCounter
     rate = 1000.0
 
-    def counter(totals):
+    def counter(points):
         c = SampleCounter()
-        for k, total in enumerate(totals):          # one status a second, stamps 10, 11, ... s
-            c.add_status((10 + k) * NS, total, rate, rate)
+        for k, (total, eff) in enumerate(points):      # one status a second, stamps 10, 11, ... s
+            c.add_status((10 + k) * NS, total, rate, eff)
         return c
     start, end = int(11.5 * NS), int(13.2 * NS)
-    steady = counter([1000 * k for k in range(6)])
+    steady = counter([(1000 * k, rate) for k in range(6)])
     assert steady.check(start, end) == ''
     assert steady.check(start, int(20 * NS)).startswith('no /ft/status after END')
     assert steady.check(int(5 * NS), end).startswith('no /ft/status from before START')
-    # a stall of 0.8 s inside the window, not caught up before the closing status
-    stalled = counter([0, 1000, 2000, 2200, 3200, 4200])
-    why = stalled.check(start, end)
-    assert why.startswith('only 2200 of ~3000') and '0.80 s missing' in why
-    # ... or caught up before it: the statuses show the stall and the burst
-    c = SampleCounter()
-    for k, (total, eff) in enumerate([(0, 1000), (1000, 1000), (2000, 1000), (2200, 200), (4000, 1800)]):
-        c.add_status((10 + k) * NS, total, rate, eff)
-    assert 'not streaming steadily' in c.check(start, end) and '200 Hz of 1000 Hz' in c.check(start, end)
+    # a loaded machine: the DAQ publishes at 40 % of its rate (late, not lost): still whole
+    assert counter([(400 * k, 400.0) for k in range(6)]).check(start, end) == ''
+    # ... but a stall around the window is not
+    why = counter([(0, rate), (1000, rate), (1050, 50.0), (1100, 50.0), (2100, rate)]).check(start, end)
+    assert why.startswith('the DAQ stalled around the window') and '50 Hz of 1000 Hz' in why
+    # almost nothing published across the window
+    assert counter([(0, rate), (1000, rate), (1100, 100.0), (1200, 100.0), (1300, 100.0), (2300, rate)]
+                   ).check(start, end).startswith('only 300 of ~3000')
     # a DAQ killed and restarted inside the window: its counter starts again
-    restarted = counter([0, 1000, 2000, 400, 1400, 2400])
-    assert 'restarted' in restarted.check(start, end)
-    assert steady.check(start, end, slack_s=0.0) == ''
-    c = counter([0, 1000])
+    assert 'restarted' in counter([(0, rate), (1000, rate), (2000, rate), (400, rate), (1400, rate)]
+                                  ).check(start, end)
+    c = counter([(0, rate), (1000, rate)])
     assert c.streaming_since(11 * NS) and not c.streaming_since(int(11.5 * NS))
-    c.add_status(12 * NS, 1100, rate, 100.0)          # stalled: effective 100 Hz of 1000
+    c.add_status(12 * NS, 1050, rate, 50.0)
     assert not c.streaming_since(11 * NS)

@@ -59,14 +59,15 @@ class Window:
 class SampleCounter:
     """Whether the DAQ kept streaming through a window, from its ~1 Hz /ft/status counters.
 
-    No extra reader on the 9 kHz stream: each DaqStatus gives (stamp, samples_total, rate). A
-    window [START, END] passes when statuses bracket it, the counter never went back (a
-    restarted DAQ starts from 0), it grew by the configured rate over the bracket, less
-    ``slack_s`` of samples (the counter moves a block at a time), and every status in the
-    bracket reports an effective rate within a factor 2 of the configured one: a DAQ that
-    stalled or is catching up a backlog makes the trial be redone (its samples may be late
-    or, with the sim, computed from a stale rig state).
+    No extra reader on the 9 kHz stream: each DaqStatus gives (stamp, samples_total, rate,
+    effective rate). A window [START, END] passes when statuses bracket it, the counter never
+    went back (a restarted DAQ starts from 0), it grew by at least ``min_fraction`` of the
+    configured rate over the bracket and no status in it reports a stall (effective rate below
+    ``STALLED_FRACTION``). Coarse on purpose: a loaded machine makes the DAQ publish late, not
+    lose samples; the recorder checks every sample stamp of the window in the bag.
     """
+
+    STALLED_FRACTION = 0.1
 
     def __init__(self, keep: int = 900) -> None:
         self.keep = keep
@@ -84,14 +85,12 @@ class SampleCounter:
     def has_status_after(self, stamp_ns: int) -> bool:
         return bool(self._points) and self._points[-1][0] >= stamp_ns
 
-    def streaming_since(self, stamp_ns: int, fraction: float = 0.5) -> bool:
-        """A status stamped after ``stamp_ns`` reports an effective rate near the configured one
-        (neither stalled nor catching up a backlog)."""
+    def streaming_since(self, stamp_ns: int) -> bool:
+        """A status stamped after ``stamp_ns`` reports the DAQ streaming (not stalled)."""
         p = self.latest
-        return (p is not None and p[0] >= stamp_ns and p[2] > 0
-                and fraction * p[2] <= p[3] <= p[2] / fraction)
+        return p is not None and p[0] >= stamp_ns and p[3] >= self.STALLED_FRACTION * p[2]
 
-    def check(self, start_ns: int, end_ns: int, slack_s: float = 0.3) -> str:
+    def check(self, start_ns: int, end_ns: int, min_fraction: float = 0.25) -> str:
         """'' if the DAQ streamed throughout [start_ns, end_ns], else why not."""
         before = [p for p in self._points if p[0] <= start_ns]
         after = [p for p in self._points if p[0] >= end_ns]
@@ -102,15 +101,14 @@ class SampleCounter:
         span = [p for p in self._points if before[-1][0] <= p[0] <= after[0][0]]
         if any(b[1] < a[1] for a, b in zip(span, span[1:])):
             return 'the DAQ restarted inside the window (its sample counter went back)'
+        stalled = [p for p in span[1:] if p[3] < self.STALLED_FRACTION * p[2]]
+        if stalled:
+            return (f'the DAQ stalled around the window (effective rate {stalled[0][3]:.0f} Hz of '
+                    f'{stalled[0][2]:.0f} Hz)')
         s0, s1 = span[0], span[-1]
-        unsteady = [p for p in span[1:] if p[2] > 0 and not 0.5 * p[2] <= p[3] <= 2.0 * p[2]]
-        if unsteady:
-            p = unsteady[0]
-            return (f'the DAQ was not streaming steadily around the window (effective rate '
-                    f'{p[3]:.0f} Hz of {p[2]:.0f} Hz: stalled, or catching up a backlog)')
         expected = s0[2] * (s1[0] - s0[0]) / NS
         got = s1[1] - s0[1]
-        if got < expected - s0[2] * slack_s:
+        if got < min_fraction * expected:
             return (f'only {got} of ~{expected:.0f} F/T samples were published between the statuses '
-                    f'around the window ({(expected - got) / s0[2]:.2f} s missing)')
+                    f'around the window')
         return ''

@@ -140,8 +140,7 @@ def tare(node) -> Gen:
         # wait for a status after this moment that reports it streaming at its rate
         rest_ns = node.now_ns()
         yield from wait_until(lambda: node.counter.streaming_since(rest_ns), node.tare_timeout_s,
-                              'a /ft/status after the rig came to rest that reports the DAQ streaming '
-                              'at its configured rate')
+                              'a /ft/status after the rig came to rest that reports the DAQ streaming')
         t0 = _mono()
         resp = yield from call(node.cli_tare, Trigger.Request(), 'tare', node.tare_timeout_s)
         if resp.success:
@@ -201,7 +200,7 @@ def verify_window(node, window: Window) -> Gen:
     deadline = _mono() + node.data_timeout_s
     while not counter.has_status_after(end) and _mono() < deadline:    # ~1 Hz statuses
         yield
-    why = counter.check(start, end, node.sample_slack_s)
+    why = counter.check(start, end, node.min_sample_fraction)
     problems = [why] if why else []
     recorded = None
     if not problems and node.recorder_expected():

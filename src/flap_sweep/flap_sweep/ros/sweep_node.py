@@ -9,8 +9,8 @@ the operator confirms wings on/off or a body swap, rig_mode operator). Publishes
 the fan lease if the tunnel listens to it).
 
 Crash safety: a trial is journaled completed only once its window is whole: the /ft/status
-counters around it show the DAQ streamed throughout (no restart, at most sample_slack_s
-missing), and
+counters around it show the DAQ streamed throughout (no restart, no stall, at least
+min_sample_fraction of the samples), and
 (once a recorder is seen, or recorder_confirm required) the recorder confirmed on
 /recorder/trials that a closed bag segment holds it; otherwise the trial is redone. A rig node
 that comes back with a new publisher (restarted) suspends the sweep once, so the rig is made
@@ -125,9 +125,10 @@ class SweepNode(Node):
         self.tare_retry_s = d('tare_retry_s', 1.0, 'wait between tare attempts [s]', range=(0.0, 60.0))
         self.data_timeout_s = d('data_timeout_s', 5.0, 'after END, longest wait for a /ft/status '
                                 'stamped after it [s]', range=(0.1, 600.0))
-        self.sample_slack_s = d('sample_slack_s', 0.5, 'a window whose /ft/status counters show more '
-                                'than this many seconds of samples missing is incomplete (redone) [s]',
-                                range=(0.0, 60.0))
+        self.min_sample_fraction = d('min_sample_fraction', 0.25, 'a window whose /ft/status counters '
+                                     'grew by less than this fraction of the configured rate is '
+                                     'incomplete (redone); the recorder checks every sample',
+                                     range=(0.0, 1.0))
         self.recorder_confirm = d('recorder_confirm', 'auto', 'wait for the recorder to confirm each '
                                   'window is whole in the bag before completing the trial: auto = once '
                                   'a recorder has been seen; required; off', choices=('auto', 'required', 'off'))
