@@ -87,11 +87,16 @@ class TrialWatch:
         self.n = 0
         self.max_gap = 0
 
+    @property
+    def complete(self) -> bool:
+        """END seen and a sample at or past it: nothing more to watch."""
+        return self.end_ns is not None and self.last is not None and self.last >= self.end_ns
+
     def sample(self, stamp_ns: int) -> None:
         if stamp_ns < self.start_ns:
             self.before = stamp_ns
             return
-        if self.end_ns is not None and self.last is not None and self.last >= self.end_ns:
+        if self.complete:
             return                            # the window's samples are all in
         prev = self.last if self.last is not None else self.before
         if prev is not None and stamp_ns > prev:
@@ -213,6 +218,7 @@ class SegmentedBag:
         self.whole_trials: list[TrialClosed] = []     # confirmed since this recorder started
         self._watch: Optional[TrialWatch] = None      # the open window
         self._ended: list[TrialWatch] = []            # ended windows in the open segment
+        self._sampling: list[TrialWatch] = []         # ended windows still waiting for samples
 
     # -- set-up ---------------------------------------------------------------------------
     def register(self, topic: str, msgtype: str, offered_qos: Sequence[Qos] = (),
@@ -268,12 +274,15 @@ class SegmentedBag:
             self._latched_cache[topic] = bytes(data)
         if topic == SWEEP_EVENTS:
             self._on_trial_event(data, t_ns)
-        elif topic == self.sample_topic:
-            stamp = header_stamp_ns(data)
+        elif topic == self.sample_topic and (self._watch is not None or self._sampling
+                                             or self._roll_after_stamp is not None):
+            stamp = header_stamp_ns(data)      # (outside windows: no per-sample cost at all)
             if self._watch is not None:
                 self._watch.sample(stamp)
-            for watch in self._ended:
-                watch.sample(stamp)
+            if self._sampling:
+                for watch in self._sampling:
+                    watch.sample(stamp)
+                self._sampling = [w for w in self._sampling if not w.complete]
             if self._roll_after_stamp is not None and stamp >= self._roll_after_stamp:
                 self._roll_at_ns = t_ns        # the trial's samples are all in: roll now
         self.tick(t_ns)
@@ -306,9 +315,11 @@ class SegmentedBag:
               and watch.sweep_id == msg.sweep_id):
             watch.end_ns, watch.event = stamp, bytes(data)
             self._ended.append(watch)
+            self._sampling.append(watch)
         elif msg.event == TRIAL_ABORT:
             self._ended = [w for w in self._ended if not (w.trial_id == msg.spec.trial_id
                                                           and w.sweep_id == msg.sweep_id)]
+            self._sampling = [w for w in self._sampling if w in self._ended]
         if msg.event in (TRIAL_END, TRIAL_ABORT):
             self._in_trial = False
             if self.sample_topic in self.topics:
@@ -402,7 +413,7 @@ class SegmentedBag:
             for trial in whole:
                 if self.on_trial_closed is not None:
                     self.on_trial_closed(trial)
-        self._ended = []
+        self._ended, self._sampling = [], []
         shutil.rmtree(writer.path, ignore_errors=True)
         self._segment_index += 1
 
