@@ -415,6 +415,7 @@ def test_a_window_without_its_data_is_redone_never_completed():
     completed = rig.of(sm.TrialCompleted)
     assert [c.spec for c in completed] == trials              # each completed exactly once
     assert [s.attempt for s in rig.of(sm.TrialStarted)] == [1, 2, 3, 1]
+    assert rig.states.count('RESUME_SETTLE') == 2          # a pause before each redo
     assert rig.m.result.success and rig.m.counts.completed == 2 and rig.m.counts.failed == 0
 
 

@@ -429,8 +429,10 @@ class SweepMachine:
                 self._run([st.MakeSafe(self.plan.wind_off_at_end, 'sweep failed')], out)
                 self.state = 'STOPPING'
                 return
-        self.phase = 'TRIAL'
-        self._next_trial(out)
+            self.phase = 'TRIAL'
+            self._next_trial(out)
+            return
+        self._start_resume_settle(out)     # let a stalled node recover before the redo
 
     def _abort_current(self, reason: str, final: bool, out: list) -> None:
         """End the running trial early (window ABORT if it was open)."""
