@@ -53,3 +53,62 @@ class Window:
     def last_activity_ns(self) -> int:
         """Stamp of the latest wingbeat (or START): lets the driver notice stopped wingbeats."""
         return self.stamps[-1] if self.stamps else self.start_ns
+
+
+
+class SampleCounter:
+    """Whether the DAQ kept streaming through a window, from its ~1 Hz /ft/status counters.
+
+    No extra reader on the 9 kHz stream: each DaqStatus gives (stamp, samples_total, rate,
+    effective rate). A window [START, END] passes when statuses bracket it, the counter never
+    went back (a restarted DAQ starts from 0), it grew by at least ``min_fraction`` of the
+    configured rate over the bracket and no status in it reports a stall (effective rate below
+    ``STALLED_FRACTION``). Coarse on purpose: a loaded machine makes the DAQ publish late, not
+    lose samples; the recorder checks every sample stamp of the window in the bag.
+    """
+
+    STALLED_FRACTION = 0.1
+
+    def __init__(self, keep: int = 900) -> None:
+        self.keep = keep
+        self._points: list[tuple[int, int, float, float]] = []   # (stamp, total, rate, effective)
+
+    def add_status(self, stamp_ns: int, samples_total: int, rate_hz: float, effective_hz: float) -> None:
+        self._points.append((int(stamp_ns), int(samples_total), float(rate_hz), float(effective_hz)))
+        if len(self._points) > self.keep:
+            del self._points[: len(self._points) - self.keep]
+
+    @property
+    def latest(self) -> Optional[tuple[int, int, float, float]]:
+        return self._points[-1] if self._points else None
+
+    def has_status_after(self, stamp_ns: int) -> bool:
+        return bool(self._points) and self._points[-1][0] >= stamp_ns
+
+    def streaming_since(self, stamp_ns: int) -> bool:
+        """A status stamped after ``stamp_ns`` reports the DAQ streaming (not stalled)."""
+        p = self.latest
+        return p is not None and p[0] >= stamp_ns and p[3] >= self.STALLED_FRACTION * p[2]
+
+    def check(self, start_ns: int, end_ns: int, min_fraction: float = 0.25) -> str:
+        """'' if the DAQ streamed throughout [start_ns, end_ns], else why not."""
+        before = [p for p in self._points if p[0] <= start_ns]
+        after = [p for p in self._points if p[0] >= end_ns]
+        if not before:
+            return 'no /ft/status from before START'
+        if not after:
+            return 'no /ft/status after END (the DAQ stopped?)'
+        span = [p for p in self._points if before[-1][0] <= p[0] <= after[0][0]]
+        if any(b[1] < a[1] for a, b in zip(span, span[1:])):
+            return 'the DAQ restarted inside the window (its sample counter went back)'
+        stalled = [p for p in span[1:] if p[3] < self.STALLED_FRACTION * p[2]]
+        if stalled:
+            return (f'the DAQ stalled around the window (effective rate {stalled[0][3]:.0f} Hz of '
+                    f'{stalled[0][2]:.0f} Hz)')
+        s0, s1 = span[0], span[-1]
+        expected = s0[2] * (s1[0] - s0[0]) / NS
+        got = s1[1] - s0[1]
+        if got < min_fraction * expected:
+            return (f'only {got} of ~{expected:.0f} F/T samples were published between the statuses '
+                    f'around the window')
+        return ''
