@@ -22,7 +22,6 @@ from flap_motor.backends.abb_fan import AbbFan, AbbStatus, FanError, FanRefused
 from flap_motor.fan_calibration import CalibrationError, FanCalibration
 from flap_motor.limits import LimitError, TunnelLimits
 from flap_motor.pitot import PitotWind
-from flap_motor.tunnel import ManualTunnel, SimTunnel
 from flap_motor.watchdog import Watchdog
 
 NS = 1_000_000_000

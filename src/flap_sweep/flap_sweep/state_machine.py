@@ -20,7 +20,7 @@ and the next trial re-tares: a node may have restarted with its state lost.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any, Iterable, Optional, Sequence
 
 from flap_sweep import drift as drift_check

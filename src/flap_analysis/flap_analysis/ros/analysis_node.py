@@ -24,7 +24,7 @@ from flap_common import topics
 from flap_common.rig import Rig
 from flap_common.ros import qos
 from flap_common.ros.main import run
-from flap_common.ros.params import ParameterError, declare
+from flap_common.ros.params import declare
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
 
 from flap_analysis.live_analysis import LiveAnalysis, set_key
@@ -106,7 +106,7 @@ class AnalysisNode(Node):
             self.create_subscription(WrenchStamped, topics.FT_WRENCH, self.live.add_wrench_raw,
                                      deep_sensor_qos(backlog), raw=True)
         else:
-            self.create_subscription(WrenchBlock, topics.FT_BLOCK, self._on_block, qos.SENSOR)
+            self.create_subscription(WrenchBlock, topics.FT_BLOCK, self._on_block, qos.blocks(10.0))
         self.create_subscription(Wingbeat, topics.MOTOR_WINGBEAT, self._on_wingbeat, qos.EVENTS)
         # deep history (EVENTS depth), not STATE's 10: a busy node must not lose tunnel states,
         # the window's U is their mean (reader-side depth; matches the STATE publisher)

@@ -26,7 +26,6 @@ from __future__ import annotations
 import time
 from typing import Optional
 
-import rclpy
 from flap_msgs.action import RunSweep
 from flap_msgs.msg import (DaqStatus, DriftOffsets, RigDescription, StabilitySlope, SweepStatus, TrialEvent,
                            TrialSpec as TrialSpecMsg, TunnelState, WingState, Wingbeat, WrenchBlock)
@@ -169,7 +168,7 @@ class SweepNode(Node):
         self.create_subscription(DaqStatus, topics.FT_STATUS, self._on_ft_status, qos.STATE)
         self.create_subscription(WrenchStamped, topics.FT_TARE_OFFSETS, self._on_offsets, qos.LATCHED)
         self.create_subscription(Wingbeat, topics.MOTOR_WINGBEAT, self._on_wingbeat, qos.EVENTS)
-        self.create_subscription(WrenchBlock, topics.FT_BLOCK, self._on_block, qos.SENSOR)
+        self.create_subscription(WrenchBlock, topics.FT_BLOCK, self._on_block, qos.blocks(10.0))
         self.create_subscription(StabilitySlope, topics.ANALYSIS_STABILITY, self._on_stability, qos.EVENTS)
         self.create_subscription(TrialEvent, RECORDER_TRIALS, self._on_recorder_trial,
                                  QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
@@ -488,7 +487,6 @@ class SweepNode(Node):
         r = self.run
         if r is None:
             return
-        m = r.machine
         if r.goal_handle.is_cancel_requested and not r.cancel_sent:
             r.cancel_sent = True
             self._feed(sm.Cancel())
