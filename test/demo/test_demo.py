@@ -145,7 +145,7 @@ def test_ctrl_c_mid_sweep_stops_the_rig_and_leaves_nothing(tmp_path):
     text = (tmp_path / 'demo.out').read_text()
     assert 'stopping the rig safely' in text
     pids = pids_of(text)
-    assert len(pids) == 6 and not [n for n, p in pids.items() if running(p)], text
+    assert len(pids) == 7 and not [n for n, p in pids.items() if running(p)], text
     motor_log = (out / 'logs' / 'motor.log').read_text()
     assert 'shutdown: wings stopped' in motor_log, 'the wings were not ramped to a stop'
     assert 'CHECK THE' not in motor_log + (out / 'logs' / 'sweep.log').read_text()

@@ -182,7 +182,7 @@ def test_connection_drop_faults_reconnects_stops_and_reconfigures(emu):
     after = emu.sent()[emu.sent().index('CW1', 2):]
     assert after[:2] == ['CW1', 'STB'], 'the first thing after reconnecting is ST'
     ax = emu.axis('B')
-    assert not ax.profiling and ax.td() == ax.rp
+    assert not ax.profiling and round(ax.td()) == round(ax.rp)    # the controller reports whole counts
     assert ctl.reset(now())[0]
     assert ctl.set_wingbeat(now(), 1.0)[0], 'runs again without a node restart'
     tick_until(ctl, lambda t: t.mode == Mode.RUNNING, 30, 'RUNNING after the reconnect')

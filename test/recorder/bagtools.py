@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.storage_mcap import McapReader
 
@@ -36,7 +38,8 @@ def event_cdr(event: int, trial_id: str, stamp_ns: int = 0) -> bytes:
 
 
 def rig_cdr(serial: str = 'TEST') -> bytes:
-    return bytes(TS.serialize_cdr(TS.types[RIG](0.1, 0.25, 0.313, 0.5236, 0.05, 0.063, serial), RIG))
+    return bytes(TS.serialize_cdr(TS.types[RIG](0.1, 0.25, 0.313, 0.5236, 0.05, 0.063, serial,
+                                                np.zeros(3)), RIG))
 
 
 def read_bag(bag: Path) -> dict[str, list]:

@@ -167,3 +167,20 @@ def test_the_window_check_wants_samples_throughout_and_the_recorder_confirmation
     node.recorder_closed.add(('s', 't', w.end_ns))
     facts = drive(rs.verify_window(node, w), node)
     assert facts['complete'] is True and facts['recorded'] is True
+
+
+def test_set_wind_waits_for_at_setpoint_unless_nothing_is_measured():
+    """A measured wind (pitot, operator, sim) must report at_setpoint; with wind_source setpoint
+    nothing is measured, so the echoed setpoint is all the sweep can wait for."""
+    answer = lambda: SimpleNamespace(success=True, message='')  # noqa: E731
+    measured = make_node(cli_wind=Server(answer), wind_timeout_s=0.5,
+                         tunnel_state=SimpleNamespace(wind_speed_mps=3.9, wind_speed_setpoint_mps=4.0,
+                                                      at_setpoint=False, wind_speed_source='pitot'))
+    with pytest.raises(rs.StepError, match='the tunnel to reach 4 m/s'):
+        drive(rs.set_wind(measured, 4.0), measured,
+              lambda: setattr(measured, 'tunnel_time', time.monotonic()))
+    unmeasured = make_node(cli_wind=Server(answer), wind_timeout_s=5.0,
+                           tunnel_state=SimpleNamespace(wind_speed_mps=4.0, wind_speed_setpoint_mps=4.0,
+                                                        at_setpoint=False, wind_speed_source='setpoint'))
+    drive(rs.set_wind(unmeasured, 4.0), unmeasured,
+          lambda: setattr(unmeasured, 'tunnel_time', time.monotonic()))

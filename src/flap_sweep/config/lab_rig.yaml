@@ -3,6 +3,21 @@
 # config/lab_rig.yaml at the repository root points here):
 #   ros2 run flap_motor motor_node --ros-args --params-file config/lab_rig.yaml
 # Values from the lab's code; what it leaves open is listed in README.md under "confirm on the rig".
+daq_node:
+  ros__parameters:
+    backend: nidaqmx                # NI USB-6341 reading the ATI Gamma IP65's six gauge voltages
+    sample_rate_hz: 9000.0          # ForceTransducer.m
+    cal_file: /data/tunnel/FT43243-gamma-ip65-SI-65-5.cal   # CONFIRM: the cell's own .cal (FT43243 = 5 V calibration)
+    nidaqmx:
+      device: Dev1
+      channels: ai0:5               # Fx, Fy, Fz, Tx, Ty, Tz gauges
+      terminal_config: differential
+      range_v: 5.0                  # the .cal's OutputRange 10 is the span: +-5 V
+    # The cell is yawed about 205 deg in the body (cable downstream). The mounting is not a
+    # daq_node parameter: /ft/wrench stays in the sensor's axes and the analysis rotates it with
+    # the rig's sensor_rpy_rad. Measure it once with plans/mounting.yaml and
+    # `flap-analyze BAG --mounting`, then put the printed line in the plan's rig section
+    # (left at identity [0, 0, 0] until then).
 motor_node:
   ros__parameters:
     backend: galil

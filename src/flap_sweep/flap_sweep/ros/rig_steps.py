@@ -82,8 +82,11 @@ def set_wind(node, target: float) -> Gen:
 
     def there() -> bool:
         s, t = node.tunnel_state, node.tunnel_time
-        return (s is not None and _fresh(t, t0) and abs(s.wind_speed_setpoint_mps - target) < 1e-6
-                and s.at_setpoint)
+        if s is None or not _fresh(t, t0) or abs(s.wind_speed_setpoint_mps - target) >= 1e-6:
+            return False
+        # wind_source setpoint measures nothing, so at_setpoint never comes: the plan's wind
+        # settle time is all there is (flap-analyze marks those trials "wind speed not measured")
+        return s.at_setpoint or getattr(s, 'wind_speed_source', '') == 'setpoint'
     yield from wait_until(there, node.wind_timeout_s, f'the tunnel to reach {target:g} m/s')
 
 
