@@ -9,11 +9,9 @@ the fan and the wings end at rest. Run with `make test-faults` (a few minutes).
 Each case prints what the fault cost (and appends it as JSON to $FLAP_FAULT_REPORT if set):
 the README's "Crash safety" table comes from these lines.
 
-Depends on the other halves of issue 16: the recorder kill is marked daq_fix and xfail (not
-strict) until no dead reader can stall a publisher: today the stall makes the sweep redo the
-trial, but the sim can still compute a redone trial's forces from late states;
-in the sweep_node kill, the fan check runs only once tunnel_node has the fan lease
-(watchdog_timeout_s), otherwise the case says it was skipped.
+The recorder kill is marked xfail (not strict): the DAQ can no longer be stalled by a dead
+reader, but motor_node's /motor/state publisher still can, and the sim computes forces from
+those states. In the sweep_node kill the fan must stop through tunnel_node's lease.
 """
 from __future__ import annotations
 
@@ -104,11 +102,12 @@ def baseline(tmp_path_factory) -> dict[str, dict]:
 
 
 VICTIMS = [
-    # today a dead reader wedges the other nodes' publishers for minutes: the sweep redoes what
-    # it can see (no confirmation, gaps, the DAQ's rate), but the sim's forces, computed from
-    # late /motor/state, can still be off in a redone trial. Remove the xfail with the fix.
+    # the DAQ no longer stalls on a dead reader (it passes here since that fix), but motor_node
+    # still publishes /motor/state from its timer: a dead recorder can slow it, and the sim's
+    # forces, computed from late states, can then be off in a redone trial (seen 2 in 5 runs
+    # before the DAQ fix). Kept non-strict until motor_node publishes off its control thread.
     pytest.param('recorder', id='recorder', marks=[pytest.mark.daq_fix, pytest.mark.xfail(
-        strict=False, reason='needs the transport fix of issue 16 (no reader can stall a publisher)')]),
+        strict=False, reason='motor_node /motor/state can still be slowed by a dead reader')]),
     pytest.param('daq', id='daq'),
     pytest.param('motor', id='motor'),
     pytest.param('tunnel', id='tunnel'),
