@@ -140,7 +140,8 @@ def plot_slopes(path: Path, slopes: Sequence[SlopeRow], rig: Rig, fits, options=
     ax.set_xlabel(ST_LABEL)
     ax.set_ylabel(SLOPE_LABEL)
     ax.set_title('Pitch stability slope vs St: ' + '; '.join(titles) + '\n(bars: +-1 SE of the regression; '
-                 'open grey: the same slopes scaled by the mean effective wind)', fontsize=8)
+                 f'open grey: the same slopes scaled by the effective wind, {eff} over span and cycle)',
+                 fontsize=8)
     return finish(fig, ax, path, legend_size=6)
 
 
