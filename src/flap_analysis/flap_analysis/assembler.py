@@ -20,11 +20,12 @@ from typing import Any, Optional
 
 import numpy as np
 
+from flap_common.codes import TrialEventCode
 from flap_common.rig import Rig
 
 from .trialspec import TrialSpec, to_spec
 
-START, END, ABORT = 0, 1, 2
+START, END, ABORT = TrialEventCode.START, TrialEventCode.END, TrialEventCode.ABORT
 NS = 1_000_000_000
 
 

@@ -3,7 +3,8 @@
 The offline analyzer runs without a built workspace, so it cannot import the generated
 ``flap_msgs`` classes; these mirror their constants exactly (``TrialEvent.START``...,
 ``WingState.IDLE``...). test/workspace/test_codes.py checks them against ``flap_msgs``, so
-they cannot drift. Nodes use the ``flap_msgs`` constants directly.
+they cannot drift. The trial assembler, the sweep's suspenders and the motor's mode machine
+use them; nodes use the ``flap_msgs`` constants directly.
 """
 from __future__ import annotations
 

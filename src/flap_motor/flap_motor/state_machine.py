@@ -7,15 +7,7 @@ in between.
 """
 from __future__ import annotations
 
-from enum import IntEnum
-
-
-class Mode(IntEnum):
-    IDLE = 0
-    RAMPING = 1
-    RUNNING = 2
-    FAULT = 3
-    ESTOP = 4
+from flap_common.codes import WingMode as Mode
 
 
 class CommandRefused(RuntimeError):

@@ -10,10 +10,11 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
+from flap_common.codes import WingMode
 from flap_sweep.plan import Suspenders
 
-MOTOR_FAULT = 3
-MOTOR_ESTOP = 4
+MOTOR_FAULT = WingMode.FAULT
+MOTOR_ESTOP = WingMode.ESTOP
 
 
 @dataclass(frozen=True)
