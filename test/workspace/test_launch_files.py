@@ -67,7 +67,8 @@ def test_lab_parameter_file_sets_only_parameters_the_nodes_declare():
     data = yaml.safe_load((SRC / 'flap_sweep' / 'config' / 'lab_rig.yaml').read_text())
     sources = {'daq_node': 'flap_daq', 'motor_node': 'flap_motor', 'tunnel_node': 'flap_motor',
                'recorder_node': 'flap_sweep', 'analysis_node': 'flap_analysis', 'sweep_node': 'flap_sweep'}
-    for node, section in data.items():
+    for key, section in data.items():
+        node = key.rpartition('/')[2]       # '/**/daq_node': any namespace
         assert node in sources, f'lab_rig.yaml: unknown node {node!r}'
         params = _flatten(section['ros__parameters'])
         text = ''.join(p.read_text() for p in (SRC / sources[node] / sources[node]).rglob('*.py'))

@@ -96,6 +96,16 @@ def write_atomic(bag_dir: Path, data: dict[str, Any], fsync: bool = True) -> Non
     os.replace(tmp, bag_dir / METADATA)
 
 
+def custom_data(bag_dir: Path) -> dict[str, str]:
+    """The custom_data of ``bag_dir/metadata.yaml`` ({} when there is none)."""
+    try:
+        with open(bag_dir / METADATA, encoding='utf-8') as fh:
+            info = (yaml.safe_load(fh) or {}).get('rosbag2_bagfile_information') or {}
+    except (OSError, yaml.YAMLError):
+        return {}
+    return {str(k): str(v) for k, v in (info.get('custom_data') or {}).items()}
+
+
 def load(bag_dir: Path) -> tuple[list[FileInfo], list[TopicCount], str]:
     """Files, per-topic totals and storage id of an existing bag (to resume recording into it).
 

@@ -44,7 +44,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Optional, Sequence
+from typing import Callable, Mapping, Optional, Sequence
 
 from rosbags.interfaces import Qos
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -160,7 +160,8 @@ def recover(bag_dir: Path, typestore: Typestore) -> list[FileInfo]:
     shutil.rmtree(writing, ignore_errors=True)
     if recovered or files:
         data = bag_metadata.render(files + recovered, storage or 'mcap',
-                                   {'flap.recovered': ','.join(f.path for f in recovered)},
+                                   {**bag_metadata.custom_data(bag_dir),
+                                    'flap.recovered': ','.join(f.path for f in recovered)},
                                    base_topics=topics)
         bag_metadata.write_atomic(bag_dir, data)
     return recovered
@@ -179,7 +180,8 @@ class SegmentedBag:
                  roll_delay_s: float = 0.5, roll_timeout_s: float = 10.0,
                  sample_topic: str = FT_WRENCH, fsync: bool = False,
                  clock_ns: Callable[[], int] = time.time_ns, max_gap_periods: float = 5.0,
-                 on_trial_closed: Optional[Callable[[TrialClosed], None]] = None) -> None:
+                 on_trial_closed: Optional[Callable[[TrialClosed], None]] = None,
+                 custom_data: Optional[Mapping[str, str]] = None) -> None:
         if storage not in STORAGES:
             raise BagError(f'storage {storage!r} unknown: use one of {sorted(STORAGES)}')
         for name, value in (('segment_max_s', segment_max_s), ('flush_period_s', flush_period_s)):
@@ -215,6 +217,7 @@ class SegmentedBag:
         self._roll_after_stamp: Optional[int] = None
         self.max_gap_periods = max_gap_periods
         self.on_trial_closed = on_trial_closed
+        self.custom_data = dict(custom_data or {})    # e.g. flap.namespace, kept in metadata.yaml
         self.whole_trials: list[TrialClosed] = []     # confirmed since this recorder started
         self._watch: Optional[TrialWatch] = None      # the open window
         self._ended: list[TrialWatch] = []            # ended windows in the open segment
@@ -419,7 +422,8 @@ class SegmentedBag:
 
     def _write_metadata(self) -> None:
         data = bag_metadata.render(self.closed, self.storage,
-                                   {'flap.recorder': 'flap_sweep recorder_node',
+                                   {**self.custom_data,
+                                    'flap.recorder': 'flap_sweep recorder_node',
                                     'flap.whole_trials': ' '.join(
                                         f'{t.sweep_id}/{t.trial_id}@{t.end_ns}' for t in self.whole_trials),
                                     'flap.segments': 'split at trial END and at most every '

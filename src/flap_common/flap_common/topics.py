@@ -35,3 +35,21 @@ ANALYSIS_STABILITY_TABLE = '/analysis/stability_table'   # latched: the full tab
 DIAGNOSTICS = '/diagnostics'
 
 FT_FRAME = 'ft_sensor'
+
+# Names that stay absolute in every namespace: the diagnostics aggregator is global (ROS
+# convention), so two rigs share /diagnostics and tell their statuses apart by name.
+GLOBAL_NAMES = frozenset({DIAGNOSTICS})
+
+
+def relative(name: str) -> str:
+    """A contract name as nodes use it: relative to the node's namespace ('/ft/wrench' ->
+    'ft/wrench'), so it resolves to the contract name at the root and to '/rig1/ft/wrench' in
+    /rig1. GLOBAL_NAMES stay absolute."""
+    return name if name in GLOBAL_NAMES else name.lstrip('/')
+
+
+def contract_name(resolved: str, namespace: str) -> str:
+    """The contract name of a name resolved in ``namespace`` ('/rig1/ft/wrench', '/rig1' ->
+    '/ft/wrench'); a name outside the namespace is returned unchanged."""
+    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
+    return resolved[len(ns):] if ns and resolved.startswith(ns + '/') else resolved

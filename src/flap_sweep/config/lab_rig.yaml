@@ -3,7 +3,8 @@
 # config/lab_rig.yaml at the repository root points here):
 #   ros2 run flap_motor motor_node --ros-args --params-file config/lab_rig.yaml
 # Values from the lab's code; what it leaves open is listed in README.md under "confirm on the rig".
-daq_node:
+# Keys are /**/<node>: the values apply in any namespace (ros2 launch ... namespace:=rig1).
+/**/daq_node:
   ros__parameters:
     backend: nidaqmx                # NI USB-6341 reading the ATI Gamma IP65's six gauge voltages
     sample_rate_hz: 9000.0          # ForceTransducer.m
@@ -18,7 +19,7 @@ daq_node:
     # the rig's sensor_rpy_rad. Measure it once with plans/mounting.yaml and
     # `flap-analyze BAG --mounting`, then put the printed line in the plan's rig section
     # (left at identity [0, 0, 0] until then).
-motor_node:
+/**/motor_node:
   ros__parameters:
     backend: galil
     pitch_backend: akd
@@ -54,7 +55,7 @@ motor_node:
     akd.tolerance_deg: 0.05
     akd.timeout_s: 30.0
 # tunnel_node: values from the lab's Flapperoo/VFD/*.m; items marked CONFIRM are not known from it.
-tunnel_node:
+/**/tunnel_node:
   ros__parameters:
     backend: abb
     wind_source: pitot              # CONFIRM: a transducer node publishes /tunnel/dynamic_pressure [Pa];
@@ -79,13 +80,13 @@ tunnel_node:
       start_timeout_s: 5.0
       step_s: 0.3                   # VFD_start.m pauses 0.3 s between 1150, 1030, 1151
       comm_fault_time_s: 0.0        # CONFIRM the drive model's 3018/3019, then set 3.0
-recorder_node:
+/**/recorder_node:
   ros__parameters:
     storage: mcap
     fsync: true            # a night's data: flush segments to disk, not only to the page cache
-analysis_node:
+/**/analysis_node:
   ros__parameters:
     input: block
-sweep_node:
+/**/sweep_node:
   ros__parameters:
     rig_mode: operator     # wings on/off and body changes are done by hand, confirmed on /sweep/confirm_rig_change

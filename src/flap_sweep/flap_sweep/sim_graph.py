@@ -5,10 +5,12 @@ Each entry names the node's package and executable, its parameters (the sim rig 
 plan's ``estimate`` section assumes it), the log line that says it is ready, and its stop
 group: the sweep stops first (0), then the actuators ramp down (1), the DAQ (2), the analysis
 and the Foxglove view (3) and the recorder last (4), so nothing that is still measuring loses its recorder.
+With a ``namespace`` (e.g. '/rig1') every node runs in it, so two rigs share a ROS domain.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import re
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 
@@ -23,10 +25,37 @@ class GraphNode:
     ready_pattern: str = ''
     stop_group: int = 0
     stop_timeout_s: float = 15.0
+    namespace: str = ''          # '' = the root
 
 
-def sim_rig(out: Path) -> list[GraphNode]:
-    """The sim graph in start order; ``out`` is the results folder (bag, journal)."""
+_TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+
+
+def normalise_namespace(namespace: str) -> str:
+    """'' or '/' -> '' (the root); 'rig1', '/rig1/' -> '/rig1'; ValueError if not a ROS namespace."""
+    tokens = namespace.strip().strip('/').split('/')
+    if tokens == ['']:
+        return ''
+    if not all(_TOKEN.fullmatch(t) for t in tokens):
+        raise ValueError(f'namespace {namespace!r} is not a ROS namespace: use names of letters, '
+                         'digits and _ (not starting with a digit) between slashes, e.g. /rig1')
+    return '/' + '/'.join(tokens)
+
+
+def ros_namespace_args(namespace: str) -> list[str]:
+    """The ROS arguments that put a node in ``namespace`` (none for the root)."""
+    ns = normalise_namespace(namespace)
+    return ['-r', f'__ns:={ns}'] if ns else []
+
+
+def sim_rig(out: Path, namespace: str = '') -> list[GraphNode]:
+    """The sim graph in start order; ``out`` is the results folder (bag, journal);
+    ``namespace`` the ROS namespace of every node ('' = the root)."""
+    ns = normalise_namespace(namespace)
+    return [replace(n, namespace=ns) for n in _sim_rig(out)]
+
+
+def _sim_rig(out: Path) -> list[GraphNode]:
     return [
         GraphNode('recorder', 'flap_sweep', 'recorder_node', {'bag_path': str(out / 'bag')},
                   r'recording \d+ topics', 4),

@@ -20,9 +20,9 @@ def _nodes(context):
     out = Path(LaunchConfiguration('out').perform(context)).expanduser()
     namespace = LaunchConfiguration('namespace').perform(context)
     return [Node(package=n.package, executable=n.executable, name=n.executable,
-                 namespace=namespace, parameters=[n.params], output='screen',
+                 namespace=n.namespace, parameters=[n.params], output='screen',
                  sigterm_timeout=str(n.stop_timeout_s))
-            for n in sim_rig(out)]
+            for n in sim_rig(out, namespace)]
 
 
 def generate_launch_description() -> LaunchDescription:

@@ -96,23 +96,23 @@ class AnalysisNode(Node):
                                     'when a set changed [s]', range=(0.0, 600.0))
         self.live = LiveAnalysis(rig=Rig(), se_target_per_rad=(se_deg / DEG) if se_deg > 0 else None,
                                  prebuffer_s=prebuffer, grace_s=grace, settle_s=settle, batch=batch)
-        self.pub_trial = self.create_publisher(TrialResult, topics.ANALYSIS_TRIAL_RESULT, qos.EVENTS)
-        self.pub_slope = self.create_publisher(StabilitySlope, topics.ANALYSIS_STABILITY, qos.EVENTS)
-        self.pub_table = self.create_publisher(StabilityTable, topics.ANALYSIS_STABILITY_TABLE, qos.LATCHED)
+        self.pub_trial = self.create_publisher(TrialResult, topics.relative(topics.ANALYSIS_TRIAL_RESULT), qos.EVENTS)
+        self.pub_slope = self.create_publisher(StabilitySlope, topics.relative(topics.ANALYSIS_STABILITY), qos.EVENTS)
+        self.pub_table = self.create_publisher(StabilityTable, topics.relative(topics.ANALYSIS_STABILITY_TABLE), qos.LATCHED)
         self._stamp_of: dict = {}            # set key -> stamp of its last /analysis/stability message
         self._table_dirty = False
         self._table_sent = -math.inf
         if source == 'wrench':
-            self.create_subscription(WrenchStamped, topics.FT_WRENCH, self.live.add_wrench_raw,
+            self.create_subscription(WrenchStamped, topics.relative(topics.FT_WRENCH), self.live.add_wrench_raw,
                                      deep_sensor_qos(backlog), raw=True)
         else:
-            self.create_subscription(WrenchBlock, topics.FT_BLOCK, self._on_block, qos.blocks(10.0))
-        self.create_subscription(Wingbeat, topics.MOTOR_WINGBEAT, self._on_wingbeat, qos.EVENTS)
+            self.create_subscription(WrenchBlock, topics.relative(topics.FT_BLOCK), self._on_block, qos.blocks(10.0))
+        self.create_subscription(Wingbeat, topics.relative(topics.MOTOR_WINGBEAT), self._on_wingbeat, qos.EVENTS)
         # deep history (EVENTS depth), not STATE's 10: a busy node must not lose tunnel states,
         # the window's U is their mean (reader-side depth; matches the STATE publisher)
-        self.create_subscription(TunnelState, topics.TUNNEL_STATE, self._on_tunnel, qos.EVENTS)
-        self.create_subscription(TrialEvent, topics.SWEEP_EVENTS, self._on_event, qos.EVENTS)
-        self.create_subscription(RigDescription, topics.RIG_DESCRIPTION, self._on_rig, qos.LATCHED)
+        self.create_subscription(TunnelState, topics.relative(topics.TUNNEL_STATE), self._on_tunnel, qos.EVENTS)
+        self.create_subscription(TrialEvent, topics.relative(topics.SWEEP_EVENTS), self._on_event, qos.EVENTS)
+        self.create_subscription(RigDescription, topics.relative(topics.RIG_DESCRIPTION), self._on_rig, qos.LATCHED)
         self.create_timer(period, self._poll)
         self.get_logger().info(f'analysis_node: input {source}, se_target_per_deg {se_deg or "off"}')
 

@@ -123,7 +123,7 @@ class FoxgloveNode(Node):
         else:
             def callback(data: bytes, channel=channel) -> None:
                 channel.log(data, log_time=self._now())
-        self.create_subscription(_ros_type(spec.msgtype), spec.topic, callback,
+        self.create_subscription(_ros_type(spec.msgtype), topics.relative(spec.topic), callback,
                                  _qos(spec.qos_kind, full_rate=spec is FULL_RATE), raw=True)
 
     def _now(self) -> int:

@@ -4,6 +4,7 @@ Shows sweep progress (/sweep/status), DAQ rate and drops (/ft/status), the last 
 (/analysis/trial_result) and the live slope table vs QSBE (/analysis/stability), refreshed every
 --period s; with --results DIR it also rewrites DIR/slope_vs_st.png every --plot-period s.
 --once collects for --wait s, prints one snapshot (and the PNG) and exits.
+--namespace /rig1 (or --ros-args -r __ns:=/rig1) watches the rig in that namespace.
 """
 from __future__ import annotations
 
@@ -17,6 +18,8 @@ from typing import Optional, Sequence
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+
+from flap_common.ros.namespace import add_namespace_option, parse_with_ros_args
 
 from flap_analysis.monitor_state import MonitorState
 from flap_analysis.ros.monitor_node import MonitorNode, spin_for
@@ -33,6 +36,7 @@ def _parser() -> argparse.ArgumentParser:
                    help=f'write DIR/{PLOT_NAME} (slope vs St with QSBE) periodically')
     p.add_argument('--plot-period', type=float, default=10.0, help='PNG refresh period [s]')
     p.add_argument('--no-clear', action='store_true', help='append snapshots instead of redrawing the screen')
+    add_namespace_option(p)
     return p
 
 
@@ -51,7 +55,7 @@ def _plot(state: MonitorState, results: Optional[Path]) -> Optional[str]:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    args = _parser().parse_args(argv)
+    args, ros_args = parse_with_ros_args(_parser(), argv)
     for name in ('wait', 'period', 'plot_period'):
         value = getattr(args, name)
         if not (math.isfinite(value) and value > 0):
@@ -64,7 +68,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         except OSError as exc:
             print(f'flap-monitor: error: cannot create --results {args.results}: {exc}', file=sys.stderr)
             return 2
-    rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    rclpy.init(args=ros_args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stop = {'now': False}
     signal.signal(signal.SIGINT, lambda *_: stop.update(now=True))
     signal.signal(signal.SIGTERM, lambda *_: stop.update(now=True))

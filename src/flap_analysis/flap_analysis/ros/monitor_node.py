@@ -33,7 +33,7 @@ class MonitorNode(Node):
                 (StabilityTable, topics.ANALYSIS_STABILITY_TABLE, state.on_stability_table, qos.LATCHED),
                 (RigDescription, topics.RIG_DESCRIPTION, state.on_rig, qos.LATCHED)]
         for cls, topic, handler, profile in subs:
-            self.create_subscription(cls, topic, lambda m, h=handler: h(to_dict(m), time.time()), profile)
+            self.create_subscription(cls, topics.relative(topic), lambda m, h=handler: h(to_dict(m), time.time()), profile)
 
 
 def spin_for(executor, seconds: float) -> None:

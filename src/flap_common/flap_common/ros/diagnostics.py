@@ -19,17 +19,23 @@ def _level(level) -> bytes:
 
 
 class DiagnosticsPublisher:
-    """One /diagnostics publisher per node; ``publish`` sends one status per call."""
+    """One /diagnostics publisher per node; ``publish`` sends one status per call.
+
+    /diagnostics is global (one aggregator for the domain), so in a namespace the status
+    name and hardware_id carry it ('rig1/daq_node: backend', 'rig1/sim'); at the root they
+    are as before ('daq_node: backend', 'sim')."""
 
     def __init__(self, node, hardware_id: str) -> None:
         self._node = node
-        self._hardware_id = hardware_id
+        prefix = node.get_namespace().strip('/')
+        self._prefix = f'{prefix}/' if prefix else ''
+        self._hardware_id = self._prefix + hardware_id
         self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
 
     def publish(self, name: str, level: int, message: str, values: Mapping[str, object]) -> None:
         status = DiagnosticStatus(
             level=_level(level),
-            name=f'{self._node.get_name()}: {name}', message=message,
+            name=f'{self._prefix}{self._node.get_name()}: {name}', message=message,
             hardware_id=self._hardware_id,
             values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])
         msg = DiagnosticArray(status=[status])

@@ -87,14 +87,14 @@ class DaqNode(Node):
         self._rate_hist: deque[tuple[float, int]] = deque()
         self._status_periods = 0
 
-        self.pub_wrench = self.create_publisher(WrenchStamped, topics.FT_WRENCH, qos.SENSOR)
-        self.pub_block = self.create_publisher(WrenchBlock, topics.FT_BLOCK,
+        self.pub_wrench = self.create_publisher(WrenchStamped, topics.relative(topics.FT_WRENCH), qos.SENSOR)
+        self.pub_block = self.create_publisher(WrenchBlock, topics.relative(topics.FT_BLOCK),
                                                qos.blocks(p['block_rate_hz']))
-        self.pub_status = self.create_publisher(DaqStatus, topics.FT_STATUS, qos.STATE)
-        self.pub_offsets = self.create_publisher(WrenchStamped, topics.FT_TARE_OFFSETS, qos.LATCHED)
+        self.pub_status = self.create_publisher(DaqStatus, topics.relative(topics.FT_STATUS), qos.STATE)
+        self.pub_offsets = self.create_publisher(WrenchStamped, topics.relative(topics.FT_TARE_OFFSETS), qos.LATCHED)
         self.diag = DiagnosticsPublisher(self, hardware_id=self.backend.serial or self.backend_name)
-        self.create_subscription(WingState, topics.MOTOR_STATE, self._on_wing_state, qos.STATE)
-        self.create_subscription(TunnelState, topics.TUNNEL_STATE, self._on_tunnel, qos.STATE)
+        self.create_subscription(WingState, topics.relative(topics.MOTOR_STATE), self._on_wing_state, qos.STATE)
+        self.create_subscription(TunnelState, topics.relative(topics.TUNNEL_STATE), self._on_tunnel, qos.STATE)
         self.create_service(Trigger, '~/tare', self._on_tare,
                             callback_group=MutuallyExclusiveCallbackGroup())
         self.add_on_set_parameters_callback(self._on_set_parameters)

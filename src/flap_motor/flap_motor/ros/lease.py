@@ -21,7 +21,7 @@ class MotorLease:
         if not period_s > 0:
             raise ValueError(f'heartbeat period must be > 0 s, got {period_s!r}')
         self._node = node
-        self._pub = node.create_publisher(Header, topics.MOTOR_HEARTBEAT, qos.STATE)
+        self._pub = node.create_publisher(Header, topics.relative(topics.MOTOR_HEARTBEAT), qos.STATE)
         self._timer = node.create_timer(period_s, self.beat)
         self.beat()
 

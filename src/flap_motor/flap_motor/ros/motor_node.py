@@ -95,16 +95,16 @@ class MotorNode(Node):
                                        'simulated (allow_sim_pitch:=true); pitch_rad is NOT the '
                                        "model's pitch. Bench work only!")
 
-        self.pub_state = self.create_publisher(WingState, topics.MOTOR_STATE, qos.STATE)
-        self.pub_beat = self.create_publisher(Wingbeat, topics.MOTOR_WINGBEAT, qos.EVENTS)
+        self.pub_state = self.create_publisher(WingState, topics.relative(topics.MOTOR_STATE), qos.STATE)
+        self.pub_beat = self.create_publisher(Wingbeat, topics.relative(topics.MOTOR_WINGBEAT), qos.EVENTS)
         self.diag = DiagnosticsPublisher(self, hardware_id=f'wingbeat-motor-{self.backend_name}')
-        self.create_subscription(Header, topics.MOTOR_HEARTBEAT, self._on_heartbeat, qos.STATE)
-        self.create_service(SetWingbeat, topics.MOTOR_SET_WINGBEAT, self._on_set_wingbeat)
-        self.create_service(SetPitch, topics.MOTOR_SET_PITCH, self._on_set_pitch)
-        self.create_service(Trigger, topics.MOTOR_STOP, self._on_stop)
-        self.create_service(Trigger, topics.MOTOR_ESTOP, self._on_estop)
-        self.create_service(Trigger, topics.MOTOR_RESET, self._on_reset)
-        self.create_service(Trigger, MOTOR_CONFIRM_PITCH, self._on_confirm_pitch)
+        self.create_subscription(Header, topics.relative(topics.MOTOR_HEARTBEAT), self._on_heartbeat, qos.STATE)
+        self.create_service(SetWingbeat, topics.relative(topics.MOTOR_SET_WINGBEAT), self._on_set_wingbeat)
+        self.create_service(SetPitch, topics.relative(topics.MOTOR_SET_PITCH), self._on_set_pitch)
+        self.create_service(Trigger, topics.relative(topics.MOTOR_STOP), self._on_stop)
+        self.create_service(Trigger, topics.relative(topics.MOTOR_ESTOP), self._on_estop)
+        self.create_service(Trigger, topics.relative(topics.MOTOR_RESET), self._on_reset)
+        self.create_service(Trigger, topics.relative(MOTOR_CONFIRM_PITCH), self._on_confirm_pitch)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._last_tick = None
         self._index = 0

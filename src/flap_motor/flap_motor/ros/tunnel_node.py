@@ -126,18 +126,18 @@ class TunnelNode(Node):
             raise ParameterError(f'tunnel_node: {exc}') from exc
         self.add_on_set_parameters_callback(self._on_params)
 
-        self.pub = self.create_publisher(TunnelState, topics.TUNNEL_STATE, qos.STATE)
+        self.pub = self.create_publisher(TunnelState, topics.relative(topics.TUNNEL_STATE), qos.STATE)
         hw = f'abb-{abb["host"]}:{abb["port"]}' if self.backend_name == 'abb' else self.backend_name
         self.diag = DiagnosticsPublisher(self, hardware_id=f'tunnel-{hw}')
-        self.create_service(SetWindSpeed, topics.TUNNEL_SET_WIND, self._on_set)
-        self.create_service(Trigger, topics.TUNNEL_CONFIRM, self._on_confirm)
-        self.create_service(SetWindSpeed, topics.TUNNEL_CONFIRM_WIND_SPEED, self._on_confirm_speed)
-        self.create_service(Trigger, topics.TUNNEL_RESET, self._on_reset)
-        self.create_subscription(Header, topics.MOTOR_HEARTBEAT, self._on_heartbeat, qos.STATE)
+        self.create_service(SetWindSpeed, topics.relative(topics.TUNNEL_SET_WIND), self._on_set)
+        self.create_service(Trigger, topics.relative(topics.TUNNEL_CONFIRM), self._on_confirm)
+        self.create_service(SetWindSpeed, topics.relative(topics.TUNNEL_CONFIRM_WIND_SPEED), self._on_confirm_speed)
+        self.create_service(Trigger, topics.relative(topics.TUNNEL_RESET), self._on_reset)
+        self.create_subscription(Header, topics.relative(topics.MOTOR_HEARTBEAT), self._on_heartbeat, qos.STATE)
         sensor = qos_profile_sensor_data   # best effort: matches reliable and best-effort sensors
-        self.create_subscription(FluidPressure, topics.TUNNEL_DYNAMIC_PRESSURE, self._on_q, sensor)
-        self.create_subscription(FluidPressure, topics.TUNNEL_STATIC_PRESSURE, self._on_p, sensor)
-        self.create_subscription(Temperature, topics.TUNNEL_TEMPERATURE, self._on_t, sensor)
+        self.create_subscription(FluidPressure, topics.relative(topics.TUNNEL_DYNAMIC_PRESSURE), self._on_q, sensor)
+        self.create_subscription(FluidPressure, topics.relative(topics.TUNNEL_STATIC_PRESSURE), self._on_p, sensor)
+        self.create_subscription(Temperature, topics.relative(topics.TUNNEL_TEMPERATURE), self._on_t, sensor)
         self._tick_now = None
         self.create_timer(1.0 / rate, self._tick)
         self.create_timer(1.0, self._diagnostics)

@@ -6,7 +6,7 @@ through the /sweep/run action with a progress display, stops everything safely (
 motors, DAQ, analysis, recorder last), then reduces the bag with flap-analyze and prints
 the pitch-stability slope vs Strouhal number next to the QSBE predictions.
 
-    flap-demo [--plan PLAN.yaml] [--out DIR] [--timeout S]
+    flap-demo [--plan PLAN.yaml] [--out DIR] [--timeout S] [--namespace /rig1]
 
 Results go to DIR (default results/demo-<UTC time>/): bag/ (rosbag2, mcap), the CSVs,
 figures and summary.md of flap-analyze, the sweep journal, and logs/<node>.log.
@@ -28,7 +28,7 @@ from urllib.parse import quote
 from flap_common.domain import claim_domain
 
 from flap_sweep.progress_display import ProgressDisplay, format_eta
-from flap_sweep.sim_graph import sim_rig
+from flap_sweep.sim_graph import normalise_namespace, ros_namespace_args, sim_rig
 from flap_sweep.supervisor import (Interrupted, ProcessDied, ProcessSpec, StartupError,
                                    Supervisor)
 
@@ -46,8 +46,8 @@ def ros_executable(package: str, name: str) -> str:
                             'source tools/env.sh (or install/setup.bash)')
 
 
-def ros_args(params: Mapping[str, object]) -> list[str]:
-    args: list[str] = []
+def ros_args(params: Mapping[str, object], namespace: str = '') -> list[str]:
+    args: list[str] = ros_namespace_args(namespace)
     for key, value in params.items():
         if isinstance(value, bool):
             value = 'true' if value else 'false'
@@ -62,15 +62,16 @@ def default_plan() -> Path:
     return SRC_PLANS / 'demo.yaml'
 
 
-def graph(out: Path, node_params: Optional[Mapping[str, Mapping[str, object]]] = None
-          ) -> list[ProcessSpec]:
-    """The sim graph (``flap_sweep.sim_graph``) as supervised processes, with extra parameters."""
+def graph(out: Path, node_params: Optional[Mapping[str, Mapping[str, object]]] = None,
+          namespace: str = '') -> list[ProcessSpec]:
+    """The sim graph (``flap_sweep.sim_graph``) as supervised processes, with extra parameters,
+    every node in ``namespace`` ('' = the root)."""
     extra = node_params or {}
     return [ProcessSpec(n.name, [ros_executable(n.package, n.executable),
-                                 *ros_args({**n.params, **extra.get(n.name, {})})],
+                                 *ros_args({**n.params, **extra.get(n.name, {})}, n.namespace)],
                         ready_pattern=n.ready_pattern, ready_timeout_s=90.0,
                         stop_group=n.stop_group, stop_timeout_s=n.stop_timeout_s)
-            for n in sim_rig(out)]
+            for n in sim_rig(out, namespace)]
 
 
 def foxglove_port(preferred: int = 8765) -> int:
@@ -148,6 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--param', action='append', default=[], metavar='NODE.NAME=VALUE',
                    help='extra node parameter, e.g. tunnel.sim.tau_s=0.5 (repeatable)')
     p.add_argument('--no-analysis', action='store_true', help='skip the offline analysis')
+    p.add_argument('--namespace', default='', metavar='NS',
+                   help='run the whole graph in this ROS namespace, e.g. /rig1 (two rigs on one domain)')
     return p
 
 
@@ -173,6 +176,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         plan = load_plan(str(plan_path))
         trials = expand(plan)
         node_params = _node_params(args.param)
+        specs_ns = normalise_namespace(args.namespace)
         node_params.setdefault('foxglove', {}).setdefault('port', str(foxglove_port()))
     except (PlanError, OSError, ValueError) as exc:
         print(f'flap-demo: error: {exc}', file=sys.stderr)
@@ -186,7 +190,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     timeout = args.timeout or 3 * estimate + 60
     try:
-        specs = graph(out, node_params)
+        specs = graph(out, node_params, args.namespace)
     except FileNotFoundError as exc:
         print(f'flap-demo: error: {exc}', file=sys.stderr)
         return 2
@@ -197,7 +201,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     domain = isolate_graph()
     say(f'ROS graph: domain {domain}, {os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"].lower()} discovery')
     say(f'watch it live from another shell: source tools/env.sh && ROS_DOMAIN_ID={domain} '
-        f'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST flap-monitor --results {out}/monitor')
+        f'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST flap-monitor --results {out}/monitor'
+        + (f' --namespace {specs_ns}' if specs_ns else ''))
     ws_url = f'ws://127.0.0.1:{node_params["foxglove"]["port"]}'
     say(f'or in Foxglove: open {ws_url} (https://app.foxglove.dev?ds=foxglove-websocket&ds.url='
         f'{quote(ws_url, safe="")}) with the layout src/flap_analysis/foxglove/flap_rig.json')
@@ -214,7 +219,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 f'  {name:<9} up ({took:.1f} s, pid {sup.get(name).proc.pid})'))
             from flap_sweep.ros.demo_session import SweepSession
             session = SweepSession(str(plan_path.resolve()), f'demo-{stamp}', display.feedback,
-                                   display.result, timeout_s=timeout).start()
+                                   display.result, timeout_s=timeout, namespace=specs_ns).start()
             say(f'running the sweep (Ctrl+C stops the rig safely):')
             while not session.done.wait(0.25):
                 sup.check()

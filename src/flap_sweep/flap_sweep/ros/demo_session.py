@@ -24,7 +24,7 @@ class SweepSession:
 
     def __init__(self, plan_path: str, sweep_id: str, on_feedback: Callable,
                  on_result: Optional[Callable] = None, timeout_s: Optional[float] = None,
-                 server_timeout_s: float = 60.0) -> None:
+                 server_timeout_s: float = 60.0, namespace: str = '') -> None:
         self.plan_path, self.sweep_id = plan_path, sweep_id
         self.on_feedback, self.on_result = on_feedback, on_result
         self.timeout_s, self.server_timeout_s = timeout_s, server_timeout_s
@@ -34,10 +34,11 @@ class SweepSession:
         self._aborted = False
         self.context = Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node('flap_demo', context=self.context)
+        # the rig's namespace ('' = the root): the action and the results resolve in it
+        self.node = rclpy.create_node('flap_demo', namespace=namespace or None, context=self.context)
         if on_result is not None:
             from flap_msgs.msg import TrialResult
-            self.node.create_subscription(TrialResult, topics.ANALYSIS_TRIAL_RESULT,
+            self.node.create_subscription(TrialResult, topics.relative(topics.ANALYSIS_TRIAL_RESULT),
                                           on_result, qos.EVENTS)
         self._thread = threading.Thread(target=self._work, name='sweep-session', daemon=True)
 

@@ -21,6 +21,11 @@ PlotJuggler read the files. After a kill -9: restart the recorder on the same ba
 (it recovers the open segment and appends), or run
 ``python -m flap_bag.segments recover BAG``; at most flush_period_s is lost.
 
+In a namespace (``__ns:=/rig1``) the recorder subscribes to the rig's topics
+(/rig1/ft/wrench ...) but stores them under the contract names (/ft/wrench ...), so
+flap-analyze reads any rig's bag unchanged; metadata.yaml custom_data ``flap.namespace``
+keeps the namespace ('/' at the root). /diagnostics is global: every rig's statuses.
+
 Each trial the bag holds whole (START, END and gap-free /ft/wrench samples in one closed
 segment) is confirmed by republishing its END event on /recorder/trials (latched, depth 100):
 the sweep completes a trial only once this confirmation arrives.
@@ -122,7 +127,7 @@ class RecorderNode(Node):
                                   'a trial is confirmed whole only if no gap between its /ft/wrench '
                                   'samples exceeds this many sample periods', range=(1.0, 1e6))
         self._pub_trials = self.create_publisher(
-            TrialEvent, T.RECORDER_TRIALS,
+            TrialEvent, T.relative(T.RECORDER_TRIALS),
             QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
         try:
@@ -136,7 +141,8 @@ class RecorderNode(Node):
                                     segment_max_s=segment_max_s, flush_period_s=flush_period_s,
                                     roll_delay_s=roll_delay_s, roll_timeout_s=roll_timeout_s,
                                     fsync=fsync, max_gap_periods=max_gap_periods,
-                                    on_trial_closed=self._confirm_trial)
+                                    on_trial_closed=self._confirm_trial,
+                                    custom_data={'flap.namespace': self.get_namespace()})
             for topic in self._topics:
                 self.bag.register(topic.name, topic.msgtype, latched=topic.latched)
             self.bag.open()
@@ -151,7 +157,7 @@ class RecorderNode(Node):
         for topic in self._topics:
             msg_class = _import_msg(topic.msgtype)
             self._subs.append(self.create_subscription(
-                msg_class, topic.name, self._callback_for(topic.name),
+                msg_class, T.relative(topic.name), self._callback_for(topic.name),
                 SUBSCRIBE_QOS[topic.qos_kind], raw=True))
         self._timer = self.create_timer(0.2, self._on_timer)
         self._diag = DiagnosticsPublisher(self, hardware_id=f'recorder:{bag_path}')
@@ -184,7 +190,7 @@ class RecorderNode(Node):
 
     def _learn_qos(self, name: str) -> None:
         self._qos_known.add(name)
-        infos = self.get_publishers_info_by_topic(name)
+        infos = self.get_publishers_info_by_topic(T.relative(name))
         offered = [to_bag_qos(i.qos_profile) for i in infos]
         if offered:
             self.bag.set_offered_qos(name, offered)

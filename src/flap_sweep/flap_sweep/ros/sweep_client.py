@@ -5,6 +5,7 @@
     print(result.success, result.message, result.journal_path)
 
     flap-sweep PLAN.yaml [--sweep-id ID] [--resume]      (= python -m flap_sweep.ros.sweep_client)
+    flap-sweep PLAN.yaml --namespace /rig1               (or --ros-args -r __ns:=/rig1)
 
 Ctrl+C (KeyboardInterrupt) while waiting cancels the goal (the sweep node stops the wings)
 and waits for the cancel to finish before re-raising. A sweep node that vanishes (killed, or
@@ -20,6 +21,7 @@ import time
 from typing import Callable, Optional
 
 from flap_common import topics
+from flap_common.ros.namespace import add_namespace_option, parse_with_ros_args
 
 
 def format_eta(seconds: float) -> str:
@@ -57,7 +59,7 @@ def _plan_name(plan_path: str, plan_yaml: str) -> str:
 def _journal_dir(node, executor, timeout_s: float = 5.0) -> str:
     """The sweep node's journal_dir parameter ('' if it does not answer in time)."""
     from rcl_interfaces.srv import GetParameters
-    client = node.create_client(GetParameters, '/sweep_node/get_parameters')
+    client = node.create_client(GetParameters, 'sweep_node/get_parameters')
     try:
         deadline = time.monotonic() + timeout_s
         while not client.service_is_ready() and time.monotonic() < deadline:
@@ -87,7 +89,8 @@ class _DedupPrinter:
 def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resume: bool = False,
               on_feedback: Optional[Callable] = print_progress, timeout_s: Optional[float] = None,
               server_timeout_s: float = 30.0, node=None, silence_s: float = 6.0,
-              startup_silence_s: float = 180.0, plan_name_hint: str = ''):
+              startup_silence_s: float = 180.0, plan_name_hint: str = '',
+              ros_args: Optional[list[str]] = None):
     """Send a RunSweep goal, follow its feedback, return the RunSweep.Result.
 
     ``plan_path`` is read by the sweep node (same machine); ``plan_yaml`` sends the text itself.
@@ -98,7 +101,10 @@ def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resu
     RuntimeError if the goal is rejected (another sweep runs), and SweepServerLost if the
     action server disappears, or sends no feedback for ``silence_s`` once the sweep has begun
     (``startup_silence_s`` before: the node may wait for the rig first). ``plan_name_hint``:
-    the plan file to name in the resume command when only ``plan_yaml`` is sent.
+    the plan file to name in the resume command when only ``plan_yaml`` is sent. ``ros_args``:
+    the command line for the private context (e.g. ``['flap-sweep', '--ros-args', '-r',
+    '__ns:=/rig1']``: the sweep_node of rig1); default: none. The action and the sweep node's
+    parameter service resolve in the client node's namespace.
     """
     import rclpy
     from rclpy.action import ActionClient
@@ -110,11 +116,13 @@ def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resu
     context = None
     if own:
         context = Context()
-        rclpy.init(context=context)
+        rclpy.init(args=ros_args, context=context)
         node = rclpy.create_node('sweep_client', context=context)
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
-    client = ActionClient(node, RunSweep, topics.SWEEP_RUN)
+    client = ActionClient(node, RunSweep, topics.relative(topics.SWEEP_RUN))
+    action_name = node.resolve_topic_name(topics.relative(topics.SWEEP_RUN))   # for the messages
+    namespace = node.get_namespace()
     printer = _DedupPrinter(on_feedback) if on_feedback else None
     heard = {'at': 0.0}
 
@@ -134,7 +142,7 @@ def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resu
         deadline = time.monotonic() + server_timeout_s
         while not client.server_is_ready():
             if time.monotonic() > deadline:
-                raise TimeoutError(f'no sweep_node: action {topics.SWEEP_RUN} did not appear within '
+                raise TimeoutError(f'no sweep_node: action {action_name} did not appear within '
                                    f'{server_timeout_s:g} s (start flap_sweep sweep_node)')
             executor.spin_once(timeout_sec=0.1)
         from flap_sweep.journal import journal_path
@@ -143,7 +151,7 @@ def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resu
         journal = str(journal_path(jdir, sid)) if jdir and sid else '(unknown: see the sweep_node log)'
         plan_arg = shlex.quote(plan_path or plan_name_hint or 'PLAN.yaml')
         resume_cmd = (f'flap-sweep {plan_arg}' + (f' --sweep-id {shlex.quote(sweep_id)}' if sweep_id else '')
-                      + ' --resume')
+                      + (f' --namespace {namespace}' if namespace != '/' else '') + ' --resume')
         goal = RunSweep.Goal(plan_yaml=plan_yaml, plan_path=plan_path, sweep_id=sweep_id, resume=resume)
         send = client.send_goal_async(goal, feedback_callback=on_fb)
         if not spin_until(send, time.monotonic() + server_timeout_s):
@@ -162,7 +170,7 @@ def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resu
             elif gone_since['at'] is None:
                 gone_since['at'] = now
             elif now - gone_since['at'] > 3.0:
-                return f'the action server {topics.SWEEP_RUN} disappeared'
+                return f'the action server {action_name} disappeared'
             if heard['at'] and now - heard['at'] > silence_s:
                 return f'no feedback from the sweep node for {now - heard["at"]:.0f} s (killed or hung)'
             if not heard['at'] and now - accepted_at > startup_silence_s:
@@ -210,12 +218,13 @@ def main(argv: Optional[list[str]] = None) -> int:
     parser.add_argument('plan', help='plan YAML file (sent as text)')
     parser.add_argument('--sweep-id', default='', help='default: the plan name')
     parser.add_argument('--resume', action='store_true', help='skip trials completed in the journal')
-    args = parser.parse_args(argv)
+    add_namespace_option(parser)
+    args, ros_args = parse_with_ros_args(parser, argv)
     with open(args.plan, encoding='utf-8') as fh:
         text = fh.read()
     try:
         result = run_sweep(plan_yaml=text, sweep_id=args.sweep_id, resume=args.resume,
-                           plan_name_hint=args.plan)
+                           plan_name_hint=args.plan, ros_args=ros_args)
     except KeyboardInterrupt:
         return 130
     except SweepServerLost as exc:

@@ -137,11 +137,11 @@ class SweepNode(Node):
                     range=(5.0, 100.0))
         tick_rate = d('tick_rate_hz', 50.0, 'state machine poll rate [Hz]', range=(5.0, 500.0))
 
-        self.pub_events = self.create_publisher(TrialEvent, topics.SWEEP_EVENTS, qos.EVENTS)
-        self.pub_status = self.create_publisher(SweepStatus, topics.SWEEP_STATUS, qos.LATCHED)
-        self.pub_rig = self.create_publisher(RigDescription, topics.RIG_DESCRIPTION, qos.LATCHED)
-        self.pub_heartbeats = [self.create_publisher(Header, t, qos.STATE) for t in HEARTBEAT_TOPICS]
-        self.pub_drift = self.create_publisher(DriftOffsets, topics.SWEEP_DRIFT_OFFSETS, qos.EVENTS)
+        self.pub_events = self.create_publisher(TrialEvent, topics.relative(topics.SWEEP_EVENTS), qos.EVENTS)
+        self.pub_status = self.create_publisher(SweepStatus, topics.relative(topics.SWEEP_STATUS), qos.LATCHED)
+        self.pub_rig = self.create_publisher(RigDescription, topics.relative(topics.RIG_DESCRIPTION), qos.LATCHED)
+        self.pub_heartbeats = [self.create_publisher(Header, topics.relative(t), qos.STATE) for t in HEARTBEAT_TOPICS]
+        self.pub_drift = self.create_publisher(DriftOffsets, topics.relative(topics.SWEEP_DRIFT_OFFSETS), qos.EVENTS)
 
         self.motor_state: Optional[WingState] = None
         self.motor_time = 0.0
@@ -163,29 +163,29 @@ class SweepNode(Node):
         self.recorder_seen = False
         self._publisher_gids: dict[str, set[bytes]] = {}
 
-        self.create_subscription(WingState, topics.MOTOR_STATE, self._on_motor, qos.STATE)
-        self.create_subscription(TunnelState, topics.TUNNEL_STATE, self._on_tunnel, qos.STATE)
-        self.create_subscription(DaqStatus, topics.FT_STATUS, self._on_ft_status, qos.STATE)
-        self.create_subscription(WrenchStamped, topics.FT_TARE_OFFSETS, self._on_offsets, qos.LATCHED)
-        self.create_subscription(Wingbeat, topics.MOTOR_WINGBEAT, self._on_wingbeat, qos.EVENTS)
-        self.create_subscription(WrenchBlock, topics.FT_BLOCK, self._on_block, qos.blocks(10.0))
-        self.create_subscription(StabilitySlope, topics.ANALYSIS_STABILITY, self._on_stability, qos.EVENTS)
-        self.create_subscription(TrialEvent, RECORDER_TRIALS, self._on_recorder_trial,
+        self.create_subscription(WingState, topics.relative(topics.MOTOR_STATE), self._on_motor, qos.STATE)
+        self.create_subscription(TunnelState, topics.relative(topics.TUNNEL_STATE), self._on_tunnel, qos.STATE)
+        self.create_subscription(DaqStatus, topics.relative(topics.FT_STATUS), self._on_ft_status, qos.STATE)
+        self.create_subscription(WrenchStamped, topics.relative(topics.FT_TARE_OFFSETS), self._on_offsets, qos.LATCHED)
+        self.create_subscription(Wingbeat, topics.relative(topics.MOTOR_WINGBEAT), self._on_wingbeat, qos.EVENTS)
+        self.create_subscription(WrenchBlock, topics.relative(topics.FT_BLOCK), self._on_block, qos.blocks(10.0))
+        self.create_subscription(StabilitySlope, topics.relative(topics.ANALYSIS_STABILITY), self._on_stability, qos.EVENTS)
+        self.create_subscription(TrialEvent, topics.relative(RECORDER_TRIALS), self._on_recorder_trial,
                                  QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                                             reliability=ReliabilityPolicy.RELIABLE,
                                             durability=DurabilityPolicy.TRANSIENT_LOCAL))
 
-        self.cli_wind = self.create_client(SetWindSpeed, topics.TUNNEL_SET_WIND)
-        self.cli_pitch = self.create_client(SetPitch, topics.MOTOR_SET_PITCH)
-        self.cli_wingbeat = self.create_client(SetWingbeat, topics.MOTOR_SET_WINGBEAT)
-        self.cli_stop = self.create_client(Trigger, topics.MOTOR_STOP)
-        self.cli_tare = self.create_client(Trigger, f'/{self.daq_node}/tare')
-        self.cli_daq_params = self.create_client(SetParameters, f'/{self.daq_node}/set_parameters')
+        self.cli_wind = self.create_client(SetWindSpeed, topics.relative(topics.TUNNEL_SET_WIND))
+        self.cli_pitch = self.create_client(SetPitch, topics.relative(topics.MOTOR_SET_PITCH))
+        self.cli_wingbeat = self.create_client(SetWingbeat, topics.relative(topics.MOTOR_SET_WINGBEAT))
+        self.cli_stop = self.create_client(Trigger, topics.relative(topics.MOTOR_STOP))
+        self.cli_tare = self.create_client(Trigger, f'{self.daq_node}/tare')
+        self.cli_daq_params = self.create_client(SetParameters, f'{self.daq_node}/set_parameters')
 
-        self.create_service(Trigger, SWEEP_PAUSE, self._on_pause)
-        self.create_service(Trigger, SWEEP_RESUME, self._on_resume)
-        self.create_service(Trigger, SWEEP_CONFIRM_RIG, self._on_confirm_rig)
-        self._action = ActionServer(self, RunSweep, topics.SWEEP_RUN, self._execute,
+        self.create_service(Trigger, topics.relative(SWEEP_PAUSE), self._on_pause)
+        self.create_service(Trigger, topics.relative(SWEEP_RESUME), self._on_resume)
+        self.create_service(Trigger, topics.relative(SWEEP_CONFIRM_RIG), self._on_confirm_rig)
+        self._action = ActionServer(self, RunSweep, topics.relative(topics.SWEEP_RUN), self._execute,
                                     goal_callback=self._on_goal, cancel_callback=self._on_cancel)
         self.run: Optional[_Run] = None
         self._busy = False
@@ -332,7 +332,7 @@ class SweepNode(Node):
             return self._refuse(goal_handle, f'sweep_id {sweep_id!r}: use letters, digits, - _ . only')
         path = journal_path(self.journal_dir, sweep_id)
         missing = await self._wait_for_rig(goal_handle)
-        if plan.tare.drift_offsets == 'wind_on' and self.count_publishers(topics.FT_BLOCK) == 0:
+        if plan.tare.drift_offsets == 'wind_on' and self.count_publishers(topics.relative(topics.FT_BLOCK)) == 0:
             missing.append(f'no {topics.FT_BLOCK} publisher: tare.drift_offsets wind_on averages it '
                            '(daq_node publishes it)')
         if goal_handle.is_cancel_requested:
@@ -385,7 +385,7 @@ class SweepNode(Node):
         deadline = time.monotonic() + self.startup_timeout_s
         while not goal_handle.is_cancel_requested:
             missing = []
-            if self.count_publishers(RECORDER_TRIALS) > 0:
+            if self.count_publishers(topics.relative(RECORDER_TRIALS)) > 0:
                 self.recorder_seen = True
             for name, t in (('/ft/status (daq_node)', self.ft_time), ('/motor/state (motor_node)', self.motor_time),
                             ('/tunnel/state (tunnel_node)', self.tunnel_time)):
@@ -396,10 +396,10 @@ class SweepNode(Node):
                 clients.append(self.cli_daq_params)
             missing += [f'service {c.srv_name} missing' for c in clients if not c.service_is_ready()]
             for topic in (topics.FT_STATUS, topics.MOTOR_STATE, topics.TUNNEL_STATE):
-                n = self.count_publishers(topic)
+                n = self.count_publishers(topics.relative(topic))
                 if n > 1:
                     missing.append(f'{n} publishers on {topic}: two rigs on one ROS domain? '
-                                   '(set ROS_DOMAIN_ID so only this rig is seen)')
+                                   '(give each rig its own namespace, __ns:=/rig1, or ROS_DOMAIN_ID)')
             if not missing or time.monotonic() > deadline:
                 return missing
             await self._sleep(0.1)
@@ -582,7 +582,7 @@ class SweepNode(Node):
             self._publish_status(r)
 
     def _periodic(self) -> None:
-        if self.count_publishers(RECORDER_TRIALS) > 0:
+        if self.count_publishers(topics.relative(RECORDER_TRIALS)) > 0:
             self.recorder_seen = True
         self._watch_restarts()
         if self.run is not None:
@@ -592,7 +592,7 @@ class SweepNode(Node):
         """A rig node that comes back with a new publisher lost its state (the DAQ its tare, the
         motor its pitch): suspend once, so the rig is made safe, re-commanded and re-tared."""
         for topic, name in WATCHED_NODES:
-            gids = {bytes(i.endpoint_gid) for i in self.get_publishers_info_by_topic(topic)}
+            gids = {bytes(i.endpoint_gid) for i in self.get_publishers_info_by_topic(topics.relative(topic))}
             known = self._publisher_gids.setdefault(topic, set())
             new = gids - known
             known |= gids
