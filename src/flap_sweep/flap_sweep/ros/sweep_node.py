@@ -101,7 +101,8 @@ class SweepNode(Node):
         self.rig_mode = d('rig_mode', 'sim', 'rig changes (wings on/off, body config): sim = set the '
                           'daq_node sim.* parameters; operator = wait for /sweep/confirm_rig_change',
                           choices=('sim', 'operator'))
-        self.daq_node = d('daq_node', 'daq_node', 'name of the DAQ node (its tare and parameter services)')
+        self.daq_node = d('daq_node', 'daq_node', 'name of the DAQ node (its tare and parameter services), '
+                          'in this node\'s namespace')
         self.service_timeout_s = d('service_timeout_s', 10.0, 'longest wait for a service to answer [s]',
                                    range=(0.1, 600.0))
         self.wind_timeout_s = d('wind_timeout_s', 120.0, 'longest wait for the tunnel to reach a '
