@@ -17,7 +17,9 @@ campaign holds (the paper's 14,112 trials are refitted live after every trial): 
 in buckets of (body_config, alpha / alpha_tol), so replicates are looked up among a few dozen
 rows; every wings-on row caches its replicates, updated when a body-only row arrives or is
 replaced; every set caches its body-subtracted rows. ``fit_changed`` refits only the sets a new
-row touched (with the gliding sets a0 needs), giving exactly the rows ``fit`` gives for them.
+row touched, giving exactly the rows ``fit`` gives for them: the a0-free part of every group's
+fit is cached, so a gliding trial (which moves a0 for its body config) re-finishes the other
+groups' sets from the cache in O(1) each instead of refitting their rows.
 """
 from __future__ import annotations
 
@@ -75,7 +77,7 @@ class Campaign:
                  f_tol_hz: float = 0.01, alpha_tol_rad: float = math.radians(0.05)) -> None:
         if not alpha_tol_rad > 0:
             raise ValueError('alpha_tol_rad must be > 0')
-        self.rig = rig or Rig()
+        self._rig = rig or Rig()
         self.u_tol_mps, self.u_tol_rel = u_tol_mps, u_tol_rel
         self.f_tol_hz, self.alpha_tol_rad = f_tol_hz, alpha_tol_rad
         self.rows: list[TrialRow] = []
@@ -88,6 +90,20 @@ class Campaign:
         self._sets: dict[SetKey, _Set] = {}
         self._set_of: dict[int, SetKey] = {}
         self._touched: set[Group] = set()                # groups to refit in fit_changed
+        self._group_fits: dict[Group, list] = {}         # group -> its stability.SetFits (a0-free)
+
+    @property
+    def rig(self) -> Rig:
+        return self._rig
+
+    @rig.setter
+    def rig(self, rig: Rig) -> None:
+        """A different rig (geometry: St, QSBE factors) makes every cached fit stale."""
+        if getattr(self, '_rig', None) != rig and hasattr(self, '_sets'):
+            self._group_fits.clear()
+            for key, s in self._sets.items():
+                self._touched.add((key[0], s.subtracted, key[2]))
+        self._rig = rig
 
     # ----- input --------------------------------------------------------------------------
     def add(self, row: TrialRow) -> None:
@@ -281,29 +297,43 @@ class Campaign:
         """Refit only the groups touched since the last call; the rows equal ``fit``'s for them.
 
         A set is fitted within its (body_config, body_subtracted, f) group (sets with a NaN
-        nominal U are clustered on measured U within it); a changed gliding set changes a0, so it
-        touches every group of its (body_config, body_subtracted). The gliding rows a0 needs are
-        fitted along.
+        nominal U are clustered on measured U within it). Each group's a0-free fits
+        (``stability.SetFit``) are cached and recomputed only when the group's rows changed; a
+        changed gliding group moves a0, which touches every group of its (body_config,
+        body_subtracted), but those are only re-finished from the cache with the new a0
+        (``stability.slope_row``: O(1) per set, the same arithmetic as ``fit``, bit-identical).
         """
         from . import stability
+        stability.check_options(se_target)
         self._refresh()
         touched, self._touched = self._touched, set()
         if not touched:
             return FitUpdate([], set())
-        a0_moved = {(c, sub) for c, sub, f in touched if f == 0}
-        covered = set(touched)
-        glide: set[tuple] = set()
-        for key, s in self._sets.items():
+        by_group: dict[Group, list[TrialRow]] = defaultdict(list)
+        for key, s in self._ordered_sets():
             group = (key[0], s.subtracted, key[2])
-            if (key[0], s.subtracted) in a0_moved:
-                covered.add(group)
-        for c, sub, _ in covered:
-            glide.add((c, sub, 0.0))
-        chosen = [s for key, s in self._ordered_sets()
-                  if (key[0], s.subtracted, key[2]) in covered or (key[0], s.subtracted, key[2]) in glide]
-        rows = [r for s in chosen for r in s.fit]
-        slopes = stability.fit_sets(rows, self.rig, se_target=se_target) if rows else []
-        out = [r for r in slopes if (r.body_config, r.body_subtracted, round(r.frequency_hz, 6)) in covered]
+            if group in touched:
+                by_group[group].extend(s.fit)
+        for group in touched:
+            rows = by_group.get(group)
+            if rows:
+                self._group_fits[group] = [stability.fit_set(k, m, self.rig)
+                                           for k, m in stability.group_sets(rows).items()]
+            else:
+                self._group_fits.pop(group, None)
+        a0_moved = {(c, sub) for c, sub, f in touched if f == 0}
+        covered = set(touched) | {g for g in self._group_fits if g[:2] in a0_moved}
+        lookups: dict[tuple[str, bool], object] = {}
+        out: list[SlopeRow] = []
+        for group in covered:
+            fits = self._group_fits.get(group, [])
+            if not fits:
+                continue
+            a0_of = lookups.get(group[:2])
+            if a0_of is None:
+                a0_of = lookups[group[:2]] = stability.a0_lookup(self._group_fits.get((*group[:2], 0.0), []))
+            out.extend(stability.slope_row(sf, a0_of(*sf.key[:3]), se_target) for sf in fits)
+        out.sort(key=lambda r: (r.body_config, r.body_subtracted, r.wind_speed_mps, r.frequency_hz))
         return FitUpdate(out, covered)
 
 

@@ -78,6 +78,7 @@ class LiveAnalysis:
         self.current: dict[SetKey, SlopeRow] = {}     # latest fit of every set (the full table)
         self._power: dict[tuple[str, bool], Any] = {}       # (config, body_subtracted) -> PowerLawFit
         self._power_dirty: set[tuple[str, bool]] = set()
+        self._power_inputs: dict[tuple[str, bool], tuple] = {}   # what each power law was fitted to
         self.samples_in = 0
         self.corrupt_records = 0
         self.trials_out = 0
@@ -184,9 +185,17 @@ class LiveAnalysis:
         for the full table; refits only the groups whose sets changed since the last call."""
         groups, self._power_dirty = self._power_dirty, set()
         if groups:
-            members = [r for k, r in sorted(self.current.items()) if (r.body_config, r.body_subtracted) in groups]
-            fits = power_fits(members)        # a group too small to fit is no news
-            for g in groups:
+            members: dict[tuple[str, bool], list[SlopeRow]] = {g: [] for g in groups}
+            for _, r in sorted(self.current.items()):
+                members.get((r.body_config, r.body_subtracted), []).append(r)
+            for g, rows in members.items():
+                # a moved a0 changes a group's predictions, not its (St, slope, SE): same fit
+                inputs = tuple(repr((r.frequency_hz, r.strouhal, r.slope_per_rad, r.slope_se_per_rad))
+                               for r in rows)
+                if self._power_inputs.get(g) == inputs:
+                    continue
+                self._power_inputs[g] = inputs
+                fits = power_fits(rows)       # a group too small to fit is no news
                 if g in fits:
                     self._power[g] = fits[g]
                 else:

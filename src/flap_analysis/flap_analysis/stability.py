@@ -177,6 +177,94 @@ def _a0_table(gliding: dict[tuple, LinearFit], mode: str, u_tolerance: float, we
     return lookup
 
 
+@dataclass(frozen=True)
+class SetFit:
+    """The part of one set's fit that does not depend on a0 (``fit_sets`` step 1).
+
+    A set's slope, SEs, St, aerodynamic centre and effective wind come from its own rows; a0 only
+    scales the QSBE predictions (``full_factor``, ``reduced_factor``) and enters the deviation.
+    So a moved a0 is applied to a cached SetFit by :func:`slope_row` in O(1), with the very
+    arithmetic a full refit does (bit-identical).
+    """
+
+    key: tuple                 # (body_config, body_subtracted, U, f) as group_sets gives it
+    fit: LinearFit
+    strouhal: float
+    full_factor: float         # NaN when St is unusable
+    reduced_factor: float
+    eff2: float
+    ac: AeroCentre
+    n_angles: int
+    trial_ids: tuple[str, ...]
+    reduced_convention: str
+    effective_wind: str
+
+
+def fit_set(key: tuple, members: list[TrialRow], rig: Rig, *,
+            reduced_convention: Literal['small_angle', 'as_plotted'] = 'small_angle',
+            effective_wind: Literal['rms', 'mean'] = 'rms') -> SetFit:
+    """Step 1 of ``fit_sets`` for one set of ``group_sets``: everything but a0."""
+    _config, _sub, u, f = key
+    fit = linear_fit([r.pitch_rad for r in members], [r.cm_le for r in members])
+    st_values = [r.strouhal for r in members if _finite(r.strouhal)]
+    st = 0.0 if f == 0 else (float(np.mean(st_values)) if st_values else rig.strouhal(f, u))
+    have_st = _finite(st) and st >= 0
+    full = qsbe.slope_factor_full(st, rig.amplitude_rad, rig.span_ratio) if have_st else NAN
+    reduced = qsbe.slope_factor_reduced(st, rig.amplitude_rad, rig.span_ratio,
+                                        convention=reduced_convention) if have_st else NAN
+    eff2 = qsbe.mean_effective_wind_ratio(st, rig.amplitude_rad, rig.span_ratio,
+                                          kind=effective_wind) ** 2 if have_st else NAN
+    ac = aerodynamic_centre([r.pitch_rad for r in members], [r.cm_le for r in members],
+                            [r.cn for r in members])
+    return SetFit(key, fit, st, full, reduced, eff2, ac, len({round(r.pitch_rad, 9) for r in members}),
+                  tuple(r.trial_id for r in members), reduced_convention, effective_wind)
+
+
+def a0_lookup(set_fits: Iterable[SetFit], a0_mode: Literal['pooled', 'per_u'] = 'pooled',
+              wind_tolerance_mps: float = 0.25, a0_weighting: Literal['mean', 'weighted'] = 'mean'):
+    """a0(config, sub, U) from the gliding (f = 0) SetFits among ``set_fits`` (in their order;
+    ``fit_sets`` passes them sorted by set, so the pooled mean adds in the same order)."""
+    gliding = {(c, s, u): sf.fit for sf in set_fits for (c, s, u, f) in (sf.key,) if f == 0}
+    return _a0_table(gliding, a0_mode, wind_tolerance_mps, a0_weighting == 'weighted')
+
+
+def slope_row(sf: SetFit, a0: float, se_target: Optional[float] = None, *, a0_mode: str = 'pooled',
+              a0_weighting: str = 'mean') -> SlopeRow:
+    """Step 2 of ``fit_sets``: the SlopeRow of a SetFit for a given a0 (O(1))."""
+    config, sub, u, f = sf.key
+    fit, ac, eff2 = sf.fit, sf.ac, sf.eff2
+    have_st = _finite(sf.strouhal) and sf.strouhal >= 0
+    full = a0 * sf.full_factor if have_st else NAN
+    reduced = a0 * sf.reduced_factor if have_st else NAN
+    deviation = (fit.slope - full) / fit.slope_se if _finite(fit.slope_se) and fit.slope_se > 0 else NAN
+    met = bool(se_target is not None and _finite(fit.slope_se) and fit.slope_se <= se_target)
+    return SlopeRow(
+        body_config=config, wind_speed_mps=u, frequency_hz=f, strouhal=sf.strouhal,
+        n_angles=sf.n_angles,
+        slope_per_rad=fit.slope, slope_se_per_rad=fit.slope_se, intercept=fit.intercept,
+        body_subtracted=sub, qsbe_full_per_rad=full, qsbe_reduced_per_rad=reduced,
+        x_ac_chord=ac.x_chord, x_ac_err_chord=ac.x_err_chord, cm_ac=ac.cm_ac, cm_ac_se=ac.cm_ac_se,
+        slope_eff_per_rad=fit.slope / eff2, slope_eff_se_per_rad=fit.slope_se / eff2,
+        a0_per_rad=a0, deviation_se=deviation, se_target_met=met,
+        extra={'n_trials': len(sf.trial_ids), 'cn_slope_per_rad': ac.cn_slope,
+               'trial_ids': list(sf.trial_ids), 'a0_mode': a0_mode,
+               'a0_weighting': a0_weighting, 'reduced_convention': sf.reduced_convention,
+               'effective_wind': sf.effective_wind})
+
+
+def check_options(se_target: Optional[float] = None, a0_mode: str = 'pooled', a0_weighting: str = 'mean',
+                  effective_wind: str = 'rms') -> None:
+    """The argument checks of ``fit_sets`` (ValueError naming the bad one)."""
+    if a0_mode not in ('pooled', 'per_u'):
+        raise ValueError("fit_sets: a0_mode must be 'pooled' or 'per_u'")
+    if a0_weighting not in ('mean', 'weighted'):
+        raise ValueError("fit_sets: a0_weighting must be 'mean' or 'weighted'")
+    if effective_wind not in ('rms', 'mean'):
+        raise ValueError("fit_sets: effective_wind must be 'rms' or 'mean'")
+    if se_target is not None and not (math.isfinite(se_target) and se_target > 0):
+        raise ValueError(f'fit_sets: se_target must be a positive number per radian, got {se_target!r}')
+
+
 def fit_sets(rows: list[TrialRow], rig: Rig, se_target: Optional[float] = None, *,
              a0_mode: Literal['pooled', 'per_u'] = 'pooled',
              wind_tolerance_mps: float = 0.25,
@@ -187,50 +275,16 @@ def fit_sets(rows: list[TrialRow], rig: Rig, se_target: Optional[float] = None, 
 
     ``se_target`` (per radian) sets ``se_target_met`` when the slope SE is at or below it (needs
     >= 3 angles). Sets with fewer than 2 distinct angles get NaN slopes. Sorted by config,
-    body_subtracted, U, f.
+    body_subtracted, U, f. Two steps: :func:`fit_set` per set (a0-free), then :func:`slope_row`
+    with the a0 of :func:`a0_lookup`; the live campaign caches step 1.
     """
-    if a0_mode not in ('pooled', 'per_u'):
-        raise ValueError("fit_sets: a0_mode must be 'pooled' or 'per_u'")
-    if a0_weighting not in ('mean', 'weighted'):
-        raise ValueError("fit_sets: a0_weighting must be 'mean' or 'weighted'")
-    if effective_wind not in ('rms', 'mean'):
-        raise ValueError("fit_sets: effective_wind must be 'rms' or 'mean'")
-    if se_target is not None and not (math.isfinite(se_target) and se_target > 0):
-        raise ValueError(f'fit_sets: se_target must be a positive number per radian, got {se_target!r}')
+    check_options(se_target, a0_mode, a0_weighting, effective_wind)
     sets = group_sets(rows, wind_tolerance_mps)
-    fits = {key: linear_fit([r.pitch_rad for r in m], [r.cm_le for r in m]) for key, m in sets.items()}
-    gliding = {(c, s, u): fit for (c, s, u, f), fit in fits.items() if f == 0}
-    a0_of = _a0_table(gliding, a0_mode, wind_tolerance_mps, a0_weighting == 'weighted')
-    out: list[SlopeRow] = []
-    for key, members in sets.items():
-        config, sub, u, f = key
-        fit = fits[key]
-        st_values = [r.strouhal for r in members if _finite(r.strouhal)]
-        st = 0.0 if f == 0 else (float(np.mean(st_values)) if st_values else rig.strouhal(f, u))
-        a0 = a0_of(config, sub, u)
-        have_st = _finite(st) and st >= 0
-        full = a0 * qsbe.slope_factor_full(st, rig.amplitude_rad, rig.span_ratio) if have_st else NAN
-        reduced = a0 * qsbe.slope_factor_reduced(st, rig.amplitude_rad, rig.span_ratio,
-                                                 convention=reduced_convention) if have_st else NAN
-        eff2 = qsbe.mean_effective_wind_ratio(st, rig.amplitude_rad, rig.span_ratio,
-                                              kind=effective_wind) ** 2 if have_st else NAN
-        ac = aerodynamic_centre([r.pitch_rad for r in members], [r.cm_le for r in members],
-                                [r.cn for r in members])
-        deviation = (fit.slope - full) / fit.slope_se if _finite(fit.slope_se) and fit.slope_se > 0 else NAN
-        met = bool(se_target is not None and _finite(fit.slope_se) and fit.slope_se <= se_target)
-        out.append(SlopeRow(
-            body_config=config, wind_speed_mps=u, frequency_hz=f, strouhal=st,
-            n_angles=len({round(r.pitch_rad, 9) for r in members}),
-            slope_per_rad=fit.slope, slope_se_per_rad=fit.slope_se, intercept=fit.intercept,
-            body_subtracted=sub, qsbe_full_per_rad=full, qsbe_reduced_per_rad=reduced,
-            x_ac_chord=ac.x_chord, x_ac_err_chord=ac.x_err_chord, cm_ac=ac.cm_ac, cm_ac_se=ac.cm_ac_se,
-            slope_eff_per_rad=fit.slope / eff2, slope_eff_se_per_rad=fit.slope_se / eff2,
-            a0_per_rad=a0, deviation_se=deviation, se_target_met=met,
-            extra={'n_trials': len(members), 'cn_slope_per_rad': ac.cn_slope,
-                   'trial_ids': [r.trial_id for r in members], 'a0_mode': a0_mode,
-                   'a0_weighting': a0_weighting, 'reduced_convention': reduced_convention,
-                   'effective_wind': effective_wind}))
-    return out
+    fits = [fit_set(key, members, rig, reduced_convention=reduced_convention, effective_wind=effective_wind)
+            for key, members in sets.items()]
+    a0_of = a0_lookup(fits, a0_mode, wind_tolerance_mps, a0_weighting)
+    return [slope_row(sf, a0_of(sf.key[0], sf.key[1], sf.key[2]), se_target,
+                      a0_mode=a0_mode, a0_weighting=a0_weighting) for sf in fits]
 
 
 @dataclass(frozen=True)
