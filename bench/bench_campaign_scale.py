@@ -5,8 +5,9 @@ No samples: each trial of the paper plan (src/flap_sweep/plans/paper.yaml, in th
 becomes a TrialRow with synthetic coefficients (a slope per set, noise), fed to
 ``LiveAnalysis.add_rows`` as the live node does after each reduced trial: campaign add, replicate
 matching, body subtraction, refit of the touched sets, power-law refit of the touched groups.
-Prints the per-trial refit time along the campaign (it must stay flat) and at the last trial
-(target < 20 ms), then checks that the incremental table equals a full refit.
+Prints the per-trial refit time along the campaign (it must stay flat) by kind of trial
+(wings-on flapping, gliding, body-only), at the last trial of each kind (target < 20 ms), then
+checks that the incremental table equals a full refit bit for bit.
 
     python bench/bench_campaign_scale.py [--plan src/flap_sweep/plans/paper.yaml] [--every 1000]
 """
@@ -52,22 +53,40 @@ def rows_of_plan(plan_path: Path, seed: int = 0) -> list:
     return rows
 
 
+KINDS = ('wings-on flapping', 'wings-on gliding', 'body-only flapping', 'body-only gliding', 'wind off')
+
+
+def kind_of(row) -> str:
+    if row.nominal_wind_speed_mps == 0:
+        return KINDS[4]
+    return KINDS[(0 if row.wings_attached else 2) + (row.frequency_hz == 0)]
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     p.add_argument('--plan', default=str(ROOT / 'src/flap_sweep/plans/paper.yaml'))
     p.add_argument('--every', type=int, default=1000, help='print a line every this many trials')
+    p.add_argument('--shuffle', action='store_true', help='feed the trials in a random order (worst case '
+                   'for caches: every set grows at once)')
     args = p.parse_args()
     from flap_analysis.live_analysis import LiveAnalysis, set_key
 
     rows = rows_of_plan(Path(args.plan))
+    if args.shuffle:
+        np.random.default_rng(1).shuffle(rows)
+    kinds = np.array([KINDS.index(kind_of(r)) for r in rows])
     live = LiveAnalysis(se_target_per_rad=0.05 / (math.pi / 180))
     wall, cpu, power = (np.empty(len(rows)) for _ in range(3))
     sent = 0
-    print(f'{len(rows)} trials from {args.plan}; load average at start {os.getloadavg()[0]:.2f} '
-          f'on {os.cpu_count()} cores (wall times on a loaded machine grow with the load: the CPU '
-          'time of this process is the figure)')
-    print(f'{"trials":>7} {"refit CPU ms":>13} {"p99":>6} {"max":>6} {"wall ms":>8} {"p99":>6} '
-          f'{"power law ms":>13} {"load":>5}  (median over the last {args.every})')
+    load0 = os.getloadavg()
+    print(f'{len(rows)} trials from {args.plan}{" (shuffled)" if args.shuffle else " (plan order)"}; '
+          f'load average {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f} at start on {os.cpu_count()} cores '
+          '(wall times grow with the load of this shared machine: the CPU time of this process is the figure)')
+    print('refit = LiveAnalysis.add_rows (campaign add, replicates, subtraction, set refits, a0); '
+          'power = power_law_fits (only groups whose St/slope/SE changed); CPU ms, median over the bin')
+    head = ' '.join(f'{k.split()[0][:4]}-{k.split()[1][:4]:>5}' for k in KINDS[:4])
+    print(f'{"trials":>7} | refit median by kind: {head} | {"all p99":>7} {"max":>6} | '
+          f'{"power med":>9} {"p99":>6} | {"wall med":>8} | {"load":>5}')
     for k, row in enumerate(rows):
         t0, c0 = time.perf_counter(), time.process_time()
         changed, _ = live.add_rows([row])
@@ -78,27 +97,48 @@ def main() -> int:
         sent += len(changed)
         if (k + 1) % args.every == 0 or k + 1 == len(rows):
             sl = slice(max(0, k + 1 - args.every), k + 1)
-            c, w, pw = cpu[sl] * 1e3, wall[sl] * 1e3, power[sl] * 1e3
-            print(f'{k + 1:7d} {np.median(c):13.2f} {np.percentile(c, 99):6.1f} {c.max():6.1f} '
-                  f'{np.median(w):8.2f} {np.percentile(w, 99):6.1f} {np.median(pw):13.2f} '
+            c, w, pw, kk = cpu[sl] * 1e3, wall[sl] * 1e3, power[sl] * 1e3, kinds[sl]
+            by = ' '.join(f'{np.median(c[kk == i]):10.2f}' if np.any(kk == i) else f'{"-":>10}'
+                          for i in range(4))
+            print(f'{k + 1:7d} | {"":21} {by} | {np.percentile(c, 99):7.2f} {c.max():6.1f} | '
+                  f'{np.median(pw):9.2f} {np.percentile(pw, 99):6.1f} | {np.median(w):8.2f} | '
                   f'{os.getloadavg()[0]:5.1f}')
+    ms, pms = cpu * 1e3, power * 1e3
     n = np.arange(len(rows))
-    ms = cpu * 1e3
-    trend = np.polyfit(n, ms, 1)[0] * 1000
-    first, last = np.median(ms[1000:2000]), np.median(ms[-1000:])
-    print(f'last trial: refit {ms[-1]:.2f} ms CPU ({wall[-1] * 1e3:.2f} ms wall), power law '
-          f'{power[-1] * 1e3:.2f} ms (target < 20 ms); median refit of the last 1000 trials '
-          f'{last:.2f} ms, of trials 1000-2000 {first:.2f} ms; trend {trend:+.3f} ms per 1000 trials '
-          f'(flat: ~0); max {ms.max():.1f} ms (a gliding trial moves a0: every set of its body '
-          f'config is refitted); total {cpu.sum():.1f} s CPU for {len(rows)} trials')
+    print('per kind (CPU ms): count, at the last trial of the kind (refit + power), median and p99 '
+          'of the last 1000 of the kind, of its first 1000 after 1000 trials, trend per 1000 trials')
+    ok = True
+    for i, name in enumerate(KINDS):
+        idx = np.flatnonzero(kinds == i)
+        if idx.size == 0:
+            continue
+        last = idx[-1]
+        tail, early = idx[-1000:], idx[(idx >= 1000)][:1000]
+        trend = np.polyfit(n[idx], ms[idx], 1)[0] * 1000 if idx.size > 1 else math.nan
+        at_last = ms[last] + pms[last]
+        ok &= at_last < 20
+        print(f'  {name:19} {idx.size:6d}  last (#{last + 1}): {ms[last]:6.2f} + {pms[last]:5.2f} = '
+              f'{at_last:6.2f} ms {"< 20 ok" if at_last < 20 else ">= 20 FAIL"} | last 1000: '
+              f'{np.median(ms[tail]):6.2f} p99 {np.percentile(ms[tail], 99):6.2f} | early: '
+              f'{np.median(ms[early]) if early.size else math.nan:6.2f} | trend {trend:+.3f}')
+    worst = int(ms[1:].argmax()) + 1
+    print('the curve is a sawtooth, not a rise with n: a refit costs what its (body config, f) group '
+          'holds, which fills while a body config is swept and starts again at the next one')
+    print(f'whole campaign: first trial {ms[0]:.1f} ms (imports, first use), then max refit {ms[worst]:.1f} '
+          f'ms (trial #{worst + 1}, {kind_of(rows[worst])}), max refit + power {(ms + pms)[1:].max():.1f} ms; total '
+          f'{cpu.sum():.1f} s refit + {power.sum():.1f} s power CPU for {len(rows)} trials')
     print(f'/analysis/stability messages: {sent} ({sent / len(rows):.1f} per trial, changed sets '
           f'only; {len(live.current)} sets in the table); power laws: {len(live.power_law_fits())}')
     t0 = time.perf_counter()
     full = {set_key(r): r for r in live.campaign.fit(se_target=live.se_target)}
     same = full.keys() == live.current.keys() and all(
         repr(full[k]) == repr(live.current[k]) for k in full)
-    print(f'full refit from scratch: {time.perf_counter() - t0:.2f} s; incremental table equals it: {same}')
-    return 0 if same else 1
+    print(f'full refit from scratch: {time.perf_counter() - t0:.2f} s; incremental table equals it '
+          f'bit for bit (repr of every SlopeRow): {same}')
+    load1 = os.getloadavg()
+    print(f'load average at end {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}; target met (< 20 ms at the '
+          f'last trial of every kind): {ok}')
+    return 0 if same and ok else 1
 
 
 if __name__ == '__main__':

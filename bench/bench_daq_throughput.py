@@ -1,13 +1,17 @@
 #!/usr/bin/env python3
 """End-to-end F/T throughput: daq_node (sim) -> a separate subscriber process.
 
-For each rate: start daq_node, start a subscriber process (EventsExecutor, raw CDR), count
-samples over --duration seconds after the first one arrives, and report lost samples (from the
-sample stamps: expected = span * fs + 1), node CPU (from /proc), and latency = receipt wall
-time - sample stamp (p50 / p99). Then the same for WrenchBlock at --block-rate-hz samples/s.
+First, in one run, the old configuration (10 WrenchBlocks/s, one device read per block: 10
+reads/s) against faster reads (--read-rates, default 10 25 50) at 9 kHz, interleaved and repeated:
+for each, start daq_node, start a subscriber process (EventsExecutor, raw CDR), count samples
+over --duration seconds after the first one arrives, and report lost samples (from the sample
+stamps: expected = span * fs + 1), latency = receipt wall time - sample stamp (p50 / p99), and the
+CPU seconds per second of acquisition of daq_node (from /proc) and of the subscriber (its own
+process_time), both over the same measured window. With --rates, the rate ladder and WrenchBlock
+at --block-samples-hz follow.
 
-    python bench/bench_daq_throughput.py --duration 60            # the issue's 60 s figure
-    python bench/bench_daq_throughput.py --duration 10 --rates 9000 12000
+    python bench/bench_daq_throughput.py                          # old vs new at 9 kHz
+    python bench/bench_daq_throughput.py --duration 60 --rates 9000 12000 18000
     python bench/bench_daq_throughput.py --rates 9000 --node ./old_daq_node
                                                     # compare another build under the same load
 """
@@ -15,12 +19,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import random
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 EXE = ROOT / 'install' / 'flap_daq' / 'lib' / 'flap_daq' / 'daq_node'
@@ -57,13 +65,20 @@ def subscriber(mode: str, rate: float, duration: float, settle: float) -> None:
     ex = EventsExecutor()
     ex.add_node(node)
     t_first = None
+    win = None                      # (wall, CPU) at the start of the measured window
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         ex.spin_once(timeout_sec=0.05)
         if recv and t_first is None:
             t_first = time.monotonic()
             deadline = t_first + settle + duration
+        if t_first is not None and win is None and time.monotonic() >= t_first + settle:
+            win = (time.monotonic(), time.process_time())
+            print(json.dumps({'event': 'window_start'}), flush=True)
+    print(json.dumps({'event': 'window_end'}), flush=True)
     out: dict = {'mode': mode, 'rate_hz': rate}
+    if win is not None:
+        out['subscriber_cpu_s_per_s'] = (time.process_time() - win[1]) / (time.monotonic() - win[0])
     if mode == 'wrench':
         st = decode_wrench_stamped(stamps)[0] if stamps else np.empty(0, np.int64)
         rv = np.array(recv, dtype=np.int64)
@@ -132,45 +147,102 @@ def cpu_seconds(pid: int) -> float:
 
 def run_one(mode: str, rate: float, duration: float, block_rate: float, env: dict,
             node_cmd: list[str], read_rate: float = 0.0) -> dict:
+    """One daq_node + one subscriber process; CPU of both over the subscriber's measured window."""
     params = ['-p', f'sample_rate_hz:={float(rate)!r}', '-p', f'block_rate_hz:={float(block_rate)!r}',
               *(['-p', f'read_rate_hz:={float(read_rate)!r}'] if read_rate else []),
               '-p', f'publish_samples:={"true" if mode == "wrench" else "false"}']
     node = subprocess.Popen([*node_cmd, '--ros-args', *params], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    lines: list[str] = []
+    cpu0 = t0 = cpu1 = t1 = None
+    sub = None
     try:
         time.sleep(1.5)
         if node.poll() is not None:
             return {'mode': mode, 'rate_hz': rate, 'error': f'daq_node exited with {node.returncode}'}
-        cpu0, t0 = cpu_seconds(node.pid), time.monotonic()
-        sub = subprocess.run([sys.executable, __file__, '--subscriber', mode, '--rates', str(rate),
-                              '--duration', str(duration)], env=env, capture_output=True,
-                             text=True, timeout=duration + 120)
-        cpu1, t1 = cpu_seconds(node.pid), time.monotonic()
+        errf = tempfile.TemporaryFile('w+')     # a file, not a pipe: a chatty child never blocks
+        sub = subprocess.Popen([sys.executable, __file__, '--subscriber', mode, '--rates', str(rate),
+                                '--duration', str(duration)], env=env, stdout=subprocess.PIPE,
+                               stderr=errf, text=True)
+        for line in sub.stdout:         # the child says when its measured window starts and ends
+            if '"window_start"' in line:
+                cpu0, t0 = cpu_seconds(node.pid), time.monotonic()
+            elif '"window_end"' in line:
+                cpu1, t1 = cpu_seconds(node.pid), time.monotonic()
+            else:
+                lines.append(line)
+        sub.wait(30)
+        errf.seek(0)
+        err = errf.read()
     finally:
+        if sub is not None and sub.poll() is None:
+            sub.kill()
         node.send_signal(2)
         try:
             node.wait(10)
         except subprocess.TimeoutExpired:
             node.kill()
     try:
-        res = json.loads(sub.stdout.strip().splitlines()[-1])
+        res = json.loads(lines[-1])
     except (IndexError, json.JSONDecodeError):
-        res = {'mode': mode, 'rate_hz': rate, 'error': sub.stderr[-2000:]}
-    res['node_cpu_percent'] = 100 * (cpu1 - cpu0) / (t1 - t0)
+        res = {'mode': mode, 'rate_hz': rate, 'error': err[-2000:]}
+    res['block_rate_hz'], res['read_rate_hz'] = block_rate, read_rate or max(50.0, block_rate)
+    if t0 is not None and t1 is not None:
+        res['node_cpu_s_per_s'] = (cpu1 - cpu0) / (t1 - t0)
+        res['node_cpu_percent'] = 100 * res['node_cpu_s_per_s']
     return res
+
+
+def compare(a, env: dict) -> list[dict]:
+    """The old configuration (one device read per WrenchBlock, 10 reads/s) against faster reads,
+    interleaved ``--repeats`` times so that a change of the machine's load hits every config."""
+    runs: dict[float, list[dict]] = {r: [] for r in a.read_rates}
+    for rep in range(a.repeats):
+        for rr in a.read_rates:
+            r = run_one('wrench', a.compare_rate, a.duration, a.block_rate_hz, env, [a.node], rr)
+            r.update(repeat=rep, load=os.getloadavg()[0])
+            print(json.dumps(r), flush=True)
+            runs[rr].append(r)
+    print(f'# {a.compare_rate:g} Hz per-sample /ft/wrench, {a.block_rate_hz:g} WrenchBlocks/s, '
+          f'{a.duration:g} s x {a.repeats} per config; CPU = process CPU s per s of acquisition '
+          '(node from /proc, subscriber from its own process_time), mean over repeats; latency = '
+          'receipt - sample stamp, worst repeat')
+    print(f'{"reads/s":>8} {"":6} {"p50 ms":>7} {"p99 ms":>7} {"lost":>6} {"node CPU":>9} '
+          f'{"sub CPU":>8} {"sum":>6} {"load":>5}')
+    summary = []
+    for rr, rs in runs.items():
+        ok = [r for r in rs if 'error' not in r and r.get('latency_p99_ms') is not None]
+        if not ok:
+            print(f'{rr:8g} error: {rs[-1].get("error", "")[:200]}')
+            continue
+        node = float(np.mean([r.get('node_cpu_s_per_s', math.nan) for r in ok]))
+        subc = float(np.mean([r.get('subscriber_cpu_s_per_s', math.nan) for r in ok]))
+        row = {'read_rate_hz': rr, 'p50_ms': max(r['latency_p50_ms'] for r in ok),
+               'p99_ms': max(r['latency_p99_ms'] for r in ok), 'lost': sum(r['lost'] for r in ok),
+               'node_cpu': node, 'sub_cpu': subc, 'load': float(np.mean([r['load'] for r in ok]))}
+        summary.append(row)
+        label = 'old' if rr == a.block_rate_hz else ('default' if rr == max(50.0, a.block_rate_hz) else '')
+        print(f'{rr:8g} {label:6} {row["p50_ms"]:7.1f} {row["p99_ms"]:7.1f} {row["lost"]:6d} '
+              f'{node:9.3f} {subc:8.3f} {node + subc:6.3f} {row["load"]:5.1f}')
+    return summary
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--duration', type=float, default=15.0, help='seconds measured per rate (issue: 60)')
-    ap.add_argument('--rates', type=float, nargs='+', default=[9000, 12000, 18000],
-                    help='per-sample WrenchStamped rates to try, ascending')
+    ap.add_argument('--duration', type=float, default=15.0, help='seconds measured per run (issue: 60)')
+    ap.add_argument('--compare-rate', type=float, default=9000, help='sample rate of the old/new comparison')
+    ap.add_argument('--read-rates', type=float, nargs='+', default=[10, 25, 50],
+                    help='read_rate_hz values compared (10 = the old configuration: one read per block)')
+    ap.add_argument('--repeats', type=int, default=2, help='interleaved repeats of the comparison')
+    ap.add_argument('--rates', type=float, nargs='+', default=[],
+                    help='also: per-sample WrenchStamped rates to try, ascending (e.g. 9000 12000 18000), '
+                         'and WrenchBlock at --block-samples-hz')
     ap.add_argument('--block-samples-hz', type=float, default=50000,
                     help='sample rate carried as WrenchBlock only')
     ap.add_argument('--block-rate-hz', type=float, default=10,
                     help="daq_node's block_rate_hz (WrenchBlocks/s, its default: 10)")
     ap.add_argument('--read-rate-hz', type=float, default=0.0,
-                    help="daq_node's read_rate_hz (device reads/s; 0 = its default, 50)")
+                    help="daq_node's read_rate_hz for --rates (device reads/s; 0 = its default)")
     ap.add_argument('--node', default=str(EXE), help='daq_node executable to measure')
     ap.add_argument('--subscriber', choices=('wrench', 'block'), help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -184,21 +256,26 @@ def main() -> int:
     env = {**os.environ, 'ROS_DOMAIN_ID': os.environ.get('BENCH_DOMAIN_ID', str(random.randint(100, 110))),
            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
     os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']
-    print(json.dumps({'publish_cost': publish_cost()}), flush=True)
-    best = None
-    print(f'# daq_node -> subscriber process, {a.duration:g} s per rate, {os.cpu_count()} cores, '
-          f'load average {os.getloadavg()[0]:.1f} at start')
-    for rate in a.rates:
-        r = run_one('wrench', rate, a.duration, a.block_rate_hz, env, [a.node], a.read_rate_hz)
+    la = os.getloadavg()
+    print(f'# daq_node -> subscriber process, {os.cpu_count()} cores, load average '
+          f'{la[0]:.2f} {la[1]:.2f} {la[2]:.2f} at start', flush=True)
+    compare(a, env)
+    if a.rates:
+        print(json.dumps({'publish_cost': publish_cost()}), flush=True)
+        best = None
+        for rate in a.rates:
+            r = run_one('wrench', rate, a.duration, a.block_rate_hz, env, [a.node], a.read_rate_hz)
+            print(json.dumps(r), flush=True)
+            if r.get('lost') == 0 and r.get('received', 0) > 0:
+                best = rate
+            else:
+                break
+        r = run_one('block', a.block_samples_hz, a.duration, a.block_rate_hz, env, [a.node], a.read_rate_hz)
         print(json.dumps(r), flush=True)
-        if r.get('lost') == 0 and r.get('received', 0) > 0:
-            best = rate
-        else:
-            break
-    r = run_one('block', a.block_samples_hz, a.duration, a.block_rate_hz, env, [a.node], a.read_rate_hz)
-    print(json.dumps(r), flush=True)
-    print(f'highest per-sample WrenchStamped rate with zero loss: {best} Hz')
-    print(f'WrenchBlock at {a.block_samples_hz:g} samples/s: lost {r.get("lost")} of {r.get("expected")}')
+        print(f'highest per-sample WrenchStamped rate with zero loss: {best} Hz')
+        print(f'WrenchBlock at {a.block_samples_hz:g} samples/s: lost {r.get("lost")} of {r.get("expected")}')
+    la = os.getloadavg()
+    print(f'# load average at end {la[0]:.2f} {la[1]:.2f} {la[2]:.2f}')
     return 0
 
 

@@ -189,9 +189,9 @@ class LiveAnalysis:
             for _, r in sorted(self.current.items()):
                 members.get((r.body_config, r.body_subtracted), []).append(r)
             for g, rows in members.items():
-                # a moved a0 changes a group's predictions, not its (St, slope, SE): same fit
-                inputs = tuple(repr((r.frequency_hz, r.strouhal, r.slope_per_rad, r.slope_se_per_rad))
-                               for r in rows)
+                # a moved a0 or a gliding set changes no flapping (St, slope, SE): same fit
+                inputs = tuple(repr((r.strouhal, r.slope_per_rad, r.slope_se_per_rad))
+                               for r in rows if r.frequency_hz > 0)
                 if self._power_inputs.get(g) == inputs:
                     continue
                 self._power_inputs[g] = inputs
