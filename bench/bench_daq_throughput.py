@@ -32,6 +32,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 EXE = ROOT / 'install' / 'flap_daq' / 'lib' / 'flap_daq' / 'daq_node'
+DEFAULT_READ_RATE_HZ = 50.0     # daq_node's read_rate_hz default
 
 
 def subscriber(mode: str, rate: float, duration: float, settle: float) -> None:
@@ -140,6 +141,53 @@ def publish_cost(n: int = 20000) -> dict:
             'publish_cdr_us': 1e6 * (t3 - t2) / n, 'note': 'no subscriber, per message'}
 
 
+def path_cost(read_rates: list[float], fs: float = 9000.0, seconds: float = 2.0, repeats: int = 5) -> list[dict]:
+    """In-process CPU of daq_node's per-read path per second of data, at each read rate: sim
+    device read (its physics), saturation check, tare offsets, CDR encode, one publish per sample
+    (no subscriber). Both publish paths: Publisher.publish per message (before) and one handle
+    hold per read with publish_raw (daq_node now). Best of ``repeats``: the least-disturbed run on
+    a shared machine. This part of the CPU is what the read rate changes."""
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+
+    from flap_common.ros import qos
+    from flap_common.wrench_cdr import WrenchStampedEncoder
+    from flap_daq.backends.sim import SimBackend
+    from flap_daq.saturation import SaturationMonitor
+    rclpy.init()
+    node = rclpy.create_node('bench_path_cost')
+    pub = node.create_publisher(WrenchStamped, '/bench/path_cost', qos.SENSOR)
+    enc = WrenchStampedEncoder('ft_sensor')
+    offsets = np.zeros(6)
+    best = {(rr, path): math.inf for rr in read_rates for path in ('publish', 'handle')}
+    for _ in range(repeats):           # interleaved: a load swing hits every case
+        for rr, path in best:
+            dev = SimBackend(fs, rr)
+            sat = SaturationMonitor(dev.rated_max, 0.95)
+            n, k = max(1, int(round(fs / rr))), 0
+            c0 = time.process_time()
+            for _ in range(int(seconds * fs / n)):
+                blk = dev.generate(k, n)
+                k += n
+                stamps = blk.stamps_ns()
+                sat.update(blk.data, blk.gauge_fraction)
+                raws = enc.encode(stamps, blk.data - offsets)
+                if path == 'publish':
+                    for r in raws:
+                        pub.publish(r)
+                else:
+                    h = pub.handle
+                    with h:
+                        for r in raws:
+                            h.publish_raw(r)
+            best[(rr, path)] = min(best[(rr, path)], (time.process_time() - c0) / seconds)
+    out = [{'read_rate_hz': rr, 'publish': best[(rr, 'publish')], 'handle': best[(rr, 'handle')]}
+           for rr in read_rates]
+    node.destroy_node()
+    rclpy.shutdown()
+    return out
+
+
 def cpu_seconds(pid: int) -> float:
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
@@ -196,34 +244,41 @@ def run_one(mode: str, rate: float, duration: float, block_rate: float, env: dic
 def compare(a, env: dict) -> list[dict]:
     """The old configuration (one device read per WrenchBlock, 10 reads/s) against faster reads,
     interleaved ``--repeats`` times so that a change of the machine's load hits every config."""
-    runs: dict[float, list[dict]] = {r: [] for r in a.read_rates}
+    configs = [(rr, a.node) for rr in a.read_rates]
+    if a.old_node:
+        configs.insert(0, (a.block_rate_hz, a.old_node))
+    runs: dict[tuple, list[dict]] = {c: [] for c in configs}
     for rep in range(a.repeats):
-        for rr in a.read_rates:
-            r = run_one('wrench', a.compare_rate, a.duration, a.block_rate_hz, env, [a.node], rr)
-            r.update(repeat=rep, load=os.getloadavg()[0])
+        for rr, exe in configs:
+            r = run_one('wrench', a.compare_rate, a.duration, a.block_rate_hz, env, [exe], rr)
+            r.update(repeat=rep, load=os.getloadavg()[0], node=exe)
             print(json.dumps(r), flush=True)
-            runs[rr].append(r)
+            runs[(rr, exe)].append(r)
     print(f'# {a.compare_rate:g} Hz per-sample /ft/wrench, {a.block_rate_hz:g} WrenchBlocks/s, '
           f'{a.duration:g} s x {a.repeats} per config; CPU = process CPU s per s of acquisition '
           '(node from /proc, subscriber from its own process_time), mean over repeats; latency = '
-          'receipt - sample stamp, worst repeat')
-    print(f'{"reads/s":>8} {"":6} {"p50 ms":>7} {"p99 ms":>7} {"lost":>6} {"node CPU":>9} '
+          'receipt - sample stamp, median over repeats (a load spike of the other users ruins single runs)')
+    print(f'{"reads/s":>8} {"":7} {"p50 ms":>7} {"p99 ms":>7} {"lost":>6} {"node CPU":>9} '
           f'{"sub CPU":>8} {"sum":>6} {"load":>5}')
     summary = []
-    for rr, rs in runs.items():
+    for (rr, exe), rs in runs.items():
         ok = [r for r in rs if 'error' not in r and r.get('latency_p99_ms') is not None]
         if not ok:
             print(f'{rr:8g} error: {rs[-1].get("error", "")[:200]}')
             continue
         node = float(np.mean([r.get('node_cpu_s_per_s', math.nan) for r in ok]))
         subc = float(np.mean([r.get('subscriber_cpu_s_per_s', math.nan) for r in ok]))
-        row = {'read_rate_hz': rr, 'p50_ms': max(r['latency_p50_ms'] for r in ok),
-               'p99_ms': max(r['latency_p99_ms'] for r in ok), 'lost': sum(r['lost'] for r in ok),
+        p99s = [r['latency_p99_ms'] for r in ok]
+        row = {'read_rate_hz': rr, 'p50_ms': float(np.median([r['latency_p50_ms'] for r in ok])),
+               'p99_ms': float(np.median(p99s)), 'p99_each': p99s, 'lost': sum(r['lost'] for r in ok),
                'node_cpu': node, 'sub_cpu': subc, 'load': float(np.mean([r['load'] for r in ok]))}
         summary.append(row)
-        label = 'old' if rr == a.block_rate_hz else ('default' if rr == max(50.0, a.block_rate_hz) else '')
-        print(f'{rr:8g} {label:6} {row["p50_ms"]:7.1f} {row["p99_ms"]:7.1f} {row["lost"]:6d} '
-              f'{node:9.3f} {subc:8.3f} {node + subc:6.3f} {row["load"]:5.1f}')
+        label = ('old' if exe == a.old_node else
+                 'default' if rr == DEFAULT_READ_RATE_HZ else '') if a.old_node else \
+            ('old' if rr == a.block_rate_hz else 'default' if rr == DEFAULT_READ_RATE_HZ else '')
+        print(f'{rr:8g} {label:7} {row["p50_ms"]:7.1f} {row["p99_ms"]:7.1f} {row["lost"]:6d} '
+              f'{node:9.3f} {subc:8.3f} {node + subc:6.3f} {row["load"]:5.1f}  '
+              f'p99 of each run: {" ".join(f"{x:.0f}" for x in p99s)}')
     return summary
 
 
@@ -244,6 +299,8 @@ def main() -> int:
     ap.add_argument('--read-rate-hz', type=float, default=0.0,
                     help="daq_node's read_rate_hz for --rates (device reads/s; 0 = its default)")
     ap.add_argument('--node', default=str(EXE), help='daq_node executable to measure')
+    ap.add_argument('--old-node', default='', help='also run this daq_node executable (e.g. a build of '
+                    'the previous commit) at --block-rate-hz reads/s as the old configuration')
     ap.add_argument('--subscriber', choices=('wrench', 'block'), help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.subscriber:
@@ -259,6 +316,14 @@ def main() -> int:
     la = os.getloadavg()
     print(f'# daq_node -> subscriber process, {os.cpu_count()} cores, load average '
           f'{la[0]:.2f} {la[1]:.2f} {la[2]:.2f} at start', flush=True)
+    costs = path_cost(sorted({a.block_rate_hz, *a.read_rates}))
+    base = next(c['publish'] for c in costs if c['read_rate_hz'] == a.block_rate_hz)
+    print(f'# daq_node per-read path in-process at {a.compare_rate:g} Hz (sim read + saturation + offsets + '
+          'encode + publish, no subscriber), CPU s per s of data, best of 5 interleaved runs of 2 s:')
+    print(f'{"reads/s":>8} {"Publisher.publish":>18} {"handle+publish_raw":>19} {"vs old config":>14}')
+    for c in costs:
+        print(f'{c["read_rate_hz"]:8g} {c["publish"]:18.4f} {c["handle"]:19.4f} {c["handle"] - base:+14.4f}')
+    print(f'# (old config = {a.block_rate_hz:g} reads/s with Publisher.publish: {base:.4f})', flush=True)
     compare(a, env)
     if a.rates:
         print(json.dumps({'publish_cost': publish_cost()}), flush=True)

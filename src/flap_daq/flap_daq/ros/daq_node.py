@@ -367,9 +367,13 @@ class DaqNode(Node):
     def _publish_block(self, block: Block, stamps: np.ndarray, tared: np.ndarray) -> None:
         """Every sample now (latency); the read joins the WrenchBlock being assembled."""
         if self.publish_samples:
-            publish = self.pub_wrench.publish
-            for raw_msg in self.encoder.encode(stamps, tared):
-                publish(raw_msg)
+            # one handle hold per read, not per sample: Publisher.publish re-enters the handle and
+            # type-checks each of the 9000 messages/s (about half its Python cost); the saving pays
+            # for the per-read work of 50 reads/s (bench_daq_throughput prints both)
+            handle = self.pub_wrench.handle
+            with handle:
+                for raw_msg in self.encoder.encode(stamps, tared):
+                    handle.publish_raw(raw_msg)
         parts = self._block_parts
         if parts and parts[-1][0].first_index + len(parts[-1][0]) != block.first_index:
             self._flush_block()                     # a WrenchBlock holds contiguous samples only
