@@ -14,6 +14,7 @@ checks that the incremental table equals a full refit bit for bit.
 from __future__ import annotations
 
 import argparse
+import gc
 import math
 import os
 import sys
@@ -78,6 +79,16 @@ def main() -> int:
     live = LiveAnalysis(se_target_per_rad=0.05 / (math.pi / 180))
     wall, cpu, power = (np.empty(len(rows)) for _ in range(3))
     sent = 0
+    gc_ms = np.zeros(len(rows))           # time in the garbage collector during each trial
+    gc_t0 = [0.0]
+    k_now = [0]
+
+    def on_gc(phase, info):
+        if phase == 'start':
+            gc_t0[0] = time.process_time()
+        else:
+            gc_ms[k_now[0]] += (time.process_time() - gc_t0[0]) * 1e3
+    gc.callbacks.append(on_gc)
     load0 = os.getloadavg()
     print(f'{len(rows)} trials from {args.plan}{" (shuffled)" if args.shuffle else " (plan order)"}; '
           f'load average {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f} at start on {os.cpu_count()} cores '
@@ -88,6 +99,7 @@ def main() -> int:
     print(f'{"trials":>7} | refit median by kind: {head} | {"all p99":>7} {"max":>6} | '
           f'{"power med":>9} {"p99":>6} | {"wall med":>8} | {"load":>5}')
     for k, row in enumerate(rows):
+        k_now[0] = k
         t0, c0 = time.perf_counter(), time.process_time()
         changed, _ = live.add_rows([row])
         wall[k], cpu[k] = time.perf_counter() - t0, time.process_time() - c0
@@ -121,12 +133,17 @@ def main() -> int:
               f'{at_last:6.2f} ms {"< 20 ok" if at_last < 20 else ">= 20 FAIL"} | last 1000: '
               f'{np.median(ms[tail]):6.2f} p99 {np.percentile(ms[tail], 99):6.2f} | early: '
               f'{np.median(ms[early]) if early.size else math.nan:6.2f} | trend {trend:+.3f}')
+    gc.callbacks.remove(on_gc)
     worst = int(ms[1:].argmax()) + 1
     print('the curve is a sawtooth, not a rise with n: a refit costs what its (body config, f) group '
           'holds, which fills while a body config is swept and starts again at the next one')
     print(f'whole campaign: first trial {ms[0]:.1f} ms (imports, first use), then max refit {ms[worst]:.1f} '
           f'ms (trial #{worst + 1}, {kind_of(rows[worst])}), max refit + power {(ms + pms)[1:].max():.1f} ms; total '
           f'{cpu.sum():.1f} s refit + {power.sum():.1f} s power CPU for {len(rows)} trials')
+    no_gc = ms - gc_ms
+    print(f'garbage collector: {gc_ms.sum() / 1e3:.2f} s in all, {int((gc_ms > 5).sum())} trials with a '
+          f'pause > 5 ms (max {gc_ms.max():.1f} ms, {gc_ms[worst]:.1f} ms of the worst trial); max refit '
+          f'without its GC time {no_gc[1:].max():.1f} ms')
     print(f'/analysis/stability messages: {sent} ({sent / len(rows):.1f} per trial, changed sets '
           f'only; {len(live.current)} sets in the table); power laws: {len(live.power_law_fits())}')
     t0 = time.perf_counter()
