@@ -32,7 +32,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 EXE = ROOT / 'install' / 'flap_daq' / 'lib' / 'flap_daq' / 'daq_node'
-DEFAULT_READ_RATE_HZ = 50.0     # daq_node's read_rate_hz default
+DEFAULT_READ_RATE_HZ = 33.0     # daq_node's read_rate_hz default (flap_daq.ros.daq_node)
 
 
 def subscriber(mode: str, rate: float, duration: float, settle: float) -> None:
@@ -234,7 +234,7 @@ def run_one(mode: str, rate: float, duration: float, block_rate: float, env: dic
         res = json.loads(lines[-1])
     except (IndexError, json.JSONDecodeError):
         res = {'mode': mode, 'rate_hz': rate, 'error': err[-2000:]}
-    res['block_rate_hz'], res['read_rate_hz'] = block_rate, read_rate or max(50.0, block_rate)
+    res['block_rate_hz'], res['read_rate_hz'] = block_rate, read_rate or max(DEFAULT_READ_RATE_HZ, block_rate)
     if t0 is not None and t1 is not None:
         res['node_cpu_s_per_s'] = (cpu1 - cpu0) / (t1 - t0)
         res['node_cpu_percent'] = 100 * res['node_cpu_s_per_s']
@@ -297,7 +297,7 @@ def main() -> int:
     ap.add_argument('--block-rate-hz', type=float, default=10,
                     help="daq_node's block_rate_hz (WrenchBlocks/s, its default: 10)")
     ap.add_argument('--read-rate-hz', type=float, default=0.0,
-                    help="daq_node's read_rate_hz for --rates (device reads/s; 0 = its default)")
+                    help="daq_node's read_rate_hz for --rates (device reads/s; 0 = its default, max(33, block rate))")
     ap.add_argument('--node', default=str(EXE), help='daq_node executable to measure')
     ap.add_argument('--old-node', default='', help='also run this daq_node executable (e.g. a build of '
                     'the previous commit) at --block-rate-hz reads/s as the old configuration')

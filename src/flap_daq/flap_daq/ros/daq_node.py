@@ -49,6 +49,7 @@ from flap_msgs.msg import DaqStatus, TunnelState, WingState, WrenchBlock
 BACKENDS = ('sim', 'nidaqmx', 'netft')
 TERMINAL_CONFIG_NAMES = ('differential', 'rse', 'nrse', 'pseudo_differential')
 MODE_NAMES = {0: 'IDLE', 1: 'RAMPING', 2: 'RUNNING', 3: 'FAULT', 4: 'ESTOP'}
+DEFAULT_READ_RATE_HZ = 33.0     # read_rate_hz 0 = max(this, block_rate_hz)
 
 
 class DaqNode(Node):
@@ -133,10 +134,13 @@ class DaqNode(Node):
         d['read_rate_hz'] = declare(self, 'read_rate_hz', 0.0,
                                     'Device reads per second: a sample waits up to one read '
                                     'period before /ft/wrench carries it (latency); at least '
-                                    'block_rate_hz; 0 = max(50, block_rate_hz)',
+                                    'block_rate_hz; 0 = max(33, block_rate_hz)',
                                     range=(0.0, 200.0), read_only=True)
         if d['read_rate_hz'] == 0.0:
-            d['read_rate_hz'] = max(50.0, d['block_rate_hz'])
+            # 33 reads/s: p99 stamp-to-subscriber 35-48 ms at 9 kHz and no more CPU than one read
+            # per block (10/s); 50 reads/s is faster (p99 25 ms) but costs 5-15 % more CPU end to
+            # end (node and subscriber: per-burst DDS work). bench_daq_throughput measures both.
+            d['read_rate_hz'] = max(DEFAULT_READ_RATE_HZ, d['block_rate_hz'])
         d['cal_file'] = declare(self, 'cal_file', '',
                                 'ATI .cal file of the sensor (required for nidaqmx; gives rated '
                                 'ranges and serial for all backends)', read_only=True)
@@ -369,7 +373,7 @@ class DaqNode(Node):
         if self.publish_samples:
             # one handle hold per read, not per sample: Publisher.publish re-enters the handle and
             # type-checks each of the 9000 messages/s (about half its Python cost); the saving pays
-            # for the per-read work of 50 reads/s (bench_daq_throughput prints both)
+            # for the per-read work of faster reads (bench_daq_throughput prints both paths)
             handle = self.pub_wrench.handle
             with handle:
                 for raw_msg in self.encoder.encode(stamps, tared):
