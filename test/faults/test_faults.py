@@ -9,16 +9,21 @@ the fan and the wings end at rest. Run with `make test-faults` (a few minutes).
 Each case prints what the fault cost (and appends it as JSON to $FLAP_FAULT_REPORT if set):
 the README's "Crash safety" table comes from these lines.
 
-The recorder kill is marked xfail (not strict): the DAQ can no longer be stalled by a dead
-reader, but motor_node's /motor/state publisher still can, and the sim computes forces from
-those states. In the sweep_node kill the fan must stop through tunnel_node's lease.
+No dead or stalled reader may hold up a node's loop: the DAQ's acquisition, the motor's and the
+fan's ticks and the sweep's state machine publish through rings drained by threads of their
+own (flap_common.ring). The SIGSTOP case stalls the recorder, then a monitor-like reader of
+every topic, for 5 s each. In the sweep_node kill the fan must stop through tunnel_node's lease.
 """
 from __future__ import annotations
 
 import json
 import math
 import os
+import signal
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -102,12 +107,9 @@ def baseline(tmp_path_factory) -> dict[str, dict]:
 
 
 VICTIMS = [
-    # the DAQ no longer stalls on a dead reader (it passes here since that fix), but motor_node
-    # still publishes /motor/state from its timer: a dead recorder can slow it, and the sim's
-    # forces, computed from late states, can then be off in a redone trial (seen 2 in 5 runs
-    # before the DAQ fix). Kept non-strict until motor_node publishes off its control thread.
-    pytest.param('recorder', id='recorder', marks=[pytest.mark.daq_fix, pytest.mark.xfail(
-        strict=False, reason='motor_node /motor/state can still be slowed by a dead reader')]),
+    # a dead recorder's shared-memory buffers used to block the DAQ's, then motor_node's
+    # publish (the sim's forces come from /motor/state): both publish from their own threads now
+    pytest.param('recorder', id='recorder', marks=[pytest.mark.daq_fix]),
     pytest.param('daq', id='daq'),
     pytest.param('motor', id='motor'),
     pytest.param('tunnel', id='tunnel'),
@@ -170,3 +172,82 @@ def test_kill9_mid_window_costs_at_most_that_trial(victim, baseline, tmp_path):
     # the fault costs the trial it hit: redone (a restart detected later may redo it once more)
     assert len(set(r['trial_id'] for r in records if r['event'] == 'trial_aborted')) <= 1, cost
     assert len(starts) <= N_TRIALS + 3, starts
+
+
+def _stall(pid: int, seconds: float) -> None:
+    """SIGSTOP a process group for ``seconds``, then SIGCONT it (always)."""
+    os.killpg(pid, signal.SIGSTOP)
+    try:
+        time.sleep(seconds)            # the length of the fault, not a wait for an event
+    finally:
+        os.killpg(pid, signal.SIGCONT)
+
+
+def acquired_rate(a, b) -> float:
+    dt = (b.header.stamp.sec - a.header.stamp.sec) + (b.header.stamp.nanosec - a.header.stamp.nanosec) / 1e9
+    return (b.samples_acquired - a.samples_acquired) / dt
+
+
+STALL_S = 5.0
+
+
+def test_sigstopped_recorder_then_monitor_5s_lose_nothing(baseline, tmp_path):
+    """The recorder stalled 5 s mid-window (second trial), then a reader of every topic stalled
+    5 s mid-window (third trial): the sweep completes in one run, nothing is lost, and the DAQ's
+    own counters show acquisition never stalled and never dropped a sample."""
+    from flap_common.ros import qos
+    from flap_msgs.msg import DaqStatus
+    from faultrig import SAMPLE_RATE_HZ
+    baseline = dict(baseline)
+    baseline_s = baseline.pop('_sweep_s')
+    cost: dict = {'victim': f'recorder, then a monitor: SIGSTOP {STALL_S:g} s each'}
+    monitor = None
+    with FaultRig(tmp_path) as rig:
+        try:
+            ft = rig.probe.collect(DaqStatus, '/ft/status', qos.STATE)
+            log = tmp_path / 'stalled_reader.log'
+            with open(log, 'w') as fh:
+                monitor = subprocess.Popen([sys.executable, '-u', str(Path(__file__).with_name('stalled_reader.py'))],
+                                           stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
+            wait_for(lambda: 'ready' in log.read_text() or monitor.poll() is not None, 120,
+                     'the monitor to receive samples and states')
+            assert monitor.poll() is None, log.read_text()
+            wait_for(lambda: len(ft) >= 2, 60, '/ft/status')
+            n_ft = len(ft) - 1
+            t0 = time.monotonic()
+            sweep = rig.flap_sweep(rig.plan_file(SWEEP_ID))
+            rig.wait_state(1, 'RECORD')
+            time.sleep(0.3)                          # inside the second trial's window
+            _stall(rig.procs['recorder'].proc.pid, STALL_S)
+            rig.wait_state(2, 'RECORD')
+            time.sleep(0.3)                          # inside the third trial's window
+            _stall(monitor.pid, STALL_S)
+            code = rig.finish(sweep)
+            assert code == 0, rig.output(sweep) + rig.logs()     # one run: nothing failed the sweep
+            cost['sweep_s'] = round(time.monotonic() - t0, 1)
+            cost['extra_s'] = round(cost['sweep_s'] - baseline_s, 1)
+            rig.at_rest()
+            seq = ft[n_ft:]
+            assert len(seq) >= 10, f'only {len(seq)} /ft/status during the sweep'
+            # acquisition kept its rate through both stalls and lost nothing: not in the device,
+            # not in the publish ring (it holds publish_buffer_s, far more than a 5 s stall)
+            assert acquired_rate(seq[0], seq[-1]) > 0.9 * SAMPLE_RATE_HZ
+            for a, b in zip(seq, seq[3:]):               # 3 s windows, under CPU load
+                assert acquired_rate(a, b) > 0.7 * SAMPLE_RATE_HZ, (a.samples_acquired, b.samples_acquired)
+            last = seq[-1]
+            assert (last.samples_dropped, last.stream_gaps, last.samples_publish_dropped) == (0, 0, 0), last
+            assert monitor.poll() is None, log.read_text()    # the stalled reader survived it too
+            rig.stop_recorder()
+            rows = rig.analyze()
+            records = check_run(rig, rows)
+        finally:
+            if monitor is not None and monitor.poll() is None:
+                monitor.kill()
+                monitor.wait(timeout=10)
+    assert_within_noise(rows, baseline)
+    starts = [r['trial_id'] for r in records if r['event'] == 'trial_started']
+    cost['trial_attempts_redone'] = len(starts) - N_TRIALS
+    cost['why'] = aborts(records)
+    report(**cost)
+    # a stall costs at most the trial it hit (redone), here none is expected
+    assert len(set(r['trial_id'] for r in records if r['event'] == 'trial_aborted')) <= 2, cost

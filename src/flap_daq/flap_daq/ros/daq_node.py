@@ -3,7 +3,7 @@
 Two threads of its own, so that no reader can stall acquisition:
 
 - acquisition reads blocks from the backend, feeds a tare in progress, checks saturation,
-  applies the tare offsets and puts the block in a bounded ring (``flap_daq.ring``); it never
+  applies the tare offsets and puts the block in a bounded ring (``flap_common.ring``); it never
   touches DDS.
 - publishing takes blocks from the ring and publishes them: the block as one
   flap_msgs/WrenchBlock, every sample as a WrenchStamped pre-serialised to CDR (stamp = the
@@ -36,11 +36,12 @@ from flap_common.ros import qos
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
+from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
 from flap_daq.backend import Backend, BackendFault, Block
 from flap_daq.calibration import GAMMA_SI_65_5_MAX, CalibrationError, load_calibration
+from flap_common.ring import BlockRing, RingDrainer
 from flap_common.wrench_cdr import WrenchStampedEncoder
-from flap_daq.ring import BlockRing
 from flap_daq.saturation import SaturationMonitor
 from flap_daq.sim_rig import BODY_CONFIGS
 from flap_daq.tare import AXES, MotorSnapshot, TareCollector, tare_refusal, unsteady_refusal
@@ -90,7 +91,7 @@ class DaqNode(Node):
         self.pub_wrench = self.create_publisher(WrenchStamped, topics.FT_WRENCH, qos.SENSOR)
         self.pub_block = self.create_publisher(WrenchBlock, topics.FT_BLOCK,
                                                qos.blocks(p['block_rate_hz']))
-        self.pub_status = self.create_publisher(DaqStatus, topics.FT_STATUS, qos.STATE)
+        self.pub_status = ThreadedPublisher(self, DaqStatus, topics.FT_STATUS, qos.STATE, capacity=10)
         self.pub_offsets = self.create_publisher(WrenchStamped, topics.FT_TARE_OFFSETS, qos.LATCHED)
         self.diag = DiagnosticsPublisher(self, hardware_id=self.backend.serial or self.backend_name)
         self.create_subscription(WingState, topics.MOTOR_STATE, self._on_wing_state, qos.STATE)
@@ -110,10 +111,10 @@ class DaqNode(Node):
         self.block_samples = max(self.read_samples, int(round(fs / p['block_rate_hz'])))
         self.ring: BlockRing = BlockRing(max(1, int(p['publish_buffer_s'] * fs)))
         self._stop = threading.Event()          # acquisition
-        self._stop_pub = threading.Event()      # publishing (after the ring is drained)
         self._thread = threading.Thread(target=self._acquire, name='daq-acquire', daemon=True)
-        self._pub_thread = threading.Thread(target=self._publish_loop, name='daq-publish', daemon=True)
-        self._pub_thread.start()
+        self._publisher = RingDrainer(self.ring, lambda item: self._publish_block(*item), 'daq-publish',
+                                      lambda exc: self.get_logger().error(f'publishing failed: {exc!r}'))
+        self._publisher.start()
         self._thread.start()
         self.get_logger().info(
             f'{self.backend_name} backend streaming {fs:g} Hz, '
@@ -352,20 +353,8 @@ class DaqNode(Node):
         slim = Block(block.first_index, block.t0_ns, block.sample_rate_hz, tared)
         self.ring.put((slim, stamps, tared), len(block))
 
-    def _publish_loop(self) -> None:
-        """Publishing side: may block in DDS without holding up acquisition."""
-        while not self._stop_pub.is_set():
-            item = self.ring.get(0.2)
-            if item is None:
-                continue
-            try:
-                self._publish_block(*item)
-            except Exception as exc:   # e.g. the context shutting down under us
-                if not self._stop_pub.is_set():
-                    self.get_logger().error(f'publishing failed: {exc!r}')
-
     def _publish_block(self, block: Block, stamps: np.ndarray, tared: np.ndarray) -> None:
-        """Every sample now (latency); the read joins the WrenchBlock being assembled."""
+        """Publishing side (may block in DDS without holding up acquisition): every sample now (latency); the read joins the WrenchBlock being assembled."""
         if self.publish_samples:
             publish = self.pub_wrench.publish
             for raw_msg in self.encoder.encode(stamps, tared):
@@ -543,16 +532,10 @@ class DaqNode(Node):
         self._stop.set()
         self._thread.join(timeout=3.0)
         self.backend.stop()
-        deadline = time.monotonic() + self.drain_s   # readers (the recorder) stop after us
-        while self.ring.held_samples and self._pub_thread.is_alive() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        left = self.ring.held_samples
+        left = self._publisher.drain(self.drain_s)   # readers (the recorder) stop after us
         if left:
             self.get_logger().warning(f'{left} acquired samples were not published before exit')
-        self._stop_pub.set()
-        self.ring.close()
-        self._pub_thread.join(timeout=3.0)
-        if not self._pub_thread.is_alive():
+        if self._publisher.stop(3.0):
             try:
                 self._flush_block()             # the last partial WrenchBlock
             except Exception:                   # the context may be gone already

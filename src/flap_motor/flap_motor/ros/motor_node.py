@@ -30,6 +30,7 @@ from flap_common.ros import qos
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
+from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec
 from flap_motor.backends.sim_motor import SimMotor
 from flap_motor.backends.sim_pitch import SimPitchArm
@@ -95,8 +96,11 @@ class MotorNode(Node):
                                        'simulated (allow_sim_pitch:=true); pitch_rad is NOT the '
                                        "model's pitch. Bench work only!")
 
-        self.pub_state = self.create_publisher(WingState, topics.MOTOR_STATE, qos.STATE)
-        self.pub_beat = self.create_publisher(Wingbeat, topics.MOTOR_WINGBEAT, qos.EVENTS)
+        # published from threads of their own: a dead or stalled reader never holds up the tick
+        # (the watchdog, the ramps); state keeps the newest second, wingbeats ~10 min of them
+        self.pub_state = ThreadedPublisher(self, WingState, topics.MOTOR_STATE, qos.STATE,
+                                           capacity=max(10, int(p['state_rate_hz'])))
+        self.pub_beat = ThreadedPublisher(self, Wingbeat, topics.MOTOR_WINGBEAT, qos.EVENTS, capacity=10000)
         self.diag = DiagnosticsPublisher(self, hardware_id=f'wingbeat-motor-{self.backend_name}')
         self.create_subscription(Header, topics.MOTOR_HEARTBEAT, self._on_heartbeat, qos.STATE)
         self.create_service(SetWingbeat, topics.MOTOR_SET_WINGBEAT, self._on_set_wingbeat)
@@ -447,6 +451,8 @@ class MotorNode(Node):
             self.ctl.backend.close()
         except Exception as exc:
             log.error(f'shutdown: closing the backend failed: {exc}')
+        for pub in (self.pub_beat, self.pub_state):
+            pub.close(drain_s=1.0)
 
 
 def main(args=None) -> int:

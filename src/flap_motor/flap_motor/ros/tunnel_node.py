@@ -27,6 +27,7 @@ from flap_common.ros import qos
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
+from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec
 from flap_motor.air import AirState
 from flap_motor.backends.abb_fan import AbbConfig, AbbFan
@@ -126,7 +127,9 @@ class TunnelNode(Node):
             raise ParameterError(f'tunnel_node: {exc}') from exc
         self.add_on_set_parameters_callback(self._on_params)
 
-        self.pub = self.create_publisher(TunnelState, topics.TUNNEL_STATE, qos.STATE)
+        # from a thread of its own: a dead or stalled reader never holds up the tick (fan lease)
+        self.pub = ThreadedPublisher(self, TunnelState, topics.TUNNEL_STATE, qos.STATE,
+                                     capacity=max(10, int(rate)))
         hw = f'abb-{abb["host"]}:{abb["port"]}' if self.backend_name == 'abb' else self.backend_name
         self.diag = DiagnosticsPublisher(self, hardware_id=f'tunnel-{hw}')
         self.create_service(SetWindSpeed, topics.TUNNEL_SET_WIND, self._on_set)
@@ -274,6 +277,7 @@ class TunnelNode(Node):
         if self.backend_name == 'manual':
             if ctl.setpoint > 0:
                 log.warn('shutdown: OPERATOR, switch the tunnel fan off')
+            self.pub.close(drain_s=1.0)
             return
         ok, text = ctl.stop(self._now_ns(), 'shutdown')
         if ok:
@@ -298,6 +302,7 @@ class TunnelNode(Node):
             log.error('shutdown: the drive did not confirm the ramp stop. CHECK THE FAN')
         if self.backend_name == 'abb':
             ctl.fan.close()
+        self.pub.close(drain_s=1.0)
 
 
 def main(args=None) -> int:

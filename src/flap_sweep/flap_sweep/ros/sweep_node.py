@@ -44,6 +44,7 @@ from flap_common.rig import Rig
 from flap_common.ros import qos
 from flap_common.ros.main import run
 from flap_common.ros.params import declare
+from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
 from flap_sweep import state_machine as sm
 from flap_sweep.journal import Journal, completed_ids, journal_path, read_journal
@@ -137,11 +138,15 @@ class SweepNode(Node):
                     range=(5.0, 100.0))
         tick_rate = d('tick_rate_hz', 50.0, 'state machine poll rate [Hz]', range=(5.0, 500.0))
 
-        self.pub_events = self.create_publisher(TrialEvent, topics.SWEEP_EVENTS, qos.EVENTS)
-        self.pub_status = self.create_publisher(SweepStatus, topics.SWEEP_STATUS, qos.LATCHED)
+        # events, status, heartbeats and drift offsets are published from threads of their own: a
+        # dead or stalled reader (recorder, monitor, a killed motor) never freezes the state
+        # machine or the lease. Events are kept (10000 queued, far more than a stall lasts); a
+        # lost one would cost its trial only (the recorder confirms every window it holds whole).
+        self.pub_events = ThreadedPublisher(self, TrialEvent, topics.SWEEP_EVENTS, qos.EVENTS, capacity=10000)
+        self.pub_status = ThreadedPublisher(self, SweepStatus, topics.SWEEP_STATUS, qos.LATCHED, capacity=100)
         self.pub_rig = self.create_publisher(RigDescription, topics.RIG_DESCRIPTION, qos.LATCHED)
-        self.pub_heartbeats = [self.create_publisher(Header, t, qos.STATE) for t in HEARTBEAT_TOPICS]
-        self.pub_drift = self.create_publisher(DriftOffsets, topics.SWEEP_DRIFT_OFFSETS, qos.EVENTS)
+        self.pub_heartbeats = [ThreadedPublisher(self, Header, t, qos.STATE, capacity=10) for t in HEARTBEAT_TOPICS]
+        self.pub_drift = ThreadedPublisher(self, DriftOffsets, topics.SWEEP_DRIFT_OFFSETS, qos.EVENTS, capacity=10000)
 
         self.motor_state: Optional[WingState] = None
         self.motor_time = 0.0
@@ -630,6 +635,13 @@ class SweepNode(Node):
     # ------------------------------------------------------------------ shutdown
     def safe_shutdown(self, executor) -> None:
         """Stop the wings (and the wind, if the plan says so) before the process exits."""
+        try:
+            self._safe_shutdown(executor)
+        finally:
+            for pub in (self.pub_events, self.pub_drift, self.pub_status, *self.pub_heartbeats):
+                pub.close(drain_s=1.0)
+
+    def _safe_shutdown(self, executor) -> None:
         r = self.run
         if r is None:
             return
