@@ -99,7 +99,7 @@ def baseline(tmp_path_factory) -> dict[str, dict]:
         rig.stop_recorder()
         rows = rig.analyze()
         records = check_run(rig, rows)
-    assert sum(r['event'] == 'trial_started' for r in records) == N_TRIALS   # nothing redone
+    assert sum(r['event'] == 'trial_started' for r in records) == N_TRIALS, aborts(records)  # nothing redone
     report(victim='none', sweep_s=round(took, 1), trials_redone=0)
     rows = by_id(rows)
     rows['_sweep_s'] = took
@@ -236,6 +236,10 @@ def test_sigstopped_recorder_then_monitor_5s_lose_nothing(baseline, tmp_path):
                 assert acquired_rate(a, b) > 0.7 * SAMPLE_RATE_HZ, (a.samples_acquired, b.samples_acquired)
             last = seq[-1]
             assert (last.samples_dropped, last.stream_gaps, last.samples_publish_dropped) == (0, 0, 0), last
+            # what the stalls did to the streams (reported, not asserted: a loaded machine is slow)
+            cost['ft_min_published_rate_hz'] = round(min(s.effective_rate_hz for s in seq), 1)
+            stamps = sorted(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in rig.motor)
+            cost['motor_state_max_gap_s'] = round(max(b - a for a, b in zip(stamps, stamps[1:])), 3)
             assert monitor.poll() is None, log.read_text()    # the stalled reader survived it too
             rig.stop_recorder()
             rows = rig.analyze()

@@ -13,7 +13,8 @@ def test_every_message_arrives_in_order_and_close_drains():
     sender, reader = Probe('tp_sender'), Probe('tp_reader')
     try:
         got = reader.collect(Header, '/test/threaded', qos.EVENTS)
-        pub = ThreadedPublisher(sender.node, Header, '/test/threaded', qos.EVENTS, capacity=1000)
+        pub = ThreadedPublisher(sender.node, sender.node.create_publisher(Header, '/test/threaded', qos.EVENTS),
+                                capacity=1000)
         wait_for(lambda: pub.publisher.get_subscription_count() == 1, 30, 'the reader to match')
         for i in range(300):
             pub.publish(Header(frame_id=str(i)))

@@ -25,8 +25,9 @@ class DiagnosticsPublisher:
     def __init__(self, node, hardware_id: str) -> None:
         self._node = node
         self._hardware_id = hardware_id
+        self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
         # from a thread of its own: a stalled /diagnostics reader never holds up the node's loop
-        self._pub = ThreadedPublisher(node, DiagnosticArray, DIAGNOSTICS, 10, capacity=50)
+        self._pub = ThreadedPublisher(node, self._pub, capacity=50)
 
     def publish(self, name: str, level: int, message: str, values: Mapping[str, object]) -> None:
         status = DiagnosticStatus(

@@ -10,22 +10,20 @@ drop is logged as an error and counted (``dropped``).
 """
 from __future__ import annotations
 
-from typing import Any
-
 from flap_common.ring import BlockRing, RingDrainer
 
 
 class ThreadedPublisher:
-    """``node.create_publisher(msg_type, topic, qos)`` published from its own thread."""
+    """A publisher of ``node`` (from ``node.create_publisher``), published from its own thread:
+    ``pub = ThreadedPublisher(node, node.create_publisher(...), capacity=...)``."""
 
-    def __init__(self, node, msg_type, topic: str, qos_profile, capacity: int,
-                 **publisher_kwargs: Any) -> None:
+    def __init__(self, node, publisher, capacity: int) -> None:
         self._node = node
-        self.topic = topic
-        self.publisher = node.create_publisher(msg_type, topic, qos_profile, **publisher_kwargs)
+        self.publisher = publisher
+        self.topic: str = publisher.topic_name
         self.ring: BlockRing = BlockRing(capacity)
         self._reported = 0
-        name = 'pub' + topic.replace('/', '-')
+        name = 'pub' + self.topic.replace('/', '-')
         self.drainer = RingDrainer(self.ring, self.publisher.publish, name[:15], self._on_error).start()
 
     def publish(self, msg) -> None:

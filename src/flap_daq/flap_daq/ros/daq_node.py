@@ -91,7 +91,7 @@ class DaqNode(Node):
         self.pub_wrench = self.create_publisher(WrenchStamped, topics.FT_WRENCH, qos.SENSOR)
         self.pub_block = self.create_publisher(WrenchBlock, topics.FT_BLOCK,
                                                qos.blocks(p['block_rate_hz']))
-        self.pub_status = ThreadedPublisher(self, DaqStatus, topics.FT_STATUS, qos.STATE, capacity=10)
+        self.pub_status = self.create_publisher(DaqStatus, topics.FT_STATUS, qos.STATE)
         self.pub_offsets = self.create_publisher(WrenchStamped, topics.FT_TARE_OFFSETS, qos.LATCHED)
         self.diag = DiagnosticsPublisher(self, hardware_id=self.backend.serial or self.backend_name)
         self.create_subscription(WingState, topics.MOTOR_STATE, self._on_wing_state, qos.STATE)
@@ -99,6 +99,7 @@ class DaqNode(Node):
         self.create_service(Trigger, '~/tare', self._on_tare,
                             callback_group=MutuallyExclusiveCallbackGroup())
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.pub_status = ThreadedPublisher(self, self.pub_status, capacity=10)   # never blocks the executor
         self.create_timer(1.0, self._publish_status)
         self._publish_offsets()
 

@@ -96,11 +96,8 @@ class MotorNode(Node):
                                        'simulated (allow_sim_pitch:=true); pitch_rad is NOT the '
                                        "model's pitch. Bench work only!")
 
-        # published from threads of their own: a dead or stalled reader never holds up the tick
-        # (the watchdog, the ramps); state keeps the newest second, wingbeats ~10 min of them
-        self.pub_state = ThreadedPublisher(self, WingState, topics.MOTOR_STATE, qos.STATE,
-                                           capacity=max(10, int(p['state_rate_hz'])))
-        self.pub_beat = ThreadedPublisher(self, Wingbeat, topics.MOTOR_WINGBEAT, qos.EVENTS, capacity=10000)
+        self.pub_state = self.create_publisher(WingState, topics.MOTOR_STATE, qos.STATE)
+        self.pub_beat = self.create_publisher(Wingbeat, topics.MOTOR_WINGBEAT, qos.EVENTS)
         self.diag = DiagnosticsPublisher(self, hardware_id=f'wingbeat-motor-{self.backend_name}')
         self.create_subscription(Header, topics.MOTOR_HEARTBEAT, self._on_heartbeat, qos.STATE)
         self.create_service(SetWingbeat, topics.MOTOR_SET_WINGBEAT, self._on_set_wingbeat)
@@ -112,6 +109,10 @@ class MotorNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._last_tick = None
         self._index = 0
+        # published from threads of their own: a dead or stalled reader never holds up the tick
+        # (the watchdog, the ramps); state keeps the newest second, wingbeats ~10 min of them
+        self.pub_state = ThreadedPublisher(self, self.pub_state, capacity=max(10, int(p['state_rate_hz'])))
+        self.pub_beat = ThreadedPublisher(self, self.pub_beat, capacity=10000)
         self.create_timer(1.0 / p['state_rate_hz'], self._tick)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f'motor_node ready: backend {self.backend_name}, pitch_backend '

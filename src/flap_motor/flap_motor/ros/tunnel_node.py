@@ -127,9 +127,7 @@ class TunnelNode(Node):
             raise ParameterError(f'tunnel_node: {exc}') from exc
         self.add_on_set_parameters_callback(self._on_params)
 
-        # from a thread of its own: a dead or stalled reader never holds up the tick (fan lease)
-        self.pub = ThreadedPublisher(self, TunnelState, topics.TUNNEL_STATE, qos.STATE,
-                                     capacity=max(10, int(rate)))
+        self.pub = self.create_publisher(TunnelState, topics.TUNNEL_STATE, qos.STATE)
         hw = f'abb-{abb["host"]}:{abb["port"]}' if self.backend_name == 'abb' else self.backend_name
         self.diag = DiagnosticsPublisher(self, hardware_id=f'tunnel-{hw}')
         self.create_service(SetWindSpeed, topics.TUNNEL_SET_WIND, self._on_set)
@@ -142,6 +140,8 @@ class TunnelNode(Node):
         self.create_subscription(FluidPressure, topics.TUNNEL_STATIC_PRESSURE, self._on_p, sensor)
         self.create_subscription(Temperature, topics.TUNNEL_TEMPERATURE, self._on_t, sensor)
         self._tick_now = None
+        # from a thread of its own: a dead or stalled reader never holds up the tick (fan lease)
+        self.pub = ThreadedPublisher(self, self.pub, capacity=max(10, int(rate)))
         self.create_timer(1.0 / rate, self._tick)
         self.create_timer(1.0, self._diagnostics)
         log = self.get_logger()

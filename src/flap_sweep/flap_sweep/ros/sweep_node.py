@@ -138,15 +138,11 @@ class SweepNode(Node):
                     range=(5.0, 100.0))
         tick_rate = d('tick_rate_hz', 50.0, 'state machine poll rate [Hz]', range=(5.0, 500.0))
 
-        # events, status, heartbeats and drift offsets are published from threads of their own: a
-        # dead or stalled reader (recorder, monitor, a killed motor) never freezes the state
-        # machine or the lease. Events are kept (10000 queued, far more than a stall lasts); a
-        # lost one would cost its trial only (the recorder confirms every window it holds whole).
-        self.pub_events = ThreadedPublisher(self, TrialEvent, topics.SWEEP_EVENTS, qos.EVENTS, capacity=10000)
-        self.pub_status = ThreadedPublisher(self, SweepStatus, topics.SWEEP_STATUS, qos.LATCHED, capacity=100)
+        self.pub_events = self.create_publisher(TrialEvent, topics.SWEEP_EVENTS, qos.EVENTS)
+        self.pub_status = self.create_publisher(SweepStatus, topics.SWEEP_STATUS, qos.LATCHED)
         self.pub_rig = self.create_publisher(RigDescription, topics.RIG_DESCRIPTION, qos.LATCHED)
-        self.pub_heartbeats = [ThreadedPublisher(self, Header, t, qos.STATE, capacity=10) for t in HEARTBEAT_TOPICS]
-        self.pub_drift = ThreadedPublisher(self, DriftOffsets, topics.SWEEP_DRIFT_OFFSETS, qos.EVENTS, capacity=10000)
+        self.pub_heartbeats = [self.create_publisher(Header, t, qos.STATE) for t in HEARTBEAT_TOPICS]
+        self.pub_drift = self.create_publisher(DriftOffsets, topics.SWEEP_DRIFT_OFFSETS, qos.EVENTS)
 
         self.motor_state: Optional[WingState] = None
         self.motor_time = 0.0
@@ -194,6 +190,14 @@ class SweepNode(Node):
                                     goal_callback=self._on_goal, cancel_callback=self._on_cancel)
         self.run: Optional[_Run] = None
         self._busy = False
+        # events, status, heartbeats and drift offsets are published from threads of their own: a
+        # dead or stalled reader (recorder, monitor, a killed motor) never freezes the state
+        # machine or the lease. Events are kept (10000 queued, far more than a stall lasts); a
+        # lost one would cost its trial only (the recorder confirms every window it holds whole).
+        self.pub_events = ThreadedPublisher(self, self.pub_events, capacity=10000)
+        self.pub_status = ThreadedPublisher(self, self.pub_status, capacity=100)
+        self.pub_heartbeats = [ThreadedPublisher(self, pub, capacity=10) for pub in self.pub_heartbeats]
+        self.pub_drift = ThreadedPublisher(self, self.pub_drift, capacity=10000)
         self.create_timer(1.0 / hb_rate, self._heartbeat)
         self.create_timer(1.0 / tick_rate, self._tick)
         self.create_timer(1.0, self._periodic)
