@@ -291,3 +291,56 @@ def test_a_trial_is_confirmed_only_when_its_segment_holds_it_whole(tmp_path):
     assert [t.trial_id for t in got] == ['whole']
     meta = (tmp_path / 'run' / 'metadata.yaml').read_text()
     assert f'sweep/whole@{end}' in meta and 'holed' not in meta
+
+
+def _flapping_event(event: int, trial_id: str, stamp_ns: int, n_wingbeats: int) -> bytes:
+    t = TS.types
+    spec = t['flap_msgs/msg/TrialSpec'](trial_id, 'full', True, 4.0, 4.0, 0.0, n_wingbeats, 0.0)
+    msg = t['flap_msgs/msg/TrialEvent'](t['std_msgs/msg/Header'](
+        t['builtin_interfaces/msg/Time'](stamp_ns // 10**9, stamp_ns % 10**9), ''), event, 'sweep', spec)
+    return bytes(TS.serialize_cdr(msg, 'flap_msgs/msg/TrialEvent'))
+
+
+def _wingbeat_cdr(index: int, stamp_ns: int) -> bytes:
+    t = TS.types
+    msg = t['flap_msgs/msg/Wingbeat'](t['std_msgs/msg/Header'](
+        t['builtin_interfaces/msg/Time'](stamp_ns // 10**9, stamp_ns % 10**9), 'wingbeat_motor'), index, 0.25)
+    return bytes(TS.serialize_cdr(msg, 'flap_msgs/msg/Wingbeat'))
+
+
+def test_a_flapping_trial_rolls_only_once_its_wingbeats_are_in_and_without_them_is_not_whole(tmp_path):
+    """A stalled recorder can get a window's wingbeats seconds after its samples (the reliable
+    repair of a stopped reader): the segment waits for the n + 1 wingbeat stamps inside the
+    window (roll_timeout_s at most); a window whose wingbeats never came is not confirmed."""
+    clock = FakeClock()
+    got = []
+    bag = make_bag(tmp_path / 'run', clock, roll_delay_s=0.2, roll_timeout_s=3.0, on_trial_closed=got.append)
+    bag.register('/motor/wingbeat', 'flap_msgs/msg/Wingbeat')
+    bag.open()
+    k = stream(bag, clock, 0, RATE // 2)
+    start = clock.t
+    bag.write('/sweep/events', _flapping_event(0, 'late-beats', start, 3))
+    beats = [start + i * RATE // 4 * DT + DT for i in range(4)]     # 4 stamps at 4 Hz inside
+    k = stream(bag, clock, k, RATE)
+    end = clock.t
+    bag.write('/sweep/events', _flapping_event(1, 'late-beats', end, 3))
+    k = stream(bag, clock, k, RATE // 2)                            # samples past END + 0.2 s
+    assert bag.segment_count == 0 and got == [], 'rolled without the wingbeats'
+    for i, stamp in enumerate(beats[:3]):
+        bag.write('/motor/wingbeat', _wingbeat_cdr(i, stamp))
+    assert bag.segment_count == 0, 'rolled with 3 of the 4 wingbeat stamps'
+    bag.write('/motor/wingbeat', _wingbeat_cdr(3, beats[3]))        # the last one: roll now
+    assert bag.segment_count == 1
+    assert [(t.trial_id, t.start_ns, t.end_ns) for t in got] == [('late-beats', start, end)]
+    # wingbeats that never come: the roll waits roll_timeout_s, the trial is not whole
+    bag.write('/sweep/events', _flapping_event(0, 'no-beats', clock.t, 3))
+    bag.write('/motor/wingbeat', _wingbeat_cdr(9, clock.t + DT))      # one only
+    k = stream(bag, clock, k, RATE)
+    bag.write('/sweep/events', _flapping_event(1, 'no-beats', clock.t, 3))
+    k = stream(bag, clock, k, RATE)
+    assert bag.segment_count == 1, 'rolled before roll_timeout_s'
+    k = stream(bag, clock, k, RATE * 5 // 2)
+    assert bag.segment_count == 2
+    bag.close()
+    assert [t.trial_id for t in got] == ['late-beats']
+    assert 'no-beats' not in (tmp_path / 'run' / 'metadata.yaml').read_text()

@@ -13,8 +13,10 @@ Bag layout (one directory per recording, a standard rosbag2 "split" bag)::
 Segments roll
 - after each trial END or ABORT on /sweep/events, once the sample stream (/ft/wrench) has
   delivered a sample stamped ``roll_delay_s`` past the END stamp (samples can lag the
-  events by seconds under load; ``roll_timeout_s`` after END at the latest), so every
-  completed trial, with all its samples, is in a closed, complete file, and
+  events by seconds under load; ``roll_timeout_s`` after END at the latest) and, for a
+  flapping trial, /motor/wingbeat has delivered the n + 1 wingbeat stamps inside the window
+  (a stalled recorder may get them seconds after the samples, by the reliable repair), so
+  every completed trial, with all its samples and wingbeats, is in a closed, complete file, and
 - outside trial windows, when a segment is older than ``segment_max_s``.
 A trial window is never split. Every new segment starts with the last message of each
 latched topic (/rig/description, /ft/tare_offsets, /sweep/status) re-recorded with the
@@ -27,7 +29,9 @@ intact; ``recover(BAG)`` (run automatically when a recorder starts on an existin
 file holding everything up to the last flush, i.e. at most ``flush_period_s`` is lost.
 
 Whole trials: a trial whose START and END events are in one segment, with /ft/wrench samples
-from START to END and no gap above ``max_gap_periods`` sample periods, is *whole*. When its
+from START to END and no gap above ``max_gap_periods`` sample periods, and (flapping, with
+/motor/wingbeat recorded) the n_wingbeats + 1 wingbeat stamps the analysis averages between, is
+*whole*. When its
 segment closes, ``on_trial_closed(TrialClosed)`` is called (the recorder republishes the END
 event on /recorder/trials, latched, so the sweep completes the trial only then) and
 metadata.yaml lists it in custom_data ``flap.whole_trials``. A trial that started before the
@@ -51,7 +55,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys.store import Typestore
 
-from flap_common.topics import FT_WRENCH, SWEEP_EVENTS
+from flap_common.topics import FT_WRENCH, MOTOR_WINGBEAT, SWEEP_EVENTS
 from flap_bag import metadata as bag_metadata
 from flap_bag.metadata import FileInfo, TopicCount
 from flap_bag.recovery import recover_segment
@@ -77,8 +81,10 @@ class TrialClosed:
 class TrialWatch:
     """Checks that the samples of one trial window [START, END] arrived without gaps."""
 
-    def __init__(self, sweep_id: str, trial_id: str, start_ns: int) -> None:
+    def __init__(self, sweep_id: str, trial_id: str, start_ns: int, wingbeats_needed: int = 0) -> None:
         self.sweep_id, self.trial_id, self.start_ns = sweep_id, trial_id, int(start_ns)
+        self.wingbeats_needed = int(wingbeats_needed)   # stamps inside the window (n + 1), 0: none
+        self._beats: list[int] = []
         self.end_ns: Optional[int] = None
         self.event = b''
         self.first: Optional[int] = None     # first sample stamp >= START - ...
@@ -106,9 +112,23 @@ class TrialWatch:
         self.last = max(stamp_ns, self.last or stamp_ns)
         self.n += 1
 
+    def wingbeat(self, stamp_ns: int) -> None:
+        if stamp_ns >= self.start_ns and (self.end_ns is None or stamp_ns <= self.end_ns):
+            self._beats.append(stamp_ns)
+
+    @property
+    def wingbeats_in(self) -> bool:
+        """The wingbeat stamps the window needs are all in (always, if it needs none)."""
+        if not self.wingbeats_needed:
+            return True
+        return self.end_ns is not None and sum(
+            self.start_ns <= s <= self.end_ns for s in self._beats) >= self.wingbeats_needed
+
     def whole(self, max_gap_periods: float) -> bool:
-        """END seen, samples from START (or just before) to past END, no gap too long."""
-        if self.end_ns is None or self.first is None or self.last is None or self.n < 2:
+        """END seen, samples from START (or just before) to past END, no gap too long, and the
+        window's wingbeats recorded."""
+        if (self.end_ns is None or self.first is None or self.last is None or self.n < 2
+                or not self.wingbeats_in):
             return False
         period = (self.last - self.first) / (self.n - 1)
         tol = max_gap_periods * period
@@ -178,6 +198,7 @@ class SegmentedBag:
                  segment_max_s: float = 60.0, flush_period_s: float = 1.0,
                  roll_delay_s: float = 0.5, roll_timeout_s: float = 10.0,
                  sample_topic: str = FT_WRENCH, fsync: bool = False,
+                 wingbeat_topic: str = MOTOR_WINGBEAT,
                  clock_ns: Callable[[], int] = time.time_ns, max_gap_periods: float = 5.0,
                  on_trial_closed: Optional[Callable[[TrialClosed], None]] = None) -> None:
         if storage not in STORAGES:
@@ -194,6 +215,7 @@ class SegmentedBag:
         self.roll_delay_ns = int(roll_delay_s * 1e9)
         self.roll_timeout_ns = int(max(roll_timeout_s, roll_delay_s) * 1e9)
         self.sample_topic = sample_topic
+        self.wingbeat_topic = wingbeat_topic
         self.fsync = fsync
         self.clock_ns = clock_ns
         self.topics: dict[str, _Topic] = {}
@@ -213,6 +235,7 @@ class SegmentedBag:
         self._in_trial = False
         self._roll_at_ns: Optional[int] = None
         self._roll_after_stamp: Optional[int] = None
+        self._samples_in = False                      # a sample past END + roll_delay arrived
         self.max_gap_periods = max_gap_periods
         self.on_trial_closed = on_trial_closed
         self.whole_trials: list[TrialClosed] = []     # confirmed since this recorder started
@@ -284,8 +307,19 @@ class SegmentedBag:
                     watch.sample(stamp)
                 self._sampling = [w for w in self._sampling if not w.complete]
             if self._roll_after_stamp is not None and stamp >= self._roll_after_stamp:
-                self._roll_at_ns = t_ns        # the trial's samples are all in: roll now
+                self._samples_in = True        # the trial's samples are all in
+                self._roll_when_in(t_ns)
+        elif topic == self.wingbeat_topic and (self._watch is not None or self._ended):
+            stamp = header_stamp_ns(data)
+            for watch in ([self._watch] if self._watch is not None else []) + self._ended:
+                watch.wingbeat(stamp)
+            self._roll_when_in(t_ns)
         self.tick(t_ns)
+
+    def _roll_when_in(self, t_ns: int) -> None:
+        """Roll now if the ended windows have their samples and their wingbeats."""
+        if self._samples_in and all(w.wingbeats_in for w in self._ended):
+            self._roll_at_ns = t_ns
 
     def _write(self, topic: str, data: bytes, t_ns: int) -> None:
         conn = self._conns.get(topic)
@@ -310,7 +344,9 @@ class SegmentedBag:
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         watch, self._watch = self._watch, None
         if msg.event == TRIAL_START:
-            self._watch = TrialWatch(msg.sweep_id, msg.spec.trial_id, stamp)
+            flapping = msg.spec.frequency_hz > 0 and msg.spec.n_wingbeats > 0
+            needed = msg.spec.n_wingbeats + 1 if flapping and self.wingbeat_topic in self.topics else 0
+            self._watch = TrialWatch(msg.sweep_id, msg.spec.trial_id, stamp, needed)
         elif (msg.event == TRIAL_END and watch is not None and watch.trial_id == msg.spec.trial_id
               and watch.sweep_id == msg.sweep_id):
             watch.end_ns, watch.event = stamp, bytes(data)
@@ -325,6 +361,7 @@ class SegmentedBag:
             if self.sample_topic in self.topics:
                 self._roll_after_stamp = stamp + self.roll_delay_ns
                 self._roll_at_ns = t_ns + self.roll_timeout_ns
+                self._samples_in = False
             else:
                 self._roll_at_ns = t_ns + self.roll_delay_ns
         else:
@@ -383,6 +420,7 @@ class SegmentedBag:
         self._segment_open_ns = self._last_flush_ns = now
         self._segment_start, self._segment_end = 2**63 - 1, 0
         self._roll_at_ns = self._roll_after_stamp = None
+        self._samples_in = False
         for topic, data in self._latched_cache.items():
             self._write(topic, data, now)
 
