@@ -9,7 +9,8 @@ Bag layout (details in ``flap_bag.segments``)::
     BAG/metadata.yaml      rosbag2 v9, lists the closed segments (rewritten atomically)
     BAG/BAG_<i>.mcap       closed segments, each a complete indexed MCAP (or .db3) file;
                            a segment closes after each trial END/ABORT (once /ft/wrench
-                           is roll_delay_s past the END stamp, roll_timeout_s at most) and,
+                           is roll_delay_s past the END stamp and a flapping window's
+                           wingbeats are in, roll_timeout_s at most) and,
                            outside trials, every segment_max_s; latched topics
                            (/rig/description, /ft/tare_offsets, /sweep/status) are
                            re-recorded at the start of every segment
@@ -21,8 +22,8 @@ PlotJuggler read the files. After a kill -9: restart the recorder on the same ba
 (it recovers the open segment and appends), or run
 ``python -m flap_bag.segments recover BAG``; at most flush_period_s is lost.
 
-Each trial the bag holds whole (START, END and gap-free /ft/wrench samples in one closed
-segment) is confirmed by republishing its END event on /recorder/trials (latched, depth 100):
+Each trial the bag holds whole (START, END, gap-free /ft/wrench samples and, flapping, its
+n + 1 /motor/wingbeat stamps in one closed segment) is confirmed by republishing its END event on /recorder/trials (latched, depth 100):
 the sweep completes a trial only once this confirmation arrives.
 
 Parameters: bag_path, storage (mcap|sqlite3), topics, segment_max_s, flush_period_s,
