@@ -355,7 +355,7 @@ class DaqNode(Node):
         self.ring.put((slim, stamps, tared), len(block))
 
     def _publish_block(self, block: Block, stamps: np.ndarray, tared: np.ndarray) -> None:
-        """Publishing side (may block in DDS without holding up acquisition): every sample now (latency); the read joins the WrenchBlock being assembled."""
+        """Every sample now (latency); the read joins the WrenchBlock being assembled."""
         if self.publish_samples:
             publish = self.pub_wrench.publish
             for raw_msg in self.encoder.encode(stamps, tared):
