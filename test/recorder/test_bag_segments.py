@@ -344,3 +344,30 @@ def test_a_flapping_trial_rolls_only_once_its_wingbeats_are_in_and_without_them_
     bag.close()
     assert [t.trial_id for t in got] == ['late-beats']
     assert 'no-beats' not in (tmp_path / 'run' / 'metadata.yaml').read_text()
+
+
+def test_a_start_event_received_after_samples_stamped_past_it_still_makes_a_whole_trial(tmp_path):
+    """Events can lag the samples they are stamped among (seen: START 12 ms late at 1 kHz): the
+    samples that arrived first still count for the window, so it is whole, and a real gap is not."""
+    clock = FakeClock()
+    got = []
+    bag = make_bag(tmp_path / 'run', clock, roll_delay_s=0.2, on_trial_closed=got.append)
+    bag.open()
+    k = stream(bag, clock, 0, RATE // 2)
+    start = clock.t + DT // 2
+    k = stream(bag, clock, k, 20)                       # 20 samples stamped after START ...
+    bag.write('/sweep/events', event_cdr(0, 'late-start', start))   # ... then START arrives
+    k = stream(bag, clock, k, RATE)
+    bag.write('/sweep/events', event_cdr(1, 'late-start', clock.t))
+    k = stream(bag, clock, k, RATE // 2)
+    assert [t.trial_id for t in got] == ['late-start'] and got[0].n_samples >= RATE + 20
+    # the same late START, but the samples just after it had a 50 ms hole: not whole
+    start = clock.t + DT // 2
+    clock.t += 50 * DT
+    k = stream(bag, clock, k + 50, 20)
+    bag.write('/sweep/events', event_cdr(0, 'holed-start', start))
+    k = stream(bag, clock, k, RATE)
+    bag.write('/sweep/events', event_cdr(1, 'holed-start', clock.t))
+    k = stream(bag, clock, k, RATE // 2)
+    bag.close()
+    assert [t.trial_id for t in got] == ['late-start']

@@ -46,6 +46,7 @@ import os
 import shutil
 import sys
 import time
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Optional, Sequence
@@ -236,6 +237,7 @@ class SegmentedBag:
         self._roll_at_ns: Optional[int] = None
         self._roll_after_stamp: Optional[int] = None
         self._samples_in = False                      # a sample past END + roll_delay arrived
+        self._recent: deque[bytes] = deque(maxlen=20000)   # the latest samples (~2 s at 9 kHz)
         self.max_gap_periods = max_gap_periods
         self.on_trial_closed = on_trial_closed
         self.whole_trials: list[TrialClosed] = []     # confirmed since this recorder started
@@ -297,24 +299,37 @@ class SegmentedBag:
             self._latched_cache[topic] = bytes(data)
         if topic == SWEEP_EVENTS:
             self._on_trial_event(data, t_ns)
-        elif topic == self.sample_topic and (self._watch is not None or self._sampling
-                                             or self._roll_after_stamp is not None):
-            stamp = header_stamp_ns(data)      # (outside windows: no per-sample cost at all)
-            if self._watch is not None:
-                self._watch.sample(stamp)
-            if self._sampling:
-                for watch in self._sampling:
-                    watch.sample(stamp)
-                self._sampling = [w for w in self._sampling if not w.complete]
-            if self._roll_after_stamp is not None and stamp >= self._roll_after_stamp:
-                self._samples_in = True        # the trial's samples are all in
-                self._roll_when_in(t_ns)
+        elif topic == self.sample_topic:
+            self._recent.append(data)          # a START received late still sees these
+            if self._watch is not None or self._sampling or self._roll_after_stamp is not None:
+                stamp = header_stamp_ns(data)  # (outside windows: no per-sample parsing)
+                if self._watch is not None:
+                    self._watch.sample(stamp)
+                if self._sampling:
+                    for watch in self._sampling:
+                        watch.sample(stamp)
+                    self._sampling = [w for w in self._sampling if not w.complete]
+                if self._roll_after_stamp is not None and stamp >= self._roll_after_stamp:
+                    self._samples_in = True    # the trial's samples are all in
+                    self._roll_when_in(t_ns)
         elif topic == self.wingbeat_topic and (self._watch is not None or self._ended):
             stamp = header_stamp_ns(data)
             for watch in ([self._watch] if self._watch is not None else []) + self._ended:
                 watch.wingbeat(stamp)
             self._roll_when_in(t_ns)
         self.tick(t_ns)
+
+    def _replay_recent(self, watch: TrialWatch) -> None:
+        """Feed ``watch`` the samples that arrived before its START event did (an event can
+        lag the samples it is stamped among), back to the last one stamped before START."""
+        back = []
+        for cdr in reversed(self._recent):
+            stamp = header_stamp_ns(cdr)
+            back.append(stamp)
+            if stamp < watch.start_ns:
+                break
+        for stamp in reversed(back):
+            watch.sample(stamp)
 
     def _roll_when_in(self, t_ns: int) -> None:
         """Roll now if the ended windows have their samples and their wingbeats."""
@@ -347,6 +362,7 @@ class SegmentedBag:
             flapping = msg.spec.frequency_hz > 0 and msg.spec.n_wingbeats > 0
             needed = msg.spec.n_wingbeats + 1 if flapping and self.wingbeat_topic in self.topics else 0
             self._watch = TrialWatch(msg.sweep_id, msg.spec.trial_id, stamp, needed)
+            self._replay_recent(self._watch)
         elif (msg.event == TRIAL_END and watch is not None and watch.trial_id == msg.spec.trial_id
               and watch.sweep_id == msg.sweep_id):
             watch.end_ns, watch.event = stamp, bytes(data)
