@@ -31,7 +31,7 @@ file holding everything up to the last flush, i.e. at most ``flush_period_s`` is
 Whole trials: a trial whose START and END events are in one segment, with /ft/wrench samples
 from START to END and no gap above ``max_gap_periods`` sample periods, and (flapping, with
 /motor/wingbeat recorded) the n_wingbeats + 1 wingbeat stamps the analysis averages between, is
-*whole*. When its
+*whole* (the samples that arrived before a late START event count too). When its
 segment closes, ``on_trial_closed(TrialClosed)`` is called (the recorder republishes the END
 event on /recorder/trials, latched, so the sweep completes the trial only then) and
 metadata.yaml lists it in custom_data ``flap.whole_trials``. A trial that started before the
