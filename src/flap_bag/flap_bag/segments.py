@@ -13,8 +13,10 @@ Bag layout (one directory per recording, a standard rosbag2 "split" bag)::
 Segments roll
 - after each trial END or ABORT on /sweep/events, once the sample stream (/ft/wrench) has
   delivered a sample stamped ``roll_delay_s`` past the END stamp (samples can lag the
-  events by seconds under load; ``roll_timeout_s`` after END at the latest), so every
-  completed trial, with all its samples, is in a closed, complete file, and
+  events by seconds under load; ``roll_timeout_s`` after END at the latest) and, for a
+  flapping trial, /motor/wingbeat has delivered the n + 1 wingbeat stamps inside the window
+  (a stalled recorder may get them seconds after the samples, by the reliable repair), so
+  every completed trial, with all its samples and wingbeats, is in a closed, complete file, and
 - outside trial windows, when a segment is older than ``segment_max_s``.
 A trial window is never split. Every new segment starts with the last message of each
 latched topic (/rig/description, /ft/tare_offsets, /sweep/status) re-recorded with the
@@ -27,7 +29,9 @@ intact; ``recover(BAG)`` (run automatically when a recorder starts on an existin
 file holding everything up to the last flush, i.e. at most ``flush_period_s`` is lost.
 
 Whole trials: a trial whose START and END events are in one segment, with /ft/wrench samples
-from START to END and no gap above ``max_gap_periods`` sample periods, is *whole*. When its
+from START to END and no gap above ``max_gap_periods`` sample periods, and (flapping, with
+/motor/wingbeat recorded) the n_wingbeats + 1 wingbeat stamps the analysis averages between, is
+*whole* (the samples that arrived before a late START event count too). When its
 segment closes, ``on_trial_closed(TrialClosed)`` is called (the recorder republishes the END
 event on /recorder/trials, latched, so the sweep completes the trial only then) and
 metadata.yaml lists it in custom_data ``flap.whole_trials``. A trial that started before the
@@ -42,6 +46,7 @@ import os
 import shutil
 import sys
 import time
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Mapping, Optional, Sequence
@@ -51,7 +56,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys.store import Typestore
 
-from flap_common.topics import FT_WRENCH, SWEEP_EVENTS
+from flap_common.topics import FT_WRENCH, MOTOR_WINGBEAT, SWEEP_EVENTS
 from flap_bag import metadata as bag_metadata
 from flap_bag.metadata import FileInfo, TopicCount
 from flap_bag.recovery import recover_segment
@@ -77,8 +82,10 @@ class TrialClosed:
 class TrialWatch:
     """Checks that the samples of one trial window [START, END] arrived without gaps."""
 
-    def __init__(self, sweep_id: str, trial_id: str, start_ns: int) -> None:
+    def __init__(self, sweep_id: str, trial_id: str, start_ns: int, wingbeats_needed: int = 0) -> None:
         self.sweep_id, self.trial_id, self.start_ns = sweep_id, trial_id, int(start_ns)
+        self.wingbeats_needed = int(wingbeats_needed)   # stamps inside the window (n + 1), 0: none
+        self._beats: list[int] = []
         self.end_ns: Optional[int] = None
         self.event = b''
         self.first: Optional[int] = None     # first sample stamp >= START - ...
@@ -106,9 +113,23 @@ class TrialWatch:
         self.last = max(stamp_ns, self.last or stamp_ns)
         self.n += 1
 
+    def wingbeat(self, stamp_ns: int) -> None:
+        if stamp_ns >= self.start_ns and (self.end_ns is None or stamp_ns <= self.end_ns):
+            self._beats.append(stamp_ns)
+
+    @property
+    def wingbeats_in(self) -> bool:
+        """The wingbeat stamps the window needs are all in (always, if it needs none)."""
+        if not self.wingbeats_needed:
+            return True
+        return self.end_ns is not None and sum(
+            self.start_ns <= s <= self.end_ns for s in self._beats) >= self.wingbeats_needed
+
     def whole(self, max_gap_periods: float) -> bool:
-        """END seen, samples from START (or just before) to past END, no gap too long."""
-        if self.end_ns is None or self.first is None or self.last is None or self.n < 2:
+        """END seen, samples from START (or just before) to past END, no gap too long, and the
+        window's wingbeats recorded."""
+        if (self.end_ns is None or self.first is None or self.last is None or self.n < 2
+                or not self.wingbeats_in):
             return False
         period = (self.last - self.first) / (self.n - 1)
         tol = max_gap_periods * period
@@ -179,6 +200,7 @@ class SegmentedBag:
                  segment_max_s: float = 60.0, flush_period_s: float = 1.0,
                  roll_delay_s: float = 0.5, roll_timeout_s: float = 10.0,
                  sample_topic: str = FT_WRENCH, fsync: bool = False,
+                 wingbeat_topic: str = MOTOR_WINGBEAT,
                  clock_ns: Callable[[], int] = time.time_ns, max_gap_periods: float = 5.0,
                  on_trial_closed: Optional[Callable[[TrialClosed], None]] = None,
                  custom_data: Optional[Mapping[str, str]] = None) -> None:
@@ -196,6 +218,7 @@ class SegmentedBag:
         self.roll_delay_ns = int(roll_delay_s * 1e9)
         self.roll_timeout_ns = int(max(roll_timeout_s, roll_delay_s) * 1e9)
         self.sample_topic = sample_topic
+        self.wingbeat_topic = wingbeat_topic
         self.fsync = fsync
         self.clock_ns = clock_ns
         self.topics: dict[str, _Topic] = {}
@@ -215,6 +238,8 @@ class SegmentedBag:
         self._in_trial = False
         self._roll_at_ns: Optional[int] = None
         self._roll_after_stamp: Optional[int] = None
+        self._samples_in = False                      # a sample past END + roll_delay arrived
+        self._recent: deque[bytes] = deque(maxlen=20000)   # the latest samples (~2 s at 9 kHz)
         self.max_gap_periods = max_gap_periods
         self.on_trial_closed = on_trial_closed
         self.custom_data = dict(custom_data or {})    # e.g. flap.namespace, kept in metadata.yaml
@@ -277,18 +302,42 @@ class SegmentedBag:
             self._latched_cache[topic] = bytes(data)
         if topic == SWEEP_EVENTS:
             self._on_trial_event(data, t_ns)
-        elif topic == self.sample_topic and (self._watch is not None or self._sampling
-                                             or self._roll_after_stamp is not None):
-            stamp = header_stamp_ns(data)      # (outside windows: no per-sample cost at all)
-            if self._watch is not None:
-                self._watch.sample(stamp)
-            if self._sampling:
-                for watch in self._sampling:
-                    watch.sample(stamp)
-                self._sampling = [w for w in self._sampling if not w.complete]
-            if self._roll_after_stamp is not None and stamp >= self._roll_after_stamp:
-                self._roll_at_ns = t_ns        # the trial's samples are all in: roll now
+        elif topic == self.sample_topic:
+            self._recent.append(data)          # a START received late still sees these
+            if self._watch is not None or self._sampling or self._roll_after_stamp is not None:
+                stamp = header_stamp_ns(data)  # (outside windows: no per-sample parsing)
+                if self._watch is not None:
+                    self._watch.sample(stamp)
+                if self._sampling:
+                    for watch in self._sampling:
+                        watch.sample(stamp)
+                    self._sampling = [w for w in self._sampling if not w.complete]
+                if self._roll_after_stamp is not None and stamp >= self._roll_after_stamp:
+                    self._samples_in = True    # the trial's samples are all in
+                    self._roll_when_in(t_ns)
+        elif topic == self.wingbeat_topic and (self._watch is not None or self._ended):
+            stamp = header_stamp_ns(data)
+            for watch in ([self._watch] if self._watch is not None else []) + self._ended:
+                watch.wingbeat(stamp)
+            self._roll_when_in(t_ns)
         self.tick(t_ns)
+
+    def _replay_recent(self, watch: TrialWatch) -> None:
+        """Feed ``watch`` the samples that arrived before its START event did (an event can
+        lag the samples it is stamped among), back to the last one stamped before START."""
+        back = []
+        for cdr in reversed(self._recent):
+            stamp = header_stamp_ns(cdr)
+            back.append(stamp)
+            if stamp < watch.start_ns:
+                break
+        for stamp in reversed(back):
+            watch.sample(stamp)
+
+    def _roll_when_in(self, t_ns: int) -> None:
+        """Roll now if the ended windows have their samples and their wingbeats."""
+        if self._samples_in and all(w.wingbeats_in for w in self._ended):
+            self._roll_at_ns = t_ns
 
     def _write(self, topic: str, data: bytes, t_ns: int) -> None:
         conn = self._conns.get(topic)
@@ -313,7 +362,10 @@ class SegmentedBag:
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         watch, self._watch = self._watch, None
         if msg.event == TRIAL_START:
-            self._watch = TrialWatch(msg.sweep_id, msg.spec.trial_id, stamp)
+            flapping = msg.spec.frequency_hz > 0 and msg.spec.n_wingbeats > 0
+            needed = msg.spec.n_wingbeats + 1 if flapping and self.wingbeat_topic in self.topics else 0
+            self._watch = TrialWatch(msg.sweep_id, msg.spec.trial_id, stamp, needed)
+            self._replay_recent(self._watch)
         elif (msg.event == TRIAL_END and watch is not None and watch.trial_id == msg.spec.trial_id
               and watch.sweep_id == msg.sweep_id):
             watch.end_ns, watch.event = stamp, bytes(data)
@@ -328,6 +380,7 @@ class SegmentedBag:
             if self.sample_topic in self.topics:
                 self._roll_after_stamp = stamp + self.roll_delay_ns
                 self._roll_at_ns = t_ns + self.roll_timeout_ns
+                self._samples_in = False
             else:
                 self._roll_at_ns = t_ns + self.roll_delay_ns
         else:
@@ -386,6 +439,7 @@ class SegmentedBag:
         self._segment_open_ns = self._last_flush_ns = now
         self._segment_start, self._segment_end = 2**63 - 1, 0
         self._roll_at_ns = self._roll_after_stamp = None
+        self._samples_in = False
         for topic, data in self._latched_cache.items():
             self._write(topic, data, now)
 

@@ -5,6 +5,7 @@ from typing import Mapping
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
+from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.topics import DIAGNOSTICS
 
 OK = DiagnosticStatus.OK
@@ -31,6 +32,8 @@ class DiagnosticsPublisher:
         self._prefix = f'{prefix}/' if prefix else ''
         self._hardware_id = self._prefix + hardware_id
         self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        # from a thread of its own: a stalled /diagnostics reader never holds up the node's loop
+        self._pub = ThreadedPublisher(node, self._pub, capacity=50)
 
     def publish(self, name: str, level: int, message: str, values: Mapping[str, object]) -> None:
         status = DiagnosticStatus(

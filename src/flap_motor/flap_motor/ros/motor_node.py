@@ -30,6 +30,7 @@ from flap_common.ros import qos
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
+from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec
 from flap_motor.backends.sim_motor import SimMotor
 from flap_motor.backends.sim_pitch import SimPitchArm
@@ -108,6 +109,10 @@ class MotorNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._last_tick = None
         self._index = 0
+        # published from threads of their own: a dead or stalled reader never holds up the tick
+        # (the watchdog, the ramps); state keeps the newest second, wingbeats ~10 min of them
+        self.pub_state = ThreadedPublisher(self, self.pub_state, capacity=max(10, int(p['state_rate_hz'])))
+        self.pub_beat = ThreadedPublisher(self, self.pub_beat, capacity=10000)
         self.create_timer(1.0 / p['state_rate_hz'], self._tick)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f'motor_node ready: backend {self.backend_name}, pitch_backend '
@@ -447,6 +452,8 @@ class MotorNode(Node):
             self.ctl.backend.close()
         except Exception as exc:
             log.error(f'shutdown: closing the backend failed: {exc}')
+        for pub in (self.pub_beat, self.pub_state):
+            pub.close(drain_s=1.0)
 
 
 def main(args=None) -> int:

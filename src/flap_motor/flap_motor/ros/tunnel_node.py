@@ -27,6 +27,7 @@ from flap_common.ros import qos
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
+from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec
 from flap_motor.air import AirState
 from flap_motor.backends.abb_fan import AbbConfig, AbbFan
@@ -139,6 +140,8 @@ class TunnelNode(Node):
         self.create_subscription(FluidPressure, topics.relative(topics.TUNNEL_STATIC_PRESSURE), self._on_p, sensor)
         self.create_subscription(Temperature, topics.relative(topics.TUNNEL_TEMPERATURE), self._on_t, sensor)
         self._tick_now = None
+        # from a thread of its own: a dead or stalled reader never holds up the tick (fan lease)
+        self.pub = ThreadedPublisher(self, self.pub, capacity=max(10, int(rate)))
         self.create_timer(1.0 / rate, self._tick)
         self.create_timer(1.0, self._diagnostics)
         log = self.get_logger()
@@ -274,6 +277,7 @@ class TunnelNode(Node):
         if self.backend_name == 'manual':
             if ctl.setpoint > 0:
                 log.warn('shutdown: OPERATOR, switch the tunnel fan off')
+            self.pub.close(drain_s=1.0)
             return
         ok, text = ctl.stop(self._now_ns(), 'shutdown')
         if ok:
@@ -298,6 +302,7 @@ class TunnelNode(Node):
             log.error('shutdown: the drive did not confirm the ramp stop. CHECK THE FAN')
         if self.backend_name == 'abb':
             ctl.fan.close()
+        self.pub.close(drain_s=1.0)
 
 
 def main(args=None) -> int:

@@ -44,6 +44,7 @@ from flap_common.rig import Rig
 from flap_common.ros import qos
 from flap_common.ros.main import run
 from flap_common.ros.params import declare
+from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
 from flap_sweep import state_machine as sm
 from flap_sweep.journal import Journal, completed_ids, journal_path, read_journal
@@ -190,6 +191,14 @@ class SweepNode(Node):
                                     goal_callback=self._on_goal, cancel_callback=self._on_cancel)
         self.run: Optional[_Run] = None
         self._busy = False
+        # events, status, heartbeats and drift offsets are published from threads of their own: a
+        # dead or stalled reader (recorder, monitor, a killed motor) never freezes the state
+        # machine or the lease. Events are kept (10000 queued, far more than a stall lasts); a
+        # lost one would cost its trial only (the recorder confirms every window it holds whole).
+        self.pub_events = ThreadedPublisher(self, self.pub_events, capacity=10000)
+        self.pub_status = ThreadedPublisher(self, self.pub_status, capacity=100)
+        self.pub_heartbeats = [ThreadedPublisher(self, pub, capacity=10) for pub in self.pub_heartbeats]
+        self.pub_drift = ThreadedPublisher(self, self.pub_drift, capacity=10000)
         self.create_timer(1.0 / hb_rate, self._heartbeat)
         self.create_timer(1.0 / tick_rate, self._tick)
         self.create_timer(1.0, self._periodic)
@@ -631,6 +640,13 @@ class SweepNode(Node):
     # ------------------------------------------------------------------ shutdown
     def safe_shutdown(self, executor) -> None:
         """Stop the wings (and the wind, if the plan says so) before the process exits."""
+        try:
+            self._safe_shutdown(executor)
+        finally:
+            for pub in (self.pub_events, self.pub_drift, self.pub_status, *self.pub_heartbeats):
+                pub.close(drain_s=1.0)
+
+    def _safe_shutdown(self, executor) -> None:
         r = self.run
         if r is None:
             return
