@@ -2,11 +2,14 @@
 """flap-analyze on a multi-night campaign at --jobs 1 and --jobs 2: samples/s, speed-up, memory.
 
 Writes one synthetic night (test/support/synthetic.py: 9 kHz /ft/wrench, flapping and gliding
-trials, tunnel states, wingbeats, events) and copies it to ``--bags`` nights (a copy records the
-same trials again: the campaign counts each once, the reduction work is all done). Then runs the
-real CLI (``python -m flap_analysis.cli.analyze ... --no-figures``) once per ``--jobs`` value,
-sampling the resident memory of its process tree, and prints samples/s (total and per worker),
-the speed-up, peak memory (whole tree and largest process), the load average during each run, and
+trials, tunnel states, wingbeats, events), re-records it as the recorder does (one segment file
+per trial, test/support/segmented.py) and copies it to ``--bags`` nights (a copy records the
+same trials again: the campaign counts each once, the reduction work is all done). None of this
+is timed. Every file is then read once so that all runs find the page cache equally warm, and
+the real CLI (``python -m flap_analysis.cli.analyze ... --no-figures``) runs for each ``--jobs``
+value, alternated, ``--repeat`` times (the fastest counts), sampling the resident memory of the
+parent and of each worker. Printed: samples/s (total and per worker), the speed-up, peak memory
+(parent, largest worker, whole tree), the load average at the start and end of each run, and
 the extrapolation of the paper's 7e9 samples to 8 workers.
 
     python bench/bench_analyze_parallel.py [--bags 8] [--jobs 1 2] [--repeat 2] [--keep DIR]
@@ -39,8 +42,8 @@ def write_night(path: Path, rate_hz: float) -> int:
     return len(trials)
 
 
-def tree_rss_kb(root: int) -> tuple[int, int]:
-    """(sum, max) resident KiB over ``root`` and its descendants."""
+def tree_rss_kb(root: int) -> tuple[int, int, int]:
+    """(sum over the tree, ``root``'s own, largest descendant's) resident KiB."""
     children: dict[int, list[int]] = {}
     rss: dict[int, int] = {}
     for d in os.listdir('/proc'):
@@ -53,13 +56,13 @@ def tree_rss_kb(root: int) -> tuple[int, int]:
             rss[int(d)] = int(parts[21]) * os.sysconf('SC_PAGE_SIZE') // 1024
         except (OSError, IndexError, ValueError):
             continue
-    total, peak, todo = 0, 0, [root]
+    total, peak, todo = 0, 0, list(children.get(root, []))
     while todo:
         pid = todo.pop()
         total += rss.get(pid, 0)
         peak = max(peak, rss.get(pid, 0))
         todo += children.get(pid, [])
-    return total, peak
+    return total + rss.get(root, 0), rss.get(root, 0), peak
 
 
 def run_cli(bags: list[Path], jobs: int, out: Path) -> dict:
@@ -70,14 +73,15 @@ def run_cli(bags: list[Path], jobs: int, out: Path) -> dict:
     ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    peak = [0, 0]
+    peak = [0, 0, 0]
     stop = threading.Event()
 
     def sample() -> None:
         while not stop.is_set():
-            total, one = tree_rss_kb(proc.pid)
-            peak[0], peak[1] = max(peak[0], total), max(peak[1], one)
-            stop.wait(0.2)
+            now = tree_rss_kb(proc.pid)
+            for k in range(3):
+                peak[k] = max(peak[k], now[k])
+            stop.wait(0.1)
     th = threading.Thread(target=sample, daemon=True)
     th.start()
     stdout, stderr = proc.communicate()
@@ -88,7 +92,8 @@ def run_cli(bags: list[Path], jobs: int, out: Path) -> dict:
     cpu = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
     if proc.returncode != 0:
         raise SystemExit(f'flap-analyze --jobs {jobs} failed ({proc.returncode}):\n{stderr[-2000:]}')
-    return {'wall': wall, 'cpu': cpu, 'tree_mb': peak[0] / 1024, 'proc_mb': peak[1] / 1024, 'load0': load0,
+    return {'wall': wall, 'cpu': cpu, 'tree_mb': peak[0] / 1024, 'parent_mb': peak[1] / 1024,
+            'worker_mb': peak[2] / 1024, 'load0': load0,
             'load1': os.getloadavg()[0], 'stdout': stdout.strip()}
 
 
@@ -108,8 +113,14 @@ def main() -> int:
         first = base / 'night01'
         t0 = time.perf_counter()
         if not (first / 'metadata.yaml').exists():
-            n_trials = write_night(first, args.rate)
-            print(f'wrote one night: {n_trials} trials in {time.perf_counter() - t0:.0f} s')
+            from support.segmented import resegment
+            one_file = base / 'one-file-night'
+            shutil.rmtree(one_file, ignore_errors=True)
+            n_trials = write_night(one_file, args.rate)
+            n_seg = resegment(one_file, first)
+            shutil.rmtree(one_file)
+            print(f'wrote one night: {n_trials} trials, {n_seg} segment files, in '
+                  f'{time.perf_counter() - t0:.0f} s (not timed)')
         bags = [first]
         for k in range(2, args.bags + 1):
             bags.append(base / f'night{k:02d}')
@@ -119,13 +130,21 @@ def main() -> int:
             per_bag = sum(c.msgcount for c in r.connections if c.topic == '/ft/wrench')
         samples = per_bag * len(bags)
         size = sum(f.stat().st_size for b in bags for f in b.rglob('*') if f.is_file())
-        print(f'campaign: {len(bags)} bags, {samples / 1e6:.1f} M samples, {size / 1e9:.2f} GB; '
+        n_files = sum(1 for b in bags for f in b.glob('*.mcap'))
+        for b in bags:                      # the same warm page cache for every run
+            for f in sorted(b.iterdir()):
+                with open(f, 'rb') as fh:
+                    while fh.read(1 << 24):
+                        pass
+        print(f'campaign: {len(bags)} bags of {n_files // len(bags)} segment files, {samples / 1e6:.1f} M '
+              f'samples, {size / 1e9:.2f} GB (read once: page cache warm for every run); '
               f'{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} before the runs')
         results = {}
         for rep in range(args.repeat):
             for jobs in args.jobs:               # alternated, so a change of load hits both
                 res = run_cli(bags, jobs, base / f'out-j{jobs}')
-                print(f'  run {rep + 1} --jobs {jobs}: {res["wall"]:.1f} s wall, load average {res["load0"]:.1f}')
+                print(f'  run {rep + 1} --jobs {jobs}: {res["wall"]:.1f} s wall, {samples / res["wall"] / 1e6:.2f} M '
+                      f'samples/s, load average {res["load0"]:.2f} -> {res["load1"]:.2f}', flush=True)
                 if jobs not in results or res['wall'] < results[jobs]['wall']:
                     results[jobs] = res
         for jobs in args.jobs:
@@ -133,9 +152,9 @@ def main() -> int:
             rate = samples / res['wall']
             print(f'--jobs {jobs}: {res["wall"]:6.1f} s wall  {rate / 1e6:5.2f} M samples/s '
                   f'({rate / jobs / 1e6:.2f} M/s per worker)  {res["cpu"]:.1f} CPU-s: '
-                  f'{samples / res["cpu"] / 1e6:.2f} M samples per CPU-second  peak memory '
-                  f'{res["tree_mb"]:.0f} MB (largest process {res["proc_mb"]:.0f} MB)  load average '
-                  f'{res["load0"]:.1f} -> {res["load1"]:.1f}')
+                  f'{samples / res["cpu"] / 1e6:.2f} M samples per CPU-second  peak memory: parent '
+                  f'{res["parent_mb"]:.0f} MB, largest worker {res["worker_mb"]:.0f} MB, all '
+                  f'{res["tree_mb"]:.0f} MB  load average {res["load0"]:.2f} -> {res["load1"]:.2f}')
         same = len({(base / f'out-j{j}' / 'slopes.csv').read_bytes() + (base / f'out-j{j}' / 'trials.csv').read_bytes()
                     for j in args.jobs}) == 1
         print(f'outputs identical across --jobs: {same}')
@@ -144,16 +163,14 @@ def main() -> int:
             speedup = results[1]['wall'] / results[top]['wall']
             print(f'speed-up --jobs {top} vs --jobs 1: {speedup:.2f}x (target >= 1.7 on 2 cores)')
             eff = speedup / top
-            cpu_eff = results[1]['cpu'] / results[top]['cpu']     # what running in parallel costs in CPU
-            print(f'CPU for the same work: {results[1]["cpu"]:.1f} s at --jobs 1, {results[top]["cpu"]:.1f} s '
-                  f'at --jobs {top}: on {top} free cores the speed-up would be {top * cpu_eff:.2f}x (wall-clock '
-                  'speed-up on a loaded machine measures the other users as much as this code)')
-            for what, per_worker, e in (('wall clock here', samples / results[1]['wall'], min(eff, 1.0)),
-                                        ('per CPU-second, i.e. a free core', samples / results[1]['cpu'],
-                                         min(cpu_eff, 1.0))):
-                t8 = 7e9 / (per_worker * 8 * e)
-                print(f'paper campaign, 7e9 samples on 8 workers at {per_worker / 1e6:.2f} M/s per worker '
-                      f'({what}) and {100 * e:.0f} % parallel efficiency: {t8 / 60:.1f} min (target < 10 min)')
+            print(f'CPU for the same work (for the record, not a speed-up): {results[1]["cpu"]:.1f} s at '
+                  f'--jobs 1, {results[top]["cpu"]:.1f} s at --jobs {top}')
+            # measured, wall clock: the --jobs 1 rate per worker and the parallel efficiency of --jobs top
+            per_worker = samples / results[1]['wall']
+            t8 = 7e9 / (per_worker * 8 * min(eff, 1.0))
+            print(f'paper campaign, 7e9 samples on 8 workers at {per_worker / 1e6:.2f} M/s per worker and '
+                  f'{100 * min(eff, 1.0):.0f} % parallel efficiency (both measured here): {t8 / 60:.1f} min '
+                  '(target < 10 min)')
         return 0 if same else 1
     finally:
         if not args.keep:

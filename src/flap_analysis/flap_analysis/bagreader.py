@@ -94,8 +94,12 @@ class ContractReader:
     def __init__(self, paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None,
                  progress: Optional[bool] = False, batch: int = 4096,
                  assembler: Optional[TrialAssembler] = None, fast: bool = True,
-                 prebuffer_s: float = 30.0, on_progress: Optional[Callable[[int], None]] = None) -> None:
+                 prebuffer_s: float = 30.0, on_progress: Optional[Callable[[int], None]] = None,
+                 label: Optional[str] = None) -> None:
         self.issues: list[BagIssue] = []
+        self.label = label               # one segment of a bag: name sources after the bag, not the file
+        self.n_open_issues = 0           # issues found when opening (the rest come from streaming)
+        self.open_at_end = 0             # windows still open when the input ended (before the flush)
         self.rig_override = rig
         self.progress = progress
         self.batch = int(batch)
@@ -143,6 +147,9 @@ class ContractReader:
         self.issues.append(BagIssue(str(path), f'cannot open the bag ({error}); truncated or corrupt? '
                                                'skipped'))
         return []
+
+    def _name(self, bag: _Bag) -> str:
+        return self.label if self.label is not None else str(bag.path)
 
     def _open(self) -> list[_Bag]:
         bags: list[_Bag] = []
@@ -210,7 +217,7 @@ class ContractReader:
 
         kind 'msg': payload (topic, raw CDR); kind 'wrench': payload (t_ns, w) already decoded.
         """
-        source = str(bag.path)
+        source = self._name(bag)
         try:
             plan = self._fast_plan(bag) if self.fast else None
             if plan is not None:
@@ -248,7 +255,7 @@ class ContractReader:
         return plan
 
     def _stream_fast(self, k: int, bag: _Bag, plan: list) -> Iterator[tuple]:
-        source = str(bag.path)
+        source = self._name(bag)
         seq = 0
         for storage, chunks, wrench_ids, other_ids in plan:
             for chunk in chunks:
@@ -283,7 +290,8 @@ class ContractReader:
     # ----- streaming ----------------------------------------------------------------------
     def windows(self) -> Iterator[tuple[str, TrialWindow]]:
         bags = self._open()
-        self.bags_read = [str(b.path) for b in bags]
+        self.n_open_issues = len(self.issues)
+        self.bags_read = [self._name(b) for b in bags]
         total = sum(b.count for b in bags)
         bar = Progress(total, 'flap-analyze', enabled=self.progress or None)
         asm = self.assembler
@@ -361,6 +369,7 @@ class ContractReader:
                     except ValueError as exc:
                         self.issues.append(BagIssue(source, f'{topic}: {exc}; keeping the previous rig'))
         flush_wrench()
+        self.open_at_end = asm.open_windows()
         bar.update(done, force=True)
         bar.close()
         if self.on_progress is not None:

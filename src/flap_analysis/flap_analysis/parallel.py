@@ -1,14 +1,23 @@
 """Reduce a campaign's bags in parallel: local worker processes or a Dask distributed cluster.
 
-The unit of work is one input bag (a night: a rosbag2 directory with all its segments; bare
-.mcap/.db3 files of one directory are one unit, merged in time order as split files of one
-recording). A worker streams its bag through its own ContractReader and TrialAssembler and
-returns the reduced TrialRows, never the samples, so memory is bounded per worker by what one
-bag's reader holds (a chunk and the open windows). The parent merges the units into one
-campaign: rows in order of their window's START (ties: input order), so a trial recorded again
-on a later night replaces the earlier one (``Campaign.add``). Every unit is reduced by the same
-function whichever executor runs it, and the merge does not depend on which finished first, so
-``--jobs 1``, ``--jobs N`` and a cluster give bit-identical results.
+Units of work. A bag the recorder wrote is a series of segment files (flap_bag.segments: a
+segment closes after each trial END, holds every sample of its trials and starts with the
+latched /rig/description), so each segment file is one unit and one night uses every core. A
+bag of one file, bare .mcap/.db3 files given together, or a bag rosbags cannot open as a whole
+is one unit. Units are dispatched largest first; each worker streams only its own segment
+(memory: one segment's reader per worker) and returns the reduced TrialRows, never samples.
+
+Exactness. A segment read alone gives the windows the whole bag gives when nothing crosses its
+boundaries; every segment unit reports the stamp range of each stream and of its events, the
+windows it could not close, whether a window used the rig from before its first
+/rig/description, and so on, and ``join_segments`` checks those against the neighbouring
+segments. A bag that fails any check is reduced again as one unit (the sequential reading),
+so the split can cost time, never a different answer.
+
+Merge. Rows in order of their window's START (ties: input order), so a trial recorded again on
+a later night replaces the earlier one (``Campaign.add``); everything else in input order.
+``--jobs 1``, ``--jobs N`` and a cluster run the same functions on the same units, and the merge
+does not depend on which finished first: their results are bit-identical.
 """
 from __future__ import annotations
 
@@ -18,20 +27,43 @@ import queue as queue_mod
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Callable, Optional, Sequence, Union
+from typing import Any, Callable, Optional, Sequence, Union
+
+import numpy as np
 
 from flap_common.rig import Rig
 
+from .assembler import START, TrialAssembler
 from .bagreader import BagIssue, ContractReader, expand_inputs
-from .drift_correction import DriftCorrector
+from .drift_correction import DriftCorrector, read_drift_records
 from .progress import Progress
 from .records import TrialRow
 from .reduction import reduce_trial
+from .trialspec import to_spec
+
+STREAMS = ('wrench', 'wingbeat', 'tunnel', 'event')
+
+
+@dataclass
+class Edges:
+    """What a segment's neighbours must not overlap (stamps in ns; None: stream absent)."""
+
+    lo: dict[str, int] = field(default_factory=dict)      # first stamp per stream
+    hi: dict[str, int] = field(default_factory=dict)      # last stamp per stream
+    rig_seen: bool = False              # a /rig/description was read in this unit
+    event_before_rig: bool = False      # an event came before any /rig/description
+    open_at_end: int = 0                # windows with an END not yet closed when the input ended
+    late: list = field(default_factory=list)        # their (sweep_id, trial_id)
+    late_notes: int = 0                 # drift notes about them (their place in the notes may differ)
+    started: set = field(default_factory=set)       # (sweep_id, trial_id) of every START
+    window_problems: int = 0            # windows the assembler could not cut (no START/END...)
+    tunnel_fallbacks: int = 0           # windows without a tunnel state inside ('before-start'/'none')
+    tunnel_none: int = 0                # windows without any tunnel state before their END
 
 
 @dataclass
 class UnitResult:
-    """What one worker sends back for one bag."""
+    """What one worker sends back for one unit (a bag, or one segment of a bag)."""
 
     index: int
     rows: list[TrialRow]
@@ -40,10 +72,24 @@ class UnitResult:
     max_buffered: int
     rig_sources: list[str]
     bags_read: list[str]
-    rig: Optional[Rig]                 # the rig in force at the end of the bag, if the bag set one
+    rig: Optional[Rig]                 # the rig in force at the end of the unit, if it set one
     aborted: list[tuple[str, str]]
-    notes: list[str]
+    notes: list[str]                   # the assembler's remarks
     n_messages: int = 0
+    drift_notes: list[str] = field(default_factory=list)
+    edges: Edges = field(default_factory=Edges)
+    n_open_issues: int = 0             # issues[:n_open_issues] came from opening the input
+
+
+@dataclass
+class BagOpening:
+    """A split bag opened as a whole (phase 1): its opening issues and its drift records."""
+
+    issues: list[BagIssue]
+    bags_read: list[str]
+    drift_records: dict
+    drift_notes: list[str]
+    n_messages: int                    # contract messages its index announces
 
 
 @dataclass
@@ -62,9 +108,50 @@ class CampaignReading:
     n_messages: int = 0                  # messages the workers read
     progress_total: int = 0              # messages the bags' indexes announced (the bar's 100 %)
     progress_done: int = 0               # what the bar counted, summed over the workers
+    units: int = 0                       # units of work dispatched (segments + whole bags)
+    rejoined: list[str] = field(default_factory=list)   # split bags read again as one unit
 
 
-_QUEUE = None          # a worker's progress queue (set by the pool initializer)
+class _EdgeAssembler(TrialAssembler):
+    """A TrialAssembler that notes the stamp range of every stream it is fed (for the checks)."""
+
+    def __init__(self, *args: Any, **kw: Any) -> None:
+        super().__init__(*args, **kw)
+        self.edges = Edges()
+
+    def _see(self, stream: str, lo: int, hi: int) -> None:
+        e = self.edges
+        e.lo[stream] = min(e.lo.get(stream, lo), lo)
+        e.hi[stream] = max(e.hi.get(stream, hi), hi)
+
+    def set_rig(self, rig: Rig, first: bool = False) -> None:
+        super().set_rig(rig, first)
+        self.edges.rig_seen = True
+
+    def add_wrench(self, t_ns: np.ndarray, w: np.ndarray, owned: bool = False) -> None:
+        super().add_wrench(t_ns, w, owned)
+        if len(t_ns):
+            self._see('wrench', int(np.min(t_ns)), int(np.max(t_ns)))
+
+    def add_wingbeat(self, t_ns: int, index: int = -1) -> None:
+        super().add_wingbeat(t_ns, index)
+        self._see('wingbeat', int(t_ns), int(t_ns))
+
+    def add_tunnel(self, t_ns: int, wind_speed_mps: float, air_density_kgpm3: float,
+                   wind_speed_source: str = '') -> None:
+        super().add_tunnel(t_ns, wind_speed_mps, air_density_kgpm3, wind_speed_source)
+        self._see('tunnel', int(t_ns), int(t_ns))
+
+    def add_event(self, t_ns: int, event: int, sweep_id: str, spec: Any) -> None:
+        if not self.edges.rig_seen:
+            self.edges.event_before_rig = True
+        self._see('event', int(t_ns), int(t_ns))
+        super().add_event(t_ns, event, sweep_id, spec)
+        if event == START:
+            self.edges.started.add((str(sweep_id), to_spec(spec).trial_id))
+
+
+_QUEUE = None          # a local worker's progress queue (set by the pool initializer)
 
 
 def _init_worker(q) -> None:
@@ -74,40 +161,133 @@ def _init_worker(q) -> None:
 
 def reduce_unit(index: int, paths: Sequence[str], rig: Optional[Rig] = None, prebuffer_s: float = 30.0,
                 report: Optional[Callable[[int, int], None]] = None,
-                drift_correction: str = 'plan') -> UnitResult:
-    """Read one bag and reduce its windows (runs in a worker; ``report(index, done)`` counts)."""
+                drift_correction: str = 'plan', label: Optional[str] = None,
+                drift_records: Optional[dict] = None) -> UnitResult:
+    """Read one unit and reduce its windows (runs in a worker; ``report(index, done)`` counts).
+
+    ``label``: the unit is one segment of the bag ``label`` (sources are named after the bag);
+    ``drift_records``: that bag's /sweep/drift_offsets, read once for all its segments.
+    """
     if report is None and _QUEUE is not None:
         q = _QUEUE
         report = lambda i, done: q.put((i, done))  # noqa: E731
     cb = (lambda done: report(index, done)) if report is not None else None
-    reader = ContractReader(list(paths), rig=rig, progress=False, prebuffer_s=prebuffer_s, on_progress=cb)
-    drift = DriftCorrector.from_bags(list(paths), drift_correction)   # the night's own offsets
-    rows = []
+    asm = _EdgeAssembler(rig=rig, prebuffer_s=prebuffer_s, grace_s=None)
+    reader = ContractReader(list(paths), rig=rig, progress=False, prebuffer_s=prebuffer_s, on_progress=cb,
+                            assembler=asm, label=label)
+    if drift_records is not None:
+        drift = DriftCorrector(drift_records, drift_correction)
+    else:
+        drift = DriftCorrector.from_bags(list(paths), drift_correction)   # the night's own offsets
+    rows, keys, note_counts = [], [], []
+    edges = asm.edges
     for source, win in reader.windows():
+        if win.problem:
+            edges.window_problems += 1
+        elif win.tunnel_source != 'window':
+            edges.tunnel_fallbacks += 1
+            edges.tunnel_none += win.tunnel_source == 'none'
+        n_notes = len(drift.notes)
+        key = (win.sweep_id, win.spec.trial_id)
         win, corrected = drift.apply(win)
         rows.append(replace(reduce_trial(win), source=source, drift_corrected=corrected))
+        keys.append(key)
+        note_counts.append(len(drift.notes) - n_notes)
+    # the windows still open when the input ended are the last ones yielded (the final flush)
+    edges.open_at_end = n_late = min(reader.open_at_end, len(rows))
+    edges.late = keys[len(keys) - n_late:]
+    edges.late_notes = sum(note_counts[len(keys) - n_late:])
     own_rig = reader.assembler.rig if (reader.rig_sources and rig is None) else None
     return UnitResult(index, rows, reader.issues, reader.counts, reader.max_buffered, reader.rig_sources,
-                      reader.bags_read, own_rig, reader.assembler.aborted,
-                      reader.assembler.notes + drift.notes, sum(reader.counts.values()))
+                      reader.bags_read, own_rig, reader.assembler.aborted, list(reader.assembler.notes),
+                      sum(reader.counts.values()), drift.notes, edges, reader.n_open_issues)
 
 
-def _unit_size(paths: Sequence[str]) -> int:
-    """Messages in a unit from the bags' index/metadata (a bag that cannot be opened counts 0:
-    its worker reports the problem)."""
-    from rosbags.rosbag2 import Reader
-    total = 0
-    for path in paths:
+def open_bag(paths: Sequence[str], rig: Optional[Rig] = None, drift_correction: str = 'plan') -> BagOpening:
+    """Phase 1 for a split bag: open it as a whole, as the sequential reading does (the opening
+    issues it reports: missing topics, types, frame), and read its drift records once."""
+    reader = ContractReader(list(paths), rig=rig, progress=False)
+    bags = reader._open()
+    for b in bags:
         try:
-            with Reader(Path(path)) as r:
-                total += int(r.message_count)
-        except Exception:  # noqa: BLE001 - only a progress estimate
+            b.reader.close()
+        except Exception:  # noqa: BLE001 - closing only
             pass
-    return total
+    notes: list[str] = []
+    records = read_drift_records(list(paths), notes) if drift_correction != 'none' else {}
+    return BagOpening(reader.issues, [str(b.path) for b in bags], records, notes,
+                      sum(b.count for b in bags))
+
+
+def join_segments(bag_index: int, opening: BagOpening, parts: Sequence[UnitResult],
+                  rig_override: bool) -> Optional[UnitResult]:
+    """The split bag's result as one unit's, or None when reading its segments alone may differ
+    from reading the bag in one go (then the bag is read again as one unit)."""
+    if not parts or any(not p.bags_read or len(p.issues) > p.n_open_issues for p in parts):
+        return None                     # a segment could not be opened or read cleanly
+    last = len(parts) - 1
+    pre_hi: dict[str, int] = {}         # running max of every stream over the segments before
+    any_rig = any_tunnel = False
+    for k, p in enumerate(parts):
+        e = p.edges
+        if e.window_problems and last > 0:
+            return None
+        if k < last and e.open_at_end:
+            # read whole, such a window closes later: fine unless the trial STARTs again before
+            # (the sequential reading would drop the first window) or its drift note moves
+            if e.late_notes or any(key in q.edges.started for q in parts[k + 1:] for key in e.late):
+                return None
+        if k > 0:
+            if p.notes:                 # e.g. an ABORT whose START is in another segment
+                return None
+            if e.event_before_rig and any_rig and not rig_override:
+                return None
+            if 'event' in e.lo and any(pre_hi.get(s, -2**63) >= e.lo['event'] for s in STREAMS):
+                return None             # an earlier segment has data inside this one's windows
+            if 'event' in pre_hi and any(e.lo.get(s, 2**63) <= pre_hi['event'] for s in STREAMS):
+                return None             # this one has data inside an earlier one's windows
+            if e.tunnel_none and any_tunnel:
+                return None
+            if e.tunnel_fallbacks and pre_hi.get('tunnel', -2**63) >= e.lo.get('tunnel', 2**63):
+                return None             # the last state before START may be an earlier one
+        for s in STREAMS:
+            if s in e.hi:
+                pre_hi[s] = max(pre_hi.get(s, e.hi[s]), e.hi[s])
+        any_rig |= e.rig_seen
+        any_tunnel |= 'tunnel' in e.hi
+    # the later segments' data must also stay out of every earlier segment's windows
+    suf_lo: dict[str, int] = {}
+    for k in range(last, 0, -1):
+        for s in STREAMS:
+            if s in parts[k].edges.lo:
+                suf_lo[s] = min(suf_lo.get(s, parts[k].edges.lo[s]), parts[k].edges.lo[s])
+        ev_hi = max((q.edges.hi['event'] for q in parts[:k] if 'event' in q.edges.hi), default=None)
+        if ev_hi is not None and any(v <= ev_hi for v in suf_lo.values()):
+            return None
+    counts: dict[str, int] = {}
+    for p in parts:
+        for key, v in p.counts.items():
+            counts[key] = counts.get(key, 0) + v
+    rigged = [p.rig for p in parts if p.rig is not None]
+    label = opening.bags_read[0] if opening.bags_read else parts[0].bags_read[0]
+    return UnitResult(
+        bag_index, [r for p in parts for r in p.rows], list(opening.issues), counts,
+        max(p.max_buffered for p in parts), [label] if any(p.rig_sources for p in parts) else [],
+        list(opening.bags_read), rigged[-1] if rigged else None, [a for p in parts for a in p.aborted],
+        list(parts[0].notes), sum(p.n_messages for p in parts),
+        list(opening.drift_notes) + [n for p in parts for n in p.drift_notes])
+
+
+# ----- planning ---------------------------------------------------------------------------
+@dataclass
+class _Bag:
+    index: int
+    paths: list[str]                   # the bag as one unit
+    segments: list[tuple[str, int]]    # (storage file, messages) when the bag is split
 
 
 def units_of(paths: Sequence[Path]) -> list[list[str]]:
-    """Units of work: each bag directory alone; bare files of one directory together."""
+    """Bags: each bag directory alone; bare files of one directory together."""
     units: list[list[str]] = []
     last_dir = None
     for p in paths:
@@ -119,6 +299,39 @@ def units_of(paths: Sequence[Path]) -> list[list[str]]:
     return units
 
 
+def _segments(paths: list[str]) -> list[tuple[str, int]]:
+    """The storage files of a bag directory of several segments with their message counts
+    (from metadata.yaml), in recording order; [] when the bag is read as one unit."""
+    path = Path(paths[0])
+    if len(paths) != 1 or not path.is_dir():
+        return []
+    from rosbags.rosbag2 import Reader
+    try:
+        with Reader(path) as r:
+            listed = getattr(getattr(r, 'storage', None), 'files', None) or getattr(r, 'files', [])
+            files = [(str(path / Path(f['path']).name), int(f.get('message_count', 0))) for f in listed]
+    except Exception:  # noqa: BLE001 - a bag rosbags cannot open whole is read as one unit
+        return []
+    if len(files) < 2 or not all(Path(f).is_file() for f, _ in files):
+        return []
+    return files
+
+
+def _size(paths: Sequence[str]) -> int:
+    """Contract messages a unit's index announces (a bag that cannot be opened counts 0: its
+    worker reports the problem)."""
+    from rosbags.rosbag2 import Reader
+    from flap_bag.contract import CONTRACT_TYPES
+    total = 0
+    for path in paths:
+        try:
+            with Reader(Path(path)) as r:
+                total += sum(c.msgcount for c in r.connections if CONTRACT_TYPES.get(c.topic) == c.msgtype)
+        except Exception:  # noqa: BLE001 - only a progress estimate
+            pass
+    return total
+
+
 def default_jobs() -> int:
     try:
         return max(1, len(os.sched_getaffinity(0)))
@@ -126,6 +339,95 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+# ----- executors ----------------------------------------------------------------------------
+class _Serial:
+    """Runs the calls here, one after another (``--jobs 1``)."""
+
+    def __init__(self, count: Callable[[Any, int], None]) -> None:
+        self.count = count
+
+    def run(self, calls: list[tuple[Any, Callable, tuple, dict]]) -> dict:
+        out = {}
+        for key, fn, args, kw in calls:
+            out[key] = fn(*args, **kw, report=self.count) if fn is reduce_unit else fn(*args, **kw)
+        return out
+
+    def close(self) -> None:
+        pass
+
+
+class _Pool:
+    """Local worker processes; progress comes back through a queue."""
+
+    def __init__(self, jobs: int, count: Callable[[Any, int], None]) -> None:
+        # fork: workers start at once with the modules loaded, and are this process's own
+        # children (their CPU shows in its rusage); spawn where there is no fork
+        ctx = mp.get_context('fork' if 'fork' in mp.get_all_start_methods() else 'spawn')
+        self.q = ctx.Queue()
+        self.count = count
+        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
+                                        initargs=(self.q,))
+
+    def _drain(self, timeout: Optional[float]) -> None:
+        try:
+            while True:
+                self.count(*(self.q.get(timeout=timeout) if timeout else self.q.get_nowait()))
+                timeout = None
+        except queue_mod.Empty:
+            pass
+
+    def run(self, calls: list[tuple[Any, Callable, tuple, dict]]) -> dict:
+        futures = {key: self.pool.submit(fn, *args, **kw) for key, fn, args, kw in calls}
+        pending = set(futures.values())
+        while pending:
+            self._drain(0.2)
+            pending = {f for f in pending if not f.done()}
+        out = {key: f.result() for key, f in futures.items()}
+        self._drain(None)
+        return out
+
+    def close(self) -> None:
+        self.pool.shutdown()
+        self._drain(None)
+        self.q.close()
+
+
+class _Dask:
+    """A Dask distributed cluster; a unit's messages count when it finishes."""
+
+    def __init__(self, scheduler: str, count: Callable[[Any, int], None]) -> None:
+        try:
+            from distributed import Client
+        except ImportError as exc:     # pragma: no cover - distributed is pinned in requirements.txt
+            raise RuntimeError('--scheduler needs dask.distributed (pip install -r requirements.txt)') from exc
+        try:
+            self.client = Client(scheduler, timeout=10)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise RuntimeError(f'cannot reach the Dask scheduler {scheduler}: {exc} (is the cluster up, '
+                               'and is the address tcp://HOST:PORT?)') from exc
+        self.count = count
+        self.tag = f'{os.getpid()}-{id(self)}'
+
+    def run(self, calls: list[tuple[Any, Callable, tuple, dict]]) -> dict:
+        from distributed import as_completed
+        futures = {key: self.client.submit(fn, *args, **kw, pure=False,
+                                           key=f'flap-{fn.__name__}-{"-".join(map(str, key))}-{self.tag}')
+                   for key, fn, args, kw in calls}
+        by_key = {f.key: key for key, f in futures.items()}
+        out = {}
+        for fut in as_completed(list(futures.values())):
+            res = fut.result()
+            key = by_key[fut.key]
+            out[key] = res
+            if isinstance(res, UnitResult):
+                self.count(res.index, res.n_messages)
+        return out
+
+    def close(self) -> None:
+        self.client.close()
+
+
+# ----- the campaign -----------------------------------------------------------------------
 def read_campaign(paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None, jobs: int = 1,
                   scheduler: Optional[str] = None, progress: Optional[bool] = False,
                   prebuffer_s: float = 30.0, drift_correction: str = 'plan') -> CampaignReading:
@@ -134,85 +436,74 @@ def read_campaign(paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None, 
     if jobs < 1:
         raise ValueError(f'jobs must be >= 1, got {jobs}')
     issues: list[BagIssue] = []
-    units = units_of(expand_inputs(paths, issues))
-    sizes = [_unit_size(u) for u in units]
-    bar = Progress(sum(sizes), 'flap-analyze', enabled=progress or None)
-    done = [0] * len(units)
+    bags = [_Bag(i, u, _segments(u)) for i, u in enumerate(units_of(expand_inputs(paths, issues)))]
+    whole = {b.index: _size(b.paths) for b in bags if not b.segments}
+    done: dict[Any, int] = {}
+    bar = Progress(sum(whole.values()), 'flap-analyze', enabled=progress or None)
 
-    def count(i: int, n: int) -> None:
-        done[i] = n
-        bar.update(sum(done))
+    def count(key: Any, n: int) -> None:
+        done[key] = n
+        bar.update(sum(done.values()))
 
+    n_units = sum(len(b.segments) or 1 for b in bags)
     if scheduler:
-        results = _run_dask(units, rig, prebuffer_s, scheduler, count, drift_correction)
-    elif jobs == 1 or len(units) <= 1:
-        results = [reduce_unit(i, u, rig, prebuffer_s, count, drift_correction)
-                   for i, u in enumerate(units)]
+        ex: Any = _Dask(scheduler, count)
+    elif jobs == 1 or n_units <= 1:
+        ex = _Serial(count)
     else:
-        results = _run_local(units, rig, prebuffer_s, jobs, count, drift_correction)
-    bar.update(sum(done), force=True)
+        ex = _Pool(min(jobs, n_units), count)
+    slot = iter(range(1 << 30))         # a progress slot per unit run
+    rejoined: list[_Bag] = []
+    try:
+        split = [b for b in bags if b.segments]
+        # phase 1: each split bag opened whole (its issues, its drift records), in parallel
+        openings = ex.run([(('open', b.index), open_bag, (b.paths, rig, drift_correction), {}) for b in split])
+        bar.total = max(sum(whole.values()) + sum(o.n_messages for o in openings.values()), 1)
+        # phase 2: every segment and every unsplit bag, the largest first
+        calls = []
+        for b in bags:
+            if b.segments:
+                recs = openings[('open', b.index)].drift_records
+                calls += [(size, ('seg', b.index, k), [path], dict(label=b.paths[0], drift_records=recs))
+                          for k, (path, size) in enumerate(b.segments)]
+            else:
+                calls.append((whole[b.index], ('bag', b.index), b.paths, {}))
+        calls.sort(key=lambda c: -c[0])
+        results = ex.run([(key, reduce_unit, (next(slot), upaths, rig, prebuffer_s),
+                           dict(kw, drift_correction=drift_correction)) for _, key, upaths, kw in calls])
+        by_bag: dict[int, UnitResult] = {}
+        for b in bags:
+            if not b.segments:
+                by_bag[b.index] = results[('bag', b.index)]
+                continue
+            parts = [results[('seg', b.index, k)] for k in range(len(b.segments))]
+            joined = join_segments(b.index, openings[('open', b.index)], parts, rig is not None)
+            if joined is None:
+                rejoined.append(b)
+            else:
+                by_bag[b.index] = joined
+        if rejoined:               # phase 3: bags whose segments do not stand alone, read whole
+            bar.total += sum(openings[('open', b.index)].n_messages for b in rejoined)
+            again = ex.run([(('bag', b.index), reduce_unit, (next(slot), b.paths, rig, prebuffer_s),
+                             dict(drift_correction=drift_correction))
+                            for b in sorted(rejoined, key=lambda b: -sum(s for _, s in b.segments))])
+            for b in rejoined:
+                by_bag[b.index] = again[('bag', b.index)]
+    finally:
+        ex.close()
+    bar.update(sum(done.values()), force=True)
     bar.close()
-    out = merge(results, issues)
-    out.progress_total, out.progress_done = sum(sizes), sum(done)
+    out = merge([replace(by_bag[b.index], index=b.index) for b in bags], issues)
+    out.progress_total, out.progress_done = bar.total, sum(done.values())
+    out.units = n_units
+    out.rejoined = [b.paths[0] for b in rejoined]
     return out
 
 
-def _run_local(units: list[list[str]], rig: Optional[Rig], prebuffer_s: float, jobs: int,
-               count: Callable[[int, int], None], drift_correction: str = 'plan') -> list[UnitResult]:
-    # fork: workers start at once with the modules loaded, and are this process's own children
-    # (their CPU shows in its rusage); spawn where there is no fork
-    ctx = mp.get_context('fork' if 'fork' in mp.get_all_start_methods() else 'spawn')
-    q = ctx.Queue()
-    with ProcessPoolExecutor(max_workers=min(jobs, len(units)), mp_context=ctx,
-                             initializer=_init_worker, initargs=(q,)) as pool:
-        futures = [pool.submit(reduce_unit, i, u, rig, prebuffer_s, None, drift_correction)
-                   for i, u in enumerate(units)]
-        pending = set(futures)
-        while pending:
-            try:
-                i, n = q.get(timeout=0.2)
-                count(i, n)
-            except queue_mod.Empty:
-                pass
-            pending = {f for f in pending if not f.done()}
-        results = [f.result() for f in futures]
-    while True:                         # progress messages still in the queue
-        try:
-            count(*q.get_nowait())
-        except queue_mod.Empty:
-            break
-    q.close()
-    return results
-
-
-def _run_dask(units: list[list[str]], rig: Optional[Rig], prebuffer_s: float, scheduler: str,
-              count: Callable[[int, int], None], drift_correction: str = 'plan') -> list[UnitResult]:
-    try:
-        from distributed import Client, as_completed
-    except ImportError as exc:     # pragma: no cover - distributed is pinned in requirements.txt
-        raise RuntimeError('--scheduler needs dask.distributed (pip install -r requirements.txt)') from exc
-    try:
-        client = Client(scheduler, timeout=10)
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise RuntimeError(f'cannot reach the Dask scheduler {scheduler}: {exc} (is the cluster up, '
-                           'and is the address tcp://HOST:PORT?)') from exc
-    with client:
-        futures = [client.submit(reduce_unit, i, u, rig, prebuffer_s, None, drift_correction, pure=False,
-                                 key=f'flap-unit-{i}-{os.getpid()}')
-                   for i, u in enumerate(units)]
-        by_key = {f.key: k for k, f in enumerate(futures)}
-        results: list[Optional[UnitResult]] = [None] * len(units)
-        for fut in as_completed(futures):
-            res = fut.result()
-            k = by_key[fut.key]
-            results[k] = res
-            count(k, res.n_messages)
-        return [r for r in results if r is not None]
-
-
 def merge(results: Sequence[UnitResult], issues: Optional[list[BagIssue]] = None) -> CampaignReading:
-    """One campaign from the units: rows by window START (ties in input order), the rest in
-    input order; the rig is the last one a bag set (by the bag's first trial)."""
+    """One campaign from the bags' results (in input order): rows by window START (ties in
+    input order), the rest in input order; the rig is the last one a bag set (by the bag's
+    first trial)."""
     out = CampaignReading(issues=list(issues or []))
     tagged = []
     for res in sorted(results, key=lambda r: r.index):
@@ -223,7 +514,7 @@ def merge(results: Sequence[UnitResult], issues: Optional[list[BagIssue]] = None
         out.rig_sources += [s for s in res.rig_sources if s not in out.rig_sources]
         out.bags_read += res.bags_read
         out.aborted += res.aborted
-        out.notes += res.notes
+        out.notes += res.notes + res.drift_notes
         out.n_messages += res.n_messages
         tagged += [(row.start_ns, res.index, k, row) for k, row in enumerate(res.rows)]
     tagged.sort(key=lambda x: x[:3])
