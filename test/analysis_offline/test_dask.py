@@ -1,4 +1,4 @@
-"""flap-analyze --scheduler: the same per-bag reductions on a Dask cluster, bit-identical to local.
+"""flap-analyze --scheduler: the same per-segment / per-bag reductions on a Dask cluster, bit-identical to local.
 
 A LocalCluster of two worker processes on 127.0.0.1 stands in for a lab's cluster; it is closed
 (workers and scheduler stopped) when the test ends.
@@ -10,6 +10,7 @@ import pytest
 distributed = pytest.importorskip('distributed')
 
 from flap_analysis.cli.analyze import main, run
+from support.segmented import resegment
 from support.synthetic import SetTruth, campaign_trials, write_campaign
 
 
@@ -29,9 +30,12 @@ def test_cluster_results_equal_the_local_run_to_the_bit(cluster, tmp_path):
     for k in range(3):
         bags.append(tmp_path / f'night{k}')
         write_campaign(bags[-1], trials[k::3], rate_hz=600, seed=k, sweep_id='c', t0_s=100.0 + 5000 * k)
+    resegment(bags[1], tmp_path / 'night1-segments')       # as the recorder writes it: a unit per segment
+    bags[1] = tmp_path / 'night1-segments'
     local = run(bags, tmp_path / 'local', jobs=1, figures=False)
     remote = run(bags, tmp_path / 'remote', scheduler=cluster.scheduler_address, figures=False)
     assert len(local['rows']) == len(trials) and all(r.valid for r in local['rows'])
+    assert remote['reader'].units > len(bags) and remote['reader'].rejoined == []
     assert repr(remote['rows']) == repr(local['rows']) and repr(remote['slopes']) == repr(local['slopes'])
     for name in ('trials.csv', 'slopes.csv', 'problems.txt'):
         assert (tmp_path / 'remote' / name).read_bytes() == (tmp_path / 'local' / name).read_bytes(), name

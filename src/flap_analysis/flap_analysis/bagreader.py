@@ -74,6 +74,20 @@ def expand_inputs(paths: Sequence[Union[str, Path]], issues: list) -> list[Path]
     return out
 
 
+_STORES: dict = {}
+
+
+def _typestore(conns: list) -> tuple:
+    """build_typestore, once per distinct set of definitions in a process: parsing them costs
+    about 0.1 s, paid per segment file otherwise."""
+    key = tuple(sorted({(c.msgtype, repr(getattr(c, 'msgdef', ''))) for c in conns}))
+    if key not in _STORES:
+        if len(_STORES) > 16:
+            _STORES.clear()
+        _STORES[key] = build_typestore(conns)
+    return _STORES[key]
+
+
 @dataclass
 class _Bag:
     path: Path
@@ -95,9 +109,10 @@ class ContractReader:
                  progress: Optional[bool] = False, batch: int = 4096,
                  assembler: Optional[TrialAssembler] = None, fast: bool = True,
                  prebuffer_s: float = 30.0, on_progress: Optional[Callable[[int], None]] = None,
-                 label: Optional[str] = None) -> None:
+                 label: Optional[str] = None, check_frame: bool = True) -> None:
         self.issues: list[BagIssue] = []
         self.label = label               # one segment of a bag: name sources after the bag, not the file
+        self.check_frame = check_frame   # warn when /ft/wrench is not in ft_sensor (reads a message)
         self.n_open_issues = 0           # issues found when opening (the rest come from streaming)
         self.open_at_end = 0             # windows still open when the input ended (before the flush)
         self.rig_override = rig
@@ -157,7 +172,7 @@ class ContractReader:
             bags.extend(self._open_one(path))
         conns = [c for b in bags for c in b.reader.connections]
         try:
-            self.store, self.type_origin = build_typestore(conns)
+            self.store, self.type_origin = _typestore(conns)
         except MessageTypeError as exc:
             self.issues.append(BagIssue('typestore', str(exc)))
             self.store, self.type_origin = build_typestore(())
@@ -182,7 +197,8 @@ class ContractReader:
                     continue
                 bag.conns.append(c)
                 bag.count += c.msgcount
-            self._check_frame(bag)
+            if self.check_frame:
+                self._check_frame(bag)
         return bags
 
     def _check_frame(self, bag: _Bag) -> None:

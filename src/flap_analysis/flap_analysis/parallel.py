@@ -31,6 +31,7 @@ from typing import Any, Callable, Optional, Sequence, Union
 
 import numpy as np
 
+from flap_common import topics
 from flap_common.rig import Rig
 
 from .assembler import START, TrialAssembler
@@ -174,7 +175,7 @@ def reduce_unit(index: int, paths: Sequence[str], rig: Optional[Rig] = None, pre
     cb = (lambda done: report(index, done)) if report is not None else None
     asm = _EdgeAssembler(rig=rig, prebuffer_s=prebuffer_s, grace_s=None)
     reader = ContractReader(list(paths), rig=rig, progress=False, prebuffer_s=prebuffer_s, on_progress=cb,
-                            assembler=asm, label=label)
+                            assembler=asm, label=label, check_frame=label is None)
     if drift_records is not None:
         drift = DriftCorrector(drift_records, drift_correction)
     else:
@@ -208,13 +209,14 @@ def open_bag(paths: Sequence[str], rig: Optional[Rig] = None, drift_correction: 
     issues it reports: missing topics, types, frame), and read its drift records once."""
     reader = ContractReader(list(paths), rig=rig, progress=False)
     bags = reader._open()
+    has_drift = any(c.topic == topics.SWEEP_DRIFT_OFFSETS for b in bags for c in b.reader.connections)
     for b in bags:
         try:
             b.reader.close()
         except Exception:  # noqa: BLE001 - closing only
             pass
     notes: list[str] = []
-    records = read_drift_records(list(paths), notes) if drift_correction != 'none' else {}
+    records = read_drift_records(list(paths), notes) if drift_correction != 'none' and has_drift else {}
     return BagOpening(reader.issues, [str(b.path) for b in bags], records, notes,
                       sum(b.count for b in bags))
 
@@ -305,12 +307,13 @@ def _segments(paths: list[str]) -> list[tuple[str, int]]:
     path = Path(paths[0])
     if len(paths) != 1 or not path.is_dir():
         return []
-    from rosbags.rosbag2 import Reader
-    try:
-        with Reader(path) as r:
-            listed = getattr(getattr(r, 'storage', None), 'files', None) or getattr(r, 'files', [])
-            files = [(str(path / Path(f['path']).name), int(f.get('message_count', 0))) for f in listed]
-    except Exception:  # noqa: BLE001 - a bag rosbags cannot open whole is read as one unit
+    import yaml
+    try:                  # metadata.yaml only: the segments are opened by their workers
+        with open(path / 'metadata.yaml', encoding='utf-8') as fh:
+            info = yaml.load(fh, Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
+        listed = info['rosbag2_bagfile_information']['files']
+        files = [(str(path / Path(f['path']).name), int(f.get('message_count', 0))) for f in listed]
+    except Exception:  # noqa: BLE001 - old metadata without 'files', or unreadable: one unit
         return []
     if len(files) < 2 or not all(Path(f).is_file() for f, _ in files):
         return []

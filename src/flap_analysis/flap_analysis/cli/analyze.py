@@ -5,8 +5,8 @@
     flap-analyze BAG --mounting          # fit sensor_rpy_rad from a wind-off pitch sweep
 
 BAG: rosbag2 directories, .mcap/.db3 files, or directories of them (split bags are merged in
-time order; several bags, e.g. one per night, form one campaign and are reduced in parallel,
-one bag per worker). Problems are reported on stderr naming the bag or trial; good trials are still
+time order; several bags, e.g. one per night, form one campaign; the recorder's bags are reduced
+in parallel one segment file per worker, other bags one bag per worker). Problems are reported on stderr naming the bag or trial; good trials are still
 reported. Exit code: 0 when at least one trial was usable, 1 when nothing was, 2 for bad usage.
 """
 from __future__ import annotations
@@ -57,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--mounting', action='store_true',
                    help='fit the sensor mounting (sensor_rpy_rad) from a wind-off pitch sweep and print it')
     p.add_argument('--jobs', type=int, default=None, metavar='N',
-                   help='worker processes, one bag at a time each (default: the number of cores)')
+                   help='worker processes, one bag segment at a time each (default: the number of cores)')
     p.add_argument('--scheduler', metavar='tcp://HOST:PORT',
                    help='reduce the bags on this Dask distributed cluster instead (bags on a shared '
                         'file system)')
