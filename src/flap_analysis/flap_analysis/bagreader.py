@@ -8,6 +8,7 @@ order. /ft/wrench is decoded in bulk (cdr.py); the other contract topics through
 """
 from __future__ import annotations
 
+import functools
 import heapq
 import os
 import tempfile
@@ -75,6 +76,30 @@ def expand_inputs(paths: Sequence[Union[str, Path]], issues: list) -> list[Path]
 
 
 _STORES: dict = {}
+
+
+def _cache_qos_parsing() -> None:
+    """rosbags parses every channel's QoS YAML when it opens an MCAP file (about 3 ms a file,
+    a sixth of a small segment's reduction): remember the answers for the same bytes."""
+    try:
+        from rosbags.rosbag2 import storage_mcap
+    except ImportError:       # pragma: no cover
+        return
+    parse = getattr(storage_mcap, 'get_qos', None)
+    if parse is None or getattr(parse, 'flap_cached', False):
+        return
+    cached = functools.lru_cache(maxsize=512)(parse)
+
+    def get_qos(metadata):
+        try:
+            return list(cached(bytes(metadata)))
+        except TypeError:     # pragma: no cover - unhashable: as rosbags does it
+            return parse(metadata)
+    get_qos.flap_cached = True
+    storage_mcap.get_qos = get_qos
+
+
+_cache_qos_parsing()
 
 
 def _typestore(conns: list) -> tuple:
