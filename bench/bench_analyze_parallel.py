@@ -65,6 +65,14 @@ def tree_rss_kb(root: int) -> tuple[int, int, int]:
     return total + rss.get(root, 0), rss.get(root, 0), peak
 
 
+def wait_load(limit: float, max_s: float) -> float:
+    """Wait for the 1-min load average to fall below ``limit`` (at most ``max_s``); seconds waited."""
+    t0 = time.monotonic()
+    while os.getloadavg()[0] >= limit and time.monotonic() - t0 < max_s:
+        time.sleep(5.0)
+    return time.monotonic() - t0
+
+
 def run_cli(bags: list[Path], jobs: int, out: Path) -> dict:
     cmd = [sys.executable, '-m', 'flap_analysis.cli.analyze', *map(str, bags), '--out', str(out),
            '--jobs', str(jobs), '--no-figures']
@@ -99,11 +107,15 @@ def run_cli(bags: list[Path], jobs: int, out: Path) -> dict:
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    p.add_argument('--bags', type=int, default=8)
+    p.add_argument('--bags', type=int, default=16)
     p.add_argument('--rate', type=float, default=9000.0)
     p.add_argument('--jobs', type=int, nargs='+', default=[1, 2])
     p.add_argument('--repeat', type=int, default=2, help='runs per --jobs value (the fastest counts)')
     p.add_argument('--keep', metavar='DIR', help='write/reuse the nights here instead of a temp dir')
+    p.add_argument('--wait-load', type=float, default=2.5, metavar='L',
+                   help='before each run wait (up to --wait-max s) for the 1-min load average to drop below L '
+                        '(the machine is shared)')
+    p.add_argument('--wait-max', type=float, default=120.0)
     args = p.parse_args()
     from rosbags.rosbag2 import Reader
 
@@ -142,9 +154,12 @@ def main() -> int:
         results = {}
         for rep in range(args.repeat):
             for jobs in args.jobs:               # alternated, so a change of load hits both
+                waited = wait_load(args.wait_load, args.wait_max)
                 res = run_cli(bags, jobs, base / f'out-j{jobs}')
+                res['waited'] = waited
                 print(f'  run {rep + 1} --jobs {jobs}: {res["wall"]:.1f} s wall, {samples / res["wall"] / 1e6:.2f} M '
-                      f'samples/s, load average {res["load0"]:.2f} -> {res["load1"]:.2f}', flush=True)
+                      f'samples/s, load average {res["load0"]:.2f} -> {res["load1"]:.2f} (waited '
+                      f'{res["waited"]:.0f} s for it)', flush=True)
                 if jobs not in results or res['wall'] < results[jobs]['wall']:
                     results[jobs] = res
         for jobs in args.jobs:
@@ -153,7 +168,8 @@ def main() -> int:
             print(f'--jobs {jobs}: {res["wall"]:6.1f} s wall  {rate / 1e6:5.2f} M samples/s '
                   f'({rate / jobs / 1e6:.2f} M/s per worker)  {res["cpu"]:.1f} CPU-s: '
                   f'{samples / res["cpu"] / 1e6:.2f} M samples per CPU-second  peak memory: parent '
-                  f'{res["parent_mb"]:.0f} MB, largest worker {res["worker_mb"]:.0f} MB, all '
+                  f'{res["parent_mb"]:.0f} MB, largest worker '
+                  f'{(str(round(res["worker_mb"])) + " MB") if jobs > 1 else "- (none: the parent reads)"}, all '
                   f'{res["tree_mb"]:.0f} MB  load average {res["load0"]:.2f} -> {res["load1"]:.2f}')
         same = len({(base / f'out-j{j}' / 'slopes.csv').read_bytes() + (base / f'out-j{j}' / 'trials.csv').read_bytes()
                     for j in args.jobs}) == 1

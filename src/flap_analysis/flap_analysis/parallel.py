@@ -343,6 +343,13 @@ def default_jobs() -> int:
 
 
 # ----- executors ----------------------------------------------------------------------------
+def _start_hook(ex: Any) -> None:
+    hook, ex.started = getattr(ex, 'started', None), None
+    if hook is not None:
+        import threading
+        threading.Thread(target=hook, name='flap-analyze-setup', daemon=True).start()
+
+
 class _Serial:
     """Runs the calls here, one after another (``--jobs 1``)."""
 
@@ -381,6 +388,8 @@ class _Pool:
 
     def run(self, calls: list[tuple[Any, Callable, tuple, dict]]) -> dict:
         futures = {key: self.pool.submit(fn, *args, **kw) for key, fn, args, kw in calls}
+        if futures:                 # a fork pool has started all its workers at the first submit
+            _start_hook(self)
         pending = set(futures.values())
         while pending:
             self._drain(0.2)
@@ -413,6 +422,7 @@ class _Dask:
 
     def run(self, calls: list[tuple[Any, Callable, tuple, dict]]) -> dict:
         from distributed import as_completed
+        _start_hook(self)
         futures = {key: self.client.submit(fn, *args, **kw, pure=False,
                                            key=f'flap-{fn.__name__}-{"-".join(map(str, key))}-{self.tag}')
                    for key, fn, args, kw in calls}
@@ -433,9 +443,14 @@ class _Dask:
 # ----- the campaign -----------------------------------------------------------------------
 def read_campaign(paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None, jobs: int = 1,
                   scheduler: Optional[str] = None, progress: Optional[bool] = False,
-                  prebuffer_s: float = 30.0, drift_correction: str = 'plan') -> CampaignReading:
+                  prebuffer_s: float = 30.0, drift_correction: str = 'plan',
+                  on_started: Optional[Callable[[], None]] = None) -> CampaignReading:
     """Reduce every bag of ``paths`` with ``jobs`` local processes, or on the Dask cluster at
-    ``scheduler`` (``tcp://host:port``), and merge them into one campaign's rows."""
+    ``scheduler`` (``tcp://host:port``), and merge them into one campaign's rows.
+
+    ``on_started`` runs in a thread of this process once the workers exist (never before a
+    fork), to overlap the caller's own set-up with the reading; with ``jobs=1`` it is not run.
+    """
     if jobs < 1:
         raise ValueError(f'jobs must be >= 1, got {jobs}')
     issues: list[BagIssue] = []
@@ -460,6 +475,7 @@ def read_campaign(paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None, 
     try:
         split = [b for b in bags if b.segments]
         # phase 1: each split bag opened whole (its issues, its drift records), in parallel
+        ex.started = on_started
         openings = ex.run([(('open', b.index), open_bag, (b.paths, rig, drift_correction), {}) for b in split])
         bar.total = max(sum(whole.values()) + sum(o.n_messages for o in openings.values()), 1)
         # phase 2: every segment and every unsplit bag, the largest first

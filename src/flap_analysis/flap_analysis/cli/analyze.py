@@ -16,13 +16,12 @@ import math
 import sys
 from dataclasses import replace
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Optional, Sequence, Union
 
 from flap_common.rig import Rig
 
 from ..bagreader import ContractReader
 from ..campaign import Campaign
-from ..paper_fits import FitOptions, fit_slopes
 from ..parallel import default_jobs, read_campaign
 
 
@@ -64,18 +63,30 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _load_fits() -> None:
+    """Import what follows the reading (scipy's optimizers: about 0.5 s of CPU), meanwhile."""
+    from .. import fits, outputs, paper_fits, summary  # noqa: F401
+
+
 def _warn(msg: str) -> None:
     print(f'flap-analyze: {msg}', file=sys.stderr)
 
 
 def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: bool = False,
         se_target_per_rad: Optional[float] = None, figures: bool = True,
-        drift_correction: str = 'plan', options: Optional[FitOptions] = None,
+        drift_correction: str = 'plan', options: Union['FitOptions', dict, None] = None,
         paper_figures: bool = False, jobs: int = 1, scheduler: Optional[str] = None) -> dict:
-    """The analysis behind the CLI; returns what was written and found (for tests and tools)."""
-    options = replace(options or FitOptions(), se_target_per_rad=se_target_per_rad)
+    """The analysis behind the CLI; returns what was written and found (for tests and tools).
+
+    ``options``: FitOptions, or its keyword arguments (the fits' modules, scipy among them, are
+    then imported while the workers read, not before).
+    """
     reader = read_campaign(list(bags), rig=rig, jobs=jobs, scheduler=scheduler, progress=progress,
-                           drift_correction=drift_correction)
+                           drift_correction=drift_correction, on_started=_load_fits)
+    from ..paper_fits import FitOptions, fit_slopes
+    if isinstance(options, dict):
+        options = FitOptions(**options)
+    options = replace(options or FitOptions(), se_target_per_rad=se_target_per_rad)
     campaign = Campaign(rig)
     campaign.extend(reader.rows)
     if rig is None:
@@ -154,10 +165,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if args.jobs is not None and args.jobs < 1:
         _warn('--jobs must be at least 1')
         return 2
-    options = FitOptions(weighted_power_law=args.weighted_fit,
-                         a0_weighting='weighted' if args.a0_weighted else 'mean',
-                         reduced_convention='as_plotted' if args.reduced_as_plotted else 'small_angle',
-                         effective_wind=args.effective_wind, wind_off_subtract=args.subtract_wind_off)
+    options = dict(weighted_power_law=args.weighted_fit,
+                   a0_weighting='weighted' if args.a0_weighted else 'mean',
+                   reduced_convention='as_plotted' if args.reduced_as_plotted else 'small_angle',
+                   effective_wind=args.effective_wind, wind_off_subtract=args.subtract_wind_off)
     try:
         result = run(args.bags, Path(args.out), rig=rig, progress=args.progress, se_target_per_rad=se,
                      figures=not args.no_figures, drift_correction=args.drift_correction,
