@@ -24,6 +24,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import queue as queue_mod
+import uuid
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -342,6 +343,33 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def _keep_freed_memory() -> None:
+    """glibc: keep freed blocks of up to 32 MB in the heap instead of unmapping them.
+
+    Every chunk read allocates a few hundred kB to a few MB (the chunk, the decoded samples)
+    and frees them soon after; by default glibc maps and unmaps such blocks, and touching the
+    fresh pages cost about 500,000 page faults and a fifth of the CPU per 20 M samples. The
+    heap then stays at the reading's peak (one segment), which is the bound anyway. Set in
+    this process before the workers fork, so they inherit it; a no-op elsewhere.
+    """
+    global _MALLOC_TUNED
+    if _MALLOC_TUNED:
+        return
+    _MALLOC_TUNED = True
+    try:
+        import ctypes
+        libc = ctypes.CDLL(None)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return
+    M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
+    mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024)
+    mallopt(M_TRIM_THRESHOLD, 256 * 1024 * 1024)
+
+
+_MALLOC_TUNED = False
+
+
 # ----- executors ----------------------------------------------------------------------------
 def _start_hook(ex: Any) -> None:
     hook, ex.started = getattr(ex, 'started', None), None
@@ -387,13 +415,25 @@ class _Pool:
             pass
 
     def run(self, calls: list[tuple[Any, Callable, tuple, dict]]) -> dict:
+        import threading
         futures = {key: self.pool.submit(fn, *args, **kw) for key, fn, args, kw in calls}
         if futures:                 # a fork pool has started all its workers at the first submit
             _start_hook(self)
-        pending = set(futures.values())
-        while pending:
+        # count completions by callback: polling every future after every progress message
+        # cost O(units^2) (about 1 s of the parent's CPU for a thousand segments)
+        left, lock, all_done = [len(futures)], threading.Lock(), threading.Event()
+
+        def one_done(_f: Any) -> None:
+            with lock:
+                left[0] -= 1
+                if left[0] <= 0:
+                    all_done.set()
+        if not futures:
+            all_done.set()
+        for f in futures.values():
+            f.add_done_callback(one_done)
+        while not all_done.is_set():
             self._drain(0.2)
-            pending = {f for f in pending if not f.done()}
         out = {key: f.result() for key, f in futures.items()}
         self._drain(None)
         return out
@@ -418,7 +458,7 @@ class _Dask:
             raise RuntimeError(f'cannot reach the Dask scheduler {scheduler}: {exc} (is the cluster up, '
                                'and is the address tcp://HOST:PORT?)') from exc
         self.count = count
-        self.tag = f'{os.getpid()}-{id(self)}'
+        self.tag = uuid.uuid4().hex[:12]      # keys of this call only, never an earlier call's
 
     def run(self, calls: list[tuple[Any, Callable, tuple, dict]]) -> dict:
         from distributed import as_completed
@@ -453,6 +493,7 @@ def read_campaign(paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None, 
     """
     if jobs < 1:
         raise ValueError(f'jobs must be >= 1, got {jobs}')
+    _keep_freed_memory()
     issues: list[BagIssue] = []
     bags = [_Bag(i, u, _segments(u)) for i, u in enumerate(units_of(expand_inputs(paths, issues)))]
     whole = {b.index: _size(b.paths) for b in bags if not b.segments}
