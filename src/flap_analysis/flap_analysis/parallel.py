@@ -205,6 +205,14 @@ def reduce_unit(index: int, paths: Sequence[str], rig: Optional[Rig] = None, pre
                       sum(reader.counts.values()), drift.notes, edges, reader.n_open_issues)
 
 
+def reduce_segments(segments: Sequence[tuple[int, str]], rig: Optional[Rig] = None,
+                    prebuffer_s: float = 30.0, report: Optional[Callable[[int, int], None]] = None,
+                    **kw: Any) -> list[UnitResult]:
+    """``reduce_unit`` for each ``(index, segment file)`` in turn (one batch of a bag's segments;
+    memory: one segment at a time)."""
+    return [reduce_unit(index, [path], rig, prebuffer_s, report, **kw) for index, path in segments]
+
+
 def open_bag(paths: Sequence[str], rig: Optional[Rig] = None, drift_correction: str = 'plan') -> BagOpening:
     """Phase 1 for a split bag: open it as a whole, as the sequential reading does (the opening
     issues it reports: missing topics, types, frame), and read its drift records once."""
@@ -381,13 +389,16 @@ def _start_hook(ex: Any) -> None:
 class _Serial:
     """Runs the calls here, one after another (``--jobs 1``)."""
 
+    width = 1
+
     def __init__(self, count: Callable[[Any, int], None]) -> None:
         self.count = count
 
     def run(self, calls: list[tuple[Any, Callable, tuple, dict]]) -> dict:
         out = {}
         for key, fn, args, kw in calls:
-            out[key] = fn(*args, **kw, report=self.count) if fn is reduce_unit else fn(*args, **kw)
+            takes_report = fn is reduce_unit or fn is reduce_segments
+            out[key] = fn(*args, **kw, report=self.count) if takes_report else fn(*args, **kw)
         return out
 
     def close(self) -> None:
@@ -403,6 +414,7 @@ class _Pool:
         ctx = mp.get_context('fork' if 'fork' in mp.get_all_start_methods() else 'spawn')
         self.q = ctx.Queue()
         self.count = count
+        self.width = jobs
         self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
                                         initargs=(self.q,))
 
@@ -458,6 +470,10 @@ class _Dask:
             raise RuntimeError(f'cannot reach the Dask scheduler {scheduler}: {exc} (is the cluster up, '
                                'and is the address tcp://HOST:PORT?)') from exc
         self.count = count
+        try:
+            self.width = max(1, len(self.client.scheduler_info().get('workers', {})))
+        except Exception:  # noqa: BLE001 - only sizes the batches
+            self.width = 8
         self.tag = uuid.uuid4().hex[:12]      # keys of this call only, never an earlier call's
 
     def run(self, calls: list[tuple[Any, Callable, tuple, dict]]) -> dict:
@@ -472,8 +488,9 @@ class _Dask:
             res = fut.result()
             key = by_key[fut.key]
             out[key] = res
-            if isinstance(res, UnitResult):
-                self.count(res.index, res.n_messages)
+            for r in (res if isinstance(res, list) else [res]):
+                if isinstance(r, UnitResult):
+                    self.count(r.index, r.n_messages)
         return out
 
     def close(self) -> None:
@@ -520,23 +537,34 @@ def read_campaign(paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None, 
         openings = ex.run([(('open', b.index), open_bag, (b.paths, rig, drift_correction), {}) for b in split])
         bar.total = max(sum(whole.values()) + sum(o.n_messages for o in openings.values()), 1)
         # phase 2: every segment and every unsplit bag, the largest first
+        # Consecutive segments of a bag travel in batches of about 1/8 of a worker's share, so
+        # that dispatching a thousand small tasks does not keep the parent busy; a worker still
+        # reduces them one segment at a time.
+        target = max(1, sum(s for b in split for _, s in b.segments) // (8 * ex.width))
         calls = []
         for b in bags:
-            if b.segments:
-                recs = openings[('open', b.index)].drift_records
-                calls += [(size, ('seg', b.index, k), [path], dict(label=b.paths[0], drift_records=recs))
-                          for k, (path, size) in enumerate(b.segments)]
-            else:
-                calls.append((whole[b.index], ('bag', b.index), b.paths, {}))
+            if not b.segments:
+                calls.append((whole[b.index], ('bag', b.index), reduce_unit, (next(slot), b.paths, rig, prebuffer_s),
+                              dict(drift_correction=drift_correction)))
+                continue
+            kw = dict(label=b.paths[0], drift_records=openings[('open', b.index)].drift_records,
+                      drift_correction=drift_correction)
+            group: list = []
+            for k, (path, size) in enumerate(b.segments):
+                group.append((next(slot), path, size))
+                if sum(g[2] for g in group) >= target or k == len(b.segments) - 1:
+                    calls.append((sum(g[2] for g in group), ('seg', b.index, k + 1 - len(group)), reduce_segments,
+                                  ([(i, p) for i, p, _ in group], rig, prebuffer_s), kw))
+                    group = []
         calls.sort(key=lambda c: -c[0])
-        results = ex.run([(key, reduce_unit, (next(slot), upaths, rig, prebuffer_s),
-                           dict(kw, drift_correction=drift_correction)) for _, key, upaths, kw in calls])
+        results = ex.run([c[1:] for c in calls])
         by_bag: dict[int, UnitResult] = {}
         for b in bags:
             if not b.segments:
                 by_bag[b.index] = results[('bag', b.index)]
                 continue
-            parts = [results[('seg', b.index, k)] for k in range(len(b.segments))]
+            parts = [r for key in sorted(k for k in results if k[0] == 'seg' and k[1] == b.index)
+                     for r in results[key]]
             joined = join_segments(b.index, openings[('open', b.index)], parts, rig is not None)
             if joined is None:
                 rejoined.append(b)
