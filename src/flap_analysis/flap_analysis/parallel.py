@@ -267,13 +267,17 @@ def join_segments(bag_index: int, opening: BagOpening, parts: Sequence[UnitResul
         any_rig |= e.rig_seen
         any_tunnel |= 'tunnel' in e.hi
     # the later segments' data must also stay out of every earlier segment's windows
+    ev_hi: list = []                    # last event stamp over parts[:k + 1]
+    for p in parts:
+        h = p.edges.hi.get('event')
+        prev = ev_hi[-1] if ev_hi else None
+        ev_hi.append(h if prev is None else (prev if h is None else max(prev, h)))
     suf_lo: dict[str, int] = {}
     for k in range(last, 0, -1):
         for s in STREAMS:
             if s in parts[k].edges.lo:
                 suf_lo[s] = min(suf_lo.get(s, parts[k].edges.lo[s]), parts[k].edges.lo[s])
-        ev_hi = max((q.edges.hi['event'] for q in parts[:k] if 'event' in q.edges.hi), default=None)
-        if ev_hi is not None and any(v <= ev_hi for v in suf_lo.values()):
+        if ev_hi[k - 1] is not None and any(v <= ev_hi[k - 1] for v in suf_lo.values()):
             return None
     counts: dict[str, int] = {}
     for p in parts:
