@@ -8,6 +8,7 @@ order. /ft/wrench is decoded in bulk (cdr.py); the other contract topics through
 """
 from __future__ import annotations
 
+import functools
 import heapq
 import os
 import tempfile
@@ -74,6 +75,44 @@ def expand_inputs(paths: Sequence[Union[str, Path]], issues: list) -> list[Path]
     return out
 
 
+_STORES: dict = {}
+
+
+def _cache_qos_parsing() -> None:
+    """rosbags parses every channel's QoS YAML when it opens an MCAP file (about 3 ms a file,
+    a sixth of a small segment's reduction): remember the answers for the same bytes."""
+    try:
+        from rosbags.rosbag2 import storage_mcap
+    except ImportError:       # pragma: no cover
+        return
+    parse = getattr(storage_mcap, 'get_qos', None)
+    if parse is None or getattr(parse, 'flap_cached', False):
+        return
+    cached = functools.lru_cache(maxsize=512)(parse)
+
+    def get_qos(metadata):
+        try:
+            return list(cached(bytes(metadata)))
+        except TypeError:     # pragma: no cover - unhashable: as rosbags does it
+            return parse(metadata)
+    get_qos.flap_cached = True
+    storage_mcap.get_qos = get_qos
+
+
+_cache_qos_parsing()
+
+
+def _typestore(conns: list) -> tuple:
+    """build_typestore, once per distinct set of definitions in a process: parsing them costs
+    about 0.1 s, paid per segment file otherwise."""
+    key = tuple(sorted({(c.msgtype, repr(getattr(c, 'msgdef', ''))) for c in conns}))
+    if key not in _STORES:
+        if len(_STORES) > 16:
+            _STORES.clear()
+        _STORES[key] = build_typestore(conns)
+    return _STORES[key]
+
+
 @dataclass
 class _Bag:
     path: Path
@@ -94,8 +133,13 @@ class ContractReader:
     def __init__(self, paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None,
                  progress: Optional[bool] = False, batch: int = 4096,
                  assembler: Optional[TrialAssembler] = None, fast: bool = True,
-                 prebuffer_s: float = 30.0, on_progress: Optional[Callable[[int], None]] = None) -> None:
+                 prebuffer_s: float = 30.0, on_progress: Optional[Callable[[int], None]] = None,
+                 label: Optional[str] = None, check_frame: bool = True) -> None:
         self.issues: list[BagIssue] = []
+        self.label = label               # one segment of a bag: name sources after the bag, not the file
+        self.check_frame = check_frame   # warn when /ft/wrench is not in ft_sensor (reads a message)
+        self.n_open_issues = 0           # issues found when opening (the rest come from streaming)
+        self.open_at_end = 0             # windows still open when the input ended (before the flush)
         self.rig_override = rig
         self.progress = progress
         self.batch = int(batch)
@@ -144,13 +188,16 @@ class ContractReader:
                                                'skipped'))
         return []
 
+    def _name(self, bag: _Bag) -> str:
+        return self.label if self.label is not None else str(bag.path)
+
     def _open(self) -> list[_Bag]:
         bags: list[_Bag] = []
         for path in self.paths:
             bags.extend(self._open_one(path))
         conns = [c for b in bags for c in b.reader.connections]
         try:
-            self.store, self.type_origin = build_typestore(conns)
+            self.store, self.type_origin = _typestore(conns)
         except MessageTypeError as exc:
             self.issues.append(BagIssue('typestore', str(exc)))
             self.store, self.type_origin = build_typestore(())
@@ -175,7 +222,8 @@ class ContractReader:
                     continue
                 bag.conns.append(c)
                 bag.count += c.msgcount
-            self._check_frame(bag)
+            if self.check_frame:
+                self._check_frame(bag)
         return bags
 
     def _check_frame(self, bag: _Bag) -> None:
@@ -210,7 +258,7 @@ class ContractReader:
 
         kind 'msg': payload (topic, raw CDR); kind 'wrench': payload (t_ns, w) already decoded.
         """
-        source = str(bag.path)
+        source = self._name(bag)
         try:
             plan = self._fast_plan(bag) if self.fast else None
             if plan is not None:
@@ -248,7 +296,7 @@ class ContractReader:
         return plan
 
     def _stream_fast(self, k: int, bag: _Bag, plan: list) -> Iterator[tuple]:
-        source = str(bag.path)
+        source = self._name(bag)
         seq = 0
         for storage, chunks, wrench_ids, other_ids in plan:
             for chunk in chunks:
@@ -283,7 +331,8 @@ class ContractReader:
     # ----- streaming ----------------------------------------------------------------------
     def windows(self) -> Iterator[tuple[str, TrialWindow]]:
         bags = self._open()
-        self.bags_read = [str(b.path) for b in bags]
+        self.n_open_issues = len(self.issues)
+        self.bags_read = [self._name(b) for b in bags]
         total = sum(b.count for b in bags)
         bar = Progress(total, 'flap-analyze', enabled=self.progress or None)
         asm = self.assembler
@@ -361,6 +410,7 @@ class ContractReader:
                     except ValueError as exc:
                         self.issues.append(BagIssue(source, f'{topic}: {exc}; keeping the previous rig'))
         flush_wrench()
+        self.open_at_end = asm.open_windows()
         bar.update(done, force=True)
         bar.close()
         if self.on_progress is not None:
