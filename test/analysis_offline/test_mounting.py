@@ -142,7 +142,7 @@ def test_the_mounting_plan_is_a_wind_off_49_angle_sweep_without_per_angle_tares(
     from flap_sweep.plan import load_plan
     plan = load_plan(Path(__file__).resolve().parents[2] / 'src' / 'flap_sweep' / 'plans' / 'mounting.yaml')
     assert plan.wind_speeds_mps == (0.0,) and plan.frequencies_hz == (0.0,)
-    assert len(plan.angles_rad) == 49 and plan.tare.when != 'new_angle' and plan.tare.when != 'every_trial'
+    assert len(plan.angles_rad) == 49 and plan.tare.when == 'once'
     deg = np.degrees(plan.angles_rad)
     assert deg.min() == pytest.approx(-16) and deg.max() == pytest.approx(16)
     assert np.sum(np.abs(deg) <= 8) == 33                        # denser within +-8 deg

@@ -5,11 +5,10 @@
 # estimate, its residual and a ready rig.yaml line.
 #
 # Tare: the mounting fit needs the gravity change BETWEEN angles, so the cell must not be tared
-# at every angle (that would remove the very signal). The issue asks for one tare at the first
-# angle only; the plan grammar (flap_sweep.plan TARE_WHEN) has no "first angle only" choice yet,
-# so this plan tares never: the fit eliminates any constant offset (a tare at the first angle,
-# or none, give the same estimate). Tare the cell once by hand before starting if you want the
-# readings near zero: `/daq_node/tare` (std_srvs/Trigger).
+# at every angle (that would remove the very signal). `tare.when: once` tares a single time, at
+# the first trial's pitch (the first angle, -16 deg) with the fan off and the wings still, and
+# keeps that tare for the whole run: readings start near zero and the fit, which eliminates any
+# constant offset, sees the full gravity change.
 name: mounting
 body_configs: [half]
 wings: [true]
@@ -22,6 +21,6 @@ angles_deg: [-16, -15, -14, -13, -12, -11, -10, -9,
 gliding_window_s: 10.0        # 10 s still per angle: the mean's noise is far below the fit's need
 order: [body_config, wings, wind_speed, frequency, angle]
 tare:
-  when: never
+  when: once                  # one tare, at the first angle
 settle:
   pitch_s: 2.0                # let the arm stop ringing after each move
