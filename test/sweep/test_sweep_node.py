@@ -15,6 +15,7 @@ from rosproc import NodeProcess, Probe, wait_for
 
 pytest.importorskip('rclpy')
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from flap_msgs.action import RunSweep  # noqa: E402
 from flap_msgs.msg import RigDescription, SweepStatus, TrialEvent, WingState, Wingbeat  # noqa: E402
 
@@ -110,6 +111,20 @@ def latest_status(probe):
     return got
 
 
+def sweep_diags(diags, sweep_id=None):
+    """The sweep_node 'sweep' statuses received: (level, message, {key: value})."""
+    out = [(st.level, st.message, {kv.key: kv.value for kv in st.values})
+           for d in list(diags) for st in d.status if st.name == 'sweep_node: sweep']
+    return [x for x in out if sweep_id is None or x[2]['sweep_id'] == sweep_id]
+
+
+def wait_diag(diags, what, predicate, timeout=30):
+    """Wait for the newest sweep status to satisfy ``predicate(level, message, values)``."""
+    wait_for(lambda: sweep_diags(diags) and predicate(*sweep_diags(diags)[-1]), timeout,
+             f'/diagnostics: {what} (last: {sweep_diags(diags)[-1:]})')
+    return sweep_diags(diags)[-1]
+
+
 def events_of(events, since_ns):
     return [e for e in events if stamp_to_ns(e.header.stamp) >= since_ns]
 
@@ -120,6 +135,7 @@ def test_sweep_runs_a_tiny_plan_with_windows_bracketing_the_wingbeats(rig, tmp_p
     plan_file = tmp_path / 'tiny.yaml'
     plan_file.write_text(plan_yaml('tiny'))
     feedback = []
+    diags = probe.collect(DiagnosticArray, '/diagnostics', qos.EVENTS)
     with sweep_node(tmp_path) as sweep:
         wait_for(lambda: probe.node.count_publishers('/sweep/events') >= 1, 30, 'the /sweep/events publisher')
         time.sleep(0.5)
@@ -130,6 +146,19 @@ def test_sweep_runs_a_tiny_plan_with_windows_bracketing_the_wingbeats(rig, tmp_p
         status = latest_status(probe)
         rigdesc = probe.collect(RigDescription, '/rig/description', qos.LATCHED)
         wait_for(lambda: rigdesc, 10, 'latched /rig/description')
+        # after the sweep: idle, the lease released, the last sweep's result kept
+        level, message, values = wait_diag(diags, 'idle after the sweep',
+                                           lambda lv, m, v: v['state'] == 'idle' and v['sweep_id'] == 'tiny')
+        assert level == DiagnosticStatus.OK and 'sweep done: 4 trials completed' in message, message
+        assert (values['lease'], values['trials_done'], values['trials_failed']) == ('released', '4', '0')
+    # while it ran (1 Hz; the sweep takes several seconds): OK, trial i/4, the lease held by
+    # the sweep and listened to by motor_node and tunnel_node
+    running = [x for x in sweep_diags(diags, 'tiny') if x[2]['state'] == 'running']
+    assert running, sweep_diags(diags)
+    assert all(lv == DiagnosticStatus.OK for lv, _, _ in running), running
+    assert {v['trial'] for _, _, v in running} <= {'1/4', '2/4', '3/4', '4/4'}
+    assert all(v['lease'] == 'held' and int(v['heartbeat_subscribers']) >= 2 and float(v['eta_s']) >= 0
+               for _, _, v in running), running
     assert status[-1].state == 'DONE' and status[-1].n_completed == 4 and status[-1].sweep_id == 'tiny'
     assert rigdesc[-1].chord_m == pytest.approx(0.10) and rigdesc[-1].sensor_serial == 'SIM-GAMMA'
     assert list(rigdesc[-1].sensor_rpy_rad) == [0.0, 0.0, 0.0]        # the plan left the mounting aligned
@@ -190,8 +219,10 @@ def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig
     probe, got, _ = rig
     t0 = probe.node.get_clock().now().nanoseconds
     status = probe.collect(SweepStatus, '/sweep/status', qos.LATCHED)
+    diags = probe.collect(DiagnosticArray, '/diagnostics', qos.EVENTS)
     text = plan_yaml('ops', wings='[true, false]', freqs='[4.0]', n=8, post_trial='false')
-    proc = NodeProcess('flap_sweep', 'sweep_node', {'journal_dir': str(tmp_path), 'rig_mode': 'operator'})
+    proc = NodeProcess('flap_sweep', 'sweep_node', {'journal_dir': str(tmp_path), 'rig_mode': 'operator',
+                                                    'diag_period_s': 0.2})
     mine = lambda: [e for e in events_of(got['events'], t0) if e.sweep_id == 'ops']  # noqa: E731
 
     def call(name):
@@ -203,6 +234,10 @@ def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig
         wait_for(lambda: status and status[-1].state == 'RIG_CHANGE', 30, 'the rig change request')
         time.sleep(0.5)
         assert status[-1].state == 'RIG_CHANGE' and not mine()
+        # the sweep waits for the operator as long as it takes: /diagnostics WARNs and says what
+        _, message, values = wait_diag(diags, 'WARN waiting for the operator',
+                                       lambda lv, m, v: lv == DiagnosticStatus.WARN and 'operator' in m)
+        assert '/sweep/confirm_rig_change' in message and 'wings ON' in values['rig_change_pending'], message
         assert call('/sweep/confirm_rig_change').success
         assert not call('/sweep/confirm_rig_change').success        # nothing pending any more
 
@@ -213,6 +248,9 @@ def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig
         assert 'ESTOP' in status[-1].suspend_reason
         wait_for(lambda: [e.event for e in mine()] == [TrialEvent.START, TrialEvent.ABORT], 10, 'the ABORT')
         wait_for(lambda: got['motor'][-1].frequency_hz == 0.0, 20, 'the wings to stop')
+        # held until the motor is reset: WARN suspended, with the reason
+        wait_diag(diags, 'WARN suspended (ESTOP)',
+                  lambda lv, m, v: lv == DiagnosticStatus.WARN and v['state'] == 'paused' and 'ESTOP' in m)
         wait_for(lambda: call('/motor/reset').success, 20, 'the motor reset')
 
         # the trial is redone; a pause during it takes effect after it
@@ -225,6 +263,11 @@ def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig
         wait_for(lambda: [e.event for e in mine()][-1] == TrialEvent.END, 10, 'the END of the redone trial')
         time.sleep(1.0)
         assert status[-1].state == 'PAUSED' and len(mine()) == 4
+        # paused until resumed: WARN; the trial redone after the e-stop is counted
+        _, message, values = wait_diag(diags, 'WARN paused',
+                                       lambda lv, m, v: lv == DiagnosticStatus.WARN and v['state'] == 'paused'
+                                       and '/sweep/resume' in m)
+        assert (values['trials_redone'], values['trials_done'], values['trial']) == ('1', '1', '2/2'), values
         assert call('/sweep/resume').success
         wait_for(lambda: status[-1].state == 'RIG_CHANGE', 30, 'the wings-off request')
         assert call('/sweep/confirm_rig_change').success
@@ -257,20 +300,31 @@ def test_a_bad_plan_is_refused_with_every_problem_and_nothing_moves(rig, tmp_pat
 
 
 def test_kill_9_mid_trial_then_resume_completes_the_plan(rig, tmp_path):
-    probe, got, _ = rig
-    text = plan_yaml('crash', wings='[true]', freqs='[0, 4.0]', angles='[-2, 2]', n=8, post_trial='false')
+    from std_msgs.msg import Header
+    probe, got, procs = rig
+    motor_log = procs[1].log
+    stops_before = motor_log().count('watchdog: no heartbeat')
+    heartbeats = probe.collect(Header, '/motor/heartbeat', qos.STATE)
+    # 16 wingbeats (4 s) at 4 Hz: the kill lands inside the window even on a loaded machine
+    text = plan_yaml('crash', wings='[true]', freqs='[0, 4.0]', angles='[-2, 2]', n=16, post_trial='false')
     sweep = sweep_node(tmp_path).start()
     try:
         goal = Goal(probe, text)
         wait_for(lambda: any(f.state == 'RECORD' and f.trial_index == 1 for f in goal.feedback), 90,
                  'the second trial to record')
         wait_for(lambda: got['motor'][-1].frequency_hz > 3.9, 10, 'the wings to flap')
+        n_states = len(got['motor'])
         sweep.send_signal(signal.SIGKILL)
         sweep.wait(10)
-        killed = time.monotonic()
-        wait_for(lambda: got['motor'][-1].frequency_hz == 0.0, WATCHDOG_S + 4.0 / 10.0 + 10.0,
-                 'the motor watchdog to stop the wings')
-        assert time.monotonic() - killed >= WATCHDOG_S * 0.5      # stopped by the lease, not by us
+        assert got['motor'][n_states - 1].frequency_setpoint_hz == 4.0, 'killed after the window ended'
+        wait_for(lambda: got['motor'][-1].frequency_hz == 0.0, 60, 'the motor watchdog to stop the wings')
+        # stopped by the lease, not by us: the motor says so, and its first stopped state is
+        # stamped (by the motor) at least about the lease timeout after the last heartbeat
+        wait_for(lambda: motor_log().count('watchdog: no heartbeat') == stops_before + 1, 30,
+                 'the motor to log the watchdog stop')
+        last_hb = max(stamp_to_ns(h.stamp) for h in heartbeats if h.frame_id == 'sweep_node')
+        first_stop = next(s for s in got['motor'][n_states:] if s.frequency_setpoint_hz == 0.0)
+        assert stamp_to_ns(first_stop.header.stamp) - last_hb >= 0.5 * WATCHDOG_S * 1e9
     finally:
         sweep.stop()
     journal = tmp_path / 'crash.journal.jsonl'

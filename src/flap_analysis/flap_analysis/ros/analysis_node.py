@@ -25,9 +25,12 @@ from flap_common.rig import Rig
 from flap_common.ros import qos
 from flap_common.ros.main import run
 from flap_common.ros.params import declare
+from flap_common.ros.params import ParameterError
+from flap_common.ros.diagnostics import DiagnosticsPublisher
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
 
 from flap_analysis.live_analysis import LiveAnalysis, set_key
+from flap_analysis.analysis_health import AnalysisLimits, AnalysisTracker, assess
 from flap_analysis.records import SlopeRow, TrialRow
 from flap_analysis.wrench_input import block_arrays
 
@@ -114,6 +117,7 @@ class AnalysisNode(Node):
         self.create_subscription(TrialEvent, topics.SWEEP_EVENTS, self._on_event, qos.EVENTS)
         self.create_subscription(RigDescription, topics.RIG_DESCRIPTION, self._on_rig, qos.LATCHED)
         self.create_timer(period, self._poll)
+        self._declare_diagnostics()
         self.get_logger().info(f'analysis_node: input {source}, se_target_per_deg {se_deg or "off"}')
 
     # ----- inputs -------------------------------------------------------------------------
@@ -132,6 +136,7 @@ class AnalysisNode(Node):
         try:
             self.live.add_event(stamp_to_ns(msg.header.stamp), int(msg.event), msg.sweep_id, msg.spec,
                                 time.monotonic())
+            self.health.on_event(int(msg.event), msg.sweep_id, msg.spec.trial_id, stamp_to_ns(msg.header.stamp))
         except ValueError as exc:
             self.get_logger().error(f'/sweep/events: {exc}; event ignored')
 
@@ -147,6 +152,7 @@ class AnalysisNode(Node):
         now = self.get_clock().now().nanoseconds
         for row, window in update.trials:
             self.pub_trial.publish(trial_result_msg(row, window, window.end_ns))
+            self.health.on_result(window.sweep_id, window.spec.trial_id, window.end_ns, bool(row.valid), row.message)
             if row.valid:
                 self.get_logger().info(f'trial {row.trial_id}: cm_le {row.cm_le:.5f} cl {row.cl:.4f} '
                                        f'St {row.strouhal:.3f} ({row.n_wingbeats_used} wingbeats, '
@@ -173,6 +179,40 @@ class AnalysisNode(Node):
         msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_sec_nanosec(now)
         msg.slopes = [stability_msg(s, self._stamp_of.get(set_key(s), now)) for s in self.live.slopes()]
         self.pub_table.publish(msg)
+
+    # ----- /diagnostics -------------------------------------------------------------------
+    def _declare_diagnostics(self) -> None:
+        """The diag_* thresholds (read-only: fixed at start) and the /diagnostics timer."""
+        d = lambda *a, **k: declare(self, *a, read_only=True, **k)  # noqa: E731
+        self.diag_limits = AnalysisLimits(
+            lag_warn_trials=d('diag_lag_warn_trials', 2, '/diagnostics WARN when this many ended trials '
+                              'are not analysed yet (0 = off)', range=(0, 100000)),
+            lag_error_trials=d('diag_lag_error_trials', 10, '/diagnostics ERROR when this many ended '
+                               'trials are not analysed yet (0 = off)', range=(0, 100000)),
+            lag_warn_s=d('diag_lag_warn_s', 60.0, '/diagnostics WARN when the oldest trial not analysed '
+                         'yet ended this long (stamps) before the newest END [s] (0 = off)', range=(0.0, 86400.0)),
+            lag_error_s=d('diag_lag_error_s', 300.0, '/diagnostics ERROR at this lag [s] (0 = off)',
+                          range=(0.0, 86400.0)),
+            late_warn=d('diag_late_warn', 3, '/diagnostics WARN when this many trials of the sweep were '
+                        'reduced only after the next trial had ended (0 = off)', range=(0, 100000)),
+            invalid_warn=d('diag_invalid_warn', 1, '/diagnostics WARN when this many trials of the sweep '
+                           'are invalid (0 = off)', range=(0, 100000)),
+            invalid_error=d('diag_invalid_error', 0, '/diagnostics ERROR when this many trials of the '
+                            'sweep are invalid (0 = off)', range=(0, 100000)))
+        try:
+            self.diag_limits.check()
+        except ValueError as exc:
+            raise ParameterError(f'{self.get_name()}: {exc}') from exc
+        diag_period = d('diag_period_s', 1.0, '/diagnostics period [s]', range=(0.1, 60.0))
+        self.health = AnalysisTracker()
+        self.diag = DiagnosticsPublisher(self, hardware_id='live analysis')
+        self.create_timer(diag_period, self._publish_diag)
+
+    def _publish_diag(self) -> None:
+        h = assess(self.health.stats, self.diag_limits)
+        h.values.update(corrupt_records=self.live.corrupt_records, samples_in=self.live.samples_in,
+                        buffered_samples=self.live.buffered_samples())
+        self.diag.publish('live analysis', h.level, h.message, h.values)
 
 
 def main(args=None) -> int:

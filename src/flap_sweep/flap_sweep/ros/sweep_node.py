@@ -44,8 +44,10 @@ from flap_common.rig import Rig
 from flap_common.ros import qos
 from flap_common.ros.main import run
 from flap_common.ros.params import declare
+from flap_common.ros.diagnostics import DiagnosticsPublisher
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
 from flap_sweep import state_machine as sm
+from flap_sweep import sweep_health
 from flap_sweep.journal import Journal, completed_ids, journal_path, read_journal
 from flap_sweep.plan import PlanError, load_plan, parse_plan_text
 from flap_sweep.ros.rig_steps import StepError, run_step
@@ -193,6 +195,7 @@ class SweepNode(Node):
         self.create_timer(1.0 / tick_rate, self._tick)
         self.create_timer(1.0, self._periodic)
         self._publish_status(None)
+        self._init_diagnostics()
         self.get_logger().info(f'sweep_node ready: rig_mode {self.rig_mode}, journals in {self.journal_dir}')
 
     # ------------------------------------------------------------------ helpers for rig_steps
@@ -355,6 +358,7 @@ class SweepNode(Node):
         machine = sm.SweepMachine(plan, trials, done)
         journal.sweep_started(sweep_id, plan.name, plan.digest, len(trials), bool(goal.resume), len(done))
         self.run = r = _Run(sweep_id, plan, trials, machine, journal, goal_handle)
+        self._diag_begin(r)
         self._publish_rig(plan.rig_or_default)
         self.get_logger().info(f'sweep {sweep_id}: {len(trials)} trials, {len(done)} already completed '
                                f'(journal {path})')
@@ -415,6 +419,7 @@ class SweepNode(Node):
             if self.cli_wind.service_is_ready():
                 self.cli_wind.call_async(SetWindSpeed.Request(wind_speed_mps=0.0))
             await self._sleep(1.0)
+        self._diag_fan_unconfirmed = True
         self.get_logger().error('the sweep failed and the tunnel did not confirm 0 m/s: CHECK THE FAN '
                                 '(its lease stops it once the sweep heartbeat lapses)')
 
@@ -548,6 +553,7 @@ class SweepNode(Node):
         msg.stamp = self.get_clock().now().to_msg()
         for pub in self.pub_heartbeats:
             pub.publish(msg)
+        self._diag_gap.beat(time.monotonic())
 
     def _publish_event(self, kind: int, spec: TrialSpec, stamp_ns: int) -> None:
         msg = TrialEvent(event=kind, sweep_id=self.run.sweep_id if self.run else '', spec=spec_to_msg(spec))
@@ -626,6 +632,38 @@ class SweepNode(Node):
             fb = RunSweep.Feedback(trial_index=msg.trial_index, n_trials=msg.n_trials, spec=msg.spec,
                                    state=msg.state, eta_s=msg.eta_s)
             r.goal_handle.publish_feedback(fb)
+
+    # ------------------------------------------------------------------ /diagnostics
+    def _init_diagnostics(self) -> None:
+        """/diagnostics 'sweep': state, trial i/N, redone and failed trials, lease, ETA
+        (levels from the pure flap_sweep.sweep_health)."""
+        d = lambda *a, **k: declare(self, *a, read_only=True, **k)  # noqa: E731
+        self._diag_limits = sweep_health.SweepLimits(heartbeat_gap_warn_s=d(
+            'diag_heartbeat_gap_warn_s', 0.5, '/diagnostics WARN when the lease heartbeats of a running '
+            'sweep are this far apart (the node is starved; the motor watchdog stops the wings at its '
+            'watchdog_timeout_s) [s]', range=(0.05, 60.0)))
+        period = d('diag_period_s', 1.0, '/diagnostics period [s]', range=(0.1, 60.0))
+        self._diag_gap = sweep_health.GapMeter()
+        self._diag_last: Optional[_Run] = None       # the current sweep, else the last one
+        self._diag_fan_unconfirmed = False
+        self.diag = DiagnosticsPublisher(self, hardware_id='sweep')
+        self.create_timer(period, self._publish_diag)
+
+    def _diag_begin(self, r: _Run) -> None:
+        self._diag_last, self._diag_fan_unconfirmed = r, False
+        self._diag_gap.reset()
+
+    def _publish_diag(self) -> None:
+        last = self.run or self._diag_last
+        running = self.run is not None
+        gap = self._diag_gap.take(time.monotonic()) if running else None
+        snap = sweep_health.snapshot(
+            last.machine if last else None, last.sweep_id if last else '', running,
+            rig_change_pending=self._rig_change_request if running else None, heartbeat_gap_s=gap,
+            heartbeat_subscribers=sum(p.get_subscription_count() for p in self.pub_heartbeats),
+            fan_unconfirmed=self._diag_fan_unconfirmed)
+        h = sweep_health.assess(snap, self._diag_limits)
+        self.diag.publish('sweep', h.level, h.message, h.values)
 
     # ------------------------------------------------------------------ shutdown
     def safe_shutdown(self, executor) -> None:
