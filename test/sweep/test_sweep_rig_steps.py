@@ -66,7 +66,9 @@ def make_node(**kw):
     return node
 
 
-def drive(gen, node, each=lambda: None, limit_s=20.0):
+def drive(gen, node, each=lambda: None, limit_s=120.0):
+    """Run a step's generator to its end, calling ``each`` (the simulated world) before every
+    tick; ``limit_s`` is only a safety net against a step that never ends."""
     deadline = time.monotonic() + limit_s
     while time.monotonic() < deadline:
         each()
@@ -85,10 +87,9 @@ def ok():
 def test_make_safe_resends_to_a_restarted_motor_until_it_confirms():
     stop, wind = Server(), Server(ok)            # the motor server is dead: calls never answer
     node = make_node(cli_stop=stop, cli_wind=wind)
-    t0 = time.monotonic()
 
     def world():
-        if time.monotonic() - t0 > 0.3 and stop.reply is None:     # a new motor_node comes up
+        if len(stop.calls) >= 3 and stop.reply is None:   # a new motor_node comes up after 3 sends
             stop.reply = ok
         node.tunnel_time = node.motor_time = time.monotonic()
         if wind.calls:
@@ -96,7 +97,8 @@ def test_make_safe_resends_to_a_restarted_motor_until_it_confirms():
         if stop.reply is not None and any(f.done() for _, f in stop.calls):
             node.motor_state = motor(0.0, 0)
     drive(rs.make_safe(node, st.MakeSafe(True, 'motor state stale')), node, world)
-    assert len(stop.calls) >= 3 and stop.calls[0][1].cancelled      # re-sent, old calls dropped
+    # re-sent to the dead server, old calls dropped, and the restarted one's answer taken
+    assert len(stop.calls) >= 4 and all(f.cancelled for _, f in stop.calls[:3])
     assert stop.calls[-1][1].done() and len(wind.calls) == 1
 
 
@@ -115,28 +117,31 @@ def test_a_refused_tare_is_retried_and_a_tare_waits_for_the_rig_at_rest():
                SimpleNamespace(success=False, message='refused: only 120 of 200 settled samples'), ok()]
     tare = Server(lambda: answers.pop(0))
     cnt = SampleCounter()
+    # the world advances one tick per step of the generator, on a clock of its own (10 ms a
+    # tick): the wings flap for 20 ticks, then the rig is at rest but the DAQ stalled for 20 more
+    clock = {'tick': 0}
     node = make_node(cli_tare=tare, motor_state=motor(1.0, 1), tunnel_state=tunnel(0.0, 0.0),
-                     counter=cnt, now_ns=time.time_ns)
-    t0 = time.monotonic()
+                     counter=cnt, now_ns=lambda: 10**9 + clock['tick'] * NS // 100,
+                     motor_timeout_s=60.0, tare_timeout_s=60.0)
 
     def world():
-        node.tunnel_time = node.motor_time = time.monotonic()
-        if time.monotonic() - t0 > 0.4:           # the DAQ streams at its rate only now
-            cnt.add_status(time.time_ns(), 0, 1000.0, 1000.0)
-        else:
-            cnt.add_status(time.time_ns(), 0, 1000.0, 30.0)    # stalled
-        if time.monotonic() - t0 < 0.4:
+        clock['tick'] += 1
+        k = clock['tick']
+        node.tunnel_time = node.motor_time = time.monotonic()     # states fresh every tick
+        streaming = k > 40                        # the DAQ streams at its rate only now
+        cnt.add_status(node.now_ns(), 0, 1000.0, 1000.0 if streaming else 30.0)
+        if not streaming:
             assert not tare.calls, 'tared before samples from the rig at rest arrived'
-        if time.monotonic() - t0 > 0.2:
+        if k > 20:
             node.motor_state = motor(0.0, 0)      # the wings have stopped
         if tare.calls and tare.calls[-1][1].value.success:
             node.offsets, node.offsets_time, node.offsets_stamp_ns = [1.0] * 6, time.monotonic(), 7
     assert drive(rs.tare(node), node, world) == {'offsets': [1.0] * 6, 'stamp_ns': 7}
-    assert len(tare.calls) == 3 and not answers
+    assert len(tare.calls) == 3 and not answers and clock['tick'] > 40
     cnt2 = SampleCounter()
     node2 = make_node(cli_tare=Server(lambda: SimpleNamespace(success=False, message='no')),
                       motor_state=motor(0.0, 0), tunnel_state=tunnel(0.0, 0.0), counter=cnt2,
-                      now_ns=time.time_ns)
+                      now_ns=time.time_ns, motor_timeout_s=60.0, tare_timeout_s=60.0)
 
     def world2():
         node2.motor_time = node2.tunnel_time = time.monotonic()
@@ -179,7 +184,7 @@ def test_set_wind_waits_for_at_setpoint_unless_nothing_is_measured():
     with pytest.raises(rs.StepError, match='the tunnel to reach 4 m/s'):
         drive(rs.set_wind(measured, 4.0), measured,
               lambda: setattr(measured, 'tunnel_time', time.monotonic()))
-    unmeasured = make_node(cli_wind=Server(answer), wind_timeout_s=5.0,
+    unmeasured = make_node(cli_wind=Server(answer), wind_timeout_s=60.0,
                            tunnel_state=SimpleNamespace(wind_speed_mps=4.0, wind_speed_setpoint_mps=4.0,
                                                         at_setpoint=False, wind_speed_source='setpoint'))
     drive(rs.set_wind(unmeasured, 4.0), unmeasured,
