@@ -115,23 +115,22 @@ def test_tare_refused_while_flapping(probe):
             m.kinematics = 'sinusoid'
             pub.publish(m)
 
+        t_flap = time.time_ns()            # (an ordering: blocks stamped after the states began)
         timer = probe.node.create_timer(0.01, flap)
+
+        def flapping_fz():
+            """Fz of the last 5 blocks (0.5 s) stamped after the flapping began, if there are 5."""
+            after = [b for b in list(blocks) if b.header.stamp.sec * 10**9 + b.header.stamp.nanosec > t_flap]
+            return np.concatenate([np.asarray(b.fz) for b in after[-5:]]) if len(after) >= 5 else np.zeros(1)
         try:
-            time.sleep(1.0)
-            t_flap = time.time_ns()
+            # the sim follows the motor state: 3 Hz flapping -> ~1 N wing inertia on Fz. Once the
+            # blocks show it, the DAQ has the RUNNING state (one callback takes it for both)
+            wait_for(lambda: flapping_fz().std() > 0.3, 60, 'blocks showing the flapping')
             resp = probe.call(Trigger, '/daq_node/tare', Trigger.Request(), timeout=30)
             assert not resp.success
             assert 'flapping' in resp.message and 'RUNNING' in resp.message
-
-            def flapping_blocks():
-                return [b for b in list(blocks)
-                        if b.header.stamp.sec * 10**9 + b.header.stamp.nanosec > t_flap]
-            wait_for(lambda: len(flapping_blocks()) >= 5, 30, 'blocks while flapping')
         finally:
             probe.node.destroy_timer(timer)
-        # the sim follows the motor state: 3 Hz flapping -> ~1 N wing inertia on Fz
-        fz = np.concatenate([np.asarray(b.fz) for b in flapping_blocks()[:5]])   # 0.5 s
-        assert fz.std() > 0.3
         assert node.alive(), node.log()
 
 
@@ -157,7 +156,7 @@ def test_bad_parameter_refused_at_start(params, words):
 
 def test_sigterm_exits_cleanly():
     node = NodeProcess('flap_daq', 'daq_node').start()
-    time.sleep(3)
+    wait_for(lambda: 'streaming' in node.log() or not node.alive(), 60, 'daq_node streaming')
     assert node.alive(), node.log()
     assert node.stop(signal.SIGTERM, timeout=15) == 0, node.log()
 

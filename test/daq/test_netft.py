@@ -64,9 +64,14 @@ def test_counts_per_unit_parameters():
 
 
 def test_reconnects_when_the_stream_stops():
+    readings = []                          # every host-clock reading the backend takes
+
+    def clock_ns():
+        readings.append(time.time_ns())
+        return readings[-1]
     with RdtEmulator(n_records=200) as emu:
         be = NetFTBackend('127.0.0.1', emu.port, sample_rate_hz=1000, block_rate_hz=10,
-                          stale_s=0.3, calinfo_port=emu.calinfo_port)
+                          stale_s=0.3, calinfo_port=emu.calinfo_port, clock_ns=clock_ns)
         be.start()
         try:
             first = read_all(be, 200)
@@ -85,7 +90,11 @@ def test_reconnects_when_the_stream_stops():
     # the new stream is placed on the host clock: the dead time counts as lost samples
     jump = again[0].first_index - (first[-1].first_index + len(first[-1]))
     assert jump > 0.3 * 1000 * 0.5 and be.health.samples_dropped == jump
-    assert abs(again[0].t0_ns - time.time_ns()) < 2e9
+    # the new stream's first sample is placed at a host-clock reading taken after the first
+    # stream ended (within half a sample of it), not on the device clock nor at a guessed time
+    first_end_ns = first[-1].t0_ns + len(first[-1]) * 1_000_000
+    near = min(readings, key=lambda r: abs(r - again[0].t0_ns))
+    assert abs(near - again[0].t0_ns) <= 500_000 + 1 and near > first_end_ns
 
 
 def test_rate_above_rdt_limit_refused():

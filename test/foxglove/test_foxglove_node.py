@@ -7,7 +7,6 @@ advertised schemas (independent of our code): values equal what the graph publis
 import re
 import signal
 import socket
-import time
 
 import numpy as np
 import pytest
@@ -119,14 +118,20 @@ def test_channels_schemas_values_preview_rate_and_late_client(graph):
 
     # raw forwarding: the blocks and wing states are byte for byte what the graph published
     # (compared where both saw a message: the probe and the node join the daq at different times)
-    time.sleep(1.0)                                       # the probe may lag the node a little
     first = lambda p: store.deserialize_cdr(p, EXPECTED['/ft/wrench_block']).first_index  # noqa: E731
-    probe_blocks = {first(bytes(b)): bytes(b) for b in list(graph['blocks'])}
     ws_blocks = {first(p): p for _, p in msgs['/ft/wrench_block']}
-    both = sorted(set(probe_blocks) & set(ws_blocks))
-    # (a loaded sim DAQ sends larger blocks, not fewer samples: count samples, not blocks)
-    n_common = sum(len(store.deserialize_cdr(probe_blocks[i], EXPECTED['/ft/wrench_block']).fz) for i in both)
-    assert n_common >= 9000, (len(probe_blocks), len(ws_blocks), len(both), n_common)
+
+    def common():
+        """(probe blocks by first index, indices both saw, samples in those blocks)"""
+        probe_blocks = {first(bytes(b)): bytes(b) for b in list(graph['blocks'])}
+        both = sorted(set(probe_blocks) & set(ws_blocks))
+        n = sum(len(store.deserialize_cdr(probe_blocks[i], EXPECTED['/ft/wrench_block']).fz) for i in both)
+        return probe_blocks, both, n
+    # the probe may lag the node: wait until it has the blocks the client got (the client's are
+    # fixed); a loaded sim DAQ sends larger blocks, not fewer samples: count samples, not blocks
+    wait_for(lambda: common()[2] >= 9000, 60,
+             f'9000 samples seen by both the probe and the websocket client {common()[1:]}')
+    probe_blocks, both, n_common = common()
     assert all(ws_blocks[i] == probe_blocks[i] for i in both)
     def stamp(p):
         h = store.deserialize_cdr(p, EXPECTED['/motor/state']).header.stamp

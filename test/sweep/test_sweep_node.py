@@ -107,7 +107,7 @@ class Goal:
 
 def latest_status(probe):
     got = probe.collect(SweepStatus, '/sweep/status', qos.LATCHED)
-    wait_for(lambda: got, 10, 'latched /sweep/status')
+    wait_for(lambda: got, 30, 'latched /sweep/status')
     return got
 
 
@@ -208,8 +208,8 @@ def test_cancel_stops_the_wings(rig, tmp_path):
         last = got['motor'][-1]
         assert last.frequency_hz == 0.0 and last.mode == WingState.IDLE
         status = latest_status(probe)
-        time.sleep(0.5)
-        assert status[-1].state == 'CANCELLED', [(m.sweep_id, m.state) for m in status]
+        wait_for(lambda: status[-1].state == 'CANCELLED', 30,
+                 f'the latched CANCELLED status (got {[(m.sweep_id, m.state) for m in status]})')
     events = [e for e in events_of(got['events'], t0) if e.sweep_id == 'cancelme']
     assert [e.event for e in events] == [TrialEvent.START, TrialEvent.ABORT]
 
@@ -232,12 +232,14 @@ def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig
         goal = Goal(probe, text)
         # the operator is asked to fit the wings; nothing moves until they confirm
         wait_for(lambda: status and status[-1].state == 'RIG_CHANGE', 30, 'the rig change request')
-        time.sleep(0.5)
+        # the sweep waits for the operator as long as it takes: /diagnostics WARNs and says what;
+        # three of those WARNs in a row = the node went on running while nothing moved
+        waiting = lambda: [x for x in sweep_diags(diags, 'ops') if 'operator' in x[1]]  # noqa: E731
+        wait_for(lambda: len(waiting()) >= 3, 30, f'3 WARNs waiting for the operator {sweep_diags(diags)[-1:]}')
+        level, message, values = waiting()[-1]
+        assert level == DiagnosticStatus.WARN and '/sweep/confirm_rig_change' in message, message
+        assert 'wings ON' in values['rig_change_pending'], values
         assert status[-1].state == 'RIG_CHANGE' and not mine()
-        # the sweep waits for the operator as long as it takes: /diagnostics WARNs and says what
-        _, message, values = wait_diag(diags, 'WARN waiting for the operator',
-                                       lambda lv, m, v: lv == DiagnosticStatus.WARN and 'operator' in m)
-        assert '/sweep/confirm_rig_change' in message and 'wings ON' in values['rig_change_pending'], message
         assert call('/sweep/confirm_rig_change').success
         assert not call('/sweep/confirm_rig_change').success        # nothing pending any more
 
@@ -261,13 +263,14 @@ def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig
         wait_for(lambda: status[-1].state == 'PAUSED', 60, 'the pause at the end of the trial')
         assert status[-1].paused
         wait_for(lambda: [e.event for e in mine()][-1] == TrialEvent.END, 10, 'the END of the redone trial')
-        time.sleep(1.0)
-        assert status[-1].state == 'PAUSED' and len(mine()) == 4
-        # paused until resumed: WARN; the trial redone after the e-stop is counted
-        _, message, values = wait_diag(diags, 'WARN paused',
-                                       lambda lv, m, v: lv == DiagnosticStatus.WARN and v['state'] == 'paused'
-                                       and '/sweep/resume' in m)
+        # paused until resumed: WARN (three in a row while nothing else starts); the trial redone
+        # after the e-stop is counted
+        paused = lambda: [x for x in sweep_diags(diags, 'ops') if '/sweep/resume' in x[1]]  # noqa: E731
+        wait_for(lambda: len(paused()) >= 3, 30, f'3 WARNs while paused {sweep_diags(diags)[-1:]}')
+        level, message, values = paused()[-1]
+        assert level == DiagnosticStatus.WARN and values['state'] == 'paused', message
         assert (values['trials_redone'], values['trials_done'], values['trial']) == ('1', '1', '2/2'), values
+        assert status[-1].state == 'PAUSED' and len(mine()) == 4
         assert call('/sweep/resume').success
         wait_for(lambda: status[-1].state == 'RIG_CHANGE', 30, 'the wings-off request')
         assert call('/sweep/confirm_rig_change').success
