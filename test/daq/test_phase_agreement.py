@@ -6,7 +6,6 @@ prediction and the published samples: it must be below one sample, and the resid
 sensor noise (a phase error of a few samples would leave ~10x more).
 """
 import math
-import time
 
 import numpy as np
 
@@ -20,8 +19,12 @@ FS = 9000.0
 F = 3.0
 
 
+def ns(st) -> int:
+    return st.sec * 10**9 + st.nanosec
+
+
 def test_daq_phase_agrees_with_motor_wingbeats():
-    from flap_msgs.msg import Wingbeat, WrenchBlock
+    from flap_msgs.msg import WingState, Wingbeat, WrenchBlock
     from flap_msgs.srv import SetWingbeat
     from std_srvs.srv import Trigger
     motor = NodeProcess('flap_motor', 'motor_node', {
@@ -30,19 +33,25 @@ def test_daq_phase_agrees_with_motor_wingbeats():
     with motor, daq, Probe('phase_probe') as probe:
         blocks = probe.collect(WrenchBlock, '/ft/wrench_block', qos.SENSOR)
         beats = probe.collect(Wingbeat, '/motor/wingbeat', qos.EVENTS)
+        states = probe.collect(WingState, '/motor/state', qos.STATE)
         wait_for(lambda: len(blocks) >= 3, 30, 'daq blocks')
         resp = probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=F), 30)
         assert resp.success, resp.message
-        time.sleep(1.5)                                  # ramp (0.3 s) and settle
-        b0, k0 = len(blocks), len(beats)
+        # past the ramp: a state RUNNING at the setpoint, then the first wingbeat stamped after it
+        wait_for(lambda: states and states[-1].mode == WingState.RUNNING and states[-1].at_setpoint, 60,
+                 'the wings at 3 Hz')
+        steady_ns = ns(states[-1].header.stamp)
+        wait_for(lambda: any(ns(b.header.stamp) > steady_ns for b in list(beats)), 30, 'a steady wingbeat')
+        k0 = next(i for i, b in enumerate(list(beats)) if ns(b.header.stamp) > steady_ns)
         wait_for(lambda: len(beats) >= k0 + 10, 30, 'ten wingbeats')
-        time.sleep(0.5)
-        got_blocks, got_beats = blocks[b0:], beats[k0:]
+        # the samples of those wingbeats: blocks reaching past the tenth wingbeat's stamp
+        last_beat = ns(beats[k0 + 9].header.stamp)
+        wait_for(lambda: ns(blocks[-1].header.stamp) > last_beat, 30, 'blocks past the last wingbeat')
+        got_blocks, got_beats = list(blocks), beats[k0:k0 + 10]     # samples chosen by the beats below
         probe.call(Trigger, '/motor/stop', Trigger.Request(), 30)
         assert motor.alive(), motor.log()
         assert daq.alive(), daq.log()
 
-    ns = lambda st: st.sec * 10**9 + st.nanosec                      # noqa: E731
     t = np.concatenate([ns(b.header.stamp) + np.round(np.arange(len(b.fz)) * 1e9 / FS)
                         for b in got_blocks]).astype(np.int64)
     fz = np.concatenate([np.asarray(b.fz) for b in got_blocks])
