@@ -15,7 +15,7 @@ def test_every_message_arrives_in_order_and_close_drains():
         got = reader.collect(Header, '/test/threaded', qos.EVENTS)
         pub = ThreadedPublisher(sender.node, sender.node.create_publisher(Header, '/test/threaded', qos.EVENTS),
                                 capacity=1000)
-        wait_for(lambda: pub.publisher.get_subscription_count() == 1, 30, 'the reader to match')
+        wait_for(lambda: pub.get_subscription_count() == 1, 30, 'the reader to match')
         for i in range(300):
             pub.publish(Header(frame_id=str(i)))
         assert pub.close(drain_s=30.0) == 0

@@ -31,6 +31,10 @@ class ThreadedPublisher:
         if self.ring.put(msg, 1):
             self._report_drops()
 
+    def get_subscription_count(self) -> int:
+        """Matched subscriptions of the wrapped publisher (as ``Publisher.get_subscription_count``)."""
+        return self.publisher.get_subscription_count()
+
     @property
     def dropped(self) -> int:
         """Messages dropped because the publishing thread could not keep up (a stalled reader)."""
