@@ -115,6 +115,7 @@ CRASHER = textwrap.dedent('''
     for k in range(int(sys.argv[3])):
         clock[0] += 111_111
         bag.write('/ft/wrench', wrench_cdr(k))
+    print(bag.flushed_counts.get('/ft/wrench', 0), flush=True)   # what it says is on disk
     os.kill(os.getpid(), signal.SIGKILL)
 ''')
 
@@ -124,8 +125,11 @@ def test_kill9_mid_segment_loses_at_most_one_flush_period(tmp_path, storage):
     script = tmp_path / 'crash.py'
     script.write_text(CRASHER.format(testdir=str(Path(__file__).parent)))
     n = 9000 * 3 + 4321             # 3.48 s of samples: two closed segments + a torn one
-    proc = subprocess.run([sys.executable, str(script), str(tmp_path / 'c'), storage, str(n)])
-    assert proc.returncode == -signal.SIGKILL
+    proc = subprocess.run([sys.executable, str(script), str(tmp_path / 'c'), storage, str(n)],
+                          capture_output=True, text=True)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    said_on_disk = int(proc.stdout.split()[-1])
+    assert n - said_on_disk <= 4500 + 1
     bag = tmp_path / 'c'
     before = wrench_indices(read_bag(bag))          # readable as is: closed segments only
     assert before == list(range(len(before))) and len(before) >= 9000 * 2 - 2
@@ -134,6 +138,7 @@ def test_kill9_mid_segment_loses_at_most_one_flush_period(tmp_path, storage):
     after = wrench_indices(read_bag(bag))
     assert after == list(range(len(after))), 'recovered data is contiguous from the start'
     assert n - len(after) <= 4500 + 1, f'lost {n - len(after)} samples, more than 0.5 s'
+    assert len(after) >= said_on_disk, 'recovery lost samples the bag had reported on disk'
     assert not (bag / '.writing').exists()
 
 

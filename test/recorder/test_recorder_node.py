@@ -72,35 +72,62 @@ def test_records_9khz_without_losing_a_sample_and_splits_per_trial(tmp_path, sto
     assert qos['/rig/description'][0]['durability'] == 'transient_local'
 
 
-def test_kill9_keeps_completed_trials_and_all_but_the_last_second(tmp_path):
-    bag = tmp_path / 'bag'
-    rec = start_recorder(bag, tmp_path, flush_period_s=0.5)
-    src = run_source(tmp_path, duration=6.0, trial_s=1.0)
-    try:
-        wait_for(lambda: any(t >= 3 for _, _, t in source_lines(src)), 60, 'three trials ended')
-        time.sleep(0.3)
-        rec.proc.send_signal(signal.SIGKILL)
-        killed_ns = time.time_ns()
-        rec.proc.wait(timeout=10)
-    finally:
-        src.wait(timeout=60)
-        rec.stop()
-    lines = [ln for ln in source_lines(src) if ln[1] <= killed_ns]
-    trials_ended = lines[-1][2]
-    must_have = max(k for k, t_ns, _ in lines if t_ns <= killed_ns - 1_000_000_000)
+def _recorder_on_disk(diags: list) -> int:
+    """The largest /ft/wrench count the recorder has reported as on disk (flushed or closed)."""
+    best = 0
+    for arr in list(diags):
+        for st in arr.status:
+            if st.hardware_id.startswith('recorder:'):
+                values = {kv.key: kv.value for kv in st.values}
+                best = max(best, int(values.get('on_disk /ft/wrench', 0)))
+    return best
 
-    # 1. readable as it is: the closed segments, with every trial ended before the last one
+
+def test_kill9_keeps_every_confirmed_trial_and_everything_reported_on_disk(tmp_path):
+    """Loss after a kill -9 is bounded by what the recorder itself said, not by a clock:
+    every trial it confirmed on /recorder/trials is in the closed segments as they are, and
+    recovery gives back at least every /ft/wrench sample its /diagnostics reported on disk."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from flap_msgs.msg import TrialEvent
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rosproc import Probe
+
+    bag = tmp_path / 'bag'
+    latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    with Probe('kill9_probe') as probe:
+        diags = probe.collect(DiagnosticArray, '/diagnostics', 50)
+        confirmed = probe.collect(TrialEvent, '/recorder/trials', latched)
+        rec = start_recorder(bag, tmp_path, flush_period_s=0.5)
+        src = run_source(tmp_path, duration=8.0, trial_s=1.0)
+        try:
+            # two whole trials confirmed and a flushed open segment past the last of them
+            wait_for(lambda: len(confirmed) >= 2 and _recorder_on_disk(diags) > 9000 * 2.5, 90,
+                     'two confirmed trials and 2.5 s of samples reported on disk')
+            trials = [(m.spec.trial_id, m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)
+                      for m in list(confirmed)]
+            on_disk = _recorder_on_disk(diags)
+            rec.proc.send_signal(signal.SIGKILL)
+            rec.proc.wait(timeout=10)
+        finally:
+            src.wait(timeout=60)
+            rec.stop()
+
+    # 1. readable as it is: the closed segments hold every confirmed trial, END and samples
     before = read_bag(bag)
     got = wrench_indices(before)
-    assert got == list(range(len(got)))
-    closed_ends = [m for _, m in before['/sweep/events'] if m.event == 1]
-    assert len(closed_ends) >= trials_ended - 1, (len(closed_ends), trials_ended)
-    # 2. recovery: everything up to one second before the kill
+    assert got == list(range(len(got))), 'a gap in the closed segments'
+    ends = {m.spec.trial_id for _, m in before['/sweep/events'] if m.event == 1}
+    last_stamp = max(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in before['/ft/wrench'])
+    for trial_id, end_ns in trials:
+        assert trial_id in ends, f'confirmed trial {trial_id} is not in the closed segments'
+        assert last_stamp >= end_ns, f'confirmed trial {trial_id} lacks samples up to its END'
+    # 2. recovery: at least everything the recorder reported on disk before the kill
     recovered = recover(bag, TS)
     assert len(recovered) == 1
     got = wrench_indices(read_bag(bag))
     assert got == list(range(len(got))), 'a gap in the recovered samples'
-    assert len(got) - 1 >= must_have, f'lost more than 1 s: have {len(got)}, needed {must_have + 1}'
+    assert len(got) >= on_disk, f'recovered {len(got)} samples; the recorder had reported {on_disk} on disk'
 
 
 def test_restart_on_the_same_bag_recovers_and_appends(tmp_path):

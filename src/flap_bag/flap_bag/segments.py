@@ -226,6 +226,7 @@ class SegmentedBag:
         self.base_topics: list[TopicCount] = []
         self.recovered: list[FileInfo] = []
         self.counts: dict[str, int] = {}
+        self.flushed_counts: dict[str, int] = {}   # counts already on disk (a kill -9 keeps them)
         self._latched_cache: dict[str, bytes] = {}
         self._writer: Optional[Writer] = None
         self._conns: dict[str, object] = {}
@@ -416,6 +417,7 @@ class SegmentedBag:
                 os.fsync(storage.bio.fileno())
         else:
             storage.conn.commit()
+        self.flushed_counts = dict(self.counts)
 
     # -- segments -------------------------------------------------------------------------
     def _segment_name(self) -> str:
@@ -467,6 +469,7 @@ class SegmentedBag:
                      for w in self._ended if w.whole(self.max_gap_periods)]
             self.whole_trials.extend(whole)
             self._write_metadata()
+            self.flushed_counts = dict(self.counts)
             for trial in whole:
                 if self.on_trial_closed is not None:
                     self.on_trial_closed(trial)

@@ -209,7 +209,9 @@ class RecorderNode(Node):
                                'recording' if total else 'no messages yet',
                                {'bag_path': str(self.bag.bag_dir), 'messages': total,
                                 'rate_hz': f'{rate:.0f}', 'segments_closed': self.bag.segment_count,
-                                **{f'count {k}': v for k, v in self.bag.counts.items()}})
+                                'messages_on_disk': sum(self.bag.flushed_counts.values()),
+                                **{f'count {k}': v for k, v in self.bag.counts.items()},
+                                **{f'on_disk {k}': v for k, v in self.bag.flushed_counts.items()}})
 
     def safe_shutdown(self, executor) -> None:
         """Close the open segment so the bag is complete."""
