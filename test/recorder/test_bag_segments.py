@@ -142,6 +142,34 @@ def test_kill9_mid_segment_loses_at_most_one_flush_period(tmp_path, storage):
     assert not (bag / '.writing').exists()
 
 
+@pytest.mark.parametrize('head', [b'', b'\x89MC'])
+def test_a_segment_killed_before_its_header_reached_disk_holds_nothing_and_recovers(tmp_path, head):
+    """kill -9 right after a roll: the new segment's file is empty or torn inside the magic."""
+    clock = FakeClock()
+    bag = make_bag(tmp_path / 'b', clock, segment_max_s=1.0)
+    bag.open()
+    stream(bag, clock, 0, 500)
+    bag.roll()                                       # b_0 closed, b_1 open
+    partial = tmp_path / 'b' / '.writing' / 'b_1' / 'b_1.mcap'
+    partial.write_bytes(head)                        # what the disk had at the kill
+    assert recover(tmp_path / 'b', TS) == []
+    assert wrench_indices(read_bag(tmp_path / 'b')) == list(range(500))
+    assert not (tmp_path / 'b' / '.writing').exists()
+
+
+def test_a_foreign_file_in_an_open_segment_is_refused_and_kept(tmp_path):
+    clock = FakeClock()
+    bag = make_bag(tmp_path / 'b', clock, segment_max_s=1.0)
+    bag.open()
+    stream(bag, clock, 0, 10)
+    bag.roll()
+    partial = tmp_path / 'b' / '.writing' / 'b_1' / 'b_1.mcap'
+    partial.write_bytes(b'not a bag at all')
+    with pytest.raises(ValueError, match='not an MCAP file'):
+        recover(tmp_path / 'b', TS)
+    assert partial.read_bytes() == b'not a bag at all'
+
+
 def test_torn_tail_is_dropped_and_the_rest_recovered(tmp_path):
     script = tmp_path / 'crash.py'
     script.write_text(CRASHER.format(testdir=str(Path(__file__).parent)))

@@ -99,7 +99,7 @@ def test_kill9_keeps_every_confirmed_trial_and_everything_reported_on_disk(tmp_p
         diags = probe.collect(DiagnosticArray, '/diagnostics', 50)
         confirmed = probe.collect(TrialEvent, '/recorder/trials', latched)
         rec = start_recorder(bag, tmp_path, flush_period_s=0.5)
-        src = run_source(tmp_path, duration=8.0, trial_s=1.0)
+        src = run_source(tmp_path, duration=6.0, trial_s=1.0)
         try:
             # two whole trials confirmed and a flushed open segment past the last of them
             wait_for(lambda: len(confirmed) >= 2 and _recorder_on_disk(diags) > 9000 * 2.5, 90,
@@ -124,7 +124,7 @@ def test_kill9_keeps_every_confirmed_trial_and_everything_reported_on_disk(tmp_p
         assert last_stamp >= end_ns, f'confirmed trial {trial_id} lacks samples up to its END'
     # 2. recovery: at least everything the recorder reported on disk before the kill
     recovered = recover(bag, TS)
-    assert len(recovered) == 1
+    assert len(recovered) <= 1        # (none if the kill came right after a roll)
     got = wrench_indices(read_bag(bag))
     assert got == list(range(len(got))), 'a gap in the recovered samples'
     assert len(got) >= on_disk, f'recovered {len(got)} samples; the recorder had reported {on_disk} on disk'

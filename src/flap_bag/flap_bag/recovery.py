@@ -31,7 +31,7 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.rosbag2.storage_mcap import McapReader
 from rosbags.typesys.store import Typestore
 
-from flap_bag.salvage import salvage_copy
+from flap_bag.salvage import salvage_copy, torn_before_header
 
 from flap_bag.metadata import FileInfo, TopicCount
 
@@ -98,7 +98,11 @@ def recover_segment(partial_dir: Path, bag_dir: Path, typestore: Typestore) -> O
     name = partial_dir.name
     info: Optional[FileInfo] = None
     mcap, db3 = partial_dir / f'{name}.mcap', partial_dir / f'{name}.db3'
-    if mcap.exists():
+    if mcap.exists() and torn_before_header(mcap):
+        pass                                   # opened, killed before its first byte reached disk
+    elif db3.exists() and db3.stat().st_size == 0:
+        pass
+    elif mcap.exists():
         work = partial_dir / 'recovery'
         shutil.rmtree(work, ignore_errors=True)
         work.mkdir()

@@ -18,6 +18,13 @@ class SalvageError(ValueError):
     """Nothing salvageable (not an MCAP file)."""
 
 
+def torn_before_header(path: Path) -> bool:
+    """True if ``path`` ends before its MCAP magic was complete (a kill -9 right after the
+    segment was opened, before the first flush): it holds no message at all."""
+    data = path.read_bytes()[:len(MAGIC)]
+    return len(data) < len(MAGIC) and MAGIC.startswith(data)
+
+
 def complete_records_end(path: Path) -> int:
     """Byte offset just past the last complete top-level record (before any DataEnd/Footer)."""
     size = path.stat().st_size
