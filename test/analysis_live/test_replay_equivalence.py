@@ -58,6 +58,11 @@ def live(bag):
         slopes = probe.collect(StabilitySlope, topics.ANALYSIS_STABILITY)
         params = {'prebuffer_s': 600.0, 'grace_s': 600.0, 'settle_s': 5.0, 'se_target_per_deg': SE_TARGET_PER_DEG}
         with NodeProcess('flap_analysis', 'analysis_node', params) as node:
+            # results are reliable but volatile: the probe must be matched before the first one
+            wait_for(lambda: all(probe.node.count_publishers(t) >= 1 for t in
+                                 (topics.ANALYSIS_TRIAL_RESULT, topics.ANALYSIS_STABILITY)) or not node.alive(),
+                     60, f'the analysis_node publishers\n{node.log()}')
+            assert node.alive(), node.log()
             replay = subprocess.Popen([sys.executable, str(HERE / 'replay_bag.py'), str(path)],
                                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                       start_new_session=True)

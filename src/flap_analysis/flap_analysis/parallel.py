@@ -460,6 +460,9 @@ class _Pool:
         self.q.close()
 
 
+SCHEDULER_CONNECT_TIMEOUT_S = 10.0    # how long --scheduler tries to reach the cluster
+
+
 class _Dask:
     """A Dask distributed cluster; a unit's messages count when it finishes."""
 
@@ -469,7 +472,7 @@ class _Dask:
         except ImportError as exc:     # pragma: no cover - distributed is pinned in requirements.txt
             raise RuntimeError('--scheduler needs dask.distributed (pip install -r requirements.txt)') from exc
         try:
-            self.client = Client(scheduler, timeout=10)
+            self.client = Client(scheduler, timeout=SCHEDULER_CONNECT_TIMEOUT_S)
         except (OSError, TimeoutError, ValueError) as exc:
             raise RuntimeError(f'cannot reach the Dask scheduler {scheduler}: {exc} (is the cluster up, '
                                'and is the address tcp://HOST:PORT?)') from exc
