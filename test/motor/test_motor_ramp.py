@@ -2,9 +2,11 @@
 import math
 import random
 
+import numpy as np
+
 import pytest
 
-from flap_common.kinematics import extrapolate_phase, midstroke_phases, theta_of_phase, TWO_PI
+from flap_common.kinematics import extrapolate_phase, extrapolate_ramp, midstroke_phases, theta_of_phase, TWO_PI
 from flap_motor.ramp import NS, PhaseIntegrator
 
 
@@ -98,6 +100,24 @@ def test_state_extrapolation_is_exact_within_a_segment():
     s1 = pi.state(int(2.9 * NS))
     predicted = extrapolate_phase(s0.phase_rad, s0.frequency_hz, s0.frequency_rate_hzps, 2.2)
     assert math.remainder(predicted - s1.phase_rad, TWO_PI) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_late_ramp_state_extrapolated_past_the_setpoint_holds_there():
+    """The DAQ sim under load: the last WingState it has is from inside the ramp, the samples
+    are after the motor reached its setpoint. Capped at the setpoint the phase stays exact;
+    uncapped it runs ahead (the phase error a loaded machine showed)."""
+    pi = PhaseIntegrator(0)
+    pi.command(0, 3.0, 10.0)                     # reaches 3 Hz at 0.3 s
+    s0 = pi.state(int(0.1 * NS))
+    for t in (0.25, 0.31, 0.5, 2.0):              # (at the arrival instant itself the rate is a convention)
+        s1 = pi.state(int(t * NS))
+        ph, f, rate = extrapolate_ramp(s0.phase_rad, s0.frequency_hz, s0.frequency_rate_hzps,
+                                       np.array([t - 0.1]), s0.target_hz)
+        assert math.remainder(float(ph[0]) - s1.phase_rad, TWO_PI) == pytest.approx(0.0, abs=1e-9), t
+        assert float(f[0]) == pytest.approx(s1.frequency_hz, abs=1e-12)
+        assert float(rate[0]) == pytest.approx(s1.frequency_rate_hzps, abs=1e-12)
+    late = extrapolate_phase(s0.phase_rad, s0.frequency_hz, s0.frequency_rate_hzps, 1.9)
+    assert abs(math.remainder(late - pi.state(2 * NS).phase_rad, TWO_PI)) > 0.1
 
 
 def test_negative_or_nan_target_rejected():

@@ -22,6 +22,7 @@ rocker angle is scaled linearly so that theta spans exactly [-theta_m, +theta_m]
 from __future__ import annotations
 
 import math
+from typing import Optional
 
 import numpy as np
 
@@ -38,6 +39,31 @@ def extrapolate_phase(phase0: float, f0: float, fdot: float, dt):
     ``dt`` may be an array. Exact for the motor sim's piecewise-constant-acceleration ramps.
     """
     return phase0 + TWO_PI * (f0 * dt + 0.5 * fdot * np.square(dt))
+
+
+def extrapolate_ramp(phase0: float, f0: float, fdot: float, dt, f_target: Optional[float] = None):
+    """(phase, frequency, rate) after ``dt`` seconds (array) of a ramp that stops at ``f_target``.
+
+    As ``extrapolate_phase`` until the ramp reaches ``f_target``, then constant frequency: exact
+    for the motor's ramp-then-hold, however old the state extrapolated from (a WingState that
+    arrives late under CPU load must not carry the ramp past its setpoint).
+    """
+    dt = np.asarray(dt, dtype=np.float64)
+    phase = extrapolate_phase(phase0, f0, fdot, dt)
+    freq = f0 + fdot * dt
+    rate = np.full(dt.shape, float(fdot))
+    if f_target is None or fdot == 0.0 or not math.isfinite(f_target):
+        return phase, freq, rate
+    t_end = (f_target - f0) / fdot
+    if t_end < 0.0:                        # the rate points away from the target: no cap
+        return phase, freq, rate
+    after = dt >= t_end
+    if np.any(after):
+        at_end = extrapolate_phase(phase0, f0, fdot, t_end)
+        phase = np.where(after, at_end + TWO_PI * f_target * (dt - t_end), phase)
+        freq = np.where(after, f_target, freq)
+        rate = np.where(after, 0.0, rate)
+    return phase, freq, rate
 
 
 def theta_sinusoid(phase, amplitude_rad: float):

@@ -20,7 +20,7 @@ from flap_common.rig import Rig
 from flap_daq.backend import Backend, Block
 from flap_daq.calibration import GAMMA_SI_65_5_MAX
 from flap_daq.sim_rig import BODY_CONFIGS, RigPhysics, RigState
-from flap_common.kinematics import extrapolate_phase, theta_of_phase
+from flap_common.kinematics import extrapolate_ramp, theta_of_phase
 
 NS = 1_000_000_000
 
@@ -36,6 +36,7 @@ class WingSample:
     amplitude_rad: float
     kinematics: str
     pitch_rad: float
+    frequency_setpoint_hz: Optional[float] = None   # where the ramp stops (None: no cap)
 
 
 def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -161,10 +162,10 @@ class SimBackend(Backend):
             w = wings[int(j)]
             sel = idx == j
             dt = (t_ns[sel] - (w.stamp_ns if w is not IDLE_WING else t_ns[sel])) / NS
-            ph = extrapolate_phase(w.phase_rad, w.frequency_hz, w.frequency_rate_hzps, dt)
-            f = w.frequency_hz + w.frequency_rate_hzps * dt
+            ph, f, fdot = extrapolate_ramp(w.phase_rad, w.frequency_hz, w.frequency_rate_hzps, dt,
+                                           w.frequency_setpoint_hz)
             phdot = 2 * np.pi * f
-            phddot = 2 * np.pi * w.frequency_rate_hzps
+            phddot = 2 * np.pi * fdot
             th0 = theta_of_phase(ph, w.amplitude_rad, w.kinematics)
             thp = theta_of_phase(ph + h, w.amplitude_rad, w.kinematics)
             thm = theta_of_phase(ph - h, w.amplitude_rad, w.kinematics)

@@ -309,7 +309,7 @@ class DaqNode(Node):
             self.backend.add_wing_state(WingSample(
                 stamp_to_ns(msg.header.stamp), msg.phase_rad, msg.frequency_hz,
                 msg.frequency_rate_hzps, msg.amplitude_rad or math.pi / 6,
-                msg.kinematics or 'sinusoid', msg.pitch_rad))
+                msg.kinematics or 'sinusoid', msg.pitch_rad, msg.frequency_setpoint_hz))
 
     def _on_tunnel(self, msg: TunnelState) -> None:
         if self.backend_name == 'sim':
