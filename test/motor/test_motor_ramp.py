@@ -120,6 +120,23 @@ def test_a_late_ramp_state_extrapolated_past_the_setpoint_holds_there():
     assert abs(math.remainder(late - pi.state(2 * NS).phase_rad, TWO_PI)) > 0.1
 
 
+def test_a_park_never_runs_the_wings_faster_than_before_the_stop():
+    """A stop right after a start (the wings still slow) once went through 2.04 Hz under a
+    2 Hz limit: the short move onto the park position was a triangle peaking at sqrt(gap * rate)."""
+    for k in range(200):
+        pi = PhaseIntegrator(0)
+        pi.command(0, 1.5, 10.0)
+        t_stop = int((0.01 + k * 0.0007) * NS)         # stopped while ramping up, 0.1-1.5 Hz
+        f_stop = pi.state(t_stop).frequency_hz
+        parks = tuple(p / TWO_PI for p in midstroke_phases('sinusoid'))
+        arrival = pi.command(t_stop, 0.0, 10.0, park=parks)
+        fmax = max(pi.state(t).frequency_hz for t in range(t_stop, arrival + 1, NS // 500))
+        assert fmax <= f_stop + 1e-9, (k, f_stop, fmax)
+        end = pi.state(arrival + NS // 10)
+        assert end.frequency_hz == 0.0
+        assert min(abs(math.remainder(end.cycles - p, 1.0)) for p in parks) < 1e-6
+
+
 def test_negative_or_nan_target_rejected():
     pi = PhaseIntegrator(0)
     for bad in (-1.0, math.nan, math.inf):

@@ -98,7 +98,8 @@ def _park_segments(t_ns: int, cycles: float, f0: float, rate: float,
     """Stop at ``rate`` so that the wing comes to rest on a park position (fraction of a cycle).
 
     Two exact plans, the faster is used: coast at f0 then decelerate at ``rate`` onto the next
-    park position, or decelerate now and then make a short triangular move onto it.
+    park position, or decelerate now and then make a short move onto it (triangular, or
+    trapezoidal with its cruise at f0 so that a stop never runs the wings faster than before).
     """
     plans: list[tuple[int, list[Segment]]] = []
     stop_cycles = f0 * f0 / (2.0 * rate)
@@ -120,12 +121,19 @@ def _park_segments(t_ns: int, cycles: float, f0: float, rate: float,
     if gap <= 1e-9:
         plans.append((t1, [decel, Segment(t1, target, 0.0, 0.0)]))
     else:
-        half = math.sqrt(gap / rate)
-        t2 = t1 + int(round(half * NS))
-        t3 = t2 + int(round(half * NS))
+        # never faster than the wings already ran: a stop must not speed them up (past a limit)
+        peak = math.sqrt(gap * rate)
+        if f0 > 0:
+            peak = min(peak, f0)
+        ramp_s = peak / rate
+        cruise_s = max(0.0, gap - peak * peak / rate) / peak
+        t2 = t1 + int(round(ramp_s * NS))
+        t3 = t2 + int(round(cruise_s * NS))
+        t4 = t3 + int(round(ramp_s * NS))
         up = Segment(t1, rest, 0.0, rate, t2)
-        down = Segment(t2, up.cycles_at(t2), rate * half, -rate, t3)
-        plans.append((t3, [decel, up, down, Segment(t3, target, 0.0, 0.0)]))
+        cruise = Segment(t2, up.cycles_at(t2), peak, 0.0, t3)
+        down = Segment(t3, cruise.cycles_at(t3), peak, -rate, t4)
+        plans.append((t4, [decel, up, cruise, down, Segment(t4, target, 0.0, 0.0)]))
     plans.sort(key=lambda p: p[0])
     return plans[0][1]
 
