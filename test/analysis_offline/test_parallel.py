@@ -5,7 +5,7 @@ import pytest
 
 from flap_analysis.cli.analyze import main, run
 from flap_analysis.parallel import read_campaign
-from support.synthetic import SetTruth, campaign_trials, with_changes, write_campaign
+from support.synthetic import SetTruth, campaign_trials, three_nights_with_repeats, write_campaign
 
 ANGLES = [math.radians(a) for a in (-6, -2, 2, 6)]
 SETS = {('half', 4.0, 2.0): SetTruth(-0.7, 0.01), ('half', 4.0, 0.0): SetTruth(-0.3, 0.0)}
@@ -17,10 +17,7 @@ def nights(tmp_path_factory):
     trial 1 again but invalid (wingbeats lost), so night 1's trial 1 must stay."""
     base = tmp_path_factory.mktemp('nights')
     trials = campaign_trials(SETS, ANGLES, SetTruth(0.05, 0.0), n_wingbeats=6, glide_s=1.0)
-    third = len(trials) // 3
-    again = with_changes(trials[0], cm_le=trials[0].cm_le + 0.05)
-    bad = with_changes(trials[1], drop_wingbeats_after=1)
-    parts = [trials[:third], trials[third:2 * third] + [again], trials[2 * third:] + [bad]]
+    parts = three_nights_with_repeats(trials)
     paths = []
     for k, part in enumerate(parts):
         path = base / f'night{k + 1}'

@@ -16,7 +16,7 @@ from flap_common.rig import Rig
 from flap_analysis.cli.analyze import run
 from flap_analysis.parallel import read_campaign
 from support.segmented import resegment
-from support.synthetic import SetTruth, campaign_trials, with_changes, write_campaign
+from support.synthetic import SetTruth, campaign_trials, three_nights_with_repeats, write_campaign
 
 ANGLES = [math.radians(a) for a in (-6, -2, 2, 6)]
 SETS = {('half', 4.0, 2.0): SetTruth(-0.7, 0.01), ('half', 4.0, 0.0): SetTruth(-0.3, 0.0)}
@@ -121,10 +121,7 @@ def nights(tmp_path_factory):
     records trial 1 again but invalid (wingbeats lost), so night 1's trial 1 stays."""
     base = tmp_path_factory.mktemp('nights')
     trials = _trials()
-    third = len(trials) // 3
-    again = with_changes(trials[0], cm_le=trials[0].cm_le + 0.05)
-    bad = with_changes(trials[1], drop_wingbeats_after=1)
-    parts = [trials[:third], trials[third:2 * third] + [again], trials[2 * third:] + [bad]]
+    parts = three_nights_with_repeats(trials)
     paths = []
     for k, part in enumerate(parts):
         write_campaign(base / f'file{k + 1}', part, rate_hz=800, seed=20 + k, sweep_id='campaign',

@@ -205,3 +205,12 @@ def campaign_trials(sets: dict, angles_rad: Iterable[float], body: SetTruth, n_w
 
 def with_changes(trial: SyntheticTrial, **kw) -> SyntheticTrial:
     return replace(trial, **kw)
+
+
+def three_nights_with_repeats(trials: list) -> list:
+    """Split a campaign over three nights: night 2 records trial 0 again (cm_le + 0.05), night 3
+    records trial 1 again but invalid (wingbeats lost after 1), so night 1's trial 1 must stay."""
+    third = len(trials) // 3
+    again = with_changes(trials[0], cm_le=trials[0].cm_le + 0.05)
+    bad = with_changes(trials[1], drop_wingbeats_after=1)
+    return [trials[:third], trials[third:2 * third] + [again], trials[2 * third:] + [bad]]
