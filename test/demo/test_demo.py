@@ -31,6 +31,11 @@ suspenders: {sensor_stale_s: 10.0, max_trips_per_trial: 5}   # tolerate a loaded
 """
 
 
+# the demo's rig is the lab's pace (a fan that settles in seconds); the test's is quicker
+FAST_RIG = ('--param', 'tunnel.sim.tau_s=0.1', '--param', 'motor.acceleration_hzps=8.0',
+            '--param', 'motor.pitch_rate_degps=30.0')
+
+
 def demo_cmd(*args) -> list[str]:
     return [sys.executable, '-u', '-m', 'flap_sweep.cli.demo', *args]
 
@@ -58,7 +63,7 @@ def test_tiny_plan_end_to_end(tmp_path):
     plan.write_text(TINY_PLAN)
     out = tmp_path / 'res'
     t0 = time.monotonic()
-    code, text = run_demo(tmp_path, '--plan', str(plan), '--out', str(out))
+    code, text = run_demo(tmp_path, '--plan', str(plan), '--out', str(out), *FAST_RIG)
     took = time.monotonic() - t0
     assert code == 0, text
     assert 'sweep complete' in text, text
@@ -131,7 +136,7 @@ def test_ctrl_c_mid_sweep_stops_the_rig_and_leaves_nothing(tmp_path):
     plan.write_text(TINY_PLAN)
     out = tmp_path / 'res'
     log = open(tmp_path / 'demo.out', 'w')
-    proc = subprocess.Popen(demo_cmd('--plan', str(plan), '--out', str(out)), cwd=tmp_path,
+    proc = subprocess.Popen(demo_cmd('--plan', str(plan), '--out', str(out), *FAST_RIG), cwd=tmp_path,
                             stdout=log, stderr=subprocess.STDOUT)
     text = ''
     deadline = time.monotonic() + 150

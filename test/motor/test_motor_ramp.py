@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from flap_common.kinematics import extrapolate_phase, extrapolate_ramp, midstroke_phases, theta_of_phase, TWO_PI
-from flap_motor.ramp import NS, PhaseIntegrator
+from flap_motor.ramp import NS, PARK_FROM_REST_HZ, PhaseIntegrator
 
 
 def run(pi, t_end_ns, step_ns=7_000_000, t_start_ns=0):
@@ -135,6 +135,20 @@ def test_a_park_never_runs_the_wings_faster_than_before_the_stop():
         end = pi.state(arrival + NS // 10)
         assert end.frequency_hz == 0.0
         assert min(abs(math.remainder(end.cycles - p, 1.0)) for p in parks) < 1e-6
+
+
+def test_a_park_from_rest_crawls_onto_the_park_position():
+    """At rest off a park position (e.g. after an e-stop coasted the wings), the move onto it
+    once was a triangle peaking at sqrt(gap * rate): 3 Hz at 10 Hz/s for nearly a cycle."""
+    parks = tuple(p / TWO_PI for p in midstroke_phases('sinusoid'))
+    for start in (0.01, 0.3, 0.49, 0.74, 0.99):
+        pi = PhaseIntegrator(0, phase_rad=start * TWO_PI)
+        arrival = pi.command(0, 0.0, 10.0, park=parks)
+        fmax = max(pi.state(t).frequency_hz for t in range(0, arrival + 1, NS // 500))
+        assert fmax <= PARK_FROM_REST_HZ + 1e-9, (start, fmax)
+        end = pi.state(arrival + NS // 10)
+        assert end.frequency_hz == 0.0
+        assert min(abs(math.remainder(end.cycles - p, 1.0)) for p in parks) < 1e-6, start
 
 
 def test_negative_or_nan_target_rejected():

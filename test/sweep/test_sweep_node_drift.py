@@ -60,6 +60,25 @@ def rig():
             p.stop(timeout=20)
 
 
+def completed_windows(events):
+    """{trial_id: (START, END) stamps} of each trial's last window that was not ABORTed.
+
+    Paired by event, not by position: under load the recorder may find a window incomplete and
+    the sweep redoes it (START, END, ABORT, START, END), with new before-offsets for the redo.
+    """
+    open_at, out = {}, {}
+    for e in events:
+        tid, t = e.spec.trial_id, stamp_to_ns(e.header.stamp)
+        if e.event == TrialEvent.START:
+            open_at[tid] = t
+        elif e.event == TrialEvent.END and tid in open_at:
+            out[tid] = (open_at.pop(tid), t)
+        elif e.event == TrialEvent.ABORT:
+            open_at.pop(tid, None)
+            out.pop(tid, None)
+    return out
+
+
 def test_wind_on_offsets_bracket_every_window_and_reach_the_bag_topic(rig, tmp_path):
     probe, got = rig
     t0 = probe.node.get_clock().now().nanoseconds
@@ -86,8 +105,7 @@ def test_wind_on_offsets_bracket_every_window_and_reach_the_bag_topic(rig, tmp_p
     assert result.n_completed == 4
     assert {'OFFSETS_BEFORE', 'OFFSETS_AFTER'} <= {f.state for f in feedback}
     events = [e for e in got['events'] if e.sweep_id == 'windon' and stamp_to_ns(e.header.stamp) >= t0]
-    windows = {s.spec.trial_id: (stamp_to_ns(s.header.stamp), stamp_to_ns(e.header.stamp))
-               for s, e in zip(events[::2], events[1::2])}
+    windows = completed_windows(events)
     drift = {d.trial_id: d for d in got['drift'] if d.sweep_id == 'windon'}
     assert drift.keys() == windows.keys()
     for tid, (start, end) in windows.items():

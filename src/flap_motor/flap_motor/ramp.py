@@ -17,6 +17,7 @@ from typing import Optional, Sequence
 
 NS = 1_000_000_000
 TWO_PI = 2.0 * math.pi
+PARK_FROM_REST_HZ = 0.25      # the move onto a park position from rest: at most a crawl
 
 
 @dataclass(frozen=True)
@@ -121,10 +122,9 @@ def _park_segments(t_ns: int, cycles: float, f0: float, rate: float,
     if gap <= 1e-9:
         plans.append((t1, [decel, Segment(t1, target, 0.0, 0.0)]))
     else:
-        # never faster than the wings already ran: a stop must not speed them up (past a limit)
-        peak = math.sqrt(gap * rate)
-        if f0 > 0:
-            peak = min(peak, f0)
+        # never faster than the wings already ran (a stop must not speed them up past a limit);
+        # from rest, no faster than a crawl
+        peak = min(math.sqrt(gap * rate), f0 if f0 > 0 else PARK_FROM_REST_HZ)
         ramp_s = peak / rate
         cruise_s = max(0.0, gap - peak * peak / rate) / peak
         t2 = t1 + int(round(ramp_s * NS))
