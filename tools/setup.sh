@@ -35,11 +35,11 @@ PYEOF
 )
   [ -z "$missing" ] || fail "missing system packages for $PY: sudo apt install $missing (or: rosdep install --from-paths src -y --ignore-src)"
   if ! "$PY" -c "import rosbags" 2>/dev/null; then
-    rb=$(grep -E '^rosbags==' requirements.txt)
-    step "installing $rb for this user (pure Python; not packaged for apt)"
-    # Ubuntu 24.04 marks the system Python externally managed; a --user install of one pure
-    # Python package beside it does not touch the system's packages.
-    "$PY" -m pip install --user "$rb" 2>/dev/null || "$PY" -m pip install --user --break-system-packages "$rb" \
+    rb=$(grep -E '^(rosbags|ruamel\.yaml|ruamel\.yaml\.clib)==' requirements.txt | tr '\n' ' ')
+    step "installing $rb for this user (rosbags and its YAML parser: not packaged for apt)"
+    # Ubuntu 24.04 marks the system Python externally managed; a --user install of these
+    # packages beside it does not touch the system's packages.
+    "$PY" -m pip install --user $rb 2>/dev/null || "$PY" -m pip install --user --break-system-packages $rb \
       || fail "pip could not install $rb for $PY"
   fi
 else

@@ -9,6 +9,7 @@ segments cannot stand alone is read again as one unit.
 import json
 import math
 import os
+import numpy as np
 import pytest
 
 import flap_analysis.parallel as parallel
@@ -155,3 +156,78 @@ def test_segmented_nights_form_one_campaign_bit_identical_across_jobs(nights, tm
     for f, p in zip(files, paths):
         text = text.replace(str(f), str(p))
     assert text == repr(one['rows'])
+
+
+def _drifting_night(path):
+    """Three gliding trials, each between wind-on offsets that drift linearly, with the drift
+    record logged after its END (as sweep_node does): a night that needs drift correction."""
+    from flap_analysis.assembler import END, START
+    from flap_analysis.trialspec import TrialSpec
+    from support.bagwriter import ContractBagWriter
+    from support.synthetic import wrench_from_coefficients
+    ns, u, rho = 1_000_000_000, 4.0, 1.2
+    drift = np.array([0.02, 0.0, 0.04, 0.0, -0.003, 0.0])
+    truth = {}
+    with ContractBagWriter(path, drift_offsets=True) as b:
+        b.rig(ns, RIG)
+        for k, deg in enumerate((-4.0, 0.0, 4.0)):
+            alpha = math.radians(deg)
+            spec = TrialSpec(trial_id=f'half-wings-U4.00-f0.00-a{deg:+08.3f}', body_config='half',
+                             wings_attached=True, wind_speed_mps=u, frequency_hz=0.0, pitch_rad=alpha,
+                             n_wingbeats=0, duration_s=2.0)
+            t_before, t_start, t_end, t_after = (10 * k + x for x in (2, 3, 5, 6))
+            for tt in range(t_before * ns, t_after * ns, ns // 10):
+                b.tunnel(tt, u, rho)
+            # the DAQ streams throughout (the recorder rolls a segment on a sample past END)
+            t = np.arange(t_before * ns, t_after * ns + 1, ns // 500, dtype=np.int64)
+            cm = -0.1 - 0.5 * alpha
+            base = wrench_from_coefficients(0.5 + 3.0 * alpha, 0.08, cm, alpha, u, rho, RIG)
+            w = base[None, :] + ((t - t_before * ns) / ((t_after - t_before) * ns))[:, None] * drift[None, :]
+            pre, post = t < t_start * ns, t > t_end * ns
+            inside = ~pre & ~post
+            b.wrench(t[pre], w[pre])
+            b.event(t_start * ns, START, 'n1', spec)
+            b.wrench(t[inside], w[inside])
+            b.event(t_end * ns, END, 'n1', spec)
+            b.wrench(t[post], w[post])
+            before = (0.1, 0.0, -0.2, 0.0, 0.01, 0.0)
+            b.drift_offsets(t_after * ns + ns // 2, 'n1', spec.trial_id, t_before * ns, before,
+                            t_after * ns, tuple(np.add(before, drift)))
+            truth[spec.trial_id] = cm
+    return truth
+
+
+def test_segments_of_a_night_with_drift_records_use_them_bit_identically(tmp_path):
+    """The segments wait for their bag's drift records (read once, when the bag is opened): every
+    trial is drift-corrected in every segment, as in the one-file bag read in one go."""
+    truth = _drifting_night(tmp_path / 'file')
+    assert resegment(tmp_path / 'file', tmp_path / 'seg') >= 3
+    whole = read_campaign([tmp_path / 'file'], jobs=1)
+    for jobs in (1, 2):
+        reading = read_campaign([tmp_path / 'seg'], jobs=jobs)
+        assert reading.rejoined == [] and reading.units >= 3
+        assert _rows(reading, tmp_path / 'seg', tmp_path / 'file') == repr(whole.rows)
+        assert all(r.drift_corrected for r in reading.rows) and len(reading.rows) == 3
+        for r in reading.rows:
+            assert r.cm_le == pytest.approx(truth[r.trial_id], abs=1e-9)
+        assert reading.progress_total == reading.progress_done
+
+
+def test_a_bag_whose_metadata_hides_its_drift_records_is_read_whole(tmp_path):
+    """Segments start before their bag is opened only when metadata.yaml lists no drift records;
+    a metadata.yaml that says 0 while the files hold some must not lose the correction."""
+    import yaml
+    _drifting_night(tmp_path / 'file')
+    resegment(tmp_path / 'file', tmp_path / 'seg')
+    meta_path = tmp_path / 'seg' / 'metadata.yaml'
+    meta = yaml.safe_load(meta_path.read_text())
+    listed = meta['rosbag2_bagfile_information']['topics_with_message_count']
+    drift = [t for t in listed if t['topic_metadata']['name'] == '/sweep/drift_offsets']
+    assert drift and drift[0]['message_count'] == 3
+    drift[0]['message_count'] = 0
+    meta_path.write_text(yaml.safe_dump(meta))
+    whole = read_campaign([tmp_path / 'file'], jobs=1)
+    reading = read_campaign([tmp_path / 'seg'], jobs=2)
+    assert reading.rejoined == [str((tmp_path / 'seg').resolve())]
+    assert _rows(reading, tmp_path / 'seg', tmp_path / 'file') == repr(whole.rows)
+    assert all(r.drift_corrected for r in reading.rows)

@@ -1,6 +1,6 @@
 """Re-record a contract bag the way the recorder writes it: flap_bag.segments.SegmentedBag.
 
-Every message of ``src`` is written, in log-time order with its log time as receive time, into a
+Every message of ``src`` (of a type the flap typestore knows) is written, in log-time order with its log time as receive time, into a
 new bag of segment files that roll after each trial END (once a sample stamped ``roll_delay_s``
 past END arrived) and re-record /rig/description at every segment start: a night as the product
 records it, for the tests and benchmarks of the per-segment parallel reduction.
@@ -28,7 +28,8 @@ def resegment(src: Union[str, Path], dst: Union[str, Path], roll_delay_s: float 
     store, _ = build_typestore()
     clock = [0]
     with Reader(Path(src)) as reader:
-        conns = [c for c in reader.connections if c.topic in CONTRACT_TYPES]
+        # the contract topics and what the recorder also records (e.g. /sweep/drift_offsets)
+        conns = [c for c in reader.connections if c.topic in CONTRACT_TYPES or c.msgtype in store.types]
         bag = SegmentedBag(Path(dst), store, clock_ns=lambda: clock[0], roll_delay_s=roll_delay_s,
                            segment_max_s=segment_max_s, flush_period_s=1e6)
         for c in conns:

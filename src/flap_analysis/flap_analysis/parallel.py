@@ -44,6 +44,8 @@ from .reduction import reduce_trial
 from .trialspec import to_spec
 
 STREAMS = ('wrench', 'wingbeat', 'tunnel', 'event')
+Call = tuple[Any, Callable, tuple, dict]          # (key, function, args, kwargs)
+Then = Callable[[Any, Any], list]                 # (key, result) -> the calls that result enables
 
 
 @dataclass
@@ -85,7 +87,7 @@ class UnitResult:
 
 @dataclass
 class BagOpening:
-    """A split bag opened as a whole (phase 1): its opening issues and its drift records."""
+    """A split bag opened as a whole (once, beside its segments): its opening issues and drift records."""
 
     issues: list[BagIssue]
     bags_read: list[str]
@@ -214,7 +216,7 @@ def reduce_segments(segments: Sequence[tuple[int, str]], rig: Optional[Rig] = No
 
 
 def open_bag(paths: Sequence[str], rig: Optional[Rig] = None, drift_correction: str = 'plan') -> BagOpening:
-    """Phase 1 for a split bag: open it as a whole, as the sequential reading does (the opening
+    """A split bag opened as a whole, as the sequential reading does (the opening
     issues it reports: missing topics, types, frame), and read its drift records once."""
     reader = ContractReader(list(paths), rig=rig, progress=False)
     bags = reader._open()
@@ -299,6 +301,7 @@ class _Bag:
     index: int
     paths: list[str]                   # the bag as one unit
     segments: list[tuple[str, int]]    # (storage file, messages) when the bag is split
+    drift_listed: bool = True          # metadata.yaml lists /sweep/drift_offsets messages (or may)
 
 
 def units_of(paths: Sequence[Path]) -> list[list[str]]:
@@ -314,23 +317,27 @@ def units_of(paths: Sequence[Path]) -> list[list[str]]:
     return units
 
 
-def _segments(paths: list[str]) -> list[tuple[str, int]]:
-    """The storage files of a bag directory of several segments with their message counts
-    (from metadata.yaml), in recording order; [] when the bag is read as one unit."""
+def _plan_bag(index: int, paths: list[str]) -> _Bag:
+    """A bag directory of several segments: its storage files with their message counts (from
+    metadata.yaml), in recording order, and whether it lists drift records; no segments when
+    the bag is read as one unit."""
     path = Path(paths[0])
     if len(paths) != 1 or not path.is_dir():
-        return []
+        return _Bag(index, paths, [])
     import yaml
     try:                  # metadata.yaml only: the segments are opened by their workers
         with open(path / 'metadata.yaml', encoding='utf-8') as fh:
             info = yaml.load(fh, Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
-        listed = info['rosbag2_bagfile_information']['files']
-        files = [(str(path / Path(f['path']).name), int(f.get('message_count', 0))) for f in listed]
+        meta = info['rosbag2_bagfile_information']
+        files = [(str(path / Path(f['path']).name), int(f.get('message_count', 0))) for f in meta['files']]
+        drift = [t for t in meta.get('topics_with_message_count') or []
+                 if t['topic_metadata']['name'] == topics.SWEEP_DRIFT_OFFSETS]
+        drift_listed = any(int(t.get('message_count', 1)) != 0 for t in drift)
     except Exception:  # noqa: BLE001 - old metadata without 'files', or unreadable: one unit
-        return []
+        return _Bag(index, paths, [])
     if len(files) < 2 or not all(Path(f).is_file() for f, _ in files):
-        return []
-    return files
+        return _Bag(index, paths, [])
+    return _Bag(index, paths, files, drift_listed)
 
 
 def _size(paths: Sequence[str]) -> int:
@@ -398,11 +405,15 @@ class _Serial:
     def __init__(self, count: Callable[[Any, int], None]) -> None:
         self.count = count
 
-    def run(self, calls: list[tuple[Any, Callable, tuple, dict]]) -> dict:
+    def run(self, calls: list[tuple[Any, Callable, tuple, dict]], then: Optional[Then] = None) -> dict:
         out = {}
-        for key, fn, args, kw in calls:
+        todo = list(calls)
+        while todo:
+            key, fn, args, kw = todo.pop(0)
             takes_report = fn is reduce_unit or fn is reduce_segments
             out[key] = fn(*args, **kw, report=self.count) if takes_report else fn(*args, **kw)
+            if then is not None:
+                todo += then(key, out[key])
         return out
 
     def close(self) -> None:
@@ -425,31 +436,45 @@ class _Pool:
     def _drain(self, timeout: Optional[float]) -> None:
         try:
             while True:
-                self.count(*(self.q.get(timeout=timeout) if timeout else self.q.get_nowait()))
+                item = self.q.get(timeout=timeout) if timeout else self.q.get_nowait()
+                if item is None:        # a call finished (see run): stop waiting at once
+                    if timeout:
+                        return
+                    continue
+                self.count(*item)
                 timeout = None
         except queue_mod.Empty:
             pass
 
-    def run(self, calls: list[tuple[Any, Callable, tuple, dict]]) -> dict:
-        import threading
-        futures = {key: self.pool.submit(fn, *args, **kw) for key, fn, args, kw in calls}
+    def run(self, calls: list[tuple[Any, Callable, tuple, dict]], then: Optional[Then] = None) -> dict:
+        futures: dict = {}
+        finished: queue_mod.SimpleQueue = queue_mod.SimpleQueue()
+
+        # completions come by callback (polling every future after every progress message cost
+        # O(units^2): about 1 s of the parent's CPU for a thousand segments), and each wakes
+        # the wait below at once instead of after its timeout
+        def one_done(key: Any) -> None:
+            finished.put(key)
+            self.q.put(None)
+
+        def submit(batch: list) -> None:
+            for key, fn, args, kw in batch:
+                futures[key] = f = self.pool.submit(fn, *args, **kw)
+                f.add_done_callback(lambda _f, key=key: one_done(key))
+        submit(calls)
         if futures:                 # a fork pool has started all its workers at the first submit
             _start_hook(self)
-        # count completions by callback: polling every future after every progress message
-        # cost O(units^2) (about 1 s of the parent's CPU for a thousand segments)
-        left, lock, all_done = [len(futures)], threading.Lock(), threading.Event()
-
-        def one_done(_f: Any) -> None:
-            with lock:
-                left[0] -= 1
-                if left[0] <= 0:
-                    all_done.set()
-        if not futures:
-            all_done.set()
-        for f in futures.values():
-            f.add_done_callback(one_done)
-        while not all_done.is_set():
+        n_done = 0
+        while n_done < len(futures):
             self._drain(0.2)
+            while True:
+                try:
+                    key = finished.get_nowait()
+                except queue_mod.Empty:
+                    break
+                n_done += 1
+                if then is not None:
+                    submit(then(key, futures[key].result()))
         out = {key: f.result() for key, f in futures.items()}
         self._drain(None)
         return out
@@ -483,21 +508,31 @@ class _Dask:
             self.width = 8
         self.tag = uuid.uuid4().hex[:12]      # keys of this call only, never an earlier call's
 
-    def run(self, calls: list[tuple[Any, Callable, tuple, dict]]) -> dict:
+    def run(self, calls: list[tuple[Any, Callable, tuple, dict]], then: Optional[Then] = None) -> dict:
         from distributed import as_completed
         _start_hook(self)
-        futures = {key: self.client.submit(fn, *args, **kw, pure=False,
-                                           key=f'flap-{fn.__name__}-{"-".join(map(str, key))}-{self.tag}')
-                   for key, fn, args, kw in calls}
-        by_key = {f.key: key for key, f in futures.items()}
+        by_key: dict = {}
+
+        def submit(batch: list) -> list:
+            futs = []
+            for key, fn, args, kw in batch:
+                fut = self.client.submit(fn, *args, **kw, pure=False,
+                                         key=f'flap-{fn.__name__}-{"-".join(map(str, key))}-{self.tag}')
+                by_key[fut.key] = key
+                futs.append(fut)
+            return futs
         out = {}
-        for fut in as_completed(list(futures.values())):
+        pending = as_completed(submit(calls))
+        for fut in pending:
             res = fut.result()
             key = by_key[fut.key]
             out[key] = res
             for r in (res if isinstance(res, list) else [res]):
                 if isinstance(r, UnitResult):
                     self.count(r.index, r.n_messages)
+            if then is not None:
+                for more in submit(then(key, res)):
+                    pending.add(more)
         return out
 
     def close(self) -> None:
@@ -519,7 +554,7 @@ def read_campaign(paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None, 
         raise ValueError(f'jobs must be >= 1, got {jobs}')
     _keep_freed_memory()
     issues: list[BagIssue] = []
-    bags = [_Bag(i, u, _segments(u)) for i, u in enumerate(units_of(expand_inputs(paths, issues)))]
+    bags = [_plan_bag(i, u) for i, u in enumerate(units_of(expand_inputs(paths, issues)))]
     whole = {b.index: _size(b.paths) for b in bags if not b.segments}
     done: dict[Any, int] = {}
     bar = Progress(sum(whole.values()), 'flap-analyze', enabled=progress or None)
@@ -537,48 +572,65 @@ def read_campaign(paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None, 
         ex = _Pool(min(jobs, n_units), count)
     slot = iter(range(1 << 30))         # a progress slot per unit run
     rejoined: list[_Bag] = []
+    split = {b.index: b for b in bags if b.segments}
+    # Consecutive segments of a bag travel in batches of about 1/24 of a worker's share, so that
+    # dispatching a thousand small tasks does not keep the parent busy; a worker still reduces
+    # them one segment at a time.
+    target = max(1, sum(s for b in split.values() for _, s in b.segments) // (24 * ex.width))
+    total = [sum(whole.values()) + sum(n for b in split.values() for _, n in b.segments)]  # metadata's
+    bar.total = max(total[0], 1)        # counts until a bag is opened, then its index's
+
+    def segment_calls(b: _Bag, drift_records: dict) -> list[tuple[int, Call]]:
+        kw = dict(label=b.paths[0], drift_records=drift_records, drift_correction=drift_correction)
+        calls, group = [], []
+        for k, (path, size) in enumerate(b.segments):
+            group.append((next(slot), path, size))
+            if sum(g[2] for g in group) >= target or k == len(b.segments) - 1:
+                calls.append((sum(g[2] for g in group), (('seg', b.index, k + 1 - len(group)), reduce_segments,
+                              ([(i, p) for i, p, _ in group], rig, prebuffer_s), kw)))
+                group = []
+        return calls
+
+    def largest_first(calls: list[tuple[int, Call]]) -> list[Call]:
+        return [c for _, c in sorted(calls, key=lambda c: -c[0])]
+
+    # A split bag is opened whole once (its opening issues and drift records, as the sequential
+    # reading finds them); its segments need the drift records, so they wait for that opening
+    # unless metadata.yaml lists none (the usual case: then they start at once, beside it).
+    early = {i for i, b in split.items() if drift_correction == 'none' or not b.drift_listed}
+    now = [(whole[b.index], (('bag', b.index), reduce_unit, (next(slot), b.paths, rig, prebuffer_s),
+                              dict(drift_correction=drift_correction))) for b in bags if not b.segments]
+    for i in early:
+        now += segment_calls(split[i], {})
+
+    def then(key: Any, res: Any) -> list[Call]:
+        if key[0] != 'open':
+            return []
+        total[0] += res.n_messages - sum(n for _, n in split[key[1]].segments)
+        bar.total = max(total[0], 1)
+        return [] if key[1] in early else largest_first(segment_calls(split[key[1]], res.drift_records))
     try:
-        split = [b for b in bags if b.segments]
-        # phase 1: each split bag opened whole (its issues, its drift records), in parallel
         ex.started = on_started
-        openings = ex.run([(('open', b.index), open_bag, (b.paths, rig, drift_correction), {}) for b in split])
-        bar.total = max(sum(whole.values()) + sum(o.n_messages for o in openings.values()), 1)
-        # phase 2: every segment and every unsplit bag, the largest first
-        # Consecutive segments of a bag travel in batches of about 1/8 of a worker's share, so
-        # that dispatching a thousand small tasks does not keep the parent busy; a worker still
-        # reduces them one segment at a time.
-        target = max(1, sum(s for b in split for _, s in b.segments) // (8 * ex.width))
-        calls = []
-        for b in bags:
-            if not b.segments:
-                calls.append((whole[b.index], ('bag', b.index), reduce_unit, (next(slot), b.paths, rig, prebuffer_s),
-                              dict(drift_correction=drift_correction)))
-                continue
-            kw = dict(label=b.paths[0], drift_records=openings[('open', b.index)].drift_records,
-                      drift_correction=drift_correction)
-            group: list = []
-            for k, (path, size) in enumerate(b.segments):
-                group.append((next(slot), path, size))
-                if sum(g[2] for g in group) >= target or k == len(b.segments) - 1:
-                    calls.append((sum(g[2] for g in group), ('seg', b.index, k + 1 - len(group)), reduce_segments,
-                                  ([(i, p) for i, p, _ in group], rig, prebuffer_s), kw))
-                    group = []
-        calls.sort(key=lambda c: -c[0])
-        results = ex.run([c[1:] for c in calls])
+        results = ex.run([(('open', i), open_bag, (b.paths, rig, drift_correction), {}) for i, b in split.items()]
+                         + largest_first(now), then)
         by_bag: dict[int, UnitResult] = {}
         for b in bags:
             if not b.segments:
                 by_bag[b.index] = results[('bag', b.index)]
                 continue
+            opening = results[('open', b.index)]
             parts = [r for key in sorted(k for k in results if k[0] == 'seg' and k[1] == b.index)
                      for r in results[key]]
-            joined = join_segments(b.index, openings[('open', b.index)], parts, rig is not None)
+            # read early with no drift records: right only if the opening found none either
+            joined = None if (b.index in early and opening.drift_records) else \
+                join_segments(b.index, opening, parts, rig is not None)
             if joined is None:
                 rejoined.append(b)
             else:
                 by_bag[b.index] = joined
-        if rejoined:               # phase 3: bags whose segments do not stand alone, read whole
-            bar.total += sum(openings[('open', b.index)].n_messages for b in rejoined)
+        if rejoined:               # bags whose segments do not stand alone, read whole
+            total[0] += sum(results[('open', b.index)].n_messages for b in rejoined)
+            bar.total = max(total[0], 1)
             again = ex.run([(('bag', b.index), reduce_unit, (next(slot), b.paths, rig, prebuffer_s),
                              dict(drift_correction=drift_correction))
                             for b in sorted(rejoined, key=lambda b: -sum(s for _, s in b.segments))])
