@@ -29,7 +29,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from faultrig import N_TRIALS, WATCHDOG_S, FaultRig, window_samples_ok  # noqa: E402
+from faultrig import N_TRIALS, FaultRig, window_samples_ok  # noqa: E402
 from rosproc import ROOT, wait_for  # noqa: E402
 
 SWEEP_ID = 'faults'
@@ -165,13 +165,19 @@ def test_kill9_mid_window_costs_at_most_that_trial(victim, baseline, tmp_path):
         rows = rig.analyze()
         records = check_run(rig, rows)
     assert_within_noise(rows, baseline)
+    starts = report_attempts(cost, records)
+    # the fault costs the trial it hit: redone (a restart detected later may redo it once more)
+    assert len(set(r['trial_id'] for r in records if r['event'] == 'trial_aborted')) <= 1, cost
+    assert len(starts) <= N_TRIALS + 3, starts
+
+
+def report_attempts(cost: dict, records: list) -> list:
+    """Print the fault's cost with the trial attempts it took; the started trial ids."""
     starts = [r['trial_id'] for r in records if r['event'] == 'trial_started']
     cost['trial_attempts_redone'] = len(starts) - N_TRIALS
     cost['why'] = aborts(records)
     report(**cost)
-    # the fault costs the trial it hit: redone (a restart detected later may redo it once more)
-    assert len(set(r['trial_id'] for r in records if r['event'] == 'trial_aborted')) <= 1, cost
-    assert len(starts) <= N_TRIALS + 3, starts
+    return starts
 
 
 def _stall(pid: int, seconds: float) -> None:
@@ -249,9 +255,6 @@ def test_sigstopped_recorder_then_monitor_5s_lose_nothing(baseline, tmp_path):
                 monitor.kill()
                 monitor.wait(timeout=10)
     assert_within_noise(rows, baseline)
-    starts = [r['trial_id'] for r in records if r['event'] == 'trial_started']
-    cost['trial_attempts_redone'] = len(starts) - N_TRIALS
-    cost['why'] = aborts(records)
-    report(**cost)
+    report_attempts(cost, records)
     # a stall costs at most the trial it hit (redone), here none is expected
     assert len(set(r['trial_id'] for r in records if r['event'] == 'trial_aborted')) <= 2, cost

@@ -167,11 +167,28 @@ def test_tare_once_keeps_one_reference_for_the_whole_run():
     assert not plan.tare.post_trial
     rig, trials = start(plan)
     rig.run_until(lambda: rig.m.counts.completed == 2)
-    rig.feed(sm.Suspend(('sensor stale',)))         # a make-safe loses the tare key, not the reference
+
+    def tares_at():                 # the pitch commanded last before each tare
+        pitch, out = None, []
+        for e in rig.of(sm.Do):
+            if isinstance(e.step, st.SetPitch):
+                pitch = e.step.pitch_rad
+            elif isinstance(e.step, st.Tare):
+                out.append(pitch)
+        return out
+    assert tares_at() == [math.radians(-4)]         # one tare, at the first angle, for all trials
+    # a suspend (the DAQ may have restarted and lost its offsets) re-tares where the first tare
+    # was, then moves on to the next angle: the reference stays the same
+    rig.feed(sm.Suspend(('daq_node restarted',)))
     rig.complete()
     rig.feed(sm.Clear())
     rig.run_to_end()
-    assert rig.m.counts.completed == 3 and len(rig.steps_of(st.Tare)) == 1
+    assert rig.m.counts.completed == 3
+    assert tares_at() == [math.radians(-4), math.radians(-4)]
+    pitches = [e.step.pitch_rad for e in rig.of(sm.Do) if isinstance(e.step, st.SetPitch)]
+    assert pitches[-2:] == [math.radians(-4), math.radians(4)], pitches
+    rec = [e.step.spec.pitch_rad for e in rig.of(sm.Do) if isinstance(e.step, st.Record)]
+    assert rec == [math.radians(a) for a in (-4, 0, 4)]
     with pytest.raises(Exception) as info:
         parse_plan({'name': 'x', 'wind_speeds_mps': [0.0], 'frequencies_hz': [0.0], 'angles_deg': [0],
                     'tare': {'when': 'once', 'post_trial': True}})

@@ -328,7 +328,10 @@ class SweepMachine:
             rig = replace(rig, body_config=step.body_config, wings_attached=step.wings_attached,
                           tare_key=None)
         if isinstance(step, st.Tare) and self.current is not None:
-            rig = replace(rig, tare_key=st.tare_key(self.current), tared=True)
+            at_spec = rig.pitch_rad == self.current.pitch_rad
+            rig = replace(rig, tare_key=st.tare_key(self.current) if at_spec else None, tared=True,
+                          once_pitch_rad=(rig.once_pitch_rad if rig.once_pitch_rad is not None else rig.pitch_rad)
+                          if self.plan.tare.when == 'once' else None)
             self._last_offsets, self._last_offsets_ns = offsets_of(data)
         if isinstance(step, st.Offsets):
             self._wind_on[step.when] = offsets_of(data)
@@ -336,8 +339,9 @@ class SweepMachine:
             self._record = dict(data or {})
             self._ref_offsets, self._ref_offsets_ns = self._last_offsets, self._last_offsets_ns
         if isinstance(step, st.MakeSafe):
-            # a suspend may mean a node restarted: re-command pitch and wind, re-tare
-            rig = replace(rig, tare_key=None, pitch_rad=None,
+            # a suspend may mean a node restarted: re-command pitch and wind, re-tare (a DAQ
+            # that restarted has lost its offsets; tare.when once re-tares where it first did)
+            rig = replace(rig, tare_key=None, pitch_rad=None, tared=False,
                           wind_speed_mps=0.0 if step.wind_off else None)
         self.rig = rig
 

@@ -100,7 +100,8 @@ class RigState:
     pitch_rad: Optional[float] = None
     frequency_hz: Optional[float] = None
     tare_key: Optional[tuple] = None     # conditions of the last tare
-    tared: bool = False                  # a tare was taken this run (tare.when: once)
+    tared: bool = False                  # the tare is in force (tare.when: once; a suspend clears it)
+    once_pitch_rad: Optional[float] = None   # where the once-tare was taken: a re-tare goes back there
 
 
 UNKNOWN = RigState()
@@ -156,9 +157,13 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
                       tare_key=None)
     if tare_needed:
         wind(0.0)
-        pitch(spec.pitch_rad)
+        # tare.when once: a re-tare (after a suspend: the DAQ may have restarted and lost its
+        # offsets) is taken where the first one was, so every trial keeps the same reference
+        again = plan.tare.when == 'once' and rig.once_pitch_rad is not None
+        pitch(rig.once_pitch_rad if again else spec.pitch_rad)
         steps.extend([Settle(s.tare_s, 'tare'), Tare('pre')])
-        rig = replace(rig, tare_key=tare_key(spec), tared=True)
+        rig = replace(rig, tare_key=tare_key(spec) if not again else None, tared=True,
+                      once_pitch_rad=rig.pitch_rad if plan.tare.when == 'once' else None)
     wind(spec.wind_speed_mps)
     pitch(spec.pitch_rad)
     wind_on_offsets = plan.tare.drift_offsets == 'wind_on'
