@@ -191,7 +191,10 @@ def test_zero_loss_against_the_real_daq_node(tmp_path):
     # every sample the blocks account for, within the span both topics were recorded over, is in
     # /ft/wrench (the two subscriptions match at slightly different times after start-up)
     block_stamps = [ns(b.header.stamp) + round(k * 1e9 / fs) for b in blocks for k in range(len(b.fx))]
-    lo, hi = max(wrench[0], block_stamps[0]), min(wrench[-1], block_stamps[-1])
+    # the two stamp computations of one sample may differ by a nanosecond of rounding: the span's
+    # ends take a quarter of a sample period either way (far from the neighbouring samples)
+    tol = 0.25e9 / fs
+    lo, hi = max(wrench[0], block_stamps[0]) - tol, min(wrench[-1], block_stamps[-1]) + tol
     span = [t for t in block_stamps if lo <= t <= hi]
     wrench = [t for t in wrench if lo <= t <= hi]
     assert len(span) > 1000
