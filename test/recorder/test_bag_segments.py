@@ -379,6 +379,34 @@ def test_a_flapping_trial_rolls_only_once_its_wingbeats_are_in_and_without_them_
     assert 'no-beats' not in (tmp_path / 'run' / 'metadata.yaml').read_text()
 
 
+def test_a_wingbeat_received_before_its_start_event_still_counts(tmp_path):
+    """The motor's first wingbeat of a window can reach the recorder before the sweep's START
+    (two publishers, no order between them; seen in make demo under load): it still counts, so
+    the window is whole and confirmed, not redone 15 s later for want of one wingbeat."""
+    clock = FakeClock()
+    got = []
+    bag = make_bag(tmp_path / 'run', clock, roll_delay_s=0.2, roll_timeout_s=3.0, on_trial_closed=got.append)
+    bag.register('/motor/wingbeat', 'flap_msgs/msg/Wingbeat')
+    bag.open()
+    bag.write('/motor/wingbeat', _wingbeat_cdr(0, clock.t))         # the previous trial's: before START
+    k = stream(bag, clock, 0, RATE // 2)
+    start = clock.t
+    beats = [start + i * RATE // 4 * DT + DT for i in range(4)]     # 4 stamps at 4 Hz inside
+    k = stream(bag, clock, k, 5)
+    bag.write('/motor/wingbeat', _wingbeat_cdr(1, beats[0]))        # the first beat, then START
+    bag.write('/sweep/events', _flapping_event(0, 'early-beat', start, 3))
+    for i, stamp in enumerate(beats[1:], 2):
+        k = stream(bag, clock, k, RATE // 4)
+        bag.write('/motor/wingbeat', _wingbeat_cdr(i, stamp))
+    k = stream(bag, clock, k, 20)
+    end = clock.t
+    bag.write('/sweep/events', _flapping_event(1, 'early-beat', end, 3))
+    k = stream(bag, clock, k, RATE // 2)                            # samples past END + 0.2 s
+    assert bag.segment_count == 1, 'waited for a wingbeat that had already come'
+    bag.close()
+    assert [(t.trial_id, t.start_ns, t.end_ns) for t in got] == [('early-beat', start, end)]
+
+
 def test_a_start_event_received_after_samples_stamped_past_it_still_makes_a_whole_trial(tmp_path):
     """Events can lag the samples they are stamped among (seen: START 12 ms late at 1 kHz): the
     samples that arrived first still count for the window, so it is whole, and a real gap is not."""

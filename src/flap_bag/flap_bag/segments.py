@@ -241,6 +241,7 @@ class SegmentedBag:
         self._roll_after_stamp: Optional[int] = None
         self._samples_in = False                      # a sample past END + roll_delay arrived
         self._recent: deque[bytes] = deque(maxlen=20000)   # the latest samples (~2 s at 9 kHz)
+        self._recent_beats: deque[int] = deque(maxlen=64)  # the latest wingbeat stamps (~6 s at 10 Hz)
         self.max_gap_periods = max_gap_periods
         self.on_trial_closed = on_trial_closed
         self.custom_data = dict(custom_data or {})    # e.g. flap.namespace, kept in metadata.yaml
@@ -316,16 +317,19 @@ class SegmentedBag:
                 if self._roll_after_stamp is not None and stamp >= self._roll_after_stamp:
                     self._samples_in = True    # the trial's samples are all in
                     self._roll_when_in(t_ns)
-        elif topic == self.wingbeat_topic and (self._watch is not None or self._ended):
+        elif topic == self.wingbeat_topic:
             stamp = header_stamp_ns(data)
-            for watch in ([self._watch] if self._watch is not None else []) + self._ended:
-                watch.wingbeat(stamp)
-            self._roll_when_in(t_ns)
+            self._recent_beats.append(stamp)   # a START received late still sees these
+            if self._watch is not None or self._ended:
+                for watch in ([self._watch] if self._watch is not None else []) + self._ended:
+                    watch.wingbeat(stamp)
+                self._roll_when_in(t_ns)
         self.tick(t_ns)
 
     def _replay_recent(self, watch: TrialWatch) -> None:
         """Feed ``watch`` the samples that arrived before its START event did (an event can
-        lag the samples it is stamped among), back to the last one stamped before START."""
+        lag the samples it is stamped among), back to the last one stamped before START, and
+        the wingbeats that did (those stamped inside the window count)."""
         back = []
         for cdr in reversed(self._recent):
             stamp = header_stamp_ns(cdr)
@@ -334,6 +338,8 @@ class SegmentedBag:
                 break
         for stamp in reversed(back):
             watch.sample(stamp)
+        for stamp in self._recent_beats:      # the motor's first wingbeat can beat the sweep's START
+            watch.wingbeat(stamp)
 
     def _roll_when_in(self, t_ns: int) -> None:
         """Roll now if the ended windows have their samples and their wingbeats."""
