@@ -328,10 +328,10 @@ class SweepMachine:
             rig = replace(rig, body_config=step.body_config, wings_attached=step.wings_attached,
                           tare_key=None)
         if isinstance(step, st.Tare) and self.current is not None:
+            # (a once plan's re-tare is at its first tare's angle, not necessarily this trial's)
             at_spec = rig.pitch_rad == self.current.pitch_rad
             rig = replace(rig, tare_key=st.tare_key(self.current) if at_spec else None, tared=True,
-                          once_pitch_rad=(rig.once_pitch_rad if rig.once_pitch_rad is not None else rig.pitch_rad)
-                          if self.plan.tare.when == 'once' else None)
+                          once_pitch_rad=rig.pitch_rad if self.plan.tare.when == 'once' else None)
             self._last_offsets, self._last_offsets_ns = offsets_of(data)
         if isinstance(step, st.Offsets):
             self._wind_on[step.when] = offsets_of(data)
