@@ -25,6 +25,7 @@ import multiprocessing as mp
 import os
 import queue as queue_mod
 import uuid
+from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -405,11 +406,11 @@ class _Serial:
     def __init__(self, count: Callable[[Any, int], None]) -> None:
         self.count = count
 
-    def run(self, calls: list[tuple[Any, Callable, tuple, dict]], then: Optional[Then] = None) -> dict:
+    def run(self, calls: list[Call], then: Optional[Then] = None) -> dict:
         out = {}
-        todo = list(calls)
+        todo = deque(calls)
         while todo:
-            key, fn, args, kw = todo.pop(0)
+            key, fn, args, kw = todo.popleft()
             takes_report = fn is reduce_unit or fn is reduce_segments
             out[key] = fn(*args, **kw, report=self.count) if takes_report else fn(*args, **kw)
             if then is not None:
@@ -446,7 +447,7 @@ class _Pool:
         except queue_mod.Empty:
             pass
 
-    def run(self, calls: list[tuple[Any, Callable, tuple, dict]], then: Optional[Then] = None) -> dict:
+    def run(self, calls: list[Call], then: Optional[Then] = None) -> dict:
         futures: dict = {}
         finished: queue_mod.SimpleQueue = queue_mod.SimpleQueue()
 
@@ -508,7 +509,7 @@ class _Dask:
             self.width = 8
         self.tag = uuid.uuid4().hex[:12]      # keys of this call only, never an earlier call's
 
-    def run(self, calls: list[tuple[Any, Callable, tuple, dict]], then: Optional[Then] = None) -> dict:
+    def run(self, calls: list[Call], then: Optional[Then] = None) -> dict:
         from distributed import as_completed
         _start_hook(self)
         by_key: dict = {}
@@ -577,8 +578,17 @@ def read_campaign(paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None, 
     # dispatching a thousand small tasks does not keep the parent busy; a worker still reduces
     # them one segment at a time.
     target = max(1, sum(s for b in split.values() for _, s in b.segments) // (24 * ex.width))
-    total = [sum(whole.values()) + sum(n for b in split.values() for _, n in b.segments)]  # metadata's
-    bar.total = max(total[0], 1)        # counts until a bag is opened, then its index's
+    # the bar's 100 %: metadata.yaml's counts for a split bag until it is opened, then its index's
+    total = [sum(whole.values())]
+
+    def add_total(n: int) -> None:
+        total[0] += n
+        bar.total = max(total[0], 1)
+    add_total(sum(n for b in split.values() for _, n in b.segments))
+
+    def whole_call(b: _Bag) -> Call:
+        return (('bag', b.index), reduce_unit, (next(slot), b.paths, rig, prebuffer_s),
+                dict(drift_correction=drift_correction))
 
     def segment_calls(b: _Bag, drift_records: dict) -> list[tuple[int, Call]]:
         kw = dict(label=b.paths[0], drift_records=drift_records, drift_correction=drift_correction)
@@ -598,16 +608,14 @@ def read_campaign(paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None, 
     # reading finds them); its segments need the drift records, so they wait for that opening
     # unless metadata.yaml lists none (the usual case: then they start at once, beside it).
     early = {i for i, b in split.items() if drift_correction == 'none' or not b.drift_listed}
-    now = [(whole[b.index], (('bag', b.index), reduce_unit, (next(slot), b.paths, rig, prebuffer_s),
-                              dict(drift_correction=drift_correction))) for b in bags if not b.segments]
+    now = [(whole[b.index], whole_call(b)) for b in bags if not b.segments]
     for i in early:
         now += segment_calls(split[i], {})
 
     def then(key: Any, res: Any) -> list[Call]:
         if key[0] != 'open':
             return []
-        total[0] += res.n_messages - sum(n for _, n in split[key[1]].segments)
-        bar.total = max(total[0], 1)
+        add_total(res.n_messages - sum(n for _, n in split[key[1]].segments))
         return [] if key[1] in early else largest_first(segment_calls(split[key[1]], res.drift_records))
     try:
         ex.started = on_started
@@ -629,11 +637,8 @@ def read_campaign(paths: Sequence[Union[str, Path]], rig: Optional[Rig] = None, 
             else:
                 by_bag[b.index] = joined
         if rejoined:               # bags whose segments do not stand alone, read whole
-            total[0] += sum(results[('open', b.index)].n_messages for b in rejoined)
-            bar.total = max(total[0], 1)
-            again = ex.run([(('bag', b.index), reduce_unit, (next(slot), b.paths, rig, prebuffer_s),
-                             dict(drift_correction=drift_correction))
-                            for b in sorted(rejoined, key=lambda b: -sum(s for _, s in b.segments))])
+            add_total(sum(results[('open', b.index)].n_messages for b in rejoined))
+            again = ex.run([whole_call(b) for b in sorted(rejoined, key=lambda b: -sum(s for _, s in b.segments))])
             for b in rejoined:
                 by_bag[b.index] = again[('bag', b.index)]
     finally:
