@@ -7,7 +7,7 @@ an undisturbed run; every trial the journal calls completed has its whole window
 the fan and the wings end at rest. Run with `make test-faults` (a few minutes).
 
 Each case prints what the fault cost (and appends it as JSON to $FLAP_FAULT_REPORT if set):
-the README's "Crash safety" table comes from these lines.
+the table in docs/crash-safety.md comes from these lines.
 
 No dead or stalled reader may hold up a node's loop: the DAQ's acquisition, the motor's and the
 fan's ticks and the sweep's state machine publish through rings drained by threads of their

@@ -5,7 +5,7 @@
 
 Every node takes its parameters from ``params_file`` (default: the installed
 ``config/lab_rig.yaml`` with the lab's device addresses, calibration and limits). The bag and
-the sweep journal go to ``out``. Check the "confirm on the rig" list in the README first.
+the sweep journal go to ``out``. Check the "confirm on the rig" lists in docs/rig.md first.
 """
 import os
 
