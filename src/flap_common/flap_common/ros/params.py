@@ -1,4 +1,9 @@
-"""Declare parameters with descriptors and ranges, and refuse bad values at start."""
+"""Declare parameters with descriptors and ranges, and refuse bad values at start.
+
+Parameters are read-only unless declared ``read_only=False``, and a node that declares one so
+must apply a change at once in its ``add_on_set_parameters_callback`` handler (or refuse it):
+``ros2 param set`` never answers success to a change that does not take effect.
+test/workspace/test_parameter_rule.py enforces it on every node's source."""
 from __future__ import annotations
 
 import math
@@ -14,11 +19,12 @@ class ParameterError(ValueError):
 def declare(node, name: str, default: Any, description: str, *,
             range: Optional[tuple[float, float]] = None,
             choices: Optional[Sequence[str]] = None,
-            read_only: bool = False) -> Any:
+            read_only: bool = True) -> Any:
     """Declare ``name`` with a descriptor (and a range for numbers) and return its value.
 
     Values outside ``range`` or ``choices`` (and NaN) raise ParameterError with a message
-    that says what is allowed; rclpy itself also enforces the range on later sets.
+    that says what is allowed; rclpy itself also enforces the range on later sets. The
+    parameter is read-only unless ``read_only=False``, which promises a set handler.
     """
     kwargs: dict[str, Any] = dict(description=description, read_only=read_only)
     if range is not None:

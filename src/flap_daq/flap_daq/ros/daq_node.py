@@ -147,22 +147,22 @@ class DaqNode(Node):
                                 'ATI .cal file of the sensor (required for nidaqmx; gives rated '
                                 'ranges and serial for all backends)', read_only=True)
         d['tare_samples'] = declare(self, 'tare_samples', 4500,
-                                    'Samples averaged by ~/tare', range=(1, 10_000_000))
+                                    'Samples averaged by ~/tare', range=(1, 10_000_000), read_only=False)
         d['tare_settle_s'] = declare(self, 'tare_settle_s', 0.0,
                                      '~/tare averages only samples stamped at least this long '
-                                     'after the request', range=(0.0, 600.0))
+                                     'after the request', range=(0.0, 600.0), read_only=False)
         d['tare_not_before_ns'] = declare(self, 'tare_not_before_ns', 0,
                                           '~/tare averages only samples stamped at or after this '
                                           'time [ns since the epoch] (the rig settled); 0 = unused',
-                                          range=(0, 2**63 - 1))
+                                          range=(0, 2**63 - 1), read_only=False)
         d['tare_timeout_s'] = declare(self, 'tare_timeout_s', 0.0,
                                       '~/tare gives up (refuses) after this long without enough '
                                       'settled samples; 0 = 3x the tare window + 5 s',
-                                      range=(0.0, 3600.0))
+                                      range=(0.0, 3600.0), read_only=False)
         d['min_rate_fraction'] = declare(self, 'min_rate_fraction', 0.5,
                                          '/ft/status ok = false and /diagnostics ERROR while the '
                                          'published rate is below this fraction of sample_rate_hz',
-                                         range=(0.0, 1.0))
+                                         range=(0.0, 1.0), read_only=False)
         d['publish_buffer_s'] = declare(self, 'publish_buffer_s', 60.0,
                                         'Seconds of samples acquisition holds for the publishing '
                                         'thread (then the oldest are dropped and counted)',
@@ -214,9 +214,11 @@ class DaqNode(Node):
                                        'for rates beyond what per-sample messages sustain)',
                                        read_only=True)
         d['sim.wings_attached'] = declare(self, 'sim.wings_attached', True,
-                                          'Sim rig: wings on (false = body-only replicate)')
+                                          'Sim rig: wings on (false = body-only replicate)',
+                                          read_only=False)
         d['sim.body_config'] = declare(self, 'sim.body_config', 'half',
-                                       'Sim rig body configuration', choices=BODY_CONFIGS)
+                                       'Sim rig body configuration', choices=BODY_CONFIGS,
+                                       read_only=False)
         d['sim.sensor_rpy_rad'] = declare(self, 'sim.sensor_rpy_rad', [0.0, 0.0, 0.0],
                                           'Sim rig: orientation of the load cell axes in the body '
                                           '(roll, pitch, yaw; R = Rz Ry Rx); /ft/wrench is in the '

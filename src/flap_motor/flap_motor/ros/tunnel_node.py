@@ -52,7 +52,8 @@ class TunnelNode(Node):
                    ' | operator (confirmed value) | setpoint (NOT measured) | sim; default sim for '
                    'backend sim, required otherwise', choices=('', 'sim', 'pitot', 'operator', 'setpoint'))
         max_u = declare(self, 'max_wind_speed_mps', 6.0, 'highest freestream speed accepted [m/s] '
-                        '(applied at once; refused while the setpoint is above it)', range=(0.1, 6.0))
+                        '(applied at once; refused while the setpoint is above it)', range=(0.1, 6.0),
+                        read_only=False)
         tau = d('sim.tau_s', 2.0, 'sim fan spin-up time constant [s]', range=(0.01, 120.0))
         band = d('at_setpoint_band_mps', 0.05, 'measured speed within this of the setpoint counts '
                  'as at_setpoint [m/s]', range=(0.001, 1.0))
