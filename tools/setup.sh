@@ -34,14 +34,30 @@ print(' '.join(deb for mod, deb in need.items() if importlib.util.find_spec(mod)
 PYEOF
 )
   [ -z "$missing" ] || fail "missing system packages for $PY: sudo apt install $missing (or: rosdep install --from-paths src -y --ignore-src)"
-  if ! "$PY" -c "import rosbags" 2>/dev/null; then
-    rb=$(grep -E '^(rosbags|ruamel\.yaml|ruamel\.yaml\.clib)==' requirements.txt | tr '\n' ' ')
-    step "installing $rb for this user (rosbags and its YAML parser: not packaged for apt)"
-    # Ubuntu 24.04 marks the system Python externally managed; a --user install of these
-    # packages beside it does not touch the system's packages.
-    "$PY" -m pip install --user $rb 2>/dev/null || "$PY" -m pip install --user --break-system-packages $rb \
-      || fail "pip could not install $rb for $PY"
+  # What no distribution packages (or packages too old: pymodbus >= 3.10) goes into a .venv that
+  # sees the system's ROS and Python packages; tools/env.sh puts it on PYTHONPATH, so the
+  # nodes that `ros2 run` and `ros2 launch` start with the system Python find it too.
+  pins=$(grep -E '#[[:space:]]*ros-install' requirements.txt | sed -e 's/[[:space:]]*#.*//')
+  ros_hash=$(echo "$MODE $pins" | sha256sum | cut -c1-16)
+  if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMPS/venv" 2>/dev/null)" != "$ros_hash" ]; then
+    step "creating .venv (--system-site-packages, on $PY) for what the distribution does not package"
+    # a .venv of the PyPI mode (its own ROS wheels, no system site) is replaced, not mixed in
+    if [ ! -x "$VENV/bin/python" ] || ! grep -q '^include-system-site-packages = true' "$VENV/pyvenv.cfg" 2>/dev/null; then
+      "$PY" -m venv --clear --system-site-packages "$VENV" \
+        || fail "$PY -m venv failed (Ubuntu: sudo apt install python3-venv)"
+    fi
+    # shellcheck disable=SC2086
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check $pins \
+      2> >(grep -v "is ignored: it is neither a file nor a directory" >&2) \
+      || fail "pip could not install into .venv: $pins"
+    step "installed into .venv: $(echo $pins | tr '\n' ' ')"
+    echo "$ros_hash" > "$STAMPS/venv"
+  else
+    step ".venv (the pip-only packages beside /opt/ros/jazzy) is up to date"
   fi
+  "$VENV/bin/python" -c "import rclpy, rosbags, pymodbus, foxglove" \
+    || fail "the .venv beside /opt/ros/jazzy does not import rclpy, rosbags, pymodbus and foxglove"
+  PY=$VENV/bin/python
 else
   MODE=venv
   BASE_PY=$(command -v python3.11 || command -v python3) \

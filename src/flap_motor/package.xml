@@ -16,7 +16,9 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-pymodbus</exec_depend>
+  <!-- pymodbus >= 3.10 (device_id=): older in the distributions; make setup installs the pin of
+       requirements.txt into the .venv on a ROS install -->
+  <exec_depend version_gte="3.10">python3-pymodbus</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

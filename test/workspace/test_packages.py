@@ -15,10 +15,17 @@ PY_PACKAGES = [p for p in PACKAGES if (SRC / p / 'setup.py').exists()]
 
 # Python import name -> the rosdep key a package.xml must declare for it.
 ROSDEP = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
-          'matplotlib': 'python3-matplotlib'}
+          'matplotlib': 'python3-matplotlib', 'pymodbus': 'python3-pymodbus'}
 ROS_PACKAGES = {'rclpy', 'geometry_msgs', 'std_msgs', 'std_srvs', 'diagnostic_msgs', 'builtin_interfaces',
-                'rcl_interfaces', 'action_msgs', 'sensor_msgs', 'rosidl_runtime_py'}
-
+                'rcl_interfaces', 'action_msgs', 'sensor_msgs', 'rosidl_runtime_py', 'launch',
+                'launch_ros', 'ament_index_python', 'lifecycle_msgs', 'tf2_msgs'}
+# Python import name -> its PyPI name, for what no distribution packages (no rosdep key):
+# named in the package.xml, pinned in requirements.txt and marked there "ros-install", which
+# is what tools/setup.sh installs beside a ROS 2 install. pymodbus has a key, but the
+# distributions' is older than the 3.10 the drive backends need, so it is installed too.
+PIP_ONLY = {'rosbags': 'rosbags', 'foxglove': 'foxglove-sdk', 'nidaqmx': 'nidaqmx',
+            'dask': 'dask', 'distributed': 'distributed', 'pymodbus': 'pymodbus'}
+VERSION_GTE = {'python3-pymodbus': '3.10'}
 
 # What each package may import from the others: flap_common and flap_bag are the ground floor,
 # the device packages stand on it, the analysis above them, the sweep (and its demo) on top.
@@ -69,17 +76,62 @@ def _imports(path: Path) -> set[str]:
     return names
 
 
+def _package_sources(name: str) -> list[Path]:
+    """Every Python file of a package: its module, launch files and scripts."""
+    root = SRC / name
+    files = [p for p in root.rglob('*.py') if 'build' not in p.parts]
+    files += [p for p in (root / 'scripts').glob('*') if p.is_file()] if (root / 'scripts').is_dir() else []
+    return files
+
+
 @pytest.mark.parametrize('name', PY_PACKAGES)
-def test_every_imported_ros_or_system_dependency_is_declared(name):
+def test_every_import_is_declared(name):
+    """A ROS or system import has its exec_depend (a rosdep key where one exists, with the
+    version a backend needs); a PyPI-only one is named in package.xml and installed by make
+    setup on a ROS install; an import the test does not know fails until it is placed."""
     pkg = parse_package(str(SRC / name))
-    declared = {d.name for d in pkg.exec_depends + pkg.build_export_depends + pkg.build_depends}
-    missing = {}
-    for path in (SRC / name / name).rglob('*.py'):
+    deps = pkg.exec_depends + pkg.build_export_depends + pkg.build_depends
+    declared = {d.name for d in deps}
+    xml = (SRC / name / 'package.xml').read_text()
+    ros_install = _ros_install_pins()
+    missing, unknown, pip = {}, {}, {}
+    for path in _package_sources(name):
+        rel = str(path.relative_to(SRC))
         for mod in _imports(path):
+            if mod in sys.stdlib_module_names or mod == name or mod == 'setuptools':
+                continue
             key = ROSDEP.get(mod) or (mod if (mod in ROS_PACKAGES or mod.startswith('flap_')) else None)
-            if key and key != name and key not in declared:
-                missing.setdefault(key, []).append(str(path.relative_to(SRC)))
+            if key and key not in declared:
+                missing.setdefault(key, []).append(rel)
+            if mod in PIP_ONLY and (PIP_ONLY[mod] not in xml or PIP_ONLY[mod] not in ros_install):
+                pip.setdefault(PIP_ONLY[mod], []).append(rel)
+            if not key and mod not in PIP_ONLY:
+                unknown.setdefault(mod, []).append(rel)
     assert not missing, f'{name}/package.xml does not declare {missing}'
+    assert not pip, (f'{name}: PyPI-only imports {pip} must be named in its package.xml and '
+                     'pinned in requirements.txt with a "# ros-install" mark')
+    assert not unknown, (f'{name} imports {unknown}: give each a rosdep key (ROSDEP), a ROS '
+                         'package (ROS_PACKAGES) or a PyPI pin (PIP_ONLY) in this test, and declare it')
+    for d in deps:
+        if d.name in VERSION_GTE:
+            assert d.version_gte == VERSION_GTE[d.name], \
+                f'{name}/package.xml: {d.name} needs version_gte="{VERSION_GTE[d.name]}"'
+
+
+def _ros_install_pins() -> dict[str, str]:
+    pins = {}
+    for line in (ROOT / 'requirements.txt').read_text().splitlines():
+        if '==' in line and '# ros-install' in line:
+            pkg, ver = line.split('#')[0].strip().split('==')
+            pins[pkg] = ver
+    return pins
+
+
+def test_the_declaration_check_sees_an_undeclared_launch_import(tmp_path):
+    """The check reads launch files, not only the module (launch_ros was missed before)."""
+    launch = tmp_path / 'demo.launch.py'
+    launch.write_text('from launch_ros.actions import Node\nimport launch\n')
+    assert _imports(launch) == {'launch_ros', 'launch'}
 
 
 def _core_modules(name: str) -> list[str]:
