@@ -3,11 +3,12 @@ SHELL := /bin/bash
 ENV := source tools/env.sh
 PYTEST_ARGS ?=
 
-.PHONY: setup build demo test test-faults bench clean help
+.PHONY: setup build demo lint test test-faults bench clean help
 
 help:
 	@echo "make demo   simulated tunnel experiment end to end (bootstraps first)"
-	@echo "make test   the whole test suite (bootstraps first)"
+	@echo "make test   ruff, then the whole test suite (bootstraps first)"
+	@echo "make lint   ruff only (ruff.toml)"
 	@echo "make test-faults  kill -9 each node mid-sweep and check nothing is lost (a few minutes)"
 	@echo "make setup  create/refresh .venv (if no ROS 2 Jazzy is sourced) and colcon build"
 	@echo "make bench  run the benchmarks under bench/ and print their figures"
@@ -20,8 +21,11 @@ build: setup
 demo: setup
 	@$(ENV) && flap-demo
 
+lint: setup
+	@$(ENV) && ruff check src test bench tools
+
 test: setup
-	@$(ENV) && python -m pytest test --ignore=test/faults $(PYTEST_ARGS)
+	@$(ENV) && ruff check src test bench tools && python -m pytest test --ignore=test/faults $(PYTEST_ARGS)
 
 test-faults: setup
 	@$(ENV) && python -m pytest test/faults $(PYTEST_ARGS)

@@ -7,11 +7,11 @@ import math
 
 import pytest
 
-distributed = pytest.importorskip('distributed')
-
 from flap_analysis.cli.analyze import main, run
 from support.segmented import resegment
 from support.synthetic import SetTruth, campaign_trials, write_campaign
+
+distributed = pytest.importorskip('distributed')
 
 
 @pytest.fixture(scope='module')

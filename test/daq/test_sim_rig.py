@@ -73,7 +73,8 @@ def test_wing_inertia_peak_and_zero_mean():
     # independent: F_z = -2 m z'' with z(t) = r_cm sin(theta_m cos(omega t)), by finite differences
     t = np.linspace(0, 1 / f, 720, endpoint=False)
     h = 1e-5
-    z = lambda tt: r_cm * np.sin(RIG.amplitude_rad * np.cos(2 * np.pi * f * tt))
+    def z(tt):
+        return r_cm * np.sin(RIG.amplitude_rad * np.cos(2 * np.pi * f * tt))
     zdd = (z(t + h) - 2 * z(t) + z(t - h)) / h ** 2
     np.testing.assert_allclose(w[:, 2] - weight, -2 * 0.010 * zdd, atol=2e-4)
     assert np.abs(w[:, 2] - weight).max() > 0.7                 # ~0.8 N: inertia dwarfs aero

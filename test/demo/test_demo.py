@@ -4,7 +4,6 @@ Also: a node that fails to start is named with its log tail and nothing is left 
 Ctrl+C in the middle of the sweep stops the rig safely and leaves nothing running.
 """
 import csv
-import os
 import re
 import signal
 import subprocess
@@ -12,7 +11,6 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
 
 TINY_PLAN = """
 name: tiny

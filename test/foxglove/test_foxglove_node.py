@@ -5,7 +5,6 @@ subscribes, and decodes what arrives with rosbags' CDR decoder, its types parsed
 advertised schemas (independent of our code): values equal what the graph published.
 """
 import re
-import signal
 import socket
 
 import numpy as np

@@ -39,7 +39,7 @@ def latest(states):
 
 def test_wingbeat_rate_matches_setpoint_and_phase_agrees(probe):
     params = {'watchdog_timeout_s': 0.0, 'acceleration_hzps': 6.0, 'kinematics': 'fourbar'}
-    with NodeProcess('flap_motor', 'motor_node', params) as node:
+    with NodeProcess('flap_motor', 'motor_node', params):
         states, beats = collect(probe)
         latest(states)
         resp = probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=3.0))

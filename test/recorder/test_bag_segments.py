@@ -259,7 +259,7 @@ def test_a_trial_segment_closes_after_the_timeout_if_samples_stop(tmp_path):
     bag = make_bag(tmp_path / 'stop', clock, roll_delay_s=0.2, roll_timeout_s=2.0)
     bag.open()
     bag.write('/sweep/events', event_cdr(0, 't0', clock.t))
-    k = stream(bag, clock, 0, RATE)
+    stream(bag, clock, 0, RATE)
     bag.write('/sweep/events', event_cdr(1, 't0', clock.t + 10**9))  # stamps never reach it
     clock.t += int(1.9e9)
     bag.tick()

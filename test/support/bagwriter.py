@@ -15,7 +15,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from flap_common import topics
 from flap_common.rig import Rig
 from flap_common.wrench_cdr import encode_wrench_stamped
-from flap_bag.contract import CONTRACT_TYPES, EVENT_T, RIG_T, TUNNEL_T, WINGBEAT_T, WRENCH_T
+from flap_bag.contract import CONTRACT_TYPES, EVENT_T, RIG_T, TUNNEL_T, WINGBEAT_T
 from flap_bag.msgdefs import build_typestore
 from flap_analysis.trialspec import to_spec
 

@@ -102,7 +102,7 @@ def test_the_shipped_plans_are_valid():
     assert len(paper.angles_rad) == 49 and paper.n_wingbeats == 180 and paper.gliding_window_s == 10
     assert len(trials) == 14112
     demo = load_plan(str(PLANS / 'demo.yaml'))
-    d = expand(demo)
+    assert expand(demo)
     assert len(demo.wind_speeds_mps) == 2 and 0.0 in demo.frequencies_hz
     assert len(demo.frequencies_hz) == 3 and len(demo.angles_rad) == 5 and False in demo.wings
 

@@ -1,5 +1,4 @@
 """The averaging window: END after the (n+1)-th wingbeat plus a margin; gliding by duration."""
-import pytest
 from flap_sweep.steps import window_margin_s
 from flap_sweep.trials import TrialSpec
 from flap_sweep.window import NS, Window

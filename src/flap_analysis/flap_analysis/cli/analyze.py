@@ -16,13 +16,16 @@ import math
 import sys
 from dataclasses import replace
 from pathlib import Path
-from typing import Optional, Sequence, Union
+from typing import TYPE_CHECKING, Optional, Sequence, Union
 
 from flap_common.rig import Rig
 
 from ..bagreader import ContractReader
 from ..campaign import Campaign
 from ..parallel import default_jobs, read_campaign
+
+if TYPE_CHECKING:                      # the fits' modules (scipy) load only when used
+    from ..paper_fits import FitOptions
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -140,7 +140,7 @@ def plot_kinematics(path: Path, rig: Rig) -> Path:
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     ax.plot(np.degrees(phase), np.degrees(theta_fourbar(phase, rig.amplitude_rad)), label='four-bar linkage (robot)')
     ax.plot(np.degrees(phase), np.degrees(theta_sinusoid(phase, rig.amplitude_rad)), '--',
-            label=f'sinusoid theta_m cos(2 pi f t) (model)')
+            label='sinusoid theta_m cos(2 pi f t) (model)')
     ax.set_xlabel('wingbeat phase [deg] (0 = top of stroke)')
     ax.set_ylabel('wing angle theta [deg]')
     ax.set_title('Wing kinematics: robot vs the QSBE model', fontsize=9)

@@ -220,7 +220,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             from flap_sweep.ros.demo_session import SweepSession
             session = SweepSession(str(plan_path.resolve()), f'demo-{stamp}', display.feedback,
                                    display.result, timeout_s=timeout, namespace=specs_ns).start()
-            say(f'running the sweep (Ctrl+C stops the rig safely):')
+            say('running the sweep (Ctrl+C stops the rig safely):')
             while not session.done.wait(0.25):
                 sup.check()
             display.finish()
