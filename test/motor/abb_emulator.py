@@ -4,7 +4,10 @@ Written from the ABB Drives profile as the drive manuals describe it, independen
 driver under test (no import from flap_motor):
 - holding registers (0-based): 0 control word, 1 REF1 (-20000..20000), 2 REF2, 3 status word
   (read-only), 101..105 actual values 0102..0106 (read-only), 1104 parameter 1105 REF1 MAX
-  (rpm), 2201/2202 ACCELER/DECELER TIME 1 (0.1 s, 0..18000); anything else: exception 2;
+  (rpm), 2201/2202 ACCELER/DECELER TIME 1 (0.1 s, 0..18000), 3017/3018 parameters 3018 COMM
+  FAULT FUNC (0..3) / 3019 COMM FAULT TIME (0.1 s, 0..600: with 3018 = 1 a fieldbus silent that
+  long trips the drive, fault 28; ``comm_params=False`` models a drive without them, exception
+  2); anything else: exception 2;
   values out of range: exception 3.
 - control word -> state machine: power-up SWITCH-ON INHIBITED; bit 0 = 0 with OFF2/OFF3
   inactive -> READY TO SWITCH ON; bit 0 = 1 from there (only) -> READY TO OPERATE; bit 3 ->
@@ -56,8 +59,10 @@ class AbbDriveEmulator:
     """Run with ``with AbbDriveEmulator() as drive: ...`` (serves on ``drive.port``)."""
 
     def __init__(self, port: Optional[int] = None, unit_id: int = 1, ref1_max_rpm: int = 1190,
-                 coast_time_s: float = 3.0, off3_time_s: float = 1.0) -> None:
+                 coast_time_s: float = 3.0, off3_time_s: float = 1.0,
+                 comm_params: bool = True) -> None:
         self.port = port or free_port()
+        self.comm_params = comm_params       # False: a model without 3018/3019 (exception 2)
         self.unit_id = unit_id
         self.ref1_max = ref1_max_rpm
         self.coast_time_s, self.off3_time_s = coast_time_s, off3_time_s
@@ -211,6 +216,9 @@ class AbbDriveEmulator:
             self._update()
             self._supervise()
             self._last_request = time.monotonic()
+            if values is None and not self.comm_params and \
+                    start <= COMM_TIME_REG and COMM_FUNC_REG < start + count:
+                return ExcCodes.ILLEGAL_ADDRESS
             if values is None:                  # read: refresh the live registers
                 registers[SW - start] = self._status_word()
                 registers[ACT0 - start:ACT0 - start + 5] = self._actuals()
@@ -230,6 +238,8 @@ class AbbDriveEmulator:
                     return ExcCodes.ILLEGAL_VALUE
                 if addr == REF1MAX_REG:
                     return ExcCodes.ILLEGAL_ADDRESS     # not writable here (set on the panel)
+                if addr in (COMM_FUNC_REG, COMM_TIME_REG) and not self.comm_params:
+                    return ExcCodes.ILLEGAL_ADDRESS
             for i, v in enumerate(values):
                 addr = address + i
                 if addr == CW:

@@ -10,12 +10,21 @@ Replies: ':' accepted, ' value\\r\\n:' for queries, '?' refused with the code in
   20 BG with the motor off
   21 BG while the axis moves
   22 BG while a limit switch is active
+  6  IP against the direction of the running position move
+  7  DP while the axis moves
 AC/DC are rounded down to a multiple of 1024. Motion: jogs ramp with AC/DC, PR/PA moves are
 trapezoids (AC to SP, DC onto the target), ST decelerates with DC, AB stops at once. A stepper
 (MT +-2, +-2.5) outputs its steps ``TD`` = the reference ``RP`` delayed by 3 KS samples (the
 step smoothing), so ``_BG`` clears before ``_TD == _RP``; ``TP``/``TV`` read an encoder that only
 exists where configured (``encoders``), else ``TP`` stays put while ``TD`` counts. A servo axis
 (MT 1) follows RP exactly with TP. ``TS`` bits and ``SC`` stop codes follow the reference.
+Position registers (TD, RP, TP, PA) are 32-bit: they wrap from 2,147,483,647 to
+-2,147,483,648 ("Integer values range from -2,147,483,648 to 2,147,483,647"); relative moves
+(PR, IP) run straight through a wrap. ``IP`` while a PR/PA move runs moves its target by the
+increment (same direction only), at rest it is PR + BG; ``SP`` changes the speed of a running
+move (down at DC). ``DP`` defines TD and RP of a stepper (not TP), at rest only. ``ST`` with an
+axis stops that axis only; ``ST`` alone also stops the embedded program (``run_program``
+models one the lab's MATLAB left jogging an axis). ``SB n``/``CB n`` set and clear outputs.
 ``MG`` prints a list of operands (_TDn, _RPn, _TPn, _TSn, _SCn, _BGn, @IN[n]). ``CW1`` sets the
 MSB of unsolicited characters (``unsolicited`` sends an embedded program's MG text).
 Test controls: drop the connections, go offline, trip a limit switch, an amplifier fault, a
@@ -35,6 +44,12 @@ SUBSTEP = 0.001                 # integration step = the controller's servo samp
 ACCEL_MIN, ACCEL_MAX = 1024, 1073740800
 STEPPER_MAX = 6_000_000
 SERVO_MAX = 22_000_000
+I32 = 1 << 32
+
+
+def wrap32(v: float) -> int:
+    """A position as the controller's 32-bit register holds it."""
+    return ((int(round(v)) + (1 << 31)) % I32) - (1 << 31)
 
 
 class Refused(Exception):
@@ -78,6 +93,7 @@ class Axis:
     enc_pos: float = 0.0
     hist: deque = field(default_factory=deque)    # (t, rp) for the step smoothing delay
     td_val: float = 0.0
+    stopped_at: float = 0.0         # emulator time the profiler last came to rest
 
     @property
     def stepper(self) -> bool:
@@ -115,6 +131,8 @@ class Axis:
                 self._step_position(dt)
             else:
                 self._step_jog(dt)
+            if not self.profiling:
+                self.stopped_at = t
         delay = 3 * self.ks * SUBSTEP
         self.hist.append((t, self.rp))
         while len(self.hist) > 1 and self.hist[1][0] <= t - delay:
@@ -144,6 +162,8 @@ class Axis:
             speed = max(0.0, speed - self.dc * dt)
         elif speed * speed / (2 * self.dc) >= abs(remaining) - speed * dt:
             speed = max(self.dc * dt, speed - self.dc * dt)
+        elif speed > self.sp:            # SP lowered during the move: down at DC
+            speed = max(self.sp, speed - self.dc * dt)
         else:
             speed = min(self.sp, speed + self.ac * dt)
         move = speed * dt
@@ -156,7 +176,8 @@ class Axis:
             self.goal, self.profiling, self.stopping, self.vel = None, False, False, 0.0
 
 
-_ASSIGN = re.compile(r'^(AC|DC|JG|SP|PR|PA|MT|AG|AU|LC|KS|YB)([A-H])\s*=\s*(-?\d+(?:\.\d+)?)$')
+_ASSIGN = re.compile(r'^(AC|DC|JG|SP|PR|PA|IP|DP|MT|AG|AU|LC|KS|YB)([A-H])\s*=\s*(-?\d+(?:\.\d+)?)$')
+_OUT = re.compile(r'^(SB|CB)\s*(\d+)$')
 _ACT = re.compile(r'^(BG|ST|MO|SH|AB)\s*([A-H]*)$')
 _TELL = re.compile(r'^(TP|TD|TV|RP|TS|SC)\s*([A-H])$')
 _OPERAND = re.compile(r'^_(TD|RP|TP|TS|SC|BG|AC|DC|JG|SP|KS|MT)([A-H])$|^@IN\[(\d+)\]$')
@@ -170,6 +191,9 @@ class GalilEmulator:
         for a, mt in (motor_types or {}).items():
             self.axes[a].mt = mt
         self.inputs: dict[int, int] = {}          # digital inputs (default 1: pulled up)
+        self.outputs: dict[int, int] = {}         # digital outputs (SB/CB)
+        self.output_log: list[tuple[float, int, int]] = []   # (time, output, level)
+        self.program: Optional[tuple[str, float]] = None   # (axis, JG) an embedded program jogs
         self.commands: list[str] = []
         self.refusals: list[tuple[str, int]] = []
         self._err = 0
@@ -200,6 +224,24 @@ class GalilEmulator:
             self._update()
             ax = self.axes[name]
             return Axis(**{k: v for k, v in vars(ax).items() if k != 'hist'})
+
+    def set_position(self, axis: str, counts: int) -> None:
+        """Define TD/RP of a resting axis (as DP does), e.g. near the 32-bit wrap."""
+        with self._lock:
+            self._update()
+            self._define(self.axes[axis], counts)
+
+    def run_program(self, axis: str, jg: float) -> None:
+        """An embedded program (left running by the lab's MATLAB) that keeps the axis jogging:
+        it begins the jog again whenever the axis stands; only ``ST`` alone stops it."""
+        with self._lock:
+            self.program = (axis, jg)
+
+    def time(self) -> float:
+        """The emulator's clock (time.monotonic of its last integration step)."""
+        with self._lock:
+            self._update()
+            return self._t
 
     def clients(self) -> int:
         with self._lock:
@@ -269,6 +311,16 @@ class GalilEmulator:
             self._t += SUBSTEP
             for ax in self.axes.values():
                 ax.step(self._t, SUBSTEP)
+            if self.program is not None:
+                a = self.axes[self.program[0]]
+                if not a.profiling and a.servo and not (a.fwd_limit or a.rev_limit):
+                    a.jg, a.jog_target, a.mode = self.program[1], self.program[1], 'jog'
+                    a.goal, a.profiling, a.stopping, a.sc = None, True, False, 0
+
+    def _define(self, a: Axis, counts: float) -> None:
+        a.rp = a.td_val = float(counts)
+        a.hist.clear()
+        a.hist.append((self._t, a.rp))
 
     def _serve(self) -> None:
         while not self._stop.is_set():
@@ -321,10 +373,17 @@ class GalilEmulator:
         if cmd in ('CW1', 'CW2', 'CW 1', 'CW 2'):
             self._cw_msb = cmd.endswith('1')
             return ':'
+        if m := _OUT.match(cmd):
+            n, level = int(m.group(2)), int(m.group(1) == 'SB')
+            self.outputs[n] = level
+            self.output_log.append((self._t, n, level))
+            return ':'
         if m := _ASSIGN.match(cmd):
             self._assign(m.group(1), self.axes[m.group(2)], float(m.group(3)))
             return ':'
         if m := _ACT.match(cmd):
+            if m.group(1) == 'ST' and not m.group(2):
+                self.program = None       # ST alone: program execution stops too
             for name in (m.group(2) or 'ABCD'):
                 self._act(m.group(1), self.axes[name])
             return ':'
@@ -351,11 +410,11 @@ class GalilEmulator:
 
     def _operand(self, name: str, a: Axis) -> float:
         if name == 'TP':
-            return round(a.tp())
+            return wrap32(a.tp())
         if name == 'TD':
-            return round(a.td())
+            return wrap32(a.td())
         if name == 'RP':
-            return round(a.rp)
+            return wrap32(a.rp)
         if name == 'TV':
             return a.vel if (a.encoder or not a.stepper) else 0.0
         if name == 'TS':
@@ -387,7 +446,22 @@ class GalilEmulator:
             if a.profiling:
                 raise Refused(7, 'Command not valid while running')
             a.mode = 'pos'
-            a.pr, a.pa = (v, None) if op == 'PR' else (0.0, v)
+            # PA is a target in the 32-bit frame: the distance from the register's value
+            a.pr, a.pa = (v, None) if op == 'PR' else (0.0, a.rp + (v - wrap32(a.rp)))
+        elif op == 'IP':
+            if a.profiling and a.goal is not None:
+                if (v > 0) != (a.goal > a.rp) and v != 0:
+                    raise Refused(6, 'Number out of range')   # must follow the move's direction
+                a.goal += v
+            elif a.profiling:                   # jog mode: an instant position step
+                a.rp += v
+            else:                               # at rest: PR n + BG
+                a.mode, a.pr, a.pa = 'pos', v, None
+                self._act('BG', a)
+        elif op == 'DP':
+            if a.profiling:
+                raise Refused(7, 'Command not valid while running')
+            self._define(a, v)
         elif op in ('MT', 'YB'):
             if a.profiling:
                 raise Refused(7, 'Command not valid while running')

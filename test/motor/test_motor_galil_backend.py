@@ -72,7 +72,8 @@ def test_connect_configures_the_axis_as_the_lab_does(emu):
     m = make_motor(emu)
     sent = emu.sent()
     cfg = ['MOB', 'MTB=-2', 'AGB=2', 'AUB=9', 'LCB=1', 'KSB=16', 'YBB=200', 'SHB']
-    assert sent[0] == 'CW1' and 'STB' in sent
+    assert sent[:2] == ['CW1', 'ST'], 'ST alone first: every axis and the program threads'
+    assert 'STB' not in sent
     i = sent.index('MOB')
     assert sent[i:i + len(cfg)] == cfg, sent
     ax = emu.axis('B')
@@ -81,15 +82,15 @@ def test_connect_configures_the_axis_as_the_lab_does(emu):
     m.close()
 
 
-def test_jog_from_step_counts_quantised_ramp_and_no_encoder(emu):
+def test_flapping_is_a_finite_move_renewed_by_ip_from_step_counts(emu):
     m = make_motor(emu)
-    m.set_frequency(now(), 2.0, 0.33)     # 0.33 Hz/s x 51200 = 16896 -> 16384 counts/s^2
-    assert emu.sent('ACB=') == ['ACB=16384'] and emu.sent('DCB=') == ['DCB=16384']
-    assert emu.sent('JGB=') == ['JGB=102400'] and emu.sent('BGB') == ['BGB']
+    m.set_frequency(now(), 2.0, 1.01)     # 1.01 Hz/s x 51200 = 51712 -> 51200 counts/s^2
+    assert emu.sent('ACB=') == ['ACB=51200'] and emu.sent('DCB=') == ['DCB=51200']
+    assert emu.sent('SPB=') == ['SPB=102400'] and emu.sent('BGB') == ['BGB']
+    assert emu.sent('PRB=') == [f'PRB={102400 * 2}'], 'a PR of lease_s (2 s) of motion'
+    assert not emu.sent('JG'), 'never an unbounded jog'
     r = m.poll(now())
-    assert r.frequency_rate_hzps == pytest.approx(16384 / CPW)     # the quantised ramp: 0.32
-    m.set_frequency(now(), 2.0, 4.0)      # jogging: AC/DC/JG change at once, no second BG
-    assert emu.sent('BGB') == ['BGB']
+    assert r.frequency_rate_hzps == pytest.approx(1.0)     # the quantised ramp
     crossings = []
     r = poll_until(m, lambda r: crossings.extend(r.crossings) or r.frequency_settled, 30,
                    'settled at 2 Hz')
@@ -99,14 +100,117 @@ def test_jog_from_step_counts_quantised_ramp_and_no_encoder(emu):
                'four wingbeats')
     periods = [c.period_s for c in crossings[n0 + 1:]]
     assert periods and all(p == pytest.approx(0.5, rel=0.03) for p in periods)
+    assert emu.sent('IPB='), 'the move is renewed by IP'
     ax = emu.axis('B')
+    assert ax.goal - ax.rp <= 2.0 * 102400 + 1, 'the target at most lease_s of motion ahead'
     assert ax.tp() == 0 and ax.td() > 3 * CPW, 'phase from TD: TP (no encoder) stays put'
     assert not emu.sent('TPB') and not emu.sent('TVB'), 'TP/TV are never read without an encoder'
-    with pytest.raises(GalilRefusal, match='1024'):
-        m.set_frequency(now(), 2.0, 0.01)  # 512 counts/s^2: refused before sending
-    assert emu.sent('ACB=')[-1] == 'ACB=204800'
+    m.set_frequency(now(), 3.0, 1.01)     # while moving: SP only (DC is refused in a PR move)
+    assert emu.sent('SPB=')[-1] == 'SPB=153600' and emu.sent('BGB') == ['BGB']
+    poll_until(m, lambda r: r.frequency_settled and r.frequency_hz > 2.95, 30, 'at 3 Hz')
     assert emu.refused() == []
     m.close()
+
+
+def test_a_ramp_the_lease_cannot_stop_is_refused_before_sending(emu):
+    m = make_motor(emu, lease_s=0.5)
+    with pytest.raises(GalilRefusal, match='lease'):
+        m.set_frequency(now(), 5.0, 1.0)  # the stop from 5 Hz at 1 Hz/s takes 5 s
+    assert not emu.sent('BG')
+    with pytest.raises(GalilRefusal, match='1024'):
+        m.set_frequency(now(), 2.0, 0.01)  # 512 counts/s^2: refused before sending
+    assert m.motion_bound_s(5.0, 20.0) == pytest.approx(0.5 + 5.0 / 40.0, rel=1e-3)
+    m.close()
+
+
+def test_without_renewal_the_axis_stops_by_itself_within_the_bound(emu):
+    m = make_motor(emu, lease_s=1.0)
+    m.set_frequency(now(), 2.0, 4.0)
+    poll_until(m, lambda r: r.frequency_settled, 30, 'running at 2 Hz')
+    m.poll(now())
+    t_last = emu.time()                   # the host stops here: no poll, no IP
+    wait = 0.0
+    while emu.axis('B').profiling and wait < 10:
+        time.sleep(0.05)
+        wait += 0.05
+    ax = emu.axis('B')
+    assert not ax.profiling, 'the axis stopped without its host'
+    assert ax.stopped_at - t_last <= m.motion_bound_s(2.0, 4.0) + 0.02
+    r = poll_until(m, lambda r: r.fault, 10, 'the fault')
+    assert 'motion lease' in r.fault
+    m.close()
+
+
+def test_counters_wrap_phase_frequency_and_wingbeats_run_straight_through():
+    emu = GalilEmulator(motor_types={'B': -2})
+    try:
+        start = (1 << 31) - int(3.0 * 5 * CPW)   # 3 s of flapping at 5 Hz before the wrap
+        emu.set_position('B', start)
+        m = make_motor(emu, rezero_counts=None)
+        assert m.poll(now()).phase_rad == pytest.approx(
+            2 * math.pi * ((start / CPW) % 1.0), abs=1e-6)
+        m.set_frequency(now(), 5.0, 20.0)
+        crossings, freqs = [], []
+
+        def watch(r):
+            crossings.extend(r.crossings)
+            if r.frequency_settled:
+                freqs.append(r.frequency_hz)
+            return emu.axis('B').td() > (1 << 31) + 3.0 * 5 * CPW
+        poll_until(m, watch, 60, 'three seconds past the wrap')
+        raw = m.client.query_float('MG _TDB')
+        assert raw < 0, 'the register itself wrapped'
+        periods = [c.period_s for c in crossings[2:]]
+        assert len(periods) > 20
+        bad = [p for p in periods if p != pytest.approx(0.2, rel=0.05)]
+        assert not bad, (bad, len(periods))
+        assert freqs and all(f == pytest.approx(5.0, rel=0.02) for f in freqs), \
+            (min(freqs), max(freqs))
+        # each wingbeat stamp is a whole wingbeat after the first: no 4096-count shift
+        idx = [c.index for c in crossings]
+        assert idx == list(range(idx[0], idx[0] + len(idx)))
+        m.stop(now(), 20.0)
+        r = poll_until(m, lambda r: r.frequency_settled and r.frequency_setpoint_hz == 0, 60,
+                       'parked after the wrap')
+        assert min(abs(r.phase_rad - p) for p in midstroke_phases('fourbar')) < 1e-3, \
+            'parked at midstroke: the phase survived the wrap'
+        assert emu.refused() == []
+        m.close()
+    finally:
+        emu.close()
+
+
+def test_at_rest_past_2_30_the_registers_are_re_zeroed_by_whole_wingbeats():
+    emu = GalilEmulator(motor_types={'B': -2})
+    try:
+        start = (1 << 30) + 12345
+        emu.set_position('B', start)
+        m = make_motor(emu)
+        r0 = m.poll(now())
+        poll_until(m, lambda r: m.rezeroed == 1, 10, 'the DP re-zero')
+        new = m.client.query_float('MG _TDB')
+        assert abs(new) < CPW and (start - new) % CPW == 0
+        assert m.poll(now()).phase_rad == pytest.approx(r0.phase_rad, abs=1e-9)
+        assert emu.refused() == []
+        m.close()
+    finally:
+        emu.close()
+
+
+def test_connect_stops_a_program_left_running():
+    emu = GalilEmulator(motor_types={'B': -2})
+    try:
+        emu.axes['B'].servo = True
+        emu.run_program('B', 51200)       # a program the lab's MATLAB left jogging B
+        time.sleep(0.1)
+        assert emu.axis('B').profiling
+        m = make_motor(emu)               # STB alone would not stop the program
+        assert emu.program is None
+        time.sleep(0.2)
+        assert not emu.axis('B').profiling
+        m.close()
+    finally:
+        emu.close()
 
 
 def test_stop_parks_at_midstroke_without_refused_commands(emu):
@@ -116,8 +220,8 @@ def test_stop_parks_at_midstroke_without_refused_commands(emu):
     m.stop(now(), 4.0)
     poll_until(m, lambda r: m._state == 'parking', 30, 'the park move')
     m.stop(now(), 4.0)                    # a stop during the PR move: no DC (refused there)
-    m.set_frequency(now(), 1.0, 4.0)      # during the PR move: ST, then the jog once at rest
-    assert emu.sent()[-1] == 'STB', 'no DC/JG during a PR move'
+    m.set_frequency(now(), 1.0, 4.0)      # during the PR move: ST, then the move once at rest
+    assert emu.sent()[-1] == 'STB', 'no DC during a PR move'
     poll_until(m, lambda r: r.frequency_settled and r.frequency_hz > 0.9, 30, 'running again')
     m.stop(now(), 4.0)
     r = poll_until(m, lambda r: r.frequency_settled and r.frequency_setpoint_hz == 0, 60,
@@ -172,7 +276,7 @@ def test_connection_drop_faults_reconnects_stops_and_reconfigures(emu):
     emu.drop_clients()
     t = tick_until(ctl, lambda t: t.mode == Mode.FAULT, 30, 'FAULT on the dropped connection')
     assert 'connection lost' in t.reason
-    assert emu.axis('B').profiling, 'the controller keeps jogging without its host'
+    assert emu.axis('B').profiling, 'the controller runs out its move without its host'
     assert not ctl.reset(now())[0]
     n_mt = len(emu.sent('MTB='))
     time.sleep(1.0)
@@ -180,7 +284,7 @@ def test_connection_drop_faults_reconnects_stops_and_reconfigures(emu):
     tick_until(ctl, lambda t: not t.reading.hold, 60, 'reconnected, stopped and configured')
     assert len(emu.sent('MTB=')) == n_mt + 1, 'configured again after the reconnect'
     after = emu.sent()[emu.sent().index('CW1', 2):]
-    assert after[:2] == ['CW1', 'STB'], 'the first thing after reconnecting is ST'
+    assert after[:2] == ['CW1', 'ST'], 'the first thing after reconnecting is ST'
     ax = emu.axis('B')
     assert not ax.profiling and round(ax.td()) == round(ax.rp)    # the controller reports whole counts
     assert ctl.reset(now())[0]
@@ -210,10 +314,12 @@ def test_estop_input_latches_estop_stops_and_switches_the_motor_off(emu):
     emu.set_input(3, 0)                   # pressed (active low)
     t = tick_until(ctl, lambda t: t.mode == Mode.ESTOP, 30, 'ESTOP from the input')
     assert 'e-stop input' in t.reason
-    assert emu.sent('DCB=')[-1] == f'DCB={int(8.0 * CPW) // 1024 * 1024}'
+    assert len(emu.sent('DCB=')) == 1 and emu.sent('STB'), \
+        'the e-stop is ST at the move\'s DC (DC is refused during a position move)'
     tick_until(ctl, lambda t: not t.reading.moving, 30, 'stopped')
     tick_until(ctl, lambda t: not emu.axis('B').servo, 30, 'motor off')
-    assert emu.sent()[-2:] != ['PRB', 'BGB'] and not emu.sent('PRB='), 'no park after an e-stop'
+    after = emu.sent()[emu.sent().index('STB'):]
+    assert not [c for c in after if c.startswith(('PRB=', 'BGB'))], 'no park after an e-stop'
     assert not ctl.reset(now())[0], 'no reset while the e-stop input is active'
     emu.set_input(3, 1)
     tick_until(ctl, lambda t: not t.reading.estop_input, 30, 'released')

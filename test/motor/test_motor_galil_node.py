@@ -58,7 +58,8 @@ def test_lab_rig_run_and_faults_against_the_emulators():
             resp = call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=2.0))
             assert resp.success, resp.message
             assert galil.sent('ACB=')[-1] == f'ACB={3 * 51200}'
-            assert galil.sent('JGB=')[-1] == 'JGB=102400'
+            assert galil.sent('SPB=')[-1] == 'SPB=102400' and not galil.sent('JG'), \
+                'a finite move (PR renewed by IP), never an unbounded jog'
             wait_for(lambda: states[-1].mode == WingState.RUNNING, 60, 'RUNNING at 2 Hz')
             assert states[-1].frequency_hz == pytest.approx(2.0, rel=0.01)
             assert states[-1].at_setpoint
@@ -89,9 +90,9 @@ def test_lab_rig_run_and_faults_against_the_emulators():
             wait_for(lambda: states[-1].mode == WingState.FAULT, 60, 'FAULT on the lost link')
             assert 'connection lost' in states[-1].fault
             assert not call(Trigger, '/motor/reset', Trigger.Request()).success
-            n_st = len(galil.sent('STB'))
+            n_st = galil.sent().count('ST')
             galil.offline = False
-            wait_for(lambda: len(galil.sent('STB')) > n_st, 60, 'ST after the reconnect')
+            wait_for(lambda: galil.sent().count('ST') > n_st, 60, 'ST after the reconnect')
             wait_for(lambda: call(Trigger, '/motor/reset', Trigger.Request()).success, 60,
                      'reset after the reconnect')
             assert not galil.axis('B').profiling, 'the axis was stopped before the reset'
@@ -177,3 +178,32 @@ def test_unreachable_galil_is_a_clear_start_error():
     assert node.wait(60) == 2
     assert 'cannot start the Galil backend' in node.log() and 'galil.host' in node.log()
     node.stop()
+
+
+def test_kill_9_while_flapping_the_axis_stops_by_itself_within_the_bound():
+    """No lease inside motor_node can help here: the controller's own finite move must."""
+    import signal
+    galil = GalilEmulator()
+    akd = AkdEmulator(position_counts=-OFFSET)
+    lease, f, a = 1.5, 5.0, 3.0
+    bound = lease + f / (2 * (int(a * 51200) // 1024 * 1024 / 51200))
+    try:
+        with lab_node(galil.port, akd.port, f'galil.motion_lease_s:={lease}') as node, \
+                Probe('kill_probe') as probe:
+            states = probe.collect(WingState, '/motor/state', qos.STATE)
+            wait_for(lambda: states, 60, '/motor/state')
+            assert f'within {bound:.2f} s' in node.log(), 'the bound is stated at start'
+            resp = probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=f))
+            assert resp.success, resp.message
+            wait_for(lambda: states[-1].mode == WingState.RUNNING, 60, 'RUNNING at 5 Hz')
+            assert not galil.sent('JG'), 'no unbounded jog'
+            t_kill = galil.time()
+            node.send_signal(signal.SIGKILL)
+            node.wait(30)
+            wait_for(lambda: not galil.axis('B').profiling, 30, 'the axis at rest')
+            ax = galil.axis('B')
+            assert ax.stopped_at - t_kill <= bound, (ax.stopped_at - t_kill, bound)
+            assert ax.sc == 1, 'it ran out its move (no ST from anyone)'
+    finally:
+        galil.close()
+        akd.close()

@@ -249,3 +249,32 @@ def test_no_drive_on_the_network_is_reported_and_nothing_is_claimed():
     assert not ok and 'not connected' in msg
     ok, msg = ctl.set_wind_speed(now(), 0.0)
     assert not ok and 'not connected' in msg, 'a stop that cannot be sent is not reported as done'
+
+
+def test_comm_loss_supervision_written_read_back_and_the_drive_trips_on_silence(drive):
+    fan = AbbFan(config(drive, comm_fault_time_s=1.0))
+    logs = fan.connect(now())
+    assert (drive.comm_func, drive.comm_time) == (1, 10)
+    assert fan.comm_supervised and 'read back' in fan.comm_supervision
+    assert not any(level == 'warn' and '3018' in text for level, text in logs)
+    fan.set_rpm(now(), RPM)
+    poll_until(fan, lambda st: st.phase == 'running', 'running')
+    time.sleep(1.6)                       # the node is gone: nothing on the fieldbus
+    assert drive.snapshot()['state'] == S_FAULT and drive.fault_code == 28
+    fan.close()
+
+
+def test_default_is_a_few_seconds_of_supervision():
+    assert 1.0 <= AbbConfig().comm_fault_time_s <= 5.0
+
+
+def test_a_drive_that_refuses_3018_3019_is_a_warning_naming_the_risk():
+    with AbbDriveEmulator(comm_params=False) as drive:
+        fan = AbbFan(config(drive, comm_fault_time_s=3.0))
+        logs = fan.connect(now())          # connects: the fan is still usable
+        warns = [text for level, text in logs if level == 'warn']
+        assert any('3018' in w and 'runs on at its last speed' in w for w in warns), logs
+        assert not fan.comm_supervised and 'NO comm-loss supervision' in fan.comm_supervision
+        assert fan.set_rpm(now(), RPM)
+        fan.stop(now())
+        fan.close()

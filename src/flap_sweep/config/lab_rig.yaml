@@ -79,7 +79,9 @@
       timeout_s: 0.5
       start_timeout_s: 5.0
       step_s: 0.3                   # VFD_start.m pauses 0.3 s between 1150, 1030, 1151
-      comm_fault_time_s: 0.0        # CONFIRM the drive model's 3018/3019, then set 3.0
+      comm_fault_time_s: 3.0        # 3018 COMM FAULT FUNC = 1 (FAULT), 3019 = 3 s, read back at
+                                    # connect: if tunnel_node dies the drive trips within 3 s (+ the
+                                    # coast-down); a drive that refuses them is a WARN (docs/rig.md)
 /**/recorder_node:
   ros__parameters:
     storage: mcap

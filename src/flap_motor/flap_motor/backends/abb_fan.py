@@ -36,6 +36,15 @@ class FanRefused(FanError):
     """A command refused before anything was sent (limits, not connected)."""
 
 
+class DriveRefused(FanError):
+    """The drive answered a request with a Modbus exception (the link itself works)."""
+
+
+COMM_FAULT_DEFAULT_S = 3.0
+NO_SUPERVISION_RISK = ('if tunnel_node or its host dies, the fan runs on at its last speed '
+                       'until someone stops it at the drive')
+
+
 @dataclass(frozen=True)
 class AbbConfig:
     host: str = '192.168.1.1'
@@ -48,7 +57,8 @@ class AbbConfig:
     timeout_s: float = 0.5
     step_s: float = 0.3
     start_timeout_s: float = 5.0
-    comm_fault_time_s: float = 0.0   # > 0: the drive trips when the fieldbus is silent this long
+    comm_fault_time_s: float = COMM_FAULT_DEFAULT_S   # > 0: the drive trips when the fieldbus
+                                                      # is silent this long; 0 leaves the drive's
 
     def __post_init__(self) -> None:
         if not (self.ref1_per_rpm > 0 and math.isfinite(self.ref1_per_rpm)):
@@ -101,6 +111,8 @@ class AbbFan:
         self.phase = 'stopped'
         self._step, self._step_ns, self._start_ns = 0, 0, 0
         self.ref1_max: Optional[int] = None
+        self.comm_supervision = 'not connected'   # what the drive does on a silent fieldbus
+        self.comm_supervised = False
         self._logs: list[tuple[str, str]] = []
 
     @property
@@ -119,7 +131,7 @@ class AbbFan:
                            'fieldbus adapter?)') from exc
         if resp.isError():
             code = getattr(resp, 'exception_code', None)
-            raise FanError(f'{self.where}: {what} refused by the drive: Modbus exception {code} '
+            raise DriveRefused(f'{self.where}: {what} refused by the drive: Modbus exception {code} '
                            f'({MODBUS_EXCEPTIONS.get(code, "unknown")})')
         return resp
 
@@ -156,11 +168,7 @@ class AbbFan:
             back = self._read(reg)[0]
             if back != value:
                 raise FanError(f'{self.where}: {name} time written {value} (0.1 s) but reads back {back}')
-        if self.cfg.comm_fault_time_s > 0:
-            # The drive's own watchdog: if this node dies (kill -9, host crash) the drive trips
-            # once the fieldbus is silent for this long, and the fan coasts down.
-            self._write(REG_COMM_FAULT_FUNC, COMM_FAULT_FUNC_FAULT)
-            self._write(REG_COMM_FAULT_TIME, int(round(self.cfg.comm_fault_time_s * 10)))
+        logs += self._supervise_comm()
         self.ref1_max = self._read(REG_REF1_MAX)[0]
         implied = REF1_FULL_SCALE / self.cfg.ref1_per_rpm
         if abs(self.ref1_max - implied) > 0.02 * implied:
@@ -180,12 +188,42 @@ class AbbFan:
                                  'ramp stop sent (a new set_wind_speed starts it again)'))
         self._write(REG_REF1, 0)
         self.commanded_rpm, self.phase = 0.0, 'stopped'
-        comm = (f'comm-loss trip after {self.cfg.comm_fault_time_s:g} s' if self.cfg.comm_fault_time_s > 0
-                else "comm-loss function left as set on the drive")
         logs.append(('info', f'{self.where}: connected; accel {self.cfg.accel_time_s:g} s, decel '
-                             f'{self.cfg.decel_time_s:g} s, REF1 MAX {self.ref1_max}, {comm}, '
-                             f'{sw.describe()}'))
+                             f'{self.cfg.decel_time_s:g} s, REF1 MAX {self.ref1_max}, '
+                             f'{self.comm_supervision}, {sw.describe()}'))
         return logs
+
+    def _supervise_comm(self) -> list[tuple[str, str]]:
+        """The drive's own watchdog (3018 COMM FAULT FUNC = 1 FAULT, 3019 COMM FAULT TIME): if
+        this node dies (kill -9, a host crash, a cable) the drive trips once the fieldbus is
+        silent that long and the fan coasts down. Written, read back and reported; a drive
+        that refuses them runs on, and the log says so."""
+        secs = self.cfg.comm_fault_time_s
+        self.comm_supervised = False
+        if secs <= 0:
+            self.comm_supervision = ('comm-loss supervision left as set on the drive '
+                                     '(abb.comm_fault_time_s = 0)')
+            return [('warn', f'{self.where}: abb.comm_fault_time_s = 0: parameters 3018/3019 '
+                             f'not written; unless the drive has them set, {NO_SUPERVISION_RISK}')]
+        want = (COMM_FAULT_FUNC_FAULT, int(round(secs * 10)))
+        try:
+            self._write(REG_COMM_FAULT_FUNC, want[0])
+            self._write(REG_COMM_FAULT_TIME, want[1])
+            back = tuple(self._read(REG_COMM_FAULT_FUNC, 2))
+        except DriveRefused as exc:
+            self.comm_supervision = 'NO comm-loss supervision (the drive refused 3018/3019)'
+            return [('warn', f'{exc}: parameters 3018 COMM FAULT FUNC / 3019 COMM FAULT TIME '
+                             f'could not be set: {NO_SUPERVISION_RISK}. Set them on the drive '
+                             'panel (3018 = FAULT, 3019 = a few seconds), or check the model')]
+        if back != want:
+            self.comm_supervision = (f'NO comm-loss supervision (3018/3019 read back {back}, '
+                                     f'written {want})')
+            return [('warn', f'{self.where}: parameters 3018/3019 written {want} but read back '
+                             f'{back}: {NO_SUPERVISION_RISK}')]
+        self.comm_supervised = True
+        self.comm_supervision = (f'comm-loss trip after {secs:g} s (3018 = {back[0]}, '
+                                 f'3019 = {back[1]} x 0.1 s, read back)')
+        return []
 
     def close(self) -> None:
         client, self._client = self._client, None

@@ -4,14 +4,23 @@ Follows the command reference, not habit:
 - A stepper's position is the count of steps output, ``TD`` (``RP`` the commanded reference);
   ``TP``/``TV`` read an encoder, which only a fitted one (``encoder_counts_per_wingbeat``)
   makes meaningful. Phase and wingbeat instants come from TD (or that encoder), the frequency
-  from the step count's slope over the last ``window_s``.
+  from the step count's slope over the last ``window_s``. The registers are 32-bit and wrap
+  (after 2.3 h at 5 Hz): they are unwrapped (counter32), and re-zeroed with ``DP`` at rest, by
+  whole wingbeats, once they pass 2^30 (the phase reference is kept).
+- The controller bounds the motion, not the host: flapping is a finite ``PR`` move whose
+  target the node keeps at most ``lease_s`` of motion ahead with ``IP`` (the reference: "the
+  motor will move to a new position target, which is the old target plus the specified
+  increment"). If the node or its host dies, the axis runs out its target and decelerates to a
+  stop by itself, at rest within ``lease_s + f / (2 a)`` (``motion_bound_s``). Speed changes are
+  ``SP`` (allowed while moving); ``DC`` is not accepted during a position move, so every stop of
+  a running move (ST, the e-stop included) decelerates at the move's own DC.
 - ``AC``/``DC`` are quantised by the controller to multiples of 1024 counts/s^2; values below
   1024 are refused here before sending, and the ramp reported is the quantised one.
-- Continuous flapping is a jog (``JG``, ``BG``); speed and ``AC``/``DC`` change while jogging.
-  Parking on midstroke is a ``PR`` move, during which no ``DC``/``JG`` is sent: a new command
-  first stops it (``ST``) and waits. ``SH``/``MO``/``PR``/``BG`` only at rest, and "at rest" is
-  ``_TD == _RP`` with the moving bit clear (``KS`` smoothing emits the last steps after
-  ``_BG`` clears).
+- Parking on midstroke is a ``PR`` move too. ``SH``/``MO``/``PR``/``BG``/``DP`` only at rest,
+  and "at rest" is ``_TD == _RP`` with the moving bit clear (``KS`` smoothing emits the last
+  steps after ``_BG`` clears).
+- Connect like the lab: ``ST`` (all axes and the program threads: a program left running is
+  stopped; ``STB`` would not stop it), then the set-up.
 - Every poll is one query (``MG _TD,_RP,_TS,_SC[,@IN[n]][,_TP]``): a limit switch, an
   amplifier fault or an abort (TS bits, SC codes) becomes a fault with its meaning.
 - A dropped connection is a fault at once; the backend reconnects with backoff, stops the
@@ -25,7 +34,8 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Callable, Optional, Sequence
 
-from flap_motor.backends.base import MotorReading
+from flap_motor.backends.base import MotorReading, PitchArm
+from flap_motor.backends.counter32 import Unwrap32, wrap32
 from flap_motor.backends.galil_client import GalilClient, GalilConnectionError, GalilError
 from flap_motor.backends.galil_codes import (SC_FAULT, TS_MOTOR_OFF, TS_MOVING, limit_text,
                                              sc_text)
@@ -36,6 +46,9 @@ ACCEL_QUANTUM = 1024            # AC/DC resolution [counts/s^2]
 ACCEL_MAX = 1073740800
 STEPPER_MAX_SPEED = 6_000_000   # JG/SP limit for steppers [steps/s]
 SAMPLE_S = 0.001                # TM1000 servo sample (KS delays by ~3 KS samples)
+RENEW_MARGIN_S = 0.25           # the lead beyond the stopping distance, at the least [s]
+RENEW_STEP_S = 0.05             # an IP is sent once this much motion of the lead is used [s]
+REZERO_COUNTS = 1 << 30         # re-zero the registers (DP, at rest) beyond this
 
 
 class GalilRefusal(ValueError):
@@ -73,11 +86,13 @@ class GalilMotor:
     """MotorBackend for a Galil stepper axis. Device errors raise (the node latches FAULT)."""
 
     def __init__(self, client: GalilClient, axis: str, counts_per_wingbeat: float,
-                 top_counts: float, kinematics: str, pitch, t_ns: int,
+                 top_counts: float, kinematics: str, pitch: PitchArm, t_ns: int,
                  park_speed_hz: float = 0.25, config: GalilAxisConfig = GalilAxisConfig(),
                  encoder_counts_per_wingbeat: float = 0.0, estop_input: int = 0,
                  estop_active_low: bool = True, window_s: float = 0.25,
-                 settle_timeout_s: float = 30.0, clock: Callable[[], float] = time.monotonic) -> None:
+                 settle_timeout_s: float = 30.0, lease_s: float = 2.0,
+                 rezero_counts: Optional[int] = REZERO_COUNTS,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         if kinematics not in KINEMATICS:
             raise ValueError(f'unknown kinematics {kinematics!r}; use one of {KINEMATICS}')
         if not (counts_per_wingbeat > 0 and math.isfinite(counts_per_wingbeat)):
@@ -96,12 +111,20 @@ class GalilMotor:
         self.config = config
         self.estop_input, self.estop_active_low = int(estop_input), bool(estop_active_low)
         self.window_ns = int(window_s * NS)
+        if not (lease_s > 0 and math.isfinite(lease_s)):
+            raise ValueError(f'the motion lease must be > 0 s, got {lease_s!r}')
+        self.lease_s = float(lease_s)
         self._clock = clock
+        self._unwrap = (Unwrap32(), Unwrap32(), Unwrap32())   # TD, RP, TP
+        self._rp = 0                # RP, unwrapped, at the last read
+        self._target = 0            # the running move's target (RP frame, unwrapped)
+        self._speed_counts = 0      # SP of the running move [counts/s]
+        self.rezeroed = 0           # DP re-zeros done
+        self.rezero_counts = rezero_counts
         self._setpoint = 0.0
         self._rate = 0.0            # quantised ramp [Hz/s] of the current move
         self._ramp_end_ns = 0
-        self._state = 'idle'        # idle | jog | stopping | parking | recovering
-        self._jog_stop = False      # the 'stopping' decelerates a jog (DC may still change)
+        self._state = 'idle'        # idle | run | stopping | parking | recovering
         self._pending: Optional[tuple[float, int]] = None   # (Hz, AC) to begin once at rest
         self._motor_off_pending = False
         self._servo_on = False
@@ -132,19 +155,19 @@ class GalilMotor:
         return 'MG ' + ','.join(parts)
 
     def _setup_blocking(self, timeout_s: float) -> None:
-        """Stop the axis, wait at rest, configure it and enable it (at start-up)."""
-        self.client.command(f'ST{self.axis}')
+        """Stop every axis and program thread (ST), wait at rest, configure and enable."""
+        self.client.command('ST')
         deadline = self._clock() + timeout_s
         while not self._at_rest_now():
             if self._clock() > deadline:
-                raise GalilError(f'ST{self.axis}', f'the axis did not come to rest within '
+                raise GalilError('ST', f'the axis {self.axis} did not come to rest within '
                                  f'{timeout_s} s after ST')
             time.sleep(0.02)
         self._configure()
 
     def _at_rest_now(self) -> bool:
         td, rp, ts, _sc, _pos = self._raw()
-        return td == rp and not int(ts) & TS_MOVING
+        return wrap32(td - rp) == 0 and not int(ts) & TS_MOVING
 
     def _configure(self) -> None:
         ax = self.axis
@@ -156,12 +179,14 @@ class GalilMotor:
         self._servo_on = True
 
     def _raw(self) -> tuple[float, float, float, float, float]:
-        """TD, RP, TS, SC and the phase-source position, in one round trip."""
+        """TD, RP (unwrapped), TS, SC and the phase-source position, in one round trip."""
         n = 4 + bool(self.estop_input) + bool(self.enc_cpw)
         v = self.client.query_floats(self._query, n)
         self._in = v[4] if self.estop_input else None
-        pos = v[-1] if self.enc_cpw else v[0]
-        return v[0], v[1], v[2], v[3], pos
+        td, rp = self._unwrap[0](v[0]), self._unwrap[1](v[1])
+        self._rp = rp
+        pos = self._unwrap[2](v[-1]) if self.enc_cpw else td
+        return td, rp, v[2], v[3], pos
 
     def _read(self):
         td, rp, ts, sc, pos = self._raw()
@@ -189,34 +214,68 @@ class GalilMotor:
             raise GalilConnectionError('the Galil reconnected and the axis is being stopped and '
                                        'configured; wait, then /motor/reset')
 
+    def motion_bound_s(self, frequency_hz: float, rate_hzps: float) -> float:
+        """Longest time the axis moves on its own once the host stops renewing the move [s]."""
+        return self.lease_s + frequency_hz / (2.0 * self.quantised_rate(rate_hzps))
+
+    def _lead(self, speed: int, a: int) -> int:
+        """The move's target ahead of RP: lease_s of motion, GalilRefusal if it cannot hold
+        the stop from this speed."""
+        need = speed * speed / (2.0 * a) + speed * RENEW_MARGIN_S
+        lead = int(speed * self.lease_s)
+        if lead < need:
+            raise GalilRefusal(
+                f'{speed / self.cpw:g} Hz at {a / self.cpw:g} Hz/s needs a motion lease of at '
+                f'least {need / speed:.2f} s (the stop alone takes {speed / a:.2f} s), the lease '
+                f'is {self.lease_s:g} s: raise watchdog_timeout_s or acceleration_hzps')
+        return lead
+
     def set_frequency(self, t_ns: int, frequency_hz: float, rate_hzps: float) -> None:
         if frequency_hz == 0.0:
             self.stop(t_ns, rate_hzps)
             return
         self._require_link()
-        a, jg, ax = self.accel_counts(rate_hzps), self._speed(frequency_hz), self.axis
+        a, sp, ax = self.accel_counts(rate_hzps), self._speed(frequency_hz), self.axis
         self._motor_off_pending = False
-        if self._state == 'jog':             # jog mode: AC, DC and JG change while moving
-            self._send_jog(a, jg)
+        if self._state == 'run':             # SP changes while moving; DC cannot
+            a = int(round(self._rate * self.cpw))
+            self._lead(sp, a)
+            self.client.command(f'SP{ax}={sp}')
+            self._speed_counts = sp
             self._started(t_ns, frequency_hz, a)
+            self._renew()
         elif self._state == 'idle':
-            self._enable()
-            self._send_jog(a, jg)
-            self.client.command(f'BG{ax}')
-            self._state = 'jog'
-            self._started(t_ns, frequency_hz, a)
+            self._lead(sp, a)
+            self._begin(t_ns, frequency_hz, a)
         else:                                # stopping or parking: begin once at rest
+            self._lead(sp, a)
             if self._state == 'parking':
-                self.client.command(f'ST{ax}')   # no DC/JG during a PR move
-                self._state, self._jog_stop = 'stopping', False
+                self.client.command(f'ST{ax}')   # the park move ends first
+                self._state = 'stopping'
             self._pending = (frequency_hz, a)
             self._setpoint, self._rate = frequency_hz, a / self.cpw
 
-    def _send_jog(self, a: int, jg: int) -> None:
-        ax = self.axis
+    def _begin(self, t_ns: int, frequency_hz: float, a: int) -> None:
+        """At rest: the flapping move, a PR of lease_s of motion, renewed by IP."""
+        ax, sp = self.axis, self._speed(frequency_hz)
+        lead = self._lead(sp, a)
+        self._enable()
         self.client.command(f'AC{ax}={a}')
         self.client.command(f'DC{ax}={a}')
-        self.client.command(f'JG{ax}={jg}')
+        self.client.command(f'SP{ax}={sp}')
+        self.client.command(f'PR{ax}={lead}')
+        self.client.command(f'BG{ax}')
+        self._target, self._speed_counts = self._rp + lead, sp
+        self._state = 'run'
+        self._started(t_ns, frequency_hz, a)
+
+    def _renew(self) -> None:
+        """Keep the running move's target lease_s of motion ahead of RP (IP, same direction)."""
+        lead = int(self._speed_counts * self.lease_s)
+        inc = lead - (self._target - self._rp)
+        if inc >= max(1, int(self._speed_counts * RENEW_STEP_S)):
+            self.client.command(f'IP{self.axis}={inc}')
+            self._target += inc
 
     def _started(self, t_ns: int, frequency_hz: float, a: int) -> None:
         f_now = self._last.frequency_hz if self._last is not None else 0.0
@@ -225,11 +284,12 @@ class GalilMotor:
         self._ramp_end_ns = int(t_ns + (abs(frequency_hz - f_now) / self._rate + ks_delay) * NS)
 
     def stop(self, t_ns: int, rate_hzps: float) -> None:
-        """Ramp down at ``rate_hzps``, then park at the next midstroke position."""
+        """Ramp down (at the move's DC), then park at the next midstroke position."""
         self._halt(t_ns, rate_hzps)
 
     def estop(self, t_ns: int, rate_hzps: float) -> None:
-        """Stop at the e-stop deceleration; the motor is switched off (MO) once at rest."""
+        """Stop now (a running move decelerates at its own DC, the only rate the controller
+        takes during a position move); the motor is switched off (MO) once at rest."""
         self._motor_off_pending = True
         self._halt(t_ns, rate_hzps)
 
@@ -238,15 +298,13 @@ class GalilMotor:
         if self._lost or self._state == 'recovering':
             return                           # nothing to send: the reconnect stops the axis
         ax = self.axis
-        d = self.accel_counts(rate_hzps)
-        if self._state == 'jog' or (self._state == 'stopping' and self._jog_stop):
-            self.client.command(f'DC{ax}={d}')   # allowed: the axis is in jog mode
+        if self._state == 'run':
             self.client.command(f'ST{ax}')
-            self._state, self._jog_stop, self._rate = 'stopping', True, d / self.cpw
+            self._state = 'stopping'
         elif self._state == 'parking':
-            if self._motor_off_pending:          # e-stop: abandon the park move (its own DC)
+            if self._motor_off_pending:          # e-stop: abandon the park move
                 self.client.command(f'ST{ax}')
-                self._state, self._jog_stop = 'stopping', False
+                self._state = 'stopping'
         elif self._state == 'idle':
             if self._motor_off_pending and self._servo_on:
                 self.client.command(f'MO{ax}')
@@ -272,7 +330,7 @@ class GalilMotor:
         except GalilConnectionError as exc:
             return self._connection_lost(t_ns, exc)
         t_pos = int(t_ns) + (time.monotonic_ns() - m0) // 2   # sampled mid round trip
-        at_rest = td == rp and not ts & TS_MOVING
+        at_rest = wrap32(td - rp) == 0 and not ts & TS_MOVING
         f = self._frequency(t_pos, pos, at_rest)
         crossings = self._crossings(t_pos, pos)
         faults, hold = [], ''
@@ -296,7 +354,9 @@ class GalilMotor:
             self._servo_on = False
         try:
             if at_rest:
-                self._on_rest(t_ns, pos)
+                self._on_rest(t_ns, pos, sc)
+            elif self._state == 'run' and ts & TS_MOVING:
+                self._renew()
         except GalilConnectionError as exc:
             return self._connection_lost(t_ns, exc)
         except GalilError as exc:
@@ -348,32 +408,34 @@ class GalilMotor:
         if self._setpoint == 0.0:
             stopping = self._state in ('stopping', 'parking') and f > 0
             return self._state == 'idle', (-self._rate if stopping else 0.0)
-        if self._state != 'jog':
+        if self._state != 'run':
             return False, 0.0
         ramping = t_ns < self._ramp_end_ns
         settled = not ramping and abs(f - self._setpoint) <= 0.01 * self._setpoint
         fdot = 0.0 if not ramping else math.copysign(self._rate, self._setpoint - f)
         return settled, fdot
 
-    def _on_rest(self, t_ns: int, pos: float) -> None:
+    def _on_rest(self, t_ns: int, pos: float, sc: int) -> None:
         """The axis stands still: finish a reconnect, begin, switch off or park."""
         ax = self.axis
         if self._state == 'recovering':
             self._configure()
             self._state = 'idle'
             self._servo_on = True
-        if self._state == 'jog':             # stopped under us (limit, abort): not jogging
+        if self._state == 'run':             # stopped under us: a limit, an abort, the lease
+            if sc not in SC_FAULT and self._setpoint > 0:
+                self._fault_once = (
+                    f'the wingbeat axis stopped by itself at the end of its move (SC={sc}): '
+                    f'the node did not renew the motion lease within {self.lease_s:g} s '
+                    '(a stalled host or link)')
             self._state = 'idle'
         if self._state == 'idle' and not self._pending and not self._motor_off_pending:
+            self._rezero(t_ns, pos)
             return
         if self._pending is not None:
             f, a = self._pending
             self._pending = None
-            self._enable()
-            self._send_jog(a, self._speed(f))
-            self.client.command(f'BG{ax}')
-            self._state = 'jog'
-            self._started(t_ns, f, a)
+            self._begin(t_ns, f, a)
         elif self._motor_off_pending:
             if self._servo_on:
                 self.client.command(f'MO{ax}')
@@ -393,6 +455,23 @@ class GalilMotor:
                 self._state = 'idle'
         else:
             self._state = 'idle'
+
+    def _rezero(self, t_ns: int, pos: float) -> None:
+        """At rest, past 2^30 counts: DP by whole wingbeats (the phase reference is kept), so
+        the registers wrap only in one continuous run of more than an hour at 5 Hz."""
+        if self.enc_cpw or self.rezero_counts is None or abs(pos) < self.rezero_counts:
+            return                           # an encoder's TP is not set by DP (steppers)
+        k = math.floor((pos - self.top) / self.cpw)
+        new = int(round(pos - k * self.cpw))
+        self.client.command(f'DP{self.axis}={new}')
+        shift = pos - new
+        for u in self._unwrap[:2]:
+            u.redefine(new)
+        self._rp = new
+        self._count_at -= k
+        self._prev = (self._prev[0], self._prev[1] - shift)
+        self._samples.clear()
+        self.rezeroed += 1
 
     def _park_target(self, pos: float) -> float:
         """Next position (phase counts, forward) where the wing is at midstroke."""
@@ -433,7 +512,7 @@ class GalilMotor:
             return
         try:   # a short connect timeout: the attempt runs inside the node's tick
             self.client.connect(connect_timeout_s=min(0.2, self.client.timeout_s))
-            self.client.command(f'ST{self.axis}')
+            self.client.command('ST')
         except (GalilConnectionError, GalilError) as exc:
             self._backoff = min(self._backoff * 2, 5.0)
             self._retry_at = self._clock() + self._backoff
@@ -444,7 +523,7 @@ class GalilMotor:
         self._state, self._pending, self._setpoint = 'recovering', None, 0.0
         self._motor_off_pending = False
         self._samples.clear()
-        self._fault_once = 'Galil reconnected: the axis was stopped (ST) and is configured again'
+        self._fault_once = 'Galil reconnected: the axes were stopped (ST) and are configured again'
 
     def _stale(self, t_ns: int, fault: str, hold: str) -> MotorReading:
         last = self._last

@@ -284,15 +284,30 @@ class MotorNode(Node):
         estop_in = d('galil.estop_input', 0, 'digital input of the hardware e-stop, polled every '
                      'tick; 0 = none', range=(0, 96))
         estop_low = d('galil.estop_active_low', True, 'the e-stop input reads 0 when pressed')
+        lease = d('galil.motion_lease_s', 0.0, 'the flapping move\'s target is kept at most this '
+                  'much motion ahead (PR renewed by IP): if motor_node or its host dies, the axis '
+                  'stops by itself within this + f / (2 acceleration); 0 = watchdog_timeout_s '
+                  '(2 s while the watchdog is disabled) [s]', range=(0.0, 60.0))
+        lease = lease or self.get_parameter('watchdog_timeout_s').value or 2.0
         try:
-            return GalilMotor(client, axis=axis, counts_per_wingbeat=counts * gear,
-                              top_counts=top, kinematics=kin, pitch=pitch, t_ns=now,
-                              park_speed_hz=park, config=cfg, encoder_counts_per_wingbeat=enc,
-                              estop_input=estop_in, estop_active_low=estop_low)
+            motor = GalilMotor(client, axis=axis, counts_per_wingbeat=counts * gear,
+                               top_counts=top, kinematics=kin, pitch=pitch, t_ns=now,
+                               park_speed_hz=park, config=cfg, encoder_counts_per_wingbeat=enc,
+                               estop_input=estop_in, estop_active_low=estop_low, lease_s=lease)
         except (OSError, GalilError, ValueError) as exc:
             raise ParameterError(f'motor_node: cannot start the Galil backend at {client.host}:'
                                  f'{client.port}: {exc}; check galil.host/galil.port and the '
                                  'controller') from exc
+        f_max = self.get_parameter('max_frequency_hz').value
+        a = self.get_parameter('acceleration_hzps').value
+        try:
+            bound = f'{motor.motion_bound_s(f_max, a):.2f} s'
+        except ValueError as exc:
+            bound = f'unknown ({exc})'
+        self.get_logger().info(
+            f'Galil motion lease {lease:g} s: if motor_node or its host dies while flapping, the '
+            f'axis decelerates to rest by itself within {bound} (at {f_max:g} Hz, {a:g} Hz/s)')
+        return motor
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         """Run-time changes: only the limits, applied at once; everything else is read-only."""
@@ -429,6 +444,7 @@ class MotorNode(Node):
             'hold': r.hold, 'estop_input': r.estop_input,
             'frequency_hz': f'{r.frequency_hz:.4f}', 'setpoint_hz': f'{r.frequency_setpoint_hz:.4f}',
             'pitch_rad': f'{r.pitch_rad:.4f}', 'watchdog_armed': wd.armed,
+            'motion_lease_s': f'{getattr(self.ctl.backend, "lease_s", 0.0):g}',
             'heartbeat_age_s': f'{wd.age_s(self._now_ns()):.3f}'})
 
     # -- shutdown -----------------------------------------------------------------------------

@@ -90,9 +90,10 @@ class TunnelNode(Node):
             ('start_timeout_s', 5.0, 'start sequence must reach OPERATION ENABLED within [s]',
              {'range': (0.5, 60.0)}),
             ('step_s', 0.3, 'pause between the start sequence steps [s]', {'range': (0.1, 5.0)}),
-            ('comm_fault_time_s', 0.0, "> 0: written to the drive at connect (parameters 3018 = "
-             "FAULT, 3019 = this) so the drive trips and the fan coasts down when this node stops "
-             "talking to it (killed, host crash); 0 leaves the drive's setting [s]",
+            ('comm_fault_time_s', 3.0, "> 0: written to the drive at connect (parameters 3018 = "
+             "FAULT, 3019 = this) and read back, so the drive trips and the fan coasts down when "
+             "this node stops talking to it (killed, host crash); 0 leaves the drive's setting "
+             "(a WARN) [s]",
              {'range': (0.0, 60.0)}))}
 
         if not source:
@@ -251,6 +252,8 @@ class TunnelNode(Node):
             level, text = WARN, 'waiting for the operator: ' + ctl.prompt()
         elif r.warnings:
             level, text = WARN, '; '.join(r.warnings)
+        elif getattr(ctl.fan, 'comm_supervised', True) is False:
+            level, text = WARN, f'{ctl.fan.comm_supervision}: a dead tunnel_node leaves the fan running'
         elif ctl.watchdog.timeout_ns == 0:
             level, text = WARN, 'fan watchdog disabled (watchdog_timeout_s = 0)'
         elif ctl.watchdog_stops:
@@ -266,6 +269,8 @@ class TunnelNode(Node):
             values['dynamic_pressure_pa'] = f'{ctl.pitot.q_pa:.2f}'
             values['dynamic_pressure_age_s'] = f'{ctl.pitot.age_s(self._now_ns()):.2f}'
         values.update({f'fan.{k}': v for k, v in r.fan.items()})
+        if hasattr(ctl.fan, 'comm_supervision'):
+            values['fan.comm_loss'] = ctl.fan.comm_supervision
         self.diag.publish('tunnel fan', level, text, values)
 
     # -- shutdown -----------------------------------------------------------------------------
