@@ -2,13 +2,14 @@
 
 Holding registers as the lab's MPS code uses them (LAB-RIG.md section 2; 32-bit values in two
 registers, 64-bit in four, most significant word first). The drive's state machine:
-DRV.EN enables; a motion task is stored with MT.NUM=1, MT.LOAD, MT.ACC/DEC/V/P, MT.CTRL
+DRV.EN enables (reads back 1 while enabled), DRV.DIS (236, write 1) disables; a motion task is stored with MT.NUM=1, MT.LOAD, MT.ACC/DEC/V/P, MT.CTRL
 (1 relative, 0 absolute) and MT.SET, and started by MT.MOVE=1: then the moving bit (bit 0 of
 register 268) is set and the position feedback (588) ramps at MT.V to the target, where the bit
 clears. Refusals (Modbus exception ILLEGAL_VALUE / DEVICE_FAILURE): MT.MOVE with the drive
 disabled, with no stored task, while a task moves, at an active limit, or in a drive fault.
-Injectable: a drive fault (motion stops, the drive disables, writes fail), a limit switch
-(register 618; motion stops), a stall (the next move never completes).
+Injectable: a drive fault (motion stops, the drive disables, writes fail; with ``droop`` the
+arm then sinks, as an unpowered arm does), a limit switch (register 618; motion stops), a stall
+(the next move never completes), a hang (requests get no answer: an unreachable drive).
 """
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ from pymodbus.simulator.simutils import DataType
 
 RPM_SCALE = 17476.3
 # register: (name, words, signed)
-REGISTERS = {254: ('DRV.EN', 2, True), 268: ('STATUS', 2, False), 290: ('OFFSET', 4, False),
+REGISTERS = {236: ('DRV.DIS', 2, True), 254: ('DRV.EN', 2, True), 268: ('STATUS', 2, False), 290: ('OFFSET', 4, False),
              526: ('MT.ACC', 4, True), 532: ('MT.CTRL', 2, True), 536: ('MT.DEC', 4, True),
              542: ('MT.LOAD', 2, True), 544: ('MT.MOVE', 2, True), 548: ('MT.NUM', 2, True),
              550: ('MT.P', 4, True), 554: ('MT.SET', 2, True), 566: ('MT.V', 2, True),
@@ -58,6 +59,9 @@ class AkdEmulator:
         self.limit = 0
         self.stall = False
         self.writes: list[tuple[str, int]] = []
+        self.droop = 0.0                       # counts/s the arm sinks once faulted
+        self.write_times: list[tuple[float, str, int]] = []   # (wall clock, name, value)
+        self._hang = threading.Event()
         self.refusals: list[tuple[str, int]] = []
         self._t = time.monotonic()
         with socket.socket() as s:
@@ -89,11 +93,20 @@ class AkdEmulator:
         await self._server.serve_forever()
 
     # -- test controls --------------------------------------------------------------------
-    def inject_fault(self) -> None:
-        """A drive fault: motion stops where it is, the drive disables, writes are refused."""
+    def inject_fault(self, droop_counts_per_s: float = 0.0) -> None:
+        """A drive fault: motion stops where it is, the drive disables, writes are refused;
+        the arm sinks at ``droop_counts_per_s`` (0: a brake holds it)."""
         with self._lock:
             self._advance()
             self.fault, self.enabled, self.target = True, False, None
+            self.droop = float(droop_counts_per_s)
+
+    def hang(self, on: bool) -> None:
+        """Requests get no answer while on (the client times out)."""
+        if on:
+            self._hang.set()
+        else:
+            self._hang.clear()
 
     def set_limit(self, value: int) -> None:
         """Register 618 (limit switch state); non-zero stops the motion at once."""
@@ -119,6 +132,19 @@ class AkdEmulator:
             self._advance()
             return self.pos
 
+    def enabled_at(self, t_wall: float) -> bool:
+        """Whether the drive was enabled at wall-clock time ``t_wall`` (DRV.EN/DRV.DIS log)."""
+        with self._lock:
+            state = False
+            for t, name, value in self.write_times:
+                if t > t_wall:
+                    break
+                if name == 'DRV.EN':
+                    state = value == 1
+                elif name == 'DRV.DIS' and value == 1:
+                    state = False
+            return state
+
     def written(self, name: str) -> list[int]:
         with self._lock:
             return [v for n, v in self.writes if n == name]
@@ -136,6 +162,8 @@ class AkdEmulator:
     def _advance(self) -> None:
         now = time.monotonic()
         dt, self._t = now - self._t, now
+        if self.fault and self.droop:
+            self.pos -= self.droop * dt
         if self.target is None or self.stall_active:
             return
         step = self.speed * dt
@@ -163,6 +191,8 @@ class AkdEmulator:
 
     async def _action(self, function_code: int, start_address: int, address: int, count: int,
                       registers: list[int], set_values) -> Optional[ExcCodes]:
+        while self._hang.is_set():
+            await asyncio.sleep(0.05)
         with self._lock:
             self._advance()
             if set_values is None:        # a read: refresh the registers it covers
@@ -178,6 +208,7 @@ class AkdEmulator:
             name, _words, signed = REGISTERS[address]
             value = _value(values, signed)
             self.writes.append((name, value))
+            self.write_times.append((time.time(), name, value))
             refusal = self._write(name, value)
             if refusal is not None:
                 self.refusals.append((name, refusal))
@@ -188,6 +219,10 @@ class AkdEmulator:
             return ExcCodes.DEVICE_FAILURE
         if name == 'DRV.EN':
             self.enabled = value == 1
+            return None
+        if name == 'DRV.DIS':
+            if value == 1:
+                self.enabled = False
             return None
         if name in ('STATUS', 'POSITION', 'OFFSET', 'LIMIT'):
             return ExcCodes.ILLEGAL_ADDRESS       # read-only

@@ -43,17 +43,21 @@ def test_enable_move_sequence_and_measured_angle(emu):
     arm = make_arm(emu)
     assert emu.written('DRV.EN') == [1]
     assert math.degrees(arm.position(0)) == pytest.approx(2.0, abs=1e-5)
+    update_until(arm, lambda t, f: arm.settled(t), 30, 'settled (and disabled) at start')
+    n0 = len(emu.writes)
     arm.command(time.monotonic_ns(), math.radians(-5.0))
-    names = [n for n, _ in emu.writes[1:]]
-    assert names == ['MT.NUM', 'MT.LOAD', 'MT.ACC', 'MT.DEC', 'MT.V', 'MT.P', 'MT.CTRL',
-                     'MT.SET', 'MT.MOVE'], 'the lab order'
+    assert not arm.settled(time.monotonic_ns()), 'a new target is not settled'
+    update_until(arm, lambda t, f: arm.settled(t), 30, 'the move completes')
+    names = [n for n, _ in emu.writes[n0:]]
+    assert names == ['DRV.EN', 'MT.NUM', 'MT.LOAD', 'MT.ACC', 'MT.DEC', 'MT.V', 'MT.P', 'MT.CTRL',
+                     'MT.SET', 'MT.MOVE', 'DRV.DIS'], 'the lab order: enabled to move, ' \
+        'disabled once arrived and settled, before it is reported settled'
     assert emu.written('MT.P') == [round(-7.0 * CPD)], 'relative to the measured position'
     assert emu.written('MT.V') == [round(100 * 17476.3)]
     assert emu.written('MT.ACC') == emu.written('MT.DEC') == [round(1000 * 17476.3)]
     assert emu.written('MT.CTRL') == [1]
-    assert not arm.settled(time.monotonic_ns())
-    faults = update_until(arm, lambda t, f: arm.settled(t), 30, 'the move completes')
-    assert faults == []
+    assert not emu.enabled, 'the drive is disabled while the arm is reported settled'
+    assert arm.update(time.monotonic_ns()) == ''
     assert math.degrees(arm.position(0)) == pytest.approx(-5.0, abs=0.05)
     assert emu.refusals == []
     arm.close()
@@ -78,9 +82,59 @@ def test_drive_fault_stops_the_move_and_refuses_writes(emu):
     emu.inject_fault()
     faults = update_until(arm, lambda t, f: f, 30, 'the move ended outside tolerance')
     assert 'outside akd.tolerance_deg' in faults[0]
-    with pytest.raises(AkdError, match='refused writing'):
-        arm.command(time.monotonic_ns(), 0.0)
+    arm.command(time.monotonic_ns(), 0.0)
+    faults = update_until(arm, lambda t, f: any('refused writing' in x for x in f), 30,
+                          'the refused write')
     arm.close()
+
+
+def test_enabled_while_measuring_when_asked_and_a_self_disable_is_a_fault(emu):
+    arm = make_arm(emu, disable_while_measuring=False)
+    arm.command(time.monotonic_ns(), math.radians(3.0))
+    update_until(arm, lambda t, f: arm.settled(t), 30, 'arrived')
+    assert emu.written('DRV.DIS') == [] and emu.enabled
+    emu.inject_fault()
+    faults = update_until(arm, lambda t, f: f, 30, 'the fault while holding')
+    assert 'disabled itself' in faults[0]
+    assert not arm.settled(time.monotonic_ns())
+    arm.close()
+
+
+def test_a_drift_while_disabled_for_measuring_is_a_fault(emu):
+    arm = make_arm(emu)
+    arm.command(time.monotonic_ns(), math.radians(3.0))
+    update_until(arm, lambda t, f: arm.settled(t), 30, 'arrived, settled, disabled')
+    assert emu.written('DRV.DIS') and not emu.enabled
+    emu.inject_fault(droop_counts_per_s=0.5 * CPD)        # the arm sinks 0.5 deg/s
+    faults = update_until(arm, lambda t, f: f, 30, 'the drift fault')
+    assert 'drifted' in faults[0] and 'akd.tolerance_deg' in faults[0]
+    assert not arm.settled(time.monotonic_ns())
+    arm.close()
+
+
+def test_a_hung_drive_never_blocks_the_caller(emu):
+    arm = make_arm(emu, io_timeout_s=1.0)
+    update_until(arm, lambda t, f: arm.settled(t), 30, 'settled')
+    emu.hang(True)
+    try:
+        worst = 0.0
+        deadline = time.monotonic() + 3.0
+        faults = []
+        while time.monotonic() < deadline:
+            t0 = time.monotonic()
+            arm.command(time.monotonic_ns(), math.radians(1.0))
+            f = arm.update(time.monotonic_ns())
+            arm.position(0)
+            arm.settled(time.monotonic_ns())
+            worst = max(worst, time.monotonic() - t0)
+            if f:
+                faults.append(f)
+            time.sleep(0.008)
+        assert worst < 0.1, f'a call into the arm (io_timeout_s 1 s) took {worst:.4f} s while the drive hangs'
+        assert any('failed' in f for f in faults), faults
+    finally:
+        emu.hang(False)
+        arm.close()
 
 
 def test_move_that_never_completes_times_out(emu):

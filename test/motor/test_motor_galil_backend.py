@@ -356,3 +356,19 @@ def test_galil_pitch_axis_reads_its_encoder_and_never_sends_refused_commands(emu
     assert emu.sent('PAC=')[-1] == 'PAC=-1000'
     assert emu.refused() == []
     m.close()
+
+
+def test_galil_pitch_arrival_is_tp_within_tolerance_and_sc_not_an_error(emu):
+    from flap_motor.backends.pitch_galil import GalilPitchAxis
+    client = GalilClient('127.0.0.1', emu.port, timeout_s=2.0)
+    pitch = GalilPitchAxis(client, 'C', counts_per_rad=10000.0, zero_counts=0.0,
+                           rate_radps=0.2, settle_s=0.0, t_ns=now())
+    m = GalilMotor(client, axis='B', counts_per_wingbeat=CPW, top_counts=0.0,
+                   kinematics='fourbar', pitch=pitch, t_ns=now())
+    m.set_pitch(now(), 0.2)
+    poll_until(m, lambda r: 0.02 < r.pitch_rad < 0.1, 30, 'the pitch axis on its way')
+    emu.amplifier_fault('C')              # stops at once, SC 15: _BG clears, not at the target
+    r = poll_until(m, lambda r: r.fault, 30, 'the pitch fault')
+    assert 'stopped at' in r.fault and 'SC=15' in r.fault, r.fault
+    assert not r.pitch_settled, 'not settled at a wrong angle'
+    m.close()

@@ -48,7 +48,7 @@ def test_lab_rig_run_and_faults_against_the_emulators():
             # pitch: the measured angle from the AKD position register, not the setpoint
             resp = call(SetPitch, '/motor/set_pitch', SetPitch.Request(pitch_rad=math.radians(6)))
             assert resp.success, resp.message
-            assert akd.written('MT.P') == [round(6 * CPD)]
+            wait_for(lambda: akd.written('MT.P') == [round(6 * CPD)], 10, 'the AKD move')
             wait_for(lambda: abs(math.degrees(states[-1].pitch_rad) - 6) < 0.05, 60,
                      'the AKD arm at 6 deg')
             assert any(0.01 < math.degrees(s.pitch_rad) < 5.9 for s in states), \
@@ -205,5 +205,37 @@ def test_kill_9_while_flapping_the_axis_stops_by_itself_within_the_bound():
             assert ax.stopped_at - t_kill <= bound, (ax.stopped_at - t_kill, bound)
             assert ax.sc == 1, 'it ran out its move (no ST from anyone)'
     finally:
+        galil.close()
+        akd.close()
+
+
+def test_an_unreachable_akd_does_not_slow_the_wingbeat_loop():
+    """The AKD's Modbus I/O has its own thread: a drive that never answers (io_timeout_s per
+    request) leaves /motor/state at its rate and the wingbeat axis renewed."""
+    galil = GalilEmulator()
+    akd = AkdEmulator(position_counts=-OFFSET)
+    try:
+        with lab_node(galil.port, akd.port, 'akd.io_timeout_s:=1.0') as node, \
+                Probe('akd_hang_probe') as probe:
+            states = probe.collect(WingState, '/motor/state', qos.STATE)
+            wait_for(lambda: len(states) > 10, 60, '/motor/state')
+            assert probe.call(SetWingbeat, '/motor/set_wingbeat',
+                              SetWingbeat.Request(frequency_hz=2.0)).success
+            wait_for(lambda: states[-1].mode == WingState.RUNNING, 60, 'RUNNING')
+            akd.hang(True)
+            resp = probe.call(SetPitch, '/motor/set_pitch', SetPitch.Request(pitch_rad=0.05))
+            assert resp.success, 'a pitch command returns at once: the I/O thread sends it'
+            n0 = len(states)
+            wait_for(lambda: len(states) > n0 + 400, 60, '400 more states')
+            stamps = [stamp_to_ns(s.header.stamp) for s in states[n0:]]
+            span = (stamps[-1] - stamps[0]) / 1e9
+            rate = (len(stamps) - 1) / span
+            assert rate >= 100.0, f'/motor/state at {rate:.1f} Hz while the AKD hangs'
+            assert states[-1].mode in (WingState.RUNNING, WingState.FAULT)
+            assert not [f for f in (s.fault for s in states[n0:]) if 'motion lease' in f], \
+                'the wingbeat move was renewed throughout'
+            akd.hang(False)
+    finally:
+        akd.hang(False)
         galil.close()
         akd.close()

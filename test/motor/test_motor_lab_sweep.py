@@ -15,6 +15,7 @@ from rosproc import ROOT, NodeProcess, Probe, wait_for
 from flap_common.ros import qos
 from flap_common.timeutil import stamp_to_ns
 from flap_msgs.msg import TrialEvent, WingState, Wingbeat
+from geometry_msgs.msg import WrenchStamped
 
 CPD = 16 * 29850.74
 OFFSET = 52238083
@@ -56,6 +57,7 @@ def test_a_sweep_runs_on_the_lab_backends_against_the_emulators(tmp_path):
             states = probe.collect(WingState, '/motor/state', qos.STATE)
             beats = probe.collect(Wingbeat, '/motor/wingbeat', qos.EVENTS)
             events = probe.collect(TrialEvent, '/sweep/events', qos.EVENTS)
+            tares = probe.collect(WrenchStamped, '/ft/tare_offsets', qos.LATCHED)
             wait_for(lambda: len(states) > 5, 60, '/motor/state (galil + akd)')
             with NodeProcess('flap_sweep', 'sweep_node', {'journal_dir': str(tmp_path),
                                                           'startup_timeout_s': 60.0}) as sweep:
@@ -79,6 +81,17 @@ def test_a_sweep_runs_on_the_lab_backends_against_the_emulators(tmp_path):
             assert len(moves) == 2
             assert moves[0] == pytest.approx(-2 * CPD, abs=2) and moves[1] == pytest.approx(5 * CPD, abs=2)
             assert math.degrees(states[-1].pitch_rad) == pytest.approx(3.0, abs=0.05)
+            # the lab's practice: the drive disabled before every tare and trial, enabled before
+            # every move (the emulator refuses MT.MOVE on a disabled drive: no refusals)
+            assert akd.written('DRV.DIS') and len(akd.written('DRV.EN')) >= 3
+            for e in ours:
+                if e.event == TrialEvent.START:
+                    assert not akd.enabled_at(stamp_to_ns(e.header.stamp) / 1e9), \
+                        'the AKD was enabled when a trial started'
+            assert tares, 'tares were taken'
+            for t in tares:
+                assert not akd.enabled_at(stamp_to_ns(t.header.stamp) / 1e9), \
+                    'the AKD was enabled during a tare'
             assert galil.refused() == [] and akd.refusals == []
             assert galil.axis('B').tp() == 0, 'the stepper has no encoder: TD counted the beats'
     finally:

@@ -53,7 +53,7 @@ class MotorController:
             self.watchdog.arm(t_ns)
         else:
             self.watchdog.disarm()
-        rate = getattr(self.backend, 'quantised_rate', lambda r: r)(self.limits.acceleration_hzps)
+        rate = self.backend.quantised_rate(self.limits.acceleration_hzps)
         return True, (f'ramping to {f} Hz at {rate:g} Hz/s'
                       + ('' if f > 0 else ', parking the wings at midstroke'))
 
@@ -125,13 +125,11 @@ class MotorController:
                     limits.check_pitch(p)
                 except LimitError as exc:
                     return False, f'the current pitch {what} is outside the new range: {exc}'
-        check = getattr(self.backend, 'quantised_rate', None)
-        if check is not None:
-            try:
-                check(limits.acceleration_hzps)
-                check(limits.estop_deceleration_hzps)
-            except ValueError as exc:
-                return False, str(exc)
+        try:
+            self.backend.quantised_rate(limits.acceleration_hzps)
+            self.backend.quantised_rate(limits.estop_deceleration_hzps)
+        except ValueError as exc:
+            return False, str(exc)
         self.limits = limits
         return True, 'limits applied'
 

@@ -54,6 +54,7 @@
     akd.accel_rpmps: 1000.0
     akd.tolerance_deg: 0.05
     akd.timeout_s: 30.0
+    akd.disable_while_measuring: true # Pitch_disable.m before the tare and trial (run_trials.m)
 # tunnel_node: values from the lab's Flapperoo/VFD/*.m; items marked CONFIRM are not known from it.
 /**/tunnel_node:
   ros__parameters:

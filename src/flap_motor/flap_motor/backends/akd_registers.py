@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import struct
 
-DRV_EN = 254          # int32: write 1 to enable
+DRV_DIS = 236         # int32: write 1 to disable (the lab's Pitch_disable.m)
+DRV_EN = 254          # int32: write 1 to enable; reads 1 while the drive is enabled
 DRV_STATUS = 268      # uint32: bit 0 = a motion task is moving
 OFFSET = 290          # uint64
 MT_ACC = 526          # int64: rpm/s x RPM_SCALE

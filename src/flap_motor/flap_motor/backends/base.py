@@ -31,12 +31,17 @@ class MotorReading:
 
 
 class PitchArm(Protocol):
-    """The body pitch actuator: sim, akd, galil or manual. ``position`` is always measured."""
+    """The body pitch actuator: sim, akd, galil or manual. ``position`` is always measured.
+
+    Every arm has every member below; callers never probe for one."""
 
     setpoint: float
     simulated: bool
+    hold: str                 # a condition that blocks /motor/reset ('' if none)
+    prompts: list[str]        # instructions for the operator; the node logs and empties it
 
-    def command(self, t_ns: int, pitch_rad: float) -> None: ...
+    def command(self, t_ns: int, pitch_rad: float) -> None:
+        """Move to ``pitch_rad``; returns at once."""
 
     def update(self, t_ns: int) -> str:
         """Read the device; return a fault text ('' if none)."""
@@ -45,11 +50,29 @@ class PitchArm(Protocol):
 
     def settled(self, t_ns: int) -> bool: ...
 
+    def confirm(self, t_ns: int) -> str:
+        """The operator confirms the arm is at the setpoint (manual arm); every other arm
+        raises RuntimeError naming why it needs no confirmation."""
+
+    def close(self) -> None: ...
+
+
+def no_confirmation(kind: str) -> str:
+    """The RuntimeError text of ``confirm`` for an arm that measures its own angle."""
+    return (f'the {kind} pitch arm measures its angle itself: only the manual pitch arm is '
+            'confirmed by the operator')
+
 
 class MotorBackend(Protocol):
     """Commands return at once (the move follows a ramp); they raise on device errors."""
 
     kinematics: str
+    pitch: PitchArm
+    lease_s: float            # > 0: the controller itself stops the axis this long (plus its
+                              # stopping time) after the host stops renewing; 0: no hardware
+
+    def quantised_rate(self, rate_hzps: float) -> float:
+        """The ramp rate the device will really use; ValueError if it cannot."""
 
     def set_frequency(self, t_ns: int, frequency_hz: float, rate_hzps: float) -> None: ...
 

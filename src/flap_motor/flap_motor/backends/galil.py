@@ -366,7 +366,7 @@ class GalilMotor:
         pitch_fault = self._update_pitch(t_ns)
         if pitch_fault:
             faults.append(pitch_fault)
-        hold = hold or getattr(self.pitch, 'hold', '')
+        hold = hold or self.pitch.hold
         settled, fdot = self._settled(t_ns, f)
         cycles = (pos - self.top) / self.phase_cpw
         reading = MotorReading(
@@ -384,11 +384,8 @@ class GalilMotor:
         return (self._in == 0) if self.estop_active_low else (self._in != 0)
 
     def _update_pitch(self, t_ns: int) -> str:
-        update = getattr(self.pitch, 'update', None)
-        if update is None:
-            return ''
         try:
-            return update(t_ns) or ''
+            return self.pitch.update(t_ns) or ''
         except Exception as exc:   # the pitch arm's device: a fault, not a crash
             return f'pitch arm: {exc}'
 
@@ -537,7 +534,5 @@ class GalilMotor:
                             self.pitch.setpoint, False, [], fault, hold=hold)
 
     def close(self) -> None:
-        close = getattr(self.pitch, 'close', None)
-        if close is not None:
-            close()
+        self.pitch.close()
         self.client.close()

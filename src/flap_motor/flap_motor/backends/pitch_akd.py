@@ -5,16 +5,29 @@ A move is motion task 1 relative to the measured position, written in the lab's 
 MT.LOAD, ACC, DEC, V, P, MT.CTRL, MT.SET, MT.MOVE). It is complete when the drive's moving bit
 is clear and the measured angle is within ``tolerance_deg`` of the target (the lab only waited
 3 s). The angle is always the position register: angle = (POS + offset_counts) / counts_per_deg.
-A limit switch, a refused write (a drive fault answers with a Modbus exception) and a move
-that does not complete within ``timeout_s`` are faults.
+
+As the lab runs it (``run_trials.m``, ``Pitch_disable.m``): with ``disable_while_measuring``
+the drive is disabled (register 236 DRV.DIS = 1) once the arm has arrived and settled, and only
+then is the arm reported settled (so the tare and the trial see no servo dither or PWM noise);
+it is enabled (DRV.EN = 1) before the next move. While the arm stands, it is supervised: the
+angle is read and a drift beyond ``tolerance_deg`` from the target, or a drive that reads back
+disabled while it should hold, is a fault. A limit switch, a refused write (a drive fault
+answers with a Modbus exception) and a move that does not complete within ``timeout_s`` are
+faults too.
+
+All Modbus I/O runs in a thread of its own: the node's tick (the Galil's wingbeat loop) only
+reads the newest values, so an unreachable drive cannot slow it down.
 """
 from __future__ import annotations
 
 import math
+import threading
+import time
 from dataclasses import dataclass
 from typing import Optional
 
 from flap_motor.backends import akd_registers as R
+from flap_motor.backends.base import no_confirmation
 from flap_motor.ramp import NS
 
 
@@ -35,12 +48,14 @@ class AkdConfig:
     timeout_s: float = 30.0
     io_timeout_s: float = 1.0
     poll_interval_s: float = 0.05
+    disable_while_measuring: bool = True
 
 
 class AkdPitchArm:
-    """Body pitch on the AKD; ``update`` polls the drive and returns a fault text ('' if none)."""
+    """Body pitch on the AKD; ``update`` returns the fault texts the I/O thread found."""
 
     simulated = False
+    prompts: list[str] = []       # never any: the drive moves the arm
 
     def __init__(self, config: AkdConfig, settle_s: float, t_ns: int, client=None) -> None:
         if not (config.counts_per_deg != 0 and math.isfinite(config.counts_per_deg)):
@@ -59,16 +74,55 @@ class AkdPitchArm:
             raise AkdError('the AKD pitch drive runs a motion task at start-up; wait for it to '
                            'finish and start again')
         self._write(R.DRV_EN, 1, 2, 'DRV.EN')
+        self._enabled = True
         self._pos = self._angle()
         self.setpoint = self._pos
         self._target: Optional[float] = None       # angle of the running move [rad]
         self._pending: Optional[float] = None
+        self._request: Optional[float] = None      # a command the I/O thread has yet to take
         self._move_ns = 0
-        self._arrived_ns: Optional[int] = int(t_ns) - self.settle_ns
-        self._next_poll_ns = 0
+        self._arrived_ns: Optional[int] = self._now() - self.settle_ns
+        self._settled = False
         self._stopped_off_ns: Optional[int] = None   # moving bit clear, outside tolerance since
+        self._drift_reported = False
         self.hold = ''                               # a condition that blocks /motor/reset
+        self._faults: list[str] = []
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._io_loop, name='akd-io', daemon=True)
+        self._thread.start()
 
+    @staticmethod
+    def _now() -> int:
+        return time.monotonic_ns()
+
+    # -- the I/O thread -----------------------------------------------------------------------
+    def _io_loop(self) -> None:
+        while not self._stop.is_set():
+            t0 = self._now()
+            try:
+                fault = self._cycle(t0)
+            except AkdError as exc:
+                fault = f'pitch arm: {exc}'
+            except Exception as exc:   # the drive's I/O: a fault, never a dead thread
+                fault = f'pitch arm: unexpected error talking to the AKD: {exc!r}'
+            if fault:
+                with self._lock:
+                    self._faults.append(fault)
+            spent = (self._now() - t0) / NS
+            self._stop.wait(max(0.0, self.cfg.poll_interval_s - spent))
+
+    def _cycle(self, t_ns: int) -> str:
+        with self._lock:
+            request, self._request = self._request, None
+        if request is not None:
+            if self._target is not None or self._status() & R.STATUS_MOVING:
+                self._pending = request            # one motion task at a time: after this one
+            else:
+                self._begin(t_ns, request)
+        return self._poll(t_ns)
+
+    # -- Modbus -------------------------------------------------------------------------------
     # -- Modbus -------------------------------------------------------------------------------
     def _read(self, address: int, words: int, signed: bool, name: str) -> int:
         try:
@@ -100,16 +154,39 @@ class AkdPitchArm:
     def _angle(self) -> float:
         return math.radians((self._counts() + self.cfg.offset_counts) / self.cfg.counts_per_deg)
 
-    # -- PitchArm -----------------------------------------------------------------------------
+    # -- PitchArm (called from the node's tick: no I/O here) ----------------------------------
     def command(self, t_ns: int, pitch_rad: float) -> None:
-        self.setpoint, self._arrived_ns = pitch_rad, None
-        if self._target is not None or self._status() & R.STATUS_MOVING:
-            self._pending = pitch_rad          # one motion task at a time: after this one
-        else:
-            self._begin(t_ns, pitch_rad)
+        with self._lock:
+            self.setpoint, self._request, self._settled = pitch_rad, pitch_rad, False
 
+    def update(self, t_ns: int) -> str:
+        """The faults the I/O thread found since the last call ('' if none)."""
+        with self._lock:
+            faults, self._faults = self._faults, []
+        return '; '.join(faults)
+
+    def position(self, t_ns: int) -> float:
+        return self._pos
+
+    def settled(self, t_ns: int) -> bool:
+        """Arrived, settled for settle_s and (disable_while_measuring) the drive disabled."""
+        with self._lock:
+            return self._settled and self._request is None
+
+    def confirm(self, t_ns: int) -> str:
+        raise RuntimeError(no_confirmation('akd'))
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5 * self.cfg.io_timeout_s + 1.0)
+        self.client.close()
+
+    # -- the I/O thread's steps ---------------------------------------------------------------
     def _begin(self, t_ns: int, pitch_rad: float) -> None:
         c = self.cfg
+        if not self._enabled:
+            self._write(R.DRV_EN, 1, 2, 'DRV.EN')   # the lab's Pitch_enable before a move
+            self._enabled = True
         pos = self._counts()
         target_counts = math.degrees(pitch_rad) * c.counts_per_deg - c.offset_counts
         acc = int(round(c.accel_rpmps * R.RPM_SCALE))
@@ -123,17 +200,9 @@ class AkdPitchArm:
         self._write(R.MT_SET, 1, 2, 'MT.SET')
         self._write(R.MT_MOVE, 1, 2, 'MT.MOVE')
         self._target, self._pending, self._move_ns = pitch_rad, None, int(t_ns)
-        self._stopped_off_ns = None
-
-    def update(self, t_ns: int) -> str:
-        """Poll the drive (at most every poll_interval_s); return a new fault text or ''."""
-        if t_ns < self._next_poll_ns:
-            return ''
-        self._next_poll_ns = int(t_ns + self.cfg.poll_interval_s * NS)
-        try:
-            return self._poll(t_ns)
-        except AkdError as exc:
-            return f'pitch arm: {exc}'
+        self._arrived_ns, self._stopped_off_ns, self._drift_reported = None, None, False
+        with self._lock:
+            self._settled = False
 
     def _poll(self, t_ns: int) -> str:
         c = self.cfg
@@ -143,17 +212,17 @@ class AkdPitchArm:
         self.hold = (f'pitch arm: AKD limit switch active (register {R.LIMIT_STATE} = {limit}): '
                      'check the arm before resetting') if limit else ''
         if limit:
-            self._target, self._pending = None, None
+            self._target, self._pending, self._settled = None, None, False
             return self.hold
         if self._target is None:
             if self._pending is not None:
                 self._begin(t_ns, self._pending)
-            return ''
+                return ''
+            return self._standing(t_ns)
         off_deg = abs(math.degrees(self._pos - self._target))
         if not moving and off_deg <= c.tolerance_deg:
             self._target, self._arrived_ns = None, int(t_ns)
             if self._pending is not None:
-                self._arrived_ns = None
                 self._begin(t_ns, self._pending)
             return ''
         target = self._target
@@ -173,12 +242,33 @@ class AkdPitchArm:
                     f'moving bit {int(moving)}, tolerance {c.tolerance_deg} deg)')
         return ''
 
-    def position(self, t_ns: int) -> float:
-        return self._pos
-
-    def settled(self, t_ns: int) -> bool:
-        return (self._target is None and self._pending is None and self._arrived_ns is not None
-                and t_ns >= self._arrived_ns + self.settle_ns)
-
-    def close(self) -> None:
-        self.client.close()
+    def _standing(self, t_ns: int) -> str:
+        """The arm stands: settle, disable (as the lab does), and supervise it."""
+        c = self.cfg
+        if self._arrived_ns is None:
+            return ''
+        if not self._settled:
+            if t_ns < self._arrived_ns + self.settle_ns:
+                return ''
+            if c.disable_while_measuring and self._enabled:
+                self._write(R.DRV_DIS, 1, 2, 'DRV.DIS')   # the lab's Pitch_disable
+                self._enabled = False
+            with self._lock:
+                self._settled = self._request is None   # a newer command is not settled
+            return ''
+        fault = ''
+        drift = abs(math.degrees(self._pos - self.setpoint))
+        if drift > c.tolerance_deg and not self._drift_reported:
+            self._drift_reported = True
+            fault = (f'pitch arm: drifted to {math.degrees(self._pos):.3f} deg, {drift:.3f} deg '
+                     f'from the target {math.degrees(self.setpoint):.2f} deg (beyond '
+                     f'akd.tolerance_deg = {c.tolerance_deg} deg) while it should stand '
+                     f'({"drive disabled for measuring" if not self._enabled else "holding"})')
+        if self._enabled and not self._read(R.DRV_EN, 2, True, 'DRV.EN'):
+            self._enabled = False
+            fault = fault or ('pitch arm: the AKD disabled itself while holding (a drive fault? '
+                              'check the drive display)')
+        if fault:
+            with self._lock:
+                self._settled = False
+        return fault

@@ -3,15 +3,18 @@
 A servo axis has an encoder, so ``TP`` is the measured angle. Same command rules as the
 wingbeat axis: ``SH`` and ``PA`` only at rest, a new target during a move first stops it
 (``ST``) and begins once the axis stands still (``_BG == 0`` and ``_TD``-free: a servo has no
-step smoothing).
+step smoothing). Arrival is not ``_BG`` clearing: the move is complete when the axis stands with
+``TP`` within ``tolerance_rad`` of the target and ``SC`` is not an error stop (limit, abort,
+off-on-error, amplifier); otherwise the stop is a fault naming the angle and the stop code.
 """
 from __future__ import annotations
 
 import math
 from typing import Optional
 
+from flap_motor.backends.base import no_confirmation
 from flap_motor.backends.galil_client import GalilClient
-from flap_motor.backends.galil_codes import limit_text
+from flap_motor.backends.galil_codes import SC_FAULT, limit_text, sc_text
 from flap_motor.ramp import NS
 
 
@@ -20,15 +23,18 @@ class GalilPitchAxis:
 
     simulated = False
     hold = ''
+    prompts: list[str] = []       # never any: the controller moves the arm
 
     def __init__(self, client: GalilClient, axis: str, counts_per_rad: float, zero_counts: float,
-                 rate_radps: float, settle_s: float, t_ns: int) -> None:
+                 rate_radps: float, settle_s: float, t_ns: int,
+                 tolerance_rad: float = math.radians(0.05)) -> None:
         if not (counts_per_rad != 0 and math.isfinite(counts_per_rad)):
             raise ValueError(f'pitch counts per radian must be non-zero, got {counts_per_rad!r}')
         self.client, self.axis = client, axis
         self.cpr, self.zero = float(counts_per_rad), float(zero_counts)
         self.rate, self.settle_ns = rate_radps, int(round(settle_s * NS))
-        tp, bg, _ts = self._read()
+        self.tolerance = float(tolerance_rad)
+        tp, bg, _ts, _sc = self._read()
         if bg:
             raise RuntimeError(f'the pitch axis {axis} is moving at start-up; wait and restart')
         self.client.command(f'SH{axis}')
@@ -38,14 +44,14 @@ class GalilPitchAxis:
         self._moving = False
         self._arrived_ns: Optional[int] = int(t_ns) - self.settle_ns
 
-    def _read(self) -> tuple[float, bool, int]:
+    def _read(self) -> tuple[float, bool, int, int]:
         ax = self.axis
-        tp, bg, ts = self.client.query_floats(f'MG _TP{ax},_BG{ax},_TS{ax}', 3)
-        return tp, bg != 0, int(ts)
+        tp, bg, ts, sc = self.client.query_floats(f'MG _TP{ax},_BG{ax},_TS{ax},_SC{ax}', 4)
+        return tp, bg != 0, int(ts), int(sc)
 
     def command(self, t_ns: int, pitch_rad: float) -> None:
         self.setpoint, self._arrived_ns = pitch_rad, None
-        _tp, bg, _ts = self._read()
+        _tp, bg, _ts, _sc = self._read()
         if self._moving or bg:
             self.client.command(f'ST{self.axis}')
             self._pending, self._moving = pitch_rad, False
@@ -60,17 +66,34 @@ class GalilPitchAxis:
         self._pending, self._moving = None, True
 
     def update(self, t_ns: int) -> str:
-        tp, bg, ts = self._read()
+        tp, bg, ts, sc = self._read()
         self._pos = (tp - self.zero) / self.cpr
+        fault = ''
         if self._pending is not None and not bg:
             self._begin(self._pending)
         elif self._moving and not bg:
-            self._moving, self._arrived_ns = False, int(t_ns)
+            self._moving = False
+            off = abs(self._pos - self.setpoint)
+            if sc in SC_FAULT or off > self.tolerance:
+                fault = (f'pitch axis {self.axis}: the move to {math.degrees(self.setpoint):.3f} '
+                         f'deg stopped at {math.degrees(self._pos):.3f} deg ({math.degrees(off):.3f} '
+                         f'deg off, tolerance {math.degrees(self.tolerance):.3f} deg), '
+                         f'{sc_text(sc)}')
+            else:
+                self._arrived_ns = int(t_ns)
         limit = limit_text(ts)
-        return f'pitch axis {self.axis}: {limit}' if limit else ''
+        if limit:
+            fault = fault or f'pitch axis {self.axis}: {limit}'
+        return fault
 
     def position(self, t_ns: int) -> float:
         return self._pos
+
+    def confirm(self, t_ns: int) -> str:
+        raise RuntimeError(no_confirmation('galil'))
+
+    def close(self) -> None:
+        pass                      # the client belongs to the wingbeat motor, which closes it
 
     def settled(self, t_ns: int) -> bool:
         return self._arrived_ns is not None and t_ns >= self._arrived_ns + self.settle_ns

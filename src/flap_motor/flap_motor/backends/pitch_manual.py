@@ -43,6 +43,9 @@ class ManualPitchArm:
     def update(self, t_ns: int) -> str:
         return ''
 
+    def close(self) -> None:
+        pass
+
     def position(self, t_ns: int) -> float:
         return self._confirmed
 

@@ -19,6 +19,7 @@ class SimMotor:
         self.integrator = PhaseIntegrator(t_ns, phase_rad=mids[0])
         self.pitch = pitch
         self._setpoint = 0.0
+        self.lease_s = 0.0         # no hardware: nothing moves without this process
 
     def set_frequency(self, t_ns: int, frequency_hz: float, rate_hzps: float) -> None:
         if frequency_hz == 0.0:
@@ -29,10 +30,12 @@ class SimMotor:
 
     def stop(self, t_ns: int, rate_hzps: float) -> None:
         self._setpoint = 0.0
+        self.lease_s = 0.0         # no hardware: nothing moves without this process
         self.integrator.command(t_ns, 0.0, rate_hzps, park=self._parks)
 
     def estop(self, t_ns: int, rate_hzps: float) -> None:
         self._setpoint = 0.0
+        self.lease_s = 0.0         # no hardware: nothing moves without this process
         self.integrator.command(t_ns, 0.0, rate_hzps)
 
     def set_pitch(self, t_ns: int, pitch_rad: float) -> None:
@@ -51,9 +54,10 @@ class SimMotor:
             frequency_settled=t_ns >= self.integrator.arrival_ns(),
             pitch_rad=self.pitch.position(t_ns), pitch_setpoint_rad=self.pitch.setpoint,
             pitch_settled=self.pitch.settled(t_ns), crossings=crossings, fault=fault,
-            hold=getattr(self.pitch, 'hold', ''))
+            hold=self.pitch.hold)
 
     def close(self) -> None:
-        close = getattr(self.pitch, 'close', None)
-        if close is not None:
-            close()
+        self.pitch.close()
+
+    def quantised_rate(self, rate_hzps: float) -> float:
+        return rate_hzps

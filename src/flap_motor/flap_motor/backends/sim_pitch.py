@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import math
 
+from flap_motor.backends.base import no_confirmation
+
 NS = 1_000_000_000
 
 
@@ -11,6 +13,7 @@ class SimPitchArm:
 
     simulated = True
     hold = ''
+    prompts: list[str] = []       # never any: nothing for the operator to do
 
     def __init__(self, t_ns: int, rate_radps: float, settle_s: float, pitch_rad: float = 0.0) -> None:
         if not (rate_radps > 0 and math.isfinite(rate_radps)):
@@ -41,3 +44,9 @@ class SimPitchArm:
 
     def update(self, t_ns: int) -> str:
         return ''
+
+    def confirm(self, t_ns: int) -> str:
+        raise RuntimeError(no_confirmation('sim'))
+
+    def close(self) -> None:
+        pass

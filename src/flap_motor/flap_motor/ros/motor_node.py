@@ -214,8 +214,15 @@ class MotorNode(Node):
                             range=(0.001, 5.0)),
             timeout_s=d('akd.timeout_s', dflt.timeout_s, 'a move not complete after this is a '
                         'FAULT [s]', range=(1.0, 600.0)),
-            io_timeout_s=d('akd.io_timeout_s', dflt.io_timeout_s, 'Modbus reply timeout [s]',
-                           range=(0.05, 10.0)))
+            io_timeout_s=d('akd.io_timeout_s', dflt.io_timeout_s, 'Modbus reply timeout [s] '
+                           '(the I/O runs in its own thread: it never holds up the wingbeat loop)',
+                           range=(0.05, 10.0)),
+            disable_while_measuring=d('akd.disable_while_measuring', dflt.disable_while_measuring,
+                                      'as the lab does: disable the drive (DRV.DIS) once the arm '
+                                      'has arrived and settled, before it is reported settled '
+                                      '(tare, trial); enable it (DRV.EN) before the next move. '
+                                      'The angle is still read and a drift beyond '
+                                      'akd.tolerance_deg is a FAULT'))
         try:
             return AkdPitchArm(cfg, settle, now)
         except (AkdError, OSError, ValueError) as exc:
@@ -232,11 +239,15 @@ class MotorNode(Node):
                 'pitch (sign = direction)', range=(-1e9, 1e9))
         zero = d('galil.pitch_zero_counts', 0.0, 'pitch axis position [counts] at alpha = 0',
                  range=(-1e12, 1e12))
+        tol = d('galil.pitch_tolerance_deg', 0.05, 'a pitch move is complete when the axis stands '
+                'with TP within this of the target and SC not an error stop [deg]',
+                range=(0.001, 5.0))
         if not axis or axis == self.get_parameter('galil.axis').value:
             raise ParameterError('motor_node: pitch_backend galil needs galil.pitch_axis, an axis '
                                  'other than the wingbeat axis galil.axis')
         try:
-            return GalilPitchAxis(client, axis, cpr, zero, limits.pitch_rate_radps, settle, now)
+            return GalilPitchAxis(client, axis, cpr, zero, limits.pitch_rate_radps, settle, now,
+                                  tolerance_rad=math.radians(tol))
         except (OSError, GalilError, RuntimeError, ValueError) as exc:
             raise ParameterError(f'motor_node: cannot start the Galil pitch axis {axis}: {exc}') from exc
 
@@ -360,20 +371,15 @@ class MotorNode(Node):
         return resp
 
     def _log_prompts(self) -> None:
-        prompts = getattr(self.ctl.backend.pitch, 'prompts', None)
+        prompts = self.ctl.backend.pitch.prompts
         while prompts:
             self.get_logger().warn(prompts.pop(0))
 
     def _on_confirm_pitch(self, _req, resp):
-        confirm = getattr(self.ctl.backend.pitch, 'confirm', None)
-        if confirm is None:
-            resp.success, resp.message = False, (f'pitch_backend is {self.pitch_backend}: only the '
-                                                 'manual pitch arm is confirmed by the operator')
-        else:
-            try:
-                resp.success, resp.message = True, confirm(self._now_ns())
-            except RuntimeError as exc:
-                resp.success, resp.message = False, str(exc)
+        try:
+            resp.success, resp.message = True, self.ctl.backend.pitch.confirm(self._now_ns())
+        except RuntimeError as exc:
+            resp.success, resp.message = False, f'pitch_backend is {self.pitch_backend}: {exc}'
         self._log([('info' if resp.success else 'warn', f'confirm_pitch: {resp.message}')])
         return resp
 
@@ -444,7 +450,7 @@ class MotorNode(Node):
             'hold': r.hold, 'estop_input': r.estop_input,
             'frequency_hz': f'{r.frequency_hz:.4f}', 'setpoint_hz': f'{r.frequency_setpoint_hz:.4f}',
             'pitch_rad': f'{r.pitch_rad:.4f}', 'watchdog_armed': wd.armed,
-            'motion_lease_s': f'{getattr(self.ctl.backend, "lease_s", 0.0):g}',
+            'motion_lease_s': f'{self.ctl.backend.lease_s:g}',
             'heartbeat_age_s': f'{wd.age_s(self._now_ns()):.3f}'})
 
     # -- shutdown -----------------------------------------------------------------------------

@@ -252,7 +252,7 @@ class TunnelNode(Node):
             level, text = WARN, 'waiting for the operator: ' + ctl.prompt()
         elif r.warnings:
             level, text = WARN, '; '.join(r.warnings)
-        elif getattr(ctl.fan, 'comm_supervised', True) is False:
+        elif self.backend_name == 'abb' and not ctl.fan.comm_supervised:
             level, text = WARN, f'{ctl.fan.comm_supervision}: a dead tunnel_node leaves the fan running'
         elif ctl.watchdog.timeout_ns == 0:
             level, text = WARN, 'fan watchdog disabled (watchdog_timeout_s = 0)'
@@ -269,7 +269,7 @@ class TunnelNode(Node):
             values['dynamic_pressure_pa'] = f'{ctl.pitot.q_pa:.2f}'
             values['dynamic_pressure_age_s'] = f'{ctl.pitot.age_s(self._now_ns()):.2f}'
         values.update({f'fan.{k}': v for k, v in r.fan.items()})
-        if hasattr(ctl.fan, 'comm_supervision'):
+        if self.backend_name == 'abb':
             values['fan.comm_loss'] = ctl.fan.comm_supervision
         self.diag.publish('tunnel fan', level, text, values)
 
