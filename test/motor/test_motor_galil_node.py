@@ -222,6 +222,10 @@ def test_an_unreachable_akd_does_not_slow_the_wingbeat_loop():
             assert probe.call(SetWingbeat, '/motor/set_wingbeat',
                               SetWingbeat.Request(frequency_hz=2.0)).success
             wait_for(lambda: states[-1].mode == WingState.RUNNING, 60, 'RUNNING')
+            n0 = len(states)
+            wait_for(lambda: len(states) > n0 + 400, 60, '400 states before the hang')
+            b = [stamp_to_ns(s.header.stamp) for s in states[n0:]]
+            baseline = (len(b) - 1) / ((b[-1] - b[0]) / 1e9)
             akd.hang(True)
             resp = probe.call(SetPitch, '/motor/set_pitch', SetPitch.Request(pitch_rad=0.05))
             assert resp.success, 'a pitch command returns at once: the I/O thread sends it'
@@ -230,7 +234,8 @@ def test_an_unreachable_akd_does_not_slow_the_wingbeat_loop():
             stamps = [stamp_to_ns(s.header.stamp) for s in states[n0:]]
             span = (stamps[-1] - stamps[0]) / 1e9
             rate = (len(stamps) - 1) / span
-            assert rate >= 100.0, f'/motor/state at {rate:.1f} Hz while the AKD hangs'
+            assert rate >= 100.0, (f'/motor/state at {rate:.1f} Hz while the AKD hangs (before the '
+                                   f'hang {baseline:.1f} Hz: below 100 too means an overloaded host)')
             assert states[-1].mode in (WingState.RUNNING, WingState.FAULT)
             assert not [f for f in (s.fault for s in states[n0:]) if 'motion lease' in f], \
                 'the wingbeat move was renewed throughout'

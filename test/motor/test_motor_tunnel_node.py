@@ -50,3 +50,32 @@ def test_manual_tunnel_waits_for_confirmation():
         assert resp.success and 'confirmed' in resp.message
         wait_for(lambda: states[-1].at_setpoint, 30, 'at_setpoint after confirm')
         assert states[-1].wind_speed_mps == 3.0
+
+
+def test_wind_source_speed_runs_on_the_measured_speed_topic():
+    """wind_source speed: the tunnel program's bridge publishes geometry_msgs/Vector3Stamped on
+    /tunnel/measured_speed (vector.x [m/s]); the sim stands in for that bridge when asked."""
+    params = {'sim.tau_s': 0.3, 'wind_source': 'speed', 'sim.publish_measured_speed': True,
+              'watchdog_timeout_s': 0.0}
+    with NodeProcess('flap_motor', 'tunnel_node', params), Probe('speed_probe') as probe:
+        from geometry_msgs.msg import Vector3Stamped
+        states = probe.collect(TunnelState, '/tunnel/state', qos.STATE)
+        speeds = probe.collect(Vector3Stamped, '/tunnel/measured_speed', qos.STATE)
+        wait_for(lambda: states and states[-1].fault == '', 30, 'a measured speed')
+        assert states[-1].wind_speed_source == 'speed'
+        assert probe.call(SetWindSpeed, '/tunnel/set_wind_speed',
+                          SetWindSpeed.Request(wind_speed_mps=3.0)).success
+        wait_for(lambda: states[-1].wind_speed_setpoint_mps == 3.0 and states[-1].at_setpoint, 30,
+                 'at_setpoint on the measured speed')
+        assert states[-1].wind_speed_mps == pytest.approx(3.0, abs=0.05)
+        wait_for(lambda: speeds and abs(speeds[-1].vector.x - 3.0) < 0.05, 30,
+                 'the sim bridge publishing the speed')
+
+
+def test_wind_source_speed_without_a_publisher_says_what_is_missing():
+    params = {'wind_source': 'speed', 'watchdog_timeout_s': 0.0}
+    with NodeProcess('flap_motor', 'tunnel_node', params), Probe('nospeed_probe') as probe:
+        states = probe.collect(TunnelState, '/tunnel/state', qos.STATE)
+        wait_for(lambda: states, 30, '/tunnel/state')
+        assert 'nothing on /tunnel/measured_speed' in states[-1].fault
+        assert math.isnan(states[-1].wind_speed_mps) and not states[-1].at_setpoint

@@ -2,7 +2,8 @@
 
 Fan backends: ``sim`` (SimTunnel), ``manual`` (the operator sets the fan, ManualTunnel) and
 ``abb`` (AbbFan; m/s -> rpm through the FanCalibration). Wind sources: ``sim`` (the sim fan's
-speed), ``pitot`` (PitotWind), ``operator`` (the value the operator confirms) and ``setpoint``
+speed), ``pitot`` (PitotWind), ``speed`` (MeasuredSpeed: the tunnel program's own measured
+speed), ``operator`` (the value the operator confirms) and ``setpoint``
 (no measurement: the commanded speed, never ``at_setpoint``).
 
 Whenever ``fault`` is non-empty the reported wind speed is NaN: nothing downstream may take a
@@ -25,7 +26,7 @@ from flap_motor.pitot import PitotWind
 from flap_motor.watchdog import Watchdog
 
 NS = 1_000_000_000
-WIND_SOURCES = ('sim', 'pitot', 'operator', 'setpoint')
+WIND_SOURCES = ('sim', 'pitot', 'speed', 'operator', 'setpoint')
 
 
 @dataclass
@@ -53,8 +54,9 @@ class TunnelController:
         if wind_source == 'sim' and backend != 'sim':
             raise ValueError(f'wind_source sim needs backend sim (backend is {backend}): a real fan '
                              'needs a measured wind (pitot or operator) or, knowingly, setpoint')
-        if wind_source == 'pitot' and pitot is None:
-            raise ValueError('wind_source pitot needs a PitotWind')
+        if wind_source in ('pitot', 'speed') and pitot is None:
+            raise ValueError(f'wind_source {wind_source} needs its measurement (PitotWind or '
+                             'MeasuredSpeed)')
         if backend == 'abb' and (calibration is None or not isinstance(fan, AbbFan)):
             raise ValueError('backend abb needs an AbbFan and a fan calibration table '
                              '(abb.calibration_file)')
@@ -231,13 +233,13 @@ class TunnelController:
         if self.source == 'sim':
             u = model_u
             at = abs(u - self.setpoint) <= self.band
-        elif self.source == 'pitot':
+        elif self.source in ('pitot', 'speed'):
             u, stale = self.pitot.speed(t_ns, air.density_kgpm3)
             fault = fault or stale
             at = not stale and at_ref and not waiting and abs(u - self.setpoint) <= self.band
             if not stale and at_ref and not waiting and not at and self.backend == 'abb' \
                     and self._last_abb is not None and self._last_abb.at_reference:
-                warnings.append(f'the drive is at its reference but the pitot reads {u:.2f} m/s for '
+                warnings.append(f'the drive is at its reference but the {self.source} reads {u:.2f} m/s for '
                                 f'a setpoint of {self.setpoint:.2f} m/s: recalibrate the fan table')
         elif self.source == 'operator':
             u = self._confirmed if self._confirmed is not None else math.nan

@@ -18,6 +18,7 @@ from flap_msgs.srv import SetWindSpeed
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
+from geometry_msgs.msg import Vector3Stamped
 from sensor_msgs.msg import FluidPressure, Temperature
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
@@ -33,6 +34,7 @@ from flap_motor.air import AirState
 from flap_motor.backends.abb_fan import AbbConfig, AbbFan
 from flap_motor.fan_calibration import CalibrationError, FanCalibration
 from flap_motor.limits import LimitError, TunnelLimits
+from flap_motor.measured_speed import TUNNEL_MEASURED_SPEED, MeasuredSpeed
 from flap_motor.pitot import PitotWind
 from flap_motor.tunnel import ManualTunnel, SimTunnel
 from flap_motor.tunnel_controller import TunnelController
@@ -49,8 +51,13 @@ class TunnelNode(Node):
                               '(operator sets the fan, confirms via /tunnel/confirm) | abb (the '
                               "lab's ABB drive, Modbus TCP)", choices=('sim', 'manual', 'abb'))
         source = d('wind_source', '', 'what the reported wind speed is: pitot (/tunnel/dynamic_pressure)'
-                   ' | operator (confirmed value) | setpoint (NOT measured) | sim; default sim for '
-                   'backend sim, required otherwise', choices=('', 'sim', 'pitot', 'operator', 'setpoint'))
+                   f' | speed (the tunnel program\'s measured speed on {TUNNEL_MEASURED_SPEED}, '
+                   'geometry_msgs/Vector3Stamped, vector.x [m/s]) | operator (confirmed value) | '
+                   'setpoint (NOT measured) | sim; default sim for backend sim, required otherwise',
+                   choices=('', 'sim', 'pitot', 'speed', 'operator', 'setpoint'))
+        self.sim_speed = d('sim.publish_measured_speed', False, 'backend sim only: publish the sim '
+                           f'fan\'s speed on {TUNNEL_MEASURED_SPEED} as a tunnel program\'s bridge '
+                           'would (for wind_source speed on the sim)')
         max_u = declare(self, 'max_wind_speed_mps', 6.0, 'highest freestream speed accepted [m/s] '
                         '(applied at once; refused while the setpoint is above it)', range=(0.1, 6.0))
         tau = d('sim.tau_s', 2.0, 'sim fan spin-up time constant [s]', range=(0.01, 120.0))
@@ -62,7 +69,7 @@ class TunnelNode(Node):
                         'is not published [Pa]', range=(50000.0, 120000.0))
         air_timeout = d('air_timeout_s', 10.0, 'a temperature/static pressure reading older than '
                         'this is not used (the parameter stands in) [s]', range=(0.1, 3600.0))
-        wind_timeout = d('wind_timeout_s', 2.0, 'no /tunnel/dynamic_pressure for this long: the '
+        wind_timeout = d('wind_timeout_s', 2.0, 'no /tunnel/dynamic_pressure (or measured speed) for this long: the '
                          'wind speed is unknown (fault, NaN) [s]', range=(0.05, 60.0))
         neg_q = d('pitot.negative_limit_pa', 20.0, 'dynamic pressure below minus this is a fault '
                   '(swapped tubes, bad zero); above it, q < 0 reads as 0 m/s [Pa]', range=(0.0, 1000.0))
@@ -100,6 +107,7 @@ class TunnelNode(Node):
             if self.backend_name != 'sim':
                 raise ParameterError(f'tunnel_node: backend {self.backend_name} needs wind_source: '
                                      'pitot (a pitot-static probe on /tunnel/dynamic_pressure), '
+                                     f'speed (the tunnel program\'s speed on {TUNNEL_MEASURED_SPEED}), '
                                      'operator (the operator confirms the speed) or setpoint '
                                      '(no measurement: trials are marked "wind speed not measured")')
             source = 'sim'
@@ -108,7 +116,10 @@ class TunnelNode(Node):
             limits = TunnelLimits(max_wind_speed_mps=max_u)
             air = AirState(temperature_k, pressure_pa, air_timeout)
             pitot = PitotWind(wind_timeout, neg_q, topics.TUNNEL_DYNAMIC_PRESSURE) \
-                if source == 'pitot' else None
+                if source == 'pitot' else MeasuredSpeed(wind_timeout) if source == 'speed' else None
+            if self.sim_speed and self.backend_name != 'sim':
+                raise ValueError('sim.publish_measured_speed needs backend sim: a simulated speed '
+                                 'is never published beside a real fan')
             calibration = None
             if self.backend_name == 'sim':
                 fan = SimTunnel(now, tau, band)
@@ -138,6 +149,9 @@ class TunnelNode(Node):
         self.create_subscription(Header, topics.relative(topics.MOTOR_HEARTBEAT), self._on_heartbeat, qos.STATE)
         sensor = qos_profile_sensor_data   # best effort: matches reliable and best-effort sensors
         self.create_subscription(FluidPressure, topics.relative(topics.TUNNEL_DYNAMIC_PRESSURE), self._on_q, sensor)
+        self.create_subscription(Vector3Stamped, topics.relative(TUNNEL_MEASURED_SPEED), self._on_speed, sensor)
+        self.pub_speed = (self.create_publisher(Vector3Stamped, topics.relative(TUNNEL_MEASURED_SPEED),
+                                                qos.STATE) if self.sim_speed else None)
         self.create_subscription(FluidPressure, topics.relative(topics.TUNNEL_STATIC_PRESSURE), self._on_p, sensor)
         self.create_subscription(Temperature, topics.relative(topics.TUNNEL_TEMPERATURE), self._on_t, sensor)
         self._tick_now = None
@@ -215,8 +229,12 @@ class TunnelNode(Node):
     def _on_heartbeat(self, _msg: Header) -> None:
         self.ctl.heartbeat(self._now_ns())
 
+    def _on_speed(self, msg: Vector3Stamped) -> None:
+        if isinstance(self.ctl.pitot, MeasuredSpeed):
+            self.ctl.pitot.on_speed(self._now_ns(), msg.vector.x)
+
     def _on_q(self, msg: FluidPressure) -> None:
-        if self.ctl.pitot is not None:
+        if isinstance(self.ctl.pitot, PitotWind):
             self.ctl.pitot.on_dynamic_pressure(self._now_ns(), msg.fluid_pressure)
 
     def _complain(self, text) -> None:
@@ -232,6 +250,12 @@ class TunnelNode(Node):
     # -- periodic -----------------------------------------------------------------------------
     def _tick(self) -> None:
         t = self._now_ns()
+        if self.pub_speed is not None:     # the sim stands in for a tunnel program's bridge
+            m = Vector3Stamped()
+            m.header.stamp.sec, m.header.stamp.nanosec = ns_to_sec_nanosec(t)
+            m.header.frame_id = 'tunnel'
+            m.vector.x = float(self.ctl.fan.speed(t))
+            self.pub_speed.publish(m)
         r = self.ctl.tick(t)
         self._emit(r.logs)
         a = r.air
@@ -265,7 +289,9 @@ class TunnelNode(Node):
                   'air_density_kgpm3': f'{r.air.density_kgpm3:.4f}', 'air_density_source': r.air.source,
                   'watchdog_armed': ctl.watchdog.armed,
                   'heartbeat_age_s': f'{ctl.watchdog.age_s(self._now_ns()):.3f}'}
-        if ctl.pitot is not None:
+        if isinstance(ctl.pitot, MeasuredSpeed):
+            values['measured_speed_age_s'] = f'{ctl.pitot.age_s(self._now_ns()):.2f}'
+        if isinstance(ctl.pitot, PitotWind):
             values['dynamic_pressure_pa'] = f'{ctl.pitot.q_pa:.2f}'
             values['dynamic_pressure_age_s'] = f'{ctl.pitot.age_s(self._now_ns()):.2f}'
         values.update({f'fan.{k}': v for k, v in r.fan.items()})
