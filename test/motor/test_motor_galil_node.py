@@ -11,7 +11,7 @@ from rosproc import ROOT, NodeProcess, Probe, wait_for
 from diagnostic_msgs.msg import DiagnosticArray
 from flap_common.ros import qos
 from flap_common.timeutil import stamp_to_ns
-from flap_msgs.msg import WingState, Wingbeat
+from flap_msgs.msg import TrialEvent, WingState, Wingbeat
 from flap_msgs.srv import SetPitch, SetWingbeat
 from std_srvs.srv import Trigger
 
@@ -242,5 +242,28 @@ def test_an_unreachable_akd_does_not_slow_the_wingbeat_loop():
             akd.hang(False)
     finally:
         akd.hang(False)
+        galil.close()
+        akd.close()
+
+
+def test_trigger_output_marks_the_averaging_window():
+    """galil.trigger_output (the lab's output 1): SB at the window's START, CB at its END."""
+    galil = GalilEmulator()
+    akd = AkdEmulator(position_counts=-OFFSET)
+    try:
+        with lab_node(galil.port, akd.port) as node, Probe('trigger_probe') as probe:
+            states = probe.collect(WingState, '/motor/state', qos.STATE)
+            wait_for(lambda: states, 60, '/motor/state')
+            assert galil.outputs.get(1) == 0, 'cleared at connect'
+            pub = probe.node.create_publisher(TrialEvent, '/sweep/events', qos.EVENTS)
+            wait_for(lambda: probe.node.count_subscribers('/sweep/events') >= 1, 30,
+                     'motor_node subscribed to /sweep/events')
+            pub.publish(TrialEvent(event=TrialEvent.START, sweep_id='t'))
+            wait_for(lambda: galil.outputs.get(1) == 1, 30, 'SB 1 at START')
+            pub.publish(TrialEvent(event=TrialEvent.END, sweep_id='t'))
+            wait_for(lambda: galil.outputs.get(1) == 0, 30, 'CB 1 at END')
+            assert [lvl for _t, n, lvl in galil.output_log if n == 1] == [0, 1, 0]
+            assert node.alive()
+    finally:
         galil.close()
         akd.close()

@@ -92,6 +92,9 @@ def test_a_sweep_runs_on_the_lab_backends_against_the_emulators(tmp_path):
             for t in tares:
                 assert not akd.enabled_at(stamp_to_ns(t.header.stamp) / 1e9), \
                     'the AKD was enabled during a tare'
+            # the lab's hardware trigger: output 1 high for each of the four windows
+            levels = [lvl for _t, n, lvl in galil.output_log if n == 1]
+            assert levels.count(1) == 4 and levels[-1] == 0, levels
             assert galil.refused() == [] and akd.refusals == []
             assert galil.axis('B').tp() == 0, 'the stepper has no encoder: TD counted the beats'
     finally:

@@ -45,6 +45,10 @@
     galil.encoder_counts_per_wingbeat: 0.0
     galil.estop_input: 0              # confirm on the rig: no e-stop input is wired in the lab's code
     galil.estop_active_low: true
+    galil.trigger_output: 1           # flapping_commands.dmc: SB 1 / CB 1 around the window; wired
+                                      # to the DAQ's AI6 (recording it there is daq_node's side)
+    galil.motion_lease_s: 0.0         # 0 = watchdog_timeout_s: the axis stops by itself within
+                                      # 2 s + f / (2 a) if motor_node dies (docs/rig.md)
     akd.host: 192.168.1.202
     akd.port: 502
     akd.unit_id: 1

@@ -318,6 +318,12 @@ class GalilMotor:
     def set_pitch(self, t_ns: int, pitch_rad: float) -> None:
         self.pitch.command(t_ns, pitch_rad)
 
+    def trigger(self, output: int, high: bool) -> None:
+        """The lab's hardware trigger: digital output ``output`` set (SB) or cleared (CB); the
+        DAQ records it on an analog input. Raises on a device error."""
+        self._require_link()
+        self.client.command(f'{"SB" if high else "CB"} {int(output)}')
+
     # -- read back ----------------------------------------------------------------------------
     def poll(self, t_ns: int) -> MotorReading:
         if self._lost:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import time
 
-from flap_msgs.msg import WingState, Wingbeat
+from flap_msgs.msg import TrialEvent, WingState, Wingbeat
 from flap_msgs.srv import SetPitch, SetWingbeat
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -106,6 +106,17 @@ class MotorNode(Node):
         self.create_service(Trigger, topics.relative(topics.MOTOR_ESTOP), self._on_estop)
         self.create_service(Trigger, topics.relative(topics.MOTOR_RESET), self._on_reset)
         self.create_service(Trigger, topics.relative(MOTOR_CONFIRM_PITCH), self._on_confirm_pitch)
+        self.trigger_output = 0
+        if p['backend'] == 'galil':
+            self.trigger_output = self._ro(
+                'galil.trigger_output', 1, 'digital output set (SB) while a trial\'s averaging '
+                f'window is open ({topics.SWEEP_EVENTS} START .. END/ABORT) and cleared (CB) at its '
+                'end, for the DAQ to record on an analog input (the lab: output 1 to AI6); 0 = off',
+                range=(0, 96))
+        if self.trigger_output:
+            self._trigger(False, 'connect')
+            self.create_subscription(TrialEvent, topics.relative(topics.SWEEP_EVENTS),
+                                     self._on_trial_event, qos.EVENTS)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._last_tick = None
         self._index = 0
@@ -353,6 +364,17 @@ class MotorNode(Node):
             else:
                 self.get_logger().info(text)
 
+    def _on_trial_event(self, msg: TrialEvent) -> None:
+        self._trigger(msg.event == TrialEvent.START, f'window event {msg.event} of '
+                      f'{msg.spec.trial_id}')
+
+    def _trigger(self, high: bool, why: str) -> None:
+        try:
+            self.ctl.backend.trigger(self.trigger_output, high)
+        except Exception as exc:   # the trigger is a record, not a safety function: a WARN
+            self.get_logger().warn(f'galil.trigger_output {self.trigger_output}: '
+                                   f'{"SB" if high else "CB"} failed ({why}): {exc}')
+
     def _on_heartbeat(self, _msg: Header) -> None:
         self.ctl.heartbeat(self._now_ns())
 
@@ -470,6 +492,8 @@ class MotorNode(Node):
                 break
         else:
             log.error('shutdown: the wings did not report stopped in time; CHECK THE MOTOR')
+        if self.trigger_output:
+            self._trigger(False, 'shutdown')
         try:
             self.ctl.backend.close()
         except Exception as exc:
