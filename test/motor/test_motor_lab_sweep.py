@@ -102,3 +102,64 @@ def test_a_sweep_runs_on_the_lab_backends_against_the_emulators(tmp_path):
             p.stop(timeout=30)
         galil.close()
         akd.close()
+
+
+def test_a_pitch_arm_fault_mid_trial_suspends_the_sweep(tmp_path):
+    """The AKD is disabled during the trial; the arm sinking (a drive fault, a slipping brake)
+    is seen by the supervision, the motor latches FAULT and the sweep suspends, naming it."""
+    import threading
+
+    from flap_msgs.msg import SweepStatus
+    from flap_sweep.ros.sweep_client import run_sweep
+    galil = GalilEmulator()
+    akd = AkdEmulator(position_counts=-OFFSET)
+    args = ['--ros-args', '--params-file', str(ROOT / 'config' / 'lab_rig.yaml'),
+            '-p', 'galil.host:=127.0.0.1', '-p', f'galil.port:={galil.port}',
+            '-p', 'akd.host:=127.0.0.1', '-p', f'akd.port:={akd.port}',
+            '-p', 'pitch_settle_s:=0.2']
+    procs = [NodeProcess('flap_motor', 'tunnel_node', {'sim.tau_s': 0.2}),
+             NodeProcess('flap_motor', 'motor_node', extra_args=args),
+             NodeProcess('flap_daq', 'daq_node', {'sample_rate_hz': 1000.0, 'block_rate_hz': 20.0,
+                                                  'tare_samples': 200})]
+    plan = tmp_path / 'labrig.yaml'
+    plan.write_text(PLAN.replace('n_wingbeats: 3', 'n_wingbeats: 40')
+                    .replace('gliding_window_s: 0.5', 'gliding_window_s: 20.0'))
+    outcome = {}
+    try:
+        for p in procs:
+            p.start()
+        with Probe('akd_fault_probe', events_executor=False) as probe:
+            states = probe.collect(WingState, '/motor/state', qos.STATE)
+            events = probe.collect(TrialEvent, '/sweep/events', qos.EVENTS)
+            status = probe.collect(SweepStatus, '/sweep/status', qos.LATCHED)
+            wait_for(lambda: len(states) > 5, 60, '/motor/state (galil + akd)')
+            with NodeProcess('flap_sweep', 'sweep_node', {'journal_dir': str(tmp_path),
+                                                          'startup_timeout_s': 60.0}) as sweep:
+                wait_for(lambda: probe.node.count_publishers('/sweep/events') >= 1, 60,
+                         'the /sweep/events publisher')
+
+                def go():
+                    try:
+                        outcome['result'] = run_sweep(plan_path=str(plan), timeout_s=400,
+                                                      on_feedback=None)
+                    except Exception as exc:     # the sweep node is stopped below
+                        outcome['error'] = exc
+                runner = threading.Thread(target=go, daemon=True)
+                runner.start()
+                wait_for(lambda: any(e.event == TrialEvent.START for e in events), 120,
+                         'the first trial running')
+                assert not akd.enabled, 'the drive is disabled while the trial runs'
+                akd.inject_fault(droop_counts_per_s=0.5 * CPD)     # the arm sinks 0.5 deg/s
+                wait_for(lambda: status and 'pitch arm' in status[-1].suspend_reason, 60,
+                         'the sweep suspended on the pitch arm')
+                assert 'drifted' in status[-1].suspend_reason
+                assert states[-1].mode == WingState.FAULT
+                assert not [e for e in events if e.event == TrialEvent.END], \
+                    'the faulted trial did not complete'
+                assert 'result' not in outcome, 'the sweep holds, it did not finish'
+            runner.join(timeout=60)
+    finally:
+        for p in reversed(procs):
+            p.stop(timeout=30)
+        galil.close()
+        akd.close()
