@@ -78,7 +78,7 @@ def test_limit_switch_is_a_fault_and_holds(emu):
 def test_drive_fault_stops_the_move_and_refuses_writes(emu):
     arm = make_arm(emu)
     arm.command(time.monotonic_ns(), math.radians(12.0))
-    time.sleep(0.1)
+    update_until(arm, lambda t, f: emu.moving, 30, 'the move running (sent by the I/O thread)')
     emu.inject_fault()
     faults = update_until(arm, lambda t, f: f, 30, 'the move ended outside tolerance')
     assert 'outside akd.tolerance_deg' in faults[0]
