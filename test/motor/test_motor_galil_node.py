@@ -11,7 +11,7 @@ from rosproc import ROOT, NodeProcess, Probe, wait_for
 from diagnostic_msgs.msg import DiagnosticArray
 from flap_common.ros import qos
 from flap_common.timeutil import stamp_to_ns
-from flap_msgs.msg import WingState, Wingbeat
+from flap_msgs.msg import TrialEvent, WingState, Wingbeat
 from flap_msgs.srv import SetPitch, SetWingbeat
 from std_srvs.srv import Trigger
 
@@ -48,7 +48,7 @@ def test_lab_rig_run_and_faults_against_the_emulators():
             # pitch: the measured angle from the AKD position register, not the setpoint
             resp = call(SetPitch, '/motor/set_pitch', SetPitch.Request(pitch_rad=math.radians(6)))
             assert resp.success, resp.message
-            assert akd.written('MT.P') == [round(6 * CPD)]
+            wait_for(lambda: akd.written('MT.P') == [round(6 * CPD)], 10, 'the AKD move')
             wait_for(lambda: abs(math.degrees(states[-1].pitch_rad) - 6) < 0.05, 60,
                      'the AKD arm at 6 deg')
             assert any(0.01 < math.degrees(s.pitch_rad) < 5.9 for s in states), \
@@ -58,7 +58,8 @@ def test_lab_rig_run_and_faults_against_the_emulators():
             resp = call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=2.0))
             assert resp.success, resp.message
             assert galil.sent('ACB=')[-1] == f'ACB={3 * 51200}'
-            assert galil.sent('JGB=')[-1] == 'JGB=102400'
+            assert galil.sent('SPB=')[-1] == 'SPB=102400' and not galil.sent('JG'), \
+                'a finite move (PR renewed by IP), never an unbounded jog'
             wait_for(lambda: states[-1].mode == WingState.RUNNING, 60, 'RUNNING at 2 Hz')
             assert states[-1].frequency_hz == pytest.approx(2.0, rel=0.01)
             assert states[-1].at_setpoint
@@ -89,9 +90,9 @@ def test_lab_rig_run_and_faults_against_the_emulators():
             wait_for(lambda: states[-1].mode == WingState.FAULT, 60, 'FAULT on the lost link')
             assert 'connection lost' in states[-1].fault
             assert not call(Trigger, '/motor/reset', Trigger.Request()).success
-            n_st = len(galil.sent('STB'))
+            n_st = galil.sent().count('ST')
             galil.offline = False
-            wait_for(lambda: len(galil.sent('STB')) > n_st, 60, 'ST after the reconnect')
+            wait_for(lambda: galil.sent().count('ST') > n_st, 60, 'ST after the reconnect')
             wait_for(lambda: call(Trigger, '/motor/reset', Trigger.Request()).success, 60,
                      'reset after the reconnect')
             assert not galil.axis('B').profiling, 'the axis was stopped before the reset'
@@ -177,3 +178,92 @@ def test_unreachable_galil_is_a_clear_start_error():
     assert node.wait(60) == 2
     assert 'cannot start the Galil backend' in node.log() and 'galil.host' in node.log()
     node.stop()
+
+
+def test_kill_9_while_flapping_the_axis_stops_by_itself_within_the_bound():
+    """No lease inside motor_node can help here: the controller's own finite move must."""
+    import signal
+    galil = GalilEmulator()
+    akd = AkdEmulator(position_counts=-OFFSET)
+    lease, f, a = 1.5, 5.0, 3.0
+    bound = lease + f / (2 * (int(a * 51200) // 1024 * 1024 / 51200))
+    try:
+        with lab_node(galil.port, akd.port, f'galil.motion_lease_s:={lease}') as node, \
+                Probe('kill_probe') as probe:
+            states = probe.collect(WingState, '/motor/state', qos.STATE)
+            wait_for(lambda: states, 60, '/motor/state')
+            assert f'within {bound:.2f} s' in node.log(), 'the bound is stated at start'
+            resp = probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=f))
+            assert resp.success, resp.message
+            wait_for(lambda: states[-1].mode == WingState.RUNNING, 60, 'RUNNING at 5 Hz')
+            assert not galil.sent('JG'), 'no unbounded jog'
+            t_kill = galil.time()
+            node.send_signal(signal.SIGKILL)
+            node.wait(30)
+            wait_for(lambda: not galil.axis('B').profiling, 30, 'the axis at rest')
+            ax = galil.axis('B')
+            assert ax.stopped_at - t_kill <= bound, (ax.stopped_at - t_kill, bound)
+            assert ax.sc == 1, 'it ran out its move (no ST from anyone)'
+    finally:
+        galil.close()
+        akd.close()
+
+
+def test_an_unreachable_akd_does_not_slow_the_wingbeat_loop():
+    """The AKD's Modbus I/O has its own thread: a drive that never answers (io_timeout_s per
+    request) leaves /motor/state at its rate and the wingbeat axis renewed."""
+    galil = GalilEmulator()
+    akd = AkdEmulator(position_counts=-OFFSET)
+    try:
+        with lab_node(galil.port, akd.port, 'akd.io_timeout_s:=1.0') as node, \
+                Probe('akd_hang_probe') as probe:
+            states = probe.collect(WingState, '/motor/state', qos.STATE)
+            wait_for(lambda: len(states) > 10, 60, '/motor/state')
+            assert probe.call(SetWingbeat, '/motor/set_wingbeat',
+                              SetWingbeat.Request(frequency_hz=2.0)).success
+            wait_for(lambda: states[-1].mode == WingState.RUNNING, 60, 'RUNNING')
+            n0 = len(states)
+            wait_for(lambda: len(states) > n0 + 400, 60, '400 states before the hang')
+            b = [stamp_to_ns(s.header.stamp) for s in states[n0:]]
+            baseline = (len(b) - 1) / ((b[-1] - b[0]) / 1e9)
+            akd.hang(True)
+            resp = probe.call(SetPitch, '/motor/set_pitch', SetPitch.Request(pitch_rad=0.05))
+            assert resp.success, 'a pitch command returns at once: the I/O thread sends it'
+            n0 = len(states)
+            wait_for(lambda: len(states) > n0 + 400, 60, '400 more states')
+            stamps = [stamp_to_ns(s.header.stamp) for s in states[n0:]]
+            span = (stamps[-1] - stamps[0]) / 1e9
+            rate = (len(stamps) - 1) / span
+            assert rate >= 100.0, (f'/motor/state at {rate:.1f} Hz while the AKD hangs (before the '
+                                   f'hang {baseline:.1f} Hz: below 100 too means an overloaded host)')
+            assert states[-1].mode in (WingState.RUNNING, WingState.FAULT)
+            assert not [f for f in (s.fault for s in states[n0:]) if 'motion lease' in f], \
+                'the wingbeat move was renewed throughout'
+            akd.hang(False)
+    finally:
+        akd.hang(False)
+        galil.close()
+        akd.close()
+
+
+def test_trigger_output_marks_the_averaging_window():
+    """galil.trigger_output (the lab's output 1): SB at the window's START, CB at its END."""
+    galil = GalilEmulator()
+    akd = AkdEmulator(position_counts=-OFFSET)
+    try:
+        with lab_node(galil.port, akd.port) as node, Probe('trigger_probe') as probe:
+            states = probe.collect(WingState, '/motor/state', qos.STATE)
+            wait_for(lambda: states, 60, '/motor/state')
+            assert galil.outputs.get(1) == 0, 'cleared at connect'
+            pub = probe.node.create_publisher(TrialEvent, '/sweep/events', qos.EVENTS)
+            wait_for(lambda: probe.node.count_subscribers('/sweep/events') >= 1, 30,
+                     'motor_node subscribed to /sweep/events')
+            pub.publish(TrialEvent(event=TrialEvent.START, sweep_id='t'))
+            wait_for(lambda: galil.outputs.get(1) == 1, 30, 'SB 1 at START')
+            pub.publish(TrialEvent(event=TrialEvent.END, sweep_id='t'))
+            wait_for(lambda: galil.outputs.get(1) == 0, 30, 'CB 1 at END')
+            assert [lvl for _t, n, lvl in galil.output_log if n == 1] == [0, 1, 0]
+            assert node.alive()
+    finally:
+        galil.close()
+        akd.close()

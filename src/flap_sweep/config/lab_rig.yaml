@@ -45,6 +45,10 @@
     galil.encoder_counts_per_wingbeat: 0.0
     galil.estop_input: 0              # confirm on the rig: no e-stop input is wired in the lab's code
     galil.estop_active_low: true
+    galil.trigger_output: 1           # flapping_commands.dmc: SB 1 / CB 1 around the window; wired
+                                      # to the DAQ's AI6 (recording it there is daq_node's side)
+    galil.motion_lease_s: 0.0         # 0 = watchdog_timeout_s: the axis stops by itself within
+                                      # 2 s + f / (2 a) if motor_node dies (docs/rig.md)
     akd.host: 192.168.1.202
     akd.port: 502
     akd.unit_id: 1
@@ -54,6 +58,7 @@
     akd.accel_rpmps: 1000.0
     akd.tolerance_deg: 0.05
     akd.timeout_s: 30.0
+    akd.disable_while_measuring: true # Pitch_disable.m before the tare and trial (run_trials.m)
 # tunnel_node: values from the lab's Flapperoo/VFD/*.m; items marked CONFIRM are not known from it.
 /**/tunnel_node:
   ros__parameters:
@@ -79,7 +84,9 @@
       timeout_s: 0.5
       start_timeout_s: 5.0
       step_s: 0.3                   # VFD_start.m pauses 0.3 s between 1150, 1030, 1151
-      comm_fault_time_s: 0.0        # CONFIRM the drive model's 3018/3019, then set 3.0
+      comm_fault_time_s: 3.0        # 3018 COMM FAULT FUNC = 1 (FAULT), 3019 = 3 s, read back at
+                                    # connect: if tunnel_node dies the drive trips within 3 s (+ the
+                                    # coast-down); a drive that refuses them is a WARN (docs/rig.md)
 /**/recorder_node:
   ros__parameters:
     storage: mcap

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import time
 
-from flap_msgs.msg import WingState, Wingbeat
+from flap_msgs.msg import TrialEvent, WingState, Wingbeat
 from flap_msgs.srv import SetPitch, SetWingbeat
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -106,6 +106,17 @@ class MotorNode(Node):
         self.create_service(Trigger, topics.relative(topics.MOTOR_ESTOP), self._on_estop)
         self.create_service(Trigger, topics.relative(topics.MOTOR_RESET), self._on_reset)
         self.create_service(Trigger, topics.relative(MOTOR_CONFIRM_PITCH), self._on_confirm_pitch)
+        self.trigger_output = 0
+        if p['backend'] == 'galil':
+            self.trigger_output = self._ro(
+                'galil.trigger_output', 1, 'digital output set (SB) while a trial\'s averaging '
+                f'window is open ({topics.SWEEP_EVENTS} START .. END/ABORT) and cleared (CB) at its '
+                'end, for the DAQ to record on an analog input (the lab: output 1 to AI6); 0 = off',
+                range=(0, 96))
+        if self.trigger_output:
+            self._trigger(False, 'connect')
+            self.create_subscription(TrialEvent, topics.relative(topics.SWEEP_EVENTS),
+                                     self._on_trial_event, qos.EVENTS)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._last_tick = None
         self._index = 0
@@ -214,8 +225,15 @@ class MotorNode(Node):
                             range=(0.001, 5.0)),
             timeout_s=d('akd.timeout_s', dflt.timeout_s, 'a move not complete after this is a '
                         'FAULT [s]', range=(1.0, 600.0)),
-            io_timeout_s=d('akd.io_timeout_s', dflt.io_timeout_s, 'Modbus reply timeout [s]',
-                           range=(0.05, 10.0)))
+            io_timeout_s=d('akd.io_timeout_s', dflt.io_timeout_s, 'Modbus reply timeout [s] '
+                           '(the I/O runs in its own thread: it never holds up the wingbeat loop)',
+                           range=(0.05, 10.0)),
+            disable_while_measuring=d('akd.disable_while_measuring', dflt.disable_while_measuring,
+                                      'as the lab does: disable the drive (DRV.DIS) once the arm '
+                                      'has arrived and settled, before it is reported settled '
+                                      '(tare, trial); enable it (DRV.EN) before the next move. '
+                                      'The angle is still read and a drift beyond '
+                                      'akd.tolerance_deg is a FAULT'))
         try:
             return AkdPitchArm(cfg, settle, now)
         except (AkdError, OSError, ValueError) as exc:
@@ -232,11 +250,15 @@ class MotorNode(Node):
                 'pitch (sign = direction)', range=(-1e9, 1e9))
         zero = d('galil.pitch_zero_counts', 0.0, 'pitch axis position [counts] at alpha = 0',
                  range=(-1e12, 1e12))
+        tol = d('galil.pitch_tolerance_deg', 0.05, 'a pitch move is complete when the axis stands '
+                'with TP within this of the target and SC not an error stop [deg]',
+                range=(0.001, 5.0))
         if not axis or axis == self.get_parameter('galil.axis').value:
             raise ParameterError('motor_node: pitch_backend galil needs galil.pitch_axis, an axis '
                                  'other than the wingbeat axis galil.axis')
         try:
-            return GalilPitchAxis(client, axis, cpr, zero, limits.pitch_rate_radps, settle, now)
+            return GalilPitchAxis(client, axis, cpr, zero, limits.pitch_rate_radps, settle, now,
+                                  tolerance_rad=math.radians(tol))
         except (OSError, GalilError, RuntimeError, ValueError) as exc:
             raise ParameterError(f'motor_node: cannot start the Galil pitch axis {axis}: {exc}') from exc
 
@@ -284,15 +306,30 @@ class MotorNode(Node):
         estop_in = d('galil.estop_input', 0, 'digital input of the hardware e-stop, polled every '
                      'tick; 0 = none', range=(0, 96))
         estop_low = d('galil.estop_active_low', True, 'the e-stop input reads 0 when pressed')
+        lease = d('galil.motion_lease_s', 0.0, 'the flapping move\'s target is kept at most this '
+                  'much motion ahead (PR renewed by IP): if motor_node or its host dies, the axis '
+                  'stops by itself within this + f / (2 acceleration); 0 = watchdog_timeout_s '
+                  '(2 s while the watchdog is disabled) [s]', range=(0.0, 60.0))
+        lease = lease or self.get_parameter('watchdog_timeout_s').value or 2.0
         try:
-            return GalilMotor(client, axis=axis, counts_per_wingbeat=counts * gear,
-                              top_counts=top, kinematics=kin, pitch=pitch, t_ns=now,
-                              park_speed_hz=park, config=cfg, encoder_counts_per_wingbeat=enc,
-                              estop_input=estop_in, estop_active_low=estop_low)
+            motor = GalilMotor(client, axis=axis, counts_per_wingbeat=counts * gear,
+                               top_counts=top, kinematics=kin, pitch=pitch, t_ns=now,
+                               park_speed_hz=park, config=cfg, encoder_counts_per_wingbeat=enc,
+                               estop_input=estop_in, estop_active_low=estop_low, lease_s=lease)
         except (OSError, GalilError, ValueError) as exc:
             raise ParameterError(f'motor_node: cannot start the Galil backend at {client.host}:'
                                  f'{client.port}: {exc}; check galil.host/galil.port and the '
                                  'controller') from exc
+        f_max = self.get_parameter('max_frequency_hz').value
+        a = self.get_parameter('acceleration_hzps').value
+        try:
+            bound = f'{motor.motion_bound_s(f_max, a):.2f} s'
+        except ValueError as exc:
+            bound = f'unknown ({exc})'
+        self.get_logger().info(
+            f'Galil motion lease {lease:g} s: if motor_node or its host dies while flapping, the '
+            f'axis decelerates to rest by itself within {bound} (at {f_max:g} Hz, {a:g} Hz/s)')
+        return motor
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         """Run-time changes: only the limits, applied at once; everything else is read-only."""
@@ -327,6 +364,17 @@ class MotorNode(Node):
             else:
                 self.get_logger().info(text)
 
+    def _on_trial_event(self, msg: TrialEvent) -> None:
+        self._trigger(msg.event == TrialEvent.START, f'window event {msg.event} of '
+                      f'{msg.spec.trial_id}')
+
+    def _trigger(self, high: bool, why: str) -> None:
+        try:
+            self.ctl.backend.trigger(self.trigger_output, high)
+        except Exception as exc:   # the trigger is a record, not a safety function: a WARN
+            self.get_logger().warn(f'galil.trigger_output {self.trigger_output}: '
+                                   f'{"SB" if high else "CB"} failed ({why}): {exc}')
+
     def _on_heartbeat(self, _msg: Header) -> None:
         self.ctl.heartbeat(self._now_ns())
 
@@ -345,20 +393,15 @@ class MotorNode(Node):
         return resp
 
     def _log_prompts(self) -> None:
-        prompts = getattr(self.ctl.backend.pitch, 'prompts', None)
+        prompts = self.ctl.backend.pitch.prompts
         while prompts:
             self.get_logger().warn(prompts.pop(0))
 
     def _on_confirm_pitch(self, _req, resp):
-        confirm = getattr(self.ctl.backend.pitch, 'confirm', None)
-        if confirm is None:
-            resp.success, resp.message = False, (f'pitch_backend is {self.pitch_backend}: only the '
-                                                 'manual pitch arm is confirmed by the operator')
-        else:
-            try:
-                resp.success, resp.message = True, confirm(self._now_ns())
-            except RuntimeError as exc:
-                resp.success, resp.message = False, str(exc)
+        try:
+            resp.success, resp.message = True, self.ctl.backend.pitch.confirm(self._now_ns())
+        except RuntimeError as exc:
+            resp.success, resp.message = False, f'pitch_backend is {self.pitch_backend}: {exc}'
         self._log([('info' if resp.success else 'warn', f'confirm_pitch: {resp.message}')])
         return resp
 
@@ -429,6 +472,7 @@ class MotorNode(Node):
             'hold': r.hold, 'estop_input': r.estop_input,
             'frequency_hz': f'{r.frequency_hz:.4f}', 'setpoint_hz': f'{r.frequency_setpoint_hz:.4f}',
             'pitch_rad': f'{r.pitch_rad:.4f}', 'watchdog_armed': wd.armed,
+            'motion_lease_s': f'{self.ctl.backend.lease_s:g}',
             'heartbeat_age_s': f'{wd.age_s(self._now_ns()):.3f}'})
 
     # -- shutdown -----------------------------------------------------------------------------
@@ -448,6 +492,8 @@ class MotorNode(Node):
                 break
         else:
             log.error('shutdown: the wings did not report stopped in time; CHECK THE MOTOR')
+        if self.trigger_output:
+            self._trigger(False, 'shutdown')
         try:
             self.ctl.backend.close()
         except Exception as exc:
