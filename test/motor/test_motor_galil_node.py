@@ -215,7 +215,7 @@ def test_an_unreachable_akd_does_not_slow_the_wingbeat_loop():
     galil = GalilEmulator()
     akd = AkdEmulator(position_counts=-OFFSET)
     try:
-        with lab_node(galil.port, akd.port, 'akd.io_timeout_s:=1.0') as node, \
+        with lab_node(galil.port, akd.port, 'akd.io_timeout_s:=1.0'), \
                 Probe('akd_hang_probe') as probe:
             states = probe.collect(WingState, '/motor/state', qos.STATE)
             wait_for(lambda: len(states) > 10, 60, '/motor/state')

@@ -134,7 +134,7 @@ def test_a_pitch_arm_fault_mid_trial_suspends_the_sweep(tmp_path):
             status = probe.collect(SweepStatus, '/sweep/status', qos.LATCHED)
             wait_for(lambda: len(states) > 5, 60, '/motor/state (galil + akd)')
             with NodeProcess('flap_sweep', 'sweep_node', {'journal_dir': str(tmp_path),
-                                                          'startup_timeout_s': 60.0}) as sweep:
+                                                          'startup_timeout_s': 60.0}):
                 wait_for(lambda: probe.node.count_publishers('/sweep/events') >= 1, 60,
                          'the /sweep/events publisher')
 
