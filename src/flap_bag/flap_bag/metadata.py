@@ -13,6 +13,8 @@ from typing import Any, Iterable, Optional
 
 import yaml
 
+from flap_bag.durable import fsync_dir
+
 METADATA = 'metadata.yaml'
 VERSION = 9
 
@@ -86,14 +88,27 @@ def render(files: list[FileInfo], storage: str, custom_data: Optional[dict[str, 
 
 
 def write_atomic(bag_dir: Path, data: dict[str, Any], fsync: bool = True) -> None:
-    """Write ``bag_dir/metadata.yaml`` so that readers see either the old or the new file."""
+    """Write ``bag_dir/metadata.yaml`` so that readers see either the old or the new file.
+
+    With ``fsync`` the new file is on disk when this returns (file fsync, rename, directory
+    fsync). A write that fails (a full disk) leaves the old file as it was.
+    """
     tmp = bag_dir / (METADATA + '.tmp')
-    with open(tmp, 'w', encoding='utf-8') as fh:
-        yaml.safe_dump(data, fh, sort_keys=False)
-        fh.flush()
-        if fsync:
-            os.fsync(fh.fileno())
+    try:
+        with open(tmp, 'w', encoding='utf-8') as fh:
+            yaml.safe_dump(data, fh, sort_keys=False)
+            fh.flush()
+            if fsync:
+                os.fsync(fh.fileno())
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
     os.replace(tmp, bag_dir / METADATA)
+    if fsync:
+        fsync_dir(bag_dir)
 
 
 def custom_data(bag_dir: Path) -> dict[str, str]:

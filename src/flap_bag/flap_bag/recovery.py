@@ -15,12 +15,14 @@ by at most one torn record. Recovery
    Foxglove and PlotJuggler get a normal file), moves it next to the other segments and
    returns its FileInfo for ``metadata.yaml``.
 
+Durable before the original goes: the recovered file is fsync'ed, renamed into the bag and the
+bag directory fsync'ed before the torn original is removed.
+
 SQLite3 segments are committed every ``flush_period_s``; SQLite's journal already makes
 a killed writer's file consistent, so recovery only counts what is in it.
 """
 from __future__ import annotations
 
-import os
 import shutil
 import sqlite3
 from pathlib import Path
@@ -31,9 +33,10 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.rosbag2.storage_mcap import McapReader
 from rosbags.typesys.store import Typestore
 
-from flap_bag.salvage import salvage_copy, torn_before_header
-
+from flap_bag import chunkcrc
+from flap_bag.durable import replace_durably
 from flap_bag.metadata import FileInfo, TopicCount
+from flap_bag.salvage import salvage_copy, torn_before_header
 
 
 def _rewrite_indexed(unindexed: Path, out_dir: Path, typestore: Typestore) -> Optional[FileInfo]:
@@ -46,6 +49,7 @@ def _rewrite_indexed(unindexed: Path, out_dir: Path, typestore: Typestore) -> Op
             return None
         writer = Writer(out_dir, version=9, storage_plugin=StoragePlugin.MCAP)
         writer.open()
+        chunkcrc.install(writer)
         new_conn = {}
         try:
             for conn in conns:
@@ -111,11 +115,37 @@ def recover_segment(partial_dir: Path, bag_dir: Path, typestore: Typestore) -> O
         info = _rewrite_indexed(repaired, work / name, typestore)
         if info is not None:
             info.path = f'{name}.mcap'
-            os.replace(work / name / f'{name}.mcap', bag_dir / info.path)
+            replace_durably(work / name / f'{name}.mcap', bag_dir / info.path)
     elif db3.exists():
         info = _sqlite_info(db3)
         if info is not None:
             info.path = f'{name}.db3'
-            os.replace(db3, bag_dir / info.path)
-    shutil.rmtree(partial_dir, ignore_errors=True)
+            replace_durably(db3, bag_dir / info.path)
+    shutil.rmtree(partial_dir, ignore_errors=True)    # the recovered file is on disk by now
+    return info
+
+
+def segment_info(path: Path, typestore: Typestore) -> Optional[FileInfo]:
+    """The FileInfo of a finished segment file (``path`` relative to its bag), read from the file:
+    for a segment metadata.yaml does not list. Raises if the file cannot be read."""
+    if path.suffix == '.db3':
+        info = _sqlite_info(path)
+    else:
+        reader = McapReader(path)
+        reader.open()
+        try:
+            counts: dict[int, int] = {}
+            start, end = 2**63 - 1, 0
+            for conn, t_ns, _ in reader.messages(list(reader.connections)):
+                counts[conn.id] = counts.get(conn.id, 0) + 1
+                start, end = min(start, t_ns), max(end, t_ns)
+            topics = [TopicCount(c.topic, c.msgtype, c.digest or typestore.hash_rihs01(c.msgtype),
+                                 dump_qos_v9(list(c.ext.offered_qos_profiles)), counts.get(c.id, 0))
+                      for c in reader.connections]
+        finally:
+            reader.close()
+        n = sum(counts.values())
+        info = FileInfo('', start, end, n, topics) if n else None
+    if info is not None:
+        info.path = path.name
     return info

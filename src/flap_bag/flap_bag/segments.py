@@ -22,6 +22,14 @@ A trial window is never split. Every new segment starts with the last message of
 latched topic (/rig/description, /ft/tare_offsets, /sweep/status) re-recorded with the
 segment's start time as bag timestamp, so every segment is analysable alone.
 
+Durable before done: with ``fsync`` (the default) a closed segment is fsync'ed, renamed into
+the bag, the bag directory fsync'ed, then metadata.yaml written the same way, and only then is
+a trial of that segment confirmed: a confirmed trial survives a power cut. The segment index
+comes from the files on disk as well as from metadata.yaml: a finished segment the metadata
+does not list (a kill between its rename and the metadata write) is listed again, never
+overwritten. custom_data (``flap.whole_trials``, ``flap.recovered``, ...) is read back when a
+bag is resumed and carried on. Every MCAP chunk carries its CRC32 (``flap_bag.chunkcrc``).
+
 Crash safety: every ``flush_period_s`` the open segment's pending MCAP chunk is written out
 and flushed (SQLite: committed). After a kill -9 the closed segments and metadata.yaml are
 intact; ``recover(BAG)`` (run automatically when a recorder starts on an existing bag, or
@@ -36,6 +44,11 @@ segment closes, ``on_trial_closed(TrialClosed)`` is called (the recorder republi
 event on /recorder/trials, latched, so the sweep completes the trial only then) and
 metadata.yaml lists it in custom_data ``flap.whole_trials``. A trial that started before the
 recorder did (a restart) or lost samples is never confirmed: the sweep redoes it.
+
+A write that fails (ENOSPC: the disk is full; any OSError) stops the recording cleanly: the
+open segment is left in .writing/ for recovery, nothing more is written or confirmed, the closed
+segments and metadata.yaml stay as they were (every confirmed trial readable), ``failed``
+holds the error and ``on_write_error(exc)`` is called once.
 
 Bag timestamps are receive times (as ``ros2 bag record``), made non-decreasing; message
 header stamps are untouched.
@@ -57,9 +70,11 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys.store import Typestore
 
 from flap_common.topics import FT_WRENCH, MOTOR_WINGBEAT, SWEEP_EVENTS
+from flap_bag import chunkcrc
 from flap_bag import metadata as bag_metadata
+from flap_bag.durable import fsync_dir, replace_durably
 from flap_bag.metadata import FileInfo, TopicCount
-from flap_bag.recovery import recover_segment
+from flap_bag.recovery import recover_segment, segment_info
 
 WRITING = '.writing'
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
@@ -178,14 +193,28 @@ def recover(bag_dir: Path, typestore: Typestore) -> list[FileInfo]:
         if info is not None:
             recovered.append(info)
             storage = storage or ('sqlite3' if info.path.endswith('.db3') else 'mcap')
-    shutil.rmtree(writing, ignore_errors=True)
     if recovered or files:
-        data = bag_metadata.render(files + recovered, storage or 'mcap',
-                                   {**bag_metadata.custom_data(bag_dir),
-                                    'flap.recovered': ','.join(f.path for f in recovered)},
+        custom = bag_metadata.custom_data(bag_dir)
+        earlier = [p for p in custom.get('flap.recovered', '').split(',') if p]
+        listed = {f.path for f in files}
+        data = bag_metadata.render(files + [f for f in recovered if f.path not in listed],
+                                   storage or 'mcap',
+                                   {**custom, 'flap.recovered': ','.join(
+                                       earlier + [f.path for f in recovered if f.path not in earlier])},
                                    base_topics=topics)
         bag_metadata.write_atomic(bag_dir, data)
+    shutil.rmtree(writing, ignore_errors=True)
     return recovered
+
+
+def segment_files(bag_dir: Path, name: str, ext: str) -> dict[int, Path]:
+    """The finished segment files ``<name>_<i><ext>`` in ``bag_dir``, by index."""
+    out = {}
+    for p in Path(bag_dir).glob(f'{name}_*{ext}'):
+        stem = p.name[len(name) + 1:-len(ext)]
+        if p.is_file() and stem.isdigit():
+            out[int(stem)] = p
+    return out
 
 
 class SegmentedBag:
@@ -199,11 +228,12 @@ class SegmentedBag:
     def __init__(self, bag_dir: Path, typestore: Typestore, *, storage: str = 'mcap',
                  segment_max_s: float = 60.0, flush_period_s: float = 1.0,
                  roll_delay_s: float = 0.5, roll_timeout_s: float = 10.0,
-                 sample_topic: str = FT_WRENCH, fsync: bool = False,
+                 sample_topic: str = FT_WRENCH, fsync: bool = True,
                  wingbeat_topic: str = MOTOR_WINGBEAT,
                  clock_ns: Callable[[], int] = time.time_ns, max_gap_periods: float = 5.0,
                  on_trial_closed: Optional[Callable[[TrialClosed], None]] = None,
-                 custom_data: Optional[Mapping[str, str]] = None) -> None:
+                 custom_data: Optional[Mapping[str, str]] = None,
+                 on_write_error: Optional[Callable[[OSError], None]] = None) -> None:
         if storage not in STORAGES:
             raise BagError(f'storage {storage!r} unknown: use one of {sorted(STORAGES)}')
         for name, value in (('segment_max_s', segment_max_s), ('flush_period_s', flush_period_s)):
@@ -225,6 +255,13 @@ class SegmentedBag:
         self.closed: list[FileInfo] = []
         self.base_topics: list[TopicCount] = []
         self.recovered: list[FileInfo] = []
+        self.relisted: list[FileInfo] = []            # finished segments metadata.yaml had lost
+        self.unreadable: list[str] = []               # segment files kept but not listed
+        self._earlier_whole = ''                      # flap.whole_trials of earlier recorder runs
+        self.failed: Optional[OSError] = None         # the write error that stopped the recording
+        self.dropped = 0                              # messages not written after it
+        self.on_write_error = on_write_error
+        self._closed_bytes = 0                        # bytes of the segments closed by this recorder
         self.counts: dict[str, int] = {}
         self.flushed_counts: dict[str, int] = {}   # counts already on disk (a kill -9 keeps them)
         self._latched_cache: dict[str, bytes] = {}
@@ -271,19 +308,44 @@ class SegmentedBag:
             if not self.bag_dir.is_dir():
                 raise BagError(f'{self.bag_dir} exists and is not a directory: choose another bag path')
             self.recovered = recover(self.bag_dir, self.typestore)
+            on_disk = segment_files(self.bag_dir, self.name, EXTENSIONS[self.storage])
             if (self.bag_dir / bag_metadata.METADATA).exists():
                 files, topics, storage = bag_metadata.load(self.bag_dir)
                 if storage != self.storage:
                     raise BagError(f'{self.bag_dir} holds {storage} segments; record with '
                                    f'storage:={storage} or choose a new bag path')
                 self.closed, self.base_topics = files, topics
-                self._segment_index = 1 + max(
-                    (self._index_of(f.path) for f in files), default=-1)
+                custom = bag_metadata.custom_data(self.bag_dir)
+                self._earlier_whole = custom.pop('flap.whole_trials', '')
+                self.custom_data = {**custom, **self.custom_data}
+            elif on_disk:
+                pass              # killed before the first metadata.yaml: its segments are listed below
             elif any(self.bag_dir.iterdir()):
                 raise BagError(f'{self.bag_dir} exists, is not empty and is not a bag (no '
                                'metadata.yaml): choose a new bag path')
+            self._relist(on_disk)
+            self._segment_index = 1 + max(
+                [self._index_of(f.path) for f in self.closed] + list(on_disk), default=-1)
         self.bag_dir.mkdir(parents=True, exist_ok=True)
         self._open_segment()
+
+    def _relist(self, on_disk: dict[int, Path]) -> None:
+        """List again the finished segment files metadata.yaml does not name (never overwrite them)."""
+        listed = {f.path for f in self.closed}
+        for index in sorted(on_disk):
+            path = on_disk[index]
+            if path.name in listed:
+                continue
+            try:
+                info = segment_info(path, self.typestore)
+            except Exception as exc:    # kept on disk, never reused; the next index is past it
+                self.unreadable.append(f'{path.name} ({type(exc).__name__}: {exc})')
+                continue
+            if info is not None:
+                self.relisted.append(info)
+        if self.relisted:
+            self.closed = sorted(self.closed + self.relisted, key=lambda f: self._index_of(f.path))
+            self._write_metadata()
 
     def _index_of(self, path: str) -> int:
         stem = Path(path).stem
@@ -295,8 +357,46 @@ class SegmentedBag:
     # -- writing --------------------------------------------------------------------------
     def write(self, topic: str, data: bytes, t_ns: Optional[int] = None) -> None:
         """Write one serialized message received at ``t_ns`` (default: now)."""
+        if self.failed is not None:
+            self.dropped += 1
+            return
         if self._writer is None:
             raise BagError('bag is not open')
+        try:
+            self._write_one(topic, data, t_ns)
+        except OSError as exc:
+            self._fail(exc)
+
+    def _fail(self, exc: OSError) -> None:
+        """Stop recording after a write error; keep what is on disk as it is."""
+        self.failed = exc
+        writer, self._writer = self._writer, None
+        if writer is not None:
+            try:
+                writer.abort()           # the open segment stays in .writing/ for recovery
+            except Exception:
+                pass
+        if self.on_write_error is not None:
+            self.on_write_error(exc)
+
+    @property
+    def bytes_written(self) -> int:
+        """Bytes this recorder has put into segment files (closed ones and the open one)."""
+        n = self._closed_bytes
+        writer = self._writer
+        if writer is not None:
+            storage = getattr(writer, 'storage', None)
+            bio = getattr(storage, 'bio', None)
+            try:
+                if bio is not None:
+                    n += bio.tell()
+                else:
+                    n += (writer.path / f'{writer.path.name}.db3').stat().st_size
+            except (OSError, ValueError):
+                pass
+        return n
+
+    def _write_one(self, topic: str, data: bytes, t_ns: Optional[int]) -> None:
         t_ns = self.clock_ns() if t_ns is None else t_ns
         self._write(topic, data, t_ns)
         info = self.topics[topic]
@@ -324,7 +424,7 @@ class SegmentedBag:
                 for watch in ([self._watch] if self._watch is not None else []) + self._ended:
                     watch.wingbeat(stamp)
                 self._roll_when_in(t_ns)
-        self.tick(t_ns)
+        self._tick(t_ns)
 
     def _replay_recent(self, watch: TrialWatch) -> None:
         """Feed ``watch`` the samples that arrived before its START event did (an event can
@@ -398,6 +498,14 @@ class SegmentedBag:
         """Roll or flush the open segment when due (call a few times a second)."""
         if self._writer is None:
             return
+        try:
+            self._tick(now_ns)
+        except OSError as exc:
+            self._fail(exc)
+
+    def _tick(self, now_ns: Optional[int] = None) -> None:
+        if self._writer is None:
+            return
         now_ns = self.clock_ns() if now_ns is None else now_ns
         if self._roll_at_ns is not None:
             if now_ns >= self._roll_at_ns:   # a trial just ended: close its segment
@@ -442,6 +550,7 @@ class SegmentedBag:
                 writer.abort()
                 raise BagError('this rosbags version has no MCAP chunk flush (tested with 0.11); '
                                'use storage:=sqlite3 or rosbags 0.11')
+            chunkcrc.install(writer)
         self._writer, self._conns = writer, {}
         now = self.clock_ns()
         self._segment_open_ns = self._last_flush_ns = now
@@ -461,14 +570,20 @@ class SegmentedBag:
                              dump_qos_v9(list(c.ext.offered_qos_profiles)), writer.counts[c.id])
                   for c in writer.connections]
         count = sum(writer.counts.values())
-        writer.close()
+        try:
+            writer.close()
+        except OSError:
+            self._writer = writer      # _fail aborts it: the segment stays in .writing/
+            raise
         src = writer.path / f'{name}{ext}'
         if count:
             dst = self.bag_dir / f'{name}{ext}'
-            if self.fsync:
-                with open(src, 'rb') as fh:
-                    os.fsync(fh.fileno())
-            os.replace(src, dst)
+            while dst.exists():       # never overwrite a finished segment (the index skips it)
+                self._segment_index += 1
+                dst = self.bag_dir / f'{self._segment_name()}{ext}'
+            # durable before done: file, rename, directory, then metadata.yaml, then confirm
+            replace_durably(src, dst, self.fsync)
+            self._closed_bytes += dst.stat().st_size
             self.closed.append(FileInfo(dst.name, self._segment_start, self._segment_end,
                                         count, topics))
             whole = [TrialClosed(w.sweep_id, w.trial_id, w.start_ns, w.end_ns, dst.name, w.n, w.event)
@@ -488,7 +603,9 @@ class SegmentedBag:
                                    {**self.custom_data,
                                     'flap.recorder': 'flap_sweep recorder_node',
                                     'flap.whole_trials': ' '.join(
-                                        f'{t.sweep_id}/{t.trial_id}@{t.end_ns}' for t in self.whole_trials),
+                                        ([self._earlier_whole] if self._earlier_whole else [])
+                                        + [f'{t.sweep_id}/{t.trial_id}@{t.end_ns}'
+                                           for t in self.whole_trials]),
                                     'flap.segments': 'split at trial END and at most every '
                                                      f'{self.segment_max_ns / 1e9:g} s outside trials'},
                                    base_topics=self.base_topics)
@@ -500,8 +617,14 @@ class SegmentedBag:
         self._open_segment()
 
     def close(self) -> None:
-        """Close the open segment; the bag is then complete."""
-        self._close_segment()
+        """Close the open segment; the bag is then complete (after a write error: as it was)."""
+        if self.failed is not None:
+            return
+        try:
+            self._close_segment()
+        except OSError as exc:
+            self._fail(exc)
+            return
         writing = self.bag_dir / WRITING
         if writing.is_dir() and not any(writing.iterdir()):
             writing.rmdir()
