@@ -28,6 +28,7 @@ SWEEP_PAUSE = '/sweep/pause'
 SWEEP_RESUME = '/sweep/resume'
 SWEEP_CONFIRM_RIG_CHANGE = '/sweep/confirm_rig_change'
 RECORDER_TRIALS = '/recorder/trials'   # latched TrialEvent END of each trial a closed bag segment holds whole
+RECORDER_DISK = '/recorder/disk'       # latched DiagnosticStatus: the bag's free space; ERROR = disk full
 RIG_DESCRIPTION = '/rig/description'
 ANALYSIS_TRIAL_RESULT = '/analysis/trial_result'
 ANALYSIS_STABILITY = '/analysis/stability'

@@ -31,13 +31,24 @@ Each trial the bag holds whole (START, END, gap-free /ft/wrench samples and, fla
 n + 1 /motor/wingbeat stamps in one closed segment) is confirmed by republishing its END event on /recorder/trials (latched, depth 100):
 the sweep completes a trial only once this confirmation arrives.
 
+Durable before done: with ``fsync`` (the default) a trial is confirmed only once its segment,
+its rename and metadata.yaml are on disk. Free space (statvfs of the bag's filesystem) is
+checked at start and every second: WARN on /diagnostics when less than ``min_free_hours`` of
+recording is left; a write that fails for want of space (ENOSPC) stops the recording cleanly
+(closed segments and metadata intact, the open one left for recovery) and is reported as
+ERROR on /diagnostics and on /recorder/disk (latched DiagnosticStatus, values from
+flap_sweep.disk_space), which the sweep reads to refuse a plan too big for the disk and to stop.
+
 Parameters: bag_path, storage (mcap|sqlite3), topics, segment_max_s, flush_period_s,
-roll_delay_s, roll_timeout_s, fsync. Logs ``recording <n> topics to <bag>`` once subscribed (the ready line).
+roll_delay_s, roll_timeout_s, fsync, min_free_hours, assumed_rate_mb_per_h. Logs ``recording <n> topics to <bag>`` once subscribed (the ready line).
 """
 from __future__ import annotations
 
+import errno
 import time
 from pathlib import Path
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -47,10 +58,11 @@ from flap_msgs.msg import TrialEvent
 
 from flap_common import topics as T
 from flap_common.ros import qos as flap_qos
-from flap_common.ros.diagnostics import OK, WARN, DiagnosticsPublisher
+from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
 from flap_sweep import recorded_topics as RT
+from flap_sweep.disk_space import DiskWatch, human_bytes
 from flap_bag.segments import BagError, SegmentedBag
 from flap_bag.typestore import flap_typestore
 
@@ -122,8 +134,15 @@ class RecorderNode(Node):
                                  'close a trial\'s segment at the latest this long after its END '
                                  'arrived, even if /ft/wrench lags or stopped [s]',
                                  range=(0.0, 600.0))
-        fsync = declare(self, 'fsync', False,
-                        'fsync every flush (survives power loss, costs disk latency)')
+        fsync = declare(self, 'fsync', True,
+                        'fsync every flush and every closed segment before its trials are confirmed '
+                        '(a confirmed trial survives a power cut); false only for a scratch disk')
+        min_free_hours = declare(self, 'min_free_hours', 1.0,
+                                 '/diagnostics WARN when the free space of the bag\'s disk holds less '
+                                 'than this much recording at the measured rate [h]', range=(0.0, 1000.0))
+        assumed_rate = declare(self, 'assumed_rate_mb_per_h', 4000.0,
+                               'the write rate assumed until one is measured (about 4000 MB/h at '
+                               '9 kHz) [MB/h]', range=(0.0, 1e7))
         max_gap_periods = declare(self, 'max_gap_periods', 5.0,
                                   'a trial is confirmed whole only if no gap between its /ft/wrench '
                                   'samples exceeds this many sample periods', range=(1.0, 1e6))
@@ -143,12 +162,20 @@ class RecorderNode(Node):
                                     roll_delay_s=roll_delay_s, roll_timeout_s=roll_timeout_s,
                                     fsync=fsync, max_gap_periods=max_gap_periods,
                                     on_trial_closed=self._confirm_trial,
-                                    custom_data={'flap.namespace': self.get_namespace()})
+                                    custom_data={'flap.namespace': self.get_namespace()},
+                                    on_write_error=self._on_write_error)
             for topic in self._topics:
                 self.bag.register(topic.name, topic.msgtype, latched=topic.latched)
             self.bag.open()
         except BagError as exc:
             raise ParameterError(f'recorder_node: bag_path {bag_path!r}: {exc}') from exc
+        if self.bag.relisted:
+            self.get_logger().warning(
+                f'{bag_path}: re-listed {len(self.bag.relisted)} finished segment(s) metadata.yaml '
+                'had not listed yet: ' + ', '.join(f'{f.path} ({f.count} msgs)' for f in self.bag.relisted))
+        for bad in self.bag.unreadable:
+            self.get_logger().error(f'{bag_path}: segment file {bad} cannot be read: kept as it is, '
+                                    'not listed; new segments are numbered past it')
         if self.bag.recovered:
             self.get_logger().warning(
                 f'recovered {len(self.bag.recovered)} unfinished segment(s) of {bag_path}: '
@@ -162,6 +189,13 @@ class RecorderNode(Node):
                 SUBSCRIBE_QOS[topic.qos_kind], raw=True))
         self._timer = self.create_timer(0.2, self._on_timer)
         self._diag = DiagnosticsPublisher(self, hardware_id=f'recorder:{bag_path}')
+        self._disk = DiskWatch(self.bag.bag_dir, min_free_hours, assumed_rate * 1e6 / 3600)
+        self._pub_disk = self.create_publisher(
+            DiagnosticStatus, T.relative(T.RECORDER_DISK),
+            QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self._disk_level = OK
+        self._check_disk()
         self._last_diag = time.monotonic()
         self._last_total = 0
         self._closed = False
@@ -177,6 +211,37 @@ class RecorderNode(Node):
             return
         self.get_logger().info(f'trial {trial.trial_id} is whole in {trial.segment} '
                                f'({trial.n_samples} samples)')
+
+    def _on_write_error(self, exc: OSError) -> None:
+        """The bag could not be written (the SegmentedBag has stopped): say so, loudly."""
+        full = exc.errno in (errno.ENOSPC, errno.EDQUOT)
+        self._disk.full_error = (f'{"no space left" if full else "write error"} writing '
+                                 f'{exc.filename or self.bag.bag_dir}: {exc.strerror or exc}')
+        self._check_disk()
+
+    def _check_disk(self) -> None:
+        """statvfs of the bag's disk: /diagnostics 'disk' and the latched /recorder/disk."""
+        try:
+            report = self._disk.report(self.bag.bytes_written)
+        except OSError as exc:
+            self.get_logger().error(f'cannot read the free space of {self.bag.bag_dir}: {exc}')
+            return
+        level = {0: OK, 1: WARN, 2: ERROR}[report.level]
+        if level != self._disk_level or not hasattr(self, '_disk_said'):
+            self._disk_said = True       # (rclpy: one severity per logging call site)
+            if level == ERROR:
+                self.get_logger().error(report.message)
+            elif level == WARN:
+                self.get_logger().warning(report.message)
+            else:
+                self.get_logger().info(report.message)
+        self._disk_level = level
+        values = report.to_values()
+        self._pub_disk.publish(DiagnosticStatus(
+            level=level,
+            name='recorder: disk', message=report.message, hardware_id=f'recorder:{report.bag_path}',
+            values=[KeyValue(key=k, value=v) for k, v in values.items()]))
+        self._diag.publish('disk', level, report.message, values)
 
     def _callback_for(self, name: str):
         bag = self.bag
@@ -202,11 +267,14 @@ class RecorderNode(Node):
         self.bag.tick()
         now = time.monotonic()
         if now - self._last_diag >= 1.0:
+            self._check_disk()
             total = sum(self.bag.counts.values())
             rate = (total - self._last_total) / (now - self._last_diag)
             self._last_diag, self._last_total = now, total
-            self._diag.publish('bag', OK if total else WARN,
-                               'recording' if total else 'no messages yet',
+            failed = self.bag.failed is not None
+            self._diag.publish('bag', ERROR if failed else OK if total else WARN,
+                               f'recording stopped: {self._disk.full_error}' if failed
+                               else 'recording' if total else 'no messages yet',
                                {'bag_path': str(self.bag.bag_dir), 'messages': total,
                                 'rate_hz': f'{rate:.0f}', 'segments_closed': self.bag.segment_count,
                                 'messages_on_disk': sum(self.bag.flushed_counts.values()),

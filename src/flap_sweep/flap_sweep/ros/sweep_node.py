@@ -50,6 +50,8 @@ from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
 from flap_sweep import state_machine as sm
 from flap_sweep import sweep_health
 from flap_sweep.journal import Journal, completed_ids, journal_path, read_journal
+from flap_sweep import disk_space
+from diagnostic_msgs.msg import DiagnosticStatus
 from flap_sweep.plan import PlanError, load_plan, parse_plan_text
 from flap_sweep.ros.rig_steps import StepError, run_step
 from flap_sweep.suspenders import RigSnapshot, tripped
@@ -93,6 +95,7 @@ class _Run:
         self.suspended = False
         self.started_windows: set[str] = set()
         self.last_state = ''
+        self.stop_reason = ''         # the recorder's disk is full, or the journal cannot be written
 
 
 class SweepNode(Node):
@@ -174,6 +177,11 @@ class SweepNode(Node):
         self.create_subscription(Wingbeat, topics.relative(topics.MOTOR_WINGBEAT), self._on_wingbeat, qos.EVENTS)
         self.create_subscription(WrenchBlock, topics.relative(topics.FT_BLOCK), self._on_block, qos.blocks(10.0))
         self.create_subscription(StabilitySlope, topics.relative(topics.ANALYSIS_STABILITY), self._on_stability, qos.EVENTS)
+        self.recorder_disk = None       # disk_space.DiskReport from the recorder
+        self.create_subscription(DiagnosticStatus, topics.relative(topics.RECORDER_DISK), self._on_recorder_disk,
+                                 QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                                            reliability=ReliabilityPolicy.RELIABLE,
+                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_subscription(TrialEvent, topics.relative(RECORDER_TRIALS), self._on_recorder_trial,
                                  QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                                             reliability=ReliabilityPolicy.RELIABLE,
@@ -274,6 +282,19 @@ class SweepNode(Node):
         self.recorder_seen = True
         self.recorder_closed.add((msg.sweep_id, msg.spec.trial_id, stamp_to_ns(msg.header.stamp)))
 
+    def _on_recorder_disk(self, msg: DiagnosticStatus) -> None:
+        self.recorder_disk = disk_space.report_from_msg(msg)
+        if self.recorder_disk.disk_full and self.run is not None:
+            self._stop_for(self.run, self.recorder_disk.message)
+
+    def _stop_for(self, r: _Run, reason: str) -> None:
+        """Stop the sweep now (the trial aborted, the rig made safe), ending FAILED with ``reason``."""
+        if r.stop_reason or r.machine.done:
+            return
+        r.stop_reason = reason
+        self.get_logger().error(f'STOPPING the sweep: {reason}')
+        self._feed(sm.Cancel())
+
     def _on_stability(self, msg: StabilitySlope) -> None:
         if self.run is not None and self.run.plan.early_stop and msg.se_target_met:
             self._feed(sm.EarlyStop(msg.body_config, msg.wind_speed_mps, msg.frequency_hz))
@@ -361,6 +382,9 @@ class SweepNode(Node):
             for w in warnings:
                 self.get_logger().warn(w)
             done = completed_ids(records, trials)
+        why = disk_space.refusal(self.recorder_disk, sm.SweepMachine(plan, trials, done).eta_s())
+        if why:
+            return self._refuse(goal_handle, why, str(path))
         try:
             journal = Journal(path)
         except OSError as exc:
@@ -448,6 +472,8 @@ class SweepNode(Node):
     def _result(self, r: _Run) -> RunSweep.Result:
         m, c = r.machine, r.machine.counts
         res = m.result or sm.Finished(False, 'the sweep ended without a result')
+        if r.stop_reason:
+            res = sm.Finished(False, f'STOPPED: {r.stop_reason}; {res.message}')
         return RunSweep.Result(success=res.success, message=res.message, n_trials=len(r.trials),
                                n_completed=c.completed, n_skipped=c.skipped + c.early_stopped,
                                n_failed=c.failed, journal_path=str(r.journal.path))
@@ -505,6 +531,8 @@ class SweepNode(Node):
         if r.goal_handle.is_cancel_requested and not r.cancel_sent:
             r.cancel_sent = True
             self._feed(sm.Cancel())
+        if r.journal.error:
+            self._stop_for(r, r.journal.error)
         self._check_suspenders(r)
         self._poll_runner(r)
 
