@@ -154,6 +154,8 @@ class ContractReader:
         self.rig_sources: list[str] = []
         self.bags_read: list[str] = []
         self._tmp: Optional[tempfile.TemporaryDirectory] = None
+        self._bad_chunks: list[tuple] = []   # (source, segment, byte, start log ns, end log ns, why)
+        self._trial_log: list[tuple] = []    # (source, log ns, event, trial_id) of /sweep/events
 
     # ----- opening ------------------------------------------------------------------------
     def _open_one(self, path: Path) -> list[_Bag]:
@@ -302,10 +304,11 @@ class ContractReader:
             for chunk in chunks:
                 try:
                     items = read_chunk(storage, chunk, wrench_ids, set(other_ids))
-                except Exception as exc:
-                    self.issues.append(BagIssue(source, f'corrupt chunk at byte {chunk.chunk_start_offset} '
-                                                        f'({type(exc).__name__}: {exc}): its messages '
-                                                        'are skipped'))
+                except Exception as exc:    # a bad CRC, an impossible offset: named with its trials at the end
+                    segment = Path(str(getattr(storage, 'path', '') or bag.path)).name
+                    self._bad_chunks.append((source, segment, int(chunk.chunk_start_offset),
+                                             int(chunk.message_start_time), int(chunk.message_end_time),
+                                             f'{type(exc).__name__}: {exc}'))
                     continue
                 # Samples are fed in slices cut at every event and at least every CUT_NS of log
                 # time, so the streams never drift further apart than that (the assembler's
@@ -400,6 +403,7 @@ class ContractReader:
                     self.issues.append(BagIssue(source, f'{topic}: {exc}'))
                     continue
                 source_of.setdefault((msg.sweep_id, msg.spec.trial_id), source)
+                self._trial_log.append((source, log_ns, int(msg.event), msg.spec.trial_id))
                 yield from self._pop(asm, source_of)
             elif topic == topics.RIG_DESCRIPTION:
                 if self.rig_override is None:
@@ -410,6 +414,7 @@ class ContractReader:
                     except ValueError as exc:
                         self.issues.append(BagIssue(source, f'{topic}: {exc}; keeping the previous rig'))
         flush_wrench()
+        self._report_bad_chunks()
         self.open_at_end = asm.open_windows()
         bar.update(done, force=True)
         bar.close()
@@ -421,6 +426,33 @@ class ContractReader:
         if self._tmp is not None:
             self._tmp.cleanup()
             self._tmp = None
+
+    def _report_bad_chunks(self) -> None:
+        """One issue per corrupt chunk, naming its segment file and the trials whose windows (by
+        the log times of their START/END events) it overlaps: those results are missing or short."""
+        for source, segment, byte, lo, hi, why in self._bad_chunks:
+            spans: dict[str, list] = {}
+            for src, log_ns, event, trial_id in self._trial_log:
+                if src != source:
+                    continue
+                span = spans.setdefault(trial_id, [None, None])
+                if event == 0:
+                    span[0] = log_ns
+                elif span[1] is None:
+                    span[1] = log_ns
+            hit = [tid for tid, (a, b) in spans.items()
+                   if (a is None or a <= hi) and (b is None or b >= lo) and not (a is None and b is None)]
+            if hit:
+                trials = ', '.join(hit)
+            else:       # the chunk held whole trials, their events too: name what brackets it
+                before = [tid for src, t, _, tid in self._trial_log if src == source and t < lo]
+                after = [tid for src, t, _, tid in self._trial_log if src == source and t > hi]
+                trials = (f'unknown, their events were in the chunk: those after '
+                          f'{before[-1] if before else "the start of the bag"} and before '
+                          f'{after[0] if after else "the end of the bag"}')
+            self.issues.append(BagIssue(source, f'segment {segment}: corrupt chunk at byte {byte} (log time '
+                                                f'{lo}..{hi} ns; {why}): its messages are skipped; '
+                                                f'trial(s) affected: {trials}'))
 
     def _pop(self, asm: TrialAssembler, source_of: dict) -> Iterator[tuple[str, TrialWindow]]:
         for win in asm.pop_complete():

@@ -6,6 +6,10 @@ message of a channel inside it, and the wrench CDR payloads are gathered into an
 with one fancy-indexing step and decoded by cdr.decode_wrench_matrix. Other channels (a few
 messages per chunk) are cut out one by one. Used only for indexed chunks of an MCAP that rosbags
 opened; anything else stays on the per-message path.
+
+Checked when read: every chunk's CRC32 is verified when the chunk carries one (the recorder writes
+them, flap_bag.chunkcrc), and an offset or length that cannot be (a uint64 >= 2^63, a place past
+the end of the file or of its chunk) raises ``CorruptChunk`` instead of wrapping to a wrong place.
 """
 from __future__ import annotations
 
@@ -47,7 +51,26 @@ def eligible_chunks(storage) -> Optional[list]:
     return sorted(chunks, key=lambda c: (c.message_start_time, c.chunk_start_offset))
 
 
+class CorruptChunk(ValueError):
+    """A chunk or its index that cannot be right (bad CRC, impossible offset)."""
+
+
+def _file_size(bio: BinaryIO) -> int:
+    import os
+    try:
+        return os.fstat(bio.fileno()).st_size
+    except (AttributeError, OSError, ValueError):
+        here = bio.tell()
+        size = bio.seek(0, 2)
+        bio.seek(here)
+        return size
+
+
 def _read(bio: BinaryIO, offset: int, size: int) -> bytes:
+    offset, size = int(offset), int(size)
+    end = _file_size(bio)
+    if offset < 0 or size < 0 or offset >= 2**63 or size >= 2**63 or offset + size > end:
+        raise CorruptChunk(f'impossible offset: {size} bytes at byte {offset} of a {end}-byte file')
     bio.seek(offset)
     data = bio.read(size)
     if len(data) != size:
@@ -111,7 +134,27 @@ def _chunk_data(storage, chunk) -> bytes:
     bio = storage.bio
     crc = int.from_bytes(_read(bio, chunk.chunk_start_offset + 9 + 24, 4), 'little')
     data = _read(bio, chunk.chunk_start_offset + 9 + 40 + len(chunk.compression), chunk.compressed_size)
-    return decompress(data, chunk.compression, chunk.uncompressed_size, crc)
+    try:
+        return decompress(data, chunk.compression, chunk.uncompressed_size, crc)
+    except Exception as exc:         # rosbags' ReaderError: checksum or size mismatch
+        raise CorruptChunk(str(exc)) from exc
+
+
+def _offsets_in(idx: np.ndarray, size: int) -> np.ndarray:
+    """The message offsets of a MessageIndex (uint64) as int64, refused if any lies outside a
+    chunk of ``size`` bytes (a value >= 2^63 would wrap negative in the cast)."""
+    raw = idx[:, 1]
+    if raw.size and int(raw.max()) + MSG_HEADER > size:
+        raise CorruptChunk(f'message index points past the end of its chunk (offset '
+                           f'{int(raw.max())}, chunk of {size} bytes)')
+    return raw.astype(np.int64)
+
+
+def _lengths_in(u64: np.ndarray, off: np.ndarray, size: int) -> np.ndarray:
+    raw = u64[off + 1]
+    if raw.size and int(raw.max()) > size:
+        raise CorruptChunk(f'a message record longer than its chunk ({int(raw.max())} bytes)')
+    return raw.astype(np.int64)
 
 
 def _u64_at(buf: bytes, size: int) -> np.ndarray:
@@ -133,8 +176,10 @@ def first_message(storage, chunks: list, channel_ids: set) -> Optional[bytes]:
         off = int(min(firsts, key=lambda row: (int(row[0]), int(row[1])))[1])
         buf = _chunk_data(storage, chunk)
         if off + MSG_HEADER > len(buf) or buf[off] != 0x05:
-            raise ValueError('message index does not match the chunk records')
+            raise CorruptChunk('message index does not match the chunk records')
         length = int.from_bytes(buf[off + 1:off + 9], 'little')
+        if off + 9 + length > len(buf):
+            raise CorruptChunk('a message record longer than its chunk')
         return bytes(buf[off + MSG_HEADER:off + 9 + length])
     return None
 
@@ -153,12 +198,10 @@ def read_chunk(storage, chunk, wrench_ids: set, other_ids: set) -> ChunkItems:
         idx = _index(bio, where)
         if idx.size == 0:
             continue
-        off = idx[:, 1].astype(np.int64)
-        if np.any(off + MSG_HEADER > u8.size):
-            raise ValueError('message index points past the end of its chunk')
-        lens = u64[off + 1].astype(np.int64)
+        off = _offsets_in(idx, u8.size)
+        lens = _lengths_in(u64, off, u8.size)
         if np.any(u8[off] != 0x05) or np.any(off + 9 + lens > u8.size):
-            raise ValueError('message index does not match the chunk records')
+            raise CorruptChunk('message index does not match the chunk records')
         log = u64[off + 9 + 2 + 4].astype(np.int64)
         if cid in wrench_ids:
             t, w = _decode_wrench_runs(buf, u8, off, lens)
