@@ -108,6 +108,8 @@ class Journal:
         if self.epoch and 'epoch' not in record:
             record['epoch'] = self.epoch
         line = (json.dumps(record, sort_keys=False, default=_jsonable) + '\n').encode('utf-8')
+        if self._fh.closed:
+            raise ValueError(f'the journal {self.path} is closed')
         with self._done:
             self._pending += 1
         self._queue.put(line)
