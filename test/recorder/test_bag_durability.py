@@ -193,3 +193,31 @@ def test_a_recovery_is_on_disk_before_the_torn_original_is_removed(tmp_path, mon
     i_gone = spy.index('rmtree', str(bag_dir / '.writing' / 'run_0'))
     assert i_fsync < i_replace < i_dir < i_gone, spy.events
     assert wrench_indices(read_bag(bag_dir)) == list(range(RATE))
+
+
+def test_a_full_disk_stops_the_recording_and_keeps_the_bag_as_it_was(tmp_path):
+    import errno
+    clock = FakeClock()
+    confirmed, errors = [], []
+    bag = make_bag(tmp_path / 'run', clock, roll_delay_s=0.2, on_trial_closed=confirmed.append,
+                   on_write_error=errors.append)
+    bag.open()
+    k = trial(bag, clock, 0, 'kept')
+    meta = (tmp_path / 'run' / 'metadata.yaml').read_text()
+    bio = bag._writer.storage.bio
+
+    def full(*_a, **_k):
+        raise OSError(errno.ENOSPC, 'No space left on device', str(tmp_path / 'run'))
+    bio.write = full
+    bag.write('/sweep/events', event_cdr(0, 'lost', clock.t))
+    stream(bag, clock, k, RATE * 2)                        # a flush fails: recording stops
+    bag.write('/sweep/events', event_cdr(1, 'lost', clock.t))
+    stream(bag, clock, k + RATE * 2, RATE // 2)
+    bag.close()
+    assert len(errors) == 1 and errors[0].errno == errno.ENOSPC and bag.failed is errors[0]
+    assert [t.trial_id for t in confirmed] == ['kept'], 'a trial confirmed after the disk filled'
+    assert bag.dropped > 0
+    assert (tmp_path / 'run' / 'metadata.yaml').read_text() == meta
+    got = wrench_indices(read_bag(tmp_path / 'run'))
+    assert got == list(range(len(got))) and len(got) >= RATE // 2 + RATE // 5   # the confirmed trial
+    assert (tmp_path / 'run' / '.writing').is_dir(), 'the open segment is left for recovery'
