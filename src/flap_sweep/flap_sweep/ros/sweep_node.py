@@ -36,6 +36,7 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
+from diagnostic_msgs.msg import DiagnosticStatus
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
@@ -48,10 +49,8 @@ from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.ros.diagnostics import DiagnosticsPublisher
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
 from flap_sweep import state_machine as sm
-from flap_sweep import sweep_health
+from flap_sweep import disk_space, sweep_health
 from flap_sweep.journal import Journal, completed_ids, journal_path, read_journal
-from flap_sweep import disk_space
-from diagnostic_msgs.msg import DiagnosticStatus
 from flap_sweep.plan import PlanError, load_plan, parse_plan_text
 from flap_sweep.ros.rig_steps import StepError, run_step
 from flap_sweep.suspenders import RigSnapshot, tripped
