@@ -27,7 +27,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 
 from flap_common.ros import qos  # noqa: E402
 from flap_msgs.msg import TrialEvent  # noqa: E402
-from faultrig import FaultRig  # noqa: E402
+from faultrig import PLAN, FaultRig  # noqa: E402
 
 DISK_MB = 48
 
@@ -57,14 +57,13 @@ def free_bytes(path: Path) -> int:
 def fill(path: Path, leave: int = 0) -> None:
     """Write ``path`` until only ``leave`` bytes are free (0: until ENOSPC)."""
     block = b'\0' * (1 << 16)
-    with open(path, 'wb') as fh:
+    with open(path, 'wb', buffering=0) as fh:      # unbuffered: ENOSPC comes from write, here
         try:
             while True:
                 room = free_bytes(path.parent) - leave
                 if leave and room <= 0:
                     break
                 fh.write(block if not leave else block[:min(len(block), room)])
-                fh.flush()
         except OSError as exc:
             assert exc.errno == errno.ENOSPC
 
@@ -73,6 +72,7 @@ def test_a_full_disk_refuses_or_stops_the_sweep_cleanly(tmp_path, small_disk):
     rig = FaultRig(tmp_path / 'rig')
     bag = small_disk / 'bag'
     rig.specs['recorder'][2]['bag_path'] = str(bag)
+    rig.specs['daq'][2]['sample_rate_hz'] = 300.0      # light on a shared 2-core machine
     filler = small_disk / 'filler'
     with rig:
         probe = rig.probe
@@ -82,11 +82,13 @@ def test_a_full_disk_refuses_or_stops_the_sweep_cleanly(tmp_path, small_disk):
         wait_for(lambda: disk and disk[-1].values, 60, '/recorder/disk')
 
         # 1. less room than the plan's bag: refused up front, both numbers named
-        fill(filler, leave=2_500_000)
-        wait_for(lambda: int(dict((kv.key, kv.value) for kv in disk[-1].values)['free_bytes']) < 2_600_000,
+        fill(filler, leave=1_500_000)     # ~40 s of recording; the 12-angle plan needs far more
+        wait_for(lambda: int(dict((kv.key, kv.value) for kv in disk[-1].values)['free_bytes']) < 1_600_000,
                  30, '/recorder/disk to see the filler')
-        plan = rig.plan_file('full')
-        proc = rig.flap_sweep(plan)
+        big = tmp_path / 'rig' / 'big.yaml'
+        big.write_text(PLAN.format(name='big').replace(
+            'angles_deg: [-4, 0, 4]', 'angles_deg: [-10, -8, -6, -4, -2, 0, 2, 4, 6, 8, 10, 12]'))
+        proc = rig.flap_sweep(big)
         assert rig.finish(proc, timeout=120) != 0
         out = rig.output(proc)
         assert 'the bag needs about' in out and 'are free on' in out and str(small_disk) in out, out
@@ -97,9 +99,10 @@ def test_a_full_disk_refuses_or_stops_the_sweep_cleanly(tmp_path, small_disk):
         rig.procs.pop('recorder').stop(timeout=30)
         n_reports = len(disk)
         rig.start('recorder')
-        assert not (tmp_path / 'rig' / 'full.journal.jsonl').exists() or not rig.journal('full')
+        assert not (tmp_path / 'rig' / 'big.journal.jsonl').exists(), 'refused, yet a journal was begun'
 
         # 2. room for the plan, then the disk fills after the first confirmed trial
+        plan = rig.plan_file('full')
         wait_for(lambda: len(disk) > n_reports and int(dict(
             (kv.key, kv.value) for kv in disk[-1].values)['free_bytes']) > 10_000_000, 30,
             '/recorder/disk to see the room')
