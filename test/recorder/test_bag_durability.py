@@ -9,11 +9,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from bagtools import TS, event_cdr, read_bag, rig_cdr, wrench_indices
+from bagtools import TS, event_cdr, read_bag, wrench_indices
 from flap_bag import metadata as bag_metadata
-from flap_bag import segments as seg_mod
 from flap_bag.segments import SegmentedBag, recover
-from test_bag_segments import DT, RATE, FakeClock, make_bag, stream
+from test_bag_segments import RATE, FakeClock, make_bag, stream
 
 
 class Killed(BaseException):

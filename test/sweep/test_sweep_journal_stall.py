@@ -8,7 +8,7 @@ import textwrap
 
 import pytest
 
-from rosproc import NodeProcess, Probe, wait_for
+from rosproc import NodeProcess, Probe
 
 pytest.importorskip('rclpy')
 

@@ -72,7 +72,7 @@ from rosbags.typesys.store import Typestore
 from flap_common.topics import FT_WRENCH, MOTOR_WINGBEAT, SWEEP_EVENTS
 from flap_bag import chunkcrc
 from flap_bag import metadata as bag_metadata
-from flap_bag.durable import fsync_dir, replace_durably
+from flap_bag.durable import replace_durably
 from flap_bag.metadata import FileInfo, TopicCount
 from flap_bag.recovery import recover_segment, segment_info
 

@@ -62,7 +62,7 @@ from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
 from flap_sweep import recorded_topics as RT
-from flap_sweep.disk_space import DiskWatch, human_bytes
+from flap_sweep.disk_space import DiskWatch
 from flap_bag.segments import BagError, SegmentedBag
 from flap_bag.typestore import flap_typestore
 
