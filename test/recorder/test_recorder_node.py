@@ -68,7 +68,9 @@ def test_records_9khz_without_losing_a_sample_and_splits_per_trial(tmp_path, sto
     info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     qos = {t['topic_metadata']['name']: t['topic_metadata']['offered_qos_profiles']
            for t in info['topics_with_message_count']}
-    assert qos['/ft/wrench'][0]['reliability'] == 'reliable'   # (DDS discovery does not carry the depth)
+    # /ft/wrench is stored with the live topic's profile (best effort: SENSOR_DATA here, as the
+    # source publishes blocks only), what `ros2 bag play` offers again; the samples came lossless
+    assert qos['/ft/wrench'][0]['reliability'] == 'best_effort'
     assert qos['/rig/description'][0]['durability'] == 'transient_local'
 
 
@@ -205,8 +207,8 @@ def test_zero_loss_against_the_real_daq_node(tmp_path):
 
 
 def test_a_stalled_recorder_catches_up_without_loss(tmp_path):
-    """A recorder frozen for 5 s (disk stall, CPU starvation) loses nothing: reliable QoS
-    with deep writer and reader histories (qos.SENSOR) carry it."""
+    """A recorder frozen for 5 s (disk stall, CPU starvation) loses nothing: the reliable
+    /ft/wrench_block with deep writer and reader histories (qos.blocks) carries it."""
     bag = tmp_path / 'bag'
     rec = start_recorder(bag, tmp_path)
     try:

@@ -1,7 +1,8 @@
 """Stand-in F/T source for the recorder tests (run as its own process).
 
-Publishes /ft/wrench at --rate Hz with force.x = sample index and stamp = t0 + k/rate
-(so losses show up as missing indices), /rig/description latched, and a trial START/END
+Publishes the samples of a --rate Hz stream as /ft/wrench_block (the recorder's lossless source:
+blocks of rate / --block-rate samples, fx = sample index, stamp of sample k = t0 + k/rate, so
+losses show up as missing indices in the bag's /ft/wrench), /rig/description latched, and a trial START/END
 pair on /sweep/events every --trial-s seconds. Prints 'published <k> <t_ns>' lines
 (k = last index published, t_ns = wall time) every 0.1 s and 'source ready'.
 """
@@ -11,7 +12,7 @@ import time
 
 import rclpy
 from flap_msgs.msg import RigDescription, TrialEvent
-from geometry_msgs.msg import WrenchStamped
+from flap_msgs.msg import WrenchBlock
 
 from flap_common.ros import qos
 from flap_common import topics as T
@@ -23,10 +24,11 @@ def main() -> int:
     ap.add_argument('--duration', type=float, default=5.0)
     ap.add_argument('--trial-s', type=float, default=1.0)
     ap.add_argument('--wait-sub', type=float, default=15.0)
+    ap.add_argument('--block-rate', type=float, default=10.0)
     a = ap.parse_args()
     rclpy.init()
     node = rclpy.create_node('wrench_source')
-    pub = node.create_publisher(WrenchStamped, T.FT_WRENCH, qos.SENSOR)
+    pub = node.create_publisher(WrenchBlock, T.FT_BLOCK, qos.blocks(a.block_rate))
     rig_pub = node.create_publisher(RigDescription, T.RIG_DESCRIPTION, qos.LATCHED)
     ev_pub = node.create_publisher(TrialEvent, T.SWEEP_EVENTS, qos.EVENTS)
     rig_pub.publish(RigDescription(chord_m=0.1, span_m=0.25, tip_radius_m=0.313,
@@ -40,8 +42,7 @@ def main() -> int:
         time.sleep(0.05)
     time.sleep(0.5)   # let discovery settle on all topics
     print('source ready', flush=True)
-    msg = WrenchStamped()
-    msg.header.frame_id = T.FT_FRAME
+    per_block = max(1, int(round(a.rate / a.block_rate)))
     t0_ns = time.time_ns()
     start = time.monotonic()
     k = 0
@@ -49,15 +50,22 @@ def main() -> int:
     trial = 0
     in_trial = False
     last_print = 0.0
+
+    def publish(k0: int, n: int) -> None:
+        t = t0_ns + int(round(k0 * 1e9 / a.rate))
+        blk = WrenchBlock(sample_rate_hz=a.rate, first_index=k0)
+        blk.header.frame_id = T.FT_FRAME
+        blk.header.stamp.sec, blk.header.stamp.nanosec = divmod(t, 1_000_000_000)
+        blk.fx = [float(i) for i in range(k0, k0 + n)]
+        blk.fy = blk.fz = blk.tx = blk.ty = blk.tz = [0.0] * n
+        pub.publish(blk)
     while k < n_total:
         now = time.monotonic() - start
         due = min(n_total, int(now * a.rate) + 1)
-        while k < due:
-            t = t0_ns + int(round(k * 1e9 / a.rate))
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t, 1_000_000_000)
-            msg.wrench.force.x = float(k)
-            pub.publish(msg)
-            k += 1
+        while due - k >= per_block or (due == n_total and k < due):
+            n = min(per_block, due - k)
+            publish(k, n)
+            k += n
         phase = int(now / a.trial_s)
         want_in = phase % 2 == 0
         if want_in != in_trial:

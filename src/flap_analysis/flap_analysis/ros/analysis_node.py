@@ -1,12 +1,15 @@
 """analysis_node: live cycle averages and stability slopes while the sweep runs.
 
-Subscribes /ft/wrench (raw CDR, decoded in batches by the offline decoder) or /ft/wrench_block,
-/motor/wingbeat, /tunnel/state, /sweep/events and /rig/description; reduces every trial when its
+Subscribes the lossless /ft/wrench_block (reliable, 30 s of writer history: the live /ft/wrench is
+best effort, a viewer stream, docs/qos.md), /motor/wingbeat, /tunnel/state, /sweep/events and
+/rig/description; reduces every trial when its
 END has arrived and its data is complete, with the offline analyzer's code (LiveAnalysis), and
 publishes /analysis/trial_result per trial and /analysis/stability for every set that changed
 (only those: nothing is re-sent periodically). The full table is latched on
 /analysis/stability_table (StabilityTable), re-published when something changed and at most
-every ``table_period_s``, so a monitor that joins late gets every set at once.
+every ``table_period_s``, so a monitor that joins late gets every set at once. A node that fell
+further behind than the block writer's history loses the oldest blocks: the jump in their device
+index is logged with the exact count and counted on /diagnostics (``samples_lost``).
 Spun by the EventsExecutor (the SingleThreadedExecutor cannot keep up with 9 kHz here).
 """
 from __future__ import annotations
@@ -16,7 +19,6 @@ import time
 
 from flap_msgs.msg import (RigDescription, StabilitySlope, StabilityTable, TrialEvent, TrialResult, TunnelState,
                            Wingbeat, WrenchBlock)
-from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
@@ -66,11 +68,10 @@ def stability_msg(row: SlopeRow, stamp_ns: int) -> StabilitySlope:
     return msg
 
 
-def deep_sensor_qos(seconds: float, rate_hz: float = 9000.0) -> QoSProfile:
-    """qos.SENSOR with a reader history of ``seconds`` at ``rate_hz`` (the reader's own depth:
-    a KEEP_LAST reader that falls further behind than its depth drops the oldest samples)."""
-    return QoSProfile(history=qos.SENSOR.history, depth=max(qos.SENSOR.depth, int(seconds * rate_hz)),
-                      reliability=qos.SENSOR.reliability, durability=qos.SENSOR.durability)
+def block_qos(seconds: float) -> QoSProfile:
+    """qos.blocks with a reader history of ``seconds`` of blocks at up to 20 blocks/s (the reader's
+    own depth: a KEEP_LAST reader that falls further behind than its depth drops the oldest)."""
+    return qos.blocks(20.0, seconds)
 
 
 class AnalysisNode(Node):
@@ -79,16 +80,23 @@ class AnalysisNode(Node):
         se_deg = declare(self, 'se_target_per_deg', 0.0,
                          'early-stop advice: a set whose slope SE [1/deg] is at or below this gets '
                          'se_target_met on /analysis/stability; 0 = off', range=(0.0, 1.0))
-        source = declare(self, 'input', 'wrench', 'F/T input: /ft/wrench (every sample, raw CDR) or '
-                         '/ft/wrench_block (batched)', choices=('wrench', 'block'))
+        source = declare(self, 'input', 'block', 'F/T input: /ft/wrench_block (lossless, the only one); '
+                         "'wrench' is refused: /ft/wrench is best effort, for viewers",
+                         choices=('block', 'wrench'))
+        if source == 'wrench':
+            raise ParameterError(
+                "analysis_node: input 'wrench' is no longer offered: /ft/wrench is published best "
+                'effort (a viewer stream that may drop samples), and a live result must not come '
+                "from a lossy stream; use input:=block (the default), the lossless /ft/wrench_block")
         prebuffer = declare(self, 'prebuffer_s', 5.0, 'seconds of samples kept before a START arrives '
                             '(cross-topic delivery skew)', range=(0.0, 3600.0))
         grace = declare(self, 'grace_s', 15.0, 'a window whose END arrived is closed at the latest when '
                         'any stream is this far past END (longer than the worst /ft/wrench backlog)',
                         range=(0.0, 3600.0))
-        backlog = declare(self, 'wrench_queue_s', 20.0, 'reader-side /ft/wrench history in seconds at '
-                          '9 kHz: how far the node may fall behind (CPU starvation) without losing samples',
-                          range=(1.0, 600.0))
+        backlog = declare(self, 'wrench_queue_s', 2 * qos.BLOCK_HISTORY_S,
+                          'reader-side /ft/wrench_block history in seconds (at up to 20 blocks/s): with '
+                          'the writer\'s own 30 s, how far the node may fall behind (CPU starvation, '
+                          'a SIGSTOP) without losing samples', range=(1.0, 600.0))
         settle = declare(self, 'settle_s', 2.0, 'wall seconds to wait after END for /tunnel/state to '
                          'pass END before reducing anyway', range=(0.0, 60.0))
         batch = declare(self, 'batch', 2048, 'raw /ft/wrench records decoded per batch', range=(1, 100000))
@@ -105,11 +113,11 @@ class AnalysisNode(Node):
         self._stamp_of: dict = {}            # set key -> stamp of its last /analysis/stability message
         self._table_dirty = False
         self._table_sent = -math.inf
-        if source == 'wrench':
-            self.create_subscription(WrenchStamped, topics.relative(topics.FT_WRENCH), self.live.add_wrench_raw,
-                                     deep_sensor_qos(backlog), raw=True)
-        else:
-            self.create_subscription(WrenchBlock, topics.relative(topics.FT_BLOCK), self._on_block, qos.blocks(10.0))
+        self._next_index = None          # device index the next block should start at
+        self.samples_lost = 0
+        self.sample_gaps = 0
+        self.create_subscription(WrenchBlock, topics.relative(topics.FT_BLOCK), self._on_block,
+                                 block_qos(backlog))
         self.create_subscription(Wingbeat, topics.relative(topics.MOTOR_WINGBEAT), self._on_wingbeat, qos.EVENTS)
         # deep history (EVENTS depth), not STATE's 10: a busy node must not lose tunnel states,
         # the window's U is their mean (reader-side depth; matches the STATE publisher)
@@ -124,6 +132,16 @@ class AnalysisNode(Node):
     def _on_block(self, msg: WrenchBlock) -> None:
         if len(msg.fx) == 0 or msg.sample_rate_hz <= 0:
             return
+        first = int(msg.first_index)
+        if self._next_index is not None and first > self._next_index:
+            n = first - self._next_index
+            self.samples_lost += n
+            self.sample_gaps += 1
+            self.get_logger().error(
+                f'lost {n} samples (device indices {self._next_index}..{first - 1}) before the block '
+                f'stamped {stamp_to_ns(msg.header.stamp)} ns: the node fell further behind '
+                f'/ft/wrench_block than its writer holds; {self.samples_lost} lost so far')
+        self._next_index = first + len(msg.fx)
         self.live.add_wrench(*block_arrays(msg))
 
     def _on_wingbeat(self, msg: Wingbeat) -> None:
@@ -211,7 +229,12 @@ class AnalysisNode(Node):
     def _publish_diag(self) -> None:
         h = assess(self.health.stats, self.diag_limits)
         h.values.update(corrupt_records=self.live.corrupt_records, samples_in=self.live.samples_in,
-                        buffered_samples=self.live.buffered_samples())
+                        buffered_samples=self.live.buffered_samples(), samples_lost=self.samples_lost,
+                        sample_gaps=self.sample_gaps)
+        if self.samples_lost:
+            h.level = max(h.level, 1)
+            h.message += (f'; {self.samples_lost} samples lost in {self.sample_gaps} gap(s): the node fell '
+                          'behind /ft/wrench_block')
         self.diag.publish('live analysis', h.level, h.message, h.values)
 
 

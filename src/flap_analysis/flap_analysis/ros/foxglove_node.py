@@ -36,14 +36,16 @@ LOOPBACK = ('127.0.0.1', 'localhost', '::1')
 
 
 def _qos(kind: str, full_rate: bool = False) -> QoSProfile:
+    """A viewer's QoS: best effort for everything periodic or high-rate (the app only watches, and
+    a stalled browser or node must never hold a writer back: docs/qos.md); reliable only for
+    the latched configuration and the sparse events, which must not be missed."""
     if kind == LATCHED:
         return qos.LATCHED
     if kind == STATE:
-        return qos.STATE
+        return qos.viewer(qos.STATE)
     if kind == SENSOR and not full_rate:      # 10 Hz blocks: a few seconds of history is plenty
-        return QoSProfile(history=qos.SENSOR.history, depth=100, reliability=qos.SENSOR.reliability,
-                          durability=qos.SENSOR.durability)
-    return qos.SENSOR if kind == SENSOR else qos.EVENTS
+        return qos.viewer(qos.blocks(10.0, 10.0))
+    return qos.SENSOR_DATA if kind == SENSOR else qos.EVENTS
 
 
 def _ros_type(msgtype: str):

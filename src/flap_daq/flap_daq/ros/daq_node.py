@@ -89,7 +89,9 @@ class DaqNode(Node):
         self._rate_hist: deque[tuple[float, int]] = deque()
         self._status_periods = 0
 
-        self.pub_wrench = self.create_publisher(WrenchStamped, topics.relative(topics.FT_WRENCH), qos.SENSOR)
+        # /ft/wrench is for viewers: best effort, so no viewer can throttle publishing; the
+        # recorder and the live analysis read the lossless /ft/wrench_block (docs/qos.md)
+        self.pub_wrench = self.create_publisher(WrenchStamped, topics.relative(topics.FT_WRENCH), qos.SENSOR_DATA)
         self.pub_block = self.create_publisher(WrenchBlock, topics.relative(topics.FT_BLOCK),
                                                qos.blocks(p['block_rate_hz']))
         self.pub_status = self.create_publisher(DaqStatus, topics.relative(topics.FT_STATUS), qos.STATE)

@@ -27,6 +27,13 @@ In a namespace (``__ns:=/rig1``) the recorder subscribes to the rig's topics
 flap-analyze reads any rig's bag unchanged; metadata.yaml custom_data ``flap.namespace``
 keeps the namespace ('/' at the root). /diagnostics is global: every rig's statuses.
 
+/ft/wrench in the bag is every sample of the lossless /ft/wrench_block (reliable, 30 s of
+writer history), each written as its own geometry_msgs/WrenchStamped with its own stamp
+(flap_sweep.block_samples): the live /ft/wrench is best effort, for viewers, and never feeds the
+bag (docs/qos.md). A recorder stalled longer than the writer's history loses the oldest blocks;
+the jump in their device index says exactly how many samples, logged and on /diagnostics
+(``samples_lost``), and the trial hit is not confirmed (the sweep redoes it).
+
 Each trial the bag holds whole (START, END, gap-free /ft/wrench samples and, flapping, its
 n + 1 /motor/wingbeat stamps in one closed segment) is confirmed by republishing its END event on /recorder/trials (latched, depth 100):
 the sweep completes a trial only once this confirmation arrives.
@@ -39,11 +46,14 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
+
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
-from flap_msgs.msg import TrialEvent
+from flap_msgs.msg import TrialEvent, WrenchBlock
+from rclpy.serialization import deserialize_message
 
 from flap_common import topics as T
 from flap_common.ros import qos as flap_qos
@@ -51,15 +61,17 @@ from flap_common.ros.diagnostics import OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
 from flap_sweep import recorded_topics as RT
+from flap_sweep.block_samples import BlockSamples
 from flap_bag.segments import BagError, SegmentedBag
 from flap_bag.typestore import flap_typestore
 
+# /ft/wrench_block, the recorder's sample source: reliable; a reader history of twice the
+# writer's (in blocks at up to 20 Hz), so what the writer still holds for a recorder that was
+# stalled (disk, CPU, SIGSTOP) fits in the recorder's own queue while it catches up
+BLOCK_QOS = flap_qos.blocks(20.0, 2 * flap_qos.BLOCK_HISTORY_S)
+
 SUBSCRIBE_QOS = {
-    # qos.SENSOR with a 10 s reader history at 9 kHz: a recorder stalled by the disk or the
-    # CPU for a few seconds catches up instead of losing samples
-    RT.SENSOR: QoSProfile(history=flap_qos.SENSOR.history, depth=max(flap_qos.SENSOR.depth, 90000),
-                          reliability=flap_qos.SENSOR.reliability,
-                          durability=flap_qos.SENSOR.durability),
+    RT.SENSOR: BLOCK_QOS,
     RT.STATE: QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE),
@@ -155,11 +167,23 @@ class RecorderNode(Node):
                 + ', '.join(f'{f.path} ({f.count} msgs)' for f in self.bag.recovered))
         self._qos_known: set[str] = set()
         self._subs = []
+        names = {t.name for t in self._topics}
+        self._expand = BlockSamples() if T.FT_WRENCH in names else None
+        self._block_raw = T.FT_BLOCK in names
+        self._bad_blocks = 0
+        self._lost_logged = 0
         for topic in self._topics:
+            if topic.name in (T.FT_WRENCH, T.FT_BLOCK):
+                continue
             msg_class = _import_msg(topic.msgtype)
             self._subs.append(self.create_subscription(
                 msg_class, T.relative(topic.name), self._callback_for(topic.name),
                 SUBSCRIBE_QOS[topic.qos_kind], raw=True))
+        self._write_block = self._callback_for(T.FT_BLOCK)
+        if self._expand is not None or self._block_raw:
+            # one subscription feeds both: the samples as /ft/wrench, the blocks if recorded too
+            self._subs.append(self.create_subscription(
+                WrenchBlock, T.relative(T.FT_BLOCK), self._on_block, BLOCK_QOS, raw=True))
         self._timer = self.create_timer(0.2, self._on_timer)
         self._diag = DiagnosticsPublisher(self, hardware_id=f'recorder:{bag_path}')
         self._last_diag = time.monotonic()
@@ -189,6 +213,46 @@ class RecorderNode(Node):
             bag.write(name, data)
         return on_message
 
+    def _on_block(self, data: bytes) -> None:
+        """A /ft/wrench_block: recorded as is (if listed) and every sample as /ft/wrench."""
+        if self._closed:
+            return
+        if self._block_raw:
+            self._write_block(data)
+        if self._expand is None:
+            return
+        try:
+            msg = deserialize_message(bytes(data), WrenchBlock)
+            cols = [msg.fx, msg.fy, msg.fz, msg.tx, msg.ty, msg.tz]
+            if len({len(c) for c in cols}) != 1:
+                raise ValueError(f'axes of unequal length {[len(c) for c in cols]}')
+            wrench = np.column_stack([np.frombuffer(c, dtype=np.float64) if len(c) else
+                                      np.empty(0) for c in cols])
+            t0 = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            records, _, gap = self._expand.expand(t0, msg.sample_rate_hz, msg.first_index,
+                                                  msg.header.frame_id, wrench)
+        except Exception as exc:     # a bad block must not stop the recording
+            self._bad_blocks += 1
+            if self._bad_blocks <= 5 or self._bad_blocks % 100 == 0:
+                self.get_logger().error(f'/ft/wrench_block message {self._bad_blocks} not recorded: {exc}')
+            return
+        if gap is not None:
+            self.get_logger().error(
+                f'lost {gap.n} samples (device indices {gap.first_index}..{gap.first_index + gap.n - 1}, '
+                f'{(gap.before_ns - gap.after_ns) / 1e9:.3f} s): the recorder fell further behind '
+                f'/ft/wrench_block than its writer holds ({flap_qos.BLOCK_HISTORY_S:g} s); '
+                f'{self._expand.lost} samples lost in {self._expand.n_gaps} gap(s) so far')
+        if T.FT_WRENCH not in self._qos_known:
+            # the live topic's QoS (best effort), what `ros2 bag play` should offer again;
+            # SENSOR_DATA if nothing publishes /ft/wrench (publish_samples false)
+            self._learn_qos(T.FT_WRENCH)
+            if not self.get_publishers_info_by_topic(T.relative(T.FT_WRENCH)):
+                self.bag.set_offered_qos(T.FT_WRENCH, [to_bag_qos(flap_qos.SENSOR_DATA)])
+        now = self.bag.clock_ns()
+        write = self.bag.write
+        for rec in records:
+            write(T.FT_WRENCH, rec, now)
+
     def _learn_qos(self, name: str) -> None:
         self._qos_known.add(name)
         infos = self.get_publishers_info_by_topic(T.relative(name))
@@ -205,13 +269,25 @@ class RecorderNode(Node):
             total = sum(self.bag.counts.values())
             rate = (total - self._last_total) / (now - self._last_diag)
             self._last_diag, self._last_total = now, total
-            self._diag.publish('bag', OK if total else WARN,
-                               'recording' if total else 'no messages yet',
+            lost = self._expand.lost if self._expand is not None else 0
+            text = 'recording' if total else 'no messages yet'
+            if lost:
+                text += (f'; {lost} /ft/wrench samples lost in {self._expand.n_gaps} gap(s): the '
+                         'recorder fell behind /ft/wrench_block (see its log)')
+            self._diag.publish('bag', OK if total and not lost else WARN, text,
                                {'bag_path': str(self.bag.bag_dir), 'messages': total,
                                 'rate_hz': f'{rate:.0f}', 'segments_closed': self.bag.segment_count,
                                 'messages_on_disk': sum(self.bag.flushed_counts.values()),
+                                **self._sample_books(),
                                 **{f'count {k}': v for k, v in self.bag.counts.items()},
                                 **{f'on_disk {k}': v for k, v in self.bag.flushed_counts.items()}})
+
+    def _sample_books(self) -> dict:
+        e = self._expand
+        if e is None:
+            return {}
+        return {'samples_from_blocks': e.samples, 'samples_lost': e.lost, 'sample_gaps': e.n_gaps,
+                'daq_restarts': e.restarts, 'bad_blocks': self._bad_blocks}
 
     def safe_shutdown(self, executor) -> None:
         """Close the open segment so the bag is complete."""
