@@ -45,14 +45,15 @@ PLAN = textwrap.dedent("""
 N_TRIALS = 3
 
 
-def node_specs(out: Path) -> dict[str, tuple[str, str, dict, str]]:
-    """name -> (package, executable, parameters, ready line pattern)."""
+def node_specs(out: Path, sample_rate_hz: float = SAMPLE_RATE_HZ) -> dict[str, tuple[str, str, dict, str]]:
+    """name -> (package, executable, parameters, ready line pattern); 'analysis' (the live
+    analysis, as the demo runs it) is started only when asked for by name."""
     return {
         'tunnel': ('flap_motor', 'tunnel_node', {'sim.tau_s': 0.2}, r'tunnel_node ready'),
         'motor': ('flap_motor', 'motor_node', {'acceleration_hzps': 10.0, 'pitch_rate_degps': 30.0,
                                                'pitch_settle_s': 0.1, 'watchdog_timeout_s': WATCHDOG_S},
                   r'motor_node ready'),
-        'daq': ('flap_daq', 'daq_node', {'sample_rate_hz': SAMPLE_RATE_HZ, 'block_rate_hz': 20.0,
+        'daq': ('flap_daq', 'daq_node', {'sample_rate_hz': sample_rate_hz, 'block_rate_hz': 20.0,
                                          'tare_samples': 200}, r'backend streaming'),
         'recorder': ('flap_sweep', 'recorder_node', {'bag_path': str(out / 'bag'), 'roll_delay_s': 0.3,
                                                      'flush_period_s': 0.5}, r'recording \d+ topics'),
@@ -60,21 +61,28 @@ def node_specs(out: Path) -> dict[str, tuple[str, str, dict, str]]:
                                                'recorder_confirm': 'required', 'recorder_timeout_s': 10.0,
                                                'make_safe_timeout_s': 90.0},
                   r'sweep_node ready'),
+        'analysis': ('flap_analysis', 'analysis_node', {'input': 'block'}, r'analysis_node: input'),
     }
 
 
+DEFAULT_NODES = ('tunnel', 'motor', 'daq', 'recorder', 'sweep')
+
+
 class FaultRig:
-    def __init__(self, out: Path) -> None:
+    def __init__(self, out: Path, sample_rate_hz: float = SAMPLE_RATE_HZ,
+                 nodes: tuple[str, ...] = DEFAULT_NODES) -> None:
         self.out = Path(out)
         self.out.mkdir(parents=True, exist_ok=True)
-        self.specs = node_specs(self.out)
+        self.sample_rate_hz = sample_rate_hz
+        self.nodes = nodes
+        self.specs = node_specs(self.out, sample_rate_hz)
         self.procs: dict[str, NodeProcess] = {}
         self.old: list[NodeProcess] = []
         self.probe: Optional[Probe] = None
 
     # -- processes ------------------------------------------------------------------------
     def start(self, *names: str) -> None:
-        names = names or tuple(self.specs)
+        names = names or self.nodes
         for name in names:
             package, exe, params, _ = self.specs[name]
             self.procs[name] = NodeProcess(package, exe, params, log_dir=self.out / 'logs').start()
@@ -115,7 +123,7 @@ class FaultRig:
             self.probe.close()
             self.probe = None
         errors = []
-        for name in ('sweep', 'motor', 'tunnel', 'daq', 'recorder'):
+        for name in ('sweep', 'analysis', 'motor', 'tunnel', 'daq', 'recorder'):
             proc = self.procs.pop(name, None)
             if proc is not None:
                 try:
@@ -207,10 +215,11 @@ class FaultRig:
         return sorted(stamps)
 
 
-def window_samples_ok(stamps: list[int], start_ns: int, end_ns: int, max_gap_periods: float = 5.0) -> str:
+def window_samples_ok(stamps: list[int], start_ns: int, end_ns: int, max_gap_periods: float = 5.0,
+                      sample_rate_hz: float = SAMPLE_RATE_HZ) -> str:
     """'' if the bag's samples cover [start, end] without a gap over the tolerance, else why."""
     import bisect
-    period = 1e9 / SAMPLE_RATE_HZ
+    period = 1e9 / sample_rate_hz
     i, j = bisect.bisect_left(stamps, start_ns), bisect.bisect_right(stamps, end_ns)
     inside = stamps[max(i - 1, 0):j + 1]
     if len(inside) < 2:
@@ -219,3 +228,24 @@ def window_samples_ok(stamps: list[int], start_ns: int, end_ns: int, max_gap_per
         return f'samples span only {inside[0]}..{inside[-1]}'
     worst = max(b - a for a, b in zip(inside, inside[1:]))
     return f'gap of {worst / 1e9:.4f} s' if worst > max_gap_periods * period else ''
+
+
+def window_count_problem(stamps: list[int], start_ns: int, end_ns: int, sample_rate_hz: float) -> str:
+    """'' if the bag holds exactly the samples acquired over [start, end]: each stamp once, one
+    sample period apart (no gap, no repeat), from within a period of START to within a period
+    of END; else what is wrong."""
+    import bisect
+    period = 1e9 / sample_rate_hz
+    i, j = bisect.bisect_left(stamps, start_ns), bisect.bisect_right(stamps, end_ns)
+    inside = stamps[i:j]
+    if len(inside) < 2:
+        return f'{len(inside)} samples in the window'
+    if inside[0] - start_ns > period or end_ns - inside[-1] > period:
+        return f'samples span only {inside[0] - start_ns} ns .. {end_ns - inside[-1]} ns short of the window'
+    steps = [b - a for a, b in zip(inside, inside[1:])]
+    if min(steps) < 0.5 * period:
+        return f'a sample is recorded twice (step {min(steps)} ns)'
+    acquired = round((inside[-1] - inside[0]) / period) + 1
+    if len(inside) != acquired:
+        return f'{acquired - len(inside)} of the {acquired} samples acquired over the window are missing'
+    return ''

@@ -5,11 +5,14 @@ Two threads of its own, so that no reader can stall acquisition:
 - acquisition reads blocks from the backend, feeds a tare in progress, checks saturation,
   applies the tare offsets and puts the block in a bounded ring (``flap_common.ring``); it never
   touches DDS.
-- publishing takes blocks from the ring and publishes them: the block as one
-  flap_msgs/WrenchBlock, every sample as a WrenchStamped pre-serialised to CDR (stamp = the
-  sample's device time). A DDS ``publish`` may block (a killed reader's shared-memory buffers,
-  a stalled reliable reader); then the ring fills, its oldest blocks are dropped and counted
-  (``samples_publish_dropped``), and acquisition goes on.
+- publishing takes blocks from the ring and publishes them as flap_msgs/WrenchBlock on the
+  lossless /ft/wrench_block (reliable: the recorder and the live analysis). A DDS ``publish``
+  may block (a killed reader's shared-memory buffers); then the ring fills, its oldest blocks
+  are dropped and counted (``samples_publish_dropped``), and acquisition goes on.
+- live hands every sample to /ft/wrench as a WrenchStamped pre-serialised to CDR (stamp = the
+  sample's device time), best effort, for viewers, from a 1 s drop-oldest ring of its own: a
+  viewer that slows this writer costs viewers samples (``live_samples_dropped`` on
+  /diagnostics), never the blocks (docs/qos.md).
 
 The executor (multi-threaded) handles the status timer, parameters and (sim) motor/tunnel
 states; the tare service has its own callback group, so a tare never holds those up.
@@ -118,6 +121,14 @@ class DaqNode(Node):
         self._thread = threading.Thread(target=self._acquire, name='daq-acquire', daemon=True)
         self._publisher = RingDrainer(self.ring, lambda item: self._publish_block(*item), 'daq-publish',
                                       lambda exc: self.get_logger().error(f'publishing failed: {exc!r}'))
+        # /ft/wrench has its own thread and a 1 s drop-oldest ring: a viewer that stalls the
+        # per-sample writer (a SIGSTOPped best-effort reader slows Fast DDS's shared-memory
+        # push to ~200 messages/s) costs the viewers samples, never the lossless blocks
+        self.live_ring: BlockRing = BlockRing(max(1, int(fs)))
+        self._live = RingDrainer(self.live_ring, lambda item: self._publish_samples(*item), 'daq-live',
+                                 lambda exc: self.get_logger().error(f'/ft/wrench publishing failed: {exc!r}'))
+        self.live_published = 0
+        self._live.start()
         self._publisher.start()
         self._thread.start()
         self.get_logger().info(
@@ -360,16 +371,21 @@ class DaqNode(Node):
         slim = Block(block.first_index, block.t0_ns, block.sample_rate_hz, tared)
         self.ring.put((slim, stamps, tared), len(block))
 
+    def _publish_samples(self, stamps: np.ndarray, tared: np.ndarray) -> None:
+        """The live /ft/wrench (its own thread): every sample of a read, pre-serialised."""
+        # one handle hold per read, not per sample: Publisher.publish re-enters the handle and
+        # type-checks each of the 9000 messages/s (about half its Python cost); the saving pays
+        # for the per-read work of faster reads (bench_daq_throughput prints both paths)
+        handle = self.pub_wrench.handle
+        with handle:
+            for raw_msg in self.encoder.encode(stamps, tared):
+                handle.publish_raw(raw_msg)
+        self.live_published += len(stamps)
+
     def _publish_block(self, block: Block, stamps: np.ndarray, tared: np.ndarray) -> None:
-        """Every sample now (latency); the read joins the WrenchBlock being assembled."""
+        """The read to the live /ft/wrench ring (latency), and into the WrenchBlock being assembled."""
         if self.publish_samples:
-            # one handle hold per read, not per sample: Publisher.publish re-enters the handle and
-            # type-checks each of the 9000 messages/s (about half its Python cost); the saving pays
-            # for the per-read work of faster reads (bench_daq_throughput prints both paths)
-            handle = self.pub_wrench.handle
-            with handle:
-                for raw_msg in self.encoder.encode(stamps, tared):
-                    handle.publish_raw(raw_msg)
+            self.live_ring.put((stamps, tared), len(block))
         parts = self._block_parts
         if parts and parts[-1][0].first_index + len(parts[-1][0]) != block.first_index:
             self._flush_block()                     # a WrenchBlock holds contiguous samples only
@@ -484,7 +500,8 @@ class DaqNode(Node):
                     (' and' if slow and dropping else '') +
                     (' samples dropped for publishing' if dropping else '') +
                     f' (acquired {self.samples_acquired}, published {self.samples_total}, '
-                    f'dropped for publishing {dropped}): a reader is stalling the stream')
+                    f'dropped for publishing {dropped}): the lossless stream is falling behind '
+                    '(CPU starvation, or a stalled /ft/wrench_block reader)')
         msg = DaqStatus()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.frame_id
@@ -527,6 +544,8 @@ class DaqNode(Node):
             'samples_acquired': self.samples_acquired, 'samples_total': self.samples_total,
             'samples_dropped': h.samples_dropped,
             'samples_publish_dropped': self.ring.dropped_samples,
+            'live_samples_published': self.live_published,
+            'live_samples_dropped': self.live_ring.dropped_samples,
             'samples_duplicate': h.samples_duplicate, 'overruns': h.overruns,
             'sensor_status': f'0x{h.last_status:08x}', 'status_errors': h.status_errors,
             'stream_gaps': self.stream_gaps, 'late_blocks': self.late_blocks,
@@ -544,6 +563,7 @@ class DaqNode(Node):
         self._thread.join(timeout=3.0)
         self.backend.stop()
         left = self._publisher.drain(self.drain_s)   # readers (the recorder) stop after us
+        self._live.stop(1.0)                         # viewers: nothing to wait for
         if left:
             self.get_logger().warning(f'{left} acquired samples were not published before exit')
         if self._publisher.stop(3.0):
