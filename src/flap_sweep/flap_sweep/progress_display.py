@@ -16,6 +16,42 @@ from typing import Optional, TextIO
 NOTABLE_STATES = ('SUSPENDED', 'PAUSED', 'DONE', 'FAILED', 'CANCELLED', 'ABORTED')
 
 
+# what each suspender (flap_sweep.suspenders, the sweep node's restart watch) waits for, by the
+# start of its reason; the sweep resumes by itself once none is tripped
+_WAITING_FOR = (
+    ('sensor stale: last /ft/status', 'a fresh /ft/status from daq_node (is it running? reachable?)'),
+    ('sensor stale: the DAQ reports', 'the DAQ to report ok on /ft/status again: its lossless stream '
+     'back at full rate with nothing dropped (CPU starvation or a stalled /ft/wrench_block reader: '
+     'see /diagnostics)'),
+    ('sensor saturated', 'the F/T load back below its saturation fraction (unload the sensor)'),
+    ('motor state stale', 'a fresh /motor/state from motor_node'),
+    ('motor FAULT', 'the motor fault to be cleared (/motor/reset)'),
+    ('motor ESTOP', 'the e-stop to be released and cleared (/motor/reset)'),
+    ('wind out of band', "the wind back within the band around the trial's speed"),
+    ('wingbeats stopped', '/motor/wingbeat again (is the wing motor turning?)'),
+)
+
+
+def waiting_for(reason: str) -> str:
+    """What a suspension reason waits for, in words an operator can act on."""
+    for prefix, what in _WAITING_FOR:
+        if reason.startswith(prefix):
+            return what
+    if 'restarted' in reason:
+        return 'the sweep to re-command and re-tare the rig (automatic)'
+    return 'the condition above to clear'
+
+
+def suspension_lines(reason: str) -> list[str]:
+    """The lines flap-sweep prints when the sweep is suspended for ``reason`` ('; '-joined)."""
+    parts = [r for r in reason.split('; ') if r] or [reason]
+    lines = [f'SUSPENDED: {reason}']
+    for part in dict.fromkeys(waiting_for(r) for r in parts):
+        lines.append(f'  waiting for {part}')
+    lines.append('  the sweep resumes by itself once this clears (Ctrl+C: safe stop)')
+    return lines
+
+
 def format_angle(deg: float) -> str:
     """'+2', '-7.5', '+13.5': the lab's half-degree angles stay readable (no '-8' for -7.5)."""
     text = f'{deg:+.2f}'.rstrip('0').rstrip('.')

@@ -39,6 +39,15 @@ def print_progress(feedback) -> None:
           f'{spec.trial_id:<34} ETA {format_eta(feedback.eta_s)}', flush=True)
 
 
+def print_suspension(reason: str) -> None:
+    """Default suspension printer: the reason, what the sweep waits for; '' = cleared."""
+    from flap_sweep.progress_display import suspension_lines
+    if reason:
+        print('\n'.join(suspension_lines(reason)), flush=True)
+    else:
+        print('suspension cleared: resuming', flush=True)
+
+
 class SweepServerLost(RuntimeError):
     """The sweep node went away during the sweep; ``journal_path`` and ``resume_command`` say how
     to go on (the journal keeps every completed trial)."""
@@ -90,7 +99,8 @@ def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resu
               on_feedback: Optional[Callable] = print_progress, timeout_s: Optional[float] = None,
               server_timeout_s: float = 30.0, node=None, silence_s: float = 6.0,
               startup_silence_s: float = 180.0, plan_name_hint: str = '',
-              ros_args: Optional[list[str]] = None):
+              ros_args: Optional[list[str]] = None,
+              on_suspend: Optional[Callable[[str], None]] = print_suspension):
     """Send a RunSweep goal, follow its feedback, return the RunSweep.Result.
 
     ``plan_path`` is read by the sweep node (same machine); ``plan_yaml`` sends the text itself.
@@ -104,7 +114,9 @@ def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resu
     the plan file to name in the resume command when only ``plan_yaml`` is sent. ``ros_args``:
     the command line for the private context (e.g. ``['flap-sweep', '--ros-args', '-r',
     '__ns:=/rig1']``: the sweep_node of rig1); default: none. The action and the sweep node's
-    parameter service resolve in the client node's namespace.
+    parameter service resolve in the client node's namespace. ``on_suspend(reason)`` is called
+    when /sweep/status says the sweep is suspended (or the reason changes) and with '' when it
+    clears (None: silent); the default prints what the sweep waits for.
     """
     import rclpy
     from rclpy.action import ActionClient
@@ -125,6 +137,19 @@ def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resu
     namespace = node.get_namespace()
     printer = _DedupPrinter(on_feedback) if on_feedback else None
     heard = {'at': 0.0}
+    status_sub = None
+    if on_suspend is not None:
+        from flap_common.ros import qos
+        from flap_msgs.msg import SweepStatus
+        shown = {'reason': ''}
+
+        def on_status(msg) -> None:
+            reason = msg.suspend_reason if msg.state == 'SUSPENDED' or msg.suspend_reason else ''
+            if reason != shown['reason'] and (reason or shown['reason']):
+                shown['reason'] = reason
+                on_suspend(reason)
+        status_sub = node.create_subscription(SweepStatus, topics.relative(topics.SWEEP_STATUS),
+                                              on_status, qos.LATCHED)
 
     def on_fb(message) -> None:
         heard['at'] = time.monotonic()
@@ -199,6 +224,8 @@ def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resu
         return result_future.result().result
     finally:
         client.destroy()
+        if status_sub is not None:
+            node.destroy_subscription(status_sub)
         executor.remove_node(node)
         executor.shutdown()
         if own:
