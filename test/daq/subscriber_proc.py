@@ -21,8 +21,8 @@ def main() -> None:
 
     def on_block(_m):
         got[1] += 1
-    node.create_subscription(WrenchStamped, '/ft/wrench', on_sample, qos.SENSOR, raw=True)
-    node.create_subscription(WrenchBlock, '/ft/wrench_block', on_block, qos.SENSOR)
+    node.create_subscription(WrenchStamped, '/ft/wrench', on_sample, qos.SENSOR_DATA, raw=True)
+    node.create_subscription(WrenchBlock, '/ft/wrench_block', on_block, qos.blocks(10.0))
     ex = EventsExecutor()
     ex.add_node(node)
     ready = False

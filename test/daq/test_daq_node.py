@@ -27,7 +27,7 @@ def msgs():
 
 def test_streams_9khz_every_sample_contiguous(probe):
     DaqStatus, _, WrenchBlock, WrenchStamped, _ = msgs()
-    wrench = probe.collect(WrenchStamped, '/ft/wrench', qos.SENSOR, raw=True)
+    wrench = probe.collect(WrenchStamped, '/ft/wrench', qos.SENSOR_DATA, raw=True)
     blocks = probe.collect(WrenchBlock, '/ft/wrench_block', qos.SENSOR)
     status = probe.collect(DaqStatus, '/ft/status', qos.STATE)
     with NodeProcess('flap_daq', 'daq_node', {'sample_rate_hz': 9000.0}) as node:
@@ -40,9 +40,11 @@ def test_streams_9khz_every_sample_contiguous(probe):
         got = list(wrench)
     stamps = np.array([decode_one(r)[0] for r in got], dtype=np.int64)
     d = np.diff(stamps)
-    assert d.min() >= 111_110 and d.max() <= 111_112, (d.min(), d.max())   # no gap, no repeat
-    span_s = (stamps[-1] - stamps[0]) / 1e9
-    assert len(got) == round(span_s * 9000) + 1      # every sample between first and last
+    # /ft/wrench is best effort (a viewer stream): a loaded probe may miss samples, never gets one
+    # twice or off the 9 kHz grid; every sample is in the lossless blocks (checked below)
+    assert d.min() >= 111_110, d.min()
+    assert np.abs(d - np.round(d / (1e9 / 9000)) * (1e9 / 9000)).max() <= 2
+    assert len(got) >= 4 * 9000
     # blocks: contiguous device indices and stamps consistent with the rate
     bl = blocks[:n_blocks]
     assert len(bl) >= 20

@@ -1,9 +1,12 @@
-"""No reader can stall acquisition: a SIGSTOPped, then kill -9'd subscriber process.
+"""No reader can stall acquisition or the lossless stream: a SIGSTOPped, then kill -9'd
+subscriber process of /ft/wrench (best effort) and /ft/wrench_block (reliable).
 
 Measured from the node's own counters on /ft/status (rates by counting samples between
-status stamps, never by timing a sleep): acquisition keeps its rate throughout, what the
-publishing thread could not send is counted, health goes ERROR while the published rate is
-low, and the stream recovers once the dead reader is gone.
+status stamps, never by timing a sleep): acquisition keeps its rate throughout, and so does the
+lossless /ft/wrench_block path: nothing is dropped for publishing (the per-sample viewer stream
+has its own thread and ring, issue 23; before, this reader slowed publishing to ~200-2000
+messages/s and samples were dropped). The health rules for a slow or dropping publisher hold
+whenever they apply.
 """
 import os
 import signal
@@ -24,7 +27,7 @@ def acquired_rate(a, b) -> float:
     return (b.samples_acquired - a.samples_acquired) / dt
 
 
-def test_stopped_then_killed_subscriber_never_stalls_acquisition():
+def test_stopped_then_killed_subscriber_never_stalls_acquisition_or_the_blocks():
     from flap_msgs.msg import DaqStatus
     probe = Probe('stall_probe')
     status = probe.collect(DaqStatus, '/ft/status', qos.STATE)
@@ -68,10 +71,10 @@ def test_stopped_then_killed_subscriber_never_stalls_acquisition():
             for a, b in zip(seq, seq[1:]):                     # and while it dropped samples
                 if b.samples_publish_dropped > a.samples_publish_dropped:
                     assert not b.ok and 'dropped for publishing' in b.message
-            assert last.samples_publish_dropped > 0 and not all(s.ok for s in stopped + killed)
-            # the stream comes back once the dead reader is gone (its lease expires)
+            # the lossless path lost nothing to the stopped and the dead reader
+            assert last.samples_publish_dropped == 0, last
             wait_for(lambda: status[-1].ok and status[-1].effective_rate_hz > 0.9 * FS, 120,
-                     'the published rate to recover after the kill')
+                     'the published rate at full rate after the kill')
             assert node.alive(), node.log()
     finally:
         if sub is not None and sub.poll() is None:

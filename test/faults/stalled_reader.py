@@ -26,7 +26,7 @@ def main() -> int:
             got[topic] = got.get(topic, 0) + 1
         return on_message
     for msg_type, topic, profile, raw in (
-            (WrenchStamped, '/ft/wrench', qos.SENSOR, True),
+            (WrenchStamped, '/ft/wrench', qos.SENSOR_DATA, True),
             (WrenchBlock, '/ft/wrench_block', qos.blocks(20.0), False),
             (DaqStatus, '/ft/status', qos.STATE, False),
             (WingState, '/motor/state', qos.STATE, False),
