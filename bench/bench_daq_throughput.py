@@ -14,6 +14,13 @@ at --block-samples-hz follow.
     python bench/bench_daq_throughput.py --duration 60 --rates 9000 12000 18000
     python bench/bench_daq_throughput.py --rates 9000 --node ./old_daq_node
                                                     # compare another build under the same load
+    python bench/bench_daq_throughput.py --stalled-reader    # only the stalled-reader row
+
+The stalled-reader row (issue 23, docs/qos.md): daq_node at 9 kHz, the recorder writing a bag, and
+a viewer process (best-effort /ft/wrench and reliable /ft/wrench_block, the worst case measured)
+SIGSTOPped for --stall-s seconds: the DAQ's published (lossless) rate before, during and after
+the stall, samples dropped for publishing, and the bag's /ft/wrench completeness (samples in the
+bag vs the span they cover, the largest gap) during and after.
 """
 from __future__ import annotations
 
@@ -282,6 +289,90 @@ def compare(a, env: dict) -> list[dict]:
     return summary
 
 
+VIEWER = """
+import rclpy, sys
+from rclpy.experimental import EventsExecutor
+from flap_common.ros import qos
+from flap_msgs.msg import WrenchBlock
+from geometry_msgs.msg import WrenchStamped
+rclpy.init()
+node = rclpy.create_node('stalled_viewer')
+got = [0]
+node.create_subscription(WrenchStamped, '/ft/wrench', lambda m: got.__setitem__(0, 1), qos.SENSOR_DATA, raw=True)
+node.create_subscription(WrenchBlock, '/ft/wrench_block', lambda m: None, qos.blocks(10.0), raw=True)
+ex = EventsExecutor(); ex.add_node(node)
+while not got[0]:
+    ex.spin_once(timeout_sec=0.05)
+print('ready', flush=True)
+while True:
+    ex.spin_once(timeout_sec=0.05)
+"""
+
+
+def stalled_reader_row(env: dict, node_exe: str, stall_s: float = 10.0, before_s: float = 5.0,
+                       after_s: float = 10.0) -> dict:
+    """The issue-23 row: the DAQ's rate and the bag's completeness around a SIGSTOPped viewer."""
+    import signal
+    from rosbags.rosbag2 import Reader
+    from flap_bag.segments import header_stamp_ns
+    from flap_bag.typestore import flap_typestore
+    rec_exe = ROOT / 'install' / 'flap_sweep' / 'lib' / 'flap_sweep' / 'recorder_node'
+    tmp = Path(tempfile.mkdtemp(prefix='bench-stall-'))
+    bag = tmp / 'bag'
+    logs = open(tmp / 'nodes.log', 'w')
+    rec = subprocess.Popen([str(rec_exe), '--ros-args', '-p', f'bag_path:={bag}', '-p',
+                            "topics:=['/ft/wrench','/ft/status']"], env=env, stdout=logs,
+                           stderr=subprocess.STDOUT, start_new_session=True)
+    daq = subprocess.Popen([node_exe, '--ros-args', '-p', 'sample_rate_hz:=9000.0'], env=env, stdout=logs,
+                           stderr=subprocess.STDOUT, start_new_session=True)
+    viewer = subprocess.Popen([sys.executable, '-u', '-c', VIEWER], env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.DEVNULL, text=True, start_new_session=True)
+    try:
+        for line in viewer.stdout:
+            if line.strip() == 'ready':
+                break
+        time.sleep(before_s)                       # phases of the measurement, not waits for events
+        t_stop = time.time_ns()
+        os.killpg(viewer.pid, signal.SIGSTOP)
+        time.sleep(stall_s)
+        os.killpg(viewer.pid, signal.SIGCONT)
+        t_cont = time.time_ns()
+        time.sleep(after_s)
+        t_end = time.time_ns()
+    finally:
+        os.killpg(viewer.pid, signal.SIGKILL)
+        viewer.wait(timeout=10)
+        for proc in (daq, rec):                    # the DAQ first: the recorder takes its backlog
+            os.killpg(proc.pid, signal.SIGINT)
+            proc.wait(timeout=60)
+        logs.close()
+    ts = flap_typestore()
+    stamps, status = [], []
+    with Reader(bag) as reader:
+        for conn, log_ns, raw in reader.messages():
+            if conn.topic == '/ft/wrench':
+                stamps.append(header_stamp_ns(raw))
+            elif conn.topic == '/ft/status':
+                status.append(ts.deserialize_cdr(raw, conn.msgtype))
+    stamps = np.array(sorted(stamps), dtype=np.int64)
+
+    def phase(lo: int, hi: int) -> dict:
+        sel = stamps[(stamps >= lo) & (stamps < hi)]
+        rates = [m.effective_rate_hz for m in status
+                 if lo <= m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec < hi]
+        span = (int(sel[-1]) - int(sel[0])) * 9000 / 1e9 + 1 if len(sel) > 1 else 0
+        return {'daq_rate_hz_min': round(min(rates)) if rates else None,
+                'daq_rate_hz_mean': round(float(np.mean(rates))) if rates else None,
+                'bag_samples': int(len(sel)), 'bag_missing': int(round(span - len(sel))) if span else None,
+                'bag_max_gap_ms': round(float(np.diff(sel).max()) / 1e6, 3) if len(sel) > 1 else None}
+    last = status[-1] if status else None
+    return {'row': 'stalled reader at 9 kHz (best-effort /ft/wrench + reliable /ft/wrench_block, SIGSTOP '
+                   f'{stall_s:g} s)',
+            'during': phase(t_stop, t_cont), 'after': phase(t_cont, t_end),
+            'samples_publish_dropped': int(last.samples_publish_dropped) if last else None,
+            'samples_acquired': int(last.samples_acquired) if last else None}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--duration', type=float, default=15.0, help='seconds measured per run (issue: 60)')
@@ -302,6 +393,8 @@ def main() -> int:
     ap.add_argument('--old-node', default='', help='also run this daq_node executable (e.g. a build of '
                     'the previous commit) at --block-rate-hz reads/s as the old configuration')
     ap.add_argument('--subscriber', choices=('wrench', 'block'), help=argparse.SUPPRESS)
+    ap.add_argument('--stalled-reader', action='store_true', help='only the stalled-reader row')
+    ap.add_argument('--stall-s', type=float, default=10.0, help='how long the stalled reader is stopped')
     a = ap.parse_args()
     if a.subscriber:
         subscriber(a.subscriber, a.rates[0], a.duration, settle=1.0)
@@ -316,6 +409,9 @@ def main() -> int:
     la = os.getloadavg()
     print(f'# daq_node -> subscriber process, {os.cpu_count()} cores, load average '
           f'{la[0]:.2f} {la[1]:.2f} {la[2]:.2f} at start', flush=True)
+    if a.stalled_reader:
+        print(json.dumps(stalled_reader_row(env, a.node, a.stall_s)), flush=True)
+        return 0
     costs = path_cost(sorted({a.block_rate_hz, *a.read_rates}))
     base = next(c['publish'] for c in costs if c['read_rate_hz'] == a.block_rate_hz)
     print(f'# daq_node per-read path in-process at {a.compare_rate:g} Hz (sim read + saturation + offsets + '
@@ -339,6 +435,7 @@ def main() -> int:
         print(json.dumps(r), flush=True)
         print(f'highest per-sample WrenchStamped rate with zero loss: {best} Hz')
         print(f'WrenchBlock at {a.block_samples_hz:g} samples/s: lost {r.get("lost")} of {r.get("expected")}')
+    print(json.dumps(stalled_reader_row(env, a.node, a.stall_s)), flush=True)
     la = os.getloadavg()
     print(f'# load average at end {la[0]:.2f} {la[1]:.2f} {la[2]:.2f}')
     return 0
