@@ -18,6 +18,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <!-- the launch files (launch/*.launch.py) -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
