@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Benchmark the live analysis node at the DAQ rate: CPU, lag, and equality with the offline path.
 
-Three processes, as on the rig: a publisher (stands in for daq/motor/tunnel/sweep: /ft/wrench at
+Three processes, as on the rig: a publisher (stands in for daq/motor/tunnel/sweep: /ft/wrench_block (10 blocks/s) of samples at
 --rate Hz in real time, one /motor/wingbeat per beat, /tunnel/state at 10 Hz, START/END events,
 the latched rig) that also writes everything it publishes to a contract bag; the real
 analysis_node; and this process, which listens to /analysis/trial_result. Prints the node's CPU
@@ -33,8 +33,7 @@ def publisher(args) -> int:
     """The stand-in graph: publish in real time and write the same messages to a bag."""
     import numpy as np
     import rclpy
-    from flap_msgs.msg import RigDescription, TrialEvent, TunnelState, Wingbeat
-    from geometry_msgs.msg import WrenchStamped
+    from flap_msgs.msg import RigDescription, TrialEvent, TunnelState, Wingbeat, WrenchBlock
 
     from support.bagwriter import ContractBagWriter
     from flap_common.wrench_cdr import encode_wrench_stamped
@@ -46,7 +45,8 @@ def publisher(args) -> int:
 
     rclpy.init()
     node = rclpy.create_node('bench_source')
-    pw = node.create_publisher(WrenchStamped, T.FT_WRENCH, qos.SENSOR)
+    block_len = max(1, int(round(args.rate / 10)))     # the DAQ's 10 blocks/s
+    pw = node.create_publisher(WrenchBlock, T.FT_BLOCK, qos.blocks(10.0))
     pb = node.create_publisher(Wingbeat, T.MOTOR_WINGBEAT, qos.EVENTS)
     pt = node.create_publisher(TunnelState, T.TUNNEL_STATE, qos.STATE)
     pe = node.create_publisher(TrialEvent, T.SWEEP_EVENTS, qos.EVENTS)
@@ -127,8 +127,15 @@ def publisher(args) -> int:
                     bag.event(stamp, kind, 'bench', spec)
                     if kind == 1:
                         print(f'END {spec.trial_id} {time.time_ns()}', flush=True)
-            pw.publish(records[i])
             bag.write_raw(T.FT_WRENCH, ts, records[i])
+            if (i + 1) % block_len == 0 or i + 1 == n:   # the live analysis reads the blocks
+                k0 = i + 1 - ((i % block_len) + 1)
+                blk = WrenchBlock(sample_rate_hz=float(args.rate), first_index=k0)
+                blk.header.stamp.sec, blk.header.stamp.nanosec = divmod(int(stamps[k0]), NS)
+                blk.header.frame_id = 'ft_sensor'
+                for axis, name in enumerate(('fx', 'fy', 'fz', 'tx', 'ty', 'tz')):
+                    setattr(blk, name, w[k0:i + 1, axis].tolist())
+                pw.publish(blk)
             sent += 1
             if i % 64 == 0:
                 lag = wall0 + (ts - t0) / NS - time.monotonic()
