@@ -7,11 +7,13 @@ overtaken by a suspender or a cancel can never move the sweep on. The other effe
 the journal and the event stream (``TrialStarted``, ``TrialCompleted``, ``TrialAborted``,
 ``TrialSkipped``, ``AbortWindow``) and the end (``Finished``).
 
-Phases: IDLE -> TRIAL (the steps of each trial) -> FINAL (wings still, wind off) -> DONE.
+Phases (flap_sweep.phases: the Enum and its one transition table, checked in ``_enter``):
+IDLE -> TRIAL (the steps of each trial) -> FINAL (wings still, wind off) -> DONE.
 Pause: at the next safe point (between trials) -> PAUSED until Resume. Suspend (sensor stale,
 saturated, wind out of band, motor fault): abort the trial, MAKE_SAFE -> SUSPENDED until Clear,
 then RESUME_SETTLE and the interrupted trial is redone from the start. Cancel: abort the trial,
-MAKE_SAFE (STOPPING) -> CANCELLED. A failed step fails the trial, makes the rig safe and goes
+MAKE_SAFE (STOPPING) -> CANCELLED. What each done step changes in the record of the rig is
+``steps.apply``, the same rule the step list and the ETA use. A failed step fails the trial, makes the rig safe and goes
 on; ``MAX_CONSECUTIVE_FAILURES`` in a row, or a failed MAKE_SAFE, ends the sweep as FAILED.
 A trial whose Record data says ``complete: False`` (samples missing in the window, or the
 recorder did not confirm it holds the window whole) is never completed: it is redone
@@ -20,15 +22,17 @@ and the next trial re-tares: a node may have restarted with its state lost.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Iterable, Optional, Sequence
 
 from flap_sweep import drift as drift_check
+from flap_sweep import phases
 from flap_sweep import steps as st
 from flap_sweep.drift import drift_of, offsets_of  # noqa: F401  (drift_of: public here since before)
 from flap_sweep.plan import Plan
 from flap_sweep.plan.estimate import EtaTracker
-from flap_sweep.trials import TrialSpec
+from flap_sweep.phases import IllegalTransition, Phase  # noqa: F401  (public here)
+from flap_sweep.spec import TrialSpec
 
 MAX_CONSECUTIVE_FAILURES = 3
 MAX_DATA_REDOS = 3                 # a trial whose data is not whole is redone this often, then failed
@@ -134,7 +138,7 @@ class Finished:
 
 SAFE_WIND_OFF_REASONS = ('saturated',)   # suspenders whose safe state also stops the tunnel
 
-TERMINAL = ('DONE', 'CANCELLED', 'FAILED')
+TERMINAL = phases.TERMINAL
 
 
 @dataclass
@@ -159,8 +163,8 @@ class SweepMachine:
         self.queue: list[TrialSpec] = [t for t in self.trials if t.trial_id not in done]
         self.counts = Counts(skipped=len(self.trials) - len(self.queue))
         self.completed_specs: list[TrialSpec] = [t for t in self.trials if t.trial_id in done]
-        self.phase = 'IDLE'
-        self.state = 'IDLE'
+        self._phase = Phase.IDLE
+        self._step_state = ''          # the SweepStatus name of the step issued last
         self.rig = st.UNKNOWN
         self.current: Optional[TrialSpec] = None   # the trial being run (started, not ended)
         self.steps: list[st.Step] = []
@@ -187,12 +191,21 @@ class SweepMachine:
 
     # ------------------------------------------------------------------ read-only views
     @property
+    def phase(self) -> Phase:
+        return self._phase
+
+    @property
+    def state(self) -> str:
+        """The SweepStatus state: the phase's own name (PAUSED, ...) or the step's (RECORD, ...)."""
+        return phases.STATUS[self._phase] or self._step_state
+
+    @property
     def step(self) -> Optional[st.Step]:
         return self.steps[self.step_i] if self.step_i < len(self.steps) else None
 
     @property
     def recording(self) -> bool:
-        return self.phase == 'TRIAL' and isinstance(self.step, st.Record)
+        return self.phase == Phase.TRIAL and isinstance(self.step, st.Record)
 
     @property
     def done(self) -> bool:
@@ -213,7 +226,7 @@ class SweepMachine:
     @property
     def wind_hold_mps(self) -> Optional[float]:
         """The wind the trial holds now (for the wind-band suspender), or None when not held."""
-        if self.phase != 'TRIAL' or self.current is None or isinstance(self.step, (st.SetWind, st.MakeSafe)):
+        if self.phase != Phase.TRIAL or self.current is None or isinstance(self.step, (st.SetWind, st.MakeSafe)):
             return None
         if self.current.wind_off and self.rig.wind_speed_mps == 0.0:
             return None        # U = 0: the fan is off, there is no wind to hold
@@ -226,10 +239,10 @@ class SweepMachine:
         rig = self.rig
         total = 0.0
         skip = 0
-        if self.current is not None and self.phase == 'TRIAL':
+        if self.current is not None and self.phase == Phase.TRIAL:
             total += st.steps_time_s(self.plan, self.steps[self.step_i:], rig)
             rig, skip = self._rig_after_current, 1
-        elif self.phase == 'SUSPENDED' or self.phase == 'RESUME_SETTLE':
+        elif self.phase == Phase.SUSPENDED or self.phase == Phase.RESUME_SETTLE:
             total += self.plan.settle.resume_s
         return total + self._eta.remaining_s(self.queue, rig, skip)
 
@@ -240,8 +253,8 @@ class SweepMachine:
             return []
         out: list = []
         if isinstance(event, Start):
-            if self.phase == 'IDLE':
-                self.phase = 'TRIAL'
+            if self.phase == Phase.IDLE:
+                self._enter(Phase.TRIAL)
                 self._next_trial(out)
         elif isinstance(event, StepDone):
             if event.seq == self.seq and self.step is not None:
@@ -250,12 +263,12 @@ class SweepMachine:
             if event.seq == self.seq and self.step is not None:
                 self._on_failed(event.reason, out)
         elif isinstance(event, Pause):
-            if self.phase != 'IDLE':
+            if self.phase != Phase.IDLE:
                 self.pause_requested = True
         elif isinstance(event, Resume):
             self.pause_requested = False
-            if self.phase == 'PAUSED':
-                self.phase = 'TRIAL'
+            if self.phase == Phase.PAUSED:
+                self._enter(Phase.TRIAL)
                 self._next_trial(out)
         elif isinstance(event, Cancel):
             self._cancel(out)
@@ -270,12 +283,16 @@ class SweepMachine:
         return out
 
     # ------------------------------------------------------------------ internals
+    def _enter(self, phase: Phase) -> None:
+        """The one place the phase changes: phases.TRANSITIONS must allow it."""
+        self._phase = phases.check(self._phase, phase)
+
     def _issue(self, out: list) -> None:
         """Emit the current step (with a fresh seq) and name the state after it."""
         self.seq += 1
         step = self.step
         assert step is not None
-        self.state = st.state_name(step)
+        self._step_state = step.state
         out.append(Do(self.seq, step))
 
     def _run(self, steps: list[st.Step], out: list) -> None:
@@ -286,13 +303,13 @@ class SweepMachine:
         """The safe point between trials: pause, start the next trial, or finish."""
         self.current = None
         if self.pause_requested:
-            self.phase = self.state = 'PAUSED'
+            self._enter(Phase.PAUSED)
             self.steps, self.step_i = [], 0
             return
         if not self.queue:
             final = st.final_steps(self.plan, self.rig)
             if final:
-                self.phase = 'FINAL'
+                self._enter(Phase.FINAL)
                 self._run(final, out)
             else:
                 self._finish(out)
@@ -309,7 +326,7 @@ class SweepMachine:
 
     def _finish(self, out: list) -> None:
         c = self.counts
-        self.phase = self.state = 'DONE'
+        self._enter(Phase.DONE)
         self.steps, self.step_i = [], 0
         msg = (f'sweep done: {c.completed} trials completed, {c.skipped} skipped (already in the journal), '
                f'{c.early_stopped} skipped by early stop, {c.failed} failed, {c.marked} marked for drift')
@@ -317,66 +334,55 @@ class SweepMachine:
         out.append(self.result)
 
     def _fail_sweep(self, message: str, out: list) -> None:
-        self.phase = self.state = 'FAILED'
+        self._enter(Phase.FAILED)
         self.steps, self.step_i = [], 0
         self.result = Finished(False, message)
         out.append(self.result)
 
     def _apply_done(self, step: st.Step, data: Any) -> None:
-        rig = st.apply(self.rig, step)
-        if isinstance(step, st.SetRig):
-            rig = replace(rig, body_config=step.body_config, wings_attached=step.wings_attached,
-                          tare_key=None)
+        """Record what a done step changed: the rig (steps.apply, the one rule) and the data
+        the trial's outcome is made of (offsets, the window's facts)."""
+        self.rig = st.apply(self.rig, step, spec=self.current, plan=self.plan)
         if isinstance(step, st.Tare) and self.current is not None:
-            # (a once plan's re-tare is at its first tare's angle, not necessarily this trial's)
-            at_spec = rig.pitch_rad == self.current.pitch_rad
-            rig = replace(rig, tare_key=st.tare_key(self.current) if at_spec else None, tared=True,
-                          once_pitch_rad=rig.pitch_rad if self.plan.tare.when == 'once' else None)
             self._last_offsets, self._last_offsets_ns = offsets_of(data)
         if isinstance(step, st.Offsets):
             self._wind_on[step.when] = offsets_of(data)
         if isinstance(step, st.Record):
             self._record = dict(data or {})
             self._ref_offsets, self._ref_offsets_ns = self._last_offsets, self._last_offsets_ns
-        if isinstance(step, st.MakeSafe):
-            # a suspend may mean a node restarted: re-command pitch and wind, re-tare (a DAQ
-            # that restarted has lost its offsets; tare.when once re-tares where it first did)
-            rig = replace(rig, tare_key=None, pitch_rad=None, tared=False,
-                          wind_speed_mps=0.0 if step.wind_off else None)
-        self.rig = rig
 
     def _on_done(self, data: Any, out: list) -> None:
         step = self.step
         self._apply_done(step, data)
-        if self.phase == 'STOPPING':
-            self.phase = self.state = 'CANCELLED'
+        if self.phase == Phase.STOPPING:
+            self._enter(Phase.CANCELLED)
             self.steps, self.step_i = [], 0
             self.result = Finished(False, f'cancelled: rig safe; {self.counts.completed} trials completed '
                                           'this run (rerun with resume to finish the plan)')
             out.append(self.result)
             return
-        if self.phase == 'STOPPING_FAILED':
+        if self.phase == Phase.STOPPING_FAILED:
             self._fail_sweep(self._failure_message + '; rig safe', out)
             return
-        if self.phase == 'SAFING':
+        if self.phase == Phase.SAFING:
             if self._cleared_while_safing:
                 self._start_resume_settle(out)
             else:
-                self.phase = self.state = 'SUSPENDED'
+                self._enter(Phase.SUSPENDED)
                 self.steps, self.step_i = [], 0
             return
-        if self.phase == 'RESUME_SETTLE':
-            self.phase = 'TRIAL'
+        if self.phase == Phase.RESUME_SETTLE:
+            self._enter(Phase.TRIAL)
             self._next_trial(out)
             return
-        if self.phase == 'FAILING':
-            self.phase = 'TRIAL'
+        if self.phase == Phase.FAILING:
+            self._enter(Phase.TRIAL)
             self._next_trial(out)
             return
         self.step_i += 1
         if self.step is not None:
             self._issue(out)
-        elif self.phase == 'FINAL':
+        elif self.phase == Phase.FINAL:
             self._finish(out)
         else:
             self._complete_trial(out)
@@ -407,7 +413,7 @@ class SweepMachine:
                     out.append(TrialCompleted(spec, outcome))
                     out.append(AbortWindow(spec, f'drift beyond the threshold ({why}): repeating'))
                     self._consecutive_failures = 0
-                    self.phase = 'TRIAL'
+                    self._enter(Phase.TRIAL)
                     self._next_trial(out)          # the same trial stays first in the queue
                     return
                 self.counts.marked += 1
@@ -452,11 +458,10 @@ class SweepMachine:
             self._consecutive_failures += 1
             if self._consecutive_failures >= MAX_CONSECUTIVE_FAILURES:
                 self._failure_message = f'{self._consecutive_failures} trials failed in a row, last: {reason}'
-                self.phase = 'STOPPING_FAILED'
+                self._enter(Phase.STOPPING_FAILED)
                 self._run([st.MakeSafe(self.plan.wind_off_at_end, 'sweep failed')], out)
-                self.state = 'STOPPING'
                 return
-            self.phase = 'TRIAL'
+            self._enter(Phase.TRIAL)
             self._next_trial(out)
             return
         self._start_resume_settle(out)     # let a stalled node recover before the redo
@@ -477,14 +482,14 @@ class SweepMachine:
     def _on_failed(self, reason: str, out: list) -> None:
         step = self.step
         what = st.state_name(step)
-        if isinstance(step, st.MakeSafe) or self.phase in ('STOPPING', 'STOPPING_FAILED', 'SAFING', 'FAILING'):
+        if isinstance(step, st.MakeSafe) or self.phase in phases.MAKING_SAFE:
             self._fail_sweep(f'could not make the rig safe ({what}): {reason}; check the rig by hand', out)
             return
-        if self.phase == 'RESUME_SETTLE':
-            self.phase = 'TRIAL'
+        if self.phase == Phase.RESUME_SETTLE:
+            self._enter(Phase.TRIAL)
             self._next_trial(out)
             return
-        if self.phase == 'FINAL':
+        if self.phase == Phase.FINAL:
             self._fail_sweep(f'{what} failed after the last trial: {reason}', out)
             return
         self._consecutive_failures += 1
@@ -492,18 +497,17 @@ class SweepMachine:
         if self._consecutive_failures >= MAX_CONSECUTIVE_FAILURES:
             self._failure_message = (f'{self._consecutive_failures} trials failed in a row, '
                                      f'last: {what}: {reason}')
-            self.phase = 'STOPPING_FAILED'
+            self._enter(Phase.STOPPING_FAILED)
             self._run([st.MakeSafe(self.plan.wind_off_at_end, 'sweep failed')], out)
-            self.state = 'STOPPING'
             return
-        self.phase = 'FAILING'
+        self._enter(Phase.FAILING)
         self._run([st.MakeSafe(False, f'{what} failed')], out)
 
     def _suspend(self, reasons: tuple[str, ...], out: list) -> None:
         if not reasons:
             return
         self.suspend_reasons = reasons
-        if self.phase in ('SAFING', 'SUSPENDED', 'STOPPING', 'STOPPING_FAILED', 'IDLE'):
+        if self.phase in phases.HOLDS_SUSPEND:
             self._cleared_while_safing = False
             return
         if self.current is not None:
@@ -513,34 +517,32 @@ class SweepMachine:
             self._abort_current('suspended: ' + '; '.join(reasons)
                                 + ('; tripped too often, given up' if give_up else ''), give_up, out)
         wind_off = any(key in r for r in reasons for key in SAFE_WIND_OFF_REASONS)
-        self.phase = 'SAFING'
+        self._enter(Phase.SAFING)
         self._cleared_while_safing = False
         self._run([st.MakeSafe(wind_off, '; '.join(reasons))], out)
 
     def _clear(self, out: list) -> None:
         self.suspend_reasons = ()
-        if self.phase == 'SAFING':
+        if self.phase == Phase.SAFING:
             self._cleared_while_safing = True
-        elif self.phase == 'SUSPENDED':
+        elif self.phase == Phase.SUSPENDED:
             self._start_resume_settle(out)
 
     def _start_resume_settle(self, out: list) -> None:
-        self.phase = 'RESUME_SETTLE'
+        self._enter(Phase.RESUME_SETTLE)
         self._run([st.Settle(self.plan.settle.resume_s, 'resume')], out)
-        self.state = 'RESUME_SETTLE'
 
     def _cancel(self, out: list) -> None:
-        if self.phase in ('STOPPING', 'STOPPING_FAILED'):
+        if self.phase in (Phase.STOPPING, Phase.STOPPING_FAILED):
             return
-        if self.phase == 'IDLE':
-            self.phase = self.state = 'CANCELLED'
+        if self.phase == Phase.IDLE:
+            self._enter(Phase.CANCELLED)
             self.result = Finished(False, 'cancelled before the first trial')
             out.append(self.result)
             return
         self._abort_current('cancelled', final=False, out=out)
-        self.phase = 'STOPPING'
+        self._enter(Phase.STOPPING)
         self._run([st.MakeSafe(self.plan.wind_off_at_end, 'cancel')], out)
-        self.state = 'STOPPING'
 
     def _early_stop(self, ev: EarlyStop, out: list) -> None:
         if not self.plan.early_stop:

@@ -5,6 +5,13 @@ A step is a command the sweep driver carries out and reports back as done or fai
 at the frequency (0: stopped at midstroke), ``Offsets`` once the mean load with the wind on
 and the wings parked is taken, ``Record`` once the averaging window is closed.
 The state machine only sequences steps; it never waits or talks to hardware itself.
+
+``apply`` is the one rule for what a step does to the sweep's record of the rig (``RigState``):
+the step list (``trial_steps``), the estimates (``steps_time_s``, plan.estimate) and the state
+machine (as each step is done) all go through it, so they cannot disagree.
+
+A new step kind: its dataclass here (with ``state`` and ``time_s``), its case in ``apply`` if it
+changes the rig, its place in ``trial_steps`` and its runner in ``rig_steps.RUNNERS``.
 """
 from __future__ import annotations
 
@@ -13,7 +20,7 @@ from dataclasses import dataclass, replace
 from typing import Optional, Union
 
 from flap_sweep.plan import Plan
-from flap_sweep.trials import TrialSpec
+from flap_sweep.spec import TrialSpec
 
 
 @dataclass(frozen=True)
@@ -22,20 +29,45 @@ class SetRig:
     body_config: str
     wings_attached: bool
 
+    state = 'RIG_CHANGE'
+
+    def time_s(self, plan: Plan, rig: 'RigState') -> float:
+        return plan.estimate.overhead_s + plan.estimate.rig_change_s
+
 
 @dataclass(frozen=True)
 class SetWind:
     wind_speed_mps: float
+
+    state = 'SET_WIND'
+
+    def time_s(self, plan: Plan, rig: 'RigState') -> float:
+        e = plan.estimate
+        return e.overhead_s + abs(self.wind_speed_mps - (rig.wind_speed_mps or 0.0)) / e.wind_ramp_mps_per_s
 
 
 @dataclass(frozen=True)
 class SetPitch:
     pitch_rad: float
 
+    state = 'SET_PITCH'
+
+    def time_s(self, plan: Plan, rig: 'RigState') -> float:
+        e = plan.estimate
+        return e.overhead_s + abs(math.degrees(self.pitch_rad - (rig.pitch_rad or 0.0))) / e.pitch_rate_deg_per_s
+
 
 @dataclass(frozen=True)
 class SetWingbeat:
     frequency_hz: float      # 0 = stop at midstroke
+
+    @property
+    def state(self) -> str:
+        return 'SPIN_DOWN' if self.frequency_hz == 0.0 else 'SPIN_UP'
+
+    def time_s(self, plan: Plan, rig: 'RigState') -> float:
+        e = plan.estimate
+        return e.overhead_s + abs(self.frequency_hz - (rig.frequency_hz or 0.0)) / e.wingbeat_ramp_hz_per_s
 
 
 @dataclass(frozen=True)
@@ -43,10 +75,24 @@ class Settle:
     seconds: float
     what: str
 
+    @property
+    def state(self) -> str:
+        return f'SETTLE_{self.what.upper()}'
+
+    def time_s(self, plan: Plan, rig: 'RigState') -> float:
+        return self.seconds
+
 
 @dataclass(frozen=True)
 class Tare:
     when: str                # 'pre' | 'post'; done carries the offsets (6 floats) or None
+
+    @property
+    def state(self) -> str:
+        return 'POST_TARE' if self.when == 'post' else 'TARE'
+
+    def time_s(self, plan: Plan, rig: 'RigState') -> float:
+        return plan.estimate.overhead_s + plan.estimate.tare_s
 
 
 @dataclass(frozen=True)
@@ -56,11 +102,23 @@ class Offsets:
     when: str                # 'before' | 'after'
     seconds: float
 
+    @property
+    def state(self) -> str:
+        return f'OFFSETS_{self.when.upper()}'
+
+    def time_s(self, plan: Plan, rig: 'RigState') -> float:
+        return plan.estimate.overhead_s + self.seconds
+
 
 @dataclass(frozen=True)
 class Record:
     """Open the window (START), close it (END) after the wingbeats / gliding duration."""
     spec: TrialSpec
+
+    state = 'RECORD'
+
+    def time_s(self, plan: Plan, rig: 'RigState') -> float:
+        return plan.estimate.overhead_s + record_time_s(self.spec)
 
 
 @dataclass(frozen=True)
@@ -69,26 +127,19 @@ class MakeSafe:
     wind_off: bool
     reason: str
 
+    state = 'MAKE_SAFE'
+
+    def time_s(self, plan: Plan, rig: 'RigState') -> float:
+        return plan.estimate.overhead_s
+
 
 Step = Union[SetRig, SetWind, SetPitch, SetWingbeat, Settle, Tare, Offsets, Record, MakeSafe]
-
-STEP_STATES = {
-    SetRig: 'RIG_CHANGE', SetWind: 'SET_WIND', SetPitch: 'SET_PITCH', SetWingbeat: 'SET_WINGBEAT',
-    Settle: 'SETTLE', Tare: 'TARE', Offsets: 'OFFSETS', Record: 'RECORD', MakeSafe: 'MAKE_SAFE',
-}
+STEP_KINDS = (SetRig, SetWind, SetPitch, SetWingbeat, Settle, Tare, Offsets, Record, MakeSafe)
 
 
 def state_name(step: Step) -> str:
     """The SweepStatus state string of a step (spin up / down and post-tare told apart)."""
-    if isinstance(step, SetWingbeat):
-        return 'SPIN_DOWN' if step.frequency_hz == 0.0 else 'SPIN_UP'
-    if isinstance(step, Tare):
-        return 'POST_TARE' if step.when == 'post' else 'TARE'
-    if isinstance(step, Offsets):
-        return f'OFFSETS_{step.when.upper()}'
-    if isinstance(step, Settle):
-        return f'SETTLE_{step.what.upper()}'
-    return STEP_STATES[type(step)]
+    return step.state
 
 
 @dataclass(frozen=True)
@@ -113,7 +164,7 @@ def tare_key(spec: TrialSpec) -> tuple:
 
 
 def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step], RigState]:
-    """The steps of ``spec`` from rig state ``rig``, and the rig state after them.
+    """The steps of ``spec`` from rig state ``rig``, and the rig state after them (``apply``).
 
     Order: (rig change) -> set wind -> set pitch -> (tare) -> spin up -> settle -> record ->
     spin down -> (post-tare). A tare (always wind off) sets the pitch first, tares with the
@@ -129,59 +180,54 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
                    or (plan.tare.when == 'new_angle' and rig.tare_key != tare_key(spec))
                    or (plan.tare.when == 'once' and not rig.tared))
 
-    def wind(target: float) -> None:
+    def add(*new: Step) -> None:
         nonlocal rig
+        for step in new:
+            steps.append(step)
+            rig = apply(rig, step, spec=spec, plan=plan)
+
+    def wind(target: float) -> None:
         if rig.wind_speed_mps != target:
-            steps.extend([SetWind(target), Settle(s.wind_s, 'wind')])
-            rig = replace(rig, wind_speed_mps=target)
+            add(SetWind(target), Settle(s.wind_s, 'wind'))
 
     def pitch(target: float) -> None:
-        nonlocal rig
         if rig.pitch_rad != target:
-            steps.extend([SetPitch(target), Settle(s.pitch_s, 'pitch')])
-            rig = replace(rig, pitch_rad=target)
+            add(SetPitch(target), Settle(s.pitch_s, 'pitch'))
 
     def wingbeat(target: float, settle: bool) -> None:
-        nonlocal rig
         if rig.frequency_hz != target:
-            steps.append(SetWingbeat(target))
+            add(SetWingbeat(target))
             if settle:
-                steps.append(Settle(s.wingbeat_s, 'wingbeat'))
-            rig = replace(rig, frequency_hz=target)
+                add(Settle(s.wingbeat_s, 'wingbeat'))
 
     if rig_change or tare_needed:
         wingbeat(0.0, settle=False)          # wings still before any swap or tare
     if rig_change:
-        steps.extend([SetRig(spec.body_config, spec.wings_attached), Settle(s.rig_change_s, 'rig')])
-        rig = replace(rig, body_config=spec.body_config, wings_attached=spec.wings_attached,
-                      tare_key=None)
+        add(SetRig(spec.body_config, spec.wings_attached), Settle(s.rig_change_s, 'rig'))
     if tare_needed:
         wind(0.0)
         # tare.when once: a re-tare (after a suspend: the DAQ may have restarted and lost its
         # offsets) is taken where the first one was, so every trial keeps the same reference
         again = plan.tare.when == 'once' and rig.once_pitch_rad is not None
         pitch(rig.once_pitch_rad if again else spec.pitch_rad)
-        steps.extend([Settle(s.tare_s, 'tare'), Tare('pre')])
-        rig = replace(rig, tare_key=tare_key(spec) if not again else None, tared=True,
-                      once_pitch_rad=rig.pitch_rad if plan.tare.when == 'once' else None)
+        add(Settle(s.tare_s, 'tare'), Tare('pre'))
     wind(spec.wind_speed_mps)
     pitch(spec.pitch_rad)
     wind_on_offsets = plan.tare.drift_offsets == 'wind_on'
     if wind_on_offsets:
         wingbeat(0.0, settle=False)
-        steps.append(Offsets('before', s.tare_s))
+        add(Offsets('before', s.tare_s))
     wingbeat(spec.frequency_hz, settle=True)
-    steps.append(Record(spec))
+    add(Record(spec))
     if wind_on_offsets:
         if rig.frequency_hz != 0.0:
             wingbeat(0.0, settle=False)
-            steps.append(Settle(s.tare_s, 'wings'))
-        steps.append(Offsets('after', s.tare_s))
+            add(Settle(s.tare_s, 'wings'))
+        add(Offsets('after', s.tare_s))
     elif plan.tare.post_trial:
         wingbeat(0.0, settle=False)
         wind(0.0)
-        steps.extend([Settle(s.tare_s, 'tare'), Tare('post')])
-        rig = replace(rig, tare_key=tare_key(spec))
+        add(Settle(s.tare_s, 'tare'), Tare('post'))
     elif plan.spin_down_between_trials:
         wingbeat(0.0, settle=False)
     return steps, rig
@@ -217,45 +263,44 @@ def record_time_s(spec: TrialSpec) -> float:
 
 def step_time_s(plan: Plan, step: Step, rig: RigState) -> float:
     """Estimated duration of ``step`` starting from ``rig`` (unknown values count from zero)."""
-    e = plan.estimate
-    if isinstance(step, Settle):
-        return step.seconds
-    if isinstance(step, SetWind):
-        return e.overhead_s + abs(step.wind_speed_mps - (rig.wind_speed_mps or 0.0)) / e.wind_ramp_mps_per_s
-    if isinstance(step, SetPitch):
-        delta = abs(math.degrees(step.pitch_rad - (rig.pitch_rad or 0.0)))
-        return e.overhead_s + delta / e.pitch_rate_deg_per_s
-    if isinstance(step, SetWingbeat):
-        return e.overhead_s + abs(step.frequency_hz - (rig.frequency_hz or 0.0)) / e.wingbeat_ramp_hz_per_s
-    if isinstance(step, Tare):
-        return e.overhead_s + e.tare_s
-    if isinstance(step, Offsets):
-        return e.overhead_s + step.seconds
-    if isinstance(step, SetRig):
-        return e.overhead_s + e.rig_change_s
-    if isinstance(step, Record):
-        return e.overhead_s + record_time_s(step.spec)
-    return e.overhead_s
+    return step.time_s(plan, rig)
 
 
-def apply(rig: RigState, step: Step) -> RigState:
-    """The rig state after ``step`` (for estimates)."""
+def apply(rig: RigState, step: Step, spec: Optional[TrialSpec] = None,
+          plan: Optional[Plan] = None) -> RigState:
+    """The sweep's record of the rig after ``step`` is done, in trial ``spec`` of ``plan``.
+
+    The one rule: the step list, the estimates and the state machine all use it. A tare holds
+    for ``spec``'s conditions when taken at its angle (a once plan's re-tare is at its first
+    tare's angle, not necessarily this trial's). A MAKE_SAFE forgets the pitch, the tare and
+    (unless it turned the fan off) the wind: a suspend may mean a node restarted with its state
+    lost, so they are commanded and tared again.
+    """
     if isinstance(step, SetWind):
         return replace(rig, wind_speed_mps=step.wind_speed_mps)
     if isinstance(step, SetPitch):
         return replace(rig, pitch_rad=step.pitch_rad)
     if isinstance(step, SetWingbeat):
         return replace(rig, frequency_hz=step.frequency_hz)
+    if isinstance(step, SetRig):
+        return replace(rig, body_config=step.body_config, wings_attached=step.wings_attached, tare_key=None)
+    if isinstance(step, Tare):
+        at_spec = spec is not None and rig.pitch_rad == spec.pitch_rad
+        once = plan is not None and plan.tare.when == 'once'
+        return replace(rig, tare_key=tare_key(spec) if at_spec else None, tared=True,
+                       once_pitch_rad=rig.pitch_rad if once else None)
     if isinstance(step, MakeSafe):
-        return replace(rig, frequency_hz=0.0, wind_speed_mps=0.0 if step.wind_off else rig.wind_speed_mps)
+        return replace(rig, frequency_hz=0.0, wind_speed_mps=0.0 if step.wind_off else None,
+                       pitch_rad=None, tare_key=None, tared=False)
     return rig
 
 
-def steps_time_s(plan: Plan, steps: list[Step], rig: RigState) -> float:
+def steps_time_s(plan: Plan, steps: list[Step], rig: RigState, spec: Optional[TrialSpec] = None) -> float:
+    """Estimated duration of ``steps`` run in order from ``rig`` [s]."""
     total = 0.0
     for step in steps:
-        total += step_time_s(plan, step, rig)
-        rig = apply(rig, step)
+        total += step.time_s(plan, rig)
+        rig = apply(rig, step, spec=spec, plan=plan)
     return total
 
 

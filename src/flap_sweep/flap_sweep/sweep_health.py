@@ -11,33 +11,29 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Optional
 
+from flap_sweep.phases import CATEGORY, STATUS, Phase
+
 OK, WARN, ERROR = 0, 1, 2          # diagnostic_msgs/DiagnosticStatus levels
 
 # the state machine's message when a MAKE_SAFE step failed (state_machine._on_failed)
 MAKE_SAFE_FAILED = 'could not make the rig safe'
 
-_CATEGORY = {
-    'IDLE': 'idle', 'DONE': 'idle', 'CANCELLED': 'idle',
-    'TRIAL': 'running', 'FINAL': 'running', 'RESUME_SETTLE': 'running',
-    'PAUSED': 'paused', 'SUSPENDED': 'paused',
-    'SAFING': 'make-safe', 'STOPPING': 'make-safe', 'STOPPING_FAILED': 'make-safe', 'FAILING': 'make-safe',
-    'FAILED': 'failed',
-}
-
-
 def category(phase: str) -> str:
-    """idle / running / paused / make-safe / failed for a SweepMachine phase."""
-    return _CATEGORY.get(phase, 'running')
+    """idle / running / paused / make-safe / failed for a SweepMachine phase (phases.CATEGORY)."""
+    try:
+        return CATEGORY[Phase(phase)]
+    except ValueError:
+        return 'running'
 
 
 @dataclass(frozen=True)
 class SweepSnapshot:
     """What the node knows now; ``phase`` is the machine's (or the last sweep's, when idle)."""
 
-    phase: str = 'IDLE'
+    phase: str = Phase.IDLE
     running: bool = False                  # a goal is being executed
     sweep_id: str = ''
-    state: str = 'IDLE'                    # the machine's state name (e.g. RECORD)
+    state: str = STATUS[Phase.IDLE]        # the machine's state name (e.g. RECORD)
     trial_index: int = 0                   # 0-based, of the trial being (or next to be) run
     n_trials: int = 0
     n_done: int = 0
@@ -71,7 +67,7 @@ def assess(s: SweepSnapshot, limits: SweepLimits = SweepLimits()) -> Health:
     cat = category(s.phase)
     errors: list[str] = []
     warns: list[str] = []
-    if s.phase == 'FAILED':
+    if s.phase == Phase.FAILED:
         if s.result_message.startswith(MAKE_SAFE_FAILED):
             errors.append('MAKE_SAFE could not confirm the rig safe: CHECK THE RIG BY HAND: ' + s.result_message)
         else:
@@ -81,9 +77,9 @@ def assess(s: SweepSnapshot, limits: SweepLimits = SweepLimits()) -> Health:
     if s.rig_change_pending:
         warns.append(f'waiting for the operator: set the rig to {s.rig_change_pending}, '
                      'then call /sweep/confirm_rig_change')
-    if s.phase == 'PAUSED':
+    if s.phase == Phase.PAUSED:
         warns.append('paused: waiting for /sweep/resume')
-    elif s.phase == 'SUSPENDED' or (s.suspend_reasons and cat in ('make-safe', 'paused')):
+    elif s.phase == Phase.SUSPENDED or (s.suspend_reasons and cat in ('make-safe', 'paused')):
         warns.append('suspended: ' + '; '.join(s.suspend_reasons or ('(reason cleared)',)))
     if s.running and s.attempt > 1 and cat == 'running':
         warns.append(f'trial {s.trial_index + 1} is being redone (attempt {s.attempt})')

@@ -81,7 +81,7 @@ def survey(plan: Plan, trials: Sequence, rig: st.RigState = st.UNKNOWN) -> dict:
         steps, after = st.trial_steps(plan, spec, rig)
         for step in steps:
             total += st.step_time_s(plan, step, rig)
-            rig = st.apply(rig, step)
+            rig = st.apply(rig, step, spec=spec, plan=plan)
             name = type(step).__name__
             if name in counts:
                 counts[name] += 1
@@ -89,6 +89,6 @@ def survey(plan: Plan, trials: Sequence, rig: st.RigState = st.UNKNOWN) -> dict:
         rig = after
     for step in st.final_steps(plan, rig):
         total += st.step_time_s(plan, step, rig)
-        rig = st.apply(rig, step)
+        rig = st.apply(rig, step, plan=plan)
         counts[type(step).__name__] += 1
     return {'duration_s': total, 'record_s': record, 'steps': counts}

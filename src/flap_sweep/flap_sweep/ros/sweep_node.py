@@ -47,7 +47,9 @@ from flap_common.ros.params import declare
 from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.ros.diagnostics import DiagnosticsPublisher
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
+from flap_sweep import phases
 from flap_sweep import state_machine as sm
+from flap_sweep.phases import Phase
 from flap_sweep import sweep_health
 from flap_sweep.journal import Journal, completed_ids, journal_path, read_journal
 from flap_sweep.plan import PlanError, load_plan, parse_plan_text
@@ -285,7 +287,7 @@ class SweepNode(Node):
             return resp
         self._feed(sm.Pause())
         resp.success = True
-        resp.message = 'paused' if self.run.machine.phase == 'PAUSED' else 'pausing at the next safe point (between trials)'
+        resp.message = 'paused' if self.run.machine.phase == Phase.PAUSED else 'pausing at the next safe point (between trials)'
         return resp
 
     def _on_resume(self, _req, resp):
@@ -375,7 +377,7 @@ class SweepNode(Node):
         self._feed(sm.Start())
         try:
             await r.finished
-            if machine.phase == 'FAILED' and plan.wind_off_at_end:
+            if machine.phase == Phase.FAILED and plan.wind_off_at_end:
                 await self._wind_off_after_failure()
         finally:
             result = self._result(r)
@@ -527,7 +529,7 @@ class SweepNode(Node):
 
     def _check_suspenders(self, r: _Run) -> None:
         m = r.machine
-        if m.done or m.phase in ('IDLE', 'STOPPING', 'STOPPING_FAILED'):
+        if m.phase in phases.NO_SUSPENDERS:
             return
         now = time.monotonic()
         age = lambda t: None if t == 0.0 else now - t  # noqa: E731
@@ -623,7 +625,7 @@ class SweepNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         src = r or final
         if src is None:
-            msg.state = 'IDLE'
+            msg.state = str(phases.STATUS[Phase.IDLE])
             self.pub_status.publish(msg)
             return
         m = src.machine
@@ -635,7 +637,7 @@ class SweepNode(Node):
         msg.n_completed = m.n_done
         msg.spec = spec_to_msg(spec)
         msg.eta_s = float(m.eta_s())
-        msg.paused = m.pause_requested or m.phase == 'PAUSED'
+        msg.paused = m.pause_requested or m.phase == Phase.PAUSED
         msg.suspend_reason = '; '.join(m.suspend_reasons)
         self.pub_status.publish(msg)
         if r is not None:
