@@ -9,9 +9,11 @@ the journal and the event stream (``TrialStarted``, ``TrialCompleted``, ``TrialA
 
 Phases (flap_sweep.phases: the Enum and its one transition table, checked in ``_enter``):
 IDLE -> TRIAL (the steps of each trial) -> FINAL (wings still, wind off) -> DONE.
-Pause: at the next safe point (between trials) -> PAUSED until Resume. Suspend (sensor stale,
-saturated, wind out of band, motor fault): abort the trial, MAKE_SAFE -> SUSPENDED until Clear,
-then RESUME_SETTLE and the interrupted trial is redone from the start. Cancel: abort the trial,
+Pause: at the next safe point (between trials) -> PAUSED until Resume. Suspend (the reasons
+are flap_sweep.suspenders Trips: sensor stale, saturated, wind out of band, motor fault, ...):
+abort the trial, MAKE_SAFE (the tunnel too if a tripped suspender's safe action says so) ->
+SUSPENDED until Clear, then RESUME_SETTLE (the longest resume delay of the suspenders that
+tripped) and the interrupted trial is redone from the start. Cancel: abort the trial,
 MAKE_SAFE (STOPPING) -> CANCELLED. What each done step changes in the record of the rig is
 ``steps.apply``, the same rule the step list and the ETA use. A failed step fails the trial, makes the rig safe and goes
 on; ``MAX_CONSECUTIVE_FAILURES`` in a row, or a failed MAKE_SAFE, ends the sweep as FAILED.
@@ -33,6 +35,7 @@ from flap_sweep.plan import Plan
 from flap_sweep.plan.estimate import EtaTracker
 from flap_sweep.phases import IllegalTransition, Phase  # noqa: F401  (public here)
 from flap_sweep.spec import TrialSpec
+from flap_sweep.suspenders import Suspender, suspender_of
 
 MAX_CONSECUTIVE_FAILURES = 3
 MAX_DATA_REDOS = 3                 # a trial whose data is not whole is redone this often, then failed
@@ -75,7 +78,7 @@ class Cancel:
 
 @dataclass(frozen=True)
 class Suspend:
-    reasons: tuple[str, ...]     # every suspender now tripped, e.g. ('sensor saturated',)
+    reasons: tuple[str, ...]     # every suspender now tripped: suspenders.Trip (or plain sentences)
 
 
 @dataclass(frozen=True)
@@ -136,8 +139,6 @@ class Finished:
     message: str
 
 
-SAFE_WIND_OFF_REASONS = ('saturated',)   # suspenders whose safe state also stops the tunnel
-
 TERMINAL = phases.TERMINAL
 
 
@@ -176,6 +177,7 @@ class SweepMachine:
         self.data_redos: dict[str, int] = {}
         self.pause_requested = False
         self.suspend_reasons: tuple[str, ...] = ()
+        self._tripped: dict[str, Suspender] = {}   # every suspender tripped since the suspension began
         self._cleared_while_safing = False
         self._consecutive_failures = 0
         self._failure_message = ''
@@ -242,8 +244,10 @@ class SweepMachine:
         if self.current is not None and self.phase == Phase.TRIAL:
             total += st.steps_time_s(self.plan, self.steps[self.step_i:], rig)
             rig, skip = self._rig_after_current, 1
-        elif self.phase == Phase.SUSPENDED or self.phase == Phase.RESUME_SETTLE:
-            total += self.plan.settle.resume_s
+        elif self.phase == Phase.SUSPENDED:
+            total += self.resume_delay_s()
+        elif self.phase == Phase.RESUME_SETTLE and self.step is not None:
+            total += self.step.seconds
         return total + self._eta.remaining_s(self.queue, rig, skip)
 
     # ------------------------------------------------------------------ the one entry point
@@ -366,7 +370,7 @@ class SweepMachine:
             return
         if self.phase == Phase.SAFING:
             if self._cleared_while_safing:
-                self._start_resume_settle(out)
+                self._start_resume_settle(out, self.resume_delay_s())
             else:
                 self._enter(Phase.SUSPENDED)
                 self.steps, self.step_i = [], 0
@@ -508,6 +512,7 @@ class SweepMachine:
             return
         self.suspend_reasons = reasons
         if self.phase in phases.HOLDS_SUSPEND:
+            self._note_tripped(reasons)
             self._cleared_while_safing = False
             return
         if self.current is not None:
@@ -516,7 +521,9 @@ class SweepMachine:
             give_up = self.trips[tid] >= self.plan.suspenders.max_trips_per_trial
             self._abort_current('suspended: ' + '; '.join(reasons)
                                 + ('; tripped too often, given up' if give_up else ''), give_up, out)
-        wind_off = any(key in r for r in reasons for key in SAFE_WIND_OFF_REASONS)
+        self._tripped = {}
+        self._note_tripped(reasons)
+        wind_off = any(suspender_of(r).wind_off for r in reasons)    # the suspenders' safe action
         self._enter(Phase.SAFING)
         self._cleared_while_safing = False
         self._run([st.MakeSafe(wind_off, '; '.join(reasons))], out)
@@ -526,11 +533,22 @@ class SweepMachine:
         if self.phase == Phase.SAFING:
             self._cleared_while_safing = True
         elif self.phase == Phase.SUSPENDED:
-            self._start_resume_settle(out)
+            self._start_resume_settle(out, self.resume_delay_s())
 
-    def _start_resume_settle(self, out: list) -> None:
+    def _note_tripped(self, reasons: Iterable[str]) -> None:
+        for r in reasons:
+            sus = suspender_of(r)
+            self._tripped[sus.name] = sus
+
+    def resume_delay_s(self) -> float:
+        """The wait after the suspenders clear: the longest of those that tripped."""
+        plan_s = self.plan.settle.resume_s
+        return max((s.resume_delay_s(plan_s) for s in self._tripped.values()), default=plan_s)
+
+    def _start_resume_settle(self, out: list, seconds: Optional[float] = None) -> None:
         self._enter(Phase.RESUME_SETTLE)
-        self._run([st.Settle(self.plan.settle.resume_s, 'resume')], out)
+        self._tripped = {}
+        self._run([st.Settle(self.plan.settle.resume_s if seconds is None else seconds, 'resume')], out)
 
     def _cancel(self, out: list) -> None:
         if self.phase in (Phase.STOPPING, Phase.STOPPING_FAILED):

@@ -54,7 +54,8 @@ from flap_sweep import sweep_health
 from flap_sweep.journal import Journal, completed_ids, journal_path, read_journal
 from flap_sweep.plan import PlanError, load_plan, parse_plan_text
 from flap_sweep.ros.rig_steps import StepError, run_step
-from flap_sweep.suspenders import RigSnapshot, tripped
+from flap_sweep import suspenders
+from flap_sweep.suspenders import RigSnapshot
 from flap_sweep.trials import TrialSpec, expand
 from flap_sweep.window import SampleCounter, Window
 
@@ -544,7 +545,7 @@ class SweepNode(Node):
             motor_age_s=age(self.motor_time), motor_mode=ms.mode if ms else 0,
             motor_fault=ms.fault if ms else '', wind_hold_mps=m.wind_hold_mps,
             wingbeat_gap_s=gap, wingbeat_period_s=period)
-        reasons = tripped(snap, r.plan.suspenders, self.state_stale_s)
+        reasons = suspenders.check(snap, suspenders.Limits(r.plan.suspenders, self.state_stale_s))
         if reasons and (not r.suspended or reasons != m.suspend_reasons):
             if not r.suspended:
                 self.get_logger().error('SUSPENDED: ' + '; '.join(reasons))
@@ -552,7 +553,7 @@ class SweepNode(Node):
             self._feed(sm.Suspend(reasons))
         elif not reasons and r.suspended:
             r.suspended = False
-            self.get_logger().info(f'suspenders clear: resuming after {r.plan.settle.resume_s:g} s')
+            self.get_logger().info(f'suspenders clear: resuming after {m.resume_delay_s():g} s')
             self._feed(sm.Clear())
 
     # ------------------------------------------------------------------ publishing
@@ -615,7 +616,7 @@ class SweepNode(Node):
             new = gids - known
             known |= gids
             if new and len(known) > len(new) and self.run is not None and not self.run.machine.done:
-                reason = f'{name} restarted: re-commanding the rig and re-taring'
+                reason = suspenders.restarted(name)
                 self.get_logger().error(f'SUSPENDED: {reason}')
                 self.run.suspended = True          # the next suspender check clears it
                 self._feed(sm.Suspend((reason,)))
