@@ -1,16 +1,16 @@
-"""rig_steps without DDS: MAKE_SAFE re-sends until a (restarted) server confirms, or fails naming
-the rig state; a refused tare is retried; the window check redoes a window without its data."""
-import time
+"""rig_steps without DDS or rclpy, on a hand-driven clock (flap_sweep.rig_view.ManualClock):
+MAKE_SAFE re-sends until a (restarted) server confirms, or fails naming the rig state; a refused
+tare is retried; the window check redoes a window without its data."""
+from dataclasses import fields, replace
 from types import SimpleNamespace
 
 import pytest
 
-pytest.importorskip('rclpy')
-
-from flap_sweep import steps as st  # noqa: E402
-from flap_sweep.ros import rig_steps as rs  # noqa: E402
-from flap_sweep.trials import TrialSpec  # noqa: E402
-from flap_sweep.window import NS, SampleCounter, Window  # noqa: E402
+from flap_sweep import rig_steps as rs
+from flap_sweep import steps as st
+from flap_sweep.rig_view import MOTOR, TARE_OFFSETS, TUNNEL, ManualClock, RigView, TareOffsets
+from flap_sweep.trials import TrialSpec
+from flap_sweep.window import NS, SampleCounter, Window
 
 
 class Future:
@@ -54,29 +54,50 @@ def tunnel(u=0.0, sp=0.0):
     return SimpleNamespace(wind_speed_mps=u, wind_speed_setpoint_mps=sp, at_setpoint=True)
 
 
+class Requests:
+    """The request messages as plain objects (the ROS ones: flap_sweep.ros.rig_steps.RosRequests)."""
+    set_wind = staticmethod(lambda u: SimpleNamespace(wind_speed_mps=u))
+    set_pitch = staticmethod(lambda rad: SimpleNamespace(pitch_rad=rad))
+    set_wingbeat = staticmethod(lambda hz: SimpleNamespace(frequency_hz=hz))
+    trigger = staticmethod(SimpleNamespace)
+    rig_change = staticmethod(lambda wings, body: SimpleNamespace(wings=wings, body=body))
+
+
+CFG = {f.name for f in fields(rs.StepConfig)}
+
+
 def make_node(**kw):
-    log = SimpleNamespace(warning=lambda *a: None)
-    node = SimpleNamespace(make_safe_timeout_s=30.0, make_safe_resend_s=0.05, motor_timeout_s=5.0,
-                           service_timeout_s=5.0, tare_timeout_s=5.0, tare_retries=3, tare_retry_s=0.01,
-                           motor_state=motor(4.0, 2), motor_time=time.monotonic(),
-                           tunnel_state=tunnel(4.0, 4.0), tunnel_time=time.monotonic(),
-                           offsets=[0.0] * 6, offsets_time=0.0, offsets_stamp_ns=None,
-                           get_logger=lambda: log)
-    node.__dict__.update(kw)
+    """A step port: a RigView on a ManualClock (``node.clock``), service clients, the config."""
+    clock = ManualClock()
+    cfg = rs.StepConfig(make_safe_timeout_s=30.0, make_safe_resend_s=0.05, motor_timeout_s=5.0,
+                        service_timeout_s=5.0, tare_timeout_s=5.0, tare_retries=3, tare_retry_s=0.01)
+    cfg = replace(cfg, **{k: kw.pop(k) for k in list(kw) if k in CFG})
+    view = RigView(clock.now, clock.now_ns, counter=kw.pop('counter', SampleCounter()),
+                   recorder_closed=kw.pop('recorder_closed', set()))
+    view.put(MOTOR, kw.pop('motor_state', motor(4.0, 2)))
+    view.put(TUNNEL, kw.pop('tunnel_state', tunnel(4.0, 4.0)))
+    clients = SimpleNamespace(**{k[4:]: kw.pop(k) for k in list(kw) if k.startswith('cli_')})
+    node = SimpleNamespace(view=view, cfg=cfg, clients=clients, requests=Requests, clock=clock,
+                           warn=lambda text: None, **kw)
     return node
 
 
-def drive(gen, node, each=lambda: None, limit_s=120.0):
-    """Run a step's generator to its end, calling ``each`` (the simulated world) before every
-    tick; ``limit_s`` is only a safety net against a step that never ends."""
-    deadline = time.monotonic() + limit_s
-    while time.monotonic() < deadline:
+def fresh(node):
+    """The rig nodes publish their (unchanged) states now."""
+    node.view.put(MOTOR, node.view.motor)
+    node.view.put(TUNNEL, node.view.tunnel)
+
+
+def drive(gen, node, each=lambda: None, dt=0.005, limit_s=120.0):
+    """Run a step's generator to its end, moving the clock ``dt`` and calling ``each`` (the
+    simulated world) before every tick; ``limit_s`` (simulated) is only a safety net."""
+    for _ in range(int(limit_s / dt)):
+        node.clock.advance(dt)
         each()
         try:
             next(gen)
         except StopIteration as stop:
             return stop.value
-        time.sleep(0.005)
     raise AssertionError('the step did not end')
 
 
@@ -91,11 +112,11 @@ def test_make_safe_resends_to_a_restarted_motor_until_it_confirms():
     def world():
         if len(stop.calls) >= 3 and stop.reply is None:   # a new motor_node comes up after 3 sends
             stop.reply = ok
-        node.tunnel_time = node.motor_time = time.monotonic()
+        fresh(node)
         if wind.calls:
-            node.tunnel_state = tunnel(3.0, 0.0)
+            node.view.put(TUNNEL, tunnel(3.0, 0.0))
         if stop.reply is not None and any(f.done() for _, f in stop.calls):
-            node.motor_state = motor(0.0, 0)
+            node.view.put(MOTOR, motor(0.0, 0))
     drive(rs.make_safe(node, st.MakeSafe(True, 'motor state stale')), node, world)
     # re-sent to the dead server, old calls dropped, and the restarted one's answer taken
     assert len(stop.calls) >= 4 and all(f.cancelled for _, f in stop.calls[:3])
@@ -117,35 +138,36 @@ def test_a_refused_tare_is_retried_and_a_tare_waits_for_the_rig_at_rest():
                SimpleNamespace(success=False, message='refused: only 120 of 200 settled samples'), ok()]
     tare = Server(lambda: answers.pop(0))
     cnt = SampleCounter()
-    # the world advances one tick per step of the generator, on a clock of its own (10 ms a
-    # tick): the wings flap for 20 ticks, then the rig is at rest but the DAQ stalled for 20 more
+    # the world advances one tick per step of the generator (10 ms a tick): the wings flap
+    # for 20 ticks, then the rig is at rest but the DAQ stalled for 20 more
     clock = {'tick': 0}
     node = make_node(cli_tare=tare, motor_state=motor(1.0, 1), tunnel_state=tunnel(0.0, 0.0),
-                     counter=cnt, now_ns=lambda: 10**9 + clock['tick'] * NS // 100,
-                     motor_timeout_s=60.0, tare_timeout_s=60.0)
+                     counter=cnt, motor_timeout_s=60.0, tare_timeout_s=60.0)
+    assert node.view.now_ns() == 10**9
 
     def world():
         clock['tick'] += 1
         k = clock['tick']
-        node.tunnel_time = node.motor_time = time.monotonic()     # states fresh every tick
+        assert node.view.now_ns() == 10**9 + k * NS // 100
+        fresh(node)                               # states fresh every tick
         streaming = k > 40                        # the DAQ streams at its rate only now
-        cnt.add_status(node.now_ns(), 0, 1000.0, 1000.0 if streaming else 30.0)
+        cnt.add_status(node.view.now_ns(), 0, 1000.0, 1000.0 if streaming else 30.0)
         if not streaming:
             assert not tare.calls, 'tared before samples from the rig at rest arrived'
         if k > 20:
-            node.motor_state = motor(0.0, 0)      # the wings have stopped
+            node.view.put(MOTOR, motor(0.0, 0))   # the wings have stopped
         if tare.calls and tare.calls[-1][1].value.success:
-            node.offsets, node.offsets_time, node.offsets_stamp_ns = [1.0] * 6, time.monotonic(), 7
-    assert drive(rs.tare(node), node, world) == {'offsets': [1.0] * 6, 'stamp_ns': 7}
+            node.view.put(TARE_OFFSETS, TareOffsets((1.0,) * 6, 7))
+    assert drive(rs.tare(node), node, world, dt=0.01) == {'offsets': [1.0] * 6, 'stamp_ns': 7}
     assert len(tare.calls) == 3 and not answers and clock['tick'] > 40
     cnt2 = SampleCounter()
     node2 = make_node(cli_tare=Server(lambda: SimpleNamespace(success=False, message='no')),
                       motor_state=motor(0.0, 0), tunnel_state=tunnel(0.0, 0.0), counter=cnt2,
-                      now_ns=time.time_ns, motor_timeout_s=60.0, tare_timeout_s=60.0)
+                      motor_timeout_s=60.0, tare_timeout_s=60.0)
 
     def world2():
-        node2.motor_time = node2.tunnel_time = time.monotonic()
-        cnt2.add_status(time.time_ns() + NS // 100, 0, 1000.0, 1000.0)
+        fresh(node2)
+        cnt2.add_status(node2.view.now_ns() + NS // 100, 0, 1000.0, 1000.0)
     with pytest.raises(rs.StepError, match='refused 3 times, last: no'):
         drive(rs.tare(node2), node2, world2)
 
@@ -166,10 +188,10 @@ def test_the_window_check_wants_samples_throughout_and_the_recorder_confirmation
     cnt2 = SampleCounter()
     for k in range(4):
         cnt2.add_status((9 + k) * NS, 1000 * k, 1000.0, 1000.0)
-    node.counter = cnt2
+    node.view.counter = cnt2
     facts = drive(rs.verify_window(node, w), node)
     assert facts['samples_ok'] and facts['complete'] is False and 'recorder did not confirm' in facts['incomplete']
-    node.recorder_closed.add(('s', 't', w.end_ns))
+    node.view.recorder_closed.add(('s', 't', w.end_ns))
     facts = drive(rs.verify_window(node, w), node)
     assert facts['complete'] is True and facts['recorded'] is True
 
@@ -182,10 +204,8 @@ def test_set_wind_waits_for_at_setpoint_unless_nothing_is_measured():
                          tunnel_state=SimpleNamespace(wind_speed_mps=3.9, wind_speed_setpoint_mps=4.0,
                                                       at_setpoint=False, wind_speed_source='pitot'))
     with pytest.raises(rs.StepError, match='the tunnel to reach 4 m/s'):
-        drive(rs.set_wind(measured, 4.0), measured,
-              lambda: setattr(measured, 'tunnel_time', time.monotonic()))
+        drive(rs.set_wind(measured, 4.0), measured, lambda: fresh(measured))
     unmeasured = make_node(cli_wind=Server(answer), wind_timeout_s=60.0,
                            tunnel_state=SimpleNamespace(wind_speed_mps=4.0, wind_speed_setpoint_mps=4.0,
                                                         at_setpoint=False, wind_speed_source='setpoint'))
-    drive(rs.set_wind(unmeasured, 4.0), unmeasured,
-          lambda: setattr(unmeasured, 'tunnel_time', time.monotonic()))
+    drive(rs.set_wind(unmeasured, 4.0), unmeasured, lambda: fresh(unmeasured))

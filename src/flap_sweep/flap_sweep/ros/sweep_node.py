@@ -17,13 +17,17 @@ min_sample_fraction of the samples), and
 that comes back with a new publisher (restarted) suspends the sweep once, so the rig is made
 safe, re-commanded and re-tared. MAKE_SAFE re-sends the stops until each actuator confirms.
 
-The sequencing lives in the pure flap_sweep.state_machine; flap_sweep.ros.rig_steps carries
-out each step; flap_sweep.suspenders decides when to hold the sweep. A journal next to the bag
+The sequencing lives in the pure flap_sweep.state_machine; flap_sweep.rig_steps carries out each
+step and flap_sweep.suspenders decides when to hold the sweep, both reading the rig through
+``self.view`` (flap_sweep.rig_view.RigView: the latest messages and their ages) that the
+subscriptions here fill; this node is the ROS port of the steps (``cfg``, ``clients``,
+``requests``, the window and operator calls). A journal next to the bag
 (journal_dir/<sweep_id>.journal.jsonl) lets a rerun with resume skip completed trials.
 """
 from __future__ import annotations
 
 import time
+from types import SimpleNamespace
 from typing import Optional
 
 from flap_msgs.action import RunSweep
@@ -47,17 +51,15 @@ from flap_common.ros.params import declare
 from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.ros.diagnostics import DiagnosticsPublisher
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
-from flap_sweep import phases
+from flap_sweep import phases, rig_view, suspenders, sweep_health
 from flap_sweep import state_machine as sm
-from flap_sweep.phases import Phase
-from flap_sweep import sweep_health
+from flap_sweep.driver import Driver, SweepRun
 from flap_sweep.journal import Journal, completed_ids, journal_path, read_journal
+from flap_sweep.phases import Phase
 from flap_sweep.plan import PlanError, load_plan, parse_plan_text
-from flap_sweep.ros.rig_steps import StepError, run_step
-from flap_sweep import suspenders
-from flap_sweep.suspenders import RigSnapshot
+from flap_sweep.rig_view import RigView
+from flap_sweep.ros.rig_steps import RosRequests, StepConfig
 from flap_sweep.trials import TrialSpec, expand
-from flap_sweep.window import SampleCounter, Window
 
 SWEEP_PAUSE = topics.SWEEP_PAUSE
 SWEEP_RESUME = topics.SWEEP_RESUME
@@ -65,6 +67,7 @@ SWEEP_CONFIRM_RIG = topics.SWEEP_CONFIRM_RIG_CHANGE
 RECORDER_TRIALS = topics.RECORDER_TRIALS
 # the sweep's lease on the actuators: motor_node (wings) and tunnel_node (fan) both watch it
 HEARTBEAT_TOPICS = (topics.MOTOR_HEARTBEAT,)
+EVENT_KINDS = {'START': TrialEvent.START, 'END': TrialEvent.END, 'ABORT': TrialEvent.ABORT}
 WATCHED_NODES = ((topics.FT_STATUS, 'daq_node'), (topics.MOTOR_STATE, 'motor_node'),
                  (topics.TUNNEL_STATE, 'tunnel_node'))
 
@@ -78,24 +81,33 @@ def spec_to_msg(spec: Optional[TrialSpec]) -> TrialSpecMsg:
                         n_wingbeats=int(spec.n_wingbeats), duration_s=float(spec.duration_s))
 
 
-class _Run:
-    """One sweep in progress."""
+class _Run(SweepRun):
+    """One sweep in progress, with its goal and the future its end sets."""
 
     def __init__(self, sweep_id: str, plan, trials, machine: sm.SweepMachine, journal: Journal,
                  goal_handle) -> None:
-        self.sweep_id = sweep_id
-        self.plan = plan
-        self.trials = trials
-        self.machine = machine
-        self.journal = journal
+        super().__init__(sweep_id, plan, trials, machine, journal)
         self.goal_handle = goal_handle
         self.finished = Future()
-        self.runner = None           # generator of the current step
-        self.runner_seq = 0
-        self.cancel_sent = False
-        self.suspended = False
-        self.started_windows: set[str] = set()
-        self.last_state = ''
+
+
+class _Log:
+    """The node's logger with the driver's method names."""
+
+    def __init__(self, logger) -> None:
+        self.debug, self.info, self.warn, self.error = logger.debug, logger.info, logger.warning, logger.error
+
+
+class _Port:
+    """What the step runners see of this node (flap_sweep.rig_steps.StepPort): the rig view, the
+    step parameters, the service clients, the ROS requests and the driver's calls."""
+
+    def __init__(self, node: 'SweepNode', clients: SimpleNamespace) -> None:
+        self.view, self.cfg, self.clients, self.requests = node.view, node.cfg, clients, RosRequests()
+        self.open_window, self.close_window = node.driver.open_window, node.driver.close_window
+        self.recorder_expected, self.current_sweep_id = node.recorder_expected, node.current_sweep_id
+        self.request_rig_change, self.rig_change_confirmed = node.request_rig_change, node.rig_change_confirmed
+        self.warn = node.get_logger().warning
 
 
 class SweepNode(Node):
@@ -104,45 +116,52 @@ class SweepNode(Node):
         d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
         self.journal_dir = d('journal_dir', 'sweeps', 'directory of the sweep journals '
                              '(<sweep_id>.journal.jsonl); put it next to the bags')
-        self.rig_mode = d('rig_mode', 'sim', 'rig changes (wings on/off, body config): sim = set the '
-                          'daq_node sim.* parameters; operator = wait for /sweep/confirm_rig_change',
-                          choices=('sim', 'operator'))
+        rig_mode = d('rig_mode', 'sim', 'rig changes (wings on/off, body config): sim = set the '
+                     'daq_node sim.* parameters; operator = wait for /sweep/confirm_rig_change',
+                     choices=('sim', 'operator'))
         self.daq_node = d('daq_node', 'daq_node', 'name of the DAQ node (its tare and parameter services), '
                           'in this node\'s namespace')
-        self.service_timeout_s = d('service_timeout_s', 10.0, 'longest wait for a service to answer [s]',
-                                   range=(0.1, 600.0))
-        self.wind_timeout_s = d('wind_timeout_s', 120.0, 'longest wait for the tunnel to reach a '
-                                'speed [s]', range=(1.0, 3600.0))
-        self.motor_timeout_s = d('motor_timeout_s', 60.0, 'longest wait for the wingbeat or pitch to '
-                                 'reach a setpoint [s]', range=(1.0, 3600.0))
-        self.tare_timeout_s = d('tare_timeout_s', 30.0, 'longest wait for a tare [s]', range=(1.0, 600.0))
+        service_timeout_s = d('service_timeout_s', 10.0, 'longest wait for a service to answer [s]',
+                              range=(0.1, 600.0))
+        wind_timeout_s = d('wind_timeout_s', 120.0, 'longest wait for the tunnel to reach a '
+                           'speed [s]', range=(1.0, 3600.0))
+        motor_timeout_s = d('motor_timeout_s', 60.0, 'longest wait for the wingbeat or pitch to '
+                            'reach a setpoint [s]', range=(1.0, 3600.0))
+        tare_timeout_s = d('tare_timeout_s', 30.0, 'longest wait for a tare [s]', range=(1.0, 600.0))
         self.startup_timeout_s = d('startup_timeout_s', 20.0, 'longest wait at the start of a sweep for '
                                    'the rig nodes (states and services) [s]', range=(0.5, 600.0))
         self.state_stale_s = d('state_stale_s', 3.0, 'motor/tunnel state older than this trips a '
                                'suspender [s]', range=(0.1, 60.0))
-        self.make_safe_timeout_s = d('make_safe_timeout_s', 60.0, 'MAKE_SAFE re-sends the stop commands '
-                                     'this long until every actuator confirms, then fails the sweep [s]',
-                                     range=(1.0, 3600.0))
-        self.make_safe_resend_s = d('make_safe_resend_s', 1.0, 'MAKE_SAFE re-sends an unanswered stop '
-                                    'command this often [s]', range=(0.1, 60.0))
-        self.tare_retries = d('tare_retries', 5, 'a refused tare (e.g. not enough settled samples) is '
-                              'asked for this many times in all', range=(1, 100))
-        self.tare_retry_s = d('tare_retry_s', 1.0, 'wait between tare attempts [s]', range=(0.0, 60.0))
-        self.data_timeout_s = d('data_timeout_s', 5.0, 'after END, longest wait for a /ft/status '
-                                'stamped after it [s]', range=(0.1, 600.0))
-        self.min_sample_fraction = d('min_sample_fraction', 0.25, 'a window whose /ft/status counters '
-                                     'grew by less than this fraction of the configured rate is '
-                                     'incomplete (redone); the recorder checks every sample',
-                                     range=(0.0, 1.0))
+        make_safe_timeout_s = d('make_safe_timeout_s', 60.0, 'MAKE_SAFE re-sends the stop commands '
+                                'this long until every actuator confirms, then fails the sweep [s]',
+                                range=(1.0, 3600.0))
+        make_safe_resend_s = d('make_safe_resend_s', 1.0, 'MAKE_SAFE re-sends an unanswered stop '
+                               'command this often [s]', range=(0.1, 60.0))
+        tare_retries = d('tare_retries', 5, 'a refused tare (e.g. not enough settled samples) is '
+                         'asked for this many times in all', range=(1, 100))
+        tare_retry_s = d('tare_retry_s', 1.0, 'wait between tare attempts [s]', range=(0.0, 60.0))
+        data_timeout_s = d('data_timeout_s', 5.0, 'after END, longest wait for a /ft/status '
+                           'stamped after it [s]', range=(0.1, 600.0))
+        min_sample_fraction = d('min_sample_fraction', 0.25, 'a window whose /ft/status counters '
+                                'grew by less than this fraction of the configured rate is '
+                                'incomplete (redone); the recorder checks every sample',
+                                range=(0.0, 1.0))
         self.recorder_confirm = d('recorder_confirm', 'auto', 'wait for the recorder to confirm each '
                                   'window is whole in the bag before completing the trial: auto = once '
                                   'a recorder has been seen; required; off', choices=('auto', 'required', 'off'))
-        self.recorder_timeout_s = d('recorder_timeout_s', 15.0, 'longest wait for that confirmation '
-                                    '(the recorder closes a segment up to roll_timeout_s after END) [s]',
-                                    range=(0.1, 600.0))
+        recorder_timeout_s = d('recorder_timeout_s', 15.0, 'longest wait for that confirmation '
+                               '(the recorder closes a segment up to roll_timeout_s after END) [s]',
+                               range=(0.1, 600.0))
         hb_rate = d('heartbeat_rate_hz', 10.0, f'{topics.MOTOR_HEARTBEAT} rate (the motor lease) [Hz]',
                     range=(5.0, 100.0))
         tick_rate = d('tick_rate_hz', 50.0, 'state machine poll rate [Hz]', range=(5.0, 500.0))
+        self.rig_mode = rig_mode
+        self.cfg = StepConfig(
+            service_timeout_s=service_timeout_s, wind_timeout_s=wind_timeout_s, motor_timeout_s=motor_timeout_s,
+            tare_timeout_s=tare_timeout_s, make_safe_timeout_s=make_safe_timeout_s,
+            make_safe_resend_s=make_safe_resend_s, tare_retries=tare_retries, tare_retry_s=tare_retry_s,
+            data_timeout_s=data_timeout_s, min_sample_fraction=min_sample_fraction,
+            recorder_timeout_s=recorder_timeout_s, rig_mode=rig_mode, block_topic=topics.FT_BLOCK)
 
         self.pub_events = self.create_publisher(TrialEvent, topics.relative(topics.SWEEP_EVENTS), qos.EVENTS)
         self.pub_status = self.create_publisher(SweepStatus, topics.relative(topics.SWEEP_STATUS), qos.LATCHED)
@@ -150,23 +169,11 @@ class SweepNode(Node):
         self.pub_heartbeats = [self.create_publisher(Header, topics.relative(t), qos.STATE) for t in HEARTBEAT_TOPICS]
         self.pub_drift = self.create_publisher(DriftOffsets, topics.relative(topics.SWEEP_DRIFT_OFFSETS), qos.EVENTS)
 
-        self.motor_state: Optional[WingState] = None
-        self.motor_time = 0.0
-        self.tunnel_state: Optional[TunnelState] = None
-        self.tunnel_time = 0.0
-        self.ft_status: Optional[DaqStatus] = None
-        self.ft_time = 0.0
-        self.offsets: list[float] = [0.0] * 6
-        self.offsets_time = 0.0
-        self.offsets_stamp_ns: Optional[int] = None
-        self.offset_captures: list = []      # wind-on offsets being taken (rig_steps.wind_on_offsets)
-        self.block_topic = topics.FT_BLOCK
-        self.last_wingbeat_time = 0.0
-        self.window: Optional[Window] = None
+        # the rig as the sweep sees it: every subscription puts its message here; the steps and
+        # the suspenders read it (steady clock for ages, the ROS clock for window stamps)
+        self.view = RigView(time.monotonic, self.now_ns)
         self._rig_change_request: Optional[str] = None
         self._rig_change_ok = False
-        self.counter = SampleCounter()
-        self.recorder_closed: set[tuple[str, str, int]] = set()
         self.recorder_seen = False
         self._publisher_gids: dict[str, set[bytes]] = {}
 
@@ -188,13 +195,17 @@ class SweepNode(Node):
         self.cli_stop = self.create_client(Trigger, topics.relative(topics.MOTOR_STOP))
         self.cli_tare = self.create_client(Trigger, f'{self.daq_node}/tare')
         self.cli_daq_params = self.create_client(SetParameters, f'{self.daq_node}/set_parameters')
+        self.driver = Driver(None, self, self.state_stale_s)
+        self.driver.port = _Port(self, SimpleNamespace(
+            wind=self.cli_wind, pitch=self.cli_pitch, wingbeat=self.cli_wingbeat, stop=self.cli_stop,
+            tare=self.cli_tare, daq_params=self.cli_daq_params))
+        self.log = _Log(self.get_logger())
 
         self.create_service(Trigger, topics.relative(SWEEP_PAUSE), self._on_pause)
         self.create_service(Trigger, topics.relative(SWEEP_RESUME), self._on_resume)
         self.create_service(Trigger, topics.relative(SWEEP_CONFIRM_RIG), self._on_confirm_rig)
         self._action = ActionServer(self, RunSweep, topics.relative(topics.SWEEP_RUN), self._execute,
                                     goal_callback=self._on_goal, cancel_callback=self._on_cancel)
-        self.run: Optional[_Run] = None
         self._busy = False
         # events, status, heartbeats and drift offsets are published from threads of their own: a
         # dead or stalled reader (recorder, monitor, a killed motor) never freezes the state
@@ -211,20 +222,14 @@ class SweepNode(Node):
         self._init_diagnostics()
         self.get_logger().info(f'sweep_node ready: rig_mode {self.rig_mode}, journals in {self.journal_dir}')
 
-    # ------------------------------------------------------------------ helpers for rig_steps
+    # ------------------------------------------------------------------ what the steps call back (_Port)
     def now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
-    def open_window(self, window: Window) -> None:
-        self.window = window
-        self.last_wingbeat_time = time.monotonic()
-        if self.run is not None:
-            self.run.started_windows.add(window.spec.trial_id)
-        self._publish_event(TrialEvent.START, window.spec, window.start_ns)
-
-    def close_window(self, window: Window) -> None:
-        self._publish_event(TrialEvent.END, window.spec, window.end_ns)
-        self.window = None
+    @property
+    def run(self) -> Optional[_Run]:
+        """The sweep in progress (flap_sweep.driver), None when idle."""
+        return self.driver.run
 
     def current_sweep_id(self) -> str:
         return self.run.sweep_id if self.run is not None else ''
@@ -247,35 +252,35 @@ class SweepNode(Node):
 
     # ------------------------------------------------------------------ subscriptions
     def _on_motor(self, msg: WingState) -> None:
-        self.motor_state, self.motor_time = msg, time.monotonic()
+        self.view.put(rig_view.MOTOR, msg)
 
     def _on_tunnel(self, msg: TunnelState) -> None:
-        self.tunnel_state, self.tunnel_time = msg, time.monotonic()
+        self.view.put(rig_view.TUNNEL, msg)
 
     def _on_ft_status(self, msg: DaqStatus) -> None:
-        self.ft_status, self.ft_time = msg, time.monotonic()
-        self.counter.add_status(stamp_to_ns(msg.header.stamp), msg.samples_total, msg.sample_rate_hz,
+        self.view.put(rig_view.FT_STATUS, msg)
+        self.view.counter.add_status(stamp_to_ns(msg.header.stamp), msg.samples_total, msg.sample_rate_hz,
                                 msg.effective_rate_hz)
 
     def _on_offsets(self, msg: WrenchStamped) -> None:
         f, t = msg.wrench.force, msg.wrench.torque
-        self.offsets = [f.x, f.y, f.z, t.x, t.y, t.z]
-        self.offsets_time = time.monotonic()
-        self.offsets_stamp_ns = stamp_to_ns(msg.header.stamp) or self.now_ns()
+        self.view.put(rig_view.TARE_OFFSETS, rig_view.TareOffsets(
+            (f.x, f.y, f.z, t.x, t.y, t.z), stamp_to_ns(msg.header.stamp) or self.now_ns()))
 
     def _on_block(self, msg: WrenchBlock) -> None:
-        for capture in self.offset_captures:
+        for capture in self.view.offset_captures:
             capture.add_block(stamp_to_ns(msg.header.stamp), msg.sample_rate_hz,
                               (msg.fx, msg.fy, msg.fz, msg.tx, msg.ty, msg.tz))
 
     def _on_wingbeat(self, msg: Wingbeat) -> None:
-        if self.window is not None:
-            self.last_wingbeat_time = time.monotonic()
-            self.window.add_wingbeat(stamp_to_ns(msg.header.stamp))
+        window = self.driver.window
+        if window is not None:
+            self.view.put(rig_view.WINGBEAT, msg)
+            window.add_wingbeat(stamp_to_ns(msg.header.stamp))
 
     def _on_recorder_trial(self, msg: TrialEvent) -> None:
         self.recorder_seen = True
-        self.recorder_closed.add((msg.sweep_id, msg.spec.trial_id, stamp_to_ns(msg.header.stamp)))
+        self.view.recorder_closed.add((msg.sweep_id, msg.spec.trial_id, stamp_to_ns(msg.header.stamp)))
 
     def _on_stability(self, msg: StabilitySlope) -> None:
         if self.run is not None and self.run.plan.early_stop and msg.se_target_met:
@@ -370,7 +375,7 @@ class SweepNode(Node):
             return self._refuse(goal_handle, f'cannot open the journal {path}: {exc}; set journal_dir')
         machine = sm.SweepMachine(plan, trials, done)
         journal.sweep_started(sweep_id, plan.name, plan.digest, len(trials), bool(goal.resume), len(done))
-        self.run = r = _Run(sweep_id, plan, trials, machine, journal, goal_handle)
+        self.driver.run = r = _Run(sweep_id, plan, trials, machine, journal, goal_handle)
         self._diag_begin(r)
         self._publish_rig(plan.rig_or_default)
         self.get_logger().info(f'sweep {sweep_id}: {len(trials)} trials, {len(done)} already completed '
@@ -385,7 +390,7 @@ class SweepNode(Node):
             journal.sweep_finished(result.success, result.message, n_completed=result.n_completed,
                                    n_failed=result.n_failed, n_skipped=result.n_skipped)
             journal.close()
-            self.run = None
+            self.driver.run = None
             self._busy = False
             self._publish_status(None, final=r)
         if goal_handle.is_cancel_requested:
@@ -404,9 +409,10 @@ class SweepNode(Node):
             missing = []
             if self.count_publishers(topics.relative(RECORDER_TRIALS)) > 0:
                 self.recorder_seen = True
-            for name, t in (('/ft/status (daq_node)', self.ft_time), ('/motor/state (motor_node)', self.motor_time),
-                            ('/tunnel/state (tunnel_node)', self.tunnel_time)):
-                if t == 0.0:
+            for name, topic in (('/ft/status (daq_node)', rig_view.FT_STATUS),
+                                ('/motor/state (motor_node)', rig_view.MOTOR),
+                                ('/tunnel/state (tunnel_node)', rig_view.TUNNEL)):
+                if self.view.age(topic) is None:
                     missing.append(f'no {name}')
             clients = [self.cli_wind, self.cli_pitch, self.cli_wingbeat, self.cli_stop, self.cli_tare]
             if self.rig_mode == 'sim':
@@ -426,8 +432,8 @@ class SweepNode(Node):
         """A failed sweep (e.g. a MAKE_SAFE the motor never confirmed) still turns the fan off."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            ts = self.tunnel_state
-            if ts is not None and ts.wind_speed_setpoint_mps == 0.0 and time.monotonic() - self.tunnel_time < 1.0:
+            ts = self.view.tunnel
+            if ts is not None and ts.wind_speed_setpoint_mps == 0.0 and self.view.age(rig_view.TUNNEL) < 1.0:
                 return
             if self.cli_wind.service_is_ready():
                 self.cli_wind.call_async(SetWindSpeed.Request(wind_speed_mps=0.0))
@@ -455,106 +461,27 @@ class SweepNode(Node):
                                n_completed=c.completed, n_skipped=c.skipped + c.early_stopped,
                                n_failed=c.failed, journal_path=str(r.journal.path))
 
-    # ------------------------------------------------------------------ the driver
+    # ------------------------------------------------------------------ the driver's shell (flap_sweep.driver.Shell)
     def _feed(self, event) -> None:
-        r = self.run
-        if r is None:
-            return
-        self._apply(r, r.machine.handle(event))
-
-    def _apply(self, r: _Run, effects: list) -> None:
-        new_step = False
-        for e in effects:
-            if isinstance(e, sm.Do):
-                if r.runner is not None:
-                    r.runner.close()
-                r.runner, r.runner_seq = run_step(self, e.step), e.seq
-                new_step = True
-                self.get_logger().debug(f'step {e.seq}: {e.step}')
-            elif isinstance(e, sm.TrialStarted):
-                r.started_windows.discard(e.spec.trial_id)
-                r.journal.trial_started(e.spec, e.attempt)
-                self.get_logger().info(f'trial {r.machine.trial_index + 1}/{len(r.trials)} '
-                                       f'(attempt {e.attempt}): {e.spec.describe()}')
-            elif isinstance(e, sm.TrialCompleted):
-                r.journal.trial_completed(e.spec, e.outcome)
-                self._publish_drift(r, e)
-            elif isinstance(e, sm.TrialAborted):
-                r.journal.trial_aborted(e.spec, e.reason, e.final)
-                self.get_logger().warn(f'trial {e.spec.trial_id} aborted: {e.reason}')
-            elif isinstance(e, sm.TrialSkipped):
-                r.journal.trial_skipped(e.spec, e.reason)
-            elif isinstance(e, sm.AbortWindow):
-                if self.window is not None and self.window.spec.trial_id == e.spec.trial_id:
-                    self.window = None
-                if e.spec.trial_id in r.started_windows:
-                    r.started_windows.discard(e.spec.trial_id)
-                    self._publish_event(TrialEvent.ABORT, e.spec, self.now_ns())
-            elif isinstance(e, sm.Finished):
-                if r.runner is not None:
-                    r.runner.close()
-                    r.runner = None
-                if not r.finished.done():
-                    r.finished.set_result(e)
-                new_step = False
-        self._status_if_changed(r)
-        if new_step:
-            self._poll_runner(r)          # start the step now, not at the next tick
+        self.driver.feed(event)
 
     def _tick(self) -> None:
         r = self.run
-        if r is None:
-            return
-        if r.goal_handle.is_cancel_requested and not r.cancel_sent:
-            r.cancel_sent = True
-            self._feed(sm.Cancel())
-        self._check_suspenders(r)
-        self._poll_runner(r)
+        if r is not None:
+            self.driver.tick(r.goal_handle.is_cancel_requested)
 
-    def _poll_runner(self, r: _Run) -> None:
-        """Advance the current step's generator once; feed its completion to the machine."""
-        if r.runner is None or r.machine.done:
-            return
-        runner, seq = r.runner, r.runner_seq
-        try:
-            next(runner)
-        except StopIteration as stop:
-            if r.runner is runner:
-                r.runner = None
-                self._feed(sm.StepDone(seq, stop.value))
-        except StepError as exc:
-            if r.runner is runner:
-                r.runner = None
-                self.get_logger().error(f'step failed: {exc}')
-                self._feed(sm.StepFailed(seq, str(exc)))
+    def publish_event(self, kind: str, spec: TrialSpec, stamp_ns: int) -> None:
+        self._publish_event(EVENT_KINDS[kind], spec, stamp_ns)
 
-    def _check_suspenders(self, r: _Run) -> None:
-        m = r.machine
-        if m.phase in phases.NO_SUSPENDERS:
-            return
-        now = time.monotonic()
-        age = lambda t: None if t == 0.0 else now - t  # noqa: E731
-        ft, ms, ts = self.ft_status, self.motor_state, self.tunnel_state
-        gap, period = None, 0.0
-        if self.window is not None and not self.window.spec.gliding and m.recording:
-            gap, period = now - self.last_wingbeat_time, 1.0 / self.window.spec.frequency_hz
-        snap = RigSnapshot(
-            ft_status_age_s=age(self.ft_time), ft_ok=ft.ok if ft else True,
-            ft_saturated=ft.saturated if ft else False, ft_message=ft.message if ft else '',
-            tunnel_age_s=age(self.tunnel_time), wind_speed_mps=ts.wind_speed_mps if ts else 0.0,
-            motor_age_s=age(self.motor_time), motor_mode=ms.mode if ms else 0,
-            motor_fault=ms.fault if ms else '', wind_hold_mps=m.wind_hold_mps,
-            wingbeat_gap_s=gap, wingbeat_period_s=period)
-        reasons = suspenders.check(snap, suspenders.Limits(r.plan.suspenders, self.state_stale_s))
-        if reasons and (not r.suspended or reasons != m.suspend_reasons):
-            if not r.suspended:
-                self.get_logger().error('SUSPENDED: ' + '; '.join(reasons))
-            r.suspended = True
-            self._feed(sm.Suspend(reasons))
-        elif not reasons and r.suspended:
-            r.suspended = False
-            self.get_logger().info(f'suspenders clear: resuming after {m.resume_delay_s():g} s')
-            self._feed(sm.Clear())
+    def publish_drift(self, r: _Run, e: sm.TrialCompleted) -> None:
+        self._publish_drift(r, e)
+
+    def publish_status(self, r: _Run) -> None:
+        self._publish_status(r)
+
+    def finished(self, r: _Run, result: sm.Finished) -> None:
+        if not r.finished.done():
+            r.finished.set_result(result)
 
     # ------------------------------------------------------------------ publishing
     def _heartbeat(self) -> None:
@@ -588,17 +515,13 @@ class SweepNode(Node):
         self.pub_drift.publish(msg)
 
     def _publish_rig(self, rig: Rig) -> None:
-        serial = self.ft_status.sensor_serial if self.ft_status and self.ft_status.sensor_serial else rig.sensor_serial
+        ft = self.view.ft_status
+        serial = ft.sensor_serial if ft and ft.sensor_serial else rig.sensor_serial
         self.pub_rig.publish(RigDescription(
             chord_m=rig.chord_m, span_m=rig.span_m, tip_radius_m=rig.tip_radius_m,
             amplitude_rad=rig.amplitude_rad, wing_area_m2=rig.wing_area_m2,
             le_offset_m=rig.le_offset_m, sensor_serial=serial,
             sensor_rpy_rad=[float(v) for v in rig.sensor_rpy_rad]))
-
-    def _status_if_changed(self, r: _Run) -> None:
-        if r.machine.state != r.last_state:
-            r.last_state = r.machine.state
-            self._publish_status(r)
 
     def _periodic(self) -> None:
         if self.count_publishers(topics.relative(RECORDER_TRIALS)) > 0:
@@ -618,8 +541,7 @@ class SweepNode(Node):
             if new and len(known) > len(new) and self.run is not None and not self.run.machine.done:
                 reason = suspenders.restarted(name)
                 self.get_logger().error(f'SUSPENDED: {reason}')
-                self.run.suspended = True          # the next suspender check clears it
-                self._feed(sm.Suspend((reason,)))
+                self.driver.suspend(reason)        # the next suspender check clears it
 
     def _publish_status(self, r: Optional[_Run], final: Optional[_Run] = None) -> None:
         msg = SweepStatus()
@@ -693,9 +615,7 @@ class SweepNode(Node):
             return
         log = self.get_logger()
         log.warn('shutdown during a sweep: stopping the wings')
-        if self.window is not None:
-            self._publish_event(TrialEvent.ABORT, self.window.spec, self.now_ns())
-            self.window = None
+        self.driver.abort_open_window()
         futures = []
         if self.cli_stop.service_is_ready():
             futures.append(self.cli_stop.call_async(Trigger.Request()))
