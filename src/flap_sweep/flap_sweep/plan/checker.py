@@ -24,11 +24,11 @@ class Checker:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             self.add(p, f'must be a number, got {value!r}')
             return default
+        if not math.isfinite(value):     # before int(): int(inf) overflows, int(nan) raises
+            self.add(p, f'must be a finite number, got {value!r}')
+            return default
         if integer and int(value) != value:
             self.add(p, f'must be a whole number, got {value!r}')
-            return default
-        if not math.isfinite(value):
-            self.add(p, f'must be finite, got {value!r}')
             return default
         if value < lo or value > hi or (lo_open and value == lo):
             lo_s = f'({lo}' if lo_open else f'[{lo}'

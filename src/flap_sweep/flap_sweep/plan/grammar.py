@@ -28,7 +28,8 @@ from flap_common.rig import Rig
 from . import matrix
 from .checker import Checker
 from .model import (DEFAULT_ORDER, DRIFT_CORRECTIONS, DRIFT_OFFSETS, DRIFT_POLICIES,
-                    DUPLICATE_ANGLES, LOOPS, MAX_FREQUENCY_HZ, MAX_WIND_SPEED_MPS, TARE_WHEN,
+                    DUPLICATE_ANGLES, LOOPS, MAX_FREQUENCY_HZ, MAX_PLAN_BYTES, MAX_PLAN_VALUES,
+                    MAX_TRIALS, MAX_WIND_SPEED_MPS, TARE_WHEN,
                     DriftPolicy, Estimate, Plan, PlanError, Settle, Suspenders, TarePolicy)
 
 _TOP_KEYS = {
@@ -132,6 +133,11 @@ def parse_plan(data: Any, source: str = 'plan') -> Plan:
     n_wingbeats, by_hz = matrix.wingbeats(c, data, freqs)
     exclude = matrix.exclusions(c, data)
     gliding_s = c.number(data, 'gliding_window_s', 10.0, '', lo=0.0, hi=3600.0, lo_open=True)
+    n_matrix = len(bodies) * len(wings) * len(winds) * len(freqs) * len(angles_deg)
+    if n_matrix > MAX_TRIALS:    # counted from the loops' lengths, never by expanding them
+        c.add('(matrix)', f'{len(bodies)} body configs x {len(wings)} wings x {len(winds)} wind speeds x '
+                          f'{len(freqs)} frequencies x {len(angles_deg)} angles = {n_matrix} trials: '
+                          f'more than {MAX_TRIALS}; split the sweep into several plans')
 
     order = data.get('order', list(DEFAULT_ORDER))
     if not isinstance(order, list) or sorted(map(str, order)) != sorted(LOOPS):
@@ -184,12 +190,45 @@ def parse_plan(data: Any, source: str = 'plan') -> Plan:
                 exclude=tuple(exclude), duplicate_angles=duplicates)
 
 
+def _count_values(data: Any, limit: int) -> int:
+    """How many values ``data`` holds with every alias followed (stops counting past ``limit``);
+    a shared node is walked once, so this costs the document's size, not its expansion."""
+    sizes: dict[int, int] = {}
+
+    def size(value: Any) -> int:
+        if isinstance(value, (Mapping, list)):
+            key = id(value)
+            if key not in sizes:
+                sizes[key] = limit + 1      # a cycle (a recursive alias) counts as too many
+                items = list(value.items()) if isinstance(value, Mapping) else value
+                total = 1
+                for item in items:
+                    total += sum(size(v) for v in item) if isinstance(value, Mapping) else size(item)
+                    if total > limit:
+                        break
+                sizes[key] = total
+            return sizes[key]
+        return 1
+    return size(data)
+
+
 def parse_plan_text(text: str, source: str = 'plan') -> Plan:
-    """Parse YAML text, then validate (a YAML syntax error is a PlanError too)."""
+    """Parse YAML text, then validate (a YAML syntax error, a text of more than MAX_PLAN_BYTES
+    or of more than MAX_PLAN_VALUES values once aliases are followed is a PlanError too)."""
+    if not isinstance(text, str):
+        raise PlanError([f'(text): a plan is YAML text, got {type(text).__name__}'], source)
+    if len(text) > MAX_PLAN_BYTES:
+        raise PlanError([f'(text): {len(text)} characters: more than {MAX_PLAN_BYTES}; '
+                         'a plan is a page of YAML'], source)
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise PlanError([f'(YAML): {exc}'.replace('\n', ' ')], source) from exc
+    except RecursionError as exc:
+        raise PlanError(['(YAML): nested too deeply'], source) from exc
+    if _count_values(data, MAX_PLAN_VALUES) > MAX_PLAN_VALUES:
+        raise PlanError([f'(YAML): more than {MAX_PLAN_VALUES} values once its aliases (*name) are '
+                         'followed; write the plan out'], source)
     return parse_plan(data, source)
 
 
@@ -197,7 +236,9 @@ def load_plan(path: str) -> Plan:
     """Read and validate a plan file."""
     try:
         with open(path, encoding='utf-8') as fh:
-            text = fh.read()
+            text = fh.read(MAX_PLAN_BYTES + 1)     # never more (/dev/zero is endless)
     except OSError as exc:
         raise PlanError([f'(file): cannot read {path}: {exc.strerror}'], path) from exc
+    except UnicodeDecodeError as exc:
+        raise PlanError([f'(file): {path} is not UTF-8 text: {exc.reason} at byte {exc.start}'], path) from exc
     return parse_plan_text(text, path)

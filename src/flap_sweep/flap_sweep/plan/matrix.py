@@ -52,6 +52,10 @@ def _range(c: Checker, value: Mapping, path: str) -> list[float]:
             return []
         sign = 1.0 if hi >= lo else -1.0
         n = int(math.floor(abs(hi - lo) / step + 1e-9)) + 1
+        if n > MAX_ANGLES:    # counted before anything is expanded (step: 1e-9 is 3.2e10 angles)
+            c.add(f'{path}.step', f'{step!r} deg from {lo!r} to {hi!r} is {n} angles: more than '
+                                  f'{MAX_ANGLES}; use a larger step')
+            return []
         return [round(lo + sign * step * i, 9) for i in range(n)]
     count = c.number(value, 'count', 1, f'{path}.', lo=1, hi=MAX_ANGLES, integer=True)
     if len(c.problems) > n_before:
@@ -82,6 +86,8 @@ def angles(c: Checker, data: Mapping, duplicates: str) -> list[float]:
             return []
         out = []
         for i, v in enumerate(items):
+            if len(out) > MAX_ANGLES:
+                break
             if isinstance(v, Mapping):
                 out.extend(_range(c, v, f'angles_deg[{i}]'))
             elif not _is_number(v):
@@ -92,7 +98,7 @@ def angles(c: Checker, data: Mapping, duplicates: str) -> list[float]:
             else:
                 out.append(float(v))
     if len(out) > MAX_ANGLES:
-        c.add('angles_deg', f'{len(out)} angles: more than {MAX_ANGLES}')
+        c.add('angles_deg', f'more than {MAX_ANGLES} angles: split the sweep into several plans')
         return []
     if duplicates == 'error':
         seen: set[float] = set()

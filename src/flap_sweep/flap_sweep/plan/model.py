@@ -11,6 +11,12 @@ MAX_WIND_SPEED_MPS = 6.0
 MAX_FREQUENCY_HZ = 5.0
 MAX_ABS_PITCH_DEG = 16.0
 
+# Bounds on what a plan may ask for, checked before anything is expanded: the paper's whole
+# matrix is 14112 trials (several nights); a plan is a page of YAML.
+MAX_TRIALS = 100_000
+MAX_PLAN_BYTES = 1_000_000
+MAX_PLAN_VALUES = 100_000     # YAML values after aliases are followed (an alias bomb is refused)
+
 LOOPS = ('body_config', 'wings', 'wind_speed', 'angle', 'frequency')
 DEFAULT_ORDER = ('body_config', 'wings', 'wind_speed', 'angle', 'frequency')
 TARE_WHEN = ('new_angle', 'every_trial', 'once', 'never')
