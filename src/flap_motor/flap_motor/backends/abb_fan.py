@@ -125,8 +125,13 @@ class AbbFan:
 
     def _read(self, reg: int, count: int = 1) -> list[int]:
         what = f'read register {reg} (+{count})'
-        return list(self._call(what, lambda *a, **k: self._client.read_holding_registers(*a, **k),
-                               reg, count=count).registers)
+        resp = self._call(what, lambda *a, **k: self._client.read_holding_registers(*a, **k),
+                          reg, count=count)
+        regs = list(getattr(resp, 'registers', None) or [])
+        if len(regs) != count:      # a short (or long) reply is a device fault, not a crash
+            raise FanError(f'{self.where}: {what}: the drive answered {len(regs)} register(s) '
+                           f'instead of {count}: a broken reply (cable, fieldbus adapter?)')
+        return regs
 
     def _write(self, reg: int, value: int) -> None:
         what = f'write {value} (0x{value:04X}) to register {reg}'

@@ -78,7 +78,11 @@ class AkdPitchArm:
             raise AkdError(f'reading {name} (register {address}) from the AKD failed: {exc}') from None
         if rr.isError():
             raise AkdError(f'the AKD refused reading {name} (register {address}): {rr}')
-        return R.from_registers(list(rr.registers), signed)
+        regs = list(getattr(rr, 'registers', None) or [])
+        if len(regs) != words:      # a short (or long) reply is a device fault, not a crash
+            raise AkdError(f'the AKD answered reading {name} (register {address}) with {len(regs)} '
+                           f'register(s) instead of {words}: a broken reply (cable, gateway?)')
+        return R.from_registers(regs, signed)
 
     def _write(self, address: int, value: int, words: int, name: str) -> None:
         try:
