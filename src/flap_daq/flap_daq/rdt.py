@@ -106,7 +106,11 @@ def pack_calinfo(info: CalInfo) -> bytes:
 # ---- HTTP: netftapi2.xml ------------------------------------------------------------------
 def parse_netftapi2(xml_text: str) -> dict[str, Optional[str]]:
     """The fields of ``netftapi2.xml`` the backend reads (cfgcpf, cfgcpt, scfgfu, scfgtu,
-    comrdtrate); missing ones are None."""
-    root = ET.fromstring(xml_text)
+    comrdtrate); missing ones are None. A page that is not XML raises ValueError."""
+    try:
+        root = ET.fromstring(xml_text)
+    except ET.ParseError as exc:     # a SyntaxError: it would pass every device-fault handler
+        raise ValueError(f'netftapi2.xml is not valid XML ({exc}): a different device at that '
+                         'address, or a firmware answering an error page?') from None
     return {k: (root.findtext(k).strip() if root.findtext(k) is not None else None)
             for k in ('cfgcpf', 'cfgcpt', 'scfgfu', 'scfgtu', 'comrdtrate')}
