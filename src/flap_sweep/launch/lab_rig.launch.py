@@ -6,12 +6,18 @@
 Every node takes its parameters from ``params_file`` (default: the installed
 ``config/lab_rig.yaml`` with the lab's device addresses, calibration and limits). The bag and
 the sweep journal go to ``out``. Check the "confirm on the rig" list in the README first.
+
+Discovery is limited to this host by default (``discovery_range:=LOCALHOST``): no other
+machine on the subnet can see, command or feed the rig. Run ``flap-sweep`` on the same host
+with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` too. A second machine (a viewer, a DAQ PC)
+joins by name: ``discovery_range:=LOCALHOST static_peers:=192.168.50.2`` on a dedicated
+interface; docs/network-security.md has the set-up, and the SROS2 policy for a full install.
 """
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 
@@ -25,6 +31,9 @@ LAB_NODES = [
     ('flap_sweep', 'sweep_node', {'journal_dir': 'OUT', 'rig_mode': 'operator'}),
 ]
 PARAMS_FILE = os.path.join('config', 'lab_rig.yaml')
+# launch argument -> (environment variable of every node, default): one host unless told
+DISCOVERY = {'discovery_range': ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST'),
+             'static_peers': ('ROS_STATIC_PEERS', '')}
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -39,7 +48,13 @@ def generate_launch_description() -> LaunchDescription:
                           namespace=LaunchConfiguration('namespace'),
                           parameters=[params_file, params], output='screen',
                           sigterm_timeout='30'))
+    discovery = []
+    for arg, (variable, default) in DISCOVERY.items():
+        discovery += [DeclareLaunchArgument(arg, default_value=default,
+                                            description=f'{variable} of every node (docs/network-security.md)'),
+                      SetEnvironmentVariable(variable, LaunchConfiguration(arg))]
     return LaunchDescription([
+        *discovery,
         DeclareLaunchArgument('out', description='results folder of the night (bag, journal)'),
         DeclareLaunchArgument('params_file', default_value=os.path.join(share, PARAMS_FILE),
                               description='ROS 2 parameter file of the rig'),

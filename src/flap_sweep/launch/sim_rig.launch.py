@@ -5,11 +5,12 @@
 
 The nodes and their parameters come from ``flap_sweep.sim_graph`` (the same table flap-demo
 supervises). Stop with Ctrl+C: each node brings its device to its safe state on SIGINT.
+Discovery stays on this host (``discovery_range:=LOCALHOST``, as flap-demo does).
 """
 from pathlib import Path
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -27,6 +28,9 @@ def _nodes(context):
 
 def generate_launch_description() -> LaunchDescription:
     return LaunchDescription([
+        DeclareLaunchArgument('discovery_range', default_value='LOCALHOST',
+                              description='ROS_AUTOMATIC_DISCOVERY_RANGE of every node'),
+        SetEnvironmentVariable('ROS_AUTOMATIC_DISCOVERY_RANGE', LaunchConfiguration('discovery_range')),
         DeclareLaunchArgument('out', default_value='results/sim',
                               description='results folder: the bag and the sweep journal go here'),
         DeclareLaunchArgument('namespace', default_value='',
