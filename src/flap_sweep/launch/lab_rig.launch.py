@@ -18,6 +18,7 @@ import os
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
+from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 
@@ -44,10 +45,13 @@ def generate_launch_description() -> LaunchDescription:
     for package, executable, extra in LAB_NODES:
         params = {k: (out if v == 'OUT' else PathJoinSubstitution([out, 'bag']) if v == 'BAG' else v)
                   for k, v in extra.items()}
-        nodes.append(Node(package=package, executable=executable, name=executable,
-                          namespace=LaunchConfiguration('namespace'),
-                          parameters=[params_file, params], output='screen',
-                          sigterm_timeout='30'))
+        common = dict(package=package, executable=executable, name=executable,
+                      namespace=LaunchConfiguration('namespace'), parameters=[params_file, params],
+                      output='screen', sigterm_timeout='30')
+        # enclaves:=true: each node in its SROS2 enclave (config/sros2/flap_policy.xml)
+        nodes += [Node(**common, condition=UnlessCondition(LaunchConfiguration('enclaves'))),
+                  Node(**common, ros_arguments=['--enclave', f'/flap/{executable}'],
+                       condition=IfCondition(LaunchConfiguration('enclaves')))]
     discovery = []
     for arg, (variable, default) in DISCOVERY.items():
         discovery += [DeclareLaunchArgument(arg, default_value=default,
@@ -59,5 +63,8 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument('params_file', default_value=os.path.join(share, PARAMS_FILE),
                               description='ROS 2 parameter file of the rig'),
         DeclareLaunchArgument('namespace', default_value=''),
+        DeclareLaunchArgument('enclaves', default_value='false',
+                              description='run each node in its SROS2 enclave /flap/<node> (a full ROS '
+                                          'install with ROS_SECURITY_*: docs/network-security.md)'),
         *nodes,
     ])
