@@ -232,8 +232,10 @@ def parse_plan_text(text: str, source: str = 'plan') -> Plan:
     return parse_plan(data, source)
 
 
-def load_plan(path: str) -> Plan:
-    """Read and validate a plan file."""
+def read_plan_text(path: str) -> str:
+    """A plan file's text (at most MAX_PLAN_BYTES + 1 characters are read); PlanError if it
+    cannot be read or is not UTF-8. The client reads the file and sends the text: the sweep
+    node never opens a path a goal names."""
     try:
         with open(path, encoding='utf-8') as fh:
             text = fh.read(MAX_PLAN_BYTES + 1)     # never more (/dev/zero is endless)
@@ -241,4 +243,9 @@ def load_plan(path: str) -> Plan:
         raise PlanError([f'(file): cannot read {path}: {exc.strerror}'], path) from exc
     except UnicodeDecodeError as exc:
         raise PlanError([f'(file): {path} is not UTF-8 text: {exc.reason} at byte {exc.start}'], path) from exc
-    return parse_plan_text(text, path)
+    return text
+
+
+def load_plan(path: str) -> Plan:
+    """Read and validate a plan file."""
+    return parse_plan_text(read_plan_text(path), path)

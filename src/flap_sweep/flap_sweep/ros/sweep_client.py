@@ -48,11 +48,11 @@ class SweepServerLost(RuntimeError):
         self.journal_path, self.resume_command = journal_path, resume_command
 
 
-def _plan_name(plan_path: str, plan_yaml: str) -> str:
-    from flap_sweep.plan import PlanError, load_plan, parse_plan_text
+def _plan_name(plan_yaml: str) -> str:
+    from flap_sweep.plan import PlanError, parse_plan_text
     try:
-        return (parse_plan_text(plan_yaml, 'plan') if plan_yaml.strip() else load_plan(plan_path)).name
-    except (PlanError, OSError):
+        return parse_plan_text(plan_yaml, 'plan').name
+    except PlanError:
         return ''
 
 
@@ -93,7 +93,8 @@ def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resu
               ros_args: Optional[list[str]] = None):
     """Send a RunSweep goal, follow its feedback, return the RunSweep.Result.
 
-    ``plan_path`` is read by the sweep node (same machine); ``plan_yaml`` sends the text itself.
+    The goal carries the plan's text: ``plan_yaml``, or the file ``plan_path`` read here (the
+    sweep node never opens a path; PlanError if the file cannot be read).
     ``on_feedback(feedback)`` is called on every state change (None: silent). ``node``: an
     existing rclpy node to use (its context must be initialised, and nobody else may spin it);
     default: a private context and node. Raises TimeoutError if the server does not appear
@@ -106,6 +107,9 @@ def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resu
     '__ns:=/rig1']``: the sweep_node of rig1); default: none. The action and the sweep node's
     parameter service resolve in the client node's namespace.
     """
+    if plan_path and not plan_yaml.strip():
+        from flap_sweep.plan import read_plan_text
+        plan_yaml = read_plan_text(plan_path)
     import rclpy
     from rclpy.action import ActionClient
     from rclpy.context import Context
@@ -146,13 +150,13 @@ def run_sweep(plan_path: str = '', plan_yaml: str = '', sweep_id: str = '', resu
                                    f'{server_timeout_s:g} s (start flap_sweep sweep_node)')
             executor.spin_once(timeout_sec=0.1)
         from flap_sweep.journal import journal_path
-        sid = sweep_id or _plan_name(plan_path, plan_yaml)
+        sid = sweep_id or _plan_name(plan_yaml)
         jdir = _journal_dir(node, executor)
         journal = str(journal_path(jdir, sid)) if jdir and sid else '(unknown: see the sweep_node log)'
         plan_arg = shlex.quote(plan_path or plan_name_hint or 'PLAN.yaml')
         resume_cmd = (f'flap-sweep {plan_arg}' + (f' --sweep-id {shlex.quote(sweep_id)}' if sweep_id else '')
                       + (f' --namespace {namespace}' if namespace != '/' else '') + ' --resume')
-        goal = RunSweep.Goal(plan_yaml=plan_yaml, plan_path=plan_path, sweep_id=sweep_id, resume=resume)
+        goal = RunSweep.Goal(plan_yaml=plan_yaml, sweep_id=sweep_id, resume=resume)
         send = client.send_goal_async(goal, feedback_callback=on_fb)
         if not spin_until(send, time.monotonic() + server_timeout_s):
             raise TimeoutError('the sweep node did not answer the goal')
@@ -220,8 +224,12 @@ def main(argv: Optional[list[str]] = None) -> int:
     parser.add_argument('--resume', action='store_true', help='skip trials completed in the journal')
     add_namespace_option(parser)
     args, ros_args = parse_with_ros_args(parser, argv)
-    with open(args.plan, encoding='utf-8') as fh:
-        text = fh.read()
+    from flap_sweep.plan import PlanError, read_plan_text
+    try:
+        text = read_plan_text(args.plan)
+    except PlanError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 1
     try:
         result = run_sweep(plan_yaml=text, sweep_id=args.sweep_id, resume=args.resume,
                            plan_name_hint=args.plan, ros_args=ros_args)
