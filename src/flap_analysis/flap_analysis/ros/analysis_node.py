@@ -22,6 +22,7 @@ from rclpy.qos import QoSProfile
 
 from flap_common import topics
 from flap_common.rig import Rig
+from flap_common.ros.inbox import Inbox
 from flap_common.ros import qos
 from flap_common.ros.main import run
 from flap_common.ros.params import declare
@@ -105,17 +106,18 @@ class AnalysisNode(Node):
         self._stamp_of: dict = {}            # set key -> stamp of its last /analysis/stability message
         self._table_dirty = False
         self._table_sent = -math.inf
+        self.inbox = Inbox(self)    # an undecodable or unusable message is dropped and reported
         if source == 'wrench':
-            self.create_subscription(WrenchStamped, topics.relative(topics.FT_WRENCH), self.live.add_wrench_raw,
-                                     deep_sensor_qos(backlog), raw=True)
+            self.inbox.subscribe(WrenchStamped, topics.relative(topics.FT_WRENCH), self.live.add_wrench_raw,
+                                 deep_sensor_qos(backlog), raw=True)
         else:
-            self.create_subscription(WrenchBlock, topics.relative(topics.FT_BLOCK), self._on_block, qos.blocks(10.0))
-        self.create_subscription(Wingbeat, topics.relative(topics.MOTOR_WINGBEAT), self._on_wingbeat, qos.EVENTS)
+            self.inbox.subscribe(WrenchBlock, topics.relative(topics.FT_BLOCK), self._on_block, qos.blocks(10.0))
+        self.inbox.subscribe(Wingbeat, topics.relative(topics.MOTOR_WINGBEAT), self._on_wingbeat, qos.EVENTS)
         # deep history (EVENTS depth), not STATE's 10: a busy node must not lose tunnel states,
         # the window's U is their mean (reader-side depth; matches the STATE publisher)
-        self.create_subscription(TunnelState, topics.relative(topics.TUNNEL_STATE), self._on_tunnel, qos.EVENTS)
-        self.create_subscription(TrialEvent, topics.relative(topics.SWEEP_EVENTS), self._on_event, qos.EVENTS)
-        self.create_subscription(RigDescription, topics.relative(topics.RIG_DESCRIPTION), self._on_rig, qos.LATCHED)
+        self.inbox.subscribe(TunnelState, topics.relative(topics.TUNNEL_STATE), self._on_tunnel, qos.EVENTS)
+        self.inbox.subscribe(TrialEvent, topics.relative(topics.SWEEP_EVENTS), self._on_event, qos.EVENTS)
+        self.inbox.subscribe(RigDescription, topics.relative(topics.RIG_DESCRIPTION), self._on_rig, qos.LATCHED)
         self.create_timer(period, self._poll)
         self._declare_diagnostics()
         self.get_logger().info(f'analysis_node: input {source}, se_target_per_deg {se_deg or "off"}')

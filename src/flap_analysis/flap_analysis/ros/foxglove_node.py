@@ -28,6 +28,7 @@ from flap_analysis.foxglove.decimator import BlockMeanDecimator
 from flap_analysis.foxglove.schemas import MESSAGE_ENCODING, SCHEMA_ENCODING, Ros2MsgSchemas, SchemaError
 from flap_common import topics
 from flap_common.ros import qos
+from flap_common.ros.inbox import Inbox
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
 from flap_common.wrench_cdr import encode_wrench_stamped
@@ -87,6 +88,7 @@ class FoxgloveNode(Node):
         self._decimator = BlockMeanDecimator(rate)
         self._preview = self._channels[PREVIEW.topic]
         self._bad_blocks = 0
+        self.inbox = Inbox(self)    # a message that breaks a callback is dropped and reported
         try:
             self.server = foxglove.start_server(name='flap', host=address, port=port,
                                                 context=self._ctx, server_listener=_Listener(self),
@@ -123,8 +125,8 @@ class FoxgloveNode(Node):
         else:
             def callback(data: bytes, channel=channel) -> None:
                 channel.log(data, log_time=self._now())
-        self.create_subscription(_ros_type(spec.msgtype), topics.relative(spec.topic), callback,
-                                 _qos(spec.qos_kind, full_rate=spec is FULL_RATE), raw=True)
+        self.inbox.subscribe(_ros_type(spec.msgtype), topics.relative(spec.topic), callback,
+                             _qos(spec.qos_kind, full_rate=spec is FULL_RATE), raw=True)
 
     def _now(self) -> int:
         return self.get_clock().now().nanoseconds
@@ -133,6 +135,7 @@ class FoxgloveNode(Node):
         try:
             block = decode_block(data)
         except BlockCdrError as exc:
+            self.inbox.guard.dropped(topics.FT_BLOCK, 'undecodable', exc, 0.0)   # on /diagnostics
             self._bad_blocks += 1
             if self._bad_blocks == 1 or self._bad_blocks % 100 == 0:
                 self.get_logger().error(f'{topics.FT_BLOCK}: {exc} ({self._bad_blocks} skipped)')

@@ -32,6 +32,7 @@ from std_srvs.srv import Trigger
 
 from flap_common import topics
 from flap_common.rig import Rig
+from flap_common.ros.inbox import Inbox
 from flap_common.ros import qos
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
@@ -95,8 +96,9 @@ class DaqNode(Node):
         self.pub_status = self.create_publisher(DaqStatus, topics.relative(topics.FT_STATUS), qos.STATE)
         self.pub_offsets = self.create_publisher(WrenchStamped, topics.relative(topics.FT_TARE_OFFSETS), qos.LATCHED)
         self.diag = DiagnosticsPublisher(self, hardware_id=self.backend.serial or self.backend_name)
-        self.create_subscription(WingState, topics.relative(topics.MOTOR_STATE), self._on_wing_state, qos.STATE)
-        self.create_subscription(TunnelState, topics.relative(topics.TUNNEL_STATE), self._on_tunnel, qos.STATE)
+        self.inbox = Inbox(self)    # an undecodable or unusable message is dropped and reported
+        self.inbox.subscribe(WingState, topics.relative(topics.MOTOR_STATE), self._on_wing_state, qos.STATE)
+        self.inbox.subscribe(TunnelState, topics.relative(topics.TUNNEL_STATE), self._on_tunnel, qos.STATE)
         self.create_service(Trigger, '~/tare', self._on_tare,
                             callback_group=MutuallyExclusiveCallbackGroup())
         self.add_on_set_parameters_callback(self._on_set_parameters)

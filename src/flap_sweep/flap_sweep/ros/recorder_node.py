@@ -50,7 +50,9 @@ from flap_common.ros import qos as flap_qos
 from flap_common.ros.diagnostics import OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
+from flap_common.ros.inbox import Inbox
 from flap_sweep import recorded_topics as RT
+from flap_sweep import recorder_input
 from flap_bag.segments import BagError, SegmentedBag
 from flap_bag.typestore import flap_typestore
 
@@ -155,10 +157,11 @@ class RecorderNode(Node):
                 + ', '.join(f'{f.path} ({f.count} msgs)' for f in self.bag.recovered))
         self._qos_known: set[str] = set()
         self._subs = []
+        self.inbox = Inbox(self)    # an undecodable message is dropped and reported, never fatal
         for topic in self._topics:
             msg_class = _import_msg(topic.msgtype)
-            self._subs.append(self.create_subscription(
-                msg_class, T.relative(topic.name), self._callback_for(topic.name),
+            self._subs.append(self.inbox.subscribe(
+                msg_class, T.relative(topic.name), self._callback_for(topic),
                 SUBSCRIBE_QOS[topic.qos_kind], raw=True))
         self._timer = self.create_timer(0.2, self._on_timer)
         self._diag = DiagnosticsPublisher(self, hardware_id=f'recorder:{bag_path}')
@@ -178,12 +181,14 @@ class RecorderNode(Node):
         self.get_logger().info(f'trial {trial.trial_id} is whole in {trial.segment} '
                                f'({trial.n_samples} samples)')
 
-    def _callback_for(self, name: str):
-        bag = self.bag
+    def _callback_for(self, topic):
+        bag, name = self.bag, topic.name
+        check = recorder_input.checker(self.bag.typestore, name, topic.msgtype)
 
         def on_message(data: bytes) -> None:
             if self._closed:
                 return
+            check(data)      # raises (the inbox drops and counts it) before anything is written
             if name not in self._qos_known:
                 self._learn_qos(name)
             bag.write(name, data)
