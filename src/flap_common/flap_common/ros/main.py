@@ -1,8 +1,9 @@
 """A node ``main`` that always reaches the node's safe state on the way out.
 
-SIGINT and SIGTERM stop spinning; then ``node.safe_shutdown()`` (if the node has one)
-runs while the context is still valid, so a motor node can still command its ramp to zero
-and a recorder can close its bag, before the node is destroyed.
+SIGINT, SIGTERM and SIGHUP (the terminal or SSH session the node was started from closed)
+stop spinning; then ``node.safe_shutdown()`` (if the node has one) runs while the context is
+still valid, so a motor node can still command its ramp to zero and a recorder can close its
+bag, before the node is destroyed.
 """
 from __future__ import annotations
 
@@ -16,9 +17,13 @@ from rclpy.executors import ExternalShutdownException
 from flap_common.ros.params import ParameterError
 
 
+# the signals that bring a node to its safe state; SIGHUP's default would kill it without
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ('SIGINT', 'SIGTERM', 'SIGHUP') if hasattr(signal, name))
+
+
 def run(node_factory: Callable[[], object], args: Optional[list[str]] = None,
         events_executor: bool = False, multi_threaded: bool = False) -> int:
-    """Create the node, spin until SIGINT/SIGTERM, run its safe shutdown, return an exit code."""
+    """Create the node, spin until SIGINT/SIGTERM/SIGHUP, run its safe shutdown, return an exit code."""
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stop = {'requested': False}
     if events_executor:
@@ -33,8 +38,8 @@ def run(node_factory: Callable[[], object], args: Optional[list[str]] = None,
         stop['requested'] = True
         executor.wake() if hasattr(executor, 'wake') else None
 
-    signal.signal(signal.SIGINT, _on_signal)
-    signal.signal(signal.SIGTERM, _on_signal)
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, _on_signal)
     node = None
     code = 0
     try:
