@@ -10,7 +10,8 @@ Subscribes /motor/heartbeat (std_msgs/Header, QoS STATE): the lease a commanding
 renew while the wings flap.
 
 Parameters: the limits (DYNAMIC_LIMITS) may change at run time and take effect at once (a
-change the current motion violates is refused); every other parameter is read-only.
+change the current motion violates is refused), but only to narrow them: never past their
+start-up values (flap_motor.narrowing); every other parameter is read-only.
 """
 from __future__ import annotations
 
@@ -21,11 +22,13 @@ from flap_msgs.msg import WingState, Wingbeat
 from flap_msgs.srv import SetPitch, SetWingbeat
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from flap_common import topics
 from flap_common.rig import Rig
+from flap_common.ros.inbox import Inbox
+from flap_motor.narrowing import MOTOR_LIMITS, widening
+from flap_motor.ros.lease_guard import LeaseGuard
 from flap_common.ros import qos
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
@@ -99,13 +102,16 @@ class MotorNode(Node):
         self.pub_state = self.create_publisher(WingState, topics.relative(topics.MOTOR_STATE), qos.STATE)
         self.pub_beat = self.create_publisher(Wingbeat, topics.relative(topics.MOTOR_WINGBEAT), qos.EVENTS)
         self.diag = DiagnosticsPublisher(self, hardware_id=f'wingbeat-motor-{self.backend_name}')
-        self.create_subscription(Header, topics.relative(topics.MOTOR_HEARTBEAT), self._on_heartbeat, qos.STATE)
+        self.inbox = Inbox(self)    # an undecodable or unusable message is dropped and reported
+        # one lease holder: only its /motor/heartbeat renews the watchdog (a stranger's is refused)
+        self.lease_guard = LeaseGuard(self, self.inbox, self.ctl.heartbeat, self._now_ns, p['watchdog_timeout_s'])
         self.create_service(SetWingbeat, topics.relative(topics.MOTOR_SET_WINGBEAT), self._on_set_wingbeat)
         self.create_service(SetPitch, topics.relative(topics.MOTOR_SET_PITCH), self._on_set_pitch)
         self.create_service(Trigger, topics.relative(topics.MOTOR_STOP), self._on_stop)
         self.create_service(Trigger, topics.relative(topics.MOTOR_ESTOP), self._on_estop)
         self.create_service(Trigger, topics.relative(topics.MOTOR_RESET), self._on_reset)
         self.create_service(Trigger, topics.relative(MOTOR_CONFIRM_PITCH), self._on_confirm_pitch)
+        self._startup_limits = {name: self.get_parameter(name).value for name in DYNAMIC_LIMITS}
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._last_tick = None
         self._index = 0
@@ -302,6 +308,10 @@ class MotorNode(Node):
                 return SetParametersResult(successful=False, reason=(
                     f'{prm.name} is read-only at run time: restart motor_node to change it'))
             changes[prm.name] = prm.value
+        wider = widening(self._startup_limits, changes, MOTOR_LIMITS)    # narrow only, never widen
+        if wider:
+            self._log([('warn', f'parameters {changes} refused: {wider}')])
+            return SetParametersResult(successful=False, reason=wider)
         values = {name: self.get_parameter(name).value for name in DYNAMIC_LIMITS}
         values.update(changes)
         try:
@@ -326,9 +336,6 @@ class MotorNode(Node):
                 self.get_logger().warn(text)
             else:
                 self.get_logger().info(text)
-
-    def _on_heartbeat(self, _msg: Header) -> None:
-        self.ctl.heartbeat(self._now_ns())
 
     def _on_set_wingbeat(self, req, resp):
         resp.success, resp.message = self.ctl.set_wingbeat(self._now_ns(), req.frequency_hz)

@@ -19,10 +19,12 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, Temperature
-from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from flap_common import topics
+from flap_common.ros.inbox import Inbox
+from flap_motor.narrowing import TUNNEL_LIMITS, widening
+from flap_motor.ros.lease_guard import LeaseGuard
 from flap_common.ros import qos
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
@@ -125,6 +127,7 @@ class TunnelNode(Node):
                                         band, pitot, calibration)
         except (LimitError, ValueError, CalibrationError) as exc:
             raise ParameterError(f'tunnel_node: {exc}') from exc
+        self._startup_limits = {'max_wind_speed_mps': max_u}
         self.add_on_set_parameters_callback(self._on_params)
 
         self.pub = self.create_publisher(TunnelState, topics.relative(topics.TUNNEL_STATE), qos.STATE)
@@ -134,11 +137,13 @@ class TunnelNode(Node):
         self.create_service(Trigger, topics.relative(topics.TUNNEL_CONFIRM), self._on_confirm)
         self.create_service(SetWindSpeed, topics.relative(topics.TUNNEL_CONFIRM_WIND_SPEED), self._on_confirm_speed)
         self.create_service(Trigger, topics.relative(topics.TUNNEL_RESET), self._on_reset)
-        self.create_subscription(Header, topics.relative(topics.MOTOR_HEARTBEAT), self._on_heartbeat, qos.STATE)
+        self.inbox = Inbox(self)    # an undecodable or unusable message is dropped and reported
+        # one lease holder: only its /motor/heartbeat renews the watchdog (a stranger's is refused)
+        self.lease_guard = LeaseGuard(self, self.inbox, self.ctl.heartbeat, self._now_ns, wd)
         sensor = qos_profile_sensor_data   # best effort: matches reliable and best-effort sensors
-        self.create_subscription(FluidPressure, topics.relative(topics.TUNNEL_DYNAMIC_PRESSURE), self._on_q, sensor)
-        self.create_subscription(FluidPressure, topics.relative(topics.TUNNEL_STATIC_PRESSURE), self._on_p, sensor)
-        self.create_subscription(Temperature, topics.relative(topics.TUNNEL_TEMPERATURE), self._on_t, sensor)
+        self.inbox.subscribe(FluidPressure, topics.relative(topics.TUNNEL_DYNAMIC_PRESSURE), self._on_q, sensor)
+        self.inbox.subscribe(FluidPressure, topics.relative(topics.TUNNEL_STATIC_PRESSURE), self._on_p, sensor)
+        self.inbox.subscribe(Temperature, topics.relative(topics.TUNNEL_TEMPERATURE), self._on_t, sensor)
         self._tick_now = None
         # from a thread of its own: a dead or stalled reader never holds up the tick (fan lease)
         self.pub = ThreadedPublisher(self, self.pub, capacity=max(10, int(rate)))
@@ -177,6 +182,10 @@ class TunnelNode(Node):
 
     # -- parameters ---------------------------------------------------------------------------
     def _on_params(self, params) -> SetParametersResult:
+        wider = widening(self._startup_limits, {p.name: p.value for p in params}, TUNNEL_LIMITS)
+        if wider:     # narrow only: a stranger must not raise the wind limit at run time
+            self.get_logger().warn(f'parameter change refused: {wider}')
+            return SetParametersResult(successful=False, reason=wider)
         for p in params:
             if p.name == 'max_wind_speed_mps':
                 ok, why = self.ctl.set_max_wind_speed(float(p.value))
@@ -210,9 +219,6 @@ class TunnelNode(Node):
         resp.success, resp.message = self.ctl.reset(self._now_ns())
         self.get_logger().info(f'reset: {resp.message}')
         return resp
-
-    def _on_heartbeat(self, _msg: Header) -> None:
-        self.ctl.heartbeat(self._now_ns())
 
     def _on_q(self, msg: FluidPressure) -> None:
         if self.ctl.pitot is not None:

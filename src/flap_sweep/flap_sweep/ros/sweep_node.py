@@ -1,8 +1,8 @@
 """sweep_node: runs a sweep plan on the rig (action /sweep/run, flap_msgs/RunSweep).
 
-Goal = a plan (YAML text or a path); feedback = trial i of N, spec, state, ETA; result = a
-summary; cancel = safe stop (wings to zero, wind off, idle). Services /sweep/pause and
-/sweep/resume (std_srvs/Trigger: at the next safe point), /sweep/confirm_rig_change (Trigger:
+Goal = a plan's YAML text (never a path: the client reads the file); feedback = trial i of N,
+spec, state, ETA; result = a summary; cancel = safe stop (wings to zero, wind off, idle).
+Services /sweep/pause and /sweep/resume (std_srvs/Trigger: at the next safe point), /sweep/confirm_rig_change (Trigger:
 the operator confirms wings on/off or a body swap, rig_mode operator). Publishes
 /sweep/events (TrialEvent START/END around each averaging window, ABORT), /sweep/status
 (SweepStatus, latched), /rig/description (latched), /motor/heartbeat (the motor lease, and
@@ -41,6 +41,8 @@ from std_srvs.srv import Trigger
 
 from flap_common import topics
 from flap_common.rig import Rig
+from flap_common.ros.inbox import Inbox
+from flap_common.ros.lease_id import holder_id
 from flap_common.ros import qos
 from flap_common.ros.main import run
 from flap_common.ros.params import declare
@@ -50,7 +52,8 @@ from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
 from flap_sweep import state_machine as sm
 from flap_sweep import sweep_health
 from flap_sweep.journal import Journal, completed_ids, journal_path, read_journal
-from flap_sweep.plan import PlanError, load_plan, parse_plan_text
+from flap_sweep.plan import PlanError, parse_plan_text
+from flap_sweep.recorder_identity import ForgedConfirmation, RecorderIdentity
 from flap_sweep.ros.rig_steps import StepError, run_step
 from flap_sweep.suspenders import RigSnapshot, tripped
 from flap_sweep.trials import TrialSpec, expand
@@ -145,6 +148,7 @@ class SweepNode(Node):
         self.pub_status = self.create_publisher(SweepStatus, topics.relative(topics.SWEEP_STATUS), qos.LATCHED)
         self.pub_rig = self.create_publisher(RigDescription, topics.relative(topics.RIG_DESCRIPTION), qos.LATCHED)
         self.pub_heartbeats = [self.create_publisher(Header, topics.relative(t), qos.STATE) for t in HEARTBEAT_TOPICS]
+        self.lease_holder_id = holder_id(self)
         self.pub_drift = self.create_publisher(DriftOffsets, topics.relative(topics.SWEEP_DRIFT_OFFSETS), qos.EVENTS)
 
         self.motor_state: Optional[WingState] = None
@@ -164,20 +168,25 @@ class SweepNode(Node):
         self._rig_change_ok = False
         self.counter = SampleCounter()
         self.recorder_closed: set[tuple[str, str, int]] = set()
+        self.recorder_identity = RecorderIdentity(
+            self.resolve_topic_name(declare(self, 'recorder_node', 'recorder_node', 'the recorder whose '
+                                            '/recorder/trials confirmations are believed (relative: in '
+                                            'this namespace)', read_only=True)))
         self.recorder_seen = False
         self._publisher_gids: dict[str, set[bytes]] = {}
 
-        self.create_subscription(WingState, topics.relative(topics.MOTOR_STATE), self._on_motor, qos.STATE)
-        self.create_subscription(TunnelState, topics.relative(topics.TUNNEL_STATE), self._on_tunnel, qos.STATE)
-        self.create_subscription(DaqStatus, topics.relative(topics.FT_STATUS), self._on_ft_status, qos.STATE)
-        self.create_subscription(WrenchStamped, topics.relative(topics.FT_TARE_OFFSETS), self._on_offsets, qos.LATCHED)
-        self.create_subscription(Wingbeat, topics.relative(topics.MOTOR_WINGBEAT), self._on_wingbeat, qos.EVENTS)
-        self.create_subscription(WrenchBlock, topics.relative(topics.FT_BLOCK), self._on_block, qos.blocks(10.0))
-        self.create_subscription(StabilitySlope, topics.relative(topics.ANALYSIS_STABILITY), self._on_stability, qos.EVENTS)
-        self.create_subscription(TrialEvent, topics.relative(RECORDER_TRIALS), self._on_recorder_trial,
-                                 QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                                            reliability=ReliabilityPolicy.RELIABLE,
-                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.inbox = Inbox(self)    # an undecodable or unusable message is dropped and reported
+        self.inbox.subscribe(WingState, topics.relative(topics.MOTOR_STATE), self._on_motor, qos.STATE)
+        self.inbox.subscribe(TunnelState, topics.relative(topics.TUNNEL_STATE), self._on_tunnel, qos.STATE)
+        self.inbox.subscribe(DaqStatus, topics.relative(topics.FT_STATUS), self._on_ft_status, qos.STATE)
+        self.inbox.subscribe(WrenchStamped, topics.relative(topics.FT_TARE_OFFSETS), self._on_offsets, qos.LATCHED)
+        self.inbox.subscribe(Wingbeat, topics.relative(topics.MOTOR_WINGBEAT), self._on_wingbeat, qos.EVENTS)
+        self.inbox.subscribe(WrenchBlock, topics.relative(topics.FT_BLOCK), self._on_block, qos.blocks(10.0))
+        self.inbox.subscribe(StabilitySlope, topics.relative(topics.ANALYSIS_STABILITY), self._on_stability, qos.EVENTS)
+        self.inbox.subscribe(TrialEvent, topics.relative(RECORDER_TRIALS), self._on_recorder_trial,
+                             QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                                        reliability=ReliabilityPolicy.RELIABLE,
+                                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
 
         self.cli_wind = self.create_client(SetWindSpeed, topics.relative(topics.TUNNEL_SET_WIND))
         self.cli_pitch = self.create_client(SetPitch, topics.relative(topics.MOTOR_SET_PITCH))
@@ -271,6 +280,16 @@ class SweepNode(Node):
             self.window.add_wingbeat(stamp_to_ns(msg.header.stamp))
 
     def _on_recorder_trial(self, msg: TrialEvent) -> None:
+        # only the recorder identified on the graph confirms (a forged confirmation is refused)
+        name = self.resolve_topic_name(topics.relative(RECORDER_TRIALS))
+        writers = [(f'{i.node_namespace.rstrip("/")}/{i.node_name}', str(bytes(i.endpoint_gid).hex()))
+                   for i in self.get_publishers_info_by_topic(name)]
+        believed, why = self.recorder_identity.check(writers)
+        if not believed:
+            self.inbox.drop(name, 'rejected', ForgedConfirmation(why))
+            return
+        if why:
+            self.get_logger().info(why)
         self.recorder_seen = True
         self.recorder_closed.add((msg.sweep_id, msg.spec.trial_id, stamp_to_ns(msg.header.stamp)))
 
@@ -331,12 +350,10 @@ class SweepNode(Node):
     async def _execute_goal(self, goal_handle) -> RunSweep.Result:
         goal = goal_handle.request
         try:
-            if goal.plan_yaml.strip():
-                plan = parse_plan_text(goal.plan_yaml, 'goal.plan_yaml')
-            elif goal.plan_path:
-                plan = load_plan(goal.plan_path)
-            else:
-                return self._refuse(goal_handle, 'the goal has neither plan_yaml nor plan_path: give one')
+            if not goal.plan_yaml.strip():
+                return self._refuse(goal_handle, 'the goal carries no plan: put the plan\'s YAML text in '
+                                                 'plan_yaml (flap-sweep PLAN.yaml reads the file and sends it)')
+            plan = parse_plan_text(goal.plan_yaml, 'goal.plan_yaml')
             trials = expand(plan)
         except PlanError as exc:
             return self._refuse(goal_handle, str(exc))
@@ -559,7 +576,7 @@ class SweepNode(Node):
         the wings of another client alive (the watchdog stops them when that client dies)."""
         if self.run is None:
             return
-        msg = Header(frame_id=self.get_name())
+        msg = Header(frame_id=self.lease_holder_id)    # the motor and the fan follow one holder
         msg.stamp = self.get_clock().now().to_msg()
         for pub in self.pub_heartbeats:
             pub.publish(msg)
