@@ -14,6 +14,7 @@ NODE_FILES = sorted(ROOT.glob('src/*/*/ros/*.py'))
 # call -> index of its name argument (positional) and the keyword it may be given as
 NAME_ARG = {'create_publisher': (1, 'topic'), 'create_subscription': (1, 'topic'),
             'create_service': (1, 'srv_name'), 'create_client': (1, 'srv_name'),
+            'subscribe': (1, 'topic'),   # flap_common.ros.inbox.Inbox.subscribe
             'ActionServer': (2, 'action_name'), 'ActionClient': (2, 'action_name'),
             'count_publishers': (0, 'topic_name'), 'count_subscribers': (0, 'topic_name'),
             'get_publishers_info_by_topic': (0, 'topic_name'),

@@ -18,6 +18,7 @@ from typing import Callable
 
 from rclpy.serialization import deserialize_message
 
+from flap_common import topics
 from flap_common.input_guard import INPUT_ERRORS, InputGuard
 from flap_common.ros.diagnostics import OK, WARN, DiagnosticsPublisher
 
@@ -50,7 +51,8 @@ class Inbox:
                 callback(message)
             except INPUT_ERRORS as exc:
                 self.drop(name, 'undecodable' if raw else 'rejected', exc)
-        return self._node.create_subscription(msg_type, topic, on_bytes, qos, raw=True, **kwargs)
+        # relative() leaves a relative name (and /diagnostics) as it is: callers pass relative names
+        return self._node.create_subscription(msg_type, topics.relative(topic), on_bytes, qos, raw=True, **kwargs)
 
     def drop(self, topic: str, kind: str, error: BaseException) -> None:
         """Count one dropped message (also for a node's own checks of what it received)."""

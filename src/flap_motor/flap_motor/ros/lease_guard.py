@@ -28,8 +28,7 @@ class LeaseGuard:
         self._node, self._renew, self._now_ns = node, renew, now_ns
         # a disabled watchdog (0) still has one holder at a time: free after 2 s of silence
         self.holder = LeaseHolder(timeout_ns=int(round((timeout_s if timeout_s > 0 else 2.0) * 1e9)))
-        self._topic = topics.relative(topics.MOTOR_HEARTBEAT)
-        inbox.subscribe(Header, self._topic, self._on_heartbeat, qos.STATE)
+        inbox.subscribe(Header, topics.relative(topics.MOTOR_HEARTBEAT), self._on_heartbeat, qos.STATE)
         self._diag = DiagnosticsPublisher(node, hardware_id='lease')
         self._last_log = -LOG_EVERY_S
         node.create_timer(1.0, self.report)
@@ -48,11 +47,12 @@ class LeaseGuard:
 
     def report(self) -> None:
         h = self.holder
-        infos = self._node.get_publishers_info_by_topic(self._topic)
+        infos = self._node.get_publishers_info_by_topic(topics.relative(topics.MOTOR_HEARTBEAT))
         publishers = sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos)
         level, text = OK, (f'held by {h.holder}' if not h.free(self._now_ns()) else 'free')
         if len(publishers) > 1:
-            level, text = WARN, f'{len(publishers)} publishers on {self._topic}: {", ".join(publishers)}; {text}'
+            level, text = WARN, (f'{len(publishers)} publishers on {topics.MOTOR_HEARTBEAT}: '
+                                 f'{", ".join(publishers)}; {text}')
         if h.refused:
             level, text = WARN, f'{text}; {h.refused} heartbeat(s) refused ({h.last_refusal})'
         self._diag.publish('lease', level, text, {

@@ -283,7 +283,7 @@ class SweepNode(Node):
         # only the recorder identified on the graph confirms (a forged confirmation is refused)
         name = self.resolve_topic_name(topics.relative(RECORDER_TRIALS))
         writers = [(f'{i.node_namespace.rstrip("/")}/{i.node_name}', str(bytes(i.endpoint_gid).hex()))
-                   for i in self.get_publishers_info_by_topic(name)]
+                   for i in self.get_publishers_info_by_topic(topics.relative(RECORDER_TRIALS))]
         believed, why = self.recorder_identity.check(writers)
         if not believed:
             self.inbox.drop(name, 'rejected', ForgedConfirmation(why))
