@@ -134,11 +134,9 @@ class FoxgloveNode(Node):
     def _on_block(self, data: bytes) -> None:
         try:
             block = decode_block(data)
-        except BlockCdrError as exc:
-            self.inbox.guard.dropped(topics.FT_BLOCK, 'undecodable', exc, 0.0)   # on /diagnostics
+        except BlockCdrError as exc:     # counted, logged and on /diagnostics by the inbox
             self._bad_blocks += 1
-            if self._bad_blocks == 1 or self._bad_blocks % 100 == 0:
-                self.get_logger().error(f'{topics.FT_BLOCK}: {exc} ({self._bad_blocks} skipped)')
+            self.inbox.drop(self.resolve_topic_name(topics.relative(topics.FT_BLOCK)), 'undecodable', exc)
             return
         t, w = self._decimator.add(block.stamp_ns, block.sample_rate_hz, block.first_index, block.wrench)
         if len(t) == 0:
