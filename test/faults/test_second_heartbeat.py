@@ -48,7 +48,7 @@ def lease_statuses(diags, node='motor_node'):
 
 
 def test_a_strangers_heartbeats_do_not_keep_the_wings_going(tmp_path):
-    motor = NodeProcess('flap_motor', 'motor_node', {'watchdog_timeout_s': TIMEOUT_S, 'acceleration_hzps': 20.0},
+    motor = NodeProcess('flap_motor', 'motor_node', {'watchdog_timeout_s': TIMEOUT_S, 'acceleration_hzps': 10.0},
                         log_dir=tmp_path).start()
     holder_probe, stranger_probe = Probe('sweep_like_client'), Probe('stranger')
     holder = stranger = None
