@@ -325,7 +325,7 @@ def test_kill_9_mid_trial_then_resume_completes_the_plan(rig, tmp_path):
         # stamped (by the motor) at least about the lease timeout after the last heartbeat
         wait_for(lambda: motor_log().count('watchdog: no heartbeat') == stops_before + 1, 30,
                  'the motor to log the watchdog stop')
-        last_hb = max(stamp_to_ns(h.stamp) for h in heartbeats if h.frame_id == 'sweep_node')
+        last_hb = max(stamp_to_ns(h.stamp) for h in heartbeats if h.frame_id.startswith('/sweep_node#'))
         first_stop = next(s for s in got['motor'][n_states:] if s.frequency_setpoint_hz == 0.0)
         assert stamp_to_ns(first_stop.header.stamp) - last_hb >= 0.5 * WATCHDOG_S * 1e9
     finally:
