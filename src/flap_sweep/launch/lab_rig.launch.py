@@ -6,12 +6,19 @@
 Every node takes its parameters from ``params_file`` (default: the installed
 ``config/lab_rig.yaml`` with the lab's device addresses, calibration and limits). The bag and
 the sweep journal go to ``out``. Check the "confirm on the rig" lists in docs/rig.md first.
+
+Discovery is limited to this host by default (``discovery_range:=LOCALHOST``): no other
+machine on the subnet can see, command or feed the rig. Run ``flap-sweep`` on the same host
+with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` too. A second machine (a viewer, a DAQ PC)
+joins by name: ``discovery_range:=LOCALHOST static_peers:=192.168.50.2`` on a dedicated
+interface; docs/network-security.md has the set-up, and the SROS2 policy for a full install.
 """
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
+from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 
@@ -25,6 +32,9 @@ LAB_NODES = [
     ('flap_sweep', 'sweep_node', {'journal_dir': 'OUT', 'rig_mode': 'operator'}),
 ]
 PARAMS_FILE = os.path.join('config', 'lab_rig.yaml')
+# launch argument -> (environment variable of every node, default): one host unless told
+DISCOVERY = {'discovery_range': ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST'),
+             'static_peers': ('ROS_STATIC_PEERS', '')}
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -35,14 +45,26 @@ def generate_launch_description() -> LaunchDescription:
     for package, executable, extra in LAB_NODES:
         params = {k: (out if v == 'OUT' else PathJoinSubstitution([out, 'bag']) if v == 'BAG' else v)
                   for k, v in extra.items()}
-        nodes.append(Node(package=package, executable=executable, name=executable,
-                          namespace=LaunchConfiguration('namespace'),
-                          parameters=[params_file, params], output='screen',
-                          sigterm_timeout='30'))
+        common = dict(package=package, executable=executable, name=executable,
+                      namespace=LaunchConfiguration('namespace'), parameters=[params_file, params],
+                      output='screen', sigterm_timeout='30')
+        # enclaves:=true: each node in its SROS2 enclave (config/sros2/flap_policy.xml)
+        nodes += [Node(**common, condition=UnlessCondition(LaunchConfiguration('enclaves'))),
+                  Node(**common, ros_arguments=['--enclave', f'/flap/{executable}'],
+                       condition=IfCondition(LaunchConfiguration('enclaves')))]
+    discovery = []
+    for arg, (variable, default) in DISCOVERY.items():
+        discovery += [DeclareLaunchArgument(arg, default_value=default,
+                                            description=f'{variable} of every node (docs/network-security.md)'),
+                      SetEnvironmentVariable(variable, LaunchConfiguration(arg))]
     return LaunchDescription([
+        *discovery,
         DeclareLaunchArgument('out', description='results folder of the night (bag, journal)'),
         DeclareLaunchArgument('params_file', default_value=os.path.join(share, PARAMS_FILE),
                               description='ROS 2 parameter file of the rig'),
         DeclareLaunchArgument('namespace', default_value=''),
+        DeclareLaunchArgument('enclaves', default_value='false',
+                              description='run each node in its SROS2 enclave /flap/<node> (a full ROS '
+                                          'install with ROS_SECURITY_*: docs/network-security.md)'),
         *nodes,
     ])

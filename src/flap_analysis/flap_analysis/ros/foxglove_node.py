@@ -28,6 +28,7 @@ from flap_analysis.foxglove.decimator import BlockMeanDecimator
 from flap_analysis.foxglove.schemas import MESSAGE_ENCODING, SCHEMA_ENCODING, Ros2MsgSchemas, SchemaError
 from flap_common import topics
 from flap_common.ros import qos
+from flap_common.ros.inbox import Inbox
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
 from flap_common.wrench_cdr import encode_wrench_stamped
@@ -89,6 +90,7 @@ class FoxgloveNode(Node):
         self._decimator = BlockMeanDecimator(rate)
         self._preview = self._channels[PREVIEW.topic]
         self._bad_blocks = 0
+        self.inbox = Inbox(self)    # a message that breaks a callback is dropped and reported
         try:
             self.server = foxglove.start_server(name='flap', host=address, port=port,
                                                 context=self._ctx, server_listener=_Listener(self),
@@ -125,8 +127,8 @@ class FoxgloveNode(Node):
         else:
             def callback(data: bytes, channel=channel) -> None:
                 channel.log(data, log_time=self._now())
-        self.create_subscription(_ros_type(spec.msgtype), topics.relative(spec.topic), callback,
-                                 _qos(spec.qos_kind, full_rate=spec is FULL_RATE), raw=True)
+        self.inbox.subscribe(_ros_type(spec.msgtype), topics.relative(spec.topic), callback,
+                             _qos(spec.qos_kind, full_rate=spec is FULL_RATE), raw=True)
 
     def _now(self) -> int:
         return self.get_clock().now().nanoseconds
@@ -134,10 +136,9 @@ class FoxgloveNode(Node):
     def _on_block(self, data: bytes) -> None:
         try:
             block = decode_block(data)
-        except BlockCdrError as exc:
+        except BlockCdrError as exc:     # counted, logged and on /diagnostics by the inbox
             self._bad_blocks += 1
-            if self._bad_blocks == 1 or self._bad_blocks % 100 == 0:
-                self.get_logger().error(f'{topics.FT_BLOCK}: {exc} ({self._bad_blocks} skipped)')
+            self.inbox.drop(self.resolve_topic_name(topics.relative(topics.FT_BLOCK)), 'undecodable', exc)
             return
         t, w = self._decimator.add(block.stamp_ns, block.sample_rate_hz, block.first_index, block.wrench)
         if len(t) == 0:

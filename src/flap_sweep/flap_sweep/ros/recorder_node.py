@@ -70,7 +70,9 @@ from flap_common.ros import qos as flap_qos
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
+from flap_common.ros.inbox import Inbox
 from flap_sweep import recorded_topics as RT
+from flap_sweep import recorder_input
 from flap_sweep.block_samples import BlockSamples
 from flap_sweep.disk_space import DiskWatch
 from flap_bag.segments import BagError, SegmentedBag
@@ -198,17 +200,19 @@ class RecorderNode(Node):
         self._block_raw = T.FT_BLOCK in names
         self._bad_blocks = 0
         self._lost_logged = 0
+        self.inbox = Inbox(self)    # an undecodable message is dropped and reported, never fatal
         for topic in self._topics:
             if topic.name in (T.FT_WRENCH, T.FT_BLOCK):
                 continue
             msg_class = _import_msg(topic.msgtype)
-            self._subs.append(self.create_subscription(
-                msg_class, T.relative(topic.name), self._callback_for(topic.name),
+            self._subs.append(self.inbox.subscribe(
+                msg_class, T.relative(topic.name), self._callback_for(topic),
                 SUBSCRIBE_QOS[topic.qos_kind], raw=True))
-        self._write_block = self._callback_for(T.FT_BLOCK)
+        block_topic = next((t for t in self._topics if t.name == T.FT_BLOCK), None)
+        self._write_block = self._callback_for(block_topic) if block_topic is not None else None
         if self._expand is not None or self._block_raw:
             # one subscription feeds both: the samples as /ft/wrench, the blocks if recorded too
-            self._subs.append(self.create_subscription(
+            self._subs.append(self.inbox.subscribe(
                 WrenchBlock, T.relative(T.FT_BLOCK), self._on_block, BLOCK_QOS, raw=True))
         self._timer = self.create_timer(0.2, self._on_timer)
         self._diag = DiagnosticsPublisher(self, hardware_id=f'recorder:{bag_path}')
@@ -266,12 +270,14 @@ class RecorderNode(Node):
             values=[KeyValue(key=k, value=v) for k, v in values.items()]))
         self._diag.publish('disk', level, report.message, values)
 
-    def _callback_for(self, name: str):
-        bag = self.bag
+    def _callback_for(self, topic):
+        bag, name = self.bag, topic.name
+        check = recorder_input.checker(self.bag.typestore, name, topic.msgtype)
 
         def on_message(data: bytes) -> None:
             if self._closed:
                 return
+            check(data)      # raises (the inbox drops and counts it) before anything is written
             if name not in self._qos_known:
                 self._learn_qos(name)
             bag.write(name, data)
