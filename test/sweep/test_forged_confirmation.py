@@ -13,13 +13,13 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from flap_common.ros import qos  # noqa: E402
 from flap_msgs.msg import TrialEvent  # noqa: E402
 from flap_sweep.journal import completed_ids, journal_path, read_journal  # noqa: E402
-from test_sweep_node import Goal, plan_yaml, rig  # noqa: E402,F401,F811  (rig: the module fixture)
+from test_sweep_node import Goal, plan_yaml, rig  # noqa: E402,F401  (rig: the module fixture)
 
 CONFIRM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def test_a_forged_confirmation_is_ignored_and_reported(rig, tmp_path):
+def test_a_forged_confirmation_is_ignored_and_reported(rig, tmp_path):  # noqa: F811 (the fixture)
     probe, _, _ = rig
     forger = Probe('forger', events_executor=False)
     pub = forger.node.create_publisher(TrialEvent, '/recorder/trials', CONFIRM_QOS)
