@@ -19,6 +19,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SweepStatus.msg"
   "msg/DriftOffsets.msg"
   "msg/StabilityTable.msg"
+  "msg/AnalogBlock.msg"
   "srv/SetWingbeat.srv"
   "srv/SetPitch.srv"
   "srv/SetWindSpeed.srv"

@@ -11,10 +11,17 @@
   holds ahead of the reader, it raises -200279 (samples no longer available) with none read.
   ``fifo_overflow_after`` raises -200361 once that many samples were read.
 - Voltages are clipped to the channel range, as an ADC does.
+- Several ``add_ai_voltage_chan`` calls add channels to the task in order (the six gauges, then
+  e.g. the trigger ``ai6`` and the pitot ``ai7``); ``FakeDevice.aux_volts[name](s)`` gives an
+  extra channel's volts.
+- A clock of its own (issue 21): the sample clock runs ``clock_drift_ppm`` fast against the host
+  clock (``clock``), ``Task.start`` returns ``start_latency_s`` after the sample clock started,
+  and each read that returns samples returns up to ``delivery_jitter_s`` (uniform) late.
 """
 from __future__ import annotations
 
 import enum
+import math
 import types
 from typing import Callable, Optional
 
@@ -61,8 +68,15 @@ class FakeDevice:
     """The hardware: a clock [ns] and a signal volts(sample_indices) -> (n, 6)."""
 
     def __init__(self, clock: list, volts: Optional[Callable[[np.ndarray], np.ndarray]] = None,
-                 channels_available: int = 6) -> None:
+                 channels_available: int = 6, clock_drift_ppm: float = 0.0,
+                 start_latency_s: float = 0.0, delivery_jitter_s: float = 0.0,
+                 seed: int = 0) -> None:
         self.clock = clock
+        self.rate_factor = 1.0 + clock_drift_ppm * 1e-6
+        self.start_latency_ns = int(start_latency_s * 1e9)
+        self.delivery_jitter_s = delivery_jitter_s
+        self.rng = np.random.default_rng(seed)
+        self.aux_volts: dict = {}
         self.volts = volts or (lambda s: 0.001 * (s + 1)[:, None] * (np.arange(6) + 1)[None, :])
         self.tasks: list['Task'] = []
         self.fifo_overflow_after: Optional[int] = None
@@ -86,7 +100,9 @@ class _AIChannels:
             raise TypeError('terminal_config must be a TerminalConfiguration')
         if not min_val < max_val:
             raise DaqError('Maximum value must be greater than the minimum value', -200082)
-        self.task.channel = (physical_channel, terminal_config, float(min_val), float(max_val))
+        if self.task.channel is None:
+            self.task.channel = (physical_channel, terminal_config, float(min_val), float(max_val))
+        self.task.channels.append((physical_channel, terminal_config, float(min_val), float(max_val)))
 
 
 class _Timing:
@@ -104,7 +120,8 @@ class Task:
     def __init__(self, new_task_name=''):
         self.device: FakeDevice = CURRENT['device']
         self.device.tasks.append(self)
-        self.channel = None
+        self.channel = None          # the first add_ai_voltage_chan (the six gauges)
+        self.channels: list = []
         self.rate = self.mode = self.buffer = None
         self.started = self.closed = False
         self.start_ns = 0
@@ -118,6 +135,7 @@ class Task:
             raise DaqError('Task has no channels or no timing', -200478)
         self.started = True
         self.start_ns = self.device.clock[0]
+        self.device.clock[0] += self.device.start_latency_ns     # the call returns late
 
     def stop(self):
         self.started = False
@@ -127,7 +145,8 @@ class Task:
         self.started = False
 
     def acquired(self) -> int:
-        n = int((self.device.clock[0] - self.start_ns) * self.rate // 1_000_000_000)
+        n = int((self.device.clock[0] - self.start_ns) * self.rate * self.device.rate_factor
+                // 1_000_000_000)
         return n if self.device.stall_at is None else min(n, self.device.stall_at)
 
 
@@ -144,15 +163,16 @@ class AnalogMultiChannelReader:
         n = number_of_samples_per_channel
         if n == READ_ALL_AVAILABLE:
             n = t.acquired() - t.consumed
+        rows = 6 + len(t.channels) - 1
         if not (isinstance(data, np.ndarray) and data.dtype == np.float64 and data.ndim == 2
-                and data.shape[0] == 6 and data.shape[1] >= n and data.flags['C_CONTIGUOUS']):
+                and data.shape[0] == rows and data.shape[1] >= n and data.flags['C_CONTIGUOUS']):
             raise DaqError('Read buffer is too small or not (channels x samples) float64', -200229)
         dev.reads.append((n, float(timeout)))
         if t.acquired() - t.consumed > t.buffer:
             raise DaqReadError('Attempted to read samples that are no longer available '
                                '(the buffer overran)', -200279, 0)
         if t.acquired() - t.consumed < n:           # wait up to the timeout
-            need_ns = -(-(t.consumed + n) * 1_000_000_000 // int(t.rate)) + t.start_ns
+            need_ns = t.start_ns + int(math.ceil((t.consumed + n) * 1e9 / (t.rate * dev.rate_factor)))
             if dev.stall_at is not None and t.consumed + n > dev.stall_at:
                 need_ns = dev.clock[0] + int(timeout * 1e9)      # never comes: full timeout
             dev.clock[0] = min(max(dev.clock[0], need_ns), dev.clock[0] + int(timeout * 1e9))
@@ -163,6 +183,8 @@ class AnalogMultiChannelReader:
             dev.fifo_overflow_after = None
             raise DaqReadError('Onboard device memory overflow', -200361, k)
         self._fill(data, k)
+        if k and dev.delivery_jitter_s:
+            dev.clock[0] += int(dev.rng.uniform(0.0, dev.delivery_jitter_s) * 1e9)
         if k < n:
             raise DaqReadError('Some or all of the samples requested have not yet been acquired',
                                -200284, k)
@@ -172,7 +194,10 @@ class AnalogMultiChannelReader:
         t = self._task
         s = np.arange(t.consumed, t.consumed + k)
         lo, hi = t.channel[2], t.channel[3]
-        data[:, :k] = np.clip(t.device.volts(s), lo, hi).T
+        data[:6, :k] = np.clip(t.device.volts(s), lo, hi).T
+        for row, (name, _cfg, lo, hi) in enumerate(t.channels[1:], start=6):
+            f = t.device.aux_volts.get(name.partition('/')[2], lambda s: np.zeros(len(s)))
+            data[row, :k] = np.clip(f(s), lo, hi)
         t.consumed += k
 
 

@@ -10,6 +10,10 @@
   reply (u16 0x1234, u8 force units, u8 torque units, u32 counts per force, u32 counts per
   torque, 6 x u16 scale factors); anything else is answered by closing the connection.
 - HTTP: GET /netftapi2.xml returns cfgcpf, cfgcpt, scfgfu, scfgtu, comrdtrate; other paths 404.
+- A clock of its own (issue 21): records are paced at ``rate_hz (1 + clock_drift_ppm 1e-6)`` of
+  host time (the box's crystal), the first one ``start_latency_s`` after the start request, each
+  burst (10 ms of records, at most 50) up to ``delivery_jitter_s`` (uniform) late. ``ft_sequence`` advances
+  ``ft_per_record`` (4) per record, the box's internal rate over its RDT rate.
 """
 from __future__ import annotations
 
@@ -31,7 +35,15 @@ def counts_for(seq: int) -> tuple[int, ...]:
 class RdtEmulator:
     def __init__(self, n_records: int = 3000, rate_hz: float = 7000.0, drop=(), stop_after=None,
                  duplicate=(), reorder=(), status=None, counts_per_force: int = 1_000_000,
-                 counts_per_torque: int = 1_000_000, force_units: int = 2, torque_units: int = 3):
+                 counts_per_torque: int = 1_000_000, force_units: int = 2, torque_units: int = 3,
+                 clock_drift_ppm: float = 0.0, start_latency_s: float = 0.0,
+                 delivery_jitter_s: float = 0.0, seed: int = 0):
+        import random
+        self.rate_factor = 1.0 + clock_drift_ppm * 1e-6
+        self.start_latency_s, self.delivery_jitter_s = start_latency_s, delivery_jitter_s
+        self._rng = random.Random(seed)
+        self.stream_t0: list[float] = []      # time.time() of each stream's first record
+        self.burst = max(1, min(50, int(rate_hz // 100)))   # records per burst: 10 ms or 50
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(('127.0.0.1', 0))
         self.port = self.sock.getsockname()[1]
@@ -145,7 +157,11 @@ class RdtEmulator:
         return struct.pack('>III6i', seq, 4 * seq, self.status.get(seq, 0), *counts_for(seq))
 
     def _stream(self, peer, count: int) -> None:
+        if self.start_latency_s:
+            time.sleep(self.start_latency_s)
         t0 = time.monotonic()
+        self.stream_t0.append(time.time())
+        late = 0.0
         held = None
         for seq in range(1, count + 1):
             if self._stop.is_set():
@@ -159,7 +175,9 @@ class RdtEmulator:
                 if held is not None:
                     self.sock.sendto(self._record(held), peer)
                     held = None
-            if seq % 50 == 0:        # pace in bursts of 50 at the nominal rate
-                lag = t0 + seq / self.rate_hz - time.monotonic()
+            if seq % self.burst == 0:        # pace in bursts at the box's real rate
+                if self.delivery_jitter_s:
+                    late = self._rng.uniform(0.0, self.delivery_jitter_s)
+                lag = t0 + seq / (self.rate_hz * self.rate_factor) + late - time.monotonic()
                 if lag > 0:
                     time.sleep(lag)

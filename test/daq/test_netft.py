@@ -1,5 +1,6 @@
 """Net F/T backend against the emulator on loopback: RDT loss, duplicates, reordering,
 status words, and the configuration read from the box (READCALINFO, netftapi2.xml)."""
+import re
 import time
 
 import numpy as np
@@ -90,11 +91,12 @@ def test_reconnects_when_the_stream_stops():
     # the new stream is placed on the host clock: the dead time counts as lost samples
     jump = again[0].first_index - (first[-1].first_index + len(first[-1]))
     assert jump > 0.3 * 1000 * 0.5 and be.health.samples_dropped == jump
-    # the new stream's first sample is placed at a host-clock reading taken after the first
-    # stream ended (within half a sample of it), not on the device clock nor at a guessed time
+    # the new stream's first sample is placed by the clock model at a host-clock reading taken
+    # after the first stream ended (within the model's young fit: a few ms of delivery jitter),
+    # not on the old stream's device clock nor at a guessed time
     first_end_ns = first[-1].t0_ns + len(first[-1]) * 1_000_000
     near = min(readings, key=lambda r: abs(r - again[0].t0_ns))
-    assert abs(near - again[0].t0_ns) <= 500_000 + 1 and near > first_end_ns
+    assert abs(near - again[0].t0_ns) <= 5_000_000 and near > first_end_ns
 
 
 def test_rate_above_rdt_limit_refused():
@@ -186,3 +188,52 @@ def test_sequence_step_rules():
     assert rdt.sequence_step(5, 5) == 0 and rdt.sequence_step(6, 5) == 0
     assert rdt.sequence_step(0xFFFFFFFF, 0) == 1                # wrap-around is not a restart
     assert rdt.sequence_step(1, 1 + 2**31) == 0 and rdt.sequence_step(1, 2**31) == 2**31 - 1
+
+
+def test_no_default_host():
+    with pytest.raises(ValueError, match='netft.host'):
+        NetFTBackend('', 49152)
+
+
+def test_a_rate_that_differs_from_the_box_is_refused_naming_the_box_value():
+    with RdtEmulator(n_records=10, rate_hz=1000) as emu:
+        be = NetFTBackend('127.0.0.1', emu.port, sample_rate_hz=500, counts_per_force=1e6,
+                          counts_per_torque=1e6, http_port=emu.http_port)
+        with pytest.raises(BackendFault, match='streams RDT at 1000 Hz') as err:
+            be.start()
+    assert 'set the rate to 1000' in str(err.value) and emu.streams_started == 0
+
+
+def test_the_box_clock_is_mapped_and_its_real_rate_checked_against_comrdtrate():
+    """rdt_sequence is the box's clock: a box whose records come 3000 ppm fast is mapped onto the
+    host timeline (the drift estimated), one 2 % off its comrdtrate is a fault naming both rates."""
+    with RdtEmulator(n_records=1200, rate_hz=200, clock_drift_ppm=3000.0,
+                     delivery_jitter_s=0.002) as emu:
+        be = NetFTBackend('127.0.0.1', emu.port, counts_per_force=1e6, counts_per_torque=1e6,
+                          block_rate_hz=20, http_port=emu.http_port)
+        be.clock_options = {'bin_s': 0.25, 'knot_s': 0.25, 'window_s': 30.0}
+        be.start()
+        try:
+            blocks = read_all(be, 1200)
+        finally:
+            be.stop()
+    st = be.clock.status()
+    assert st.drift_ppm == pytest.approx(3000.0, abs=1500.0)    # 6 s under a loaded scheduler
+    assert be.health.ok and be.ft_per_record == 4.0
+    # the last record's stamp is where the box sent it (not t0 + i / comrdtrate: 11 ms off by then)
+    b = blocks[-1]
+    seq = b.first_index + len(b)                 # rdt_sequence of its last record
+    sent = emu.stream_t0[0] * 1e9 + (seq - 1) / (200 * 1.003) * 1e9
+    assert abs(b.stamps_ns()[-1] - sent) < 5e6, (b.stamps_ns()[-1] - sent) / 1e6
+    with RdtEmulator(n_records=1000, rate_hz=200, clock_drift_ppm=20000.0) as emu:
+        be = NetFTBackend('127.0.0.1', emu.port, counts_per_force=1e6, counts_per_torque=1e6,
+                          block_rate_hz=20, http_port=emu.http_port)
+        be.clock_options = {'bin_s': 0.25, 'knot_s': 0.25, 'window_s': 30.0}
+        be.start()
+        try:
+            read_all(be, 1000)
+        finally:
+            be.stop()
+    assert not be.health.ok
+    assert 'not the 200 Hz of comrdtrate' in be.health.message
+    assert re.search(r'arrive at 20[345]\.\d Hz', be.health.message), be.health.message

@@ -89,7 +89,8 @@ def test_partial_read_on_timeout_is_kept_and_later_blocks_stay_contiguous():
     dev.stall_at = None
     b = be.read_block(0.5)
     assert b.first_index == 1200 and len(b) == 900         # nothing shifted, nothing lost
-    assert b.t0_ns == T0 + round(1200 / 9000 * 1e9)
+    # the clock model's stamp: the fake delivers a sample one tick after it (acquired = ticks done)
+    assert b.t0_ns == pytest.approx(T0 + round(1200 / 9000 * 1e9), abs=111_112)
 
 
 def test_buffer_overrun_is_a_fault_and_restart_stamps_the_gap():
@@ -103,9 +104,11 @@ def test_buffer_overrun_is_a_fault_and_restart_stamps_the_gap():
     be.restart()
     assert len(dev.tasks) == 2 and be.health.ok and be.health.reconnects == 1
     b = be.read_block(0.5)
-    assert b.first_index == round(3.1 * 9000)              # the new task started 3.1 s in
-    assert be.health.samples_dropped == 27900 - 900
-    assert b.t0_ns == T0 + round(b.first_index / 9000 * 1e9)  # stamped on the device clock
+    # the new task started 3.1 s in: placed on the device clock by the clock model's fit
+    # (within the one tick by which the fake delivers late)
+    assert b.first_index == pytest.approx(round(3.1 * 9000), abs=1)
+    assert be.health.samples_dropped == b.first_index - 900
+    assert b.t0_ns == pytest.approx(T0 + round(b.first_index / 9000 * 1e9), abs=111_112)
 
 
 def test_fifo_overflow_keeps_the_samples_read_then_faults():
@@ -197,3 +200,57 @@ def test_every_api_the_backend_uses_exists_in_the_real_nidaqmx():
                 _resolve(real, dotted)).parameters)[:len(inspect.signature(mine).parameters)], dotted
     assert {m.name for m in fake.constants.TerminalConfiguration} == \
         {m.name for m in real.constants.TerminalConfiguration}
+
+
+def test_a_drifting_device_clock_is_mapped_onto_the_host_timeline():
+    """Issue 21: the fake's sample clock runs 100 ppm fast, starts 50 ms before the start call
+    returns and delivers up to 5 ms late; the stamps are the true host times, not t0 + i / fs."""
+    clock = [T0]
+    dev = fake_nidaqmx.FakeDevice(clock, clock_drift_ppm=100.0, start_latency_s=0.05,
+                                  delivery_jitter_s=0.005, seed=3)
+    api = fake_nidaqmx.module(dev)
+    be = NidaqmxBackend(CAL, 'Dev1', 'ai0:5', 9000.0, 33.0, api=lambda: api,
+                        clock_ns=lambda: clock[0])
+    be.start()
+    start = dev.tasks[0].start_ns
+    worst = 0.0
+    for _ in range(33 * 600):                              # 10 min of reads
+        b = be.read_block(0.5)
+        true = start + (b.first_index + 1) / (9000 * (1 + 100e-6)) * 1e9   # the fake's tick
+        if b.first_index > 9000 * 60:
+            worst = max(worst, abs(b.t0_ns - true))
+    st = be.clock.status()
+    assert worst < 1e6, f'{worst / 1e6:.3f} ms from the device clock on the host timeline'
+    assert st.drift_ppm == pytest.approx(100.0, abs=5.0)
+    naive = T0 + 0.05e9 + b.first_index / 9000 * 1e9
+    assert abs(naive - true) > 0.05e9, 'the naive stamp is off by the start latency and drift'
+
+
+def test_the_clock_model_switched_off_gives_the_naive_stamps():
+    clock = [T0]
+    dev = fake_nidaqmx.FakeDevice(clock, clock_drift_ppm=100.0)
+    api = fake_nidaqmx.module(dev)
+    be = NidaqmxBackend(CAL, 'Dev1', 'ai0:5', 9000.0, 10.0, api=lambda: api,
+                        clock_ns=lambda: clock[0])
+    be.clock_options = {'enabled': False}
+    be.start()
+    for _ in range(100):
+        b = be.read_block(0.5)
+    assert b.t0_ns == T0 + round(b.first_index / 9000 * 1e9)
+    assert be.clock.status().drift_ppm == pytest.approx(100.0, abs=20.0)   # still estimated
+
+
+def test_trigger_and_pitot_inputs_share_the_task_and_its_sample_clock():
+    be, dev, clock = make(aux_channels={'trigger': 'ai6', 'pitot': 'ai7'})
+    dev.aux_volts['ai6'] = lambda s: np.where(s >= 450, 5.0, 0.0)
+    dev.aux_volts['ai7'] = lambda s: 0.5 + 0.0 * s
+    be.start()
+    task = dev.tasks[0]
+    assert [c[0] for c in task.channels] == ['Dev3/ai0:5', 'Dev3/ai6', 'Dev3/ai7']
+    assert task.channels[1][2:] == (-10.0, 10.0)
+    b = be.read_block(0.5)
+    assert set(b.aux) == {'trigger', 'pitot'}
+    assert np.flatnonzero(b.aux['trigger'] > 2.5)[0] == 450   # the edge at its own sample
+    assert np.all(b.aux['pitot'] == 0.5)
+    assert b.data[0, 0] == pytest.approx(np.dot([0.21450, -0.01841, 0.08579, -13.86796,
+                                                  -0.39291, 14.01242], 0.001 * np.arange(1, 7)))

@@ -48,6 +48,10 @@ class TrialWindow:
     rig: Rig = field(default_factory=Rig)
     problem: str = ''                # non-empty: the window cannot be reduced (why)
     wind_not_measured: bool = False  # a state used says wind_speed_source 'setpoint'
+    # the hardware trigger (flap_daq /ft/analog), when the bag has one: its edges in the samples'
+    # own time placed t_ns and the wingbeats (inside [START, END]); None: no trigger in the window
+    trigger_start_ns: Optional[int] = None
+    trigger_end_ns: Optional[int] = None
 
     @property
     def trial_id(self) -> str:
@@ -81,6 +85,45 @@ def _empty_window(spec: TrialSpec, sweep_id: str, start_ns: int, end_ns: int, ri
                        0, 'none', rig, problem)
 
 
+class TriggerEdges:
+    """Edges of the trigger input: a sample at or above ``threshold_v`` is high. The Galil drives
+    it high for the averaging window (docs/time.md); an edge is the stamp of the first sample of
+    the new level, i.e. in the samples' own time."""
+
+    def __init__(self, threshold_v: float = 2.5, search_s: float = 1.0) -> None:
+        self.threshold_v = threshold_v
+        self.search_ns = int(search_s * NS)
+        self.edges: list[tuple[int, bool]] = []       # (stamp, rising)
+        self._level: Optional[bool] = None
+        self._last_ns = -(2 ** 62)
+
+    def add(self, t_ns: np.ndarray, volts: np.ndarray) -> None:
+        t = np.asarray(t_ns, np.int64).reshape(-1)
+        if t.size == 0:
+            return
+        high = np.asarray(volts).reshape(-1) >= self.threshold_v
+        prev = high[0] if self._level is None else self._level
+        change = np.flatnonzero(np.diff(np.concatenate([[prev], high]).astype(np.int8)))
+        self.edges.extend((int(t[k]), bool(high[k])) for k in change)
+        self._level = bool(high[-1])
+        self._last_ns = max(self._last_ns, int(t[-1]))
+
+    def window(self, start: int, end: int) -> Optional[tuple[int, int]]:
+        """(rise, fall) of the trigger pulse that overlaps [start, end] (the one whose rise is
+        nearest START), or None when no trigger was recorded around it."""
+        if self._last_ns < start:
+            return None
+        rises = [t for t, r in self.edges if r and start - self.search_ns <= t <= end]
+        if not rises:
+            return None
+        rise = min(rises, key=lambda t: abs(t - start))
+        falls = [t for t, r in self.edges if not r and t > rise]
+        return rise, (falls[0] if falls else end)
+
+    def prune(self, horizon_ns: int) -> None:
+        self.edges = [e for e in self.edges if e[0] >= horizon_ns - self.search_ns]
+
+
 class TrialAssembler:
     """Incremental trial-window assembly; see the module docstring."""
 
@@ -105,6 +148,7 @@ class TrialAssembler:
         self._latest_tunnel_ns = -(2 ** 62)
         self.aborted: list[tuple[str, str]] = []   # (sweep_id, trial_id) of ABORTed windows
         self.notes: list[str] = []                 # non-fatal remarks (duplicate START, ...)
+        self._trig = TriggerEdges()
 
     # ----- inputs -------------------------------------------------------------------------
     def set_rig(self, rig: Rig, first: bool = False) -> None:
@@ -173,6 +217,10 @@ class TrialAssembler:
         self._latest_tunnel_ns = max(self._latest_tunnel_ns, int(t_ns))
         if len(self._tun) > 20000:
             self._prune()
+
+    def add_trigger(self, t_ns: np.ndarray, volts: np.ndarray) -> None:
+        """Add trigger samples (the lab's Galil output on an AI, stamps of the F/T samples)."""
+        self._trig.add(t_ns, volts)
 
     def add_event(self, t_ns: int, event: int, sweep_id: str, spec: Any) -> None:
         """Add one /sweep/events TrialEvent (START=0, END=1, ABORT=2)."""
@@ -269,6 +317,9 @@ class TrialAssembler:
 
     def _finalize(self, win: _Open) -> TrialWindow:
         start, end = win.start_ns, int(win.end_ns)
+        trig = self._trig.window(start, end)
+        if trig is not None:                  # the trigger's edges place the window
+            start, end = max(start, trig[0]), min(end, trig[1] - 1)    # [rise, fall)
         if win.t_chunks:
             t = np.concatenate(win.t_chunks)
             w = np.concatenate(win.w_chunks)
@@ -306,10 +357,14 @@ class TrialAssembler:
                 used = [last[3]]
             else:
                 u, rho, src = float('nan'), float('nan'), 'none'
-        return TrialWindow(win.spec, win.sweep_id, start, end, t, w, wb_t, wb_i, u, rho,
-                           len(inside), src, win.rig, wind_not_measured='setpoint' in used)
+        return TrialWindow(win.spec, win.sweep_id, win.start_ns, int(win.end_ns), t, w, wb_t, wb_i,
+                           u, rho, len(inside), src, win.rig, wind_not_measured='setpoint' in used,
+                           trigger_start_ns=trig[0] if trig else None,
+                           trigger_end_ns=trig[1] if trig else None)
 
     def _prune(self) -> None:
+        self._trig.prune(min([w.start_ns for w in self._open.values()],
+                             default=self._latest_ns) - self._pre_ns)
         """Forget wingbeats/tunnel states no open or future window can use."""
         horizon = self._latest_ns - self._pre_ns
         for win in self._open.values():

@@ -29,7 +29,7 @@ from flap_bag.mcapfast import eligible_chunks, first_message, read_chunk
 from flap_bag.salvage import salvage_copy
 from flap_bag.msgdefs import MessageTypeError, build_typestore
 from .progress import Progress
-from .wrench_input import decode_records
+from .wrench_input import block_stamps, decode_records
 
 REQUIRED_TOPICS = (topics.FT_WRENCH, topics.MOTOR_WINGBEAT, topics.TUNNEL_STATE, topics.SWEEP_EVENTS)
 BAG_SUFFIXES = ('.mcap', '.db3')
@@ -401,6 +401,8 @@ class ContractReader:
                     continue
                 source_of.setdefault((msg.sweep_id, msg.spec.trial_id), source)
                 yield from self._pop(asm, source_of)
+            elif topic == topics.FT_ANALOG:
+                add_analog(asm, msg)
             elif topic == topics.RIG_DESCRIPTION:
                 if self.rig_override is None:
                     try:
@@ -425,6 +427,16 @@ class ContractReader:
     def _pop(self, asm: TrialAssembler, source_of: dict) -> Iterator[tuple[str, TrialWindow]]:
         for win in asm.pop_complete():
             yield source_of.pop((win.sweep_id, win.spec.trial_id), '?'), win
+
+
+def add_analog(asm: TrialAssembler, msg) -> None:
+    """The trigger channel of a flap_msgs/AnalogBlock, at its samples' stamps."""
+    names = [c.partition(':')[0] for c in msg.channels]
+    if 'trigger' not in names or not len(msg.volts):
+        return
+    v = np.asarray(msg.volts, dtype=np.float64).reshape(-1, len(names))
+    t = block_stamps(stamp_to_ns(msg.header.stamp), v.shape[0], msg.sample_rate_hz)
+    asm.add_trigger(t, v[:, names.index('trigger')])
 
 
 def iter_windows(paths: Iterable[Union[str, Path]], rig: Optional[Rig] = None,

@@ -25,7 +25,9 @@ TRIAL_COLUMNS = ('trial_id', 'body_config', 'wings_attached', 'wind_speed_mps', 
                  'body_subtracted', 'wind_speed_note', 'drift_corrected',
                  # appended by issue 12 (never rename or reorder the ones above)
                  'cn', 'cl_std', 'cd_std', 'air_density_kgpm3', 'nominal_wind_speed_mps', 'sweep_id',
-                 'wind_off', 'wind_off_subtracted', 'fx_n', 'fy_n', 'fz_n', 'tx_nm', 'ty_nm', 'tz_nm')
+                 'wind_off', 'wind_off_subtracted', 'fx_n', 'fy_n', 'fz_n', 'tx_nm', 'ty_nm', 'tz_nm',
+                 # appended by issue 21
+                 'trigger_offset_s', 'trigger_end_offset_s')
 SLOPE_COLUMNS = ('body_config', 'wind_speed_mps', 'frequency_hz', 'strouhal', 'n_angles',
                  'slope_per_deg', 'slope_se_per_deg', 'intercept', 'body_subtracted',
                  'qsbe_full_per_deg', 'qsbe_reduced_per_deg', 'x_ac_chord',
@@ -57,7 +59,9 @@ def trial_record(row: TrialRow) -> dict:
             'nominal_wind_speed_mps': row.nominal_wind_speed_mps, 'sweep_id': row.sweep_id,
             'wind_off': row.wind_off, 'wind_off_subtracted': row.wind_off_subtracted,
             'fx_n': row.fx_n, 'fy_n': row.fy_n, 'fz_n': row.fz_n, 'tx_nm': row.tx_nm,
-            'ty_nm': row.ty_nm, 'tz_nm': row.tz_nm}
+            'ty_nm': row.ty_nm, 'tz_nm': row.tz_nm,
+            'trigger_offset_s': row.trigger_offset_s,
+            'trigger_end_offset_s': row.trigger_end_offset_s}
 
 
 def slope_record(s: SlopeRow) -> dict:

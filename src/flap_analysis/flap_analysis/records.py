@@ -47,6 +47,10 @@ class TrialRow:
     tz_nm: float = math.nan
     wind_off: bool = False                    # U = 0 by the spec: coefficients undefined, mean wrench only
     wind_off_subtracted: bool = False         # the matching wind-off trial's mean wrench was subtracted
+    # hardware trigger (issue 21): its rising / falling edge minus the START / END event [s]
+    # (NaN: no trigger recorded); the window was placed from the edges
+    trigger_offset_s: float = math.nan
+    trigger_end_offset_s: float = math.nan
 
 
 @dataclass(frozen=True)

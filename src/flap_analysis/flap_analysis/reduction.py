@@ -67,9 +67,18 @@ def _row(win: TrialWindow, rig: Rig, **kw) -> TrialRow:
                 strouhal=rig.strouhal(spec.frequency_hz, u) if math.isfinite(u) else math.nan,
                 n_wingbeats_used=0, cl=math.nan, cd=math.nan, cm_le=math.nan, cn=math.nan,
                 nominal_wind_speed_mps=spec.wind_speed_mps, start_ns=int(win.start_ns),
-                wind_speed_note=WIND_NOT_MEASURED if win.wind_not_measured else '')
+                wind_speed_note=WIND_NOT_MEASURED if win.wind_not_measured else '',
+                **trigger_offsets(win))
     base.update(kw)
     return TrialRow(**base)
+
+
+def trigger_offsets(win: TrialWindow) -> dict[str, float]:
+    """The trigger's edges minus the host-stamped START / END [s] (NaN without a trigger)."""
+    if win.trigger_start_ns is None:
+        return {}
+    return {'trigger_offset_s': (win.trigger_start_ns - win.start_ns) / NS,
+            'trigger_end_offset_s': (win.trigger_end_ns - win.end_ns) / NS}
 
 
 def _wrench_fields(mean_body: np.ndarray) -> dict[str, float]:

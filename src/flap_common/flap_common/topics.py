@@ -4,6 +4,7 @@ FT_WRENCH = '/ft/wrench'
 FT_BLOCK = '/ft/wrench_block'
 FT_STATUS = '/ft/status'
 FT_TARE_OFFSETS = '/ft/tare_offsets'
+FT_ANALOG = '/ft/analog'      # flap_msgs/AnalogBlock: trigger / pitot volts on the F/T sample clock
 MOTOR_WINGBEAT = '/motor/wingbeat'
 MOTOR_STATE = '/motor/state'
 MOTOR_HEARTBEAT = '/motor/heartbeat'

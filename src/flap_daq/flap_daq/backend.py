@@ -8,6 +8,8 @@ from typing import Optional
 
 import numpy as np
 
+from flap_daq.clock_model import ClockModel
+
 
 class BackendFault(RuntimeError):
     """The device stopped delivering valid data (overrun, lost connection, ...)."""
@@ -15,8 +17,10 @@ class BackendFault(RuntimeError):
 
 @dataclass
 class Block:
-    """Consecutive samples: sample k has index ``first_index + k`` and time
-    ``t0_ns + round(k * 1e9 / sample_rate_hz)`` on the device clock."""
+    """Consecutive samples: sample k has device index ``first_index + k``; its host stamp is
+    ``stamps[k]`` (the clock model's mapping, ``clock_model.Segment``) or, without ``stamps``,
+    ``t0_ns + round(k * 1e9 / stamp_rate_hz)``. ``sample_rate_hz`` is the device's nominal rate;
+    ``stamp_rate_hz`` the block's rate on the host timeline (0 = sample_rate_hz)."""
 
     first_index: int
     t0_ns: int
@@ -24,14 +28,23 @@ class Block:
     data: np.ndarray            # (n, 6) Fx Fy Fz Tx Ty Tz in N and N m, untared
     gauge_fraction: Optional[np.ndarray] = None   # (6,) peak |gauge V| / input range, if known
     status: int = 0             # sensor status word (OR of the block's records; 0 = healthy)
+    stamps: Optional[np.ndarray] = None           # (n,) int64 host stamps (the mapped device time)
+    stamp_rate_hz: float = 0.0
+    aux: Optional[dict] = None  # extra analog inputs on the same sample clock: name -> (n,) volts
 
     def __len__(self) -> int:
         return int(self.data.shape[0])
 
+    @property
+    def host_rate_hz(self) -> float:
+        return float(self.stamp_rate_hz or self.sample_rate_hz)
+
     def stamps_ns(self) -> np.ndarray:
-        """Device time of every sample [int64 ns]."""
+        """Host stamp of every sample [int64 ns]."""
+        if self.stamps is not None:
+            return self.stamps
         k = np.arange(len(self), dtype=np.float64)
-        return self.t0_ns + np.round(k * (1e9 / self.sample_rate_hz)).astype(np.int64)
+        return self.t0_ns + np.round(k * (1e9 / self.host_rate_hz)).astype(np.int64)
 
 
 @dataclass
@@ -75,6 +88,24 @@ class Backend(abc.ABC):
         self.rated_max = np.asarray(rated_max, dtype=np.float64)
         self.serial = serial
         self.health = Health()
+        self.clock_options: dict = {}           # ClockModel keywords (the node sets them)
+        self.clock: Optional[ClockModel] = None
+
+    def make_clock(self) -> ClockModel:
+        """The clock model of this acquisition (once the rate is known); kept across restarts."""
+        if self.clock is None:
+            self.clock = ClockModel(self.sample_rate_hz, **self.clock_options)
+        return self.clock
+
+    def stamped_block(self, first_index: int, data: np.ndarray, arrival_ns: int,
+                      **kw) -> Block:
+        """A Block whose samples are stamped by the clock model from their device index and
+        when the read returned (``arrival_ns``, host clock)."""
+        clock = self.make_clock()
+        stamps = clock.stamp(first_index, data.shape[0], arrival_ns)
+        seg = clock.segment
+        return Block(first_index, int(stamps[0]), self.sample_rate_hz, data, stamps=stamps,
+                     stamp_rate_hz=seg.rate_hz, **kw)
 
     @abc.abstractmethod
     def start(self) -> None:

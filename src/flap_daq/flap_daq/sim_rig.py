@@ -105,6 +105,7 @@ class RigPhysics:
         self.dr = float(edges[1] - edges[0])
         self.r_cm = wing_cm_radius_m      # the lab's measured wing centre of mass (not mid-span)
         self.x_le = rig.le_offset_m
+        self.seed = int(seed)
         rng = np.random.default_rng([int(seed), 7])
         # ATI Gamma SI-65-5 like noise (1 sigma) and thermal drift per axis
         self.noise_sigma = np.array([0.008, 0.008, 0.012, 0.0004, 0.0004, 0.0003])
@@ -215,6 +216,12 @@ class RigPhysics:
         t = t_s[:, None]
         return self.drift_amp * (1 - np.exp(-t / self.drift_tau_s)) + self.drift_wave * np.sin(
             2 * np.pi * t / self.drift_period_s + self.drift_phase)
+
+    def aux_noise(self, n: int) -> np.ndarray:
+        """Noise of an extra analog input [V] (1 mV rms, its own stream: the F/T noise is unchanged)."""
+        if not hasattr(self, '_aux_rng'):
+            self._aux_rng = np.random.default_rng([int(self.seed), 13])
+        return self._aux_rng.standard_normal(n) * 1e-3
 
     def noise(self, n: int) -> np.ndarray:
         return self._noise_rng.standard_normal((n, 6)) * self.noise_sigma

@@ -21,3 +21,15 @@ bool gauge_saturated            # a gauge voltage near the end of its input rang
 float64[6] gauge_fraction       # peak |gauge V| / input range per gauge, last period (0: unknown)
 uint32 sensor_status            # latest non-zero sensor status word (Net F/T); 0 = healthy
 uint64 status_errors            # records that carried a non-zero sensor status word
+# the device clock mapped onto the host timeline (issue 21; flap_daq.clock_model, docs/time.md)
+float64 clock_drift_ppm         # device clock rate vs the host's [ppm] (+ = the device runs fast); NaN until fitted
+float64 clock_offset_s          # mapped stamp minus the naive one (host clock at start + index / rate), newest sample [s]
+float64 clock_latency_s         # median delay from a block's last sample (mapped) to its arrival [s]
+float64 clock_residual_s        # rms of the arrival envelope about the clock fit [s]
+bool clock_model                # false: stamps are the naive start reading + index / rate (clock.model:=false)
+float64 clock_slew_s            # correction still being slewed into the stamps (fit minus mapped) [s]
+uint32 clock_steps              # host clock steps seen since start
+string clock_event              # the latest clock event (host step, drift beyond clock.max_drift_ppm), "" if none
+float64 measured_rate_hz        # device samples per second of host time (sample_rate_hz corrected by the drift)
+string trigger_channel          # the analog input recorded as the hardware trigger ("" = none)
+string pitot_channel            # the analog input read as the pitot transducer ("" = none)

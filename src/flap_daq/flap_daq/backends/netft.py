@@ -9,8 +9,17 @@ as lost samples (``samples_dropped``) and advances the index; a duplicate or reo
 (difference 0, or >= 2^31 modulo 2^32) is dropped and counted (``samples_duplicate``); only a
 real restart (our reconnect) resets the sequence. A non-zero status word is a sensor fault:
 counted, latched in ``health.last_status``, and health is not ok for ``status_hold_s``.
-RDT carries no time stamps: sample k is stamped t0 + k / fs with t0 the host clock when the
-first record arrived.
+RDT carries no time stamps: the box's ``rdt_sequence`` is its own sample clock (records at
+``comrdtrate``), so the sample index is mapped onto the host timeline by the clock model from
+when the datagrams arrive (``flap_daq.clock_model``). The model's fitted drift is the box's real
+rate against comrdtrate: beyond ``rate_tolerance`` (1 %) the box is not streaming at the rate it
+reports (or was configured for) and the stream is a fault naming both rates. ``ft_sequence`` (the
+box's internal sample counter) advances ``ft_per_record`` per record: its internal rate over the
+RDT rate, reported for diagnosis.
+
+The rate: ``netftapi2.xml``'s comrdtrate is always read when the box answers HTTP; a rate given
+(``sample_rate_hz``) that differs from it is refused naming the box's value. Without HTTP the
+given rate is used.
 """
 from __future__ import annotations
 
@@ -60,7 +69,10 @@ class NetFTBackend(Backend):
                  block_rate_hz: float = 10.0, stale_s: float = 1.0,
                  calinfo_port: int = rdt.CALINFO_PORT, http_port: int = 80,
                  status_hold_s: float = 2.0,
-                 clock_ns: Callable[[], int] = time.time_ns) -> None:
+                 clock_ns: Callable[[], int] = time.time_ns,
+                 rate_tolerance: float = 0.01) -> None:
+        if not host or not str(host).strip():
+            raise ValueError('Net F/T needs the box\'s address (netft.host); there is no default')
         if sample_rate_hz is not None:
             self._check_rate(sample_rate_hz)
         for name, v in (('counts_per_force', counts_per_force), ('counts_per_torque', counts_per_torque)):
@@ -89,6 +101,12 @@ class NetFTBackend(Backend):
         self._pending: Optional[tuple[int, np.ndarray]] = None
         self._reanchor = False
         self._configured = False
+        self.rate_tolerance = float(rate_tolerance)
+        self.box_rate_hz: Optional[float] = None      # comrdtrate as the box reports it
+        self.ft_per_record = float('nan')             # ft_sequence steps per rdt_sequence step
+        self._last_ft: Optional[int] = None
+        self._rate_fault = ''
+        self._last_arrival = 0
 
     @staticmethod
     def _check_rate(rate: float) -> None:
@@ -116,13 +134,21 @@ class NetFTBackend(Backend):
             self.calinfo = info
             self.cpf = self.cpf or float(info.counts_per_force)
             self.cpt = self.cpt or float(info.counts_per_torque)
-        if not self.sample_rate_hz:
-            try:
-                rate = read_rdt_rate(self.host, self.http_port)
-            except (OSError, ValueError) as exc:
+        try:
+            self.box_rate_hz = read_rdt_rate(self.host, self.http_port)
+        except (OSError, ValueError) as exc:
+            if not self.sample_rate_hz:
                 raise BackendFault(f'Net F/T {self.host}: could not read the RDT rate from '
                                    f'http://{self.host}:{self.http_port}/netftapi2.xml ({exc}); '
                                    'give netft.rdt_rate_hz') from exc
+        if self.sample_rate_hz and self.box_rate_hz and \
+                abs(self.sample_rate_hz - self.box_rate_hz) > 1e-6 * self.box_rate_hz:
+            raise BackendFault(f'Net F/T {self.host} streams RDT at {self.box_rate_hz:g} Hz '
+                               f'(comrdtrate), not the {self.sample_rate_hz:g} Hz asked for: set '
+                               f'the rate to {self.box_rate_hz:g} (or leave it unset: the box\'s '
+                               'is used), or change comrdtrate on the box\'s Settings page')
+        if not self.sample_rate_hz:
+            rate = self.box_rate_hz
             try:
                 self._check_rate(rate)
             except ValueError as exc:
@@ -160,6 +186,7 @@ class NetFTBackend(Backend):
         self.stop()
         self._open()
         self._last_seq = None       # a new stream restarts rdt_sequence at 1
+        self._last_ft = None
         self._old_run = 0
         self._reanchor = True       # place its first record on the host clock
         with self.health.lock:
@@ -193,6 +220,15 @@ class NetFTBackend(Backend):
                     gap_before = step - 1
             seen_kept = True
             self._last_seq = seq
+        if keep.any():
+            ft = recs['ft_sequence'][keep].astype(np.int64)
+            if self._last_ft is not None or len(ft) > 1:
+                prev = self._last_ft if self._last_ft is not None else int(ft[0])
+                steps = np.diff(np.concatenate([[prev], ft])) % (1 << 32)
+                steps = steps[steps > 0]
+                if steps.size:
+                    self.ft_per_record = float(np.median(steps))
+            self._last_ft = int(ft[-1])
         dup = int(np.count_nonzero(~keep))
         if dup:
             with self.health.lock:
@@ -251,14 +287,16 @@ class NetFTBackend(Backend):
                 self.health.fault(f'Net F/T: {exc}')
                 continue
             self._last_rx = time.monotonic()
+            arrival = self._last_arrival = int(self.clock_ns())
             if self.t0_ns is None:
-                self.t0_ns = int(self.clock_ns())
+                self.t0_ns = arrival
+                self.make_clock().start(arrival)
                 self._reanchor = False
             if self._reanchor:
                 # after a reconnect the box sampled on while we were not listening: those
                 # samples are lost; index the new stream by elapsed host time
                 self._reanchor = False
-                index = int(round((self.clock_ns() - self.t0_ns) * self.sample_rate_hz / NS))
+                index = self.make_clock().index_at(arrival)
                 gap_now, kept = self._accept(recs)
                 if got:
                     self._pending = (max(0, index - self._next_index), kept)
@@ -298,16 +336,31 @@ class NetFTBackend(Backend):
                                   'reconnecting')
                 self._try_reconnect()
             return None
-        if status == 0 and time.monotonic() >= self._status_until:
-            self.health.good('streaming')
         data = np.concatenate(chunks)
         with self.health.lock:
             self.health.samples_read += data.shape[0]
-        return Block(first_index, self._time_of(first_index), self.sample_rate_hz, data,
-                     status=status)
+        block = self.stamped_block(first_index, data, self._last_arrival, status=status)
+        self._check_measured_rate()
+        if status == 0 and time.monotonic() >= self._status_until and not self._rate_fault:
+            self.health.good('streaming')
+        return block
 
-    def _time_of(self, index: int) -> int:
-        return int(self.t0_ns + round(index * NS / self.sample_rate_hz))
+    def _check_measured_rate(self) -> None:
+        """The box's real rate (its rdt_sequence against the host clock) against comrdtrate."""
+        drift = self.clock.status().drift_ppm
+        if not np.isfinite(drift) or self.clock.status().bins < 5:
+            return
+        if abs(drift) * 1e-6 > self.rate_tolerance:
+            real = self.sample_rate_hz * (1 + drift * 1e-6)
+            new = not self._rate_fault
+            self._rate_fault = (f'Net F/T {self.address[0]}: records arrive at {real:.1f} Hz by '
+                                f'rdt_sequence, not the {self.sample_rate_hz:g} Hz of comrdtrate '
+                                f'(ft_sequence {self.ft_per_record:g} per record): the box\'s rate '
+                                'is not what it reports; check its Settings page and restart')
+            if new:
+                self.health.fault(self._rate_fault)
+        elif self._rate_fault and abs(drift) * 1e-6 < 0.5 * self.rate_tolerance:
+            self._rate_fault = ''
 
     def _try_reconnect(self) -> None:
         try:

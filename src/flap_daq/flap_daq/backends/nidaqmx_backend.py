@@ -17,6 +17,12 @@ What the DAQmx reference says, and what this backend does about it:
   +-OutputRange/2 (FT43243: +-5 V, FT43242: +-10 V).
 - Each block carries its per-gauge peak |V| / range, so a saturating gauge is seen even when
   the resolved wrench looks in range.
+- Time: sample i is the device's i-th sample clock tick; the backend reads the host clock when
+  each read returns and the clock model (``flap_daq.clock_model``) maps the index onto the host
+  timeline (the task's start reading only anchors the naive mapping, ``clock.model:=false``).
+- Extra inputs (``aux_channels``: the hardware trigger, e.g. ``ai6``, and the pitot transducer,
+  e.g. ``ai7``) are channels of the same task after the six gauges (+-10 V, same terminal
+  configuration), so they share the sample clock; the block carries their volts in ``aux``.
 
 ``nidaqmx`` is imported lazily (``import_nidaqmx``) so the package works without it; tests pass
 a fake module with the same API. ``API_USED`` lists every attribute the backend touches.
@@ -90,7 +96,8 @@ class NidaqmxBackend(Backend):
                  buffer_s: float = 2.0, range_v: float = 0.0,
                  terminal_config: str = 'differential',
                  api: Optional[Callable[[], Any]] = None,
-                 clock_ns: Callable[[], int] = time.time_ns) -> None:
+                 clock_ns: Callable[[], int] = time.time_ns,
+                 aux_channels: Optional[dict] = None, aux_range_v: float = 10.0) -> None:
         super().__init__(sample_rate_hz, calibration.rated_max, calibration.serial)
         if terminal_config not in TERMINAL_CONFIGS:
             raise ValueError(f'nidaqmx.terminal_config {terminal_config!r} is unknown; use one '
@@ -110,7 +117,9 @@ class NidaqmxBackend(Backend):
         self._epoch_index = 0                # sample index of the current task's first sample
         self._read = 0                       # samples read from the current task
         self._pending_fault: Optional[str] = None
-        self._buf = np.zeros((6, self.block_n), dtype=np.float64)
+        self.aux = dict(aux_channels or {})         # role -> 'ai6'
+        self.aux_range_v = float(aux_range_v)
+        self._buf = np.zeros((6 + len(self.aux), self.block_n), dtype=np.float64)
 
     # ---- task ---------------------------------------------------------------------------
     def _open(self) -> None:
@@ -122,6 +131,12 @@ class NidaqmxBackend(Backend):
                 terminal_config=getattr(nidaqmx.constants.TerminalConfiguration,
                                         TERMINAL_CONFIGS[self.terminal_config]),
                 min_val=-self.range_v, max_val=self.range_v)
+            for chan in self.aux.values():
+                task.ai_channels.add_ai_voltage_chan(
+                    f'{self.device}/{chan}',
+                    terminal_config=getattr(nidaqmx.constants.TerminalConfiguration,
+                                            TERMINAL_CONFIGS[self.terminal_config]),
+                    min_val=-self.aux_range_v, max_val=self.aux_range_v)
             task.timing.cfg_samp_clk_timing(
                 self.sample_rate_hz, sample_mode=nidaqmx.constants.AcquisitionType.CONTINUOUS,
                 samps_per_chan=self.buffer_samples)
@@ -146,9 +161,10 @@ class NidaqmxBackend(Backend):
         if self.t0_ns is None:
             self.t0_ns = now
             self._epoch_index = 0
+            self.make_clock().start(now)
         else:   # a restart: place the new task on the same device clock, count the gap
             expected = self._epoch_index + self._read
-            index = max(int(round((now - self.t0_ns) * self.sample_rate_hz / NS)), expected)
+            index = max(self.make_clock().index_at(now), expected)
             with self.health.lock:
                 self.health.samples_dropped += index - expected
             self._epoch_index = index
@@ -207,12 +223,13 @@ class NidaqmxBackend(Backend):
         n = int(n) if n is not None else self.block_n
         if n <= 0:
             return None
-        volts = self._buf[:, :n].T
+        arrival = int(self.clock_ns())
+        volts = self._buf[:6, :n].T
         index = self._epoch_index + self._read
         self._read += n
         with self.health.lock:
             self.health.samples_read += n
-        t0 = self.t0_ns + int(round(index * NS / self.sample_rate_hz))
         gauge = np.abs(volts).max(axis=0) / self.range_v
-        return Block(index, t0, self.sample_rate_hz, self.cal.volts_to_wrench(volts),
-                     gauge_fraction=gauge)
+        aux = {role: self._buf[6 + k, :n].copy() for k, role in enumerate(self.aux)} or None
+        return self.stamped_block(index, self.cal.volts_to_wrench(volts), arrival,
+                                  gauge_fraction=gauge, aux=aux)

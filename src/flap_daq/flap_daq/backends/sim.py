@@ -1,9 +1,20 @@
-"""Simulated rig backend: paced by the wall clock, physics from ``sim_rig``.
+"""Simulated rig backend: paced by the wall clock, physics from ``sim_rig``, a clock of its own.
 
-The device clock is t_k = t0 + k / fs (t0 = the node clock at start). Each ``read_block`` waits
-until the wall clock has passed the next block boundary, then returns every sample whose time has
-come. The wing phase of each sample is extrapolated from the latest wing state whose stamp is
-<= the sample's time (flap_common.kinematics), so it agrees with /motor/wingbeat by construction.
+The sim is a device with its own crystal: sample i is taken at true host time
+``T(i) = T0 + i / (fs (1 + clock_drift_ppm 1e-6))`` (T0 = the host clock at start), its physics
+(wing phase, tunnel, trigger) is computed at T(i), and a block is delivered ``delivery_jitter_s``
+(uniform, per block) after its last sample was taken. The host clock read at start is
+``clock_start_latency_s`` late, as a driver's start call that took that long. The samples are
+stamped by the backend's clock model from their index and arrival only (as on hardware), so the
+model has to recover T(i); with ``clock_drift_ppm`` 0 and no jitter the stamps are T(i) to the
+model's precision. The wing phase of each sample is extrapolated from the latest wing state
+whose stamp is <= T(i) (flap_common.kinematics), so it agrees with /motor/wingbeat.
+
+Hidden from the graph: ``stroke_phase_offset_deg`` makes the phase-locked load (wings, gearbox)
+behave as if the true top of stroke came that many degrees of phase *after* the phase the motor
+reports: the physics uses ``phase_true = phase_reported - offset``. The trigger input (the lab's
+Galil output on ai6) is high (5 V) between a trial's START and END stamps (``set_trigger``); the
+pitot input is the volts of a transducer reading the sim tunnel's dynamic pressure.
 """
 from __future__ import annotations
 
@@ -70,8 +81,23 @@ class SimBackend(Backend):
                  rig: Rig = Rig(), wings_attached: bool = True, body_config: str = 'half',
                  rated_max: np.ndarray = GAMMA_SI_65_5_MAX, serial: str = 'SIM-GAMMA',
                  clock_ns: Callable[[], int] = time.time_ns, history_s: float = 2.0,
-                 sensor_rpy_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+                 sensor_rpy_rad: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                 clock_drift_ppm: float = 0.0, clock_start_latency_s: float = 0.0,
+                 delivery_jitter_s: float = 0.0, stroke_phase_offset_deg: float = 0.0,
+                 trigger: bool = False, pitot_v_per_pa: float = 0.0,
+                 pitot_zero_v: float = 0.0) -> None:
         super().__init__(sample_rate_hz, rated_max, serial)
+        if not abs(clock_drift_ppm) < 1e5:
+            raise ValueError(f'sim.clock_drift_ppm {clock_drift_ppm} is not a crystal\'s (|x| < 1e5)')
+        self.device_rate_hz = float(sample_rate_hz) * (1.0 + clock_drift_ppm * 1e-6)
+        self.start_latency_ns = int(round(clock_start_latency_s * NS))
+        self.jitter_s = max(0.0, float(delivery_jitter_s))
+        self._jitter_rng = np.random.default_rng([int(seed), 23])
+        self._jitter_ns = 0
+        self.phase_offset_rad = math.radians(stroke_phase_offset_deg)
+        self.trigger = bool(trigger)
+        self._trigger_windows: deque[list] = deque(maxlen=64)    # [start_ns, end_ns or None]
+        self.pitot_v_per_pa, self.pitot_zero_v = float(pitot_v_per_pa), float(pitot_zero_v)
         # the load cell's axes in the body: the rig's loads (body frame) are measured as R^T F_b
         self.sensor_rotation = rpy_matrix(*sensor_rpy_rad)
         self._rotated = not np.array_equal(self.sensor_rotation, np.eye(3))
@@ -102,28 +128,50 @@ class SimBackend(Backend):
             while len(self._wings) > 2 and self._wings[1].stamp_ns < w.stamp_ns - self._history_ns:
                 self._wings.popleft()
 
+    def set_trigger(self, high: bool, stamp_ns: int) -> None:
+        """The Galil's trigger output as the lab wires it: high from a trial's START to its END."""
+        with self._lock:
+            if high:
+                self._trigger_windows.append([int(stamp_ns), None])
+            elif self._trigger_windows and self._trigger_windows[-1][1] is None:
+                self._trigger_windows[-1][1] = int(stamp_ns)
+
+    def trigger_volts(self, t_ns: np.ndarray) -> np.ndarray:
+        with self._lock:
+            wins = [tuple(w) for w in self._trigger_windows]
+        v = np.zeros(t_ns.shape[0])
+        for a, b in wins:
+            v[(t_ns >= a) & ((t_ns < b) if b is not None else True)] = 5.0
+        return v + self.physics.aux_noise(t_ns.shape[0])
+
     def set_tunnel(self, wind_speed_mps: float, air_density_kgpm3: float) -> None:
         if math.isfinite(wind_speed_mps) and math.isfinite(air_density_kgpm3) and air_density_kgpm3 > 0:
             self._wind = (max(0.0, float(wind_speed_mps)), float(air_density_kgpm3))
 
     # ---- Backend ------------------------------------------------------------------------
     def start(self) -> None:
-        self.t0_ns = int(self.clock_ns())
+        self.t0_ns = int(self.clock_ns())          # true: the first sample is taken now
         self._next_index = 0
         self._running = True
+        self._jitter_ns = self._draw_jitter()
+        self.make_clock().start(self.t0_ns + self.start_latency_ns)   # what a driver would read
         self.health.good('simulated rig streaming')
 
     def stop(self) -> None:
         self._running = False
 
+    def _draw_jitter(self) -> int:
+        return int(self._jitter_rng.uniform(0.0, self.jitter_s) * NS) if self.jitter_s else 0
+
     def sample_time_ns(self, index: int) -> int:
-        return self.t0_ns + int(round(index * NS / self.sample_rate_hz))
+        """True host time of sample ``index`` (the sim device's clock)."""
+        return self.t0_ns + int(round(index * NS / self.device_rate_hz))
 
     def read_block(self, timeout_s: float) -> Optional[Block]:
         if not self._running:
             return None
         block_n = max(1, int(round(self.sample_rate_hz / self.block_rate_hz)))
-        due_ns = self.sample_time_ns(self._next_index + block_n - 1)
+        due_ns = self.sample_time_ns(self._next_index + block_n - 1) + self._jitter_ns
         wait = (due_ns - self.clock_ns()) / NS
         if wait > timeout_s:
             time.sleep(max(0.0, timeout_s))
@@ -131,11 +179,12 @@ class SimBackend(Backend):
         if wait > 0:
             time.sleep(wait)
         now = self.clock_ns()
-        last = int(math.floor((now - self.t0_ns) * self.sample_rate_hz / NS))
+        last = int(math.floor((now - self._jitter_ns - self.t0_ns) * self.device_rate_hz / NS))
         n = last - self._next_index + 1
         if n <= 0:
             return None
-        block = self.generate(self._next_index, n)
+        block = self.generate(self._next_index, n, arrival_ns=int(self.clock_ns()))
+        self._jitter_ns = self._draw_jitter()
         self._next_index += n
         with self.health.lock:
             self.health.samples_read += n
@@ -164,6 +213,8 @@ class SimBackend(Backend):
             dt = (t_ns[sel] - (w.stamp_ns if w is not IDLE_WING else t_ns[sel])) / NS
             ph, f, fdot = extrapolate_ramp(w.phase_rad, w.frequency_hz, w.frequency_rate_hzps, dt,
                                            w.frequency_setpoint_hz)
+            if self.phase_offset_rad and w is not IDLE_WING:
+                ph = ph - self.phase_offset_rad      # the true top of stroke comes later
             phdot = 2 * np.pi * f
             phddot = 2 * np.pi * fdot
             th0 = theta_of_phase(ph, w.amplitude_rad, w.kinematics)
@@ -179,10 +230,12 @@ class SimBackend(Backend):
             pitch[sel] = w.pitch_rad
         return theta, dth, ddth, phase, freq, pitch
 
-    def generate(self, first_index: int, n: int) -> Block:
-        """Samples first_index .. first_index + n - 1 (deterministic given the inputs)."""
+    def generate(self, first_index: int, n: int, arrival_ns: Optional[int] = None) -> Block:
+        """Samples first_index .. first_index + n - 1 (deterministic given the inputs), their
+        physics at their true host times, stamped by the clock model as arriving at
+        ``arrival_ns`` (default: when the last one was taken)."""
         k = np.arange(first_index, first_index + n, dtype=np.float64)
-        t_ns = self.t0_ns + np.round(k * (NS / self.sample_rate_hz)).astype(np.int64)
+        t_ns = self.t0_ns + np.round(k * (NS / self.device_rate_hz)).astype(np.int64)
         theta, dth, ddth, phase, freq, pitch = self.wing_kinematics(t_ns)
         wind, rho = self._wind
         state = RigState(theta, dth, ddth, phase, freq, pitch,
@@ -191,4 +244,12 @@ class SimBackend(Backend):
                                     self.wings_attached, self.body_config)
         if self._rotated:
             data = to_sensor_axes(data, self.sensor_rotation)
-        return Block(first_index, int(t_ns[0]), self.sample_rate_hz, data)
+        aux = {}
+        if self.trigger:
+            aux['trigger'] = self.trigger_volts(t_ns)
+        if self.pitot_v_per_pa:
+            q = 0.5 * rho * wind * wind
+            aux['pitot'] = self.pitot_zero_v + self.pitot_v_per_pa * q + self.physics.aux_noise(n)
+        return self.stamped_block(first_index, data,
+                                  int(t_ns[-1]) if arrival_ns is None else arrival_ns,
+                                  aux=aux or None)

@@ -25,6 +25,7 @@ from typing import Optional
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import FluidPressure
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
@@ -45,12 +46,14 @@ from flap_common.wrench_cdr import WrenchStampedEncoder
 from flap_daq.saturation import SaturationMonitor
 from flap_daq.sim_rig import BODY_CONFIGS
 from flap_daq.tare import AXES, MotorSnapshot, TareCollector, tare_refusal, unsteady_refusal
-from flap_msgs.msg import DaqStatus, TunnelState, WingState, WrenchBlock
+from flap_daq.pitot import PitotChannel
+from flap_msgs.msg import AnalogBlock, DaqStatus, TrialEvent, TunnelState, WingState, WrenchBlock
 
 BACKENDS = ('sim', 'nidaqmx', 'netft')
 TERMINAL_CONFIG_NAMES = ('differential', 'rse', 'nrse', 'pseudo_differential')
 MODE_NAMES = {0: 'IDLE', 1: 'RAMPING', 2: 'RUNNING', 3: 'FAULT', 4: 'ESTOP'}
 DEFAULT_READ_RATE_HZ = 33.0     # read_rate_hz 0 = max(this, block_rate_hz)
+SIM_PITOT_ZERO_V = 0.02         # the sim transducer's zero offset (a wind-off tare removes it)
 
 
 class DaqNode(Node):
@@ -60,6 +63,17 @@ class DaqNode(Node):
         self.frame_id = p['frame_id']
         self.backend_name = p['backend']
         self.backend = self._make_backend(p)
+        self.backend.clock_options = {
+            'enabled': p['clock.model'], 'window_s': p['clock.window_s'],
+            'max_drift_ppm': p['clock.max_drift_ppm'], 'max_slew_ppm': p['clock.max_slew_ppm'],
+            'step_threshold_s': p['clock.step_threshold_s']}
+        self.clock_event = ''
+        self._clock_warn = ''           # the WARN a clock event raises on /diagnostics (held 60 s)
+        self._clock_warn_until = 0.0
+        self.trigger_channel = p['nidaqmx.trigger_channel'] if self.backend_name == 'nidaqmx' else \
+            ('sim' if self.backend_name == 'sim' and p['sim.trigger'] else '')
+        self.pitot = PitotChannel(p['pitot.channel'], p['pitot.pa_per_v'], p['pitot.zero_v']) \
+            if p['pitot.channel'] else None
         self.encoder = WrenchStampedEncoder(self.frame_id)
         self.saturation = SaturationMonitor(
             np.where(np.isfinite(self.backend.rated_max), self.backend.rated_max, 1e300),
@@ -76,6 +90,7 @@ class DaqNode(Node):
         self._offsets_lock = threading.Lock()
         self._tare: Optional[TareCollector] = None
         self._motor: Optional[MotorSnapshot] = None
+        self._wind_on: Optional[bool] = None    # from /tunnel/state (None: not heard)
         self.samples_acquired = 0       # read from the backend (acquisition thread)
         self.samples_total = 0          # published (publishing thread)
         self._last_index: Optional[int] = None
@@ -95,6 +110,15 @@ class DaqNode(Node):
         self.pub_status = self.create_publisher(DaqStatus, topics.relative(topics.FT_STATUS), qos.STATE)
         self.pub_offsets = self.create_publisher(WrenchStamped, topics.relative(topics.FT_TARE_OFFSETS), qos.LATCHED)
         self.diag = DiagnosticsPublisher(self, hardware_id=self.backend.serial or self.backend_name)
+        self.pub_analog = self.create_publisher(AnalogBlock, topics.relative(topics.FT_ANALOG),
+                                                qos.blocks(p['read_rate_hz'])) \
+            if (self.trigger_channel or self.pitot) else None
+        self.pub_q = self.create_publisher(FluidPressure, topics.relative(topics.TUNNEL_DYNAMIC_PRESSURE),
+                                           qos.STATE) if self.pitot else None
+        if self.backend_name == 'sim' and self.trigger_channel:
+            # the sim's trigger input follows the trials as the lab's Galil output does
+            self.create_subscription(TrialEvent, topics.relative(topics.SWEEP_EVENTS),
+                                     self._on_trial_event, qos.EVENTS)
         self.create_subscription(WingState, topics.relative(topics.MOTOR_STATE), self._on_wing_state, qos.STATE)
         self.create_subscription(TunnelState, topics.relative(topics.TUNNEL_STATE), self._on_tunnel, qos.STATE)
         self.create_service(Trigger, '~/tare', self._on_tare,
@@ -178,7 +202,8 @@ class DaqNode(Node):
                             range=(0, 2**31 - 1), read_only=True)
         d['frame_id'] = declare(self, 'frame_id', topics.FT_FRAME, 'frame_id of the wrench stamps',
                                 read_only=True)
-        d['netft.host'] = declare(self, 'netft.host', '192.168.1.1', 'Net F/T address',
+        d['netft.host'] = declare(self, 'netft.host', '', 'Net F/T address (required for '
+                                  'backend netft: the box\'s IP, e.g. the lab rig file\'s)',
                                   read_only=True)
         d['netft.port'] = declare(self, 'netft.port', 49152, 'Net F/T RDT UDP port',
                                   range=(1, 65535), read_only=True)
@@ -209,6 +234,51 @@ class DaqNode(Node):
                                        'AI input range +-V; 0 = +-OutputRange/2 of the .cal '
                                        '(OutputRange is the span)', range=(0.0, 10.0),
                                        read_only=True)
+        d['nidaqmx.trigger_channel'] = declare(
+            self, 'nidaqmx.trigger_channel', '', 'Analog input recorded as the hardware trigger '
+            '(the Galil output the lab wires to ai6; "" = none), e.g. ai6', read_only=True)
+        d['pitot.channel'] = declare(self, 'pitot.channel', '', 'Analog input of the pitot '
+                                     'pressure transducer (e.g. ai7; "" = none): published as '
+                                     '/tunnel/dynamic_pressure', read_only=True)
+        d['pitot.pa_per_v'] = declare(self, 'pitot.pa_per_v', 100.0, 'Pitot transducer '
+                                      'calibration [Pa per V] (q = pa_per_v (V - zero))',
+                                      range=(1e-6, 1e7), read_only=True)
+        d['pitot.zero_v'] = declare(self, 'pitot.zero_v', 0.0, 'Pitot zero [V] until the first '
+                                    'wind-off tare (each wind-off tare re-zeroes it)',
+                                    range=(-10.0, 10.0), read_only=True)
+        d['clock.model'] = declare(self, 'clock.model', True, 'Map the device sample clock onto '
+                                   'the host timeline with the clock model (false: naive start '
+                                   'reading + index / rate; for diagnosis and tests only)',
+                                   read_only=True)
+        d['clock.window_s'] = declare(self, 'clock.window_s', 300.0, 'Clock model: sliding '
+                                      'window of the arrival envelope fit [s]', range=(10.0, 7200.0),
+                                      read_only=True)
+        d['clock.max_drift_ppm'] = declare(self, 'clock.max_drift_ppm', 500.0, 'A fitted device '
+                                           'clock drift beyond this is a WARN [ppm]',
+                                           range=(1.0, 1e5), read_only=True)
+        d['clock.max_slew_ppm'] = declare(self, 'clock.max_slew_ppm', 5000.0, 'Fastest rate at '
+                                          'which the stamps slew onto a corrected mapping [ppm]',
+                                          range=(10.0, 1e5), read_only=True)
+        d['clock.step_threshold_s'] = declare(self, 'clock.step_threshold_s', 0.25, 'A block '
+                                              'arriving this far off the clock fit (for 1 s) is '
+                                              'a host clock step [s]', range=(0.01, 3600.0),
+                                              read_only=True)
+        d['sim.clock_drift_ppm'] = declare(self, 'sim.clock_drift_ppm', 0.0, 'Sim: the device '
+                                           'crystal runs this fast [ppm]', range=(-50000.0, 50000.0),
+                                           read_only=True)
+        d['sim.clock_start_latency_s'] = declare(self, 'sim.clock_start_latency_s', 0.0,
+                                                 'Sim: the host clock read at start is this late [s]',
+                                                 range=(0.0, 10.0), read_only=True)
+        d['sim.delivery_jitter_s'] = declare(self, 'sim.delivery_jitter_s', 0.0, 'Sim: blocks '
+                                             'arrive up to this long (uniform) after their last '
+                                             'sample [s]', range=(0.0, 1.0), read_only=True)
+        d['sim.stroke_phase_offset_deg'] = declare(
+            self, 'sim.stroke_phase_offset_deg', 0.0, 'Sim (hidden from the analysis, for the '
+            'phase calibration): the true top of stroke comes this many degrees of phase after '
+            'the phase the motor reports', range=(-360.0, 360.0), read_only=True)
+        d['sim.trigger'] = declare(self, 'sim.trigger', False, 'Sim: record a trigger input, '
+                                   'high (5 V) from each trial START to its END, as the lab\'s '
+                                   'Galil output on ai6', read_only=True)
         d['publish_samples'] = declare(self, 'publish_samples', True,
                                        'Publish every sample on /ft/wrench (false: blocks only, '
                                        'for rates beyond what per-sample messages sustain)',
@@ -238,6 +308,20 @@ class DaqNode(Node):
         if d['block_rate_hz'] > fs:
             raise ParameterError(f"daq_node: block_rate_hz={d['block_rate_hz']} exceeds "
                                  f'sample_rate_hz={fs}; a block holds at least one sample')
+        if d['backend'] == 'netft' and not d['netft.host'].strip():
+            raise ParameterError("daq_node: backend netft needs netft.host, the Net F/T box's "
+                                 'address (its web page / the rig file): there is no default')
+        if d['pitot.channel'] and d['backend'] == 'netft':
+            raise ParameterError("daq_node: pitot.channel needs an analog input of the F/T DAQ "
+                                 '(backend nidaqmx or sim); the Net F/T box has none')
+        if d['backend'] == 'nidaqmx':
+            for key in ('nidaqmx.trigger_channel', 'pitot.channel'):
+                if d[key] and not d[key].strip().lower().startswith('ai'):
+                    raise ParameterError(f"daq_node: parameter '{key}'={d[key]!r} must be an "
+                                         'analog input of the device, e.g. ai6')
+            if d['nidaqmx.trigger_channel'] and d['nidaqmx.trigger_channel'] == d['pitot.channel']:
+                raise ParameterError('daq_node: nidaqmx.trigger_channel and pitot.channel are the '
+                                     f"same input {d['pitot.channel']!r}")
         if d['backend'] == 'nidaqmx' and not d['cal_file']:
             raise ParameterError('daq_node: backend nidaqmx needs cal_file (the sensor\'s ATI .cal '
                                  'file) to turn gauge volts into forces')
@@ -258,7 +342,14 @@ class DaqNode(Node):
             return SimBackend(fs, br, seed=p['seed'], rig=Rig(), rated_max=rated,
                               serial=serial or 'SIM-GAMMA', wings_attached=p['sim.wings_attached'],
                               body_config=p['sim.body_config'],
-                              sensor_rpy_rad=tuple(float(v) for v in p['sim.sensor_rpy_rad']))
+                              sensor_rpy_rad=tuple(float(v) for v in p['sim.sensor_rpy_rad']),
+                              clock_drift_ppm=p['sim.clock_drift_ppm'],
+                              clock_start_latency_s=p['sim.clock_start_latency_s'],
+                              delivery_jitter_s=p['sim.delivery_jitter_s'],
+                              stroke_phase_offset_deg=p['sim.stroke_phase_offset_deg'],
+                              trigger=p['sim.trigger'],
+                              pitot_v_per_pa=(1.0 / p['pitot.pa_per_v']) if p['pitot.channel'] else 0.0,
+                              pitot_zero_v=SIM_PITOT_ZERO_V)
         if p['backend'] == 'netft':
             from flap_daq.backends.netft import NetFTBackend
             return NetFTBackend(p['netft.host'], p['netft.port'],
@@ -271,7 +362,10 @@ class DaqNode(Node):
         from flap_daq.backends.nidaqmx_backend import NidaqmxBackend
         return NidaqmxBackend(self.calibration, p['nidaqmx.device'], p['nidaqmx.channels'], fs, br,
                               range_v=p['nidaqmx.range_v'],
-                              terminal_config=p['nidaqmx.terminal_config'])
+                              terminal_config=p['nidaqmx.terminal_config'],
+                              aux_channels={k: v for k, v in (
+                                  ('trigger', p['nidaqmx.trigger_channel'].strip()),
+                                  ('pitot', p['pitot.channel'].strip())) if v})
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         for prm in params:
@@ -311,7 +405,15 @@ class DaqNode(Node):
                 msg.frequency_rate_hzps, msg.amplitude_rad or math.pi / 6,
                 msg.kinematics or 'sinusoid', msg.pitch_rad, msg.frequency_setpoint_hz))
 
+    def _on_trial_event(self, msg: TrialEvent) -> None:
+        if msg.event == TrialEvent.START:
+            self.backend.set_trigger(True, stamp_to_ns(msg.header.stamp))
+        else:
+            self.backend.set_trigger(False, stamp_to_ns(msg.header.stamp))
+
     def _on_tunnel(self, msg: TunnelState) -> None:
+        self._wind_on = bool(msg.wind_speed_setpoint_mps > 0 or (
+            math.isfinite(msg.wind_speed_mps) and msg.wind_speed_mps > 0.2 and msg.wind_speed_source != 'pitot'))
         if self.backend_name == 'sim':
             self.backend.set_tunnel(msg.wind_speed_mps, msg.air_density_kgpm3 or 1.204)
 
@@ -346,6 +448,8 @@ class DaqNode(Node):
         stamps = block.stamps_ns()
         tare = self._tare
         if tare is not None:
+            if self.pitot is not None and block.aux and 'pitot' in block.aux:
+                self.pitot.feed_tare(tare, block.aux['pitot'], stamps)   # the same samples
             tare.feed(raw, stamps)
         self.saturation.update(raw, block.gauge_fraction)
         with self._offsets_lock:
@@ -355,7 +459,15 @@ class DaqNode(Node):
         self._last_index = block.first_index + len(block)
         self.samples_acquired += len(block)
         # the ring holds the tared samples only (the raw ones are not needed any more)
-        slim = Block(block.first_index, block.t0_ns, block.sample_rate_hz, tared)
+        slim = Block(block.first_index, block.t0_ns, block.sample_rate_hz, tared,
+                     stamp_rate_hz=block.host_rate_hz, aux=block.aux)
+        clock = self.backend.clock
+        if clock is not None:
+            for ev in clock.pop_events():    # into the bag via /ft/status and /diagnostics
+                self.clock_event = ev.message
+                self._clock_warn, self._clock_warn_until = ev.message, time.monotonic() + 60.0
+                if ev.kind == 'drift_ok':
+                    self._clock_warn_until = 0.0
         self.ring.put((slim, stamps, tared), len(block))
 
     def _publish_block(self, block: Block, stamps: np.ndarray, tared: np.ndarray) -> None:
@@ -368,9 +480,13 @@ class DaqNode(Node):
             with handle:
                 for raw_msg in self.encoder.encode(stamps, tared):
                     handle.publish_raw(raw_msg)
+        if block.aux and (self.pub_analog is not None or self.pub_q is not None):
+            self._publish_aux(block, stamps)
         parts = self._block_parts
-        if parts and parts[-1][0].first_index + len(parts[-1][0]) != block.first_index:
-            self._flush_block()                     # a WrenchBlock holds contiguous samples only
+        if parts and (parts[-1][0].first_index + len(parts[-1][0]) != block.first_index
+                      or parts[-1][0].host_rate_hz != block.host_rate_hz):
+            # a WrenchBlock holds contiguous samples of one clock segment only (one stamp rule)
+            self._flush_block()
             parts = self._block_parts
         parts.append((block, stamps, tared))
         self._block_held += len(block)
@@ -390,11 +506,36 @@ class DaqNode(Node):
         msg.header.frame_id = self.frame_id
         sec, nsec = ns_to_sec_nanosec(int(stamps[0]))
         msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
-        msg.sample_rate_hz = float(first.sample_rate_hz)
+        msg.sample_rate_hz = float(first.host_rate_hz)
+        msg.device_rate_hz = float(first.sample_rate_hz)
         msg.first_index = int(first.first_index)
         cols = np.ascontiguousarray(tared.T)
         msg.fx, msg.fy, msg.fz, msg.tx, msg.ty, msg.tz = (array.array('d', c.tobytes()) for c in cols)
         self.pub_block.publish(msg)
+
+    def _publish_aux(self, block: Block, stamps: np.ndarray) -> None:
+        """The trigger / pitot volts of a read (/ft/analog) and its dynamic pressure."""
+        names = [n for n in ('trigger', 'pitot') if n in block.aux]
+        if self.pub_analog is not None and names:
+            msg = AnalogBlock()
+            msg.header.frame_id = self.frame_id
+            msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_sec_nanosec(int(stamps[0]))
+            msg.sample_rate_hz = float(block.host_rate_hz)
+            msg.device_rate_hz = float(block.sample_rate_hz)
+            msg.first_index = int(block.first_index)
+            msg.channels = [f'{n}:{self.trigger_channel if n == "trigger" else self.pitot.channel}'
+                            for n in names]
+            v = np.column_stack([block.aux[n] for n in names]).astype(np.float32)
+            msg.volts = array.array('f', v.tobytes())
+            self.pub_analog.publish(msg)
+        if self.pub_q is not None and 'pitot' in block.aux:
+            q = FluidPressure()
+            q.header.frame_id = 'pitot'
+            mid = int(stamps[len(stamps) // 2])      # the read's samples' own time
+            q.header.stamp.sec, q.header.stamp.nanosec = ns_to_sec_nanosec(mid)
+            q.fluid_pressure = self.pitot.pressure_pa(block.aux['pitot'])
+            q.variance = 0.0
+            self.pub_q.publish(q)
 
     # ---- tare -------------------------------------------------------------------------
     def _on_tare(self, request, response):
@@ -434,6 +575,8 @@ class DaqNode(Node):
         offsets = collector.offsets()
         with self._offsets_lock:
             self.offsets = offsets
+        if self.pitot is not None:
+            self.pitot.tared(collector, self._wind_on)
         self._publish_offsets()
         response.success = True
         response.message = 'tared over {} samples from t={} ns: {}'.format(
@@ -506,6 +649,17 @@ class DaqNode(Node):
         msg.gauge_fraction = [float(v) for v in gauge]
         msg.sensor_status = int(h.last_status) & 0xFFFFFFFF
         msg.status_errors = int(h.status_errors)
+        cs = self.backend.clock.status() if self.backend.clock is not None else None
+        if cs is not None:
+            msg.clock_drift_ppm, msg.clock_offset_s = float(cs.drift_ppm), float(cs.offset_s)
+            msg.clock_latency_s, msg.clock_residual_s = float(cs.latency_s), float(cs.residual_s)
+            msg.clock_slew_s, msg.clock_steps = float(cs.slew_s), int(cs.steps)
+            msg.measured_rate_hz = fs * (1.0 + cs.drift_ppm * 1e-6) if math.isfinite(cs.drift_ppm) \
+                else math.nan
+        msg.clock_model = bool(self.backend.clock_options.get('enabled', True))
+        msg.clock_event = self.clock_event
+        msg.trigger_channel = self.trigger_channel
+        msg.pitot_channel = self.pitot.channel if self.pitot else ''
         self.pub_status.publish(msg)
         level = OK
         if not ok:
@@ -514,10 +668,15 @@ class DaqNode(Node):
             level, text = WARN, 'saturated: ' + self.saturation.describe()
         elif np.any(load > self.saturation.fraction) or np.any(gauge >= self.saturation.gauge_fraction):
             level, text = WARN, 'an axis or gauge exceeded its saturation fraction in the last period'
-        self._publish_diag(level, text, rate=rate, load=load)
+        elif time.monotonic() < self._clock_warn_until:
+            level, text = WARN, self._clock_warn
+        elif not msg.clock_model:
+            level, text = WARN, ('clock.model is off: stamps are the start reading + index / rate '
+                                 'and drift with the device clock')
+        self._publish_diag(level, text, rate=rate, load=load, clock=cs)
 
     def _publish_diag(self, level: int, text: str, rate: float = math.nan,
-                      load: Optional[np.ndarray] = None) -> None:
+                      load: Optional[np.ndarray] = None, clock=None) -> None:
         h = self.backend.health
         values = {
             'backend': self.backend_name, 'sample_rate_hz': self.backend.sample_rate_hz,
@@ -533,6 +692,18 @@ class DaqNode(Node):
             'tare_offsets': ' '.join(f'{v:.6g}' for v in self.offsets)}
         if load is not None:
             values['load_fraction'] = ' '.join(f'{v:.3f}' for v in load)
+        if clock is not None:
+            values.update({'clock_model': clock.enabled,
+                           'clock_drift_ppm': f'{clock.drift_ppm:.2f}',
+                           'clock_offset_s': f'{clock.offset_s:.6f}',
+                           'clock_latency_s': f'{clock.latency_s:.6f}',
+                           'clock_residual_s': f'{clock.residual_s:.6f}',
+                           'clock_slew_s': f'{clock.slew_s:.6f}', 'clock_steps': clock.steps,
+                           'clock_event': self.clock_event})
+        if self.trigger_channel:
+            values['trigger_channel'] = self.trigger_channel
+        if self.pitot is not None:
+            values.update(self.pitot.diagnostics())
         self.diag.publish('F/T acquisition', level, text, values)
 
     # ---- shutdown -------------------------------------------------------------------------
