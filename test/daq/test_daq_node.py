@@ -40,9 +40,11 @@ def test_streams_9khz_every_sample_contiguous(probe):
         got = list(wrench)
     stamps = np.array([decode_one(r)[0] for r in got], dtype=np.int64)
     d = np.diff(stamps)
-    assert d.min() >= 111_110 and d.max() <= 111_112, (d.min(), d.max())   # no gap, no repeat
+    # no gap, no repeat: the stamps are the clock model's mapping (docs/time.md), whose spacing
+    # is the period corrected by the fitted rate and a bounded slew (clock.max_slew_ppm 5000)
+    assert d.min() >= 111_111 * 0.994 and d.max() <= 111_111 * 1.006, (d.min(), d.max())
     span_s = (stamps[-1] - stamps[0]) / 1e9
-    assert len(got) == round(span_s * 9000) + 1      # every sample between first and last
+    assert abs(len(got) - (round(span_s * 9000) + 1)) <= 0.006 * len(got)
     # blocks: contiguous device indices and stamps consistent with the rate
     bl = blocks[:n_blocks]
     assert len(bl) >= 20
@@ -50,7 +52,8 @@ def test_streams_9khz_every_sample_contiguous(probe):
         assert b.first_index == a.first_index + len(a.fx)
         ta = a.header.stamp.sec * 10**9 + a.header.stamp.nanosec
         tb = b.header.stamp.sec * 10**9 + b.header.stamp.nanosec
-        assert abs((tb - ta) - len(a.fx) / 9000 * 1e9) <= 1
+        assert abs((tb - ta) - len(a.fx) * 1e9 / a.sample_rate_hz) <= 1   # the host-time rate
+        assert a.device_rate_hz == 9000.0
     # the per-sample stream carries the same values as the blocks
     b = bl[-1]
     tb = b.header.stamp.sec * 10**9 + b.header.stamp.nanosec
@@ -260,7 +263,7 @@ def test_netft_backend_node_against_emulator(probe):
             assert node.alive(), node.log()
     s = [s for s in status if s.sensor_status][-1]
     assert s.samples_duplicate == 1 and s.status_errors == 1 and s.sample_rate_hz == 7000.0
-    bl = [b for b in blocks if b.sample_rate_hz == 7000.0]
+    bl = [b for b in blocks if b.device_rate_hz == 7000.0]
     for b in bl:                          # index i carries rdt_sequence i + 1
         assert b.fx[0] == pytest.approx(counts_for(b.first_index + 1)[0] / 1e6)
         assert b.ty[-1] == pytest.approx(counts_for(b.first_index + len(b.ty))[4] / 1e6)
@@ -344,7 +347,7 @@ def test_tare_uses_only_settled_samples_and_never_blocks_the_executor(probe):
         resp = future.result()
         assert resp.success, resp.message
         first = int(resp.message.split('from t=')[1].split(' ')[0])
-        assert 0 <= first - settle_ns < 111_112          # the first sample at or after it
+        assert 0 <= first - settle_ns < 112_000          # the first sample at or after it
         # refusal: a settle stamp the node cannot reach in its tare timeout
         _set_params(probe, {'tare_not_before_ns': 0, 'tare_timeout_s': 0.5})
         resp = probe.call(Trigger, '/daq_node/tare', Trigger.Request(), timeout=30)

@@ -34,6 +34,9 @@ KNOWN_TOPICS: dict[str, RecordedTopic] = {t.name: t for t in (
     RecordedTopic(T.ANALYSIS_TRIAL_RESULT, 'flap_msgs/msg/TrialResult', EVENTS),
     RecordedTopic(T.ANALYSIS_STABILITY, 'flap_msgs/msg/StabilitySlope', EVENTS),
     RecordedTopic(T.DIAGNOSTICS, 'diagnostic_msgs/msg/DiagnosticArray', DIAGNOSTICS),
+    # the DAQ's trigger / pitot volts on the F/T sample clock (issue 21: the analysis places the
+    # window from the trigger's edges); only published when such an input is configured
+    RecordedTopic(T.FT_ANALOG, 'flap_msgs/msg/AnalogBlock', SENSOR),
     # not recorded by default (it duplicates /ft/wrench); add it through the `topics` parameter
     RecordedTopic(T.FT_BLOCK, 'flap_msgs/msg/WrenchBlock', SENSOR),
 )}

@@ -108,6 +108,9 @@ class SimBackend(Backend):
         self._wings: deque[WingSample] = deque()
         self._history_ns = int(history_s * NS)
         self._wind = (0.0, 1.204)
+        self._fan = (0.0, 0, 0.0)            # (speed, since, setpoint) of the modelled fan
+        self._fan_model = False
+        self.fan_tau_s = 2.0
         self._lock = threading.Lock()
         self._next_index = 0
         self.t0_ns = 0
@@ -144,9 +147,27 @@ class SimBackend(Backend):
             v[(t_ns >= a) & ((t_ns < b) if b is not None else True)] = 5.0
         return v + self.physics.aux_noise(t_ns.shape[0])
 
-    def set_tunnel(self, wind_speed_mps: float, air_density_kgpm3: float) -> None:
+    def set_tunnel(self, wind_speed_mps: float, air_density_kgpm3: float,
+                   setpoint_mps: Optional[float] = None, t_ns: int = 0) -> None:
+        """The tunnel's air. With ``setpoint_mps`` (the reported speed is this sim's own pitot,
+        so it cannot drive the sim) the air follows the fan from the setpoint, first order with
+        ``fan_tau_s``, and the pitot measures that."""
+        if setpoint_mps is not None and math.isfinite(setpoint_mps):
+            u_now = self._fan_speed(t_ns)
+            if setpoint_mps != self._fan[2]:
+                self._fan = (u_now, int(t_ns), max(0.0, float(setpoint_mps)))
+            rho = air_density_kgpm3 if math.isfinite(air_density_kgpm3) and air_density_kgpm3 > 0 \
+                else self._wind[1]
+            self._wind = (self._wind[0], float(rho))
+            self._fan_model = True
+            return
+        self._fan_model = False
         if math.isfinite(wind_speed_mps) and math.isfinite(air_density_kgpm3) and air_density_kgpm3 > 0:
             self._wind = (max(0.0, float(wind_speed_mps)), float(air_density_kgpm3))
+
+    def _fan_speed(self, t_ns: int) -> float:
+        u0, t0, sp = self._fan
+        return sp + (u0 - sp) * math.exp(-max(0.0, (t_ns - t0) / NS) / self.fan_tau_s)
 
     # ---- Backend ------------------------------------------------------------------------
     def start(self) -> None:
@@ -238,6 +259,8 @@ class SimBackend(Backend):
         t_ns = self.t0_ns + np.round(k * (NS / self.device_rate_hz)).astype(np.int64)
         theta, dth, ddth, phase, freq, pitch = self.wing_kinematics(t_ns)
         wind, rho = self._wind
+        if self._fan_model:
+            wind = self._fan_speed(int(t_ns[-1]))
         state = RigState(theta, dth, ddth, phase, freq, pitch,
                          np.full(n, wind), np.full(n, rho))
         data = self.physics.measure(state, (t_ns - self.t0_ns) / NS + 60.0,

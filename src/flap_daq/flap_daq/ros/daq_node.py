@@ -53,6 +53,7 @@ BACKENDS = ('sim', 'nidaqmx', 'netft')
 TERMINAL_CONFIG_NAMES = ('differential', 'rse', 'nrse', 'pseudo_differential')
 MODE_NAMES = {0: 'IDLE', 1: 'RAMPING', 2: 'RUNNING', 3: 'FAULT', 4: 'ESTOP'}
 DEFAULT_READ_RATE_HZ = 33.0     # read_rate_hz 0 = max(this, block_rate_hz)
+DEFAULT_SAMPLE_RATE_HZ = 9000.0  # netft: the box's rate unless sample_rate_hz is set otherwise
 SIM_PITOT_ZERO_V = 0.02         # the sim transducer's zero offset (a wind-off tare removes it)
 
 
@@ -151,8 +152,9 @@ class DaqNode(Node):
         d = {}
         d['backend'] = declare(self, 'backend', 'sim', 'F/T source: sim | nidaqmx | netft',
                                choices=BACKENDS, read_only=True)
-        d['sample_rate_hz'] = declare(self, 'sample_rate_hz', 9000.0,
-                                      'Sample rate [Hz] (the paper: 9000; Net F/T at most 7000)',
+        d['sample_rate_hz'] = declare(self, 'sample_rate_hz', DEFAULT_SAMPLE_RATE_HZ,
+                                      'Sample rate [Hz] (the paper: 9000; Net F/T: the box\'s '
+                                      'comrdtrate, a different value is refused)',
                                       range=(1.0, 100000.0), read_only=True)
         d['block_rate_hz'] = declare(self, 'block_rate_hz', 10.0,
                                      'WrenchBlocks published per second',
@@ -352,8 +354,14 @@ class DaqNode(Node):
                               pitot_zero_v=SIM_PITOT_ZERO_V)
         if p['backend'] == 'netft':
             from flap_daq.backends.netft import NetFTBackend
+            asked = p['netft.rdt_rate_hz'] or (p['sample_rate_hz'] if p['sample_rate_hz']
+                                               != DEFAULT_SAMPLE_RATE_HZ else 0.0)
+            if p['netft.rdt_rate_hz'] and p['sample_rate_hz'] != DEFAULT_SAMPLE_RATE_HZ and \
+                    p['sample_rate_hz'] != p['netft.rdt_rate_hz']:
+                raise ParameterError(f"daq_node: sample_rate_hz={p['sample_rate_hz']} and "
+                                     f"netft.rdt_rate_hz={p['netft.rdt_rate_hz']} disagree; give one")
             return NetFTBackend(p['netft.host'], p['netft.port'],
-                                p['netft.rdt_rate_hz'] or None,
+                                asked or None,
                                 p['netft.counts_per_force'] or None,
                                 p['netft.counts_per_torque'] or None,
                                 rated_max=rated, serial=serial, block_rate_hz=br,
@@ -415,7 +423,10 @@ class DaqNode(Node):
         self._wind_on = bool(msg.wind_speed_setpoint_mps > 0 or (
             math.isfinite(msg.wind_speed_mps) and msg.wind_speed_mps > 0.2 and msg.wind_speed_source != 'pitot'))
         if self.backend_name == 'sim':
-            self.backend.set_tunnel(msg.wind_speed_mps, msg.air_density_kgpm3 or 1.204)
+            own_pitot = self.pitot is not None and msg.wind_speed_source == 'pitot'
+            self.backend.set_tunnel(msg.wind_speed_mps, msg.air_density_kgpm3 or 1.204,
+                                    msg.wind_speed_setpoint_mps if own_pitot else None,
+                                    stamp_to_ns(msg.header.stamp))
 
     # ---- acquisition thread -------------------------------------------------------------
     def _acquire(self) -> None:
