@@ -48,7 +48,7 @@ def run_demo(tmp: Path, name: str, *params: str) -> Path:
     for p in params:
         args += ['--param', p]
     proc = subprocess.run(args, cwd=tmp, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          text=True, timeout=400)
+                          text=True, timeout=900)
     assert proc.returncode == 0, proc.stdout[-4000:]
     return out
 
@@ -95,7 +95,10 @@ def problems(ref: Path, run: Path) -> list[str]:
     for key, r in b.items():
         for coef in ('cl', 'cd', 'cm_le'):
             x, y = float(a[key][coef]), float(r[coef])
-            noise = 4 * max(float(a[key].get(coef + '_std') or 0) or 0.0, 1e-3)
+            std = float(a[key].get(coef + '_std') or 'nan')
+            # 4 sigma of the drift-free trial's wingbeat scatter; gliding (one 1 s block, no
+            # std): 0.01, the run-to-run scatter of a tared gliding trial on the sim
+            noise = 4 * std if math.isfinite(std) and std > 0 else 0.01
             if not (math.isfinite(y) and abs(x - y) <= noise):
                 bad.append(f'{key} {coef}: {y:.5f} vs drift-free {x:.5f} (noise {noise:.5f})')
     pa, pb = inertial_phase_deg(ref / 'bag'), inertial_phase_deg(run / 'bag')

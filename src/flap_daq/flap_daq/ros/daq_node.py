@@ -420,8 +420,10 @@ class DaqNode(Node):
             self.backend.set_trigger(False, stamp_to_ns(msg.header.stamp))
 
     def _on_tunnel(self, msg: TunnelState) -> None:
+        # wind on: commanded, or measured by something other than our own (not yet zeroed) pitot
         self._wind_on = bool(msg.wind_speed_setpoint_mps > 0 or (
-            math.isfinite(msg.wind_speed_mps) and msg.wind_speed_mps > 0.2 and msg.wind_speed_source != 'pitot'))
+            math.isfinite(msg.wind_speed_mps) and msg.wind_speed_mps > 0.2
+            and msg.wind_speed_source != 'pitot'))
         if self.backend_name == 'sim':
             own_pitot = self.pitot is not None and msg.wind_speed_source == 'pitot'
             self.backend.set_tunnel(msg.wind_speed_mps, msg.air_density_kgpm3 or 1.204,
