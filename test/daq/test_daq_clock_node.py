@@ -97,18 +97,27 @@ def test_the_pitot_channel_drives_tunnel_node_wind_source_pitot(probe):
         # wind off: the transducer's zero offset (0.02 V = 2 Pa) is all it reads
         assert q[-1].fluid_pressure == pytest.approx(2.0, abs=0.2)
         assert tunnel[-1].wind_speed_source == 'pitot'
-        resp = probe.call(Trigger, '/daq_node/tare', Trigger.Request(), timeout=30)
-        assert resp.success, resp.message
+        for _ in range(10):     # until daq_node has heard tunnel_node say the wind is off
+            resp = probe.call(Trigger, '/daq_node/tare', Trigger.Request(), timeout=30)
+            assert resp.success, resp.message
+            if 'pitot zeroed' in resp.message:
+                break
+            assert 'no /tunnel/state heard yet' in resp.message, resp.message
+        zero = float(resp.message.split('pitot zeroed at ')[1].split(' ')[0])
+        assert zero == pytest.approx(0.02, abs=3e-4)         # the sim transducer's offset
         n = len(q)
         wait_for(lambda: len(q) > n + 5, 10, 'pitot after the tare')
         assert abs(q[-1].fluid_pressure) < 0.2                  # zeroed at the wind-off tare
         resp = probe.call(SetWindSpeed, '/tunnel/set_wind_speed',
                           SetWindSpeed.Request(wind_speed_mps=4.0), timeout=10)
         assert resp.success, resp.message
-        wait_for(lambda: abs(tunnel[-1].wind_speed_mps - 4.0) < 0.05, 30,
-                 'tunnel_node measuring 4 m/s from the pitot')
+        try:
+            wait_for(lambda: abs(tunnel[-1].wind_speed_mps - 4.0) < 0.05, 30,
+                     'tunnel_node measuring 4 m/s from the pitot')
+        except AssertionError:
+            raise AssertionError(f'{tunnel[-1]}\n{q[-1]}\n{daq.log()[-2000:]}')
+        state, q_now = tunnel[-1], q[-1].fluid_pressure
         assert daq.alive() and tun.alive(), daq.log() + tun.log()
-    assert tunnel[-1].wind_speed_source == 'pitot' and not tunnel[-1].fault
+    assert state.wind_speed_source == 'pitot' and not state.fault
     assert status[-1].pitot_channel == 'ai7'
-    rho = tunnel[-1].air_density_kgpm3
-    assert q[-1].fluid_pressure == pytest.approx(0.5 * rho * 16.0, rel=0.03)
+    assert q_now == pytest.approx(0.5 * state.air_density_kgpm3 * 16.0, rel=0.03)

@@ -588,13 +588,18 @@ class DaqNode(Node):
         offsets = collector.offsets()
         with self._offsets_lock:
             self.offsets = offsets
+        pitot_note = ''
         if self.pitot is not None:
-            self.pitot.tared(collector, self._wind_on)
+            if self.pitot.tared(collector, self._wind_on):
+                pitot_note = f'; pitot zeroed at {self.pitot.zero_v:.5f} V'
+            else:
+                pitot_note = ('; pitot zero kept (' + ('wind on' if self._wind_on else
+                              'no /tunnel/state heard yet') + f'): {self.pitot.zero_v:.5f} V')
         self._publish_offsets()
         response.success = True
         response.message = 'tared over {} samples from t={} ns: {}'.format(
             self.tare_samples, collector.first_ns,
-            ', '.join(f'{a}={v:.6g}' for a, v in zip(AXES, offsets)))
+            ', '.join(f'{a}={v:.6g}' for a, v in zip(AXES, offsets))) + pitot_note
         self.get_logger().info(response.message)
         return response
 
