@@ -61,7 +61,7 @@ def test_streams_9khz_every_sample_contiguous(probe):
     if i < len(stamps) and stamps[i] == tb:
         assert decode_one(got[i])[1][2] == b.fz[0]
     s = status[-1]
-    assert s.backend == 'sim' and s.ok and s.samples_dropped == 0 and not s.saturated
+    assert s.backend == 'sim' and s.ok and s.samples_dropped == 0 and not s.saturated, s.message
     assert 9000 * 0.5 < s.effective_rate_hz < 9000 * 1.5
 
 
