@@ -41,9 +41,13 @@ def test_streams_9khz_every_sample_contiguous(probe):
     stamps = np.array([decode_one(r)[0] for r in got], dtype=np.int64)
     d = np.diff(stamps)
     # /ft/wrench is best effort (a viewer stream): a loaded probe may miss samples, never gets one
-    # twice or off the 9 kHz grid; every sample is in the lossless blocks (checked below)
-    assert d.min() >= 111_110, d.min()
-    assert np.abs(d - np.round(d / (1e9 / 9000)) * (1e9 / 9000)).max() <= 2
+    # twice or out of order; the stamps are the clock model's mapping (docs/time.md), whose spacing
+    # is the period corrected by the fitted rate and a bounded slew (clock.max_slew_ppm 5000), so
+    # each step is a whole number of periods within 0.6 %. Every sample is in the blocks (below).
+    period = 1e9 / 9000
+    k = np.round(d / period)
+    assert d.min() >= period * 0.994 and k.min() >= 1, d.min()
+    assert np.all(np.abs(d - k * period) <= 0.006 * k * period), np.abs(d - k * period).max()
     assert len(got) >= 4 * 9000
     # blocks: contiguous device indices and stamps consistent with the rate
     bl = blocks[:n_blocks]
@@ -52,7 +56,8 @@ def test_streams_9khz_every_sample_contiguous(probe):
         assert b.first_index == a.first_index + len(a.fx)
         ta = a.header.stamp.sec * 10**9 + a.header.stamp.nanosec
         tb = b.header.stamp.sec * 10**9 + b.header.stamp.nanosec
-        assert abs((tb - ta) - len(a.fx) / 9000 * 1e9) <= 1
+        assert abs((tb - ta) - len(a.fx) * 1e9 / a.sample_rate_hz) <= 1   # the host-time rate
+        assert a.device_rate_hz == 9000.0
     # the per-sample stream carries the same values as the blocks
     b = bl[-1]
     tb = b.header.stamp.sec * 10**9 + b.header.stamp.nanosec
@@ -60,7 +65,7 @@ def test_streams_9khz_every_sample_contiguous(probe):
     if i < len(stamps) and stamps[i] == tb:
         assert decode_one(got[i])[1][2] == b.fz[0]
     s = status[-1]
-    assert s.backend == 'sim' and s.ok and s.samples_dropped == 0 and not s.saturated
+    assert s.backend == 'sim' and s.ok and s.samples_dropped == 0 and not s.saturated, s.message
     assert 9000 * 0.5 < s.effective_rate_hz < 9000 * 1.5
 
 
@@ -262,7 +267,7 @@ def test_netft_backend_node_against_emulator(probe):
             assert node.alive(), node.log()
     s = [s for s in status if s.sensor_status][-1]
     assert s.samples_duplicate == 1 and s.status_errors == 1 and s.sample_rate_hz == 7000.0
-    bl = [b for b in blocks if b.sample_rate_hz == 7000.0]
+    bl = [b for b in blocks if b.device_rate_hz == 7000.0]
     for b in bl:                          # index i carries rdt_sequence i + 1
         assert b.fx[0] == pytest.approx(counts_for(b.first_index + 1)[0] / 1e6)
         assert b.ty[-1] == pytest.approx(counts_for(b.first_index + len(b.ty))[4] / 1e6)
@@ -346,7 +351,7 @@ def test_tare_uses_only_settled_samples_and_never_blocks_the_executor(probe):
         resp = future.result()
         assert resp.success, resp.message
         first = int(resp.message.split('from t=')[1].split(' ')[0])
-        assert 0 <= first - settle_ns < 111_112          # the first sample at or after it
+        assert 0 <= first - settle_ns < 112_000          # the first sample at or after it
         # refusal: a settle stamp the node cannot reach in its tare timeout
         _set_params(probe, {'tare_not_before_ns': 0, 'tare_timeout_s': 0.5})
         resp = probe.call(Trigger, '/daq_node/tare', Trigger.Request(), timeout=30)
