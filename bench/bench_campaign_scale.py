@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Live refit cost at the paper's size: 14,112 TrialRows through LiveAnalysis, one at a time.
 
-No samples: each trial of the paper plan (src/flap_sweep/plans/paper.yaml, in the plan's order)
+No samples: each trial of the paper plan (src/flap_sweep/plans/paper-populate.yaml, in the plan's order)
 becomes a TrialRow with synthetic coefficients (a slope per set, noise), fed to
 ``LiveAnalysis.add_rows`` as the live node does after each reduced trial: campaign add, replicate
 matching, body subtraction, refit of the touched sets, power-law refit of the touched groups.
@@ -9,7 +9,7 @@ Prints the per-trial refit time along the campaign (it must stay flat) by kind o
 (wings-on flapping, gliding, body-only), at the last trial of each kind (target < 20 ms), then
 checks that the incremental table equals a full refit bit for bit.
 
-    python bench/bench_campaign_scale.py [--plan src/flap_sweep/plans/paper.yaml] [--every 1000]
+    python bench/bench_campaign_scale.py [--plan src/flap_sweep/plans/paper-populate.yaml] [--every 1000]
 """
 from __future__ import annotations
 
@@ -65,7 +65,7 @@ def kind_of(row) -> str:
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    p.add_argument('--plan', default=str(ROOT / 'src/flap_sweep/plans/paper.yaml'))
+    p.add_argument('--plan', default=str(ROOT / 'src/flap_sweep/plans/paper-populate.yaml'))
     p.add_argument('--every', type=int, default=1000, help='print a line every this many trials')
     p.add_argument('--shuffle', action='store_true', help='feed the trials in a random order (worst case '
                    'for caches: every set grows at once)')

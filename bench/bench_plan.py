@@ -2,7 +2,7 @@
 """Benchmark the paper plan: `flap-plan --check` wall time and the sweep's ETA per trial.
 
 Prints the time to load, expand, estimate and count the 14,112 trials of
-src/flap_sweep/plans/paper.yaml, the wall time of `flap-plan --check` as a process (target
+src/flap_sweep/plans/paper-populate.yaml, the wall time of `flap-plan --check` as a process (target
 < 2 s), and the cost of the sweep's ETA (SweepMachine.eta_s) over a simulated run of the whole
 plan: per-query time at the start, middle and end (it must stay flat: O(1) per completed trial)
 next to the full re-estimate the ETA used to make. Also the recording time alone (the windows)
@@ -23,7 +23,7 @@ from flap_sweep import steps as st
 from flap_sweep.plan import load_plan
 from flap_sweep.trials import expand
 
-PAPER = Path(__file__).resolve().parents[1] / 'src' / 'flap_sweep' / 'plans' / 'paper.yaml'
+PAPER = Path(__file__).resolve().parents[1] / 'src' / 'flap_sweep' / 'plans' / 'paper-populate.yaml'
 
 
 def timed(fn, *args):

@@ -115,7 +115,7 @@ def test_wind_off_trials_keep_the_fan_off_and_check_only_n_and_n_m():
 
 
 def test_eta_is_incremental_and_equals_the_full_estimate():
-    plan = load_plan(str(PLANS / 'paper.yaml'))
+    plan = load_plan(str(PLANS / 'paper-populate.yaml'))
     trials = expand(plan)[:150]
     m = sm.SweepMachine(plan, trials)
     full = st.estimate_duration_s(plan, trials)

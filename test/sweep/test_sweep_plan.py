@@ -96,7 +96,7 @@ def test_yaml_errors_and_files():
 
 
 def test_the_shipped_plans_are_valid():
-    paper = load_plan(str(PLANS / 'paper.yaml'))
+    paper = load_plan(str(PLANS / 'paper-populate.yaml'))
     trials = expand(paper)
     # the paper: 49 angles, 3 bodies, with and without wings, 4 speeds x 12 frequencies
     assert len(paper.angles_rad) == 49 and paper.n_wingbeats == 180 and paper.gliding_window_s == 10

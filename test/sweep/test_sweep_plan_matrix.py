@@ -100,7 +100,7 @@ def test_wind_on_drift_offsets_and_coefficient_thresholds():
 
 
 def test_the_paper_plan_is_the_labs_matrix():
-    plan = load_plan(str(PLANS / 'paper.yaml'))
+    plan = load_plan(str(PLANS / 'paper-populate.yaml'))
     trials = expand(plan)
     # numTrials.m: (length(AoA) * length(freq) * length(speed) - 2 * length(AoA)) * 6
     assert len(LAB_ANGLES) == 49 and len(set(LAB_ANGLES)) == 46

@@ -2,12 +2,16 @@
 
 The matrix is the product of the plan's loops in ``plan.order``, less the ``exclude``d
 conditions; an angle listed twice (``duplicate_angles: repeat``) is run again with ``-r2``
-(``-r3``, ...) appended to its trial id, so both windows count in the analysis.
+(``-r3``, ...) appended to its trial id, so both windows count in the analysis. A frequency
+listed twice (``duplicate_frequencies: repeat``) is a replicate set, as the lab's "2 Hz v2":
+its trials end in ``-v2`` (``-v3``, ...), and flap-analyze keeps it apart from the first run
+(repeatability) instead of pooling it into that set.
 """
 from __future__ import annotations
 
 import itertools
 import math
+import re
 from dataclasses import asdict, dataclass
 from typing import Any, Iterable, Mapping
 
@@ -59,20 +63,32 @@ class TrialSpec:
 
 
 def trial_id(body_config: str, wings_attached: bool, wind_speed_mps: float, frequency_hz: float,
-             pitch_rad: float, repeat: int = 1) -> str:
+             pitch_rad: float, repeat: int = 1, replicate: int = 1) -> str:
     """A readable id that depends only on the trial's conditions (not on its place in the order);
-    ``repeat`` >= 2 (an angle listed again) appends ``-r<repeat>``."""
+    ``repeat`` >= 2 (an angle listed again) appends ``-r<repeat>``, ``replicate`` >= 2 (a
+    frequency listed again) ``-v<replicate>``."""
     wings = 'wings' if wings_attached else 'body'
     deg = round(math.degrees(pitch_rad), 3) + 0.0   # + 0.0 turns -0.0 into 0.0
     base = f'{body_config}-{wings}-U{wind_speed_mps:.2f}-f{frequency_hz:.2f}-a{deg:+07.3f}'
-    return base if repeat <= 1 else f'{base}-r{repeat}'
+    base = base if repeat <= 1 else f'{base}-r{repeat}'
+    return base if replicate <= 1 else f'{base}-v{replicate}'
+
+
+_SUFFIX = re.compile(r'(?:-r(\d+))?(?:-v(\d+))?$')
+
+
+def repeat_and_replicate(trial_id_: str) -> tuple[int, int]:
+    """(angle repeat, frequency replicate) of a trial id of :func:`trial_id` (1 when absent)."""
+    m = _SUFFIX.search(trial_id_)
+    return int(m.group(1) or 1), int(m.group(2) or 1)
 
 
 def make_spec(plan: Plan, body_config: str, wings_attached: bool, wind_speed_mps: float,
-              frequency_hz: float, pitch_rad: float, repeat: int = 1) -> TrialSpec:
+              frequency_hz: float, pitch_rad: float, repeat: int = 1, replicate: int = 1) -> TrialSpec:
     gliding = frequency_hz == 0.0
     return TrialSpec(
-        trial_id=trial_id(body_config, wings_attached, wind_speed_mps, frequency_hz, pitch_rad, repeat),
+        trial_id=trial_id(body_config, wings_attached, wind_speed_mps, frequency_hz, pitch_rad, repeat,
+                          replicate),
         body_config=body_config, wings_attached=wings_attached, wind_speed_mps=wind_speed_mps,
         frequency_hz=frequency_hz, pitch_rad=pitch_rad,
         n_wingbeats=plan.n_wingbeats_at(frequency_hz),
@@ -87,11 +103,16 @@ def expand(plan: Plan) -> list[TrialSpec]:
     for a in plan.angles_rad:
         occurrences[a] = occurrences.get(a, 0) + 1
         angle_items.append((a, occurrences[a]))
+    freq_seen: dict[float, int] = {}
+    freq_items = []
+    for f in plan.frequencies_hz:          # (frequency, replicate): a frequency listed again is -v2
+        freq_seen[f] = freq_seen.get(f, 0) + 1
+        freq_items.append((f, freq_seen[f]))
     values = {
         'body_config': plan.body_configs,
         'wings': plan.wings,
         'wind_speed': plan.wind_speeds_mps,
-        'frequency': plan.frequencies_hz,
+        'frequency': freq_items,
         'angle': angle_items,
     }
     loops = [list(values[loop]) for loop in plan.order]
@@ -100,16 +121,16 @@ def expand(plan: Plan) -> list[TrialSpec]:
     used = [0] * len(plan.exclude)
     trials: list[TrialSpec] = []
     for combo in combos:
-        body, wings, u, f = (combo[pos['body_config']], combo[pos['wings']], combo[pos['wind_speed']],
-                             combo[pos['frequency']])
+        body, wings, u = combo[pos['body_config']], combo[pos['wings']], combo[pos['wind_speed']]
+        f, replicate = combo[pos['frequency']]
         angle, repeat = combo[pos['angle']]
         hit = False
         for i, ex in enumerate(plan.exclude):
-            if ex.matches(body, wings, u, f, angle):
+            if ex.matches(body, wings, u, f, angle, replicate):
                 used[i] += 1
                 hit = True
         if not hit:
-            trials.append(make_spec(plan, body, wings, u, f, angle, repeat))
+            trials.append(make_spec(plan, body, wings, u, f, angle, repeat, replicate))
     problems = [f'exclude[{i}]: matches no trial of the matrix (a typo? values must be listed '
                 'exactly as in the plan\'s loops)' for i, n in enumerate(used) if n == 0]
     seen: set[str] = set()

@@ -1,43 +1,45 @@
-# The paper's test matrix (Gissler & Breuer, "Flapping Wings Amplify Pitch Stability"), as the
-# lab's public MATLAB code defines it (github.com/BreuerLab/wind-tunnel-Control-Daq, folder
-# Flapperoo/Wind Tunnel Test): experiment preparation/populate_test_matrix.m (angles,
-# frequencies, speeds, which (U, f) pairs are run), experiment preparation/numTrials.m (the
-# count), data processing/robot_parameters/get_sampling_info.m (wingbeats per trial) and
-# matlab scripts/run_trials.m + main.m (the procedure and the frequency order).
+# The matrix the lab analysed (Gissler & Breuer, "Flapping Wings Amplify Pitch Stability"), as the
+# lab's analysis code reads its recorded files (github.com/BreuerLab/wind-tunnel-Control-Daq,
+# folder Flapperoo/Wind Tunnel Test/data analysis): flapper.m lists the angles, frequencies and
+# speeds of the recorded data, compareStabilityUI.m which (U, f) sets enter the stability figures.
+# The populate-script variant (populate_test_matrix.m, the paper's count 14,112) is
+# plans/paper-populate.yaml.
 #
-# The count, 14,112 trials (the number the paper reports):
-#   angles       49 entries: -16:1.5:-12 (3) + -12:1:-8 (5) + -8:0.5:8 (33) + 8:1:12 (5)
-#                + 12:1.5:16 (3). MATLAB's ranges share their end points, so -8, 8 and 12 appear
-#                twice (46 distinct angles); the lab runs every row of its matrix and numTrials.m
-#                counts 49, so here too those three angles are run twice (ids ...-r2).
-#   frequencies  10: 0 (gliding), 0.1 (quasi-steady), 2 .. 5 Hz
-#   wind speeds  5: 0 (wind off), 3, 4, 5, 6 m/s
+#   angles       47, flapper.m's [-16:1.5:-13 -12:1:-9 -8:0.5:8 9:1:12 13:1.5:16]: symmetric,
+#                +-16 deg as Table 1, every angle once
+#   frequencies  flapper.m: 0 (gliding), 0.1 (quasi-steady), 2, 2.5, 3, 3.5, 3.75, 4, 4.5, 5 Hz and
+#                the replicates "2 Hz v2", "4 Hz v2" (2 and 4 Hz again at every angle, after the
+#                others, as main.m runs them). Here 2.0 and 4.0 are listed twice with
+#                duplicate_frequencies: repeat: the second run of each is a replicate set, trial
+#                ids ending -v2; flap-analyze keeps it out of the stability sets (as the lab's
+#                freqs(1:end-2) does) and reports its repeatability against the first run.
+#   wind speeds  0 (wind off), 3, 4, 5, 6 m/s
+#   6 m/s        compareStabilityUI.m: freqs(1:end-4), i.e. 0, 0.1 and 2-4 Hz; 4.5 and 5 Hz are the
+#                sets left out (St 0.104-0.209 at 6 m/s; the populate script drops 2 and 5 Hz
+#                instead). The code does not say whether the v2 runs were made at 6 m/s (the same
+#                freqs(1:end-4) would drop them); they are left out there.
 #   bodies       3 (half, full, tail) x wings on / off (body-only replicates) = 6 rigs
-#   numTrials.m: (49 x 10 x 5 - 2 x 49) x 6 = (2450 - 98) x 6 = 14,112
-# The listed values alone multiply to 49 x 10 x 5 x 6 = 14,700: the lab leaves out two (U, f)
-# sets ("- 2 x 49"). populate_test_matrix.m keeps a wind-on flapping case only when
-# 0.1 < St < 0.5 (St = f * 0.257 m / U, its amplitude) and not (U = 6 and f = 5); at 6 m/s that
-# drops 2 Hz (St 0.086) and 5 Hz, the two excluded below. (Its filter as written would also drop
-# gliding and 0.1 Hz at every wind speed, 11,760 trials, but numTrials.m, the paper's count and
-# its gliding slopes at 3-6 m/s, Fig. S3, say those were run: we follow numTrials.m.)
-# Per rig: 10 (U = 0) + 10 + 10 + 10 (3, 4, 5 m/s) + 8 (6 m/s) = 48 (U, f) sets x 49 angles.
+# Per rig: 12 (U = 0) + 12 + 12 + 12 (3, 4, 5 m/s) + 8 (6 m/s) = 56 (U, f) sets x 47 angles
+#   = 2,632; x 6 rigs = 15,792 trials, of which 4 x 2 x 47 x 6 = 2,256 are the v2 replicates
+#   (13,536 without them; the paper's 14,112 counts the populate script's 49-row matrix).
 name: paper
 body_configs: [half, full, tail]
 wings: [true, false]
 wind_speeds_mps: [0, 3.0, 4.0, 5.0, 6.0]
-# the lab's run order at each angle (main.m; shuffled so drift does not follow frequency);
-# main.m then repeats 2 and 4 Hz as checks, which are not part of the 14,112 and are left out
-frequencies_hz: [3.5, 4.0, 3.75, 2.0, 3.0, 0, 0.1, 2.5, 4.5, 5.0]
+# the lab's run order at each angle (main.m; shuffled so drift does not follow frequency), then
+# the 2 and 4 Hz replicates
+frequencies_hz: [3.5, 4.0, 3.75, 2.0, 3.0, 0, 0.1, 2.5, 4.5, 5.0, 2.0, 4.0]
+duplicate_frequencies: repeat
 angles_deg:
-  - {from: -16, to: -12, step: 1.5}
-  - {from: -12, to: -8, step: 1}
+  - {from: -16, to: -13, step: 1.5}   # -16, -14.5, -13
+  - {from: -12, to: -9, step: 1}
   - {from: -8, to: 8, step: 0.5}
-  - {from: 8, to: 12, step: 1}
-  - {from: 12, to: 16, step: 1.5}     # 12, 13.5, 15 (MATLAB's 12:1.5:16 stops at 15)
-duplicate_angles: repeat
+  - {from: 9, to: 12, step: 1}
+  - {from: 13, to: 16, step: 1.5}     # 13, 14.5, 16
 exclude:
-  - {wind_speed_mps: 6.0, frequency_hz: 2.0, reason: 'St 0.086 < 0.1 (populate_test_matrix.m)'}
-  - {wind_speed_mps: 6.0, frequency_hz: 5.0, reason: 'not obtainable (populate_test_matrix.m)'}
+  - {wind_speed_mps: 6.0, frequency_hz: 4.5, reason: 'compareStabilityUI.m: freqs(1:end-4) at 6 m/s'}
+  - {wind_speed_mps: 6.0, frequency_hz: 5.0, reason: 'compareStabilityUI.m: freqs(1:end-4) at 6 m/s'}
+  - {wind_speed_mps: 6.0, replicate: 2, reason: 'no v2 sets at 6 m/s in the analysis (freqs(1:end-4))'}
 n_wingbeats:            # get_sampling_info.m: 180 wingbeats, 12 at f <= 0.5 Hz
   default: 180
   slow: 12

@@ -11,7 +11,7 @@ from typing import Optional
 
 from flap_sweep.plan import PlanError, load_plan
 from flap_sweep.plan.estimate import survey
-from flap_sweep.trials import expand
+from flap_sweep.trials import expand, repeat_and_replicate
 
 
 def format_duration(seconds: float) -> str:
@@ -43,8 +43,11 @@ def main(argv: Optional[list[str]] = None) -> int:
     duration, steps = info['duration_s'], info['steps']
     n_flap = sum(not t.gliding for t in trials)
     n_off = sum(t.wind_off for t in trials)
+    tags = [repeat_and_replicate(t.trial_id) for t in trials]
     n_sets = len({t.set_key() for t in trials})
-    repeats = sum(t.trial_id.rsplit('-', 1)[-1].startswith('r') for t in trials)
+    repeats = sum(r > 1 for r, _ in tags)
+    replicated = [t for t, (_, v) in zip(trials, tags) if v > 1]
+    n_rep_sets = len({t.set_key() for t in replicated})
     print(f'plan {plan.name!r} ({args.plan}): OK')
     print(f'  trials: {len(trials)} ({n_flap} flapping, {len(trials) - n_flap} gliding; '
           f'{sum(not t.wings_attached for t in trials)} body-only replicates; {n_off} wind off)')
@@ -53,6 +56,12 @@ def main(argv: Optional[list[str]] = None) -> int:
     print(f'  matrix: {n_sets} (body, wings, U, f) sets, {len(plan.angles_rad)} angles'
           + (f' ({repeats} repeated-angle trials)' if repeats else '')
           + (f', {len(plan.exclude)} exclusion(s)' if plan.exclude else ''))
+    if replicated:
+        freqs = sorted({t.frequency_hz for t in replicated})
+        print(f'  replicate sets: {n_rep_sets} (frequencies run again: '
+              + ', '.join(f'{f:g} Hz' for f in freqs)
+              + f'), {len(replicated)} trials (-v2), {len(trials) - len(replicated)} without them; '
+              'flap-analyze keeps them apart for repeatability')
     wb = sorted({(t.frequency_hz, t.n_wingbeats) for t in trials if not t.gliding})
     if len({n for _, n in wb}) > 1:
         print('  wingbeats per trial: ' + ', '.join(f'{f:g} Hz: {n}' for f, n in wb))

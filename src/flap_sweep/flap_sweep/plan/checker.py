@@ -71,7 +71,7 @@ class Checker:
         return value
 
     def number_list(self, data: Mapping, key: str, path: str, lo: float, hi: float,
-                    unit: str) -> list[float]:
+                    unit: str, unique: bool = True) -> list[float]:
         if key not in data:
             self.add(path, f'missing: give a list of values in {unit}')
             return []
@@ -89,7 +89,8 @@ class Checker:
                 self.add(f'{path}[{i}]', f'{v!r} {unit} is outside the rig limits [{lo}, {hi}] {unit}')
             else:
                 out.append(float(v))
-        self.unique(out, path, unit)
+        if unique:
+            self.unique(out, path, unit)
         return out
 
     def unique(self, values: list, path: str, unit: str = '') -> None:

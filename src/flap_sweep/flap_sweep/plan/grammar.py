@@ -35,7 +35,7 @@ _TOP_KEYS = {
     'name', 'body_configs', 'wings', 'wind_speeds_mps', 'frequencies_hz', 'angles_deg',
     'n_wingbeats', 'gliding_window_s', 'order', 'settle', 'tare', 'drift', 'suspenders',
     'estimate', 'rig', 'early_stop', 'spin_down_between_trials', 'serpentine', 'wind_off_at_end',
-    'exclude', 'duplicate_angles',
+    'exclude', 'duplicate_angles', 'duplicate_frequencies',
 }
 
 
@@ -126,7 +126,9 @@ def parse_plan(data: Any, source: str = 'plan') -> Plan:
         c.unique(wings, 'wings')
 
     winds = c.number_list(data, 'wind_speeds_mps', 'wind_speeds_mps', 0.0, MAX_WIND_SPEED_MPS, 'm/s')
-    freqs = c.number_list(data, 'frequencies_hz', 'frequencies_hz', 0.0, MAX_FREQUENCY_HZ, 'Hz')
+    dup_freqs = c.choice(data, 'duplicate_frequencies', 'error', DUPLICATE_ANGLES, '')
+    freqs = c.number_list(data, 'frequencies_hz', 'frequencies_hz', 0.0, MAX_FREQUENCY_HZ, 'Hz',
+                          unique=dup_freqs == 'error')
     duplicates = c.choice(data, 'duplicate_angles', 'error', DUPLICATE_ANGLES, '')
     angles_deg = matrix.angles(c, data, duplicates)
     n_wingbeats, by_hz = matrix.wingbeats(c, data, freqs)
@@ -181,7 +183,7 @@ def parse_plan(data: Any, source: str = 'plan') -> Plan:
                 settle=settle, tare=tare, drift=drift, suspenders=suspenders, estimate=estimate,
                 rig=rig, early_stop=early_stop, spin_down_between_trials=spin_down, serpentine=serpentine,
                 wind_off_at_end=wind_off_at_end, digest=_digest(data), wingbeats_by_hz=by_hz,
-                exclude=tuple(exclude), duplicate_angles=duplicates)
+                exclude=tuple(exclude), duplicate_angles=duplicates, duplicate_frequencies=dup_freqs)
 
 
 def parse_plan_text(text: str, source: str = 'plan') -> Plan:

@@ -15,6 +15,8 @@ wins over ``slow``, which wins over ``default``.
 ``exclude`` lists conditions to leave out of the full product, each a mapping of any of
 ``wind_speed_mps, frequency_hz, body_config, wings, angle_deg`` plus an optional ``reason``;
 every exclusion must match at least one trial (a typo would otherwise exclude nothing).
+``replicate: 2`` matches only the repeat of a frequency listed twice (``duplicate_frequencies:
+repeat``; 1 only its first run).
 """
 from __future__ import annotations
 
@@ -138,7 +140,8 @@ def wingbeats(c: Checker, data: Mapping, freqs: list[float]) -> tuple[int, tuple
     return default, tuple(sorted(by_hz.items()))
 
 
-EXCLUDE_KEYS = {'wind_speed_mps', 'frequency_hz', 'body_config', 'wings', 'angle_deg', 'reason'}
+EXCLUDE_KEYS = {'wind_speed_mps', 'frequency_hz', 'body_config', 'wings', 'angle_deg', 'replicate',
+                'reason'}
 
 
 def exclusions(c: Checker, data: Mapping) -> list[Exclusion]:
@@ -161,6 +164,7 @@ def exclusions(c: Checker, data: Mapping) -> list[Exclusion]:
         f = c.number(item, 'frequency_hz', math.nan, f'{path}.') if 'frequency_hz' in item else None
         a = c.number(item, 'angle_deg', math.nan, f'{path}.') if 'angle_deg' in item else None
         w = c.boolean(item, 'wings', True, f'{path}.') if 'wings' in item else None
+        rep = c.number(item, 'replicate', 1, f'{path}.', lo=1, hi=100, integer=True) if 'replicate' in item else None
         b = item.get('body_config')
         if b is not None and not isinstance(b, str):
             c.add(f'{path}.body_config', f'must be a body config name, got {b!r}')
@@ -170,5 +174,6 @@ def exclusions(c: Checker, data: Mapping) -> list[Exclusion]:
         if len(c.problems) > n_before:
             continue
         out.append(Exclusion(body_config=b, wings=w, wind_speed_mps=u, frequency_hz=f,
-                             angle_rad=None if a is None else math.radians(a), reason=reason))
+                             angle_rad=None if a is None else math.radians(a), reason=reason,
+                             replicate=None if rep is None else int(rep)))
     return out

@@ -110,10 +110,12 @@ class Exclusion:
     frequency_hz: Optional[float] = None
     angle_rad: Optional[float] = None
     reason: str = ''
+    replicate: Optional[int] = None      # 1 = a frequency's first run, 2 = its repeat (-v2), ...
 
     def matches(self, body_config: str, wings: bool, wind_speed_mps: float, frequency_hz: float,
-                pitch_rad: float) -> bool:
-        return ((self.body_config is None or self.body_config == body_config)
+                pitch_rad: float, replicate: int = 1) -> bool:
+        return ((self.replicate is None or self.replicate == replicate)
+                and (self.body_config is None or self.body_config == body_config)
                 and (self.wings is None or self.wings == wings)
                 and (self.wind_speed_mps is None or self.wind_speed_mps == wind_speed_mps)
                 and (self.frequency_hz is None or self.frequency_hz == frequency_hz)
@@ -146,6 +148,7 @@ class Plan:
     wingbeats_by_hz: tuple[tuple[float, int], ...] = ()   # (frequency, count) overriding n_wingbeats
     exclude: tuple[Exclusion, ...] = ()
     duplicate_angles: str = 'error'
+    duplicate_frequencies: str = 'error'   # 'repeat': a frequency listed again is a replicate set (-v2)
 
     @property
     def rig_or_default(self) -> Rig:
