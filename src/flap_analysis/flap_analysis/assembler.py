@@ -47,7 +47,8 @@ class TrialWindow:
     tunnel_source: str               # 'window' | 'before-start' | 'none'
     rig: Rig = field(default_factory=Rig)
     problem: str = ''                # non-empty: the window cannot be reduced (why)
-    wind_not_measured: bool = False  # a state used says wind_speed_source 'setpoint'
+    wind_not_measured: bool = False  # a state used says wind_speed_source 'setpoint' or 'operator_setpoint'
+    wind_sources: str = ''           # the wind_speed_source values of the states used, sorted, ','-joined
 
     @property
     def trial_id(self) -> str:
@@ -307,7 +308,9 @@ class TrialAssembler:
             else:
                 u, rho, src = float('nan'), float('nan'), 'none'
         return TrialWindow(win.spec, win.sweep_id, start, end, t, w, wb_t, wb_i, u, rho,
-                           len(inside), src, win.rig, wind_not_measured='setpoint' in used)
+                           len(inside), src, win.rig,
+                           wind_not_measured=bool({'setpoint', 'operator_setpoint'} & set(used)),
+                           wind_sources=','.join(sorted({u for u in used if u})))
 
     def _prune(self) -> None:
         """Forget wingbeats/tunnel states no open or future window can use."""

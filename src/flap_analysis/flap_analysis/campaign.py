@@ -31,10 +31,10 @@ from typing import Iterable, Optional
 
 from flap_common.rig import Rig
 
-from .records import SlopeRow, TrialRow
+from .records import SlopeRow, TrialRow, replicate_of
 
 SUBTRACTED = ('cl', 'cd', 'cm_le', 'cn')
-STDS = ('cl_std', 'cd_std', 'cm_le_std')
+STDS = ('cl_std', 'cd_std', 'cm_le_std', 'cn_std')
 
 SetKey = tuple[str, float, float]          # (body_config, nominal U rounded, f rounded)
 Group = tuple[str, bool, float]            # (body_config, body_subtracted, f rounded)
@@ -45,7 +45,9 @@ def _nominal_u(row: TrialRow) -> float:
 
 
 def _set_key(row: TrialRow) -> SetKey:
-    return (row.body_config, round(_nominal_u(row), 6), round(row.frequency_hz, 6))
+    key = (row.body_config, round(_nominal_u(row), 6), round(row.frequency_hz, 6))
+    rep = replicate_of(row.trial_id)
+    return key if rep == 1 else (*key, rep)      # a -v2 replicate is a set of its own
 
 
 @dataclass
@@ -215,6 +217,7 @@ class Campaign:
     def _matches(self, on: TrialRow, body: TrialRow) -> bool:
         u1, u2 = _nominal_u(on), _nominal_u(body)
         return (body.body_config == on.body_config
+                and replicate_of(on.trial_id) == replicate_of(body.trial_id)   # v2 minus v2, as the lab
                 and abs(u1 - u2) <= max(self.u_tol_mps, self.u_tol_rel * abs(u1))
                 and abs(on.frequency_hz - body.frequency_hz) <= max(self.f_tol_hz, 0.01 * on.frequency_hz)
                 and abs(on.pitch_rad - body.pitch_rad) <= self.alpha_tol_rad)
@@ -338,24 +341,9 @@ class Campaign:
 
 
 def power_fits(slopes: Iterable[SlopeRow], notes: Optional[list] = None) -> dict:
-    """{(body_config, body_subtracted): PowerLawFit of slope = a St^b + c} over the flapping sets.
-
-    SE-weighted when every SE is finite; groups with fewer than 4 flapping sets are skipped
-    (with a note).
-    """
-    from . import stability
-    groups: dict[tuple, list[SlopeRow]] = defaultdict(list)
-    for s in slopes:
-        if s.frequency_hz > 0 and math.isfinite(s.slope_per_rad) and math.isfinite(s.strouhal):
-            groups[(s.body_config, s.body_subtracted)].append(s)
-    out = {}
-    for key, ss in groups.items():
-        ses = [s.slope_se_per_rad for s in ss]
-        sigma = ses if all(math.isfinite(x) and x > 0 for x in ses) else None
-        try:
-            out[key] = stability.power_law_fit([s.strouhal for s in ss], [s.slope_per_rad for s in ss],
-                                               sigma=sigma)
-        except (ValueError, RuntimeError) as exc:
-            if notes is not None:
-                notes.append(f'power-law fit for {key[0]} skipped: {exc}')
-    return out
+    """{(body_config, body_subtracted): PowerLawFit of slope = a St^b + c} over the flapping sets,
+    fitted exactly as flap-analyze fits them by default (``fits.power_fits``: unweighted, the lab's
+    power2), so the live node's law and summary.md's agree. Groups with fewer than 4 flapping sets
+    are skipped (with a note)."""
+    from .fits import power_fits as offline_power_fits
+    return offline_power_fits(slopes, weighted=False, notes=notes)

@@ -16,23 +16,37 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
-from typing import Iterable, Union
+from typing import Iterable, Optional, Union
 
-from .records import SlopeRow, TrialRow
+from .records import SlopeRow, TrialRow, replicate_of
 
 TRIAL_COLUMNS = ('trial_id', 'body_config', 'wings_attached', 'wind_speed_mps', 'frequency_hz',
                  'pitch_deg', 'strouhal', 'n_wingbeats_used', 'cl', 'cd', 'cm_le', 'cm_le_std',
                  'body_subtracted', 'wind_speed_note', 'drift_corrected',
                  # appended by issue 12 (never rename or reorder the ones above)
                  'cn', 'cl_std', 'cd_std', 'air_density_kgpm3', 'nominal_wind_speed_mps', 'sweep_id',
-                 'wind_off', 'wind_off_subtracted', 'fx_n', 'fy_n', 'fz_n', 'tx_nm', 'ty_nm', 'tz_nm')
+                 'wind_off', 'wind_off_subtracted', 'fx_n', 'fy_n', 'fz_n', 'tx_nm', 'ty_nm', 'tz_nm',
+                 # appended by issue 26: SE(C_M_AC) the paper's way, replicates, provenance
+                 'cn_std', 'n_std', 'replicate', 'wind_speed_source', 'daq_backend', 'sensor_serial',
+                 'cal_file', 'motor_backend', 'pitch_backend', 'fan_backend')
+PROVENANCE_COLUMNS = ('daq_backend', 'sensor_serial', 'cal_file', 'motor_backend', 'pitch_backend',
+                      'fan_backend')
 SLOPE_COLUMNS = ('body_config', 'wind_speed_mps', 'frequency_hz', 'strouhal', 'n_angles',
                  'slope_per_deg', 'slope_se_per_deg', 'intercept', 'body_subtracted',
                  'qsbe_full_per_deg', 'qsbe_reduced_per_deg', 'x_ac_chord',
                  # appended by issue 12
                  'x_ac_err_chord', 'cm_ac', 'cm_ac_se', 'slope_eff_per_deg', 'slope_eff_se_per_deg',
                  'a0_per_deg', 'deviation_se', 'cn_slope_per_deg', 'n_trials', 'effective_wind',
-                 'reduced_convention', 'a0_weighting')
+                 'reduced_convention', 'a0_weighting',
+                 # appended by issue 26 (paper_tables.py says what each is)
+                 'a0_se_per_deg', 'qsbe_full_se_per_deg', 'cm_ac_se_paper', 'cl_slope_per_deg',
+                 'cl_slope_se_per_deg', 'cl0', 'sm_slope_per_deg', 'reynolds', 'stiffness_le_nm_per_rad',
+                 'inertia_qs_min_kgm2', 'f_over_fn', 'u_rel_sd', 'rho_rel_sd')
+_PER_DEG_EXTRAS = {'a0_se_per_deg': 'a0_se_per_rad', 'qsbe_full_se_per_deg': 'qsbe_full_se_per_rad',
+                   'cl_slope_per_deg': 'cl_slope_per_rad', 'cl_slope_se_per_deg': 'cl_slope_se_per_rad',
+                   'sm_slope_per_deg': 'sm_slope_per_rad'}
+_PLAIN_EXTRAS = ('cm_ac_se_paper', 'cl0', 'reynolds', 'stiffness_le_nm_per_rad', 'inertia_qs_min_kgm2',
+                 'f_over_fn', 'u_rel_sd', 'rho_rel_sd')
 PER_DEG = math.pi / 180.0
 
 
@@ -57,7 +71,10 @@ def trial_record(row: TrialRow) -> dict:
             'nominal_wind_speed_mps': row.nominal_wind_speed_mps, 'sweep_id': row.sweep_id,
             'wind_off': row.wind_off, 'wind_off_subtracted': row.wind_off_subtracted,
             'fx_n': row.fx_n, 'fy_n': row.fy_n, 'fz_n': row.fz_n, 'tx_nm': row.tx_nm,
-            'ty_nm': row.ty_nm, 'tz_nm': row.tz_nm}
+            'ty_nm': row.ty_nm, 'tz_nm': row.tz_nm,
+            'cn_std': row.cn_std, 'n_std': row.n_std, 'replicate': replicate_of(row.trial_id),
+            'wind_speed_source': row.wind_speed_source or 'unknown',
+            **{k: (row.provenance or {}).get(k, 'unknown') for k in PROVENANCE_COLUMNS}}
 
 
 def slope_record(s: SlopeRow) -> dict:
@@ -75,7 +92,9 @@ def slope_record(s: SlopeRow) -> dict:
             'n_trials': int(s.extra.get('n_trials', 0)),
             'effective_wind': str(s.extra.get('effective_wind', 'rms')),
             'reduced_convention': str(s.extra.get('reduced_convention', 'small_angle')),
-            'a0_weighting': str(s.extra.get('a0_weighting', 'mean'))}
+            'a0_weighting': str(s.extra.get('a0_weighting', 'mean')),
+            **{k: float(s.extra.get(v, math.nan)) * PER_DEG for k, v in _PER_DEG_EXTRAS.items()},
+            **{k: float(s.extra.get(k, math.nan)) for k in _PLAIN_EXTRAS}}
 
 
 def _write(path: Path, columns: tuple, records: Iterable[dict]) -> Path:
@@ -124,3 +143,9 @@ def read_csv(path: Union[str, Path]) -> list[dict]:
     """Read one of these CSVs back (strings; for tests and tools)."""
     with open(path, newline='', encoding='utf-8') as fh:
         return list(csv.DictReader(fh))
+
+
+def write_table_csv(path: Union[str, Path], records: list[dict], columns: Optional[tuple] = None) -> Path:
+    """A CSV of plain records (power_laws.csv, repeatability.csv, budget.csv)."""
+    cols = columns or (tuple(records[0]) if records else ())
+    return _write(Path(path), cols, records)

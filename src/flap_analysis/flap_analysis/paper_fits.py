@@ -19,14 +19,19 @@ from .records import SlopeRow, TrialRow
 
 @dataclass(frozen=True)
 class FitOptions:
-    """How the paper's ambiguous choices are read (defaults: the lab's scripts)."""
+    """How the paper's ambiguous choices are read (defaults: what the paper printed, as the lab's
+    compareStabilityUI.m computes it; summary.md names each choice)."""
 
     weighted_power_law: bool = False                               # lab: unweighted 'power2'
     a0_weighting: Literal['mean', 'weighted'] = 'mean'             # lab: plain mean of the glides
-    reduced_convention: Literal['small_angle', 'as_plotted'] = 'small_angle'
-    effective_wind: Literal['rms', 'mean'] = 'rms'                 # eq. 12's closed form is the RMS
+    # the paper's dashed line a0 (0.93 + 3.95 St^2) in Table 1's St (the 11-63 % gains of its text
+    # need 'small_angle'; summary.md reports the gains both ways)
+    reduced_convention: Literal['small_angle', 'as_plotted'] = 'as_plotted'
+    effective_wind: Literal['rms', 'mean'] = 'mean'                # lab: mean(u_rel, "all")
     wind_off_subtract: bool = False
     se_target_per_rad: Optional[float] = None
+    pitch_inertia_kgm2: Optional[float] = None                    # for f / f_n (calc_nat_freq.m)
+    sensor_accuracy_pct_fs: Optional[float] = None                 # the certificate's, for the budget
 
 
 def fit_rows(fitted: list[TrialRow], measured: list[TrialRow]) -> list[TrialRow]:
@@ -41,8 +46,12 @@ def fit_rows(fitted: list[TrialRow], measured: list[TrialRow]) -> list[TrialRow]
 def fit_slopes(fitted: list[TrialRow], measured: list[TrialRow], rig: Rig,
                options: FitOptions = FitOptions(), notes: Optional[list] = None) -> tuple[list[SlopeRow], CampaignFits]:
     """(SlopeRows of every set, raw and subtracted; the power-law fits of data and QSBE)."""
-    slopes = stability.fit_sets(fit_rows(fitted, measured), rig, se_target=options.se_target_per_rad,
+    rows = fit_rows(fitted, measured)
+    slopes = stability.fit_sets(rows, rig, se_target=options.se_target_per_rad,
                                 a0_weighting=options.a0_weighting,
                                 reduced_convention=options.reduced_convention,
                                 effective_wind=options.effective_wind)
+    from .paper_tables import enrich
+    enrich(slopes, rows, rig, a0_weighting=options.a0_weighting,
+           pitch_inertia_kgm2=options.pitch_inertia_kgm2)
     return slopes, campaign_fits(slopes, options.weighted_power_law, notes)

@@ -6,7 +6,19 @@ column name says ``_deg``.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
+
+_REPLICATE = re.compile(r'-v(\d+)$')
+
+
+def replicate_of(trial_id: str) -> int:
+    """The replicate number of a trial: 2 for the lab's "2 Hz v2" runs (a frequency a plan lists
+    twice, ``duplicate_frequencies: repeat``; the sweep's trial ids end in ``-v2``), else 1.
+    Replicates stay out of the stability sets (as the lab's freqs(1:end-2)) and are compared
+    with the first run instead (repeatability.py)."""
+    m = _REPLICATE.search(trial_id)
+    return int(m.group(1)) if m else 1
 
 
 @dataclass(frozen=True)
@@ -47,6 +59,10 @@ class TrialRow:
     tz_nm: float = math.nan
     wind_off: bool = False                    # U = 0 by the spec: coefficients undefined, mean wrench only
     wind_off_subtracted: bool = False         # the matching wind-off trial's mean wrench was subtracted
+    wind_speed_source: str = ''  # /tunnel/state wind_speed_source of the window (pitot, operator, sim, setpoint, operator_setpoint)
+    cn_std: float = math.nan     # std of C_N across wingbeats (as cm_le_std): SE(C_M_AC) through eq. 13
+    n_std: int = 0               # how many wingbeats (gliding: 1 s blocks) the stds are over
+    provenance: dict = field(default_factory=dict, compare=False)   # where the data came from (provenance.py)
 
 
 @dataclass(frozen=True)

@@ -67,7 +67,8 @@ def _row(win: TrialWindow, rig: Rig, **kw) -> TrialRow:
                 strouhal=rig.strouhal(spec.frequency_hz, u) if math.isfinite(u) else math.nan,
                 n_wingbeats_used=0, cl=math.nan, cd=math.nan, cm_le=math.nan, cn=math.nan,
                 nominal_wind_speed_mps=spec.wind_speed_mps, start_ns=int(win.start_ns),
-                wind_speed_note=WIND_NOT_MEASURED if win.wind_not_measured else '')
+                wind_speed_note=WIND_NOT_MEASURED if win.wind_not_measured else '',
+                wind_speed_source=getattr(win, 'wind_sources', ''))
     base.update(kw)
     return TrialRow(**base)
 
@@ -120,7 +121,8 @@ def reduce_trial(window: TrialWindow, rig: Optional[Rig] = None) -> TrialRow:
         coeff = coefficients(mean, spec.pitch_rad, u, rho, rig)
         blocks = ((t - t[0]) // int(GLIDE_BLOCK_S * NS)).astype(np.int64)
         nblk = int(blocks[-1]) + 1
-        stds = {k: math.nan for k in ('cl', 'cd', 'cm_le')}
+        stds = {k: math.nan for k in ('cl', 'cd', 'cm_le', 'cn')}
+        n_blocks = 0
         if nblk >= 2:
             counts = np.bincount(blocks, minlength=nblk)
             full = counts >= MIN_FILL * np.median(counts)
@@ -129,9 +131,11 @@ def reduce_trial(window: TrialWindow, rig: Optional[Rig] = None) -> TrialRow:
             if bm.shape[0] >= 2:
                 c = coefficients(to_body(bm, rig), spec.pitch_rad, u, rho, rig)
                 stds = {k: float(np.std(c[k], ddof=1)) for k in stds}
+                n_blocks = int(bm.shape[0])
         return _row(win, rig, n_wingbeats_used=0, cl=float(coeff['cl'][0]), cd=float(coeff['cd'][0]),
                     cm_le=float(coeff['cm_le'][0]), cn=float(coeff['cn'][0]), cl_std=stds['cl'],
-                    cd_std=stds['cd'], cm_le_std=stds['cm_le'], message=note, **_wrench_fields(mean[0]))
+                    cd_std=stds['cd'], cm_le_std=stds['cm_le'], cn_std=stds['cn'], n_std=n_blocks,
+                    message=note, **_wrench_fields(mean[0]))
 
     try:
         n, raw = _beat_means(win, name)
@@ -140,9 +144,10 @@ def reduce_trial(window: TrialWindow, rig: Optional[Rig] = None) -> TrialRow:
     per_beat = to_body(raw, rig)
     c = coefficients(per_beat, spec.pitch_rad, u, rho, rig)
     mean = {k: float(v.mean()) for k, v in c.items()}
-    std = {k: float(np.std(c[k], ddof=1)) if n >= 2 else math.nan for k in ('cl', 'cd', 'cm_le')}
+    std = {k: float(np.std(c[k], ddof=1)) if n >= 2 else math.nan for k in ('cl', 'cd', 'cm_le', 'cn')}
     return _row(win, rig, n_wingbeats_used=n, cl=mean['cl'], cd=mean['cd'], cm_le=mean['cm_le'],
                 cn=mean['cn'], cl_std=std['cl'], cd_std=std['cd'], cm_le_std=std['cm_le'],
+                cn_std=std['cn'], n_std=n,
                 message=note, **_wrench_fields(per_beat.mean(axis=0)))
 
 

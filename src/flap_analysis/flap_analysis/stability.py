@@ -41,7 +41,7 @@ import numpy as np
 from scipy.optimize import OptimizeWarning, curve_fit
 
 from flap_analysis import qsbe
-from flap_analysis.records import SlopeRow, TrialRow
+from flap_analysis.records import SlopeRow, TrialRow, replicate_of
 from flap_common.rig import Rig
 
 NAN = math.nan
@@ -111,7 +111,9 @@ def _finite(*values: float) -> bool:
 
 
 def _usable(rows: Iterable[TrialRow]) -> list[TrialRow]:
-    return [r for r in rows if r.valid and r.wings_attached
+    """Valid wings-on rows with finite numbers, first runs only (a -v2 replicate is not pooled
+    into its set: the lab analyses "2 Hz v2" apart; repeatability.py compares it)."""
+    return [r for r in rows if r.valid and r.wings_attached and replicate_of(r.trial_id) == 1
             and _finite(r.cm_le, r.cn, r.pitch_rad, r.frequency_hz, r.wind_speed_mps)]
 
 

@@ -65,6 +65,7 @@ class TunnelController:
         self.latched = ''                    # drive fault / lost drive, until reset
         self.watchdog_stops = 0
         self._confirmed: Optional[float] = 0.0 if wind_source == 'operator' else None
+        self._confirmed_read = True          # False: confirmed without a reading (operator_setpoint)
         self._logs: list[tuple[str, str]] = []
         self._last_abb: Optional[AbbStatus] = None
         self._reconnect_ns = 0
@@ -144,6 +145,7 @@ class TunnelController:
             self.fan.confirm(t_ns)
         if self.source == 'operator':
             self._confirmed = self.setpoint if measured_mps is None else float(measured_mps)
+            self._confirmed_read = measured_mps is not None or self.setpoint == 0.0
             return True, f'confirmed: wind speed {self._confirmed:.2f} m/s (operator)'
         return True, f'confirmed: tunnel fan at {self.setpoint:.2f} m/s'
 
@@ -255,7 +257,10 @@ class TunnelController:
         if fault:
             u, at = math.nan, False
         logs, self._logs = self._logs, []
-        return TunnelTick(u, self.setpoint, at, self.source, air, fault, waiting, fan_info,
+        source = self.source
+        if source == 'operator' and self._confirmed is not None and not self._confirmed_read:
+            source = 'operator_setpoint'    # confirmed by Trigger, no reading: the setpoint, NOT measured
+        return TunnelTick(u, self.setpoint, at, source, air, fault, waiting, fan_info,
                           warnings, logs)
 
     def _tick_abb(self, t_ns: int) -> tuple[bool, dict]:

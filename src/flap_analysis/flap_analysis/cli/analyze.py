@@ -39,18 +39,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--drift-correction', choices=('plan', 'linear', 'none'), default='plan',
                    help='linear drift correction between each trial\'s before/after offsets: as the '
                         'plan asked (drift.correct, the default), for every trial, or none')
-    paper = p.add_argument_group('the paper\'s readings (defaults: the lab\'s scripts)')
+    paper = p.add_argument_group('the paper\'s readings (defaults: what the paper printed, as the lab\'s '
+                                 'compareStabilityUI.m computes it; summary.md names each choice)')
     paper.add_argument('--figures', choices=('default', 'paper'), default='default',
                        help='paper: also every data figure of the paper the bags support')
     paper.add_argument('--weighted-fit', action='store_true',
                        help='weight the power law a St^b + c by 1/SE^2 (default: unweighted, the lab\'s power2)')
     paper.add_argument('--a0-weighted', action='store_true',
                        help='a0 = inverse-variance weighted mean of the gliding slopes (default: plain mean)')
-    paper.add_argument('--reduced-as-plotted', action='store_true',
-                       help='reduced model = the printed 0.93 + 3.95 St^2 with Table 1\'s St '
-                            '(default: the model\'s small-angle St inside)')
-    paper.add_argument('--effective-wind', choices=('rms', 'mean'), default='rms',
-                       help='u_eff for the re-normalised (grey) slopes: rms = eq. 12\'s closed form (default)')
+    paper.add_argument('--reduced-convention', choices=('as_plotted', 'small_angle'), default='as_plotted',
+                       help='reduced model: as_plotted = the printed a0 (0.93 + 3.95 St^2) with Table 1\'s St, '
+                            'the paper\'s dashed line -0.12 St^2 - 0.028 (default); small_angle = the '
+                            'model\'s own small-angle St inside (a0 (0.93 + 4.33 St^2) in Table 1\'s St, '
+                            'which the text\'s 11-63 %% gains use)')
+    paper.add_argument('--reduced-as-plotted', action='store_true', help=argparse.SUPPRESS)  # now the default
+    paper.add_argument('--effective-wind', choices=('mean', 'rms'), default='mean',
+                       help='u_eff of the grey (re-normalised) slopes: mean = mean |u_eff| over span and '
+                            'cycle, as the lab divides by mean(u_rel) (default); rms = eq. 12\'s closed form')
+    paper.add_argument('--pitch-inertia', type=float, default=None, metavar='KG_M2',
+                       help='pitch moment of inertia of a free flier [kg m^2] for the quasi-static ratio '
+                            'f / f_n (calc_nat_freq.m); without it only the stiffness and the inertia '
+                            'below which f / f_n >= 10 are given')
+    paper.add_argument('--sensor-accuracy-pct-fs', type=float, default=None, metavar='PCT',
+                       help='the F/T sensor\'s accuracy from its calibration certificate [%% of full scale] '
+                            'for the uncertainty budget (the .cal holds the full scale, not the accuracy; '
+                            'without it the budget gives C_M per 1 %% FS)')
     paper.add_argument('--subtract-wind-off', action='store_true',
                        help='subtract the matching wind-off (U = 0) trial\'s mean wrench from each wind-on trial')
     p.add_argument('--mounting', action='store_true',
@@ -116,27 +129,43 @@ def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: boo
         except ValueError as exc:
             fit_notes.append(f'stability fit failed: {exc}')
     problems += fit_notes
+    from ..provenance import attach, read_provenance, summarise
+    prov = read_provenance(list(bags))
+    problems += prov.notes
+    rows = attach(rows, prov)
+    provenance = summarise([r for r in rows if r.valid])
+    from ..drift_correction import read_drift_records
+    from ..paper_tables import campaign_tables
+    tables = campaign_tables(slopes, fits, campaign.wings_rows() + [r for r in campaign.rows if not r.body_subtracted],
+                             rig, drift=read_drift_records(list(bags)),
+                             sensor_accuracy_pct_fs=options.sensor_accuracy_pct_fs,
+                             pitch_inertia_kgm2=options.pitch_inertia_kgm2)
+    problems += tables.warnings
 
     from ..outputs import write_slopes_csv, write_slopes_mat, write_trials_csv, write_trials_mat
     out.mkdir(parents=True, exist_ok=True)
     written = [write_trials_csv(out / 'trials.csv', rows), write_slopes_csv(out / 'slopes.csv', slopes),
                write_trials_mat(out / 'trials.mat', rows), write_slopes_mat(out / 'slopes.mat', slopes)]
+    from ..report_tables import write_tables
+    written += write_tables(out, tables)
     figs, skipped = [], []
     if figures:
         from ..figures import write_figures
         try:
-            figs, skipped = write_figures(out, rows, slopes, rig, fits, paper=paper_figures, options=options)
+            figs, skipped = write_figures(out, rows, slopes, rig, fits, paper=paper_figures, options=options,
+                                          banner=provenance.banner())
         except Exception as exc:  # a figure must never lose the numbers
             problems.append(f'figures failed: {type(exc).__name__}: {exc}')
     from ..summary import render_summary
     (out / 'summary.md').write_text(render_summary(
         bags=reader.bags_read or [str(b) for b in bags], rig=rig, rig_source=rig_source, rows=rows,
         slopes=slopes, power_fits=fits, problems=problems, figures=figs, counts=reader.counts,
-        options=options, skipped_figures=skipped), encoding='utf-8')
+        options=options, skipped_figures=skipped, provenance=provenance, tables=tables), encoding='utf-8')
     (out / 'problems.txt').write_text(''.join(p + '\n' for p in problems), encoding='utf-8')
     written += [f.path for f in figs] + [out / 'summary.md', out / 'problems.txt']
     return {'rows': rows, 'slopes': slopes, 'problems': problems, 'written': written,
-            'power_fits': fits, 'reader': reader, 'rig': rig, 'skipped_figures': skipped}
+            'power_fits': fits, 'reader': reader, 'rig': rig, 'skipped_figures': skipped,
+            'provenance': provenance, 'tables': tables}
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -167,8 +196,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return 2
     options = dict(weighted_power_law=args.weighted_fit,
                    a0_weighting='weighted' if args.a0_weighted else 'mean',
-                   reduced_convention='as_plotted' if args.reduced_as_plotted else 'small_angle',
-                   effective_wind=args.effective_wind, wind_off_subtract=args.subtract_wind_off)
+                   reduced_convention=args.reduced_convention,
+                   effective_wind=args.effective_wind, wind_off_subtract=args.subtract_wind_off,
+                   pitch_inertia_kgm2=args.pitch_inertia, sensor_accuracy_pct_fs=args.sensor_accuracy_pct_fs)
+    for name, v in (('--pitch-inertia', args.pitch_inertia), ('--sensor-accuracy-pct-fs', args.sensor_accuracy_pct_fs)):
+        if v is not None and not (math.isfinite(v) and v > 0):
+            _warn(f'{name} must be a positive number')
+            return 2
     try:
         result = run(args.bags, Path(args.out), rig=rig, progress=args.progress, se_target_per_rad=se,
                      figures=not args.no_figures, drift_correction=args.drift_correction,

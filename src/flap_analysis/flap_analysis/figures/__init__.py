@@ -9,13 +9,13 @@ caption line summary.md prints, naming the paper's figure.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from typing import Optional, Sequence
 
 from flap_common.rig import Rig
 
 from ..records import SlopeRow, TrialRow
 from . import data
-from ._common import Figure
+from ._common import Figure, set_banner
 from .data import Skip, choose_wind_speed  # noqa: F401
 from .model import write_model_figures  # noqa: F401
 
@@ -48,13 +48,19 @@ def _jobs(rows, slopes, rig, fits, options, paper: bool):
 
 
 def write_figures(out_dir: Path, rows: Sequence[TrialRow], slopes: Sequence[SlopeRow], rig: Rig,
-                  fits, paper: bool = False, options=None) -> tuple[list[Figure], list[tuple[str, str]]]:
-    """Figures into ``out_dir``: (written Figures, [(file, why not drawn)])."""
+                  fits, paper: bool = False, options=None,
+                  banner: Optional[str] = None) -> tuple[list[Figure], list[tuple[str, str]]]:
+    """Figures into ``out_dir``: (written Figures, [(file, why not drawn)]). ``banner`` (the
+    provenance's, for simulated data) is drawn across the top of every figure."""
     out_dir = Path(out_dir)
     written, skipped = [], []
-    for name, caption, draw in _jobs(rows, slopes, rig, fits, options, paper):
-        try:
-            written.append(Figure(draw(out_dir / name), caption))
-        except Skip as why:
-            skipped.append((name, f'{caption.split(":")[0]}: {why}'))
+    set_banner(banner)
+    try:
+        for name, caption, draw in _jobs(rows, slopes, rig, fits, options, paper):
+            try:
+                written.append(Figure(draw(out_dir / name), caption))
+            except Skip as why:
+                skipped.append((name, f'{caption.split(":")[0]}: {why}'))
+    finally:
+        set_banner(None)
     return written, skipped

@@ -28,13 +28,25 @@ class Figure:
         return self.path.name
 
 
+_BANNER: list[str] = []     # the provenance banner of the figures being written (simulated data)
+
+
+def set_banner(text: str | None) -> None:
+    """Every figure ``finish`` saves from now on carries ``text`` (None: no banner)."""
+    _BANNER[:] = [text] if text else []
+
+
 def finish(fig, axes, path: Path, legend_size: int = 7, legend: bool = True) -> Path:
-    """Grid, legend, save at the figures' common resolution, free the figure."""
+    """Grid, legend, the provenance banner (simulated data), save at the common resolution, free."""
     for ax in (axes if isinstance(axes, (list, tuple)) else [axes]):
         ax.grid(alpha=0.3)
         if legend and ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=legend_size)
     fig.tight_layout()
+    if _BANNER:
+        fig.subplots_adjust(top=min(fig.subplotpars.top, 0.86))
+        fig.text(0.5, 0.995, _BANNER[0], ha='center', va='top', fontsize=9, color='white', weight='bold',
+                 bbox=dict(facecolor='tab:red', edgecolor='none', pad=3), wrap=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

@@ -86,15 +86,43 @@ def plot_cm_vs_alpha(path: Path, rows: Sequence[TrialRow], wind_speed: Optional[
     return finish(fig, ax, path)
 
 
-def _model_curves(ax, a0: float, rig: Rig, st_max: float, convention: str, label: str = '') -> None:
+def model_lines(a0: float, rig: Rig, st_max: float, convention: str = 'as_plotted',
+                effective_wind: str = 'mean') -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The model curves of Fig. stability_slopes, {name: (St, slope per degree)}: ``full`` and
+    ``reduced`` (red axis, scaled by U) and ``full_eff``, ``reduced_eff`` (the grey ones: the same
+    predictions rescaled by the effective wind the grey points use, (U / u_eff)^2).
+
+    With ``convention='as_plotted'`` (the default) the reduced line is the paper's dashed
+    a0 (0.93 + 3.95 St^2) in Table 1's St, i.e. -0.12 St^2 - 0.028 at a0 = -0.030/deg.
+    """
     grid = np.linspace(1e-4, max(st_max * 1.1, 0.05), 160)
-    full = a0 * np.asarray(qsbe.slope_factor_full(grid, rig.amplitude_rad, rig.span_ratio))
+    full = a0 * np.asarray(qsbe.slope_factor_full(grid, rig.amplitude_rad, rig.span_ratio)) * PER_DEG
     red = a0 * np.asarray(qsbe.slope_factor_reduced(grid, rig.amplitude_rad, rig.span_ratio,
-                                                    convention=convention))
-    ax.plot(grid, full * PER_DEG, '-', color='k', lw=1, label=f'{label}QSBE full (eq. 10)')
-    ax.plot(grid, red * PER_DEG, '--', color='k', lw=1,
-            label=f'{label}QSBE reduced ({"as plotted, 0.93 + 3.95 St^2" if convention == "as_plotted" else "small-angle St"})')
+                                                    convention=convention)) * PER_DEG
+    eff2 = np.asarray(qsbe.mean_effective_wind_ratio(grid, rig.amplitude_rad, rig.span_ratio,
+                                                     kind=effective_wind)) ** 2
+    return {'full': (grid, full), 'reduced': (grid, red), 'full_eff': (grid, full / eff2),
+            'reduced_eff': (grid, red / eff2)}
+
+
+def _model_curves(ax, a0: float, rig: Rig, st_max: float, convention: str, label: str = '',
+                  effective_wind: str = 'mean', band: Optional[tuple[float, float]] = None) -> dict:
+    """Draw :func:`model_lines` (black: by U; grey: by u_eff) and, given ``band`` = (a0 - SE,
+    a0 + SE), the QSBE full curve's band from a0's standard error. Returns the lines' data."""
+    lines = model_lines(a0, rig, st_max, convention, effective_wind)
+    red_name = ('as plotted, 0.93 + 3.95 St^2' if convention == 'as_plotted'
+                else 'small-angle St inside, 0.93 + 4.33 St^2')
+    ax.plot(*lines['full'], '-', color='k', lw=1, label=f'{label}QSBE full (eq. 10)')
+    ax.plot(*lines['reduced'], '--', color='k', lw=1, label=f'{label}QSBE reduced ({red_name})')
+    ax.plot(*lines['full_eff'], '-', color='0.6', lw=1, label=f'{label}QSBE full, by u_eff ({effective_wind})')
+    ax.plot(*lines['reduced_eff'], '--', color='0.6', lw=1, label=f'{label}QSBE reduced, by u_eff')
+    if band is not None and all(math.isfinite(b) for b in band):
+        lo = model_lines(band[0], rig, st_max, convention, effective_wind)['full']
+        hi = model_lines(band[1], rig, st_max, convention, effective_wind)['full']
+        ax.fill_between(lo[0], lo[1], hi[1], color='k', alpha=0.12, lw=0,
+                        label=f'{label}QSBE full, a0 +- 1 SE')
     ax.plot([0], [a0 * PER_DEG], 'k*', ms=8, label=f'{label}a0 (gliding)')
+    return lines
 
 
 def _fit_curve(ax, fit, st: np.ndarray, style: str, color: str, label: str) -> None:
@@ -110,8 +138,8 @@ def plot_slopes(path: Path, slopes: Sequence[SlopeRow], rig: Rig, fits, options=
     """Fig. stability_slopes: slope vs St for every (U, f), QSBE full/reduced, both power laws."""
     if not slopes:
         raise Skip('no stability set could be fitted')
-    convention = getattr(options, 'reduced_convention', 'small_angle')
-    eff = getattr(options, 'effective_wind', 'rms')
+    convention = getattr(options, 'reduced_convention', 'as_plotted')
+    eff = getattr(options, 'effective_wind', 'mean')
     fig, ax = plt.subplots(figsize=(7, 5.2))
     shade_bio_band(ax)
     titles = []
@@ -131,8 +159,10 @@ def plot_slopes(path: Path, slopes: Sequence[SlopeRow], rig: Rig, fits, options=
         st_all = np.array([s.strouhal for s in ss])
         a0s = [s.a0_per_rad for s in ss if math.isfinite(s.a0_per_rad)]
         if a0s:
+            se = float(ss[0].extra.get('a0_se_per_rad', math.nan))
             _model_curves(ax, a0s[0], rig, float(np.nanmax(st_all)), convention,
-                          f'{cfg}: ' if len(preferred(slopes)) > 1 else '')
+                          f'{cfg}: ' if len(preferred(slopes)) > 1 else '', eff,
+                          (a0s[0] - se, a0s[0] + se) if math.isfinite(se) else None)
         key = (cfg, ss[0].body_subtracted)
         _fit_curve(ax, fits.data.get(key), st_all, ':', 'tab:red', f'{cfg} data fit')
         _fit_curve(ax, fits.qsbe.get(key), st_all, '-.', '0.3', f'{cfg} QSBE fit')
@@ -171,7 +201,7 @@ def plot_slope_eff(path: Path, slopes: Sequence[SlopeRow], options=None) -> Path
     """Fig. stability_slopes, grey points: slopes scaled by the mean effective wind vs the plain ones."""
     if not slopes:
         raise Skip('no stability set could be fitted')
-    eff = getattr(options, 'effective_wind', 'rms')
+    eff = getattr(options, 'effective_wind', 'mean')
     fig, ax = plt.subplots(figsize=(6.5, 4.6))
     shade_bio_band(ax)
     for i, (cfg, ss) in enumerate(preferred(slopes).items()):
