@@ -244,6 +244,7 @@ class DaqNode(Node):
             raise ParameterError('daq_node: backend nidaqmx needs cal_file (the sensor\'s ATI .cal '
                                  'file) to turn gauge volts into forces')
         self.calibration = None
+        self.cal_file = d['cal_file']        # in /diagnostics: where the data came from (issue 26)
         if d['cal_file']:
             try:
                 self.calibration = load_calibration(d['cal_file'])
@@ -532,7 +533,8 @@ class DaqNode(Node):
             'stream_gaps': self.stream_gaps, 'late_blocks': self.late_blocks,
             'faults': h.faults, 'reconnects': h.reconnects,
             'saturated': self.saturation.saturated,
-            'tare_offsets': ' '.join(f'{v:.6g}' for v in self.offsets)}
+            'tare_offsets': ' '.join(f'{v:.6g}' for v in self.offsets),
+            'sensor_serial': self.backend.serial, 'cal_file': getattr(self, 'cal_file', '')}
         if load is not None:
             values['load_fraction'] = ' '.join(f'{v:.3f}' for v in load)
         self.diag.publish('F/T acquisition', level, text, values)
