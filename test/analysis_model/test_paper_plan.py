@@ -7,6 +7,7 @@ import sys
 from collections import Counter, defaultdict
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from flap_sweep.plan import PlanError, parse_plan_text
@@ -118,3 +119,23 @@ def test_grammar_duplicate_frequencies():
         parse_plan_text(BASE + 'frequencies_hz: [2.0]\nexclude: [{replicate: 0}]\n')
     with pytest.raises(PlanError, match='matches no trial'):
         expand(parse_plan_text(BASE + 'frequencies_hz: [2.0]\nexclude: [{replicate: 2}]\n'))
+
+
+@pytest.mark.parametrize('name', ['paper.yaml', 'paper-populate.yaml'])
+def test_the_model_law_over_the_plans_own_points(name):
+    """docs/paper-results.md: the full QSBE model's power law at the plan's flapping wind-on sets
+    (first runs), with the paper's a0 = -0.030/deg, is -0.085 St^1.74 - 0.028 per degree (the
+    paper: -0.082 St^1.77 - 0.028); the README's former -0.076 St^1.66 was another matrix."""
+    from flap_analysis import qsbe
+    from flap_analysis.stability import power_law_fit
+    from flap_common.rig import Rig
+    rig = Rig()
+    plan = load_plan(str(PLANS / name))
+    sets = sorted({(t.wind_speed_mps, t.frequency_hz) for t in expand(plan) if t.wind_speed_mps > 0
+                   and t.frequency_hz > 0 and repeat_and_replicate(t.trial_id)[1] == 1})
+    assert len(sets) == 34          # 3 speeds x 9 frequencies + 7 at 6 m/s (either plan)
+    st = np.array([rig.strouhal(f, u) for u, f in sets])
+    a0 = -0.030 / (math.pi / 180)
+    fit = power_law_fit(st, a0 * np.asarray(qsbe.slope_factor_full(st, rig.amplitude_rad, rig.span_ratio)))
+    deg = math.pi / 180
+    assert (round(fit.a * deg, 3), round(fit.b, 2), round(fit.c * deg, 3)) == (-0.085, 1.74, -0.028)
