@@ -55,8 +55,9 @@ def test_summary_states_both_fits_and_the_readings(paper_run):
     assert 'Power law (half), full QSBE at the same (U, f): d C_M_LE/d alpha = ' in summary
     assert 'Power law (half, no body subtraction), experiment' in summary
     assert 'plain mean of the gliding sets' in summary
-    assert 'small-angle St inside the model' in summary and 'the paper: -0.130 vs -0.12' in summary
-    assert 'RMS over span and cycle' in summary
+    assert 'the printed a0 (0.93 + 3.95 St^2)' in summary and 'the paper: -0.12 vs -0.130' in summary
+    assert 'mean |u_eff| over span and cycle' in summary and 'mean(u_rel' in summary
+    assert '11-63 % with small-angle St inside' in summary
 
 
 def test_both_readings_per_set_in_slopes_csv(paper_run):
