@@ -54,7 +54,7 @@ def feed(live, topic, m, wall):
     elif topic == topics.MOTOR_WINGBEAT:
         live.add_wingbeat(stamp_to_ns(m.header.stamp), int(m.index))
     elif topic == topics.TUNNEL_STATE:
-        live.add_tunnel(stamp_to_ns(m.header.stamp), m.wind_speed_mps, m.air_density_kgpm3)
+        live.add_tunnel(stamp_to_ns(m.header.stamp), m.wind_speed_mps, m.air_density_kgpm3, m.wind_speed_source)
     elif topic == topics.SWEEP_EVENTS:
         live.add_event(stamp_to_ns(m.header.stamp), int(m.event), m.sweep_id, m.spec, wall)
     else:

@@ -118,8 +118,10 @@ class LiveAnalysis:
     def add_wingbeat(self, t_ns: int, index: int) -> None:
         self.assembler.add_wingbeat(t_ns, index)
 
-    def add_tunnel(self, t_ns: int, wind_speed_mps: float, air_density_kgpm3: float) -> None:
-        self.assembler.add_tunnel(t_ns, wind_speed_mps, air_density_kgpm3)
+    def add_tunnel(self, t_ns: int, wind_speed_mps: float, air_density_kgpm3: float,
+                   wind_speed_source: str = '') -> None:
+        """One /tunnel/state; ``wind_speed_source`` as flap-analyze reads it (setpoint flags)."""
+        self.assembler.add_tunnel(t_ns, wind_speed_mps, air_density_kgpm3, wind_speed_source)
         self._latest_tunnel_ns = max(self._latest_tunnel_ns, int(t_ns))
 
     def add_event(self, t_ns: int, event: int, sweep_id: str, spec: Any, wall_s: float) -> None:

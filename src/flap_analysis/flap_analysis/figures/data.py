@@ -23,6 +23,13 @@ class Skip(Exception):
     """This figure cannot be drawn from these data (the message says why)."""
 
 
+def cm_ac_se(s: SlopeRow) -> float:
+    """SE(C_M_AC) as the paper's Fig. moment_NP draws it (per-wingbeat SDs through eq. 13), the
+    regression-based ``cm_ac_se`` where the trials carry no SDs."""
+    v = float(s.extra.get('cm_ac_se_paper', math.nan))
+    return v if math.isfinite(v) else s.cm_ac_se
+
+
 def choose_wind_speed(rows: Sequence[TrialRow]) -> Optional[float]:
     """The nominal U with the most distinct frequencies among wings-on rows (ties: nearest the
     paper's 4 m/s, then the lower)."""
@@ -188,7 +195,7 @@ def plot_vs_st(path: Path, slopes: Sequence[SlopeRow], value: str, err: str, yla
         ss.sort(key=lambda s: s.strouhal)
         st = np.array([s.strouhal for s in ss])
         y = np.array([getattr(s, value) for s in ss])
-        e = np.array([getattr(s, err) for s in ss])
+        e = np.array([cm_ac_se(s) if err == 'cm_ac_se' else getattr(s, err) for s in ss])
         ax.errorbar(st, y, yerr=np.where(np.isfinite(e), e, 0), fmt=MARKERS[i % len(MARKERS)], ms=4,
                     capsize=2, label=f'{cfg}, {"body-subtracted" if sub else "no body subtraction"}')
     ax.set_xlabel(ST_LABEL)
@@ -279,7 +286,7 @@ def plot_moment_np(path: Path, slopes: Sequence[SlopeRow]) -> Path:
             mine = sorted((s for s in ss if s.body_config == cfg), key=lambda s: s.strouhal)
             st = np.array([s.strouhal for s in mine])
             y = np.array([s.cm_ac for s in mine])
-            e = np.array([s.cm_ac_se for s in mine])
+            e = np.array([cm_ac_se(s) for s in mine])
             ax.errorbar(st, y, yerr=np.where(np.isfinite(e), e, 0), fmt=MARKERS[i % len(MARKERS)], ms=4,
                         capsize=2, color='tab:red', label=cfg)
         ax.axhline(0, color='k', lw=0.6)

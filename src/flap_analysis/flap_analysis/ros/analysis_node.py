@@ -130,7 +130,8 @@ class AnalysisNode(Node):
         self.live.add_wingbeat(stamp_to_ns(msg.header.stamp), int(msg.index))
 
     def _on_tunnel(self, msg: TunnelState) -> None:
-        self.live.add_tunnel(stamp_to_ns(msg.header.stamp), msg.wind_speed_mps, msg.air_density_kgpm3)
+        self.live.add_tunnel(stamp_to_ns(msg.header.stamp), msg.wind_speed_mps, msg.air_density_kgpm3,
+                             getattr(msg, 'wind_speed_source', ''))
 
     def _on_event(self, msg: TrialEvent) -> None:
         try:
