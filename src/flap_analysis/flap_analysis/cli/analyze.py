@@ -59,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument('--pitch-inertia', type=float, default=None, metavar='KG_M2',
                        help='pitch moment of inertia of a free flier [kg m^2] for the quasi-static ratio '
                             'f / f_n (calc_nat_freq.m); without it only the stiffness and the inertia '
-                            'below which f / f_n >= 10 are given')
+                            'above which f / f_n >= 10 are given')
     paper.add_argument('--sensor-accuracy-pct-fs', type=float, default=None, metavar='PCT',
                        help='the F/T sensor\'s accuracy from its calibration certificate [%% of full scale] '
                             'for the uncertainty budget (the .cal holds the full scale, not the accuracy; '
