@@ -103,7 +103,7 @@ def test_qsbe_columns_follow_a0_from_the_gliding_sets(analyzed):
         f, u = float(s['frequency_hz']), float(s['wind_speed_mps'])
         assert st == pytest.approx(2 * 0.313 * 0.5 * f / (1.01 * u), rel=1e-6)
         assert float(s['qsbe_full_per_deg']) == pytest.approx(a0 * qsbe.slope_factor_full(st), rel=1e-6)
-        assert float(s['qsbe_reduced_per_deg']) == pytest.approx(a0 * qsbe.slope_factor_reduced(st), rel=1e-6)
+        assert float(s['qsbe_reduced_per_deg']) == pytest.approx(a0 * qsbe.slope_factor_reduced(st, convention='as_plotted'), rel=1e-6)
 
 
 def test_power_law_fit_in_the_summary(analyzed):

@@ -174,6 +174,7 @@ class CampaignProvenance:
     n_simulated: int
     n_not_measured: int
     n_trials: int
+    notes: tuple = ()
 
     @property
     def simulated(self) -> bool:
@@ -188,7 +189,7 @@ class CampaignProvenance:
         return f'SIMULATED DATA ({self.n_simulated} of {self.n_trials} trials: {what})'
 
 
-def summarise(rows: Sequence) -> CampaignProvenance:
+def summarise(rows: Sequence, notes: Sequence[str] = ()) -> CampaignProvenance:
     vals: dict[str, set] = defaultdict(set)
     n_sim = n_nm = 0
     for r in rows:
@@ -198,4 +199,5 @@ def summarise(rows: Sequence) -> CampaignProvenance:
         n_sim += simulated(rec)
         n_nm += not_measured(rec)
     order = list(FIELDS) + ['wind_speed_source']
-    return CampaignProvenance({k: sorted(vals[k]) for k in order if k in vals}, n_sim, n_nm, len(rows))
+    return CampaignProvenance({k: sorted(vals[k]) for k in order if k in vals}, n_sim, n_nm, len(rows),
+                              tuple(notes))

@@ -117,6 +117,7 @@ def _provenance(prov) -> list[str]:
                    '(setpoint / operator_setpoint)')
     out.append('- per trial: trials.csv / trials.mat columns daq_backend, sensor_serial, cal_file, '
                'motor_backend, pitch_backend, fan_backend, wind_speed_source')
+    out += [f'- {n}' for n in getattr(prov, 'notes', ())]
     return out + ['']
 
 

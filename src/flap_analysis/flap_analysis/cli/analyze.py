@@ -130,10 +130,9 @@ def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: boo
             fit_notes.append(f'stability fit failed: {exc}')
     problems += fit_notes
     from ..provenance import attach, read_provenance, summarise
-    prov = read_provenance(list(bags))
-    problems += prov.notes
+    prov = read_provenance(list(bags))       # its notes (e.g. bags without /ft/status) go to summary.md
     rows = attach(rows, prov)
-    provenance = summarise([r for r in rows if r.valid])
+    provenance = summarise([r for r in rows if r.valid], prov.notes)
     from ..drift_correction import read_drift_records
     from ..paper_tables import campaign_tables
     tables = campaign_tables(slopes, fits, campaign.wings_rows() + [r for r in campaign.rows if not r.body_subtracted],
