@@ -47,7 +47,8 @@ class TrialWindow:
     tunnel_source: str               # 'window' | 'before-start' | 'none'
     rig: Rig = field(default_factory=Rig)
     problem: str = ''                # non-empty: the window cannot be reduced (why)
-    wind_not_measured: bool = False  # a state used says wind_speed_source 'setpoint'
+    wind_not_measured: bool = False  # a state used says wind_speed_source 'setpoint' or 'operator_setpoint'
+    wind_sources: str = ''           # the wind_speed_source values of the states used, sorted, ','-joined
     # the hardware trigger (flap_daq /ft/analog), when the bag has one: its edges in the samples'
     # own time placed t_ns and the wingbeats (inside [START, END]); None: no trigger in the window
     trigger_start_ns: Optional[int] = None
@@ -358,7 +359,9 @@ class TrialAssembler:
             else:
                 u, rho, src = float('nan'), float('nan'), 'none'
         return TrialWindow(win.spec, win.sweep_id, win.start_ns, int(win.end_ns), t, w, wb_t, wb_i,
-                           u, rho, len(inside), src, win.rig, wind_not_measured='setpoint' in used,
+                           u, rho, len(inside), src, win.rig,
+                           wind_not_measured=bool({'setpoint', 'operator_setpoint'} & set(used)),
+                           wind_sources=','.join(sorted({u for u in used if u})),
                            trigger_start_ns=trig[0] if trig else None,
                            trigger_end_ns=trig[1] if trig else None)
 
