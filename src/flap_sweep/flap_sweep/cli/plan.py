@@ -82,6 +82,14 @@ def compare(path_a: str, path_b: str, noise: NoiseModel) -> int:
 
 
 def main(argv: Optional[list[str]] = None) -> int:
+    try:
+        return _main(argv)
+    except BrokenPipeError:          # `flap-plan --check plan.yaml | head`
+        sys.stderr.close()
+        return 0
+
+
+def _main(argv: Optional[list[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog='flap-plan', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('plan', nargs='?', help='the plan YAML file')
@@ -156,11 +164,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     for row in _hours_table([('', time_by_kind(plan, trials))]):
         print(row)
     if args.list:
-        try:
-            for i, t in enumerate(trials):
-                print(f'  {i:5d}  {t.describe()}')
-        except BrokenPipeError:       # `flap-plan --list plan.yaml | head`
-            sys.stderr.close()
+        for i, t in enumerate(trials):
+            print(f'  {i:5d}  {t.describe()}')
     return 0
 
 
