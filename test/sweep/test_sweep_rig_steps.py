@@ -205,6 +205,12 @@ def test_set_wind_waits_for_at_setpoint_unless_nothing_is_measured():
                                                       at_setpoint=False, wind_speed_source='pitot'))
     with pytest.raises(rs.StepError, match='the tunnel to reach 4 m/s'):
         drive(rs.set_wind(measured, 4.0), measured, lambda: fresh(measured))
+    silent = make_node(cli_wind=Server(answer), wind_timeout_s=0.5,
+                       tunnel_state=SimpleNamespace(wind_speed_mps=float('nan'), wind_speed_setpoint_mps=4.0,
+                                                    at_setpoint=False, wind_speed_source='pitot',
+                                                    fault='nothing on /tunnel/dynamic_pressure for 2 s'))
+    with pytest.raises(rs.StepError, match='4 m/s: nothing on /tunnel/dynamic_pressure'):
+        drive(rs.set_wind(silent, 4.0), silent, lambda: fresh(silent))     # the step says why
     unmeasured = make_node(cli_wind=Server(answer), wind_timeout_s=60.0,
                            tunnel_state=SimpleNamespace(wind_speed_mps=4.0, wind_speed_setpoint_mps=4.0,
                                                         at_setpoint=False, wind_speed_source='setpoint'))

@@ -25,6 +25,10 @@ def test_each_condition_names_itself():
     assert reasons(motor_age_s=5.0)[0].startswith('motor state stale')
     assert reasons(wind_hold_mps=3.0)[0].startswith('wind out of band: 4.00 m/s')
     assert reasons(wind_hold_mps=4.0, tunnel_age_s=None)[0].startswith('wind out of band')
+    # no measurement: the tunnel's own words say which (issue 22: flap-sweep says why)
+    why = reasons(wind_hold_mps=4.0, wind_speed_mps=float('nan'),
+                  tunnel_fault='nothing on /tunnel/measured_speed for 2 s')[0]
+    assert why.startswith('wind out of band') and 'nothing on /tunnel/measured_speed' in why
     assert reasons(wingbeat_gap_s=2.0, wingbeat_period_s=0.25)[0].startswith('wingbeats stopped')
     assert reasons(wingbeat_gap_s=0.5, wingbeat_period_s=0.25) == ()
     assert len(reasons(ft_saturated=True, motor_mode=3, wind_hold_mps=1.0)) == 3

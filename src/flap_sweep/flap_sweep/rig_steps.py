@@ -91,11 +91,16 @@ def call(p: StepPort, client, request, what: str, timeout_s: float) -> Gen:
     return result
 
 
-def wait_until(p: StepPort, predicate: Callable[[], bool], timeout_s: float, what: str) -> Gen:
+def wait_until(p: StepPort, predicate: Callable[[], bool], timeout_s: float, what: str,
+               why: Optional[Callable[[], str]] = None) -> Gen:
+    """Yield until ``predicate``; past ``timeout_s`` a StepError naming ``what`` (and ``why()``,
+    what the device itself says, when it says anything)."""
     deadline = p.view.now() + timeout_s
     while not predicate():
         if p.view.now() > deadline:
-            raise StepError(f'timed out after {timeout_s:g} s waiting for {what}')
+            reason = why() if why is not None else ''
+            raise StepError(f'timed out after {timeout_s:g} s waiting for {what}'
+                            + (f': {reason}' if reason else ''))
         yield
 
 
@@ -120,7 +125,8 @@ def set_wind(p: StepPort, target: float) -> Gen:
         # wind_source setpoint measures nothing, so at_setpoint never comes: the plan's wind
         # settle time is all there is (flap-analyze marks those trials "wind speed not measured")
         return s.at_setpoint or getattr(s, 'wind_speed_source', '') == 'setpoint'
-    yield from wait_until(p, there, p.cfg.wind_timeout_s, f'the tunnel to reach {target:g} m/s')
+    yield from wait_until(p, there, p.cfg.wind_timeout_s, f'the tunnel to reach {target:g} m/s',
+                          why=lambda: (getattr(v.tunnel, 'fault', '') if v.tunnel is not None else 'no /tunnel/state'))
 
 
 def set_pitch(p: StepPort, target: float) -> Gen:

@@ -120,6 +120,7 @@ class RigView:
             ft_status_age_s=self.age(FT_STATUS), ft_ok=ft.ok if ft else True,
             ft_saturated=ft.saturated if ft else False, ft_message=ft.message if ft else '',
             tunnel_age_s=self.age(TUNNEL), wind_speed_mps=ts.wind_speed_mps if ts else 0.0,
+            tunnel_fault=getattr(ts, 'fault', '') if ts else '',
             motor_age_s=self.age(MOTOR), motor_mode=ms.mode if ms else 0,
             motor_fault=ms.fault if ms else '', wind_hold_mps=wind_hold_mps,
             wingbeat_gap_s=gap, wingbeat_period_s=wingbeat_period_s if gap is not None else 0.0)

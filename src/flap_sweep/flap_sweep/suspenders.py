@@ -32,6 +32,7 @@ class RigSnapshot:
     ft_message: str = ''
     tunnel_age_s: Optional[float] = None
     wind_speed_mps: float = 0.0
+    tunnel_fault: str = ''                     # TunnelState.fault: why the speed is NaN or the fan stopped
     motor_age_s: Optional[float] = None
     motor_mode: int = 0
     motor_fault: str = ''
@@ -120,8 +121,8 @@ def _wind_out_of_band(s: RigSnapshot, lim: Limits) -> Optional[str]:
     if s.tunnel_age_s is None or s.tunnel_age_s > lim.state_stale_s:
         return 'wind out of band: no /tunnel/state'
     if not math.isfinite(s.wind_speed_mps):
-        return ('wind out of band: the tunnel reports no valid wind speed (a stale measurement or a '
-                'fan fault: see /tunnel/state fault, /diagnostics)')
+        why = s.tunnel_fault or 'a stale measurement or a fan fault: see /tunnel/state, /diagnostics'
+        return f'wind out of band: the tunnel reports no valid wind speed ({why})'
     band = lim.plan.wind_band_mps
     if abs(s.wind_speed_mps - s.wind_hold_mps) > band:
         return (f'wind out of band: {s.wind_speed_mps:.2f} m/s vs the trial\'s {s.wind_hold_mps:.2f} m/s '
