@@ -38,9 +38,10 @@ def writer_class(rig: dict):
             vals = dict(header=self._header(t_ns), backend=rig['daq'], sensor_serial=rig['serial'],
                         sample_rate_hz=9000.0, effective_rate_hz=9000.0, samples_total=0, samples_dropped=0,
                         saturated=False, load_fraction=np.zeros(6), ok=True, message='')
-            extra = {k: (np.zeros(6) if k == 'gauge_fraction' else
-                         (0.0 if k == 'min_rate_fraction' else (False if k == 'gauge_saturated' else 0)))
-                     for k in S.__dataclass_fields__ if k not in vals}
+            zero = {'str': '', 'bool': False, 'float': 0.0, 'int': 0}    # by the field's type
+            extra = {k: np.zeros(6) if k == 'gauge_fraction' else zero[f.type]
+                     for k, f in S.__dataclass_fields__.items()
+                     if k not in vals and (k == 'gauge_fraction' or f.type in zero)}
             msg = S(**vals, **extra)
             self._writer.write(self._conns[topics.FT_STATUS], t_ns,
                                bytes(self.store.serialize_cdr(msg, 'flap_msgs/msg/DaqStatus')))
