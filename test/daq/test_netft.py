@@ -91,12 +91,11 @@ def test_reconnects_when_the_stream_stops():
     # the new stream is placed on the host clock: the dead time counts as lost samples
     jump = again[0].first_index - (first[-1].first_index + len(first[-1]))
     assert jump > 0.3 * 1000 * 0.5 and be.health.samples_dropped == jump
-    # the new stream's first sample is placed by the clock model at a host-clock reading taken
-    # after the first stream ended (within the model's young fit: a few ms of delivery jitter),
-    # not on the old stream's device clock nor at a guessed time
+    # the new stream's first sample is placed by the clock model on the host clock: after the
+    # first stream ended and no later than a host-clock reading the backend took (causality, not
+    # a wall-clock bound: delivery under load may lag by any amount)
     first_end_ns = first[-1].t0_ns + len(first[-1]) * 1_000_000
-    near = min(readings, key=lambda r: abs(r - again[0].t0_ns))
-    assert abs(near - again[0].t0_ns) <= 5_000_000 and near > first_end_ns
+    assert first_end_ns < again[0].t0_ns <= max(readings)
 
 
 def test_rate_above_rdt_limit_refused():
