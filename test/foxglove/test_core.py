@@ -32,7 +32,7 @@ def block_bytes(store, stamp_ns, first, w, rate=9000.0, frame='ft_sensor', littl
     H = store.types['std_msgs/msg/Header']
     T = store.types['builtin_interfaces/msg/Time']
     msg = WB(header=H(stamp=T(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9), frame_id=frame),
-             sample_rate_hz=rate, first_index=first,
+             sample_rate_hz=rate, first_index=first, device_rate_hz=rate,
              **{k: np.ascontiguousarray(w[:, i]) for i, k in enumerate(('fx', 'fy', 'fz', 'tx', 'ty', 'tz'))})
     return bytes(store.serialize_cdr(msg, 'flap_msgs/msg/WrenchBlock', little_endian=little))
 
