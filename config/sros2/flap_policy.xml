@@ -18,11 +18,14 @@
             <topic>ft/status</topic>
             <topic>ft/tare_offsets</topic>
             <topic>diagnostics</topic>
+            <topic>ft/analog</topic>
+            <topic>tunnel/dynamic_pressure</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>parameter_events</topic>
             <topic>motor/state</topic>
             <topic>tunnel/state</topic>
+            <topic>sweep/events</topic>
           </topics>
           <services reply="ALLOW">
             <service>~/describe_parameters</service>
@@ -51,6 +54,7 @@
           <topics subscribe="ALLOW">
             <topic>parameter_events</topic>
             <topic>motor/heartbeat</topic>
+            <topic>sweep/events</topic>
           </topics>
           <services reply="ALLOW">
             <service>~/describe_parameters</service>
@@ -79,6 +83,7 @@
             <topic>parameter_events</topic>
             <topic>tunnel/state</topic>
             <topic>diagnostics</topic>
+            <topic>tunnel/measured_speed</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>parameter_events</topic>
@@ -86,6 +91,7 @@
             <topic>tunnel/dynamic_pressure</topic>
             <topic>tunnel/static_pressure</topic>
             <topic>tunnel/temperature</topic>
+            <topic>tunnel/measured_speed</topic>
           </topics>
           <services reply="ALLOW">
             <service>~/describe_parameters</service>
@@ -127,6 +133,7 @@
             <topic>ft/wrench_block</topic>
             <topic>analysis/stability</topic>
             <topic>recorder/trials</topic>
+            <topic>recorder/disk</topic>
           </topics>
           <services reply="ALLOW">
             <service>~/describe_parameters</service>
@@ -163,6 +170,7 @@
             <topic>parameter_events</topic>
             <topic>recorder/trials</topic>
             <topic>diagnostics</topic>
+            <topic>recorder/disk</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>parameter_events</topic>
@@ -180,6 +188,7 @@
             <topic>analysis/stability</topic>
             <topic>diagnostics</topic>
             <topic>ft/wrench_block</topic>
+            <topic>ft/analog</topic>
           </topics>
           <services reply="ALLOW">
             <service>~/describe_parameters</service>
@@ -207,7 +216,6 @@
           </topics>
           <topics subscribe="ALLOW">
             <topic>parameter_events</topic>
-            <topic>ft/wrench</topic>
             <topic>ft/wrench_block</topic>
             <topic>motor/wingbeat</topic>
             <topic>tunnel/state</topic>
@@ -302,6 +310,7 @@
           </topics>
           <topics subscribe="ALLOW">
             <topic>parameter_events</topic>
+            <topic>sweep/status</topic>
           </topics>
           <services reply="ALLOW">
             <service>~/describe_parameters</service>

@@ -5,7 +5,7 @@ from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[2] / 'src'
 # client tools a user runs in a terminal, not rig nodes (a bad message ends only the viewer)
-EXEMPT = {'inbox.py', 'monitor_node.py', 'demo_session.py'}
+EXEMPT = {'inbox.py', 'monitor_node.py', 'demo_session.py', 'sweep_client.py'}
 
 
 def test_no_rig_node_subscribes_past_the_inbox():

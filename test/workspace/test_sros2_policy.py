@@ -144,4 +144,6 @@ def test_every_name_is_a_contract_name_and_every_contract_topic_has_one_publishe
     published = [n for r in rules.values() for n in r['publish'] - COMMON['publish']]
     topic_names = set(published) | {n for r in rules.values() for n in r['subscribe'] - COMMON['subscribe']}
     for name in topic_names - {T.DIAGNOSTICS.lstrip('/')}:
-        assert published.count(name) == 1, f'{name}: {published.count(name)} publishers in the policy'
+        # q comes from the DAQ's pitot input or from the lab's own transducer node: one runs
+        n = 2 if name == T.TUNNEL_DYNAMIC_PRESSURE.lstrip('/') else 1
+        assert published.count(name) == n, f'{name}: {published.count(name)} publishers in the policy'

@@ -19,6 +19,7 @@ TUNNEL_CONFIRM = '/tunnel/confirm'
 TUNNEL_CONFIRM_WIND_SPEED = '/tunnel/confirm_wind_speed'
 TUNNEL_RESET = '/tunnel/reset'
 TUNNEL_DYNAMIC_PRESSURE = '/tunnel/dynamic_pressure'
+TUNNEL_MEASURED_SPEED = '/tunnel/measured_speed'    # a tunnel program's measured speed (Vector3Stamped, x)
 TUNNEL_TEMPERATURE = '/tunnel/temperature'
 TUNNEL_STATIC_PRESSURE = '/tunnel/static_pressure'
 SWEEP_EVENTS = '/sweep/events'

@@ -12,8 +12,9 @@ from __future__ import annotations
 import math
 from typing import Optional
 
+from flap_common.topics import TUNNEL_MEASURED_SPEED
+
 NS = 1_000_000_000
-TUNNEL_MEASURED_SPEED = '/tunnel/measured_speed'
 NEGATIVE_LIMIT_MPS = 0.2     # below minus this the bridge reports nonsense
 
 

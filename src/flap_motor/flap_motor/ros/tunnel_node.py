@@ -36,7 +36,7 @@ from flap_motor.air import AirState
 from flap_motor.backends.abb_fan import AbbConfig, AbbFan
 from flap_motor.fan_calibration import CalibrationError, FanCalibration
 from flap_motor.limits import LimitError, TunnelLimits
-from flap_motor.measured_speed import TUNNEL_MEASURED_SPEED, MeasuredSpeed
+from flap_motor.measured_speed import MeasuredSpeed
 from flap_motor.pitot import PitotWind
 from flap_motor.tunnel import ManualTunnel, SimTunnel
 from flap_motor.tunnel_controller import TunnelController
@@ -53,12 +53,12 @@ class TunnelNode(Node):
                               '(operator sets the fan, confirms via /tunnel/confirm) | abb (the '
                               "lab's ABB drive, Modbus TCP)", choices=('sim', 'manual', 'abb'))
         source = d('wind_source', '', 'what the reported wind speed is: pitot (/tunnel/dynamic_pressure)'
-                   f' | speed (the tunnel program\'s measured speed on {TUNNEL_MEASURED_SPEED}, '
+                   f' | speed (the tunnel program\'s measured speed on {topics.TUNNEL_MEASURED_SPEED}, '
                    'geometry_msgs/Vector3Stamped, vector.x [m/s]) | operator (confirmed value) | '
                    'setpoint (NOT measured) | sim; default sim for backend sim, required otherwise',
                    choices=('', 'sim', 'pitot', 'speed', 'operator', 'setpoint'))
         self.sim_speed = d('sim.publish_measured_speed', False, 'backend sim only: publish the sim '
-                           f'fan\'s speed on {TUNNEL_MEASURED_SPEED} as a tunnel program\'s bridge '
+                           f'fan\'s speed on {topics.TUNNEL_MEASURED_SPEED} as a tunnel program\'s bridge '
                            'would (for wind_source speed on the sim)')
         max_u = declare(self, 'max_wind_speed_mps', 6.0, 'highest freestream speed accepted [m/s] '
                         '(applied at once; refused while the setpoint is above it)', range=(0.1, 6.0),
@@ -110,7 +110,7 @@ class TunnelNode(Node):
             if self.backend_name != 'sim':
                 raise ParameterError(f'tunnel_node: backend {self.backend_name} needs wind_source: '
                                      'pitot (a pitot-static probe on /tunnel/dynamic_pressure), '
-                                     f'speed (the tunnel program\'s speed on {TUNNEL_MEASURED_SPEED}), '
+                                     f'speed (the tunnel program\'s speed on {topics.TUNNEL_MEASURED_SPEED}), '
                                      'operator (the operator confirms the speed) or setpoint '
                                      '(no measurement: trials are marked "wind speed not measured")')
             source = 'sim'
@@ -155,8 +155,8 @@ class TunnelNode(Node):
         self.lease_guard = LeaseGuard(self, self.inbox, self.ctl.heartbeat, self._now_ns, wd)
         sensor = qos_profile_sensor_data   # best effort: matches reliable and best-effort sensors
         self.inbox.subscribe(FluidPressure, topics.relative(topics.TUNNEL_DYNAMIC_PRESSURE), self._on_q, sensor)
-        self.inbox.subscribe(Vector3Stamped, topics.relative(TUNNEL_MEASURED_SPEED), self._on_speed, sensor)
-        self.pub_speed = (self.create_publisher(Vector3Stamped, topics.relative(TUNNEL_MEASURED_SPEED),
+        self.inbox.subscribe(Vector3Stamped, topics.relative(topics.TUNNEL_MEASURED_SPEED), self._on_speed, sensor)
+        self.pub_speed = (self.create_publisher(Vector3Stamped, topics.relative(topics.TUNNEL_MEASURED_SPEED),
                                                 qos.STATE) if self.sim_speed else None)
         self.inbox.subscribe(FluidPressure, topics.relative(topics.TUNNEL_STATIC_PRESSURE), self._on_p, sensor)
         self.inbox.subscribe(Temperature, topics.relative(topics.TUNNEL_TEMPERATURE), self._on_t, sensor)
