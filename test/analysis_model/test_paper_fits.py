@@ -93,9 +93,11 @@ def test_reduced_convention_and_effective_wind_options():
     alphas = np.radians([-8, -4, 0, 4, 8])
     rows = [_trial(f'g{a}', True, 0.0, 4.0, a, -1.6 * a) for a in alphas]
     rows += [_trial(f'f{a}', True, 4.0, 4.0, a, -2.4 * a) for a in alphas]
-    plain = {s.frequency_hz: s for s in stability.fit_sets(rows, RIG)}
-    other = {s.frequency_hz: s for s in stability.fit_sets(rows, RIG, reduced_convention='as_plotted',
-                                                          effective_wind='mean')}
+    plain = {s.frequency_hz: s for s in stability.fit_sets(rows, RIG, reduced_convention='small_angle',
+                                                          effective_wind='rms')}
+    # the default (live and offline alike): what the paper printed
+    other = {s.frequency_hz: s for s in stability.fit_sets(rows, RIG)}
+    assert (stability.PAPER_REDUCED_CONVENTION, stability.PAPER_EFFECTIVE_WIND) == ('as_plotted', 'mean')
     s4 = plain[4.0].strouhal
     assert other[4.0].qsbe_reduced_per_rad == pytest.approx(-1.6 * (c0 + c2 * s4 ** 2))
     assert plain[4.0].qsbe_reduced_per_rad == pytest.approx(-1.6 * (c0 + c2t * s4 ** 2))

@@ -57,7 +57,10 @@ def test_fit_sets_recovers_slopes_a0_and_qsbe_predictions():
     rows = make_set(a0_true, 5.0, f=0.0, u=4.0, noise=1e-3, rng=rng)
     rows += make_set(a0_true + 0.02, 5.0, f=0.0, u=6.0, noise=1e-3, rng=rng)
     rows += make_set(-2.1, 5.5, f=3.0, u=4.0, noise=1e-3, rng=rng)
-    slopes = {(s.wind_speed_mps, s.frequency_hz): s for s in stability.fit_sets(rows, RIG)}
+    # the small-angle reduced model and the RMS effective wind, derived below from first principles
+    # (the defaults, what the paper printed, are checked in test_paper_fits)
+    slopes = {(s.wind_speed_mps, s.frequency_hz): s
+              for s in stability.fit_sets(rows, RIG, reduced_convention='small_angle', effective_wind='rms')}
     assert set(slopes) == {(4.0, 0.0), (6.0, 0.0), (4.0, 3.0)}
     g4, g6, fl = slopes[(4.0, 0.0)], slopes[(6.0, 0.0)], slopes[(4.0, 3.0)]
     for s, truth in ((g4, a0_true), (g6, a0_true + 0.02), (fl, -2.1)):

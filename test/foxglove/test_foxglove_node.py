@@ -159,7 +159,8 @@ def test_channels_schemas_values_preview_rate_and_late_client(graph):
         t_ref = t0 if t_ref is None else t_ref
         t.append((t0 - t_ref) + np.arange(n) * 1e9 / b.sample_rate_hz)
         fz.append(b.fz), ty.append(b.ty)
-        assert b.sample_rate_hz == 9000.0
+        # the device's rate, and the rate on the host timeline (the clock model's, issue 21)
+        assert b.device_rate_hz == 9000.0 and abs(b.sample_rate_hz / 9000.0 - 1) < 0.006
     idx, t, fz, ty = map(np.concatenate, (idx, t, fz, ty))
     assert np.all(np.diff(idx) == 1)
     whole = (idx[0] + (-idx[0]) % 18, idx[-1] - (idx[-1] + 1) % 18)   # complete bins only

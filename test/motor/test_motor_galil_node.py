@@ -159,8 +159,10 @@ def test_allowed_sim_pitch_beside_the_galil_says_so_everywhere():
                   'galil.host': '127.0.0.1', 'galil.port': galil.port, 'watchdog_timeout_s': 0.0}
         with NodeProcess('flap_motor', 'motor_node', params) as node, Probe('simpitch') as probe:
             diags = probe.collect(DiagnosticArray, '/diagnostics', qos.STATE)
-            wait_for(lambda: len(diags) >= 2, 60, 'diagnostics')
-            assert all('SIMULATED PITCH ARM' in d.status[0].message for d in diags)
+            # the motor's own status (the node also reports its lease and its inputs apart)
+            motor = lambda: [d for d in diags if 'wingbeat motor' in d.status[0].name]  # noqa: E731
+            wait_for(lambda: len(motor()) >= 2, 60, 'diagnostics')
+            assert all('SIMULATED PITCH ARM' in d.status[0].message for d in motor())
             resp = probe.call(SetPitch, '/motor/set_pitch', SetPitch.Request(pitch_rad=0.05))
             assert resp.success and 'SIMULATED PITCH ARM' in resp.message
             assert 'SIMULATED PITCH ARM' in node.log()

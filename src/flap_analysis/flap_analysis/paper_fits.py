@@ -26,8 +26,8 @@ class FitOptions:
     a0_weighting: Literal['mean', 'weighted'] = 'mean'             # lab: plain mean of the glides
     # the paper's dashed line a0 (0.93 + 3.95 St^2) in Table 1's St (the 11-63 % gains of its text
     # need 'small_angle'; summary.md reports the gains both ways)
-    reduced_convention: Literal['small_angle', 'as_plotted'] = 'as_plotted'
-    effective_wind: Literal['rms', 'mean'] = 'mean'                # lab: mean(u_rel, "all")
+    reduced_convention: Literal['small_angle', 'as_plotted'] = stability.PAPER_REDUCED_CONVENTION
+    effective_wind: Literal['rms', 'mean'] = stability.PAPER_EFFECTIVE_WIND   # lab: mean(u_rel, "all")
     wind_off_subtract: bool = False
     se_target_per_rad: Optional[float] = None
     pitch_inertia_kgm2: Optional[float] = None                    # for f / f_n (calc_nat_freq.m)

@@ -11,10 +11,9 @@ lab's scripts take it (``a0_weighting='mean'``), or the inverse-variance weighte
 (``a0_weighting='weighted'``). ``a0_mode='per_u'`` uses the gliding set at the same nominal U
 (pooled if missing).
 
-The reduced model's Strouhal convention (``reduced_convention``): ``'small_angle'`` (default)
-evaluates the model with the small-angle St_sa = St theta_m / sin theta_m from Table 1's St, which
+The reduced model's Strouhal convention (``reduced_convention``): ``'small_angle'`` evaluates the model with the small-angle St_sa = St theta_m / sin theta_m from Table 1's St, which
 reproduces the paper's 11-63 % gains; ``'as_plotted'`` uses the paper's printed 0.93 + 3.95 St^2
-with Table 1's St directly (its Fig. stability_slopes curve).
+with Table 1's St directly (its Fig. stability_slopes curve; the default, PAPER_REDUCED_CONVENTION).
 
 Aerodynamic centre: the moment about a point x chords aft of the LE is cm' = cm_le + cn x
 (M' = M + N x, eq. 13). Least squares is linear in the data, so the regression slope of cm' is
@@ -43,6 +42,13 @@ from scipy.optimize import OptimizeWarning, curve_fit
 from flap_analysis import qsbe
 from flap_analysis.records import SlopeRow, TrialRow, replicate_of
 from flap_common.rig import Rig
+
+
+# What flap-analyze and the live campaign use by default: what the paper printed (its dashed
+# line; the grey points divided by mean(u_rel) as the lab's scripts do). One place, so live and
+# offline results are the same numbers.
+PAPER_REDUCED_CONVENTION = 'as_plotted'
+PAPER_EFFECTIVE_WIND = 'mean'
 
 NAN = math.nan
 
@@ -203,8 +209,8 @@ class SetFit:
 
 
 def fit_set(key: tuple, members: list[TrialRow], rig: Rig, *,
-            reduced_convention: Literal['small_angle', 'as_plotted'] = 'small_angle',
-            effective_wind: Literal['rms', 'mean'] = 'rms') -> SetFit:
+            reduced_convention: Literal['small_angle', 'as_plotted'] = PAPER_REDUCED_CONVENTION,
+            effective_wind: Literal['rms', 'mean'] = PAPER_EFFECTIVE_WIND) -> SetFit:
     """Step 1 of ``fit_sets`` for one set of ``group_sets``: everything but a0."""
     _config, _sub, u, f = key
     fit = linear_fit([r.pitch_rad for r in members], [r.cm_le for r in members])
@@ -255,7 +261,7 @@ def slope_row(sf: SetFit, a0: float, se_target: Optional[float] = None, *, a0_mo
 
 
 def check_options(se_target: Optional[float] = None, a0_mode: str = 'pooled', a0_weighting: str = 'mean',
-                  effective_wind: str = 'rms') -> None:
+                  effective_wind: str = PAPER_EFFECTIVE_WIND) -> None:
     """The argument checks of ``fit_sets`` (ValueError naming the bad one)."""
     if a0_mode not in ('pooled', 'per_u'):
         raise ValueError("fit_sets: a0_mode must be 'pooled' or 'per_u'")
@@ -271,8 +277,8 @@ def fit_sets(rows: list[TrialRow], rig: Rig, se_target: Optional[float] = None, 
              a0_mode: Literal['pooled', 'per_u'] = 'pooled',
              wind_tolerance_mps: float = 0.25,
              a0_weighting: Literal['mean', 'weighted'] = 'mean',
-             reduced_convention: Literal['small_angle', 'as_plotted'] = 'small_angle',
-             effective_wind: Literal['rms', 'mean'] = 'rms') -> list[SlopeRow]:
+             reduced_convention: Literal['small_angle', 'as_plotted'] = PAPER_REDUCED_CONVENTION,
+             effective_wind: Literal['rms', 'mean'] = PAPER_EFFECTIVE_WIND) -> list[SlopeRow]:
     """One SlopeRow per (body_config, body_subtracted, nominal U, f) set of valid wings-on rows.
 
     ``se_target`` (per radian) sets ``se_target_met`` when the slope SE is at or below it (needs
