@@ -192,7 +192,8 @@ def test_zero_loss_against_the_real_daq_node(tmp_path):
         assert i1 == i0 + n0, 'the DAQ itself skipped samples'
     # every sample the blocks account for, within the span both topics were recorded over, is in
     # /ft/wrench (the two subscriptions match at slightly different times after start-up)
-    block_stamps = [ns(b.header.stamp) + round(k * 1e9 / fs) for b in blocks for k in range(len(b.fx))]
+    # each block on its own host-timeline rate (the clock model, issue 21)
+    block_stamps = [ns(b.header.stamp) + round(k * 1e9 / b.sample_rate_hz) for b in blocks for k in range(len(b.fx))]
     # the two stamp computations of one sample may differ by a nanosecond of rounding: the span's
     # ends take a quarter of a sample period either way (far from the neighbouring samples)
     tol = 0.25e9 / fs

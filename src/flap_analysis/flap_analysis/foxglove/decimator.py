@@ -1,11 +1,14 @@
 """Block-mean decimation of the F/T stream for /ft/wrench_preview.
 
-Output bins are fixed on the device's sample counter: sample ``i`` (rate ``r``) falls into bin
-``floor(i * p / r)`` for an output rate ``p``, so the preview keeps exactly ``p`` points per
-second of samples even when ``r / p`` is not an integer (bins of 18 or 19 samples, ...).
-Each point is the mean of its bin's samples, stamped at the mean of their sample times. A bin
-that straddles two blocks is completed by the next block; a gap in the counter (or a change
-of rate) closes the open bin with the samples it has.
+Output bins are fixed on the device's sample counter: sample ``i`` (nominal rate ``r``) falls
+into bin ``floor(i * p / r)`` for an output rate ``p``, so the preview keeps exactly ``p`` points
+per second of samples even when ``r / p`` is not an integer (bins of 18 or 19 samples, ...).
+``r`` is the device's nominal rate, taken once (the first block's rate to the nearest Hz): a
+block's ``sample_rate_hz`` is its rate on the host timeline, which the DAQ's clock model moves
+by a few ppm (issue 21), and the bins must not move with it. Each point is the mean of its
+bin's samples, stamped at the mean of their sample times (each block's own stamp and rate). A
+bin that straddles two blocks is completed by the next block; a gap in the counter closes the
+open bin with the samples it has.
 """
 from __future__ import annotations
 
@@ -24,7 +27,7 @@ class BlockMeanDecimator:
         self.out_rate_hz = float(out_rate_hz)
         self._open: Optional[tuple[int, int, np.ndarray, float, int]] = None  # bin, n, sum, tsum, t_ref
         self._next_index: Optional[int] = None
-        self._rate: Optional[float] = None
+        self._bin_rate: Optional[float] = None      # the device's nominal rate [Hz]
 
     def add(self, stamp_ns: int, sample_rate_hz: float, first_index: int, wrench: np.ndarray
             ) -> tuple[np.ndarray, np.ndarray]:
@@ -38,10 +41,12 @@ class BlockMeanDecimator:
         done_w: list[np.ndarray] = []
         if n == 0 or not (sample_rate_hz > 0 and math.isfinite(sample_rate_hz)):
             return np.empty(0, np.int64), np.empty((0, 6))
-        if self._open is not None and (first_index != self._next_index or sample_rate_hz != self._rate):
+        if self._bin_rate is None:
+            self._bin_rate = float(max(1, round(sample_rate_hz)))
+        if self._open is not None and first_index != self._next_index:
             self._close(done_t, done_w)
         idx = first_index + np.arange(n, dtype=np.int64)
-        bins = np.floor(idx * (self.out_rate_hz / sample_rate_hz)).astype(np.int64)
+        bins = np.floor(idx * (self.out_rate_hz / self._bin_rate)).astype(np.int64)
         starts = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
         counts = np.diff(np.r_[starts, n]).astype(np.float64)
         sums = np.add.reduceat(w, starts, axis=0)
@@ -59,7 +64,6 @@ class BlockMeanDecimator:
         done_w.append(sums[:-1] / counts[:-1, None])
         self._open = (int(bins[-1]), int(counts[-1]), sums[-1].copy(), float(tsums[-1]), int(stamp_ns))
         self._next_index = first_index + n
-        self._rate = sample_rate_hz
         return np.concatenate(done_t), np.concatenate(done_w)
 
     def _close(self, done_t: list, done_w: list) -> None:
