@@ -102,9 +102,9 @@ def test_a_node_survives_undecodable_messages_and_reports_them(node, tmp_path):
 
 
 def test_the_recorder_drops_undecodable_messages_and_records_on(tmp_path):
-    """Before: one short /sweep/events message (or /ft/wrench sample) stopped the recorder."""
-    from geometry_msgs.msg import WrenchStamped
-    from flap_msgs.msg import Wingbeat
+    """Before: one short /sweep/events message (or /ft/wrench sample) stopped the recorder; it
+    now takes the samples from /ft/wrench_block (issue 23), where a bad block is dropped too."""
+    from flap_msgs.msg import Wingbeat, WrenchBlock
     bag = tmp_path / 'bag'
     rec = NodeProcess('flap_sweep', 'recorder_node', {'bag_path': str(bag)}, log_dir=tmp_path).start()
     probe = Probe('garbage_probe', events_executor=False)
@@ -112,10 +112,10 @@ def test_the_recorder_drops_undecodable_messages_and_records_on(tmp_path):
         wait_for(lambda: 'recording ' in rec.log() or not rec.alive(), 60, 'the recorder ready line')
         diags = probe.collect(DiagnosticArray, '/diagnostics', qos.STATE)
         for topic, msg_type, profile in [('/sweep/events', TrialEvent, qos.EVENTS),
-                                         ('/ft/wrench', WrenchStamped, qos.SENSOR),
+                                         ('/ft/wrench_block', WrenchBlock, qos.blocks(10.0)),
                                          ('/motor/wingbeat', Wingbeat, qos.EVENTS)]:
             _publish_garbage(probe, topic, msg_type, profile)
-        for topic in ('/sweep/events', '/ft/wrench', '/motor/wingbeat'):
+        for topic in ('/sweep/events', '/ft/wrench_block', '/motor/wingbeat'):
             wait_for(lambda: input_statuses(diags, 'recorder_node') and dropped_on(
                 input_statuses(diags, 'recorder_node')[-1], topic) == len(GARBAGE) or not rec.alive(),
                 30, f'the recorder reporting the drops on {topic}')
@@ -137,4 +137,4 @@ def test_the_recorder_drops_undecodable_messages_and_records_on(tmp_path):
     whole = read_bag(bag)
     events = [m for _, m in whole.get('/sweep/events', [])]
     assert [e.spec.trial_id for e in events] == ['good'], 'garbage must not be written, the good event must'
-    assert not whole.get('/ft/wrench') and not whole.get('/motor/wingbeat')
+    assert not whole.get('/ft/wrench') and not whole.get('/ft/wrench_block') and not whole.get('/motor/wingbeat')

@@ -90,7 +90,7 @@ def run_and_check(rig: FaultRig, during, tmp_path: Path) -> dict:
     assert not bad and len(live) == N_TRIALS, bad
     rig.stop_recorder()
     rows = rig.analyze()
-    assert len(rows) == N_TRIALS and all(r['valid'] in ('True', 'true', '1') for r in rows), rows
+    assert len(rows) == N_TRIALS, rows             # trials.csv holds the valid trials only
     records = rig.journal(SWEEP_ID)
     starts = [r for r in records if r['event'] == 'trial_started']
     assert len(starts) == N_TRIALS, [r.get('reason') for r in records if r['event'] == 'trial_aborted']

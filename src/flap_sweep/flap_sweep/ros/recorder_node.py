@@ -302,6 +302,7 @@ class RecorderNode(Node):
             records, _, gap = self._expand.expand(t0, msg.sample_rate_hz, msg.first_index,
                                                   msg.header.frame_id, wrench)
         except Exception as exc:     # a bad block must not stop the recording
+            self.inbox.drop(self.resolve_topic_name(T.relative(T.FT_BLOCK)), 'undecodable', exc)
             self._bad_blocks += 1
             if self._bad_blocks <= 5 or self._bad_blocks % 100 == 0:
                 self.get_logger().error(f'/ft/wrench_block message {self._bad_blocks} not recorded: {exc}')
