@@ -230,3 +230,24 @@ def test_lost_samples_keep_the_device_clock():
 def test_bad_rate_is_refused():
     with pytest.raises(ValueError, match='rate'):
         ClockModel(0.0)
+
+
+def test_a_reindexed_stream_is_never_stamped_after_it_arrived():
+    """A stream re-indexed from the host clock (a Net F/T reconnect, a re-armed DAQ task) while
+    the published mapping still slews toward the fit: its first sample is stamped no later than
+    its arrival. A start under load (every block 60 ms late) places the first segment late; the
+    prompt blocks that follow move the fit 60 ms earlier, which the stamps only slew toward."""
+    rate, block = 1000.0, 100
+    model = ClockModel(rate)
+    model.start(T0)
+    late = int(0.060 * NS)
+    for k in range(8):                               # 0.8 s of 100-sample blocks
+        first = k * block
+        arrival = T0 + int((first + block - 1) * NS / rate) + (late if k < 5 else 0)
+        model.stamp(first, block, arrival)
+    assert model.status().slew_s < -0.005            # the fit is still ahead of the stamps
+    for host in (T0 + int(1.0 * NS), T0 + int(1.5 * NS) + 1234, T0 + int(3.0 * NS)):
+        i = model.index_at(host)
+        seg = model.segment
+        assert seg.stamp(i) <= host < seg.stamp(i + 1)
+        assert model.estimate_ns(i) < host           # (placing by the fit would be later)

@@ -20,11 +20,18 @@ from flap_common.ros import qos
 
 HERE = Path(__file__).resolve().parent
 FS = 9000.0
+NI_BUFFER_S = 2.0          # nidaqmx_backend's default buffer_s
 
 
 def acquired_rate(a, b) -> float:
     dt = (b.header.stamp.sec - a.header.stamp.sec) + (b.header.stamp.nanosec - a.header.stamp.nanosec) / 1e9
     return (b.samples_acquired - a.samples_acquired) / dt
+
+
+def lag_s(ref, s) -> float:
+    """How far acquisition at status ``s`` is behind the device's rate since status ``ref`` [s]."""
+    dt = (s.header.stamp.sec - ref.header.stamp.sec) + (s.header.stamp.nanosec - ref.header.stamp.nanosec) / 1e9
+    return dt - (s.samples_acquired - ref.samples_acquired) / FS
 
 
 def test_stopped_then_killed_subscriber_never_stalls_acquisition_or_the_blocks():
@@ -57,8 +64,12 @@ def test_stopped_then_killed_subscriber_never_stalls_acquisition_or_the_blocks()
             # acquisition never slowed down, whatever the publisher went through
             seq = [before] + stopped + killed
             assert acquired_rate(seq[0], seq[-1]) > 0.9 * FS
-            for a, b in zip(seq, seq[3:]):                     # 3 s windows, under CPU load
-                assert acquired_rate(a, b) > 0.7 * FS, (a.samples_acquired, b.samples_acquired)
+            # and never fell behind the device by more than a device buffer holds (the NI-DAQmx
+            # backend's 2 s): a starved thread catches up, as on the real device, but a reader
+            # that throttled acquisition would lag more and more (a rate over short windows
+            # measures the machine's scheduling, not this)
+            lag = [lag_s(before, s) for s in seq]
+            assert max(lag) < NI_BUFFER_S, [round(x, 2) for x in lag]
             last = killed[-1]
             assert last.samples_dropped == 0 and last.stream_gaps == 0
             # every acquired sample is published, dropped-and-counted, or still in the ring

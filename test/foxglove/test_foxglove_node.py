@@ -4,6 +4,7 @@ The client reads the advertised channels, checks each ros2msg schema against our
 subscribes, and decodes what arrives with rosbags' CDR decoder, its types parsed from the
 advertised schemas (independent of our code): values equal what the graph published.
 """
+import bisect
 import re
 import socket
 
@@ -92,7 +93,22 @@ def test_channels_schemas_values_preview_rate_and_late_client(graph):
         rig = graph['rig']
         assert got_rig.sensor_serial == rig.sensor_serial and got_rig.chord_m == rig.chord_m
         assert (got_rig.span_m, got_rig.le_offset_m) == (rig.span_m, rig.le_offset_m)
-        client.wait(lambda: len(client.messages.get('/ft/wrench_preview', [])) > 500 * 4, 90, '4 s of preview')
+
+        def stamp_ns(payload, msgtype):
+            h = store.deserialize_cdr(bytes(payload), msgtype).header.stamp
+            return h.sec * 10**9 + h.nanosec
+
+        def previews_the_probe_saw() -> int:
+            """Previews stamped after the probe's first block: the probe may match the DAQ later
+            than the node does (discovery under load), and the values are checked against it."""
+            prev = client.messages.get('/ft/wrench_preview', [])
+            if not graph['blocks'] or not prev:
+                return 0
+            t0 = stamp_ns(graph['blocks'][0], EXPECTED['/ft/wrench_block'])
+            k = bisect.bisect_left(range(len(prev)), t0,
+                                   key=lambda i: stamp_ns(prev[i][1], EXPECTED['/ft/wrench_preview']))
+            return len(prev) - k
+        client.wait(lambda: previews_the_probe_saw() > 500 * 4, 90, '4 s of preview the probe saw samples of')
         # events published while the client is subscribed
         pub_trial = graph['probe'].node.create_publisher(TrialResult, '/analysis/trial_result', qos.EVENTS)
         pub_status = graph['probe'].node.create_publisher(SweepStatus, '/sweep/status', qos.LATCHED)

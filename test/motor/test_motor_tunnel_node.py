@@ -31,7 +31,9 @@ def test_sim_tunnel_spins_up_and_refuses_out_of_range():
         n = len(states)
         node.proc.send_signal(2)
         assert node.wait(20) == 0
-        assert states[-1].wind_speed_mps < 0.5 * 4.0, 'fan ramped down on shutdown'
+        # the states the node published while it ramped down may still be in flight
+        wait_for(lambda: states[-1].wind_speed_mps < 0.5 * 4.0, 10, 'the fan ramped down on shutdown')
+        assert states[-1].wind_speed_setpoint_mps == 0.0
         assert len(states) > n and 'ramping the fan down' in node.log()
 
 

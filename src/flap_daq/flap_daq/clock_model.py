@@ -182,7 +182,13 @@ class ClockModel:
         return int(self._ref or 0) + int(round((self._a + (1.0 + self._b) * d) * 1e9))
 
     def index_at(self, host_ns: int) -> int:
-        """The device sample index the fit places at ``host_ns`` (e.g. to index a re-armed task)."""
+        """The device sample index placed at ``host_ns`` (e.g. to index a re-armed task): the last
+        index the published mapping stamps at or before ``host_ns``, so a re-indexed stream's
+        samples are never stamped after they arrived (the fit may still be slewing: placing by the
+        fit would put them ahead of the host clock by the slew still to come)."""
+        seg = self.segment
+        if seg is not None:
+            return seg.i0 + int(math.floor((int(host_ns) - seg.t0_ns) * seg.rate_hz / 1e9))
         if not self._have_estimate:
             return int(round((host_ns - (self._naive_t0 or host_ns)) * self.rate_hz / 1e9))
         h = (int(host_ns) - int(self._ref)) / 1e9

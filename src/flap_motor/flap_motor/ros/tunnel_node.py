@@ -325,7 +325,9 @@ class TunnelNode(Node):
         deadline = time.monotonic() + self.shutdown_s
         while time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-            if self.backend_name == 'sim' and self._last.at_setpoint:
+            # a state from after the stop (the one before it is at the old setpoint)
+            last = self._last
+            if self.backend_name == 'sim' and last.setpoint_mps == 0.0 and last.at_setpoint:
                 break
             if self.backend_name == 'abb':
                 st = ctl.drive_status
