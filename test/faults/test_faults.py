@@ -109,13 +109,9 @@ def baseline(tmp_path_factory) -> dict[str, dict]:
 VICTIMS = [
     # a dead recorder's shared-memory buffers used to block the DAQ's, then motor_node's
     # publish (the sim's forces come from /motor/state): both publish from their own threads now
-    # KNOWN REGRESSION (2026-12-18, after merging issues 21/23/24): the sweep completes and the
-    # journal is right, but flap-analyze's value for the trial whose window the kill tore is off
-    # (C_L -0.022 vs -0.052 undisturbed). Each branch alone did not show it; the next session
-    # must find it (the recovered segment, the block-fed recorder and the re-listing meet here).
-    pytest.param('recorder', id='recorder', marks=[pytest.mark.daq_fix, pytest.mark.xfail(
-        reason='known regression: the torn trial reduces to a wrong value after the merges of '
-               '2026-12-18; see the closing note', strict=False)]),
+    # the recorder restarts while DDS still lists its dead writer: its confirmations are held,
+    # not refused (flap_sweep.recorder_identity), so the torn trial is redone once
+    pytest.param('recorder', id='recorder', marks=pytest.mark.daq_fix),
     pytest.param('daq', id='daq'),
     pytest.param('motor', id='motor'),
     pytest.param('tunnel', id='tunnel'),

@@ -27,3 +27,24 @@ def test_a_restarted_recorder_is_identified_again():
     r = RecorderIdentity('/recorder_node')
     r.check([('/recorder_node', 'aa')])
     assert r.check([('/recorder_node', 'dd')]) == (True, 'recorder /recorder_node restarted (new writer): identified again')
+
+
+def test_a_restart_while_the_dead_writer_lingers_is_held_then_believed():
+    r = RecorderIdentity('/recorder_node')
+    r.check([('/recorder_node', 'aa')])
+    both = [('/recorder_node', 'aa'), ('/recorder_node', 'dd')]     # kill -9: 'aa' lingers
+    assert not r.check(both)[0] and r.restart_in_progress(both)
+    assert r.settle(both) is None
+    assert r.settle([('/recorder_node', 'dd')]) is True                # DDS dropped the dead one
+    assert r.check([('/recorder_node', 'dd')]) == (True, '')
+
+
+def test_held_confirmations_are_refused_when_it_was_not_a_restart():
+    r = RecorderIdentity('/recorder_node')
+    r.check([('/recorder_node', 'aa')])
+    both = [('/recorder_node', 'aa'), ('/recorder_node', 'ee')]
+    assert r.restart_in_progress(both)
+    assert r.settle([('/recorder_node', 'aa')]) is False               # the other writer left
+    assert not r.restart_in_progress([('/recorder_node', 'aa'), ('/stranger', 'ee')])
+    assert r.settle([('/stranger', 'ee')]) is False
+    assert not RecorderIdentity('/recorder_node').restart_in_progress(both)   # none identified yet

@@ -196,6 +196,37 @@ def test_the_window_check_wants_samples_throughout_and_the_recorder_confirmation
     assert facts['complete'] is True and facts['recorded'] is True
 
 
+def test_a_confirmation_held_while_the_recorder_restarts_is_waited_for():
+    """A restarted recorder's confirmation held until DDS drops its dead writer (~20 s, after the
+    recorder timeout): the window waits for it, up to recorder_reidentify_s more, and completes
+    when the held confirmation is believed."""
+    spec = TrialSpec('t', 'half', True, 4.0, 4.0, 0.0, 2, 0.0)
+    w = Window(spec, 10 * NS)
+    for t in (10.1, 10.35, 10.6):
+        w.add_wingbeat(int(t * NS))
+    cnt = SampleCounter()
+    for k in range(4):
+        cnt.add_status((9 + k) * NS, 1000 * k, 1000.0, 1000.0)
+    node = make_node(counter=cnt, data_timeout_s=0.1, recorder_expected=lambda: True,
+                     recorder_timeout_s=10.0, recorder_reidentify_s=30.0,
+                     current_sweep_id=lambda: 's')
+    key = ('s', 't', w.end_ns)
+    node.view.recorder_held.add(key)
+    t0 = node.clock.now()
+
+    def world():                                 # believed 22 s later
+        if node.clock.now() - t0 > 22.0 and key in node.view.recorder_held:
+            node.view.recorder_held.discard(key)
+            node.view.recorder_closed.add(key)
+    facts = drive(rs.verify_window(node, w), node, world, dt=0.05)
+    assert facts['complete'] is True and node.clock.now() - t0 > 22.0
+    node.view.recorder_closed.clear()
+    node.view.recorder_held.add(key)                 # never believed: given up after 10 + 30 s
+    t1 = node.clock.now()
+    facts = drive(rs.verify_window(node, w), node, dt=0.05)
+    assert facts['complete'] is False and 39.0 < node.clock.now() - t1 < 41.0
+
+
 def test_set_wind_waits_for_at_setpoint_unless_nothing_is_measured():
     """A measured wind (pitot, operator, sim) must report at_setpoint; with wind_source setpoint
     nothing is measured, so the echoed setpoint is all the sweep can wait for."""

@@ -46,6 +46,7 @@ class StepConfig:
     data_timeout_s: float = 5.0
     min_sample_fraction: float = 0.25
     recorder_timeout_s: float = 15.0
+    recorder_reidentify_s: float = 30.0      # > DDS's lease on a killed recorder's writer (~20 s)
     rig_mode: str = 'sim'
     block_topic: str = '/ft/wrench_block'
 
@@ -266,7 +267,10 @@ def verify_window(p: StepPort, window: Window) -> Gen:
     if not problems and p.recorder_expected():
         deadline = v.now() + cfg.recorder_timeout_s
         key = (p.current_sweep_id(), window.spec.trial_id, int(end))
-        while key not in v.recorder_closed and v.now() < deadline:
+        # a confirmation held while a restarted recorder is identified again waits for that
+        held_deadline = deadline + cfg.recorder_reidentify_s
+        while key not in v.recorder_closed and (
+                v.now() < deadline or (key in v.recorder_held and v.now() < held_deadline)):
             yield
         recorded = key in v.recorder_closed
         if not recorded:

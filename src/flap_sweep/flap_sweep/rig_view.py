@@ -58,6 +58,7 @@ class RigView:
     counter: SampleCounter = field(default_factory=SampleCounter)
     offset_captures: list = field(default_factory=list)
     recorder_closed: set = field(default_factory=set)    # (sweep_id, trial_id, END stamp ns)
+    recorder_held: set = field(default_factory=set)      # the same, held while the recorder restarts
     _latest: dict = field(default_factory=dict)          # topic -> (message, arrival time [s])
 
     def now(self) -> float:

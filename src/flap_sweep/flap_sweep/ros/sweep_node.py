@@ -298,16 +298,50 @@ class SweepNode(Node):
     def _on_recorder_trial(self, msg: TrialEvent) -> None:
         # only the recorder identified on the graph confirms (a forged confirmation is refused)
         name = self.resolve_topic_name(topics.relative(RECORDER_TRIALS))
-        writers = [(f'{i.node_namespace.rstrip("/")}/{i.node_name}', str(bytes(i.endpoint_gid).hex()))
-                   for i in self.get_publishers_info_by_topic(topics.relative(RECORDER_TRIALS))]
+        writers = self._recorder_writers()
+        key = (msg.sweep_id, msg.spec.trial_id, stamp_to_ns(msg.header.stamp))
         believed, why = self.recorder_identity.check(writers)
+        if not believed and self.recorder_identity.restart_in_progress(writers):
+            if not self.view.recorder_held:
+                self.get_logger().warn(
+                    f'{why}; the identified recorder restarted and DDS still lists its dead writer: '
+                    f'confirmations are held until the graph shows the new writer alone')
+            self.view.recorder_held.add(key)
+            return
         if not believed:
             self.inbox.drop(name, 'rejected', ForgedConfirmation(why))
             return
         if why:
             self.get_logger().info(why)
         self.recorder_seen = True
-        self.view.recorder_closed.add((msg.sweep_id, msg.spec.trial_id, stamp_to_ns(msg.header.stamp)))
+        self.view.recorder_closed.add(key)
+
+    def _recorder_writers(self) -> list[tuple[str, str]]:
+        """(node's full name, writer gid) of every publisher on /recorder/trials."""
+        return [(f'{i.node_namespace.rstrip("/")}/{i.node_name}', str(bytes(i.endpoint_gid).hex()))
+                for i in self.get_publishers_info_by_topic(topics.relative(RECORDER_TRIALS))]
+
+    def _settle_held_confirmations(self) -> None:
+        """Believe or refuse the confirmations held while a restarted recorder's dead writer
+        was still on the graph (recorder_identity)."""
+        if not self.view.recorder_held:
+            return
+        writers = self._recorder_writers()
+        verdict = self.recorder_identity.settle(writers)
+        if verdict is None:
+            return
+        held, self.view.recorder_held = self.view.recorder_held, set()
+        if verdict:
+            self.get_logger().info(f'recorder restarted (new writer): identified again; '
+                                   f'{len(held)} held confirmation(s) believed')
+            self.recorder_seen = True
+            self.view.recorder_closed |= held
+        else:
+            name = self.resolve_topic_name(topics.relative(RECORDER_TRIALS))
+            self.recorder_identity.refused += len(held)
+            self.inbox.drop(name, 'rejected', ForgedConfirmation(
+                f'{len(held)} confirmation(s) held during a presumed recorder restart refused: the '
+                'graph settled without a new recorder writer alone'))
 
     def _on_recorder_disk(self, msg: DiagnosticStatus) -> None:
         self.recorder_disk = disk_space.report_from_msg(msg)
@@ -571,6 +605,7 @@ class SweepNode(Node):
     def _periodic(self) -> None:
         if self.count_publishers(topics.relative(RECORDER_TRIALS)) > 0:
             self.recorder_seen = True
+        self._settle_held_confirmations()
         self._watch_restarts()
         if self.run is not None:
             self._publish_status(self.run)
