@@ -251,3 +251,21 @@ def test_a_reindexed_stream_is_never_stamped_after_it_arrived():
         seg = model.segment
         assert seg.stamp(i) <= host < seg.stamp(i + 1)
         assert model.estimate_ns(i) < host           # (placing by the fit would be later)
+
+
+def test_a_loaded_start_is_slewed_out_without_overshoot():
+    """The first blocks of a start under load arrive 60 ms late, then promptly: the young
+    envelope's hull through them has a slope no crystal has (-12 %); taken as drift it made the
+    stamps overshoot to 65 ms early for tens of seconds. The stamps converge from late, never
+    earlier than the samples were taken."""
+    rate, block = 1000.0, 100
+    model = ClockModel(rate)
+    model.start(T0)
+    errors = []
+    for k in range(400):                             # 40 s
+        first = k * block
+        true_last = T0 + int((first + block - 1) * NS / rate)
+        st = model.stamp(first, block, true_last + (int(0.060 * NS) if k < 5 else 0))
+        errors.append((st[-1] - true_last) / NS)
+    assert min(errors) > -0.001, min(errors)
+    assert errors[-1] < 0.001 and max(errors[100:]) < 0.011

@@ -244,8 +244,13 @@ class ClockModel:
         if len(rows) < 3 or d[-1] - d[0] < 2 * self.bin_s:
             # young: the lower convex hull of every arrival so far (no bins to take minima of yet)
             line = _hull_line(self._young)
-            if line is not None:
+            if line is not None and abs(line[1]) <= self.max_slew:
                 self._a, self._b = line
+            elif line is not None:
+                # a slope no crystal has: early arrivals delayed (a loaded start), not drift; the
+                # line of bounded slope under every arrival (else the stamps overshoot by the delay)
+                self._b = math.copysign(self.max_slew, line[1])
+                self._a = min(yy - self._b * dd for dd, yy in self._young)
             else:
                 self._a = float(np.min(y - self._b * d))
             self._have_estimate = True
