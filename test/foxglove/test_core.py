@@ -27,12 +27,12 @@ def rosbags_store():
     return store
 
 
-def block_bytes(store, stamp_ns, first, w, rate=9000.0, frame='ft_sensor', little=True):
+def block_bytes(store, stamp_ns, first, w, rate=9000.0, frame='ft_sensor', little=True, device_rate=None):
     WB = store.types['flap_msgs/msg/WrenchBlock']
     H = store.types['std_msgs/msg/Header']
     T = store.types['builtin_interfaces/msg/Time']
     msg = WB(header=H(stamp=T(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9), frame_id=frame),
-             sample_rate_hz=rate, first_index=first, device_rate_hz=rate,
+             sample_rate_hz=rate, first_index=first, device_rate_hz=rate if device_rate is None else device_rate,
              **{k: np.ascontiguousarray(w[:, i]) for i, k in enumerate(('fx', 'fy', 'fz', 'tx', 'ty', 'tz'))})
     return bytes(store.serialize_cdr(msg, 'flap_msgs/msg/WrenchBlock', little_endian=little))
 
@@ -45,8 +45,10 @@ def test_block_reader_matches_rosbags_serialization():
         data = block_bytes(store, 1_700_000_000_123_456_789, 12345, w, frame=frame, little=little)
         b = decode_block(data)
         assert b.stamp_ns == 1_700_000_000_123_456_789 and b.first_index == 12345
-        assert b.sample_rate_hz == 9000.0 and b.frame_id == frame
+        assert b.sample_rate_hz == 9000.0 and b.frame_id == frame and b.device_rate_hz == 9000.0
         np.testing.assert_array_equal(b.wrench, w)
+    drifting = decode_block(block_bytes(store, 5, 0, np.ones((3, 6)), rate=9045.0, device_rate=9000.0))
+    assert (drifting.sample_rate_hz, drifting.device_rate_hz) == (9045.0, 9000.0)
     empty = decode_block(block_bytes(store, 5, 0, np.zeros((0, 6))))
     assert empty.wrench.shape == (0, 6)
 
@@ -88,6 +90,16 @@ def test_decimator_keeps_the_rate_when_the_ratio_is_not_an_integer():
     span_s = (t[-1] - t[0]) / 1e9
     assert (len(t) - 1) / span_s == pytest.approx(700.0, rel=1e-3)
     assert np.all(np.diff(t) > 0)
+
+
+def test_decimator_bins_on_the_device_rate_not_the_host_timeline_rate():
+    """A device 0.5 % fast on the host timeline (9045 Hz as mapped, 9000 Hz nominal): the bins
+    stay 18 samples of the device counter; rounding the mapped rate would make them 18.09."""
+    w = np.arange(9000 * 2 * 6, dtype=float).reshape(-1, 6)
+    dec = BlockMeanDecimator(500.0)
+    ms = [dec.add(t0, 9045.0, first, blk, 9000.0)[1] for t0, _, first, blk in blocks_of(w, 900, rate=9045.0)]
+    m = np.concatenate(ms)
+    np.testing.assert_allclose(m, w.reshape(-1, 18, 6).mean(axis=1)[:len(m)], rtol=0, atol=1e-9)
 
 
 def test_decimator_closes_a_bin_at_a_gap():

@@ -3,7 +3,8 @@
 Layout after the 4-byte encapsulation header (alignment relative to the byte after it):
 ``stamp sec:int32 nanosec:uint32, frame_id:(uint32 len incl. NUL, chars), pad to 8,
 sample_rate_hz:float64, first_index:uint64``, then six ``float64[]`` (fx fy fz tx ty tz):
-each ``uint32 count`` (aligned 4) and, when count > 0, the doubles aligned 8.
+each ``uint32 count`` (aligned 4) and, when count > 0, the doubles aligned 8; then
+``device_rate_hz:float64`` (aligned 8; absent in records written before it existed: 0.0).
 """
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ class Block:
     first_index: int
     frame_id: str
     wrench: np.ndarray       # (n, 6) [fx fy fz tx ty tz]
+    device_rate_hz: float = 0.0   # the device's nominal rate (0.0: the record predates the field)
 
 
 def _align(pos: int, n: int) -> int:
@@ -58,9 +60,14 @@ def decode_block(data: bytes) -> Block:
                 raise BlockCdrError(f'{axis}: {count} samples run past the end of the record')
             cols.append(np.frombuffer(body, dtype=o + 'f8', count=count, offset=pos))
             pos = end
+        device_rate = 0.0
+        pos = _align(pos, 8)
+        if pos + 8 <= len(body):
+            (device_rate,) = struct.unpack_from(o + 'd', body, pos)
     except struct.error as exc:
         raise BlockCdrError(f'truncated WrenchBlock record: {exc}') from exc
     n = len(cols[0])
     if any(len(c) != n for c in cols):
         raise BlockCdrError(f'axes of unequal length {[len(c) for c in cols]}')
-    return Block(sec * 1_000_000_000 + nsec, rate, first, frame, np.column_stack(cols).astype(np.float64))
+    return Block(sec * 1_000_000_000 + nsec, rate, first, frame, np.column_stack(cols).astype(np.float64),
+                 device_rate)

@@ -3,9 +3,10 @@
 Output bins are fixed on the device's sample counter: sample ``i`` (nominal rate ``r``) falls
 into bin ``floor(i * p / r)`` for an output rate ``p``, so the preview keeps exactly ``p`` points
 per second of samples even when ``r / p`` is not an integer (bins of 18 or 19 samples, ...).
-``r`` is the device's nominal rate, taken once (the first block's rate to the nearest Hz): a
-block's ``sample_rate_hz`` is its rate on the host timeline, which the DAQ's clock model moves
-by a few ppm (issue 21), and the bins must not move with it. Each point is the mean of its
+``r`` is the device's nominal rate (WrenchBlock.device_rate_hz; for records without it, the
+first block's rate to the nearest Hz), taken once: a block's ``sample_rate_hz`` is its rate on
+the host timeline, which the DAQ's clock model moves by a few ppm (issue 21), and the bins must
+not move with it. Each point is the mean of its
 bin's samples, stamped at the mean of their sample times (each block's own stamp and rate). A
 bin that straddles two blocks is completed by the next block; a gap in the counter closes the
 open bin with the samples it has.
@@ -29,8 +30,8 @@ class BlockMeanDecimator:
         self._next_index: Optional[int] = None
         self._bin_rate: Optional[float] = None      # the device's nominal rate [Hz]
 
-    def add(self, stamp_ns: int, sample_rate_hz: float, first_index: int, wrench: np.ndarray
-            ) -> tuple[np.ndarray, np.ndarray]:
+    def add(self, stamp_ns: int, sample_rate_hz: float, first_index: int, wrench: np.ndarray,
+            device_rate_hz: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Add a block (first sample at ``stamp_ns``, sample k at ``stamp_ns + k / rate``).
 
         Returns int64 stamps [ns] and an (m, 6) array of means of the bins it completed.
@@ -42,7 +43,8 @@ class BlockMeanDecimator:
         if n == 0 or not (sample_rate_hz > 0 and math.isfinite(sample_rate_hz)):
             return np.empty(0, np.int64), np.empty((0, 6))
         if self._bin_rate is None:
-            self._bin_rate = float(max(1, round(sample_rate_hz)))
+            self._bin_rate = (float(device_rate_hz) if device_rate_hz > 0 and math.isfinite(device_rate_hz)
+                              else float(max(1, round(sample_rate_hz))))
         if self._open is not None and first_index != self._next_index:
             self._close(done_t, done_w)
         idx = first_index + np.arange(n, dtype=np.int64)

@@ -140,7 +140,8 @@ class FoxgloveNode(Node):
             self._bad_blocks += 1
             self.inbox.drop(self.resolve_topic_name(topics.relative(topics.FT_BLOCK)), 'undecodable', exc)
             return
-        t, w = self._decimator.add(block.stamp_ns, block.sample_rate_hz, block.first_index, block.wrench)
+        t, w = self._decimator.add(block.stamp_ns, block.sample_rate_hz, block.first_index, block.wrench,
+                                       block.device_rate_hz)
         if len(t) == 0:
             return
         # log time = the point's sample time: the 50 points of a block arrive at once, and a
