@@ -3,6 +3,7 @@
     flap-analyze BAG [BAG...] --out DIR [--rig rig.yaml] [--progress] [--figures paper]
                  [--jobs N | --scheduler tcp://HOST:PORT]
     flap-analyze BAG --mounting          # fit sensor_rpy_rad from a wind-off pitch sweep
+    flap-analyze BAG --phase-calibration # the top of stroke: phase offset and galil.top_counts
 
 BAG: rosbag2 directories, .mcap/.db3 files, or directories of them (split bags are merged in
 time order; several bags, e.g. one per night, form one campaign; the recorder's bags are reduced
@@ -18,11 +19,13 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Optional, Sequence, Union
 
+from flap_common.kinematics import KINEMATICS
 from flap_common.rig import Rig
 
 from ..bagreader import ContractReader
 from ..campaign import Campaign
 from ..parallel import default_jobs, read_campaign
+from ..phase_calibration import LOST_STEP_TOL_DEG
 
 if TYPE_CHECKING:                      # the fits' modules (scipy) load only when used
     from ..paper_fits import FitOptions
@@ -71,6 +74,18 @@ def build_parser() -> argparse.ArgumentParser:
                        help='subtract the matching wind-off (U = 0) trial\'s mean wrench from each wind-on trial')
     p.add_argument('--mounting', action='store_true',
                    help='fit the sensor mounting (sensor_rpy_rad) from a wind-off pitch sweep and print it')
+    cal = p.add_argument_group('phase calibration (the wingbeat motor\'s top of stroke, from wind-off flapping trials)')
+    cal.add_argument('--phase-calibration', action='store_true',
+                     help='fit the offset of the true top of stroke from the wind-off flapping trials, '
+                          'print it and the galil.top_counts line for the rig file, flag lost steps')
+    cal.add_argument('--kinematics', choices=KINEMATICS, default='fourbar',
+                     help='the motor_node kinematics of the recording (default fourbar, the lab\'s)')
+    cal.add_argument('--counts-per-wingbeat', type=float, default=51200.0, metavar='N',
+                     help='galil.counts_per_rev x galil.gear_ratio of the rig file (default 51200)')
+    cal.add_argument('--top-counts', type=float, default=0.0, metavar='N',
+                     help='the galil.top_counts the bag was recorded with (default 0)')
+    cal.add_argument('--lost-step-tol-deg', type=float, default=LOST_STEP_TOL_DEG, metavar='DEG',
+                     help=f'flag trials whose offsets differ by more (default {LOST_STEP_TOL_DEG})')
     p.add_argument('--jobs', type=int, default=None, metavar='N',
                    help='worker processes, one bag segment at a time each (default: the number of cores)')
     p.add_argument('--scheduler', metavar='tcp://HOST:PORT',
@@ -190,6 +205,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         se = args.se_target_per_deg / (math.pi / 180.0)
     if args.mounting:
         return _mounting(args.bags, rig, args.progress)
+    if args.phase_calibration:
+        return _phase_calibration(args, rig)
     if not args.out:
         _warn('--out DIR is required (except with --mounting)')
         return 2
@@ -242,6 +259,33 @@ def _mounting(bags: Sequence[str], rig: Optional[Rig], progress: bool) -> int:
         _warn(f'{exc} (found {alpha.size} wind-off still angles: U = 0 and f = 0 in the trial specs)')
         return 1
     print(fit.report())
+    return 0
+
+
+def _phase_calibration(args, rig: Optional[Rig]) -> int:
+    """--phase-calibration: the offset of the top of stroke from the wind-off flapping trials."""
+    from ..phase_calibration import calibrate
+    if not (math.isfinite(args.counts_per_wingbeat) and args.counts_per_wingbeat > 0):
+        _warn('--counts-per-wingbeat must be a positive number')
+        return 2
+    reader = ContractReader(list(args.bags), rig=rig, progress=args.progress)
+    pooled, per, notes = calibrate((win for _, win in reader.windows()), rig=rig,
+                                   kinematics=args.kinematics, tolerance_deg=args.lost_step_tol_deg)
+    for note in [str(i) for i in reader.issues]:
+        _warn(note)
+    if pooled is None:
+        for note in notes:
+            _warn(note)
+        _warn('no wind-off flapping trial to calibrate from (U = 0, f > 0, wings on): run the plan step '
+              'phase_calibration, or a trial at wind 0 with the wings flapping')
+        return 1
+    print(pooled.report(args.counts_per_wingbeat, args.top_counts))
+    if len(per) > 1:
+        print('per trial (lost steps move the offset between trials):')
+        for f in per:
+            print(f'  {f.trial_ids[0]}: {f.offset_deg:.2f} +- {f.se_deg:.2f} deg, {f.n_wingbeats} wingbeats')
+    for note in notes:
+        _warn(note)
     return 0
 
 
