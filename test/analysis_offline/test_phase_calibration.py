@@ -31,17 +31,33 @@ def synthetic_fz(t: np.ndarray, offset_deg: float, seed: int = 0, noise: float =
     return -0.3 + inertia + drag + gear + rng.normal(0, noise, t.size)
 
 
-def trial(offset_deg: float, n_beats: int = 40, seed: int = 0):
+def fourbar_fz(t: np.ndarray, offset_deg: float, seed: int = 0, noise: float = 0.01) -> np.ndarray:
+    """The same loads for the lab's crank-rocker theta(phi), differentiated numerically in time."""
+    from flap_common.kinematics import theta_fourbar
+    w, h = 2 * np.pi * F, 1e-5
+
+    def theta(tt):
+        return theta_fourbar(w * tt - math.radians(offset_deg), AMP)
+    th = theta(t)
+    thd = (theta(t + h) - theta(t - h)) / (2 * h)
+    s_dd = (np.sin(theta(t + h)) - 2 * np.sin(th) + np.sin(theta(t - h))) / (h * h)
+    rng = np.random.default_rng(seed)
+    return -2 * M_RC * s_dd - K_DRAG * thd * np.abs(thd) * np.cos(th) + rng.normal(0, noise, t.size)
+
+
+def trial(offset_deg: float, n_beats: int = 40, seed: int = 0, model=synthetic_fz):
     t = np.arange(int(n_beats / F * FS)) / FS
     t_ns = np.round(t * 1e9).astype(np.int64)
     wb = np.round(np.arange(n_beats + 1) / F * 1e9).astype(np.int64)
-    return t_ns, synthetic_fz(t, offset_deg, seed), wb
+    return t_ns, model(t, offset_deg, seed), wb
 
 
 @pytest.mark.parametrize('offset', [0.0, 37.0, -150.0, 95.0])
-def test_a_known_offset_is_recovered_with_an_honest_se(offset):
-    t_ns, fz, wb = trial(offset)
-    fit = fit_offset(wingbeat_harmonics(t_ns, fz, wb), AMP, 'sinusoid')
+@pytest.mark.parametrize('kinematics', ['sinusoid', 'fourbar'])
+def test_a_known_offset_is_recovered_with_an_honest_se(offset, kinematics):
+    model = synthetic_fz if kinematics == 'sinusoid' else fourbar_fz
+    t_ns, fz, wb = trial(offset, model=model)
+    fit = fit_offset(wingbeat_harmonics(t_ns, fz, wb), AMP, kinematics)
     assert fit.n_wingbeats == 40
     assert fit.offset_deg == pytest.approx(offset, abs=0.2)
     assert 0 < fit.se_deg < 0.2
@@ -80,8 +96,8 @@ def test_too_few_wingbeats_or_no_flapping_is_a_clear_error():
         fit_offset(wingbeat_harmonics(t_ns, fz, wb), AMP, 'sinusoid')
 
 
-def _window(tid: str, offset: float, seed: int) -> TrialWindow:
-    t_ns, fz, wb = trial(offset, n_beats=20, seed=seed)
+def _window(tid: str, offset: float, seed: int, model=synthetic_fz) -> TrialWindow:
+    t_ns, fz, wb = trial(offset, n_beats=20, seed=seed, model=model)
     w = np.zeros((t_ns.size, 6))
     w[:, 2] = fz
     spec = TrialSpec(tid, 'half', True, 0.0, F, 0.0, 20, 0.0)
@@ -107,3 +123,28 @@ def test_only_wind_off_flapping_trials_with_wings_count():
         'wind_speed_mps', 'air_density_kgpm3', 'n_tunnel_states', 'tunnel_source')])
     pooled, per, notes = calibrate([on], kinematics='sinusoid')
     assert pooled is None and per == []
+
+
+def test_the_plans_calibration_trial_is_the_reference_and_the_others_are_checked_against_it():
+    wins = [_window('phasecal-half-wings-U0.00-f5.00-a+000.000', 12.0, 1), _window('later', 19.0, 2)]
+    pooled, per, notes = calibrate(wins, kinematics='sinusoid')
+    assert pooled.trial_ids == ('phasecal-half-wings-U0.00-f5.00-a+000.000',)
+    assert pooled.offset_deg == pytest.approx(12.0, abs=0.3)
+    assert len(notes) == 1 and "'later'" in notes[0]
+
+
+def test_flap_analyze_rows_carry_the_offset_and_lost_steps_are_a_problem():
+    from flap_analysis.phase_calibration import row_lost_step_notes
+    from flap_analysis.reduction import reduce_trial
+    wins = [_window('a', 30.0, 1, fourbar_fz), _window('b', 30.0, 2, fourbar_fz),
+            _window('c', 41.0, 3, fourbar_fz)]
+    for i, w in enumerate(wins):
+        w.start_ns += i * 10**12
+    rows = [reduce_trial(w, Rig()) for w in wins]
+    assert all(r.valid for r in rows), [r.message for r in rows]
+    # the rows use the lab's fourbar model
+    assert [r.phase_offset_deg for r in rows] == pytest.approx([30.0, 30.0, 41.0], abs=0.3)
+    assert all(0 < r.phase_offset_se_deg < 0.3 for r in rows)
+    notes = row_lost_step_notes(rows)
+    assert len(notes) == 1 and "'b'" in notes[0] and "'c'" in notes[0]
+    assert row_lost_step_notes(rows[:2]) == []

@@ -30,7 +30,9 @@ TRIAL_COLUMNS = ('trial_id', 'body_config', 'wings_attached', 'wind_speed_mps', 
                  'trigger_offset_s', 'trigger_end_offset_s',
                  # appended by issue 26: SE(C_M_AC) the paper's way, replicates, provenance
                  'cn_std', 'n_std', 'replicate', 'wind_speed_source', 'daq_backend', 'sensor_serial',
-                 'cal_file', 'motor_backend', 'pitch_backend', 'fan_backend')
+                 'cal_file', 'motor_backend', 'pitch_backend', 'fan_backend',
+                 # appended by issue 22: the stroke's phase offset of wind-off flapping trials
+                 'phase_offset_deg', 'phase_offset_se_deg')
 PROVENANCE_COLUMNS = ('daq_backend', 'sensor_serial', 'cal_file', 'motor_backend', 'pitch_backend',
                       'fan_backend')
 SLOPE_COLUMNS = ('body_config', 'wind_speed_mps', 'frequency_hz', 'strouhal', 'n_angles',
@@ -78,7 +80,8 @@ def trial_record(row: TrialRow) -> dict:
             'trigger_end_offset_s': row.trigger_end_offset_s,
             'cn_std': row.cn_std, 'n_std': row.n_std, 'replicate': replicate_of(row.trial_id),
             'wind_speed_source': row.wind_speed_source or 'unknown',
-            **{k: (row.provenance or {}).get(k, 'unknown') for k in PROVENANCE_COLUMNS}}
+            **{k: (row.provenance or {}).get(k, 'unknown') for k in PROVENANCE_COLUMNS},
+            'phase_offset_deg': row.phase_offset_deg, 'phase_offset_se_deg': row.phase_offset_se_deg}
 
 
 def slope_record(s: SlopeRow) -> dict:

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Iterable, Optional, Sequence
 
 import numpy as np
@@ -41,6 +42,7 @@ import numpy as np
 from flap_common.kinematics import theta_of_phase
 from flap_common.rig import Rig
 
+PHASE_CALIBRATION_PREFIX = 'phasecal-'   # the trial id of a plan's phase_calibration step
 HARMONICS = (1, 3, 5)
 MIN_WINGBEATS = 4
 LOST_STEP_TOL_DEG = 2.0       # an offset that moves more than this between trials is flagged
@@ -81,6 +83,7 @@ class PhaseFit:
         return '\n'.join(lines)
 
 
+@lru_cache(maxsize=16)
 def templates(amplitude_rad: float, kinematics: str, n: int = _N_TEMPLATE) -> tuple[np.ndarray, np.ndarray]:
     """(I_n, D_n): the complex harmonics (HARMONICS) of the inertia and drag shapes."""
     phi = np.arange(n) * (2 * np.pi / n)
@@ -190,17 +193,40 @@ def window_harmonics(win, rig: Optional[Rig] = None) -> np.ndarray:
     return wingbeat_harmonics(win.t_ns, body[:, 2], win.wingbeat_ns)
 
 
+def trial_offset(win, rig: Optional[Rig] = None, kinematics: str = 'fourbar') -> dict[str, float]:
+    """TrialRow fields ``phase_offset_deg``/``phase_offset_se_deg`` of one window ({} when it is
+    not a wind-off flapping trial with wings or has too few wingbeats to fit)."""
+    if not is_calibration_trial(win.spec):
+        return {}
+    r = rig or win.rig
+    try:
+        fit = fit_offset(window_harmonics(win, r), r.amplitude_rad, kinematics)
+    except ValueError:
+        return {}
+    return {'phase_offset_deg': fit.offset_deg, 'phase_offset_se_deg': fit.se_deg}
+
+
+def row_lost_step_notes(rows: Iterable, tolerance_deg: float = LOST_STEP_TOL_DEG) -> list[str]:
+    """lost_step_notes over TrialRows (in recording order) that carry a phase offset."""
+    fits = [PhaseFit(r.phase_offset_deg, r.phase_offset_se_deg, math.nan, math.nan, 0, math.nan,
+                     (r.trial_id,))
+            for r in sorted(rows, key=lambda r: r.start_ns)
+            if r.valid and math.isfinite(getattr(r, 'phase_offset_deg', math.nan))]
+    return lost_step_notes(fits, tolerance_deg)
+
+
 def calibrate(windows: Iterable, rig: Optional[Rig] = None, kinematics: str = 'fourbar',
               tolerance_deg: float = LOST_STEP_TOL_DEG) -> tuple[Optional[PhaseFit], list[PhaseFit], list[str]]:
-    """(pooled fit, per-trial fits, notes) over the wind-off flapping trials of TrialWindows.
+    """(calibration fit, per-trial fits, notes) over the wind-off flapping trials of TrialWindows.
 
-    A note flags lost steps: per-trial offsets that differ by more than ``tolerance_deg`` (and
+    The calibration fit pools the trials tagged by the plan's ``phase_calibration`` step (trial id
+    starting with PHASE_CALIBRATION_PREFIX) when there are any, else every wind-off flapping
+    trial. A note flags lost steps: per-trial offsets that differ by more than ``tolerance_deg`` (and
     by more than three of their combined standard errors), naming the trials.
     """
     per: list[PhaseFit] = []
-    pooled: list[np.ndarray] = []
+    pooled: list[tuple[str, np.ndarray]] = []
     notes: list[str] = []
-    ids: list[str] = []
     amp = None
     for win in windows:
         if not is_calibration_trial(win.spec):
@@ -214,13 +240,14 @@ def calibrate(windows: Iterable, rig: Optional[Rig] = None, kinematics: str = 'f
         except ValueError as exc:
             notes.append(f'trial {tid!r}: {exc}')
             continue
-        pooled.append(beats)
-        ids.append(tid)
+        pooled.append((tid, beats))
     notes += lost_step_notes(per, tolerance_deg)
-    if not pooled:
+    tagged = [p for p in pooled if p[0].startswith(PHASE_CALIBRATION_PREFIX)]
+    use = tagged or pooled
+    if not use:
         return None, per, notes
     # the pooled fit assumes one offset: with lost steps it is the average and the note says so
-    return fit_offset(np.concatenate(pooled), amp, kinematics, ids), per, notes
+    return fit_offset(np.concatenate([b for _, b in use]), amp, kinematics, [t for t, _ in use]), per, notes
 
 
 def lost_step_notes(fits: Sequence[PhaseFit], tolerance_deg: float = LOST_STEP_TOL_DEG) -> list[str]:

@@ -66,6 +66,10 @@ class TrialRow:
     wind_speed_source: str = ''  # /tunnel/state wind_speed_source of the window (pitot, operator, sim, setpoint, operator_setpoint)
     cn_std: float = math.nan     # std of C_N across wingbeats (as cm_le_std): SE(C_M_AC) through eq. 13
     n_std: int = 0               # how many wingbeats (gliding: 1 s blocks) the stds are over
+    # wind-off flapping trials with wings: where the true top of stroke is after the reported one
+    # (phase_calibration.py, fourbar kinematics) [deg]; moving between trials = lost steps
+    phase_offset_deg: float = math.nan
+    phase_offset_se_deg: float = math.nan
     provenance: dict = field(default_factory=dict, compare=False)   # where the data came from (provenance.py)
 
 

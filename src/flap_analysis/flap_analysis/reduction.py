@@ -219,6 +219,7 @@ def _reduce_wind_off(win: TrialWindow, rig: Rig, name: str) -> TrialRow:
         except _NotAveraged as exc:
             return invalid_row(win, rig, str(exc), wind_off=True, **exc.kw)
         mean = per_beat.mean(axis=0)
+    from .phase_calibration import trial_offset
     return _row(win, rig, n_wingbeats_used=n, wind_off=True,
                 message='wind off (U = 0): mean wrench only, no coefficients',
-                **_wrench_fields(to_body(mean, rig)[0]))
+                **_wrench_fields(to_body(mean, rig)[0]), **trial_offset(win, rig))

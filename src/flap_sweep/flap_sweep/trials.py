@@ -16,6 +16,7 @@ from typing import Iterable
 
 from flap_sweep import steps as st
 from flap_sweep.plan import LOOPS, Plan, PlanError
+from flap_analysis.phase_calibration import PHASE_CALIBRATION_PREFIX
 from flap_sweep.spec import TrialSpec
 
 __all__ = ['TrialSpec', 'count_changes', 'estimate_duration_s', 'expand', 'make_spec', 'repeat_and_replicate',
@@ -103,7 +104,20 @@ def expand(plan: Plan) -> list[TrialSpec]:
         problems.append('exclude: every trial of the matrix is excluded')
     if problems:
         raise PlanError(sorted(set(problems)))
+    if plan.phase_calibration is not None:
+        trials.insert(0, calibration_spec(plan))
     return trials
+
+
+def calibration_spec(plan: Plan) -> TrialSpec:
+    """The plan's phase calibration trial: wind off, wings on, flapping; its id starts with
+    PHASE_CALIBRATION_PREFIX so the analysis knows it for what it is."""
+    cal = plan.phase_calibration
+    body = cal.body_config or plan.body_configs[0]
+    return TrialSpec(
+        trial_id=PHASE_CALIBRATION_PREFIX + trial_id(body, True, 0.0, cal.wingbeat_hz, cal.angle_rad),
+        body_config=body, wings_attached=True, wind_speed_mps=0.0, frequency_hz=cal.wingbeat_hz,
+        pitch_rad=cal.angle_rad, n_wingbeats=cal.wingbeats, duration_s=0.0)
 
 
 def _serpentine(loops: list[list]) -> list[tuple]:

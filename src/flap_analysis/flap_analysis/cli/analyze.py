@@ -137,6 +137,8 @@ def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: boo
     problems += reader.notes
     rows = campaign.all_rows()
     problems += campaign.notes + wind_off_notes
+    from ..phase_calibration import row_lost_step_notes
+    problems += row_lost_step_notes(rows)
     from ..fits import CampaignFits
     slopes = []
     fit_notes: list[str] = []

@@ -103,6 +103,9 @@ class GalilMotor:
         self.cpw = float(counts_per_wingbeat)
         self.enc_cpw = float(encoder_counts_per_wingbeat)
         self.phase_cpw = self.enc_cpw or self.cpw          # counts of the phase source
+        self.phase_source = (f'encoder TP ({self.enc_cpw:g} counts per wingbeat)' if self.enc_cpw else
+                             'open-loop stepper: no encoder; lost steps detected only from data '
+                             '(flap-analyze --phase-calibration)')
         self.top = float(top_counts)
         self.kinematics = kinematics
         self._parks: Sequence[float] = tuple(p / TWO_PI for p in midstroke_phases(kinematics))

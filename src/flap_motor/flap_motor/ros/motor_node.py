@@ -480,6 +480,7 @@ class MotorNode(Node):
             'frequency_hz': f'{r.frequency_hz:.4f}', 'setpoint_hz': f'{r.frequency_setpoint_hz:.4f}',
             'pitch_rad': f'{r.pitch_rad:.4f}', 'watchdog_armed': wd.armed,
             'motion_lease_s': f'{self.ctl.backend.lease_s:g}',
+            'phase_source': getattr(self.ctl.backend, 'phase_source', self.backend_name),
             'heartbeat_age_s': f'{wd.age_s(self._now_ns()):.3f}'})
 
     # -- shutdown -----------------------------------------------------------------------------

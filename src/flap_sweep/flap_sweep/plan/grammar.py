@@ -28,16 +28,42 @@ from flap_common.rig import Rig
 from . import matrix
 from .checker import Checker
 from .model import (DEFAULT_ORDER, DRIFT_CORRECTIONS, DRIFT_OFFSETS, DRIFT_POLICIES,
-                    DUPLICATE_ANGLES, LOOPS, MAX_FREQUENCY_HZ, MAX_PLAN_BYTES, MAX_PLAN_VALUES,
-                    MAX_TRIALS, MAX_WIND_SPEED_MPS, TARE_WHEN,
-                    DriftPolicy, Estimate, Plan, PlanError, Settle, Suspenders, TarePolicy)
+                    DUPLICATE_ANGLES, LOOPS, MAX_ABS_PITCH_DEG, MAX_FREQUENCY_HZ, MAX_PLAN_BYTES,
+                    MAX_PLAN_VALUES, MAX_TRIALS, MAX_WIND_SPEED_MPS, TARE_WHEN,
+                    DriftPolicy, Estimate, PhaseCalibration, Plan, PlanError, Settle, Suspenders,
+                    TarePolicy)
 
 _TOP_KEYS = {
     'name', 'body_configs', 'wings', 'wind_speeds_mps', 'frequencies_hz', 'angles_deg',
     'n_wingbeats', 'gliding_window_s', 'order', 'settle', 'tare', 'drift', 'suspenders',
     'estimate', 'rig', 'early_stop', 'spin_down_between_trials', 'serpentine', 'wind_off_at_end',
-    'exclude', 'duplicate_angles', 'duplicate_frequencies',
+    'exclude', 'duplicate_angles', 'duplicate_frequencies', 'phase_calibration',
 }
+PHASE_CALIBRATION_KEYS = {'wingbeat_hz', 'wingbeats', 'angle_deg', 'body_config'}
+
+
+def _phase_calibration(c: Checker, data: Mapping, bodies: list) -> 'PhaseCalibration | None':
+    """``phase_calibration: {wingbeat_hz, wingbeats, angle_deg, body_config}`` (all optional;
+    ``true`` takes the defaults): one wind-off flapping trial with the wings on, run first."""
+    value = data.get('phase_calibration')
+    if value is None or value is False:
+        return None
+    if value is True:
+        value = {}
+    if not isinstance(value, Mapping):
+        c.add('phase_calibration', f'must be true or a mapping of {sorted(PHASE_CALIBRATION_KEYS)}, got {value!r}')
+        return None
+    c.unknown_keys(value, PHASE_CALIBRATION_KEYS, 'phase_calibration.')
+    d = PhaseCalibration()
+    f = c.number(value, 'wingbeat_hz', d.wingbeat_hz, 'phase_calibration.', lo=0.0, hi=MAX_FREQUENCY_HZ,
+                 lo_open=True)
+    n = c.number(value, 'wingbeats', d.wingbeats, 'phase_calibration.', lo=8, hi=100000, integer=True)
+    a = c.number(value, 'angle_deg', 0.0, 'phase_calibration.', lo=-MAX_ABS_PITCH_DEG, hi=MAX_ABS_PITCH_DEG)
+    body = value.get('body_config')
+    if body is not None and body not in bodies:
+        c.add('phase_calibration.body_config', f'{body!r} is not one of the plan\'s body_configs {bodies}')
+        body = None
+    return PhaseCalibration(wingbeat_hz=float(f), wingbeats=int(n), angle_rad=math.radians(a), body_config=body)
 
 
 def _keys_as_text(value: Any) -> Any:
@@ -179,6 +205,7 @@ def parse_plan(data: Any, source: str = 'plan') -> Plan:
     spin_down = c.boolean(data, 'spin_down_between_trials', True, '')
     serpentine = c.boolean(data, 'serpentine', False, '')
     wind_off_at_end = c.boolean(data, 'wind_off_at_end', True, '')
+    phase_cal = _phase_calibration(c, data, bodies)
 
     if c.problems:
         raise PlanError(c.problems, source)
@@ -189,7 +216,8 @@ def parse_plan(data: Any, source: str = 'plan') -> Plan:
                 settle=settle, tare=tare, drift=drift, suspenders=suspenders, estimate=estimate,
                 rig=rig, early_stop=early_stop, spin_down_between_trials=spin_down, serpentine=serpentine,
                 wind_off_at_end=wind_off_at_end, digest=_digest(data), wingbeats_by_hz=by_hz,
-                exclude=tuple(exclude), duplicate_angles=duplicates, duplicate_frequencies=dup_freqs)
+                exclude=tuple(exclude), duplicate_angles=duplicates, duplicate_frequencies=dup_freqs,
+                phase_calibration=phase_cal)
 
 
 def _count_values(data: Any, limit: int) -> int:

@@ -107,6 +107,18 @@ class Estimate:
     overhead_s: float = 0.5          # service calls and messaging per step
 
 
+
+
+@dataclass(frozen=True)
+class PhaseCalibration:
+    """A wind-off flapping trial (wings on) run first, tagged as the phase calibration: its
+    inertial load gives the offset of the true top of stroke (flap-analyze --phase-calibration)."""
+    wingbeat_hz: float = 4.0
+    wingbeats: int = 40
+    angle_rad: float = 0.0
+    body_config: Optional[str] = None    # None: the plan's first body config
+
+
 @dataclass(frozen=True)
 class Exclusion:
     """Trials matching every given condition are left out of the matrix (None: any value)."""
@@ -155,6 +167,7 @@ class Plan:
     exclude: tuple[Exclusion, ...] = ()
     duplicate_angles: str = 'error'
     duplicate_frequencies: str = 'error'   # 'repeat': a frequency listed again is a replicate set (-v2)
+    phase_calibration: Optional[PhaseCalibration] = None   # a calibration trial before the matrix
 
     @property
     def rig_or_default(self) -> Rig:
