@@ -14,6 +14,8 @@ TRIPPING = {   # a snapshot field change that trips each suspender of SUSPENDERS
     'motor state stale': dict(motor_age_s=9.0), 'motor FAULT': dict(motor_mode=3),
     'motor ESTOP': dict(motor_mode=4), 'wind out of band': dict(wind_hold_mps=2.0),
     'wingbeats stopped': dict(wingbeat_gap_s=5.0, wingbeat_period_s=0.5),
+    'wind not measured': dict(wind_speed_mps=float('nan'),
+                              tunnel_fault='no wind measurement yet: nothing on /tunnel/dynamic_pressure'),
 }
 
 

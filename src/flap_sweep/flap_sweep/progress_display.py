@@ -27,6 +27,8 @@ _WAITING_FOR = (
     ('motor state stale', 'a fresh /motor/state from motor_node'),
     ('motor FAULT', 'the motor fault to be cleared (/motor/reset)'),
     ('motor ESTOP', 'the e-stop to be released and cleared (/motor/reset)'),
+    ('wind not measured', 'the wind measurement named above to publish (the tunnel reports no speed '
+     'without it)'),
     ('wind out of band', "the wind back within the band around the trial's speed"),
     ('wingbeats stopped', '/motor/wingbeat again (is the wing motor turning?)'),
 )

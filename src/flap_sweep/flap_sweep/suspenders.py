@@ -13,6 +13,7 @@ A new suspender: write its predicate (snapshot, limits) -> reason or None, and a
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from typing import Callable, Iterable, Optional
 
@@ -130,6 +131,28 @@ def _wind_out_of_band(s: RigSnapshot, lim: Limits) -> Optional[str]:
     return None
 
 
+_NO_MEASUREMENT = ('no wind measurement yet', 'wind measurement stale')
+_WHO_PUBLISHES = {
+    'dynamic_pressure': 'the pressure transducer (daq_node pitot.channel) or its node',
+    'measured_speed': "the tunnel program's bridge (docs/rig.md: the measured-speed topic)",
+}
+
+
+def _wind_not_measured(s: RigSnapshot, lim: Limits) -> Optional[str]:
+    """The tunnel measures its wind (wind_source pitot or speed) and nothing publishes it: no
+    step can finish (not even wind off: the tunnel cannot confirm 0 m/s), so hold, naming it."""
+    if s.tunnel_age_s is None or s.tunnel_age_s > lim.state_stale_s or math.isfinite(s.wind_speed_mps):
+        return None
+    fault = s.tunnel_fault
+    if not fault.startswith(_NO_MEASUREMENT):
+        return None
+    m = re.search(r'(/\S*(dynamic_pressure|measured_speed))', fault)
+    topic, kind = (m.group(1), m.group(2)) if m else ('the wind measurement topic', '')
+    who = _WHO_PUBLISHES.get(kind, 'the node that measures the wind')
+    return (f'wind not measured: {fault.split(" (")[0]}: start {who} publishing {topic}, '
+            'or restart tunnel_node with wind_source:=operator (an operator confirms each speed)')
+
+
 def _wingbeats_stopped(s: RigSnapshot, lim: Limits) -> Optional[str]:
     if s.wingbeat_gap_s is not None and s.wingbeat_period_s > 0:
         if s.wingbeat_gap_s > max(1.0, lim.wingbeat_timeout_periods * s.wingbeat_period_s):
@@ -159,6 +182,11 @@ WIND_OUT_OF_BAND = Suspender(
     'wind out of band', _wind_out_of_band, wind_off=False, resume_s=None,
     justification='while a trial holds the wind, its speed must stay within suspenders.wind_band_mps '
                   '(no /tunnel/state or no valid speed counts as out of band)')
+WIND_NOT_MEASURED = Suspender(
+    'wind not measured', _wind_not_measured, wind_off=False, resume_s=None,
+    justification='wind_source pitot or speed with nothing publishing the measurement: the tunnel '
+                  'reports no speed, so no trial (wind off included) can confirm its wind; repeating '
+                  'MAKE_SAFE / SET_WIND would only wear the rig: hold until the measurement arrives')
 WINGBEATS_STOPPED = Suspender(
     'wingbeats stopped', _wingbeats_stopped, wind_off=False, resume_s=None,
     justification='an open flapping window without wingbeats for 3 periods (at least 1 s) never closes')
@@ -172,7 +200,7 @@ UNKNOWN = Suspender(
 
 # checked in this order; the reasons come out in it
 SUSPENDERS: tuple[Suspender, ...] = (SENSOR_STALE, SENSOR_SATURATED, MOTOR_STALE, MOTOR_FAULTED,
-                                     MOTOR_ESTOPPED, WIND_OUT_OF_BAND, WINGBEATS_STOPPED)
+                                     MOTOR_ESTOPPED, WIND_NOT_MEASURED, WIND_OUT_OF_BAND, WINGBEATS_STOPPED)
 
 
 def check(s: RigSnapshot, limits: Limits, suspenders: Iterable[Suspender] = SUSPENDERS) -> tuple[Trip, ...]:
