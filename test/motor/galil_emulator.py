@@ -28,7 +28,7 @@ models one the lab's MATLAB left jogging an axis). ``SB n``/``CB n`` set and cle
 ``MG`` prints a list of operands (_TDn, _RPn, _TPn, _TSn, _SCn, _BGn, @IN[n]). ``CW1`` sets the
 MSB of unsolicited characters (``unsolicited`` sends an embedded program's MG text).
 Test controls: drop the connections, go offline, trip a limit switch, an amplifier fault, a
-digital input.
+digital input, turn the linkage by hand (only with the motor off: an energised axis holds).
 """
 from __future__ import annotations
 
@@ -94,6 +94,7 @@ class Axis:
     hist: deque = field(default_factory=deque)    # (t, rp) for the step smoothing delay
     td_val: float = 0.0
     stopped_at: float = 0.0         # emulator time the profiler last came to rest
+    by_hand: float = 0.0            # counts the linkage was turned by hand (motor off only)
 
     @property
     def stepper(self) -> bool:
@@ -246,6 +247,21 @@ class GalilEmulator:
     def clients(self) -> int:
         with self._lock:
             return len(self._conns)
+
+    def turn_by_hand(self, axis: str, counts: float) -> bool:
+        """Someone turns the linkage. An energised axis holds (a stepper at rest keeps its
+        holding current, LC); with the motor off (MO: "useful for positioning the motors by
+        hand") it turns, and a stepper's TD/RP do not see it (no encoder: a lost step); a fitted
+        encoder's TP does. True if it turned."""
+        with self._lock:
+            self._update()
+            a = self.axes[axis]
+            if a.servo or a.profiling:
+                return False
+            a.by_hand += counts
+            if a.stepper and a.encoder:
+                a.enc_pos += counts
+            return True
 
     def set_input(self, n: int, value: int) -> None:
         with self._lock:

@@ -305,7 +305,9 @@ def test_unsolicited_program_output_does_not_break_framing(emu):
     m.close()
 
 
-def test_estop_input_latches_estop_stops_and_switches_the_motor_off(emu):
+def test_estop_input_latches_estop_stops_and_keeps_the_axis_energised(emu):
+    """The e-stop decelerates and holds: no MO (the linkage would turn by hand and the stepper
+    lose its phase), no park move; after the reset the next stop parks it at midstroke."""
     m = make_motor(emu, estop_input=3, estop_active_low=True)
     ctl = MotorController(m, MotorLimits(acceleration_hzps=2.0, estop_deceleration_hzps=8.0),
                           Watchdog(0.0))
@@ -317,13 +319,46 @@ def test_estop_input_latches_estop_stops_and_switches_the_motor_off(emu):
     assert len(emu.sent('DCB=')) == 1 and emu.sent('STB'), \
         'the e-stop is ST at the move\'s DC (DC is refused during a position move)'
     tick_until(ctl, lambda t: not t.reading.moving, 30, 'stopped')
-    tick_until(ctl, lambda t: not emu.axis('B').servo, 30, 'motor off')
+    for _ in range(20):
+        ctl.tick(now())
     after = emu.sent()[emu.sent().index('STB'):]
+    assert 'MOB' not in after and emu.axis('B').servo, 'energised at rest after the e-stop'
+    assert not emu.turn_by_hand('B', 5000), 'the energised stepper holds the linkage'
     assert not [c for c in after if c.startswith(('PRB=', 'BGB'))], 'no park after an e-stop'
+    assert ctl.stop(now())[0]                # /motor/stop while ESTOP: still nothing moves
+    ctl.tick(now())
+    assert not [c for c in emu.sent()[emu.sent().index('STB'):] if c.startswith(('PRB=', 'BGB'))]
     assert not ctl.reset(now())[0], 'no reset while the e-stop input is active'
     emu.set_input(3, 1)
     tick_until(ctl, lambda t: not t.reading.estop_input, 30, 'released')
     assert ctl.reset(now())[0]
+    stopped_at = emu.axis('B').td_val
+    assert ctl.set_wingbeat(now(), 0.0)[0]   # the gliding trial after the reset: park first
+    tick_until(ctl, lambda t: m._state == 'parking', 30, 'the park move after the reset')
+    r = tick_until(ctl, lambda t: m._state == 'idle' and not t.reading.moving, 60, 'parked').reading
+    assert min(abs(r.phase_rad - p) for p in midstroke_phases('fourbar')) < 2 * 2 * math.pi / CPW
+    assert emu.axis('B').td_val > stopped_at and emu.axis('B').servo, 'parked forward, energised'
+    assert emu.refused() == []
+    m.close()
+    assert emu.sent()[-1] == 'MOB' and not emu.axis('B').servo, 'motor off at the end of the run'
+    assert emu.turn_by_hand('B', 5000), 'only now can the linkage be turned by hand'
+
+
+def test_a_fault_stops_without_a_park_and_switches_the_motor_off(emu):
+    """After a fault the lab's clean-up (galil_clear.dmc: ST; MO)."""
+    m = make_motor(emu)
+    ctl = MotorController(m, MotorLimits(acceleration_hzps=4.0), Watchdog(0.0))
+    assert ctl.set_wingbeat(now(), 2.0)[0]
+    tick_until(ctl, lambda t: t.mode == Mode.RUNNING, 30, 'RUNNING')
+    emu.trip_limit('B', forward=True)
+    tick_until(ctl, lambda t: t.mode == Mode.FAULT, 30, 'FAULT on the limit switch')
+    tick_until(ctl, lambda t: not emu.axis('B').servo, 30, 'motor off after the fault')
+    sent = emu.sent()
+    last_mo = len(sent) - 1 - sent[::-1].index('MOB')
+    assert not [c for c in sent[sent.index('STB'):] if c.startswith(('PRB=', 'BGB'))], 'no park after a fault'
+    assert ctl.stop(now())[0]                # /motor/stop in FAULT: nothing moves
+    ctl.tick(now())
+    assert not [c for c in emu.sent()[last_mo:] if c.startswith(('PRB=', 'BGB', 'SHB'))]
     assert emu.refused() == []
     m.close()
 

@@ -107,14 +107,17 @@ def test_lab_rig_run_and_faults_against_the_emulators():
             wait_for(lambda: call(Trigger, '/motor/reset', Trigger.Request()).success, 60,
                      'reset once the AKD limit is clear')
 
-            # the hardware e-stop input: ESTOP, stopped, motor off; reset once released
+            # the hardware e-stop input: ESTOP, stopped, energised; reset once released
             assert call(SetWingbeat, '/motor/set_wingbeat',
                         SetWingbeat.Request(frequency_hz=2.0)).success
             wait_for(lambda: states[-1].mode == WingState.RUNNING, 60, 'RUNNING before the e-stop')
             galil.set_input(5, 0)
             wait_for(lambda: states[-1].mode == WingState.ESTOP, 60, 'ESTOP from input 5')
             assert 'e-stop input' in states[-1].fault
-            wait_for(lambda: not galil.axis('B').servo, 60, 'MO once the wings stopped')
+            wait_for(lambda: not galil.axis('B').profiling and states[-1].frequency_hz == 0.0, 60,
+                     'the wings stopped')
+            assert galil.axis('B').servo and not galil.turn_by_hand('B', 1000), \
+                'the e-stop keeps the stepper energised (no MO: the linkage would turn by hand)'
             assert not call(Trigger, '/motor/reset', Trigger.Request()).success
             galil.set_input(5, 1)
             wait_for(lambda: call(Trigger, '/motor/reset', Trigger.Request()).success, 60,

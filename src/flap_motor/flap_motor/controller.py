@@ -165,8 +165,8 @@ class MotorController:
         self.watchdog.disarm()
         self._logs.append(('error', f'FAULT: {text}; stopping the wings (no parking move, '
                                     'motor off once stopped)'))
-        try:   # the stop without any further motion: the e-stop path at the normal rate
-            self.backend.estop(t_ns, self.limits.acceleration_hzps)
+        try:   # the stop without any further motion (a backend's fault_stop: then motor off)
+            getattr(self.backend, 'fault_stop', self.backend.estop)(t_ns, self.limits.acceleration_hzps)
         except Exception as exc:
             self._logs.append(('error', f'stop after the fault failed too: {exc}; CUT MOTOR POWER'))
         return f'FAULT: {text}'

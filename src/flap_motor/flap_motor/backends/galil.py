@@ -19,6 +19,13 @@ Follows the command reference, not habit:
 - Parking on midstroke is a ``PR`` move too. ``SH``/``MO``/``PR``/``BG``/``DP`` only at rest,
   and "at rest" is ``_TD == _RP`` with the moving bit clear (``KS`` smoothing emits the last
   steps after ``_BG`` clears).
+- Motor off (``MO``) only where the lab's programs send it: at the end of a run (``close``, the
+  node's shutdown) and after a fault (``fault_stop``, the lab's clean-up ``ST; MO``). The
+  reference: with MO "the controller will continue to monitor the motor position", and it is
+  "useful for positioning the motors by hand": an unpowered linkage moves, and a stepper's TD
+  does not see it (lost steps). So the e-stop decelerates (ST) and keeps the axis energised
+  where it stopped (``LC`` holding current), with no park move; the next command after the reset
+  (``set_frequency``, 0 Hz for a gliding trial) parks it at midstroke, energised.
 - Connect like the lab: ``ST`` (all axes and the program threads: a program left running is
   stopped; ``STB`` would not stop it), then the set-up.
 - Every poll is one query (``MG _TD,_RP,_TS,_SC[,@IN[n]][,_TP]``): a limit switch, an
@@ -130,6 +137,8 @@ class GalilMotor:
         self._state = 'idle'        # idle | run | stopping | parking | recovering
         self._pending: Optional[tuple[float, int]] = None   # (Hz, AC) to begin once at rest
         self._motor_off_pending = False
+        self._no_park = False       # an e-stop or a fault: no motion until the next command
+        self._unparked = False      # at rest where an e-stop/fault left it: park on the next stop
         self._servo_on = False
         self._samples: deque[tuple[int, float]] = deque()
         self._last_sc_fault: Optional[int] = None
@@ -234,6 +243,8 @@ class GalilMotor:
         return lead
 
     def set_frequency(self, t_ns: int, frequency_hz: float, rate_hzps: float) -> None:
+        # a command (the node accepts one only once an ESTOP/FAULT is reset) may move again
+        self._no_park = False
         if frequency_hz == 0.0:
             self.stop(t_ns, rate_hzps)
             return
@@ -287,12 +298,22 @@ class GalilMotor:
         self._ramp_end_ns = int(t_ns + (abs(frequency_hz - f_now) / self._rate + ks_delay) * NS)
 
     def stop(self, t_ns: int, rate_hzps: float) -> None:
-        """Ramp down (at the move's DC), then park at the next midstroke position."""
+        """Ramp down (at the move's DC), then park at the next midstroke position, energised.
+        At rest away from midstroke (after an e-stop and its reset) the park move starts now;
+        after an e-stop or a fault that is not reset nothing moves."""
         self._halt(t_ns, rate_hzps)
 
     def estop(self, t_ns: int, rate_hzps: float) -> None:
         """Stop now (a running move decelerates at its own DC, the only rate the controller
-        takes during a position move); the motor is switched off (MO) once at rest."""
+        takes during a position move), no park move; the axis stays energised where it stops
+        (MO would let the linkage move by hand and lose the phase)."""
+        self._no_park = True
+        self._halt(t_ns, rate_hzps)
+
+    def fault_stop(self, t_ns: int, rate_hzps: float) -> None:
+        """After a fault: the e-stop, then motor off (MO) once at rest, as the lab's clean-up
+        (``galil_clear.dmc``: ST; MO) does."""
+        self._no_park = True
         self._motor_off_pending = True
         self._halt(t_ns, rate_hzps)
 
@@ -305,13 +326,33 @@ class GalilMotor:
             self.client.command(f'ST{ax}')
             self._state = 'stopping'
         elif self._state == 'parking':
-            if self._motor_off_pending:          # e-stop: abandon the park move
+            if self._no_park:                    # e-stop: abandon the park move
                 self.client.command(f'ST{ax}')
                 self._state = 'stopping'
         elif self._state == 'idle':
-            if self._motor_off_pending and self._servo_on:
-                self.client.command(f'MO{ax}')
+            if self._motor_off_pending:
+                if self._servo_on:
+                    self.client.command(f'MO{ax}')
                 self._servo_on, self._motor_off_pending = False, False
+            elif self._unparked and not self._no_park:
+                self._park(self._prev[1])
+
+    def _park(self, pos: float) -> None:
+        """At rest: a PR move forward to the next midstroke, if not there already."""
+        ax = self.axis
+        delta = int(round((self._park_target(pos) - pos) * self.cpw / self.phase_cpw))
+        self._unparked = False
+        if delta < 1:
+            self._state = 'idle'
+            return
+        self._enable()
+        a = self.accel_counts(max(self._rate, self.park_speed_hz))
+        self.client.command(f'AC{ax}={a}')
+        self.client.command(f'DC{ax}={a}')
+        self.client.command(f'SP{ax}={self._speed(self.park_speed_hz)}')
+        self.client.command(f'PR{ax}={delta}')
+        self.client.command(f'BG{ax}')
+        self._state = 'parking'
 
     def _enable(self) -> None:
         if not self._servo_on:
@@ -446,20 +487,12 @@ class GalilMotor:
             if self._servo_on:
                 self.client.command(f'MO{ax}')
             self._state, self._motor_off_pending, self._servo_on = 'idle', False, False
-        elif self._state == 'stopping':
-            delta = int(round((self._park_target(pos) - pos) * self.cpw / self.phase_cpw))
-            if delta >= 1:
-                self._enable()
-                a = self.accel_counts(max(self._rate, self.park_speed_hz))
-                self.client.command(f'AC{ax}={a}')
-                self.client.command(f'DC{ax}={a}')
-                self.client.command(f'SP{ax}={self._speed(self.park_speed_hz)}')
-                self.client.command(f'PR{ax}={delta}')
-                self.client.command(f'BG{ax}')
-                self._state = 'parking'
-            else:
-                self._state = 'idle'
+            self._unparked = True
+        elif self._state == 'stopping' and not self._no_park:
+            self._park(pos)
         else:
+            if self._state == 'stopping':    # an e-stop: energised where it stopped
+                self._unparked = True
             self._state = 'idle'
 
     def _rezero(self, t_ns: int, pos: float) -> None:
@@ -543,5 +576,13 @@ class GalilMotor:
                             self.pitch.setpoint, False, [], fault, hold=hold)
 
     def close(self) -> None:
+        """End of the run, as the lab's programs end (ST B; MO B): motor off if the axis is at
+        rest (MO is refused while moving; the node stops the wings before it closes)."""
+        try:
+            if not self._lost and self._at_rest_now():
+                self.client.command(f'MO{self.axis}')
+                self._servo_on = False
+        except (GalilConnectionError, GalilError):
+            pass                             # closing anyway: the link or the controller is gone
         self.pitch.close()
         self.client.close()
