@@ -5,6 +5,7 @@ true top of stroke that many degrees after the phase motor_node reports. One win
 trial is recorded to a bag by the real graph; ``flap-analyze BAG --phase-calibration`` must give
 the offset back within 1 deg, and the galil.top_counts line that removes it.
 """
+import csv
 import math
 import re
 import subprocess
@@ -76,3 +77,25 @@ def test_the_hidden_stroke_phase_offset_is_recovered_from_one_wind_off_trial(tmp
     assert abs((int(line.group(1)) - top + CPW / 2) % CPW - CPW / 2) <= CPW / 360, proc.stdout
     assert 'LOST STEPS' not in proc.stderr
     assert math.isfinite(off)
+
+
+def test_the_plan_step_records_a_tagged_calibration_trial_that_flap_analyze_reports(tmp_path):
+    """A night that starts with the plan step phase_calibration, then a gliding trial: the
+    tagged trial is the reference, its offset is a trials.csv column, and the gliding trial
+    parks where the reported phase says midstroke."""
+    extra = 'phase_calibration: {wingbeat_hz: 4.0, wingbeats: 24}\ngliding_window_s: 1.0'
+    out = record(tmp_path, 37.0, extra=extra, f=0.0)
+    assert '2 trials completed' in out, out
+    proc = calibrate(tmp_path / 'bag')
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert 'wind-off wingbeats (phasecal-half-wings-U0.00-f4.00-a+00.000)' in proc.stdout, proc.stdout
+    assert offset_of(proc.stdout)[0] == pytest.approx(37.0, abs=1.0)
+    res = tmp_path / 'res'
+    full = subprocess.run([sys.executable, '-m', 'flap_analysis.cli.analyze', str(tmp_path / 'bag'), '--out',
+                           str(res), '--no-figures'], capture_output=True, text=True, timeout=300)
+    assert full.returncode == 0, full.stdout + full.stderr
+    with open(res / 'trials.csv', newline='') as fh:
+        rows = {r['trial_id']: r for r in csv.DictReader(fh)}
+    cal = rows['phasecal-half-wings-U0.00-f4.00-a+00.000']
+    assert float(cal['phase_offset_deg']) == pytest.approx(37.0, abs=1.0)
+    assert cal['wind_off'] == 'true'
