@@ -407,3 +407,16 @@ def test_galil_pitch_arrival_is_tp_within_tolerance_and_sc_not_an_error(emu):
     assert 'stopped at' in r.fault and 'SC=15' in r.fault, r.fault
     assert not r.pitch_settled, 'not settled at a wrong angle'
     m.close()
+
+
+def test_the_diagnostics_say_an_open_loop_stepper_has_no_encoder(emu):
+    m = make_motor(emu)
+    assert m.phase_source.startswith('open-loop stepper: no encoder; lost steps detected only from data')
+    m.close()
+    enc = GalilEmulator(encoders='B')
+    try:
+        m = make_motor(enc, encoder_counts_per_wingbeat=CPW)
+        assert m.phase_source.startswith('encoder TP')
+        m.close()
+    finally:
+        enc.close()

@@ -132,6 +132,9 @@ def test_lab_rig_run_and_faults_against_the_emulators():
             assert abs(states[-1].theta_rad) < 0.01, 'wings parked at midstroke'
             assert galil.refused() == [] and akd.refusals == []
             assert diags and all('SIMULATED PITCH ARM' not in d.status[0].message for d in diags)
+            values = {kv.key: kv.value for d in diags for st in d.status if st.name.endswith('wingbeat motor')
+                      for kv in st.values}
+            assert values.get('phase_source', '').startswith('open-loop stepper: no encoder'), values
     finally:
         galil.close()
         akd.close()
