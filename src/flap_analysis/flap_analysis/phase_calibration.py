@@ -127,10 +127,22 @@ def _design(delta: float, ti: np.ndarray, td: np.ndarray) -> np.ndarray:
 
 
 def _solve(delta: float, y: np.ndarray, w: np.ndarray, ti, td) -> tuple[float, np.ndarray]:
-    x = _design(delta, ti, td) * w[:, None]
-    amp, *_ = np.linalg.lstsq(x, y * w, rcond=None)
-    r = y * w - x @ amp
-    return float(r @ r), amp
+    cost, amp = _scan(np.array([delta]), y, w, ti, td)
+    return float(cost[0]), amp[0]
+
+
+def _scan(deltas: np.ndarray, y: np.ndarray, w: np.ndarray, ti, td) -> tuple[np.ndarray, np.ndarray]:
+    """Weighted least-squares cost and amplitudes (A_i, A_a) at each offset, all at once."""
+    rot = np.exp(-1j * np.outer(deltas, HARMONICS))                  # (m, h)
+    a, b = ti * rot, td * rot
+    x = np.stack([np.concatenate([a.real, a.imag], axis=1),
+                  np.concatenate([b.real, b.imag], axis=1)], axis=2) * w[None, :, None]   # (m, 2h, 2)
+    yw = y * w
+    xtx = np.einsum('mki,mkj->mij', x, x)
+    xty = np.einsum('mki,k->mi', x, yw)
+    amp = np.linalg.solve(xtx, xty[..., None])[..., 0]
+    r = yw[None, :] - np.einsum('mki,mi->mk', x, amp)
+    return np.einsum('mk,mk->m', r, r), amp
 
 
 def fit_offset(beats: np.ndarray, amplitude_rad: float, kinematics: str = 'fourbar',
@@ -150,17 +162,15 @@ def fit_offset(beats: np.ndarray, amplitude_rad: float, kinematics: str = 'fourb
     w = 1.0 / se
     ti, td = templates(amplitude_rad, kinematics)
     grid = np.linspace(-np.pi, np.pi, 721)[:-1]
-    costs = []
-    for d in grid:
-        c, amp = _solve(d, y, w, ti, td)
-        costs.append(c if amp[0] > 0 else np.inf)
+    cost_grid, amp_grid = _scan(grid, y, w, ti, td)
+    costs = np.where(amp_grid[:, 0] > 0, cost_grid, np.inf)
     j = int(np.argmin(costs))
     if not np.isfinite(costs[j]):
         raise ValueError('phase calibration: no offset gives a positive inertia load: is this a '
                          'flapping trial with the wings on?')
     step = grid[1] - grid[0]
     res = minimize_scalar(lambda d: _solve(d, y, w, ti, td)[0], bounds=(grid[j] - step, grid[j] + step),
-                          method='bounded', options={'xatol': 1e-10})
+                          method='bounded', options={'xatol': 1e-9})
     delta = float(res.x)
     cost, amp = _solve(delta, y, w, ti, td)
     # SE from the Jacobian of the weighted residuals in (A_i, A_a, delta)
