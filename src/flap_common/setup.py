@@ -9,6 +9,9 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        # the rig's URDF at the default (identity) mounting; nodes publish it from the rig's
+        # configuration on /robot_description (flap_common.rig_model)
+        ('share/' + package_name + '/urdf', ['urdf/flap_rig.urdf']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

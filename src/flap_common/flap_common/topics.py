@@ -36,6 +36,11 @@ ANALYSIS_TRIAL_RESULT = '/analysis/trial_result'
 ANALYSIS_STABILITY = '/analysis/stability'
 ANALYSIS_STABILITY_TABLE = '/analysis/stability_table'   # latched: the full table
 DIAGNOSTICS = '/diagnostics'
+# the rig model (flap_common.rig_model): URDF, TF and joint states as ROS tools expect them
+ROBOT_DESCRIPTION = '/robot_description'    # std_msgs/String, latched
+JOINT_STATES = '/joint_states'              # sensor_msgs/JointState: pitch, stroke_left, stroke_right
+TF_STATIC = '/tf_static'                    # tf2_msgs/TFMessage, latched
+TF = '/tf'
 
 FT_FRAME = 'ft_sensor'
 

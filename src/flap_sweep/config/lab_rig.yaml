@@ -4,6 +4,16 @@
 #   ros2 run flap_motor motor_node --ros-args --params-file config/lab_rig.yaml
 # Values from the lab's code; what it leaves open is listed in README.md under "confirm on the rig".
 # Keys are /**/<node>: the values apply in any namespace (ros2 launch ... namespace:=rig1).
+# The rig's own configuration, for every node that uses it (motor_node publishes it as the URDF on
+# /robot_description and /tf_static; sweep_node puts it in /rig/description for the analysis).
+# The cell is yawed about 205 deg in the body (cable downstream): measure the mounting once with
+# plans/mounting.yaml and `flap-analyze BAG --mounting`, then put the printed angles here (left at
+# identity [0, 0, 0] until then). A plan's rig: sensor_rpy_rad still overrides it, with a warning.
+# Signs: docs/interfaces.md "Frames and signs".
+/**:
+  ros__parameters:
+    rig.sensor_rpy_rad: [0.0, 0.0, 0.0]   # ft_sensor in body: roll, pitch, yaw (REP 103) [rad]
+    rig.sensor_xyz_m: [0.0, 0.0, 0.0]     # ft_sensor centre in body (origin on the pitch axis) [m]
 /**/daq_node:
   ros__parameters:
     backend: nidaqmx                # NI USB-6341 reading the ATI Gamma IP65's six gauge voltages
@@ -14,11 +24,7 @@
       channels: ai0:5               # Fx, Fy, Fz, Tx, Ty, Tz gauges
       terminal_config: differential
       range_v: 5.0                  # the .cal's OutputRange 10 is the span: +-5 V
-    # The cell is yawed about 205 deg in the body (cable downstream). The mounting is not a
-    # daq_node parameter: /ft/wrench stays in the sensor's axes and the analysis rotates it with
-    # the rig's sensor_rpy_rad. Measure it once with plans/mounting.yaml and
-    # `flap-analyze BAG --mounting`, then put the printed line in the plan's rig section
-    # (left at identity [0, 0, 0] until then).
+    # /ft/wrench stays in the sensor's axes; the mounting (rig.sensor_rpy_rad below) rotates it.
 /**/motor_node:
   ros__parameters:
     backend: galil

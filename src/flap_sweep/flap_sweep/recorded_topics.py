@@ -39,9 +39,15 @@ KNOWN_TOPICS: dict[str, RecordedTopic] = {t.name: t for t in (
     RecordedTopic(T.FT_ANALOG, 'flap_msgs/msg/AnalogBlock', SENSOR),
     # not recorded by default (it duplicates /ft/wrench); add it through the `topics` parameter
     RecordedTopic(T.FT_BLOCK, 'flap_msgs/msg/WrenchBlock', SENSOR),
+    # the rig model (flap_common.rig_model): the bag shows the rig in Foxglove / RViz
+    RecordedTopic(T.ROBOT_DESCRIPTION, 'std_msgs/msg/String', LATCHED),
+    RecordedTopic(T.TF_STATIC, 'tf2_msgs/msg/TFMessage', LATCHED),
+    RecordedTopic(T.JOINT_STATES, 'sensor_msgs/msg/JointState', STATE),
 )}
 
 DEFAULT_TOPICS: tuple[str, ...] = tuple(n for n in KNOWN_TOPICS if n != T.FT_BLOCK)
+# recorded whatever `topics` says: a bag without the frames cannot show (or rotate) anything
+ALWAYS: tuple[str, ...] = (T.ROBOT_DESCRIPTION, T.TF_STATIC)
 
 
 def resolve(names: Iterable[str]) -> list[RecordedTopic]:
@@ -54,4 +60,30 @@ def resolve(names: Iterable[str]) -> list[RecordedTopic]:
         raise ValueError(f'topics listed twice in {names}')
     if not names:
         raise ValueError('no topics to record: give at least one')
-    return [KNOWN_TOPICS[n] for n in names]
+    return [KNOWN_TOPICS[n] for n in names] + [KNOWN_TOPICS[n] for n in ALWAYS if n not in names]
+
+
+def parse_extra(entries: Iterable[str], known_types: dict[str, str]) -> list[tuple[str, str]]:
+    """``extra_topics`` entries -> (topic, type): 'TOPIC:pkg/msg/Name', or 'TOPIC' alone when
+    the graph names its type (``known_types``: topic -> type of its publishers)."""
+    out: list[tuple[str, str]] = []
+    for entry in entries:
+        name, _, msgtype = str(entry).strip().partition(':')
+        name, msgtype = name.strip(), msgtype.strip()
+        if not name.startswith('/') or len(name) < 2:
+            raise ValueError(f'extra_topics entry {entry!r}: give an absolute topic name, '
+                             "'/topic' or '/topic:pkg/msg/Name'")
+        if name in KNOWN_TOPICS:
+            raise ValueError(f'extra_topics entry {entry!r}: {name} is a contract topic; list it '
+                             'in topics instead')
+        if not msgtype:
+            msgtype = known_types.get(name, '')
+            if not msgtype:
+                raise ValueError(f'extra_topics entry {entry!r}: nothing publishes {name} yet, so its '
+                                 f"type is unknown: give it as '{name}:pkg/msg/Name'")
+        if msgtype.count('/') == 1:      # pkg/Name, as ros2 topic info prints it
+            msgtype = msgtype.replace('/', '/msg/')
+        if any(n == name for n, _ in out):
+            raise ValueError(f'extra_topics: {name} listed twice')
+        out.append((name, msgtype))
+    return out

@@ -10,6 +10,7 @@ SENSOR, STATE, EVENTS, LATCHED = 'sensor', 'state', 'events', 'latched'
 PREVIEW_TOPIC = '/ft/wrench_preview'
 WRENCH_TYPE = 'geometry_msgs/msg/WrenchStamped'
 BLOCK_TYPE = 'flap_msgs/msg/WrenchBlock'
+TF_TYPE = 'tf2_msgs/msg/TFMessage'
 
 
 @dataclass(frozen=True)
@@ -38,7 +39,14 @@ FORWARDED: tuple[ChannelSpec, ...] = (
     ChannelSpec(T.ANALYSIS_TRIAL_RESULT, 'flap_msgs/msg/TrialResult', EVENTS),
     ChannelSpec(T.ANALYSIS_STABILITY, 'flap_msgs/msg/StabilitySlope', EVENTS),
     ChannelSpec(T.DIAGNOSTICS, 'diagnostic_msgs/msg/DiagnosticArray', STATE),
+    # the rig model for the 3D panel (flap_common.rig_model); without tf2_msgs (PyPI) foxglove_node
+    # derives /tf_static and /tf from these two itself (flap_analysis.foxglove.rig_frames)
+    ChannelSpec(T.ROBOT_DESCRIPTION, 'std_msgs/msg/String', LATCHED),
+    ChannelSpec(T.JOINT_STATES, 'sensor_msgs/msg/JointState', STATE),
+    ChannelSpec(T.TF_STATIC, TF_TYPE, LATCHED),
+    ChannelSpec(T.TF, TF_TYPE, STATE),
 )
+DERIVED_TF = (T.TF_STATIC, T.TF)
 
 FULL_RATE = ChannelSpec(T.FT_WRENCH, WRENCH_TYPE, SENSOR)
 PREVIEW = ChannelSpec(PREVIEW_TOPIC, WRENCH_TYPE, SENSOR)

@@ -7,7 +7,10 @@ forwarded as received (rclpy ``raw=True``: no decode/encode per message). /ft/wr
 is too much for a browser plot: /ft/wrench_preview carries its block means at
 ``preview_rate_hz``, computed from the 10 Hz /ft/wrench_block; the full rate is opt-in
 (``full_rate_wrench``). A client that subscribes to a latched topic (/rig/description,
-/sweep/status, /ft/tare_offsets) gets its last message at once.
+/sweep/status, /ft/tare_offsets, /robot_description, /tf_static) gets its last message at once.
+/robot_description and /joint_states are forwarded; /tf_static and /tf too where tf2_msgs is
+importable, else derived from those two (flap_analysis.foxglove.rig_frames), as
+robot_state_publisher would, so the 3D panel draws the rig live.
 
     ros2 run flap_analysis foxglove_node [--ros-args -p port:=8765 -p address:=127.0.0.1]
 """
@@ -22,8 +25,9 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from flap_analysis.foxglove.block_cdr import BlockCdrError, decode_block
-from flap_analysis.foxglove.channels import (BLOCK_TYPE, FULL_RATE, LATCHED, PREVIEW, SENSOR, STATE,
-                                             ChannelSpec, served_channels)
+from flap_analysis.foxglove.channels import (BLOCK_TYPE, DERIVED_TF, FULL_RATE, LATCHED, PREVIEW, SENSOR,
+                                             STATE, ChannelSpec, served_channels)
+from flap_analysis.foxglove.rig_frames import RigFrames
 from flap_analysis.foxglove.decimator import BlockMeanDecimator
 from flap_analysis.foxglove.schemas import MESSAGE_ENCODING, SCHEMA_ENCODING, Ros2MsgSchemas, SchemaError
 from flap_common import topics
@@ -34,6 +38,12 @@ from flap_common.ros.params import ParameterError, declare
 from flap_common.wrench_cdr import encode_wrench_stamped
 
 LOOPBACK = ('127.0.0.1', 'localhost', '::1')
+
+try:
+    import tf2_msgs.msg  # noqa: F401  (only whether it is there)
+    HAVE_TF2 = True
+except ImportError:      # pragma: no cover - the PyPI install: /tf_static and /tf derived here
+    HAVE_TF2 = False
 
 
 def _qos(kind: str, full_rate: bool = False) -> QoSProfile:
@@ -87,6 +97,7 @@ class FoxgloveNode(Node):
                 schema=Schema(name=spec.msgtype, encoding=SCHEMA_ENCODING,
                               data=defs[spec.msgtype].encode('utf-8')))
         self._latched_topics = {s.topic for s in specs if s.latched}
+        self._frames = None if HAVE_TF2 else RigFrames(schemas.store)
         self._decimator = BlockMeanDecimator(rate)
         self._preview = self._channels[PREVIEW.topic]
         self._bad_blocks = 0
@@ -104,6 +115,8 @@ class FoxgloveNode(Node):
             raise ParameterError(f'foxglove_node: cannot serve on {address}:{port}: {exc}') from exc
         self.port = self.server.port
         for spec in specs:
+            if self._frames is not None and spec.topic in DERIVED_TF:
+                continue            # derived from /robot_description and /joint_states
             self._subscribe(spec)
         log = self.get_logger()
         if address not in LOOPBACK:
@@ -124,11 +137,29 @@ class FoxgloveNode(Node):
                 with self._lock:
                     self._latched[topic] = data
                     channel.log(data, log_time=self._now())
+                if topic == topics.ROBOT_DESCRIPTION and self._frames is not None:
+                    self._derive_tf_static(data)
+        elif spec.topic == topics.JOINT_STATES and not HAVE_TF2:
+            def callback(data: bytes, channel=channel) -> None:
+                channel.log(data, log_time=self._now())
+                record = self._frames.on_joint_states(data)
+                if record is not None:
+                    self._channels[topics.TF].log(record, log_time=self._now())
         else:
             def callback(data: bytes, channel=channel) -> None:
                 channel.log(data, log_time=self._now())
         self.inbox.subscribe(_ros_type(spec.msgtype), topics.relative(spec.topic), callback,
                              _qos(spec.qos_kind, full_rate=spec is FULL_RATE), raw=True)
+
+    def _derive_tf_static(self, description: bytes) -> None:
+        try:
+            record = self._frames.on_description(description, self._now())
+        except (ValueError, KeyError) as exc:
+            self.get_logger().error(f'{topics.ROBOT_DESCRIPTION}: no /tf_static derived from it: {exc}')
+            return
+        with self._lock:
+            self._latched[topics.TF_STATIC] = record
+            self._channels[topics.TF_STATIC].log(record, log_time=self._now())
 
     def _now(self) -> int:
         return self.get_clock().now().nanoseconds

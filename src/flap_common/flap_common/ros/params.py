@@ -40,7 +40,13 @@ def declare(node, name: str, default: Any, description: str, *,
         kwargs['additional_constraints'] = 'one of: ' + ', '.join(choices)
     descriptor = ParameterDescriptor(**kwargs)
     try:
-        value = node.declare_parameter(name, default, descriptor).value
+        if isinstance(default, (list, tuple)) and not default:
+            # rclpy would take an empty list for a byte array: an empty default is a string list
+            from rclpy.parameter import Parameter
+            value = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, descriptor).value
+            value = list(value) if value is not None else []
+        else:
+            value = node.declare_parameter(name, default, descriptor).value
     except Exception as exc:  # rclpy raises InvalidParameterValueException on range violations
         raise ParameterError(f'{node.get_name()}: parameter {name!r}: {exc}') from exc
     if isinstance(value, float) and math.isnan(value):

@@ -5,7 +5,10 @@ Services: /motor/set_wingbeat, /motor/set_pitch (accept or refuse at once), /mot
 /motor/estop (latches ESTOP), /motor/reset (clears FAULT/ESTOP once the wings stand still and
 no fault condition holds), /motor/confirm_pitch (manual pitch arm: the operator has moved it).
 Topics: /motor/wingbeat (one per wingbeat, stamp = top-of-stroke instant), /motor/state
-(WingState at state_rate_hz; pitch_rad is always the measured angle), /diagnostics.
+(WingState at state_rate_hz; pitch_rad is always the measured angle), /diagnostics,
+/joint_states (the measured pitch and wing angle, flap_common.ros.rig_model), /robot_description
+(latched URDF with the mounting rig.sensor_rpy_rad / rig.sensor_xyz_m), /tf_static and /tf where
+tf2_msgs is importable.
 Subscribes /motor/heartbeat (std_msgs/Header, QoS STATE): the lease a commanding client must
 renew while the wings flap.
 
@@ -33,6 +36,7 @@ from flap_common.ros import qos
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
+from flap_common.ros.rig_model import RigModelPublisher
 from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec
 from flap_motor.backends.sim_motor import SimMotor
@@ -102,6 +106,9 @@ class MotorNode(Node):
         self.pub_state = self.create_publisher(WingState, topics.relative(topics.MOTOR_STATE), qos.STATE)
         self.pub_beat = self.create_publisher(Wingbeat, topics.relative(topics.MOTOR_WINGBEAT), qos.EVENTS)
         self.diag = DiagnosticsPublisher(self, hardware_id=f'wingbeat-motor-{self.backend_name}')
+        # /robot_description, /tf_static and /joint_states (measured pitch and wing angle)
+        self.rig_model = RigModelPublisher(self, Rig(amplitude_rad=self.amplitude),
+                                           capacity=max(10, int(p['state_rate_hz'])))
         self.inbox = Inbox(self)    # an undecodable or unusable message is dropped and reported
         # one lease holder: only its /motor/heartbeat renews the watchdog (a stranger's is refused)
         self.lease_guard = LeaseGuard(self, self.inbox, self.ctl.heartbeat, self._now_ns, p['watchdog_timeout_s'])
@@ -455,6 +462,7 @@ class MotorNode(Node):
         s.at_setpoint = r.frequency_settled and r.pitch_settled
         s.fault = tick.reason
         self.pub_state.publish(s)
+        self.rig_model.publish_joints(r.t_ns, r.pitch_rad, s.theta_rad)
 
     def _publish_diagnostics(self) -> None:
         tick = self._last_tick
@@ -505,7 +513,7 @@ class MotorNode(Node):
             self.ctl.backend.close()
         except Exception as exc:
             log.error(f'shutdown: closing the backend failed: {exc}')
-        for pub in (self.pub_beat, self.pub_state):
+        for pub in (self.pub_beat, self.pub_state, self.rig_model):
             pub.close(drain_s=1.0)
 
 

@@ -187,7 +187,8 @@ def parse_plan(data: Any, source: str = 'plan') -> Plan:
                 angles_rad=tuple(math.radians(a) for a in angles_deg),
                 n_wingbeats=int(n_wingbeats), gliding_window_s=gliding_s, order=tuple(order),
                 settle=settle, tare=tare, drift=drift, suspenders=suspenders, estimate=estimate,
-                rig=rig, early_stop=early_stop, spin_down_between_trials=spin_down, serpentine=serpentine,
+                rig=rig, rig_sets_mounting=rig is not None and 'sensor_rpy_rad' in data['rig'],
+                early_stop=early_stop, spin_down_between_trials=spin_down, serpentine=serpentine,
                 wind_off_at_end=wind_off_at_end, digest=_digest(data), wingbeats_by_hz=by_hz,
                 exclude=tuple(exclude), duplicate_angles=duplicates, duplicate_frequencies=dup_freqs)
 

@@ -146,6 +146,7 @@ class Plan:
     suspenders: Suspenders = field(default_factory=Suspenders)
     estimate: Estimate = field(default_factory=Estimate)
     rig: Optional[Rig] = None            # None: the paper defaults
+    rig_sets_mounting: bool = False      # the plan's rig: gives sensor_rpy_rad (overrides the rig's config)
     early_stop: bool = False             # skip remaining angles once /analysis/stability says so
     spin_down_between_trials: bool = True
     serpentine: bool = False             # reverse the inner loops on every other pass

@@ -46,7 +46,11 @@ recording is left; a write that fails for want of space (ENOSPC) stops the recor
 ERROR on /diagnostics and on /recorder/disk (latched DiagnosticStatus, values from
 flap_sweep.disk_space), which the sweep reads to refuse a plan too big for the disk and to stop.
 
-Parameters: bag_path, storage (mcap|sqlite3), topics, segment_max_s, flush_period_s,
+/robot_description and /tf_static are always recorded (on the PyPI install, without tf2_msgs,
+/tf_static is derived from /robot_description: flap_sweep.ros.recorder_extras); /joint_states by
+default. ``extra_topics`` adds topics of any installed type, their definitions in the bag.
+
+Parameters: bag_path, storage (mcap|sqlite3), topics, extra_topics, segment_max_s, flush_period_s,
 roll_delay_s, roll_timeout_s, fsync, min_free_hours, assumed_rate_mb_per_h. Logs ``recording <n> topics to <bag>`` once subscribed (the ready line).
 """
 from __future__ import annotations
@@ -74,6 +78,7 @@ from flap_common.ros.inbox import Inbox
 from flap_sweep import recorded_topics as RT
 from flap_sweep import recorder_input
 from flap_sweep.block_samples import BlockSamples
+from flap_sweep.ros import recorder_extras as extras
 from flap_sweep.disk_space import DiskWatch
 from flap_bag.segments import BagError, SegmentedBag
 from flap_bag.typestore import flap_typestore
@@ -133,7 +138,11 @@ class RecorderNode(Node):
         storage = declare(self, 'storage', 'mcap', 'rosbag2 storage plugin',
                           choices=('mcap', 'sqlite3'))
         topics = declare(self, 'topics', list(RT.DEFAULT_TOPICS),
-                         'topics to record (each must be one the recorder knows)')
+                         'topics to record (each must be one the recorder knows); '
+                         f'{", ".join(RT.ALWAYS)} are always recorded')
+        extra_topics = declare(self, 'extra_topics', [],
+                               "more topics of any installed type: '/topic:pkg/msg/Name', or '/topic' "
+                               'when it has a publisher at start (its definition goes into the bag)')
         segment_max_s = declare(self, 'segment_max_s', 60.0,
                                 'close the segment file after this long outside trials [s]',
                                 range=(1.0, 86400.0))
@@ -179,6 +188,11 @@ class RecorderNode(Node):
                                     on_write_error=self._on_write_error)
             for topic in self._topics:
                 self.bag.register(topic.name, topic.msgtype, latched=topic.latched)
+            if not extras.HAVE_TF2:      # derived from /robot_description: offered as latched
+                self.bag.set_offered_qos(T.TF_STATIC, [to_bag_qos(flap_qos.LATCHED)])
+            self._extra = [RT.RecordedTopic(n, t, RT.STATE) for n, t in
+                           extras.resolve_extra(self, extra_topics, RT.parse_extra)]
+            extras.register_extra(self, self.bag, [(t.name, t.msgtype) for t in self._extra])
             self.bag.open()
         except BagError as exc:
             raise ParameterError(f'recorder_node: bag_path {bag_path!r}: {exc}') from exc
@@ -202,12 +216,18 @@ class RecorderNode(Node):
         self._lost_logged = 0
         self.inbox = Inbox(self)    # an undecodable message is dropped and reported, never fatal
         for topic in self._topics:
-            if topic.name in (T.FT_WRENCH, T.FT_BLOCK):
+            if topic.name in (T.FT_WRENCH, T.FT_BLOCK) or (topic.name == T.TF_STATIC and not extras.HAVE_TF2):
                 continue
             msg_class = _import_msg(topic.msgtype)
+            callback = self._callback_for(topic)
+            if topic.name == T.ROBOT_DESCRIPTION and not extras.HAVE_TF2:
+                callback = extras.tf_static_from_description(self, self.bag, callback)
             self._subs.append(self.inbox.subscribe(
-                msg_class, T.relative(topic.name), self._callback_for(topic),
+                msg_class, T.relative(topic.name), callback,
                 SUBSCRIBE_QOS[topic.qos_kind], raw=True))
+        self._subs += extras.subscribe_extra(
+            self, self.inbox, [(t.name, t.msgtype) for t in self._extra],
+            lambda name, msgtype: self._callback_for(RT.RecordedTopic(name, msgtype, RT.STATE)), _import_msg)
         block_topic = next((t for t in self._topics if t.name == T.FT_BLOCK), None)
         self._write_block = self._callback_for(block_topic) if block_topic is not None else None
         if self._expand is not None or self._block_raw:
@@ -227,7 +247,7 @@ class RecorderNode(Node):
         self._last_total = 0
         self._closed = False
         self.get_logger().info(
-            f'recording {len(self._topics)} topics to {bag_path} ({storage}, segments '
+            f'recording {len(self._topics) + len(self._extra)} topics to {bag_path} ({storage}, segments '
             f'<= {segment_max_s:g} s outside trials, flush every {flush_period_s:g} s)')
 
     def _confirm_trial(self, trial) -> None:

@@ -26,6 +26,7 @@ subscriptions here fill; this node is the ROS port of the steps (``cfg``, ``clie
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from types import SimpleNamespace
 from typing import Optional
@@ -46,6 +47,8 @@ from std_srvs.srv import Trigger
 
 from flap_common import topics
 from flap_common.rig import Rig
+from flap_common.rig_model import effective_rig
+from flap_common.ros.rig_model import declare_mounting
 from flap_common.ros.inbox import Inbox
 from flap_common.ros.lease_id import holder_id
 from flap_common.ros import qos
@@ -161,6 +164,7 @@ class SweepNode(Node):
         hb_rate = d('heartbeat_rate_hz', 10.0, f'{topics.MOTOR_HEARTBEAT} rate (the motor lease) [Hz]',
                     range=(5.0, 100.0))
         tick_rate = d('tick_rate_hz', 50.0, 'state machine poll rate [Hz]', range=(5.0, 500.0))
+        self.mounting = declare_mounting(self)     # the rig's configuration, not the plan's
         self.rig_mode = rig_mode
         self.cfg = StepConfig(
             service_timeout_s=service_timeout_s, wind_timeout_s=wind_timeout_s, motor_timeout_s=motor_timeout_s,
@@ -386,6 +390,10 @@ class SweepNode(Node):
             trials = expand(plan)
         except PlanError as exc:
             return self._refuse(goal_handle, str(exc))
+        rig, mounting_warning = effective_rig(plan.rig, plan.rig_sets_mounting, self.mounting)
+        if mounting_warning:
+            self.get_logger().warning(mounting_warning)
+        plan = dataclasses.replace(plan, rig=rig)
         sweep_id = goal.sweep_id or plan.name
         if not all(ch.isalnum() or ch in '-_.' for ch in sweep_id):
             return self._refuse(goal_handle, f'sweep_id {sweep_id!r}: use letters, digits, - _ . only')
