@@ -50,6 +50,11 @@
             <topic>motor/state</topic>
             <topic>motor/wingbeat</topic>
             <topic>diagnostics</topic>
+            <!-- the rig model (flap_common.ros.rig_model): URDF, measured joints, frames -->
+            <topic>robot_description</topic>
+            <topic>joint_states</topic>
+            <topic>tf_static</topic>
+            <topic>tf</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>parameter_events</topic>
@@ -189,6 +194,10 @@
             <topic>diagnostics</topic>
             <topic>ft/wrench_block</topic>
             <topic>ft/analog</topic>
+            <!-- always recorded: the rig model; extra_topics a lab adds need their own lines here -->
+            <topic>robot_description</topic>
+            <topic>joint_states</topic>
+            <topic>tf_static</topic>
           </topics>
           <services reply="ALLOW">
             <service>~/describe_parameters</service>
@@ -258,6 +267,11 @@
             <topic>analysis/stability</topic>
             <topic>diagnostics</topic>
             <topic>ft/wrench</topic>
+            <!-- the rig for the 3D panel -->
+            <topic>robot_description</topic>
+            <topic>joint_states</topic>
+            <topic>tf_static</topic>
+            <topic>tf</topic>
           </topics>
           <services reply="ALLOW">
             <service>~/describe_parameters</service>

@@ -7,6 +7,8 @@
   <maintainer email="flap@example.org">flap developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- optional at run time: without it /tf_static is derived from /robot_description -->
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>flap_common</exec_depend>
   <exec_depend>flap_bag</exec_depend>

@@ -66,7 +66,9 @@ def test_lab_parameter_file_sets_only_parameters_the_nodes_declare():
     """A typo in the parameter file would be silently ignored by the node: catch it here."""
     data = yaml.safe_load((SRC / 'flap_sweep' / 'config' / 'lab_rig.yaml').read_text())
     sources = {'daq_node': 'flap_daq', 'motor_node': 'flap_motor', 'tunnel_node': 'flap_motor',
-               'recorder_node': 'flap_sweep', 'analysis_node': 'flap_analysis', 'sweep_node': 'flap_sweep'}
+               'recorder_node': 'flap_sweep', 'analysis_node': 'flap_analysis', 'sweep_node': 'flap_sweep',
+               # '/**': the rig's own configuration (the mounting), declared by flap_common.ros.rig_model
+               '**': 'flap_common'}
     for key, section in data.items():
         node = key.rpartition('/')[2]       # '/**/daq_node': any namespace
         assert node in sources, f'lab_rig.yaml: unknown node {node!r}'

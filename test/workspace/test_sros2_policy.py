@@ -76,6 +76,8 @@ def used(node: str) -> dict[str, set[str]]:
         found[kind] |= {_name(e, consts) for e in re.findall(pattern, text)}
     if 'DiagnosticsPublisher(' in text or 'Inbox(' in text:
         found['publish'].add(T.DIAGNOSTICS.lstrip('/'))
+    if 'RigModelPublisher(' in text:     # flap_common.ros.rig_model
+        found['publish'] |= {n.lstrip('/') for n in (T.ROBOT_DESCRIPTION, T.JOINT_STATES, T.TF_STATIC, T.TF)}
     if 'LeaseGuard(' in text:
         found['subscribe'].add(T.MOTOR_HEARTBEAT.lstrip('/'))
     if "create_service(Trigger, '~/tare'" in text:

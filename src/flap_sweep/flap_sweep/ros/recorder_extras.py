@@ -49,7 +49,7 @@ def tf_static_from_description(node, bag, write_description: Callable[[bytes], N
 
 def _offered_qos(node, name: str) -> QoSProfile:
     """A reader QoS that matches every current publisher of ``name`` (reliable volatile if none)."""
-    infos = node.get_publishers_info_by_topic(name)
+    infos = node.get_publishers_info_by_topic(T.relative(name))
     best_effort = any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos)
     latched = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
                                   for i in infos)
@@ -89,7 +89,7 @@ def subscribe_extra(node, inbox, extras, callback_for, import_msg) -> list:
         except (ImportError, AttributeError, ValueError) as exc:
             raise ParameterError(f'recorder_node: extra_topics {name}: type {msgtype} is not '
                                  f'importable here ({exc}): install its package or source its setup') from exc
-        profile = _offered_qos(node, T.relative(name))
+        profile = _offered_qos(node, name)
         subs.append(inbox.subscribe(msg_class, T.relative(name), callback_for(name, msgtype), profile,
                                     raw=True))
         node.get_logger().info(f'extra topic {name} ({msgtype}), '
