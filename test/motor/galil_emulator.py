@@ -185,6 +185,7 @@ _OPERAND = re.compile(r'^_(TD|RP|TP|TS|SC|BG|AC|DC|JG|SP|KS|MT)([A-H])$|^@IN\[(\
 
 class GalilEmulator:
     def __init__(self, encoders: str = '', motor_types: Optional[dict[str, float]] = None) -> None:
+        self.serial_number = 40123
         self.axes = {a: Axis() for a in 'ABCD'}
         for a in encoders:
             self.axes[a].encoder = True
@@ -395,6 +396,8 @@ class GalilEmulator:
         raise Refused(1, 'Unrecognized command')
 
     def _mg_operand(self, op: str) -> float:
+        if op == '_BN':            # the processor board's serial number (command reference: BN)
+            return float(self.serial_number)
         m = _OPERAND.match(op)
         if not m:
             raise Refused(1, 'Unrecognized command')

@@ -38,6 +38,8 @@ from flap_common import topics
 from flap_common.rig import Rig
 from flap_common.ros.inbox import Inbox
 from flap_common.ros import qos
+from flap_common.ros.time_rules import refuse_sim_time
+from flap_common.frequency_status import FrequencyBounds, FrequencyStatus
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
@@ -64,6 +66,7 @@ SIM_PITOT_ZERO_V = 0.02         # the sim transducer's zero offset (a wind-off t
 class DaqNode(Node):
     def __init__(self) -> None:
         super().__init__('daq_node')
+        refuse_sim_time(self)          # device time (flap_common.ros.time_rules)
         p = self._declare_parameters()
         self.frame_id = p['frame_id']
         self.backend_name = p['backend']
@@ -117,6 +120,10 @@ class DaqNode(Node):
         self.pub_status = self.create_publisher(DaqStatus, topics.relative(topics.FT_STATUS), qos.STATE)
         self.pub_offsets = self.create_publisher(WrenchStamped, topics.relative(topics.FT_TARE_OFFSETS), qos.LATCHED)
         self.diag = DiagnosticsPublisher(self, hardware_id=self.backend.serial or self.backend_name)
+        # '/ft/wrench topic status': the published rate against the sample rate, as
+        # diagnostic_updater's FrequencyStatus reports it (10 % tolerance, 5 status periods)
+        fs_nominal = float(self.backend.sample_rate_hz)
+        self._wrench_rate = FrequencyStatus(FrequencyBounds(fs_nominal, fs_nominal), time.monotonic())
         self.pub_analog = self.create_publisher(AnalogBlock, topics.relative(topics.FT_ANALOG),
                                                 qos.blocks(p['read_rate_hz'])) \
             if (self.trigger_channel or self.pitot) else None
@@ -716,6 +723,8 @@ class DaqNode(Node):
             level, text = WARN, ('clock.model is off: stamps are the start reading + index / rate '
                                  'and drift with the device clock')
         self._publish_diag(level, text, rate=rate, load=load, clock=cs)
+        self._wrench_rate.set_total(self.samples_total)
+        self.diag.publish(f'{topics.FT_WRENCH} topic status', *self._wrench_rate.status(time.monotonic()))
 
     def _publish_diag(self, level: int, text: str, rate: float = math.nan,
                       load: Optional[np.ndarray] = None, clock=None) -> None:

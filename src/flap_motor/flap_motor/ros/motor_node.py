@@ -37,6 +37,8 @@ from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
 from flap_common.ros.rig_model import RigModelPublisher
+from flap_common.ros.time_rules import refuse_sim_time
+from flap_motor.device_id import galil_hardware_id
 from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec
 from flap_motor.backends.sim_motor import SimMotor
@@ -69,6 +71,7 @@ def _limits(values: dict, pitch_rate_degps: float) -> MotorLimits:
 class MotorNode(Node):
     def __init__(self) -> None:
         super().__init__('motor_node')
+        refuse_sim_time(self)          # device time (flap_common.ros.time_rules)
         p = self._declare_parameters()
         now = self._now_ns()
         try:
@@ -105,7 +108,9 @@ class MotorNode(Node):
 
         self.pub_state = self.create_publisher(WingState, topics.relative(topics.MOTOR_STATE), qos.STATE)
         self.pub_beat = self.create_publisher(Wingbeat, topics.relative(topics.MOTOR_WINGBEAT), qos.EVENTS)
-        self.diag = DiagnosticsPublisher(self, hardware_id=f'wingbeat-motor-{self.backend_name}')
+        # the controller's serial and address (galil), as diagnostic_updater's hardware_id
+        hw_id = galil_hardware_id(client) if client is not None else f'wingbeat-motor-{self.backend_name}'
+        self.diag = DiagnosticsPublisher(self, hardware_id=hw_id)
         # /robot_description, /tf_static and /joint_states (measured pitch and wing angle)
         self.rig_model = RigModelPublisher(self, Rig(amplitude_rad=self.amplitude),
                                            capacity=max(10, int(p['state_rate_hz'])))

@@ -27,6 +27,7 @@ from flap_common.ros.inbox import Inbox
 from flap_motor.narrowing import TUNNEL_LIMITS, widening
 from flap_motor.ros.lease_guard import LeaseGuard
 from flap_common.ros import qos
+from flap_common.ros.time_rules import refuse_sim_time
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.ros.params import ParameterError, declare
@@ -46,6 +47,7 @@ from flap_motor.watchdog import Watchdog
 class TunnelNode(Node):
     def __init__(self) -> None:
         super().__init__('tunnel_node')
+        refuse_sim_time(self)          # device time (flap_common.ros.time_rules)
         # Every parameter but max_wind_speed_mps is read-only: a run-time set is refused by
         # rclpy (never answered success while the node keeps the old value).
         d = lambda *a, **k: declare(self, *a, read_only=True, **k)  # noqa: E731
