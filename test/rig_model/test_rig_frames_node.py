@@ -96,3 +96,18 @@ def test_sim_graph_bag_holds_the_rig_frames_joint_states_and_an_extra_topic(tmp_
     assert max(abs(a - b) for a, b in zip(pitches, pitches[1:])) < math.radians(2)
     temps = [m.temperature for m in got['/lab/air_temperature']]
     assert temps[:3] == [20.0, 21.0, 22.0] and len(temps) == 6
+
+
+@pytest.mark.parametrize('entry,words', [
+    ('/nobody/publishes', "give it as '/nobody/publishes:pkg/msg/Name'"),
+    ('/x:not_a_pkg/msg/Nothing', 'not_a_pkg/msg/Nothing.msg is not in'),
+    ('/ft/wrench:geometry_msgs/msg/WrenchStamped', 'is a contract topic'),
+])
+def test_bad_extra_topics_are_refused_with_the_fix(tmp_path, entry, words):
+    rec = NodeProcess('flap_sweep', 'recorder_node', {'bag_path': str(tmp_path / 'bag'),
+                                                      'extra_topics': [entry]}, log_dir=tmp_path).start()
+    try:
+        assert rec.wait(timeout=60) == 2, rec.log()
+    finally:
+        rec.stop()
+    assert words in rec.log(), rec.log()
