@@ -198,6 +198,7 @@
             <topic>robot_description</topic>
             <topic>joint_states</topic>
             <topic>tf_static</topic>
+            <topic>tf</topic>
           </topics>
           <services reply="ALLOW">
             <service>~/describe_parameters</service>

@@ -94,6 +94,10 @@ def test_sim_graph_bag_holds_the_rig_frames_joint_states_and_an_extra_topic(tmp_
     assert reached and back and reached[0] < back[0], 'joint states follow the pitch steps in order'
     # the pitch moves at the slew rate: never a jump to the setpoint
     assert max(abs(a - b) for a, b in zip(pitches, pitches[1:])) < math.radians(2)
+    # /tf: the body about -y by the measured pitch (nose up positive), so a bag replays it moving
+    body = [t.transform.rotation for m in got['/tf'] for t in m.transforms if t.child_frame_id == 'body']
+    angles = [2 * math.atan2(-q.y, q.w) for q in body]
+    assert any(abs(a - math.radians(6)) < 1e-4 for a in angles) and any(abs(a + math.radians(4)) < 1e-4 for a in angles)
     temps = [m.temperature for m in got['/lab/air_temperature']]
     assert temps[:3] == [20.0, 21.0, 22.0] and len(temps) == 6
 

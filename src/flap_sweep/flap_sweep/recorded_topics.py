@@ -43,6 +43,7 @@ KNOWN_TOPICS: dict[str, RecordedTopic] = {t.name: t for t in (
     RecordedTopic(T.ROBOT_DESCRIPTION, 'std_msgs/msg/String', LATCHED),
     RecordedTopic(T.TF_STATIC, 'tf2_msgs/msg/TFMessage', LATCHED),
     RecordedTopic(T.JOINT_STATES, 'sensor_msgs/msg/JointState', STATE),
+    RecordedTopic(T.TF, 'tf2_msgs/msg/TFMessage', STATE),
 )}
 
 DEFAULT_TOPICS: tuple[str, ...] = tuple(n for n in KNOWN_TOPICS if n != T.FT_BLOCK)

@@ -3,7 +3,8 @@
 - /tf_static: where tf2_msgs is importable it is subscribed like any latched topic. On the PyPI
   install (no tf2_msgs) nothing can subscribe to it, so the recorder derives it from each
   /robot_description it records (the URDF's fixed joints, flap_common.rig_model) and writes it
-  with the contract typestore, re-recorded at the start of every segment like every latched topic.
+  with the contract typestore, re-recorded at the start of every segment like every latched topic;
+  /tf likewise from each /joint_states (the moving joints), so a bag replays the rig moving.
 - extra_topics: any topic of any installed message type ('/topic:pkg/msg/Name', or '/topic' when
   a publisher names the type at start), its definition taken from the installed package's .msg
   file (flap_bag.installed_types) and stored in the bag; the QoS follows the publishers'.
@@ -16,7 +17,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from flap_bag.installed_types import register_installed
 from flap_bag.msgdefs import MessageTypeError
-from flap_bag.tf_cdr import string_data, tf_message_cdr
+from flap_bag.tf_cdr import joint_state_positions, string_data, tf_message_cdr
 from flap_common import rig_model
 from flap_common import topics as T
 from flap_common.ros.params import ParameterError
@@ -28,23 +29,40 @@ except ImportError:      # pragma: no cover - depends on the install
     HAVE_TF2 = False
 
 
-def tf_static_from_description(node, bag, write_description: Callable[[bytes], None]):
-    """A /robot_description callback that records it and, derived from it, /tf_static."""
-    store = bag.typestore
-    said = {'bad': False}
+class DerivedFrames:
+    """Without tf2_msgs: /tf_static from each /robot_description (its fixed joints) and /tf from
+    each /joint_states (its moving joints, at the joint state's stamp), written beside them."""
 
-    def on_description(data: bytes) -> None:
-        write_description(data)
-        try:
-            joints = rig_model.parse_joints(string_data(store, data))
-            record = tf_message_cdr(store, rig_model.fixed_transforms(joints), bag.clock_ns())
-        except (ValueError, KeyError) as exc:
-            if not said['bad']:
-                said['bad'] = True
-                node.get_logger().error(f'{T.ROBOT_DESCRIPTION}: no /tf_static derived from it: {exc}')
-            return
-        bag.write(T.TF_STATIC, record)
-    return on_description
+    def __init__(self, node, bag) -> None:
+        self._node, self._bag, self._store = node, bag, bag.typestore
+        self._joints: list = []
+        self._said_bad = False
+
+    def description(self, write: Callable[[bytes], None]) -> Callable[[bytes], None]:
+        def on_description(data: bytes) -> None:
+            write(data)
+            try:
+                joints = rig_model.parse_joints(string_data(self._store, data))
+                record = tf_message_cdr(self._store, rig_model.fixed_transforms(joints), self._bag.clock_ns())
+            except (ValueError, KeyError) as exc:
+                if not self._said_bad:
+                    self._said_bad = True
+                    self._node.get_logger().error(f'{T.ROBOT_DESCRIPTION}: no /tf_static derived from it: {exc}')
+                return
+            self._joints = joints
+            self._bag.write(T.TF_STATIC, record)
+        return on_description
+
+    def joint_states(self, write: Callable[[bytes], None], record_tf: bool) -> Callable[[bytes], None]:
+        def on_joint_states(data: bytes) -> None:
+            write(data)     # checked there first: a bad message raises before anything is derived
+            if not (record_tf and self._joints):
+                return
+            stamp, positions = joint_state_positions(self._store, data)
+            transforms = rig_model.joint_transforms(self._joints, positions)
+            if transforms:
+                self._bag.write(T.TF, tf_message_cdr(self._store, transforms, stamp))
+        return on_joint_states
 
 
 def _offered_qos(node, name: str) -> QoSProfile:

@@ -47,8 +47,8 @@ ERROR on /diagnostics and on /recorder/disk (latched DiagnosticStatus, values fr
 flap_sweep.disk_space), which the sweep reads to refuse a plan too big for the disk and to stop.
 
 /robot_description and /tf_static are always recorded (on the PyPI install, without tf2_msgs,
-/tf_static is derived from /robot_description: flap_sweep.ros.recorder_extras); /joint_states by
-default. ``extra_topics`` adds topics of any installed type, their definitions in the bag.
+/tf_static is derived from /robot_description and /tf from /joint_states:
+flap_sweep.ros.recorder_extras); /joint_states and /tf by default. ``extra_topics`` adds topics of any installed type, their definitions in the bag.
 
 Parameters: bag_path, storage (mcap|sqlite3), topics, extra_topics, segment_max_s, flush_period_s,
 roll_delay_s, roll_timeout_s, fsync, min_free_hours, assumed_rate_mb_per_h. Logs ``recording <n> topics to <bag>`` once subscribed (the ready line).
@@ -86,6 +86,7 @@ from flap_bag.typestore import flap_typestore
 # /ft/wrench_block, the recorder's sample source: reliable; a reader history of twice the
 # writer's (in blocks at up to 20 Hz), so what the writer still holds for a recorder that was
 # stalled (disk, CPU, SIGSTOP) fits in the recorder's own queue while it catches up
+DERIVED = (T.TF_STATIC, T.TF)    # without tf2_msgs: from /robot_description and /joint_states
 BLOCK_QOS = flap_qos.blocks(20.0, 2 * flap_qos.BLOCK_HISTORY_S)
 
 SUBSCRIBE_QOS = {
@@ -188,8 +189,10 @@ class RecorderNode(Node):
                                     on_write_error=self._on_write_error)
             for topic in self._topics:
                 self.bag.register(topic.name, topic.msgtype, latched=topic.latched)
-            if not extras.HAVE_TF2:      # derived from /robot_description: offered as latched
+            if not extras.HAVE_TF2:      # derived (recorder_extras): offered as the originals would be
                 self.bag.set_offered_qos(T.TF_STATIC, [to_bag_qos(flap_qos.LATCHED)])
+                if T.TF in self.bag.topics:
+                    self.bag.set_offered_qos(T.TF, [to_bag_qos(flap_qos.STATE)])
             self._extra = [RT.RecordedTopic(n, t, RT.STATE) for n, t in
                            extras.resolve_extra(self, extra_topics, RT.parse_extra)]
             extras.register_extra(self, self.bag, [(t.name, t.msgtype) for t in self._extra])
@@ -215,13 +218,16 @@ class RecorderNode(Node):
         self._bad_blocks = 0
         self._lost_logged = 0
         self.inbox = Inbox(self)    # an undecodable message is dropped and reported, never fatal
+        derived = extras.DerivedFrames(self, self.bag)    # used only without tf2_msgs
         for topic in self._topics:
-            if topic.name in (T.FT_WRENCH, T.FT_BLOCK) or (topic.name == T.TF_STATIC and not extras.HAVE_TF2):
+            if topic.name in (T.FT_WRENCH, T.FT_BLOCK) or (topic.name in DERIVED and not extras.HAVE_TF2):
                 continue
             msg_class = _import_msg(topic.msgtype)
             callback = self._callback_for(topic)
             if topic.name == T.ROBOT_DESCRIPTION and not extras.HAVE_TF2:
-                callback = extras.tf_static_from_description(self, self.bag, callback)
+                callback = derived.description(callback)
+            elif topic.name == T.JOINT_STATES and not extras.HAVE_TF2:
+                callback = derived.joint_states(callback, record_tf=T.TF in names)
             self._subs.append(self.inbox.subscribe(
                 msg_class, T.relative(topic.name), callback,
                 SUBSCRIBE_QOS[topic.qos_kind], raw=True))
