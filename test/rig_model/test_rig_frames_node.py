@@ -48,6 +48,7 @@ def test_sim_graph_bag_holds_the_rig_frames_joint_states_and_an_extra_topic(tmp_
     from flap_msgs.srv import SetPitch
     from sensor_msgs.msg import JointState, Temperature
     from std_msgs.msg import String
+    from diagnostic_msgs.msg import DiagnosticArray
     from flap_common.ros import qos
 
     bag = tmp_path / 'bag'
@@ -61,12 +62,18 @@ def test_sim_graph_bag_holds_the_rig_frames_joint_states_and_an_extra_topic(tmp_
     try:
         wait_for(lambda: 'recording ' in rec.log() or not rec.alive(), 60, 'the recorder ready line')
         assert rec.alive(), rec.log()
+        wait_for(lambda: temp_pub.get_subscription_count() >= 1, 60, 'the recorder on the extra topic')
         motor.start()
         states = probe.collect(WingState, '/motor/state', qos.STATE)
         joints = probe.collect(JointState, '/joint_states', qos.STATE)
         descriptions = probe.collect(String, '/robot_description', qos.LATCHED)
+        diags = probe.collect(DiagnosticArray, '/diagnostics', qos.STATE)
         wait_for(lambda: states and descriptions, 60, 'motor_node state and robot description')
         assert 'name="ft_sensor"' in descriptions[-1].data
+        # the recorder has matched motor_node's /joint_states before the pitch moves
+        wait_for(lambda: any(kv.key == 'count /joint_states' and int(kv.value) > 0
+                             for d in diags for st in d.status if st.name == 'recorder_node: bag'
+                             for kv in st.values), 60, 'the recorder recording /joint_states')
         for pitch in (math.radians(6), math.radians(-4)):
             assert probe.call(SetPitch, '/motor/set_pitch', SetPitch.Request(pitch_rad=pitch)).success
             wait_for(lambda: abs(states[-1].pitch_rad - pitch) < 1e-4, 60, f'pitch {pitch}')
