@@ -4,16 +4,6 @@
 #   ros2 run flap_motor motor_node --ros-args --params-file config/lab_rig.yaml
 # Values from the lab's code; what it leaves open is listed in README.md under "confirm on the rig".
 # Keys are /**/<node>: the values apply in any namespace (ros2 launch ... namespace:=rig1).
-# The rig's own configuration, for every node that uses it (motor_node publishes it as the URDF on
-# /robot_description and /tf_static; sweep_node puts it in /rig/description for the analysis).
-# The cell is yawed about 205 deg in the body (cable downstream): measure the mounting once with
-# plans/mounting.yaml and `flap-analyze BAG --mounting`, then put the printed angles here (left at
-# identity [0, 0, 0] until then). A plan's rig: sensor_rpy_rad still overrides it, with a warning.
-# Signs: docs/interfaces.md "Frames and signs".
-/**:
-  ros__parameters:
-    rig.sensor_rpy_rad: [0.0, 0.0, 0.0]   # ft_sensor in body: roll, pitch, yaw (REP 103) [rad]
-    rig.sensor_xyz_m: [0.0, 0.0, 0.0]     # ft_sensor centre in body (origin on the pitch axis) [m]
 /**/daq_node:
   ros__parameters:
     backend: nidaqmx                # NI USB-6341 reading the ATI Gamma IP65's six gauge voltages
@@ -103,3 +93,14 @@
 /**/sweep_node:
   ros__parameters:
     rig_mode: operator     # wings on/off and body changes are done by hand, confirmed on /sweep/confirm_rig_change
+# The rig's own configuration, for every node that uses it (motor_node publishes it as the URDF on
+# /robot_description and /tf_static; sweep_node puts it in /rig/description for the analysis).
+# The cell is yawed about 205 deg in the body (cable downstream): measure the mounting once with
+# plans/mounting.yaml and `flap-analyze BAG --mounting`, then put the printed angles here (left at
+# identity [0, 0, 0] until then). A plan's rig: sensor_rpy_rad still overrides it, with a warning.
+# Signs: docs/interfaces.md "Frames and signs". (Last in the file: a /** section before a node's
+# own section would make the file's node values win over `-p` overrides on the command line.)
+/**:
+  ros__parameters:
+    rig.sensor_rpy_rad: [0.0, 0.0, 0.0]   # ft_sensor in body: roll, pitch, yaw (REP 103) [rad]
+    rig.sensor_xyz_m: [0.0, 0.0, 0.0]     # ft_sensor centre in body (origin on the pitch axis) [m]
