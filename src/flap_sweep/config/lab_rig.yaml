@@ -14,11 +14,7 @@
       channels: ai0:5               # Fx, Fy, Fz, Tx, Ty, Tz gauges
       terminal_config: differential
       range_v: 5.0                  # the .cal's OutputRange 10 is the span: +-5 V
-    # The cell is yawed about 205 deg in the body (cable downstream). The mounting is not a
-    # daq_node parameter: /ft/wrench stays in the sensor's axes and the analysis rotates it with
-    # the rig's sensor_rpy_rad. Measure it once with plans/mounting.yaml and
-    # `flap-analyze BAG --mounting`, then put the printed line in the plan's rig section
-    # (left at identity [0, 0, 0] until then).
+    # /ft/wrench stays in the sensor's axes; the mounting (rig.sensor_rpy_rad below) rotates it.
 /**/motor_node:
   ros__parameters:
     backend: galil
@@ -97,3 +93,14 @@
 /**/sweep_node:
   ros__parameters:
     rig_mode: operator     # wings on/off and body changes are done by hand, confirmed on /sweep/confirm_rig_change
+# The rig's own configuration, for every node that uses it (motor_node publishes it as the URDF on
+# /robot_description and /tf_static; sweep_node puts it in /rig/description for the analysis).
+# The cell is yawed about 205 deg in the body (cable downstream): measure the mounting once with
+# plans/mounting.yaml and `flap-analyze BAG --mounting`, then put the printed angles here (left at
+# identity [0, 0, 0] until then). A plan's rig: sensor_rpy_rad still overrides it, with a warning.
+# Signs: docs/interfaces.md "Frames and signs". (Last in the file: a /** section before a node's
+# own section would make the file's node values win over `-p` overrides on the command line.)
+/**:
+  ros__parameters:
+    rig.sensor_rpy_rad: [0.0, 0.0, 0.0]   # ft_sensor in body: roll, pitch, yaw (REP 103) [rad]
+    rig.sensor_xyz_m: [0.0, 0.0, 0.0]     # ft_sensor centre in body (origin on the pitch axis) [m]
