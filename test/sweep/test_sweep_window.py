@@ -1,5 +1,5 @@
 """The averaging window: END after the (n+1)-th wingbeat plus a margin; gliding by duration."""
-from flap_sweep.steps import window_margin_s
+from flap_common.window import window_margin_s
 from flap_sweep.trials import TrialSpec
 from flap_sweep.window import NS, Window
 
@@ -10,18 +10,17 @@ def spec(f, n=3, duration=0.0):
 
 def test_flapping_window_holds_n_complete_wingbeats():
     w = Window(spec(2.0, n=3), start_ns=10 * NS)
-    for t in (9.9, 10.0):              # at or before START: not inside
-        w.add_wingbeat(int(t * NS))
-    stamps = [10.2, 10.7, 11.2, 11.7]   # 4 = n + 1 stamps -> 3 complete wingbeats
+    w.add_wingbeat(int(9.9 * NS))       # before START: not inside
+    stamps = [10.0, 10.5, 11.0, 11.5]   # 4 = n + 1 stamps in [START, END] (closed: START counts)
     for t in stamps[:-1]:
         w.add_wingbeat(int(t * NS))
         assert w.end_ns is None and not w.closed(100 * NS)
     w.add_wingbeat(int(stamps[-1] * NS))
     margin = window_margin_s(2.0)
-    assert margin > 0 and w.end_ns == int(11.7 * NS) + int(round(margin * NS))
+    assert margin > 0 and w.end_ns == int(11.5 * NS) + int(round(margin * NS))
     assert not w.closed(w.end_ns - 1) and w.closed(w.end_ns)
     assert w.n_complete_wingbeats == 3
-    w.add_wingbeat(int(12.2 * NS))     # after the window is complete: ignored
+    w.add_wingbeat(int(12.0 * NS))     # after the window is complete: ignored
     assert w.n_complete_wingbeats == 3
 
 

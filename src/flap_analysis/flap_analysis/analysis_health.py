@@ -17,9 +17,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Optional
 
-OK, WARN, ERROR = 0, 1, 2          # diagnostic_msgs/DiagnosticStatus levels
-START, END, ABORT = 0, 1, 2        # flap_msgs/TrialEvent codes
-NS = 1_000_000_000
+from flap_common.codes import DiagnosticLevel, TrialEventCode
+from flap_common.timeutil import NS
+
+OK, WARN, ERROR = DiagnosticLevel.OK, DiagnosticLevel.WARN, DiagnosticLevel.ERROR
+START, END, ABORT = TrialEventCode.START, TrialEventCode.END, TrialEventCode.ABORT
 
 
 @dataclass(frozen=True)

@@ -22,11 +22,12 @@ import numpy as np
 
 from flap_common.codes import TrialEventCode
 from flap_common.rig import Rig
+from flap_common.timeutil import NS
+from flap_common.window import count_in_window, wingbeats_needed, window_mask
 
 from .trialspec import TrialSpec, to_spec
 
 START, END, ABORT = TrialEventCode.START, TrialEventCode.END, TrialEventCode.ABORT
-NS = 1_000_000_000
 
 
 @dataclass
@@ -313,8 +314,7 @@ class TrialAssembler:
             return False
         if win.spec.gliding or self._latest_wb_ns >= end:
             return True
-        inside = sum(1 for t in self._wb_t if win.start_ns <= t <= end)
-        return inside >= win.spec.n_wingbeats + 1
+        return count_in_window(self._wb_t, win.start_ns, end) >= wingbeats_needed(win.spec.n_wingbeats)
 
     def _finalize(self, win: _Open) -> TrialWindow:
         start, end = win.start_ns, int(win.end_ns)
@@ -324,7 +324,7 @@ class TrialAssembler:
         if win.t_chunks:
             t = np.concatenate(win.t_chunks)
             w = np.concatenate(win.w_chunks)
-            sel = (t >= start) & (t <= end)
+            sel = window_mask(t, start, end)
             if not sel.all():
                 t, w = t[sel], w[sel]
             if t.size > 1 and not bool(np.all(t[1:] > t[:-1])):     # the usual case is sorted already
@@ -337,7 +337,7 @@ class TrialAssembler:
             t, w = np.empty(0, np.int64), np.empty((0, 6))
         wb_t = np.asarray(self._wb_t, np.int64)
         wb_i = np.asarray(self._wb_i, np.int64)
-        sel = (wb_t >= start) & (wb_t <= end)
+        sel = window_mask(wb_t, start, end)
         wb_t, wb_i = wb_t[sel], wb_i[sel]
         order = np.argsort(wb_t, kind='stable')
         wb_t, wb_i = wb_t[order], wb_i[order]

@@ -13,6 +13,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Optional
 
+from flap_common.timeutil import NS
+
 DEG = math.pi / 180.0
 SlopeKey = tuple[str, float, float]
 
@@ -34,7 +36,7 @@ def _age(t: Optional[float], now: float) -> str:
 
 def _stamp_ns(msg: Mapping[str, Any]) -> int:
     stamp = (msg.get('header') or {}).get('stamp') or {}
-    return int(stamp.get('sec', 0)) * 1_000_000_000 + int(stamp.get('nanosec', 0))
+    return int(stamp.get('sec', 0)) * NS + int(stamp.get('nanosec', 0))
 
 
 def _slope_key(msg: Mapping[str, Any]) -> SlopeKey:

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Iterable, Optional, Sequence, Union
 
 from flap_common import topics
+from flap_common.timeutil import stamp_to_ns
 
 DAQ_STATUS_T = 'flap_msgs/msg/DaqStatus'
 DIAG_T = 'diagnostic_msgs/msg/DiagnosticArray'
@@ -34,7 +35,7 @@ UNKNOWN = 'unknown'
 
 
 def _stamp(header) -> int:
-    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+    return stamp_to_ns(header.stamp)
 
 
 @dataclass

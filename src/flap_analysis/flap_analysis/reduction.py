@@ -20,6 +20,7 @@ from typing import Optional
 
 import numpy as np
 
+from flap_common.coefficients import coefficients as reduce_coefficients, dynamic_pressure
 from flap_common.rig import Rig
 
 from .assembler import NS, TrialWindow
@@ -41,16 +42,10 @@ def to_body(w_sensor: np.ndarray, rig: Rig) -> np.ndarray:
 
 def coefficients(mean_w: np.ndarray, alpha_rad: float, wind_speed_mps: float,
                  air_density_kgpm3: float, rig: Rig) -> dict[str, np.ndarray]:
-    """cl, cd, cm_le, cn from mean wrenches (k, 6) in BODY axes (DESIGN.md definitions)."""
+    """cl, cd, cm_le, cn from mean wrenches (k, 6) in BODY axes (flap_common.coefficients)."""
     w = np.atleast_2d(mean_w)
-    fx, fz, ty = w[:, 0], w[:, 2], w[:, 4]
-    m = -ty
-    m_le = m - rig.le_offset_m * fz
-    sa, ca = math.sin(alpha_rad), math.cos(alpha_rad)
-    lift = fx * sa + fz * ca
-    drag = fz * sa - fx * ca
-    qs = 0.5 * air_density_kgpm3 * wind_speed_mps ** 2 * rig.wing_area_m2
-    return {'cl': lift / qs, 'cd': drag / qs, 'cm_le': m_le / (qs * rig.chord_m), 'cn': fz / qs}
+    return reduce_coefficients(w[:, 0], w[:, 2], w[:, 4], alpha_rad,
+                               dynamic_pressure(air_density_kgpm3, wind_speed_mps), rig)
 
 
 def _label(win: TrialWindow) -> str:

@@ -18,6 +18,7 @@ from typing import BinaryIO, Iterator, Optional
 
 import numpy as np
 
+from flap_common.timeutil import NS
 from flap_common.wrench_cdr import _group_dtype, _layout, decode_wrench_matrix
 
 
@@ -120,7 +121,7 @@ def _decode_wrench_runs(buf: bytes, u8: np.ndarray, off: np.ndarray, lens: np.nd
                                   offset=start, strides=(stride,))
         rows = slice(a, b) if in_order else order[a:b]
         if view is not None:
-            t_out[rows] = view['sec'].astype(np.int64) * 1_000_000_000 + view['nsec']
+            t_out[rows] = view['sec'].astype(np.int64) * NS + view['nsec']
             w_out[rows] = view['w']
         else:
             starts = o[a:b] + MSG_HEADER

@@ -69,7 +69,10 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys.store import Typestore
 
+from flap_common.codes import TrialEventCode
+from flap_common.timeutil import NS, stamp_to_ns
 from flap_common.topics import FT_WRENCH, MOTOR_WINGBEAT, SWEEP_EVENTS
+from flap_common.window import count_in_window, wingbeats_needed
 from flap_bag import chunkcrc
 from flap_bag import metadata as bag_metadata
 from flap_bag.durable import replace_durably
@@ -79,7 +82,7 @@ from flap_bag.recovery import recover_segment, segment_info
 WRITING = '.writing'
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 EXTENSIONS = {'mcap': '.mcap', 'sqlite3': '.db3'}
-TRIAL_START, TRIAL_END, TRIAL_ABORT = 0, 1, 2
+TRIAL_START, TRIAL_END, TRIAL_ABORT = TrialEventCode.START, TrialEventCode.END, TrialEventCode.ABORT
 
 
 @dataclass
@@ -137,8 +140,8 @@ class TrialWatch:
         """The wingbeat stamps the window needs are all in (always, if it needs none)."""
         if not self.wingbeats_needed:
             return True
-        return self.end_ns is not None and sum(
-            self.start_ns <= s <= self.end_ns for s in self._beats) >= self.wingbeats_needed
+        return self.end_ns is not None and count_in_window(
+            self._beats, self.start_ns, self.end_ns) >= self.wingbeats_needed
 
     def whole(self, max_gap_periods: float) -> bool:
         """END seen, samples from START (or just before) to past END, no gap too long, and the
@@ -155,7 +158,7 @@ class TrialWatch:
 def header_stamp_ns(cdr: bytes) -> int:
     """Stamp of a serialized message that starts with a std_msgs/Header (CDR, either endianness)."""
     order = 'little' if cdr[1] & 1 else 'big'
-    return (int.from_bytes(cdr[4:8], order, signed=True) * 1_000_000_000
+    return (int.from_bytes(cdr[4:8], order, signed=True) * NS
             + int.from_bytes(cdr[8:12], order))
 
 
@@ -466,11 +469,11 @@ class SegmentedBag:
 
     def _on_trial_event(self, data: bytes, t_ns: int) -> None:
         msg = self.typestore.deserialize_cdr(bytes(data), 'flap_msgs/msg/TrialEvent')
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp = stamp_to_ns(msg.header.stamp)
         watch, self._watch = self._watch, None
         if msg.event == TRIAL_START:
             flapping = msg.spec.frequency_hz > 0 and msg.spec.n_wingbeats > 0
-            needed = msg.spec.n_wingbeats + 1 if flapping and self.wingbeat_topic in self.topics else 0
+            needed = wingbeats_needed(msg.spec.n_wingbeats) if flapping and self.wingbeat_topic in self.topics else 0
             self._watch = TrialWatch(msg.sweep_id, msg.spec.trial_id, stamp, needed)
             self._replay_recent(self._watch)
         elif (msg.event == TRIAL_END and watch is not None and watch.trial_id == msg.spec.trial_id

@@ -27,3 +27,12 @@ class WingMode(IntEnum):
     RUNNING = 2
     FAULT = 3
     ESTOP = 4
+
+
+class DiagnosticLevel(IntEnum):
+    """``diagnostic_msgs/DiagnosticStatus.level`` (a byte there; ints in the pure health cores)."""
+
+    OK = 0
+    WARN = 1
+    ERROR = 2
+    STALE = 3

@@ -5,6 +5,10 @@ import math
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any, Mapping
 
+from flap_common.frames import rotation_rpy
+
+__all__ = ['Rig', 'rotation_rpy']
+
 
 @dataclass(frozen=True)
 class Rig:
@@ -95,13 +99,3 @@ class Rig:
         data = data.get('rig', data)
         return cls.from_mapping(data)
 
-
-def rotation_rpy(roll: float, pitch: float, yaw: float):
-    """3x3 numpy R = Rz(yaw) Ry(pitch) Rx(roll) (fixed axes x, y, z; REP 103)."""
-    import numpy as np
-    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
-                              math.cos(yaw), math.sin(yaw))
-    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    return rz @ ry @ rx

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 NS_PER_S = 1_000_000_000
+NS = NS_PER_S          # the short name the cores use
 
 
 def stamp_to_ns(stamp) -> int:

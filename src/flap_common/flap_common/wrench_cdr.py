@@ -16,6 +16,8 @@ from typing import Optional, Sequence, Union
 
 import numpy as np
 
+from flap_common.timeutil import NS
+
 Record = Union[bytes, bytearray, memoryview]
 
 
@@ -90,7 +92,7 @@ def decode_wrench_matrix(raw: np.ndarray, index: Optional[np.ndarray] = None
                                f'{int(fl)} bytes (truncated or not a WrenchStamped)')
             block = raw if sel.all() and raw.flags.c_contiguous else np.ascontiguousarray(raw[sel])
             rec = block.reshape(-1).view(_group_dtype(int(fl), big))
-            t_out[sel] = rec['sec'].astype(np.int64) * 1_000_000_000 + rec['nsec']
+            t_out[sel] = rec['sec'].astype(np.int64) * NS + rec['nsec']
             w_out[sel] = rec['w']
     return t_out, w_out
 
@@ -106,8 +108,8 @@ def encode_wrench_stamped(t_ns: np.ndarray, w: np.ndarray, frame_id: str = 'ft_s
     fid = frame_id.encode('utf-8') + b'\x00'
     dt = _group_dtype(len(fid), False)
     rec = np.zeros(t.size, dtype=dt)
-    rec['sec'] = t // 1_000_000_000
-    rec['nsec'] = t % 1_000_000_000
+    rec['sec'] = t // NS
+    rec['nsec'] = t % NS
     rec['flen'] = len(fid)
     rec['w'] = w
     raw = rec.view(np.uint8).reshape(t.size, dt.itemsize)

@@ -34,7 +34,6 @@ from typing import Optional
 
 import numpy as np
 
-NS = 1_000_000_000
 
 
 @dataclass(frozen=True)

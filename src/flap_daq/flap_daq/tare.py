@@ -7,6 +7,8 @@ from typing import Optional
 
 import numpy as np
 
+from flap_common.codes import WingMode
+
 
 @dataclass(frozen=True)
 class MotorSnapshot:
@@ -17,7 +19,7 @@ class MotorSnapshot:
     mode_name: str = ''
 
 
-IDLE = 0
+IDLE = WingMode.IDLE
 
 
 def tare_refusal(motor: Optional[MotorSnapshot], saturated: bool) -> Optional[str]:

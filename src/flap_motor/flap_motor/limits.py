@@ -8,6 +8,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from flap_common.limits import MAX_ABS_PITCH_DEG, MAX_FREQUENCY_HZ, MAX_WIND_SPEED_MPS
+
 
 class LimitError(ValueError):
     """A request outside the actuator limits; the message names the limit."""
@@ -17,11 +19,11 @@ class LimitError(ValueError):
 class MotorLimits:
     """Wingbeat and pitch limits (SI units, radians). Defaults: the paper's rig."""
 
-    max_frequency_hz: float = 5.0             # wingbeat frequency 0..max
+    max_frequency_hz: float = MAX_FREQUENCY_HZ             # wingbeat frequency 0..max
     acceleration_hzps: float = 2.0            # ramp rate for set_wingbeat and stop
     estop_deceleration_hzps: float = 10.0     # fastest safe stop of the wings
-    pitch_min_rad: float = math.radians(-16.0)
-    pitch_max_rad: float = math.radians(16.0)
+    pitch_min_rad: float = math.radians(-MAX_ABS_PITCH_DEG)
+    pitch_max_rad: float = math.radians(MAX_ABS_PITCH_DEG)
     pitch_margin_rad: float = math.radians(1.0)  # accepted beyond the range (trim, offsets)
     pitch_rate_radps: float = math.radians(5.0)
 
@@ -63,7 +65,7 @@ class MotorLimits:
 class TunnelLimits:
     """Freestream limits of the tunnel fan."""
 
-    max_wind_speed_mps: float = 6.0
+    max_wind_speed_mps: float = MAX_WIND_SPEED_MPS
 
     def __post_init__(self) -> None:
         value = self.max_wind_speed_mps

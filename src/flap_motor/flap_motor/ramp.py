@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass
 from typing import Optional, Sequence
 
-NS = 1_000_000_000
+from flap_common.timeutil import NS
 TWO_PI = 2.0 * math.pi
 PARK_FROM_REST_HZ = 0.25      # the move onto a park position from rest: at most a crawl
 

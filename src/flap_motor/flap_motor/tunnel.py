@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-NS = 1_000_000_000
+from flap_common.timeutil import NS
 R_DRY_AIR = 287.05   # specific gas constant of dry air [J/(kg K)]
 
 

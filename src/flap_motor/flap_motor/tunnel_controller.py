@@ -25,7 +25,7 @@ from flap_motor.limits import LimitError, TunnelLimits
 from flap_motor.pitot import PitotWind
 from flap_motor.watchdog import Watchdog
 
-NS = 1_000_000_000
+from flap_common.timeutil import NS
 WIND_SOURCES = ('sim', 'pitot', 'speed', 'operator', 'setpoint')
 
 

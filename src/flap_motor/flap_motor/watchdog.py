@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from typing import Optional
 
-NS = 1_000_000_000
+from flap_common.timeutil import NS
 
 
 class Watchdog:

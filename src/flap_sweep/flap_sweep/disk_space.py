@@ -15,7 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Mapping, Optional
 
-OK, WARN, ERROR = 0, 1, 2
+from flap_common.codes import DiagnosticLevel
+
+OK, WARN, ERROR = DiagnosticLevel.OK, DiagnosticLevel.WARN, DiagnosticLevel.ERROR
 ASSUMED_RATE_BPS = 4e9 / 3600      # about 4 GB an hour: 9 kHz /ft/wrench plus the rest
 MIN_HISTORY_S = 10.0               # measure the rate over at least this long before trusting it
 

@@ -1,7 +1,7 @@
 """The drift check of one trial: offsets after vs before, in N / N m and in coefficient units.
 
 Offsets are six floats (Fx Fy Fz Tx Ty Tz, sensor axes). The coefficient thresholds use the
-analysis's definitions (flap_analysis.reduction.coefficients): lift = Fx sin(a) + Fz cos(a),
+analysis's definitions (flap_common.coefficients): lift = Fx sin(a) + Fz cos(a),
 pitch moment about the leading edge M_LE = -Ty - le_offset * Fz, divided by q S (and c) at the
 trial's q = 0.5 rho U^2; a wind-off trial (U = 0) has no q, so only the N / N m limits apply.
 A rig that carries the sensor's mounting (``sensor_rpy_rad``: roll, pitch, yaw of the sensor
@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from typing import Any, Optional, Sequence
 
+from flap_common.coefficients import coefficients, dynamic_pressure
+from flap_common.frames import wrench_to_body as to_body
 from flap_common.rig import Rig
 
 from flap_sweep.plan import DriftPolicy
@@ -38,18 +40,6 @@ def drift_of(before: Sequence[float], after: Sequence[float]) -> tuple[float, fl
     return max(d[:3]), max(d[3:6])
 
 
-def to_body(d: Sequence[float], rpy: Sequence[float]) -> list[float]:
-    """A sensor-axes wrench [fx fy fz tx ty tz] in the body frame: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    r, p, y = (float(v) for v in rpy)
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    rot = [[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-           [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-           [-sp, cp * sr, cp * cr]]
-    f, t = d[:3], d[3:6]
-    return ([sum(rot[i][j] * f[j] for j in range(3)) for i in range(3)]
-            + [sum(rot[i][j] * t[j] for j in range(3)) for i in range(3)])
-
-
 def coefficient_drift(before: Sequence[float], after: Sequence[float], pitch_rad: float,
                       q_pa: float, rig: Rig) -> tuple[float, float]:
     """(|delta C_M,LE|, |delta C_L|) of the offset change at dynamic pressure ``q_pa``."""
@@ -57,11 +47,8 @@ def coefficient_drift(before: Sequence[float], after: Sequence[float], pitch_rad
     rpy = getattr(rig, 'sensor_rpy_rad', None)
     if rpy is not None and any(float(v) != 0.0 for v in rpy):
         d = to_body(d, rpy)
-    fx, fz, ty = d[0], d[2], d[4]
-    m_le = -ty - rig.le_offset_m * fz
-    lift = fx * math.sin(pitch_rad) + fz * math.cos(pitch_rad)
-    qs = q_pa * rig.wing_area_m2
-    return abs(m_le) / (qs * rig.chord_m), abs(lift) / qs
+    c = coefficients(d[0], d[2], d[4], pitch_rad, q_pa, rig)
+    return abs(c['cm_le']), abs(c['cl'])
 
 
 def check(policy: DriftPolicy, before: Sequence[float], after: Sequence[float], pitch_rad: float,
@@ -77,7 +64,7 @@ def check(policy: DriftPolicy, before: Sequence[float], after: Sequence[float], 
     rho = air_density_kgpm3 if air_density_kgpm3 and math.isfinite(air_density_kgpm3) and air_density_kgpm3 > 0 \
         else DEFAULT_AIR_DENSITY_KGPM3
     if wind_speed_mps > 0:
-        q = 0.5 * rho * wind_speed_mps ** 2
+        q = dynamic_pressure(rho, wind_speed_mps)
         dcm, dcl = coefficient_drift(before, after, pitch_rad, q, rig)
         out.update(drift_dcm=dcm, drift_dcl=dcl, drift_q_pa=q)
         if policy.max_dcm is not None and dcm > policy.max_dcm:

@@ -20,6 +20,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable, Generator, Optional, Protocol
 
+from flap_common.codes import WingMode
+
 from flap_sweep import steps as st
 from flap_sweep.drift import OffsetCapture
 from flap_sweep.rig_view import MOTOR, TARE_OFFSETS, TUNNEL, RigView
@@ -27,7 +29,7 @@ from flap_sweep.window import Window
 
 Gen = Generator[None, None, Any]
 
-MODE_IDLE, MODE_RUNNING, MODE_FAULT, MODE_ESTOP = 0, 2, 3, 4
+MODE_IDLE, MODE_RUNNING, MODE_FAULT, MODE_ESTOP = WingMode.IDLE, WingMode.RUNNING, WingMode.FAULT, WingMode.ESTOP
 PITCH_TOL_RAD = math.radians(0.05)
 FREQ_TOL_HZ = 1e-6
 

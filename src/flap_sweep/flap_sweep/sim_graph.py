@@ -9,9 +9,10 @@ With a ``namespace`` (e.g. '/rig1') every node runs in it, so two rigs share a R
 """
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+
+from flap_common.namespace import normalise_namespace
 
 
 @dataclass(frozen=True)
@@ -26,20 +27,6 @@ class GraphNode:
     stop_group: int = 0
     stop_timeout_s: float = 15.0
     namespace: str = ''          # '' = the root
-
-
-_TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
-
-
-def normalise_namespace(namespace: str) -> str:
-    """'' or '/' -> '' (the root); 'rig1', '/rig1/' -> '/rig1'; ValueError if not a ROS namespace."""
-    tokens = namespace.strip().strip('/').split('/')
-    if tokens == ['']:
-        return ''
-    if not all(_TOKEN.fullmatch(t) for t in tokens):
-        raise ValueError(f'namespace {namespace!r} is not a ROS namespace: use names of letters, '
-                         'digits and _ (not starting with a digit) between slashes, e.g. /rig1')
-    return '/' + '/'.join(tokens)
 
 
 def ros_namespace_args(namespace: str) -> list[str]:

@@ -19,6 +19,8 @@ import math
 from dataclasses import dataclass, replace
 from typing import Optional, Union
 
+from flap_common.window import wingbeats_needed, window_margin_s
+
 from flap_sweep.plan import Plan
 from flap_sweep.spec import TrialSpec
 
@@ -243,22 +245,11 @@ def final_steps(plan: Plan, rig: RigState) -> list[Step]:
     return steps
 
 
-WINDOW_MARGIN_FRACTION = 0.1    # END this fraction of a period after the (n+1)-th wingbeat
-WINDOW_MARGIN_MIN_S = 0.02
-
-
-def window_margin_s(frequency_hz: float) -> float:
-    """Margin between the (n+1)-th wingbeat and END, so n complete wingbeats lie inside."""
-    if frequency_hz <= 0:
-        return 0.0
-    return max(WINDOW_MARGIN_MIN_S, WINDOW_MARGIN_FRACTION / frequency_hz)
-
-
 def record_time_s(spec: TrialSpec) -> float:
     """Expected window length: up to one period to the first wingbeat, n more, and the margin."""
     if spec.gliding:
         return spec.duration_s
-    return (spec.n_wingbeats + 1) / spec.frequency_hz + window_margin_s(spec.frequency_hz)
+    return wingbeats_needed(spec.n_wingbeats) / spec.frequency_hz + window_margin_s(spec.frequency_hz)
 
 
 def step_time_s(plan: Plan, step: Step, rig: RigState) -> float:

@@ -11,9 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Optional
 
+from flap_common.codes import DiagnosticLevel
+
 from flap_sweep.phases import CATEGORY, STATUS, Phase
 
-OK, WARN, ERROR = 0, 1, 2          # diagnostic_msgs/DiagnosticStatus levels
+OK, WARN, ERROR = DiagnosticLevel.OK, DiagnosticLevel.WARN, DiagnosticLevel.ERROR
 
 # the state machine's message when a MAKE_SAFE step failed (state_machine._on_failed)
 MAKE_SAFE_FAILED = 'could not make the rig safe'

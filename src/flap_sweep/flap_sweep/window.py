@@ -1,18 +1,19 @@
 """The averaging window of one trial: when it closes, from the wingbeat stamps (int ns).
 
 START opens the window at ``start_ns``. A flapping window closes ``margin`` after the
-(n+1)-th wingbeat stamp later than START, so the n complete wingbeats between consecutive
-stamps all lie inside [START, END] (the contract in DESIGN.md). A gliding window closes
+(n+1)-th wingbeat stamp at or after START, so the n complete wingbeats between consecutive
+stamps all lie inside [START, END] (the contract in DESIGN.md; flap_common.window holds the one
+rule, a closed window). A gliding window closes
 ``duration_s`` after START.
 """
 from __future__ import annotations
 
 from typing import Optional
 
-from flap_sweep.steps import window_margin_s
-from flap_sweep.trials import TrialSpec
+from flap_common.timeutil import NS
+from flap_common.window import wingbeats_needed, window_margin_s
 
-NS = 1_000_000_000
+from flap_sweep.trials import TrialSpec
 
 
 class Window:
@@ -27,14 +28,15 @@ class Window:
             self._end_ns = self.start_ns + int(round(spec.duration_s * NS))
 
     def add_wingbeat(self, stamp_ns: int) -> None:
-        """A /motor/wingbeat stamp; stamps at or before START, or repeated, are ignored."""
+        """A /motor/wingbeat stamp; stamps before START (the window is [START, END], closed), or
+        repeated, are ignored."""
         stamp_ns = int(stamp_ns)
-        if self.spec.gliding or stamp_ns <= self.start_ns or self._end_ns is not None:
+        if self.spec.gliding or stamp_ns < self.start_ns or self._end_ns is not None:
             return
         if self.stamps and stamp_ns <= self.stamps[-1]:
             return
         self.stamps.append(stamp_ns)
-        if len(self.stamps) == self.spec.n_wingbeats + 1:
+        if len(self.stamps) == wingbeats_needed(self.spec.n_wingbeats):
             self._end_ns = stamp_ns + int(round(window_margin_s(self.spec.frequency_hz) * NS))
 
     @property

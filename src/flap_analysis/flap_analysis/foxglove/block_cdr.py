@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flap_common.timeutil import NS
+
 AXES = ('fx', 'fy', 'fz', 'tx', 'ty', 'tz')
 
 
@@ -63,4 +65,4 @@ def decode_block(data: bytes) -> Block:
     n = len(cols[0])
     if any(len(c) != n for c in cols):
         raise BlockCdrError(f'axes of unequal length {[len(c) for c in cols]}')
-    return Block(sec * 1_000_000_000 + nsec, rate, first, frame, np.column_stack(cols).astype(np.float64))
+    return Block(sec * NS + nsec, rate, first, frame, np.column_stack(cols).astype(np.float64))

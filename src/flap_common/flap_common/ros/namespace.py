@@ -12,27 +12,15 @@ import argparse
 import sys
 from typing import Optional, Sequence
 
+from flap_common.namespace import normalise_namespace
+
+__all__ = ['add_namespace_option', 'normalise_namespace', 'namespace_ros_args', 'parse_with_ros_args']
+
 
 def add_namespace_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--namespace', default='', metavar='NS',
                         help='ROS namespace of the rig, e.g. /rig1 (the same as '
                              '--ros-args -r __ns:=/rig1); default: the root')
-
-
-def normalise_namespace(namespace: str) -> str:
-    """'' -> '' (the root), 'rig1' or '/rig1/' -> '/rig1'; ValueError naming the problem."""
-    ns = namespace.strip()
-    if ns in ('', '/'):
-        return ''
-    ns = '/' + ns.strip('/')
-    from rclpy.exceptions import InvalidNamespaceException
-    from rclpy.validate_namespace import validate_namespace
-    try:
-        validate_namespace(ns)
-    except InvalidNamespaceException as exc:
-        raise ValueError(f'--namespace {namespace!r} is not a valid ROS namespace (use letters, '
-                         f'digits and _ between slashes, e.g. /rig1): {exc}') from exc
-    return ns
 
 
 def namespace_ros_args(namespace: str) -> list[str]:

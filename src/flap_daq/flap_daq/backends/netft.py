@@ -33,7 +33,6 @@ import numpy as np
 from flap_daq import rdt
 from flap_daq.backend import Backend, BackendFault, Block
 
-NS = 1_000_000_000
 
 
 def read_calinfo(host: str, port: int = rdt.CALINFO_PORT, timeout_s: float = 3.0) -> rdt.CalInfo:

@@ -37,7 +37,6 @@ import numpy as np
 from flap_daq.backend import Backend, BackendFault, Block
 from flap_daq.calibration import Calibration
 
-NS = 1_000_000_000
 OVERRUN = -200279           # DAQmx: samples no longer available (the buffer overran)
 FIFO_OVERFLOW = -200361     # DAQmx: the device's onboard FIFO overflowed
 OVERRUN_CODES = (OVERRUN, FIFO_OVERFLOW)

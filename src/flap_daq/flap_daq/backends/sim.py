@@ -27,13 +27,14 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from flap_common.frames import rotation_rpy as rpy_matrix, wrench_to_sensor as to_sensor_axes
 from flap_common.rig import Rig
 from flap_daq.backend import Backend, Block
 from flap_daq.calibration import GAMMA_SI_65_5_MAX
 from flap_daq.sim_rig import BODY_CONFIGS, RigPhysics, RigState
 from flap_common.kinematics import extrapolate_ramp, theta_of_phase
 
-NS = 1_000_000_000
+from flap_common.timeutil import NS
 
 
 @dataclass(frozen=True)
@@ -48,24 +49,6 @@ class WingSample:
     kinematics: str
     pitch_rad: float
     frequency_setpoint_hz: Optional[float] = None   # where the ramp stops (None: no cap)
-
-
-def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """REP 103 fixed-axis roll, pitch, yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
-                              math.cos(yaw), math.sin(yaw))
-    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
-    return rz @ ry @ rx
-
-
-def to_sensor_axes(body: np.ndarray, rotation: np.ndarray) -> np.ndarray:
-    """(n, 6) body-frame wrench -> sensor axes: F_s = R^T F_b, T_s = R^T T_b (same origin)."""
-    out = np.empty_like(body)
-    out[:, :3] = body[:, :3] @ rotation       # row vectors: (R^T f)^T = f^T R
-    out[:, 3:] = body[:, 3:] @ rotation
-    return out
 
 
 # Wings held at midstroke (theta = 0) when no motor has spoken yet.

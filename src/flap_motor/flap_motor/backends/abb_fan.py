@@ -25,7 +25,7 @@ from flap_motor.backends.abb_profile import (CW_RAMP_STOP, CW_READY, CW_RESET_BI
                                              REG_DECEL_TIME_1, REG_REF1, REG_REF1_MAX,
                                              REG_STATUS_WORD, Actuals, StatusWord)
 
-NS = 1_000_000_000
+from flap_common.timeutil import NS
 
 
 class FanError(RuntimeError):

@@ -5,7 +5,7 @@ import math
 
 from flap_motor.backends.base import no_confirmation
 
-NS = 1_000_000_000
+from flap_common.timeutil import NS
 
 
 class SimPitchArm:

@@ -25,6 +25,7 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from flap_common import topics
+from flap_common.limits import MAX_ABS_PITCH_DEG, MAX_FREQUENCY_HZ
 from flap_common.rig import Rig
 from flap_common.ros.inbox import Inbox
 from flap_motor.narrowing import MOTOR_LIMITS, widening
@@ -152,17 +153,17 @@ class MotorNode(Node):
                             '(the robot linkage)', choices=KINEMATICS),
             'amplitude_rad': d('amplitude_rad', Rig().amplitude_rad, 'stroke amplitude theta_m [rad]',
                                range=(0.01, 1.5)),
-            'max_frequency_hz': d('max_frequency_hz', 5.0, 'highest wingbeat frequency accepted '
-                                  '[Hz]; may change at run time', range=(0.1, 5.0), dynamic=True),
+            'max_frequency_hz': d('max_frequency_hz', MAX_FREQUENCY_HZ, 'highest wingbeat frequency accepted '
+                                  '[Hz]; may change at run time', range=(0.1, MAX_FREQUENCY_HZ), dynamic=True),
             'acceleration_hzps': d('acceleration_hzps', 2.0, 'wingbeat ramp rate for moves and '
                                    'stops [Hz/s]; may change at run time', range=(0.05, 20.0),
                                    dynamic=True),
             'estop_deceleration_hzps': d('estop_deceleration_hzps', 10.0, 'e-stop deceleration, the '
                                          'fastest safe stop [Hz/s]; may change at run time',
                                          range=(0.1, 50.0), dynamic=True),
-            'pitch_min_deg': d('pitch_min_deg', -16.0, 'lowest body pitch of the sweep [deg]; may '
+            'pitch_min_deg': d('pitch_min_deg', -MAX_ABS_PITCH_DEG, 'lowest body pitch of the sweep [deg]; may '
                                'change at run time', range=(-45.0, 45.0), dynamic=True),
-            'pitch_max_deg': d('pitch_max_deg', 16.0, 'highest body pitch of the sweep [deg]; may '
+            'pitch_max_deg': d('pitch_max_deg', MAX_ABS_PITCH_DEG, 'highest body pitch of the sweep [deg]; may '
                                'change at run time', range=(-45.0, 45.0), dynamic=True),
             'pitch_margin_deg': d('pitch_margin_deg', 1.0, 'accepted beyond the pitch range [deg]; '
                                   'may change at run time', range=(0.0, 5.0), dynamic=True),

@@ -23,6 +23,7 @@ from sensor_msgs.msg import FluidPressure, Temperature
 from std_srvs.srv import Trigger
 
 from flap_common import topics
+from flap_common.limits import MAX_WIND_SPEED_MPS
 from flap_common.ros.inbox import Inbox
 from flap_motor.narrowing import TUNNEL_LIMITS, widening
 from flap_motor.ros.lease_guard import LeaseGuard
@@ -60,8 +61,8 @@ class TunnelNode(Node):
         self.sim_speed = d('sim.publish_measured_speed', False, 'backend sim only: publish the sim '
                            f'fan\'s speed on {topics.TUNNEL_MEASURED_SPEED} as a tunnel program\'s bridge '
                            'would (for wind_source speed on the sim)')
-        max_u = declare(self, 'max_wind_speed_mps', 6.0, 'highest freestream speed accepted [m/s] '
-                        '(applied at once; refused while the setpoint is above it)', range=(0.1, 6.0),
+        max_u = declare(self, 'max_wind_speed_mps', MAX_WIND_SPEED_MPS, 'highest freestream speed accepted [m/s] '
+                        '(applied at once; refused while the setpoint is above it)', range=(0.1, MAX_WIND_SPEED_MPS),
                         read_only=False)
         tau = d('sim.tau_s', 2.0, 'sim fan spin-up time constant [s]', range=(0.01, 120.0))
         band = d('at_setpoint_band_mps', 0.05, 'measured speed within this of the setpoint counts '

@@ -4,12 +4,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Optional
 
+# The paper's rig limits (Table 1), re-exported for the plan's validator: nothing outside them
+# is ever commanded.
+from flap_common.limits import MAX_ABS_PITCH_DEG, MAX_FREQUENCY_HZ, MAX_WIND_SPEED_MPS  # noqa: F401
 from flap_common.rig import Rig
-
-# Limits of the paper's rig (Table 1): nothing outside them is ever commanded.
-MAX_WIND_SPEED_MPS = 6.0
-MAX_FREQUENCY_HZ = 5.0
-MAX_ABS_PITCH_DEG = 16.0
 
 # Bounds on what a plan may ask for, checked before anything is expanded: the paper's whole
 # matrix is 14112 trials (several nights); a plan is a page of YAML.

@@ -69,6 +69,7 @@ from flap_common import topics as T
 from flap_common.ros import qos as flap_qos
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
+from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
 from flap_common.ros.params import ParameterError, declare
 from flap_common.ros.inbox import Inbox
 from flap_sweep import recorded_topics as RT
@@ -100,7 +101,7 @@ SUBSCRIBE_QOS = {
 
 def _qos_time(duration) -> QosTime:
     ns = int(duration.nanoseconds)
-    return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+    return QosTime(*ns_to_sec_nanosec(ns))
 
 
 def to_bag_qos(profile: QoSProfile) -> Qos:
@@ -298,7 +299,7 @@ class RecorderNode(Node):
                 raise ValueError(f'axes of unequal length {[len(c) for c in cols]}')
             wrench = np.column_stack([np.frombuffer(c, dtype=np.float64) if len(c) else
                                       np.empty(0) for c in cols])
-            t0 = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            t0 = stamp_to_ns(msg.header.stamp)
             records, _, gap = self._expand.expand(t0, msg.sample_rate_hz, msg.first_index,
                                                   msg.header.frame_id, wrench)
         except Exception as exc:     # a bad block must not stop the recording
