@@ -44,8 +44,8 @@ def test_cluster_results_equal_the_local_run_to_the_bit(cluster, tmp_path):
 
 
 def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, capsys, monkeypatch):
-    from flap_analysis import parallel
-    monkeypatch.setattr(parallel, 'SCHEDULER_CONNECT_TIMEOUT_S', 1.0)   # refused at once; no 10 s retries
+    from flap_analysis.parallel import executors
+    monkeypatch.setattr(executors, 'SCHEDULER_CONNECT_TIMEOUT_S', 1.0)   # refused at once; no 10 s retries
     bag = tmp_path / 'b'
     write_campaign(bag, campaign_trials({('half', 4.0, 0.0): SetTruth(-0.3, 0.0)}, [0.0, 0.1],
                                         SetTruth(0.0, 0.0), glide_s=0.5, with_body=False), rate_hz=300)

@@ -8,7 +8,6 @@ order. /ft/wrench is decoded in bulk (cdr.py); the other contract topics through
 """
 from __future__ import annotations
 
-import functools
 import heapq
 import os
 import tempfile
@@ -25,6 +24,7 @@ from flap_common.timeutil import stamp_to_ns
 
 from .assembler import TrialAssembler, TrialWindow
 from flap_bag.contract import CONTRACT_TYPES
+from flap_bag import rosbags_adapter
 from flap_bag.mcapfast import eligible_chunks, first_message, read_chunk
 from flap_bag.salvage import salvage_copy
 from flap_bag.msgdefs import MessageTypeError, build_typestore
@@ -78,28 +78,7 @@ def expand_inputs(paths: Sequence[Union[str, Path]], issues: list) -> list[Path]
 _STORES: dict = {}
 
 
-def _cache_qos_parsing() -> None:
-    """rosbags parses every channel's QoS YAML when it opens an MCAP file (about 3 ms a file,
-    a sixth of a small segment's reduction): remember the answers for the same bytes."""
-    try:
-        from rosbags.rosbag2 import storage_mcap
-    except ImportError:       # pragma: no cover
-        return
-    parse = getattr(storage_mcap, 'get_qos', None)
-    if parse is None or getattr(parse, 'flap_cached', False):
-        return
-    cached = functools.lru_cache(maxsize=512)(parse)
-
-    def get_qos(metadata):
-        try:
-            return list(cached(bytes(metadata)))
-        except TypeError:     # pragma: no cover - unhashable: as rosbags does it
-            return parse(metadata)
-    get_qos.flap_cached = True
-    storage_mcap.get_qos = get_qos
-
-
-_cache_qos_parsing()
+rosbags_adapter.cache_qos_parsing()     # rosbags re-parses each channel's QoS YAML per file
 
 
 def _typestore(conns: list) -> tuple:
@@ -193,7 +172,9 @@ class ContractReader:
     def _name(self, bag: _Bag) -> str:
         return self.label if self.label is not None else str(bag.path)
 
-    def _open(self) -> list[_Bag]:
+    def open(self) -> list[_Bag]:
+        """Open every bag and check it against the contract (topics, types, frame): the opened
+        bags, their problems in ``issues``. ``read()`` calls it; the parallel planner too."""
         bags: list[_Bag] = []
         for path in self.paths:
             bags.extend(self._open_one(path))
@@ -252,7 +233,7 @@ class ContractReader:
             return None
         storage, chunks, _, _ = plan[0]
         wanted = {(c.topic, c.msgtype) for c in conns}
-        ids = {c.id for c in getattr(storage, 'connections', []) if (c.topic, c.msgtype) in wanted}
+        ids = {c.id for c in rosbags_adapter.storage_connections(storage) if (c.topic, c.msgtype) in wanted}
         return first_message(storage, chunks, ids)
 
     def _stream(self, k: int, bag: _Bag) -> Iterator[tuple]:
@@ -284,15 +265,14 @@ class ContractReader:
     def _fast_plan(self, bag: _Bag) -> Optional[list]:
         """[(storage, chunks, wrench channel ids, {channel id: topic})] when every storage of the
         bag is an indexed MCAP; None otherwise (then rosbags' per-message path is used)."""
-        storage = bag.reader.storage
-        storages = getattr(storage, 'storages', None) or [storage]
+        storages = rosbags_adapter.reader_storages(bag.reader)
         wanted = {(c.topic, c.msgtype) for c in bag.conns}
         plan = []
         for st in storages:
             chunks = eligible_chunks(st)
             if chunks is None:
                 return None
-            ids = {c.id: c.topic for c in getattr(st, 'connections', []) if (c.topic, c.msgtype) in wanted}
+            ids = {c.id: c.topic for c in rosbags_adapter.storage_connections(st) if (c.topic, c.msgtype) in wanted}
             wrench = {cid for cid, topic in ids.items() if topic == topics.FT_WRENCH}
             plan.append((st, chunks, wrench, {cid: t for cid, t in ids.items() if cid not in wrench}))
         return plan
@@ -305,7 +285,7 @@ class ContractReader:
                 try:
                     items = read_chunk(storage, chunk, wrench_ids, set(other_ids))
                 except Exception as exc:    # a bad CRC, an impossible offset: named with its trials at the end
-                    segment = Path(str(getattr(storage, 'path', '') or bag.path)).name
+                    segment = Path(rosbags_adapter.storage_path(storage) or str(bag.path)).name
                     self._bad_chunks.append((source, segment, int(chunk.chunk_start_offset),
                                              int(chunk.message_start_time), int(chunk.message_end_time),
                                              f'{type(exc).__name__}: {exc}'))
@@ -333,7 +313,7 @@ class ContractReader:
 
     # ----- streaming ----------------------------------------------------------------------
     def windows(self) -> Iterator[tuple[str, TrialWindow]]:
-        bags = self._open()
+        bags = self.open()
         self.n_open_issues = len(self.issues)
         self.bags_read = [self._name(b) for b in bags]
         total = sum(b.count for b in bags)

@@ -11,16 +11,18 @@ from __future__ import annotations
 
 from binascii import crc32
 
+from flap_bag import rosbags_adapter
+
 CRC_OFFSET = 9 + 8 + 8 + 8      # opcode + record length, message start/end time, uncompressed size
 
 
 def install(writer) -> bool:
     """Make ``writer`` (an open rosbags MCAP Writer) write chunk CRCs; False if it cannot
     (another storage, or a rosbags whose MCAP writer looks different)."""
-    storage = getattr(writer, 'storage', None)
-    close_chunk = getattr(storage, 'close_chunk', None)
-    if close_chunk is None or not hasattr(storage, 'chunk') or not hasattr(storage, 'bio'):
+    hooks = rosbags_adapter.mcap_chunk_hooks(writer)
+    if hooks is None:
         return False
+    storage, close_chunk = hooks
     if getattr(close_chunk, 'flap_crc', False):
         return True
 

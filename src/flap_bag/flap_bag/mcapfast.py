@@ -18,6 +18,7 @@ from typing import BinaryIO, Iterator, Optional
 
 import numpy as np
 
+from flap_bag import rosbags_adapter
 from flap_common.timeutil import NS
 from flap_common.wrench_cdr import _group_dtype, _layout, decode_wrench_matrix
 
@@ -41,8 +42,8 @@ class ChunkItems:
 
 def eligible_chunks(storage) -> Optional[list]:
     """The storage's chunks when every one is indexed per channel (else None: use rosbags)."""
-    chunks = getattr(storage, 'chunks', None)
-    if not chunks or not hasattr(storage, 'bio'):
+    chunks = rosbags_adapter.mcap_chunks(storage)
+    if not chunks:
         return None
     for c in chunks:
         if set(c.channel_count) - set(c.message_index_offsets):
@@ -131,12 +132,11 @@ def _decode_wrench_runs(buf: bytes, u8: np.ndarray, off: np.ndarray, lens: np.nd
 
 def _chunk_data(storage, chunk) -> bytes:
     """The chunk's records, decompressed (rosbags' decompressor, CRC checked)."""
-    from rosbags.rosbag2.storage_mcap import decompress
-    bio = storage.bio
+    bio = rosbags_adapter.mcap_file(storage)
     crc = int.from_bytes(_read(bio, chunk.chunk_start_offset + 9 + 24, 4), 'little')
     data = _read(bio, chunk.chunk_start_offset + 9 + 40 + len(chunk.compression), chunk.compressed_size)
     try:
-        return decompress(data, chunk.compression, chunk.uncompressed_size, crc)
+        return rosbags_adapter.decompress(data, chunk.compression, chunk.uncompressed_size, crc)
     except Exception as exc:         # rosbags' ReaderError: checksum or size mismatch
         raise CorruptChunk(str(exc)) from exc
 
@@ -170,7 +170,7 @@ def first_message(storage, chunks: list, channel_ids: set) -> Optional[bytes]:
         wanted = [cid for cid in chunk.message_index_offsets if cid in channel_ids]
         if not wanted:
             continue
-        firsts = [idx[0] for idx in (_index(storage.bio, chunk.message_index_offsets[c]) for c in wanted)
+        firsts = [idx[0] for idx in (_index(rosbags_adapter.mcap_file(storage), chunk.message_index_offsets[c]) for c in wanted)
                   if idx.size]
         if not firsts:
             continue
@@ -187,7 +187,7 @@ def first_message(storage, chunks: list, channel_ids: set) -> Optional[bytes]:
 
 def read_chunk(storage, chunk, wrench_ids: set, other_ids: set) -> ChunkItems:
     """Decode one chunk: wrench channels in bulk, the other wanted channels as raw bytes."""
-    bio = storage.bio
+    bio = rosbags_adapter.mcap_file(storage)
     buf = _chunk_data(storage, chunk)
     u8 = np.frombuffer(buf, np.uint8)
     u64 = _u64_at(buf, u8.size)

@@ -30,10 +30,9 @@ from typing import Optional
 
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.metadata import dump_qos_v9
-from rosbags.rosbag2.storage_mcap import McapReader
 from rosbags.typesys.store import Typestore
 
-from flap_bag import chunkcrc
+from flap_bag import chunkcrc, rosbags_adapter
 from flap_bag.durable import replace_durably
 from flap_bag.metadata import FileInfo, TopicCount
 from flap_bag.salvage import salvage_copy, torn_before_header
@@ -41,7 +40,7 @@ from flap_bag.salvage import salvage_copy, torn_before_header
 
 def _rewrite_indexed(unindexed: Path, out_dir: Path, typestore: Typestore) -> Optional[FileInfo]:
     """Copy every message of ``unindexed`` into a new indexed MCAP bag at ``out_dir``."""
-    reader = McapReader(unindexed)
+    reader = rosbags_adapter.mcap_reader(unindexed)
     reader.open()
     try:
         conns = list(reader.connections)
@@ -131,7 +130,7 @@ def segment_info(path: Path, typestore: Typestore) -> Optional[FileInfo]:
     if path.suffix == '.db3':
         info = _sqlite_info(path)
     else:
-        reader = McapReader(path)
+        reader = rosbags_adapter.mcap_reader(path)
         reader.open()
         try:
             counts: dict[int, int] = {}

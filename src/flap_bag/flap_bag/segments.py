@@ -55,7 +55,6 @@ header stamps are untouched.
 """
 from __future__ import annotations
 
-import os
 import shutil
 import sys
 import time
@@ -73,7 +72,7 @@ from flap_common.codes import TrialEventCode
 from flap_common.timeutil import NS, stamp_to_ns
 from flap_common.topics import FT_WRENCH, MOTOR_WINGBEAT, SWEEP_EVENTS
 from flap_common.window import count_in_window, wingbeats_needed
-from flap_bag import chunkcrc
+from flap_bag import chunkcrc, rosbags_adapter
 from flap_bag import metadata as bag_metadata
 from flap_bag.durable import replace_durably
 from flap_bag.metadata import FileInfo, TopicCount
@@ -522,18 +521,10 @@ class SegmentedBag:
 
     def flush(self, now_ns: Optional[int] = None) -> None:
         """Put everything written so far into the segment file on disk."""
-        storage = self._writer.storage if self._writer is not None else None
         self._last_flush_ns = self.clock_ns() if now_ns is None else now_ns
-        if storage is None:
+        if self._writer is None:
             return
-        if self.storage == 'mcap':
-            if storage.chunk.msgs:
-                storage.close_chunk()
-            storage.bio.flush()
-            if self.fsync:
-                os.fsync(storage.bio.fileno())
-        else:
-            storage.conn.commit()
+        rosbags_adapter.flush_writer(self._writer, self.storage, self.fsync)
         self.flushed_counts = dict(self.counts)
 
     # -- segments -------------------------------------------------------------------------
@@ -547,12 +538,11 @@ class SegmentedBag:
         writer = Writer(path, version=9, storage_plugin=STORAGES[self.storage])
         writer.open()
         if self.storage == 'mcap':
-            storage = writer.storage
-            if not (hasattr(storage, 'close_chunk') and hasattr(storage, 'chunk')
-                    and hasattr(storage, 'bio')):
+            if not rosbags_adapter.can_flush(writer, self.storage):
                 writer.abort()
-                raise BagError('this rosbags version has no MCAP chunk flush (tested with 0.11); '
-                               'use storage:=sqlite3 or rosbags 0.11')
+                raise BagError(f'this rosbags version has no MCAP chunk flush (tested with '
+                               f'{rosbags_adapter.TESTED_VERSION}); use storage:=sqlite3 or '
+                               f'rosbags=={rosbags_adapter.TESTED_VERSION}')
             chunkcrc.install(writer)
         self._writer, self._conns = writer, {}
         now = self.clock_ns()

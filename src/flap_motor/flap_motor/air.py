@@ -14,6 +14,7 @@ from typing import Optional
 from flap_motor.tunnel import air_density
 
 from flap_common.timeutil import NS
+
 CELSIUS_ZERO_K = 273.15
 T_RANGE_K = (200.0, 350.0)
 P_RANGE_PA = (50_000.0, 120_000.0)

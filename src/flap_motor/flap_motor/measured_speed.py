@@ -15,6 +15,7 @@ from typing import Optional
 from flap_common.topics import TUNNEL_MEASURED_SPEED
 
 from flap_common.timeutil import NS
+
 NEGATIVE_LIMIT_MPS = 0.2     # below minus this the bridge reports nonsense
 
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import Optional, Sequence
 
 from flap_common.timeutil import NS
+
 TWO_PI = 2.0 * math.pi
 PARK_FROM_REST_HZ = 0.25      # the move onto a park position from rest: at most a crawl
 

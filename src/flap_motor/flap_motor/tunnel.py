@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 from flap_common.timeutil import NS
+
 R_DRY_AIR = 287.05   # specific gas constant of dry air [J/(kg K)]
 
 
@@ -26,11 +28,28 @@ class TunnelReading:
     waiting_for_operator: bool = False
 
 
+class TunnelFan(Protocol):
+    """A fan commanded in m/s (sim, manual); the ABB drive is ``AbbFan`` (rpm through a fan
+    calibration). Every such fan has every member; the controller never probes for one."""
+
+    setpoint: float
+    pending: bool           # a command waits for the operator's confirmation (manual only)
+
+    def command(self, t_ns: int, wind_speed_mps: float) -> None: ...
+
+    def read(self, t_ns: int) -> TunnelReading: ...
+
+    def confirm(self, t_ns: int) -> str:
+        """The operator confirms the fan is at the setpoint (manual); the sim raises RuntimeError."""
+
+
 class SimTunnel:
     """Fan speed follows the setpoint as a first-order lag with time constant ``tau_s``.
 
     ``at_setpoint`` when within ``band_mps`` of the setpoint.
     """
+
+    pending = False         # never waits for an operator
 
     def __init__(self, t_ns: int, tau_s: float, band_mps: float) -> None:
         if not (tau_s > 0 and math.isfinite(tau_s)):

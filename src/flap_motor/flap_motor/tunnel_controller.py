@@ -16,16 +16,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Optional, Union
 
 from flap_motor.air import Air, AirState
 from flap_motor.backends.abb_fan import AbbFan, AbbStatus, FanError, FanRefused
 from flap_motor.fan_calibration import CalibrationError, FanCalibration
 from flap_motor.limits import LimitError, TunnelLimits
 from flap_motor.pitot import PitotWind
+from flap_motor.tunnel import TunnelFan
 from flap_motor.watchdog import Watchdog
 
 from flap_common.timeutil import NS
+
 WIND_SOURCES = ('sim', 'pitot', 'speed', 'operator', 'setpoint')
 
 
@@ -46,7 +48,7 @@ class TunnelTick:
 class TunnelController:
     """One tunnel: commands return (accepted, message) at once; ``tick`` runs at the state rate."""
 
-    def __init__(self, backend: str, wind_source: str, fan, limits: TunnelLimits, air: AirState,
+    def __init__(self, backend: str, wind_source: str, fan: Union[TunnelFan, AbbFan], limits: TunnelLimits, air: AirState,
                  watchdog: Watchdog, band_mps: float, pitot: Optional[PitotWind] = None,
                  calibration: Optional[FanCalibration] = None, reconnect_max_s: float = 10.0) -> None:
         if wind_source not in WIND_SOURCES:
