@@ -150,3 +150,23 @@ def test_operator_confirmation_without_a_reading_is_not_a_measurement(tmp_path, 
     summary = (tmp_path / 'out' / 'summary.md').read_text()
     assert 'Wind speed not measured' in summary and 'operator_setpoint' in summary
     assert provenance.not_measured({'wind_speed_source': 'operator_setpoint'})
+
+
+def test_the_chunk_index_reads_the_same_provenance_as_rosbags(tmp_path, monkeypatch):
+    """read_provenance takes the statuses out of an indexed MCAP through its chunk index (it used
+    to walk every /ft/wrench record); the timelines equal rosbags' message-by-message reading."""
+    bag = record(tmp_path, monkeypatch, LAB, 'lab')
+    slow = provenance.read_provenance([bag], fast=False)
+    from rosbags.rosbag2 import Reader
+
+    def walk(*a, **k):
+        raise AssertionError('the fast provenance path walked the bag message by message')
+    monkeypatch.setattr(Reader, 'messages', walk)
+    fast = provenance.read_provenance([bag])
+    assert fast.notes == slow.notes == []
+    assert fast.by_bag.keys() == slow.by_bag.keys()
+    for key, lines in slow.by_bag.items():
+        assert lines and set(lines) == set(fast.by_bag[key])
+        for name, line in lines.items():
+            assert (fast.by_bag[key][name].stamps, fast.by_bag[key][name].values) == \
+                (line.stamps, line.values), name

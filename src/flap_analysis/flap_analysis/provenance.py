@@ -21,7 +21,7 @@ import bisect
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Optional, Sequence, Union
+from typing import Iterable, Iterator, Optional, Sequence, Union
 
 from flap_common import topics
 from flap_common.timeutil import stamp_to_ns
@@ -91,8 +91,40 @@ def _values(status) -> dict[str, str]:
     return {kv.key: kv.value for kv in status.values}
 
 
-def read_provenance(paths: Iterable[Union[str, Path]]) -> Provenance:
-    """Read /ft/status and /diagnostics of the bags (see the module doc)."""
+def _messages(reader, conns: list, fast: bool = True) -> Iterator[tuple]:
+    """(connection, raw CDR) of ``conns`` in log-time order. An indexed MCAP is read through its
+    chunk index (flap_bag.mcapfast: only these channels' records are cut out of each chunk),
+    since rosbags' per-message reader walks every /ft/wrench record to find a status a second
+    (two thirds of flap-analyze's time on the demo's bag); other bags message by message."""
+    from flap_bag import rosbags_adapter
+    from flap_bag.mcapfast import eligible_chunks, read_chunk
+    plan = []
+    if fast:
+        wanted = {(c.topic, c.msgtype) for c in conns}
+        for st in rosbags_adapter.reader_storages(reader):
+            chunks = eligible_chunks(st)
+            if chunks is None:
+                plan = []
+                break
+            ids = {c.id: c for c in rosbags_adapter.storage_connections(st) if (c.topic, c.msgtype) in wanted}
+            plan.append((st, chunks, ids))
+    if not plan:
+        for conn, _, raw in reader.messages(connections=conns):
+            yield conn, raw
+        return
+    by_key = {(c.topic, c.msgtype): c for c in conns}
+    for st, chunks, ids in plan:
+        for chunk in chunks:
+            if not any(cid in ids for cid in chunk.message_index_offsets):
+                continue
+            for _, cid, raw in read_chunk(st, chunk, set(), set(ids)).others:
+                c = ids[cid]
+                yield by_key[(c.topic, c.msgtype)], raw
+
+
+def read_provenance(paths: Iterable[Union[str, Path]], fast: bool = True) -> Provenance:
+    """Read /ft/status and /diagnostics of the bags (see the module doc); ``fast=False``: through
+    rosbags message by message (the same records)."""
     from rosbags.rosbag2 import Reader
 
     from flap_bag.msgdefs import build_typestore
@@ -112,7 +144,7 @@ def read_provenance(paths: Iterable[Union[str, Path]]) -> Provenance:
                     prov.by_bag[str(path)] = lines
                     continue
                 store, _ = build_typestore(conns)
-                for conn, _, raw in reader.messages(connections=conns):
+                for conn, raw in _messages(reader, conns, fast):
                     m = store.deserialize_cdr(raw, conn.msgtype)
                     if conn.msgtype == DAQ_STATUS_T:
                         t = _stamp(m.header)
