@@ -80,7 +80,7 @@ def test_a_worker_receives_one_segment_at_a_time(night, tmp_path, monkeypatch):
     worker held at once is what one segment needs, not the night."""
     base, n_seg = night
     log = tmp_path / 'calls.jsonl'
-    monkeypatch.setattr(parallel, 'reduce_unit', _spy)
+    monkeypatch.setattr(parallel.units, 'reduce_unit', _spy)      # reduce_segments calls it there
     monkeypatch.setenv('FLAP_TEST_UNIT_LOG', str(log))    # forked workers inherit both
     reading = read_campaign([base / 'seg'], jobs=2)
     calls = [json.loads(line) for line in log.read_text().splitlines()]
