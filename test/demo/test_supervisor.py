@@ -136,3 +136,21 @@ def test_kill9_of_the_supervisor_still_stops_the_children(tmp_path):
     while any(pid_alive(p) for p in pids) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not any(pid_alive(p) for p in pids), 'orphans left after the supervisor died'
+
+
+def test_together_starts_every_process_before_waiting_for_any(tmp_path):
+    """flap-demo starts its nodes together: the second is started before the first is ready
+    (it takes 1 s here), and start_all returns once both are; a failure is still named."""
+    ready = []
+    with Supervisor(tmp_path / 'logs') as sup:
+        sup.start_all([spec('recorder', 3, '--ready-after', '1.0'), spec('daq', 2, '--ready-after', '1.0')],
+                      on_ready=lambda name, took: ready.append((name, took)), together=True)
+        rec, daq = sup.get('recorder'), sup.get('daq')
+        assert [n for n, _ in ready] == ['recorder', 'daq'] and all(t >= 1.0 for _, t in ready)
+        assert daq.started_at < rec.started_at + ready[0][1], 'the daq waited for the recorder'
+        assert 'standin recorder ready' in rec.log() and 'standin daq ready' in daq.log()
+    sup = Supervisor(tmp_path / 'logs2')
+    with pytest.raises(StartupError) as err:
+        with sup:
+            sup.start_all([spec('recorder', 3), spec('daq', 2, '--fail')], together=True)
+    assert err.value.name == 'daq' and sup.running() == []

@@ -171,8 +171,18 @@ class Supervisor:
             time.sleep(poll_s)
 
     def start_all(self, specs: Sequence[ProcessSpec],
-                  on_ready: Optional[Callable[[str, float], None]] = None) -> None:
-        """Start ``specs`` in order, each after the previous is ready."""
+                  on_ready: Optional[Callable[[str, float], None]] = None,
+                  together: bool = False) -> None:
+        """Start ``specs`` in order, each after the previous is ready; ``together``: start them
+        all at once and return when every one is ready (for nodes that need none of the others
+        to come up: their imports then overlap on the cores)."""
+        if together:
+            started = [self.start(spec) for spec in specs]
+            for managed in started:
+                took = self.wait_ready(managed)
+                if on_ready is not None:
+                    on_ready(managed.name, took)
+            return
         for spec in specs:
             managed = self.start(spec)
             took = self.wait_ready(managed)

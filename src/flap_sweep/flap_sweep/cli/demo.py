@@ -215,8 +215,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     try:
         with sup.signals_raise():
             say('starting the nodes:')
+            # together: the nodes need none of the others to come up (the launch file starts
+            # them at once too), and their imports overlap on the cores; the sweep begins once
+            # every one is ready
             sup.start_all(specs, on_ready=lambda name, took: say(
-                f'  {name:<9} up ({took:.1f} s, pid {sup.get(name).proc.pid})'))
+                f'  {name:<9} up ({took:.1f} s, pid {sup.get(name).proc.pid})'), together=True)
             from flap_sweep.ros.demo_session import SweepSession
             session = SweepSession(str(plan_path.resolve()), f'demo-{stamp}', display.feedback,
                                    display.result, timeout_s=timeout, namespace=specs_ns).start()
