@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Iterable
 
 from flap_common.rig_model import FrameTransform
+from flap_common.timeutil import NS
 
 TF_T = 'tf2_msgs/msg/TFMessage'
 ROBOT_DESCRIPTION_T = 'std_msgs/msg/String'
@@ -19,7 +20,7 @@ def tf_message_cdr(store, transforms: Iterable[FrameTransform], stamp_ns: int) -
     Time, Header = t['builtin_interfaces/msg/Time'], t['std_msgs/msg/Header']
     V3, Q = t['geometry_msgs/msg/Vector3'], t['geometry_msgs/msg/Quaternion']
     Tr, TS = t['geometry_msgs/msg/Transform'], t['geometry_msgs/msg/TransformStamped']
-    stamp = Time(sec=int(stamp_ns // 1_000_000_000), nanosec=int(stamp_ns % 1_000_000_000))
+    stamp = Time(sec=int(stamp_ns // NS), nanosec=int(stamp_ns % NS))
     msgs = [TS(header=Header(stamp=stamp, frame_id=f.parent), child_frame_id=f.child,
                transform=Tr(translation=V3(*(float(v) for v in f.translation)),
                             rotation=Q(*(float(v) for v in f.rotation))))
@@ -35,5 +36,5 @@ def string_data(store, cdr: bytes) -> str:
 def joint_state_positions(store, cdr: bytes) -> tuple[int, dict[str, float]]:
     """(stamp [ns], {joint: position}) of a sensor_msgs/JointState's CDR."""
     msg = store.deserialize_cdr(bytes(cdr), JOINT_STATE_T)
-    stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    stamp = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
     return stamp, {n: float(p) for n, p in zip(msg.name, msg.position)}

@@ -5,7 +5,9 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
-OK, WARN, ERROR = 0, 1, 2
+from flap_common.codes import DiagnosticLevel
+
+OK, WARN, ERROR = DiagnosticLevel.OK, DiagnosticLevel.WARN, DiagnosticLevel.ERROR
 
 
 @dataclass(frozen=True)
