@@ -22,6 +22,7 @@
   <!-- the launch files (launch/*.launch.py) -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <!-- rosbags (PyPI, pinned in requirements.txt) reads and writes bags without rosbag2 -->
 

@@ -2,7 +2,8 @@
 ``launch/sim_rig.launch.py`` launches it on a full ROS 2 install.
 
 Each entry names the node's package and executable, its parameters (the sim rig as the demo
-plan's ``estimate`` section assumes it), the log line that says it is ready, and its stop
+plan's ``estimate`` section assumes it), the log line that says it is ready (for the managed
+hardware nodes: the line they log once active, autostart), and its stop
 group: the sweep stops first (0), then the actuators ramp down (1), the DAQ (2), the analysis
 and the Foxglove view (3) and the recorder last (4), so nothing that is still measuring loses its recorder.
 With a ``namespace`` (e.g. '/rig1') every node runs in it, so two rigs share a ROS domain.
@@ -64,10 +65,10 @@ def _sim_rig(out: Path) -> list[GraphNode]:
         # of the real robot)
         GraphNode('motor', 'flap_motor', 'motor_node',
                   {'backend': 'sim', 'acceleration_hzps': 5.0, 'pitch_rate_degps': 20.0,
-                   'pitch_settle_s': 0.2}, r'motor_node ready', 1, stop_timeout_s=25.0),
+                   'pitch_settle_s': 0.2}, r'motor_node ready \(active\)', 1, stop_timeout_s=25.0),
         # a small tunnel's fan: 0.5 s spin-up instead of the default 2 s keeps the demo short
         GraphNode('tunnel', 'flap_motor', 'tunnel_node', {'backend': 'sim', 'sim.tau_s': 0.5},
-                  r'tunnel_node ready', 1),
+                  r'tunnel_node ready \(active\)', 1),
         # live analysis from the 10 Hz sample blocks: the same numbers for a fraction of the
         # CPU of a second 9 kHz subscriber (the recorder already takes every sample)
         GraphNode('analysis', 'flap_analysis', 'analysis_node', {'input': 'block'},

@@ -12,6 +12,11 @@ machine on the subnet can see, command or feed the rig. Run ``flap-sweep`` on th
 with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` too. A second machine (a viewer, a DAQ PC)
 joins by name: ``discovery_range:=LOCALHOST static_peers:=192.168.50.2`` on a dedicated
 interface; docs/network-security.md has the set-up, and the SROS2 policy for a full install.
+
+daq_node, motor_node and tunnel_node are lifecycle nodes: ``autostart:=false`` leaves the
+bring-up to this launch file's lifecycle events, in order (DAQ, motor, tunnel; a device that
+fails to configure stays unconfigured with its reason on /diagnostics), or to the operator's
+``ros2 lifecycle set`` (docs/crash-safety.md).
 """
 import os
 
@@ -20,7 +25,9 @@ from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
 from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
-from launch_ros.actions import Node
+from launch_ros.actions import LifecycleNode, Node
+
+from flap_sweep.ros.lifecycle_launch import MANAGED, ordered_bringup
 
 # (package, executable, extra parameters beside the params file)
 LAB_NODES = [
@@ -41,17 +48,26 @@ def generate_launch_description() -> LaunchDescription:
     share = get_package_share_directory('flap_sweep')
     out = LaunchConfiguration('out')
     params_file = LaunchConfiguration('params_file')
-    nodes = []
+    nodes, managed = [], {False: {}, True: {}}    # enclaves -> executable -> LifecycleNode
     for package, executable, extra in LAB_NODES:
         params = {k: (out if v == 'OUT' else PathJoinSubstitution([out, 'bag']) if v == 'BAG' else v)
                   for k, v in extra.items()}
+        kind = Node
+        if executable in MANAGED:
+            kind, params = LifecycleNode, {**params, 'autostart': LaunchConfiguration('autostart')}
         common = dict(package=package, executable=executable, name=executable,
                       namespace=LaunchConfiguration('namespace'), parameters=[params_file, params],
                       output='screen', sigterm_timeout='30')
         # enclaves:=true: each node in its SROS2 enclave (config/sros2/flap_policy.xml)
-        nodes += [Node(**common, condition=UnlessCondition(LaunchConfiguration('enclaves'))),
-                  Node(**common, ros_arguments=['--enclave', f'/flap/{executable}'],
-                       condition=IfCondition(LaunchConfiguration('enclaves')))]
+        plain = kind(**common, condition=UnlessCondition(LaunchConfiguration('enclaves')))
+        enclaved = kind(**common, ros_arguments=['--enclave', f'/flap/{executable}'],
+                        condition=IfCondition(LaunchConfiguration('enclaves')))
+        nodes += [plain, enclaved]
+        if executable in MANAGED:
+            managed[False][executable], managed[True][executable] = plain, enclaved
+    manual = UnlessCondition(LaunchConfiguration('autostart'))
+    for variant in managed.values():     # only the variant that runs sees its transitions
+        nodes += ordered_bringup([variant[name] for name in MANAGED], manual)
     discovery = []
     for arg, (variable, default) in DISCOVERY.items():
         discovery += [DeclareLaunchArgument(arg, default_value=default,
@@ -63,6 +79,10 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument('params_file', default_value=os.path.join(share, PARAMS_FILE),
                               description='ROS 2 parameter file of the rig'),
         DeclareLaunchArgument('namespace', default_value=''),
+        DeclareLaunchArgument('autostart', default_value='true',
+                              description='the hardware nodes configure and activate themselves '
+                                          '(false: this launch file brings them up in order with '
+                                          'lifecycle events; or ros2 lifecycle set by hand)'),
         DeclareLaunchArgument('enclaves', default_value='false',
                               description='run each node in its SROS2 enclave /flap/<node> (a full ROS '
                                           'install with ROS_SECURITY_*: docs/network-security.md)'),

@@ -35,6 +35,15 @@ class DiagnosticsPublisher:
         # from a thread of its own: a stalled /diagnostics reader never holds up the node's loop
         self._pub = ThreadedPublisher(node, self._pub, capacity=50)
 
+    @property
+    def hardware_id(self) -> str:
+        return self._hardware_id
+
+    @hardware_id.setter
+    def hardware_id(self, hardware_id: str) -> None:
+        """Known only once the device is read (a managed node's configure)."""
+        self._hardware_id = self._prefix + hardware_id
+
     def publish(self, name: str, level: int, message: str, values: Mapping[str, object]) -> None:
         status = DiagnosticStatus(
             level=_level(level),

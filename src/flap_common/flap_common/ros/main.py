@@ -3,7 +3,8 @@
 SIGINT, SIGTERM and SIGHUP (the terminal or SSH session the node was started from closed)
 stop spinning; then ``node.safe_shutdown()`` (if the node has one) runs while the context is
 still valid, so a motor node can still command its ramp to zero and a recorder can close its
-bag, before the node is destroyed.
+bag, before the node is destroyed. A managed node that sets ``exit_requested`` (its lifecycle
+shutdown transition) leaves the same way.
 """
 from __future__ import annotations
 
@@ -49,7 +50,8 @@ def run(node_factory: Callable[[], object], args: Optional[list[str]] = None,
             print(f'error: {exc}', file=sys.stderr)
             return 2
         executor.add_node(node)
-        while not stop['requested'] and rclpy.ok():
+        # a managed node's lifecycle shutdown asks to leave by the same safe path
+        while not stop['requested'] and rclpy.ok() and not getattr(node, 'exit_requested', False):
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -16,6 +16,12 @@ Two threads of its own, so that no reader can stall acquisition:
 
 The executor (multi-threaded) handles the status timer, parameters and (sim) motor/tunnel
 states; the tare service has its own callback group, so a tare never holds those up.
+
+A managed (lifecycle) node (flap_common.ros.managed): configure makes the backend and reads the
+device (Net F/T: its calibration counts and RDT rate; the serial), activate starts the stream
+and the threads, deactivate stops streaming (the ring's backlog is published first), cleanup
+releases the device, shutdown stops and leaves through safe_shutdown. ``autostart`` (default
+true) configures and activates at start.
 """
 from __future__ import annotations
 
@@ -31,7 +37,7 @@ from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import FluidPressure
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode
 from std_srvs.srv import Trigger
 
 from flap_common import topics
@@ -40,6 +46,8 @@ from flap_common.ros.inbox import Inbox
 from flap_common.ros import qos
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
+from flap_common.ros.managed import (SUCCESS, autostart, declare_autostart, inactive_refusal,
+                                     state_label, transition)
 from flap_common.ros.params import ParameterError, declare
 from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
@@ -61,17 +69,17 @@ DEFAULT_SAMPLE_RATE_HZ = 9000.0  # netft: the box's rate unless sample_rate_hz i
 SIM_PITOT_ZERO_V = 0.02         # the sim transducer's zero offset (a wind-off tare removes it)
 
 
-class DaqNode(Node):
+class DaqNode(LifecycleNode):
     def __init__(self) -> None:
         super().__init__('daq_node')
-        p = self._declare_parameters()
+        self.backend: Optional[Backend] = None      # None while unconfigured
+        self.streaming = False                      # active: the acquisition threads run
+        self.exit_requested = False                 # lifecycle shutdown: leave via safe_shutdown
+        self.lifecycle_error = ''
+        p = self._p = self._declare_parameters()
+        self.autostart = declare_autostart(self)
         self.frame_id = p['frame_id']
         self.backend_name = p['backend']
-        self.backend = self._make_backend(p)
-        self.backend.clock_options = {
-            'enabled': p['clock.model'], 'window_s': p['clock.window_s'],
-            'max_drift_ppm': p['clock.max_drift_ppm'], 'max_slew_ppm': p['clock.max_slew_ppm'],
-            'step_threshold_s': p['clock.step_threshold_s']}
         self.clock_event = ''
         self._clock_warn = ''           # the WARN a clock event raises on /diagnostics (held 60 s)
         self._clock_warn_until = 0.0
@@ -80,9 +88,6 @@ class DaqNode(Node):
         self.pitot = PitotChannel(p['pitot.channel'], p['pitot.pa_per_v'], p['pitot.zero_v']) \
             if p['pitot.channel'] else None
         self.encoder = WrenchStampedEncoder(self.frame_id)
-        self.saturation = SaturationMonitor(
-            np.where(np.isfinite(self.backend.rated_max), self.backend.rated_max, 1e300),
-            p['saturation_fraction'], p['saturation_gauge_fraction'])
         self.tare_samples = p['tare_samples']
         self.tare_settle_s = p['tare_settle_s']
         self.tare_not_before_ns = p['tare_not_before_ns']
@@ -116,7 +121,7 @@ class DaqNode(Node):
                                                qos.blocks(p['block_rate_hz']))
         self.pub_status = self.create_publisher(DaqStatus, topics.relative(topics.FT_STATUS), qos.STATE)
         self.pub_offsets = self.create_publisher(WrenchStamped, topics.relative(topics.FT_TARE_OFFSETS), qos.LATCHED)
-        self.diag = DiagnosticsPublisher(self, hardware_id=self.backend.serial or self.backend_name)
+        self.diag = DiagnosticsPublisher(self, hardware_id=self.backend_name)
         self.pub_analog = self.create_publisher(AnalogBlock, topics.relative(topics.FT_ANALOG),
                                                 qos.blocks(p['read_rate_hz'])) \
             if (self.trigger_channel or self.pitot) else None
@@ -136,14 +141,72 @@ class DaqNode(Node):
         self.create_timer(1.0, self._publish_status)
         self._publish_offsets()
 
+        if self.autostart:
+            autostart(self)
+
+    # ---- lifecycle ----------------------------------------------------------------------
+    def on_configure(self, _state):
+        return transition(self, 'configure', self._connect)
+
+    def on_activate(self, _state):
+        return transition(self, 'activate', self._start_streaming)
+
+    def on_deactivate(self, _state):
+        return transition(self, 'deactivate', self._stop_streaming)
+
+    def on_cleanup(self, _state):
+        return transition(self, 'cleanup', self.release)
+
+    def on_shutdown(self, _state):
+        return transition(self, 'shutdown', self._leave)
+
+    def on_error(self, _state):
+        self._leave()
+        return SUCCESS
+
+    def _connect(self) -> None:
+        """Make the backend and read the device: calibration, rate, serial (configure)."""
+        p = {**self._p, **{name: self.get_parameter(name).value     # the writable ones as set now
+                           for name in ('sim.wings_attached', 'sim.body_config')}}
         try:
-            self.backend.start()
+            backend = self._make_backend(p)
+            backend.clock_options = {
+                'enabled': p['clock.model'], 'window_s': p['clock.window_s'],
+                'max_drift_ppm': p['clock.max_drift_ppm'], 'max_slew_ppm': p['clock.max_slew_ppm'],
+                'step_threshold_s': p['clock.step_threshold_s']}
+            if hasattr(backend, 'configure'):      # Net F/T: READCALINFO and the RDT rate
+                backend.configure()
+        except (BackendFault, OSError, ValueError) as exc:
+            raise ParameterError(f'daq_node: backend {self.backend_name} failed to start: {exc}') from exc
+        self.saturation = SaturationMonitor(
+            np.where(np.isfinite(backend.rated_max), backend.rated_max, 1e300),
+            p['saturation_fraction'], p['saturation_gauge_fraction'])
+        self.diag.hardware_id = backend.serial or self.backend_name
+        self.backend = backend
+        self._streams_started = 0
+        self.get_logger().info(f'{self.backend_name} backend configured: sensor '
+                               f'{backend.serial or "?"}, {backend.sample_rate_hz:g} Hz')
+
+    def _start_streaming(self) -> None:
+        """Start the device stream and the acquisition, publishing and live threads (activate)."""
+        p = self._p
+        try:
+            if self.backend_name == 'netft' and self._streams_started:
+                # a second activate: the box's new stream restarts rdt_sequence at 1, so it is
+                # placed on the host clock afresh, as after a dropped link
+                self.backend.reconnect()
+            else:
+                self.backend.start()
         except (BackendFault, OSError, ValueError) as exc:
             raise ParameterError(f'daq_node: backend {self.backend_name} failed to start: {exc}') from exc
         fs = self.backend.sample_rate_hz        # Net F/T: the box's RDT rate
         self.read_samples = max(1, int(round(fs / p['read_rate_hz'])))
         self.block_samples = max(self.read_samples, int(round(fs / p['block_rate_hz'])))
         self.ring: BlockRing = BlockRing(max(1, int(p['publish_buffer_s'] * fs)))
+        self._last_index = None                 # a new stream, not a gap
+        self._rate_hist.clear()
+        self._status_periods = 0
+        self._dropped_prev = 0
         self._stop = threading.Event()          # acquisition
         self._thread = threading.Thread(target=self._acquire, name='daq-acquire', daemon=True)
         self._publisher = RingDrainer(self.ring, lambda item: self._publish_block(*item), 'daq-publish',
@@ -158,9 +221,19 @@ class DaqNode(Node):
         self._live.start()
         self._publisher.start()
         self._thread.start()
+        self.streaming = True
+        self._streams_started += 1
         self.get_logger().info(
             f'{self.backend_name} backend streaming {fs:g} Hz, '
             f'sensor {self.backend.serial or "?"}, frame {self.frame_id}')
+
+    def release(self) -> None:
+        """Stop streaming if it runs and let the device go (cleanup, a failed autostart)."""
+        self._stop_streaming()
+        self.backend = None
+
+    def _leave(self) -> None:
+        self.exit_requested = True        # run() leaves through safe_shutdown
 
     # ---- parameters -------------------------------------------------------------------
     def _declare_parameters(self) -> dict:
@@ -412,6 +485,8 @@ class DaqNode(Node):
             elif prm.name == 'min_rate_fraction':
                 self.min_rate_fraction = float(prm.value)
         if self.backend_name == 'sim':
+            if self.backend is None:      # unconfigured: configure reads the parameters
+                return SetParametersResult(successful=True)
             cfg = {'sim.wings_attached': self.backend.wings_attached,
                    'sim.body_config': self.backend.body_config}
             for prm in params:
@@ -424,7 +499,7 @@ class DaqNode(Node):
     def _on_wing_state(self, msg: WingState) -> None:
         self._motor = MotorSnapshot(int(msg.mode), float(msg.frequency_hz),
                                     MODE_NAMES.get(int(msg.mode), str(msg.mode)))
-        if self.backend_name == 'sim':
+        if self.backend_name == 'sim' and self.backend is not None:
             from flap_daq.backends.sim import WingSample
             self.backend.add_wing_state(WingSample(
                 stamp_to_ns(msg.header.stamp), msg.phase_rad, msg.frequency_hz,
@@ -432,6 +507,8 @@ class DaqNode(Node):
                 msg.kinematics or 'sinusoid', msg.pitch_rad, msg.frequency_setpoint_hz))
 
     def _on_trial_event(self, msg: TrialEvent) -> None:
+        if self.backend is None:
+            return
         if msg.event == TrialEvent.START:
             self.backend.set_trigger(True, stamp_to_ns(msg.header.stamp))
         else:
@@ -442,7 +519,7 @@ class DaqNode(Node):
         self._wind_on = bool(msg.wind_speed_setpoint_mps > 0 or (
             math.isfinite(msg.wind_speed_mps) and msg.wind_speed_mps > 0.2
             and msg.wind_speed_source != 'pitot'))
-        if self.backend_name == 'sim':
+        if self.backend_name == 'sim' and self.backend is not None:
             own_pitot = self.pitot is not None and msg.wind_speed_source == 'pitot'
             self.backend.set_tunnel(msg.wind_speed_mps, msg.air_density_kgpm3 or 1.204,
                                     msg.wind_speed_setpoint_mps if own_pitot else None,
@@ -450,9 +527,10 @@ class DaqNode(Node):
 
     # ---- acquisition thread -------------------------------------------------------------
     def _acquire(self) -> None:
+        backend = self.backend            # release() drops the node's reference after the join
         while not self._stop.is_set():
             try:
-                block = self.backend.read_block(timeout_s=0.5)
+                block = backend.read_block(timeout_s=0.5)
             except BackendFault as exc:
                 # health says ERROR on the next status; no DDS traffic from this thread
                 self.get_logger().error(f'F/T backend fault: {exc}')
@@ -460,12 +538,12 @@ class DaqNode(Node):
                 if self._stop.is_set():
                     break
                 try:
-                    self.backend.restart()
+                    backend.restart()
                 except Exception as exc2:  # keep trying; the fault is on /diagnostics
-                    self.backend.health.fault(f'restart failed: {exc2}')
+                    backend.health.fault(f'restart failed: {exc2}')
                 continue
             except Exception as exc:   # a bug must not silently stop the stream
-                self.backend.health.fault(f'acquisition error: {exc!r}')
+                backend.health.fault(f'acquisition error: {exc!r}')
                 self.get_logger().error(f'acquisition error: {exc!r}')
                 self._stop.wait(0.5)
                 continue
@@ -575,6 +653,10 @@ class DaqNode(Node):
 
     # ---- tare -------------------------------------------------------------------------
     def _on_tare(self, request, response):
+        if not self.streaming:
+            response.success, response.message = False, 'refused: ' + inactive_refusal(self)
+            self.get_logger().warning(f'tare {response.message}')
+            return response
         reason = tare_refusal(self._motor, self.saturation.saturated)
         if reason is None:
             # only settled data: stamped after the request (+ tare_settle_s) and after the
@@ -647,6 +729,16 @@ class DaqNode(Node):
         return (total - n0) / (now - t0) if now > t0 else 0.0
 
     def _publish_status(self) -> None:
+        if not self.streaming:        # nothing streams: /diagnostics says why, /ft/status waits
+            state = state_label(self)
+            text = f'{state}: ' + ('not connected' if self.backend is None else 'not streaming')
+            if self.lifecycle_error:
+                text += f' ({self.lifecycle_error})'
+            self.diag.publish('F/T acquisition', ERROR if self.lifecycle_error else WARN, text,
+                              {'backend': self.backend_name, 'lifecycle_state': state,
+                               'samples_acquired': self.samples_acquired,
+                               'samples_total': self.samples_total})
+            return
         rate = self._rate()
         self._status_periods += 1
         load = self.saturation.take_period()
@@ -721,6 +813,7 @@ class DaqNode(Node):
                       load: Optional[np.ndarray] = None, clock=None) -> None:
         h = self.backend.health
         values = {
+            'lifecycle_state': state_label(self),
             'backend': self.backend_name, 'sample_rate_hz': self.backend.sample_rate_hz,
             'effective_rate_hz': f'{rate:.1f}', 'min_rate_fraction': self.min_rate_fraction,
             'samples_acquired': self.samples_acquired, 'samples_total': self.samples_total,
@@ -754,6 +847,13 @@ class DaqNode(Node):
     # ---- shutdown -------------------------------------------------------------------------
     def safe_shutdown(self, executor) -> None:
         """Stop acquisition, publish what the ring still holds (bounded), release the device."""
+        self._stop_streaming()
+
+    def _stop_streaming(self) -> None:
+        """Stop acquisition and the device stream, publish the ring's backlog (deactivate)."""
+        if not self.streaming:
+            return
+        self.streaming = False
         self._stop.set()
         self._thread.join(timeout=3.0)
         self.backend.stop()

@@ -12,6 +12,12 @@ renew while the wings flap.
 Parameters: the limits (DYNAMIC_LIMITS) may change at run time and take effect at once (a
 change the current motion violates is refused), but only to narrow them: never past their
 start-up values (flap_motor.narrowing); every other parameter is read-only.
+
+A managed (lifecycle) node (flap_common.ros.managed): configure connects the controller(s) and
+reads the drives (the Galil set-up, the AKD position), activate allows motion, deactivate
+stops the wings on their ramp (and refuses motion; /motor/state keeps reporting the ramp),
+cleanup disconnects once the wings are at rest, shutdown stops them and leaves the process
+through safe_shutdown. ``autostart`` (default true) configures and activates at start.
 """
 from __future__ import annotations
 
@@ -21,7 +27,7 @@ import time
 from flap_msgs.msg import TrialEvent, WingState, Wingbeat
 from flap_msgs.srv import SetPitch, SetWingbeat
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode
 from std_srvs.srv import Trigger
 
 from flap_common import topics
@@ -32,6 +38,8 @@ from flap_motor.ros.lease_guard import LeaseGuard
 from flap_common.ros import qos
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
+from flap_common.ros.managed import (SUCCESS, TransitionRefused, autostart, declare_autostart,
+                                     inactive_refusal, state_label, transition)
 from flap_common.ros.params import ParameterError, declare
 from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec
@@ -62,28 +70,23 @@ def _limits(values: dict, pitch_rate_degps: float) -> MotorLimits:
                        **{field: conv(values[name]) for name, (field, conv) in DYNAMIC_LIMITS.items()})
 
 
-class MotorNode(Node):
+class MotorNode(LifecycleNode):
     def __init__(self) -> None:
         super().__init__('motor_node')
-        p = self._declare_parameters()
-        now = self._now_ns()
+        self.ctl: MotorController | None = None     # None while unconfigured
+        self.active = False                          # motion allowed
+        self.exit_requested = False                  # lifecycle shutdown: leave via safe_shutdown
+        self.lifecycle_error = ''
+        p = self._p = self._declare_parameters()
+        self.autostart = declare_autostart(self)
         try:
-            limits = _limits(p, p['pitch_rate_degps'])
+            _limits(p, p['pitch_rate_degps'])
         except LimitError as exc:
             raise ParameterError(f'motor_node: {exc}') from exc
         self.amplitude = p['amplitude_rad']
         self.backend_name = p['backend']
         self.pitch_backend = self._pitch_backend_name(p)
-        client = None
-        if p['backend'] == 'galil':
-            client = self._galil_client()
-        pitch = self._pitch_arm(now, p, limits, client)
-        if p['backend'] == 'sim':
-            backend = SimMotor(now, p['kinematics'], pitch)
-        else:
-            backend = self._galil_backend(now, p['kinematics'], pitch, client)
-        self.sim_pitch_beside_hardware = pitch.simulated and p['backend'] != 'sim'
-        self.ctl = MotorController(backend, limits, Watchdog(p['watchdog_timeout_s']))
+        self.sim_pitch_beside_hardware = self.pitch_backend == 'sim' and p['backend'] != 'sim'
         if p['watchdog_timeout_s'] == 0:
             for _ in range(3):
                 self.get_logger().warn('WATCHDOG DISABLED (watchdog_timeout_s = 0): the wings keep '
@@ -104,7 +107,7 @@ class MotorNode(Node):
         self.diag = DiagnosticsPublisher(self, hardware_id=f'wingbeat-motor-{self.backend_name}')
         self.inbox = Inbox(self)    # an undecodable or unusable message is dropped and reported
         # one lease holder: only its /motor/heartbeat renews the watchdog (a stranger's is refused)
-        self.lease_guard = LeaseGuard(self, self.inbox, self.ctl.heartbeat, self._now_ns, p['watchdog_timeout_s'])
+        self.lease_guard = LeaseGuard(self, self.inbox, self._renew_lease, self._now_ns, p['watchdog_timeout_s'])
         self.create_service(SetWingbeat, topics.relative(topics.MOTOR_SET_WINGBEAT), self._on_set_wingbeat)
         self.create_service(SetPitch, topics.relative(topics.MOTOR_SET_PITCH), self._on_set_pitch)
         self.create_service(Trigger, topics.relative(topics.MOTOR_STOP), self._on_stop)
@@ -119,7 +122,6 @@ class MotorNode(Node):
                 'end, for the DAQ to record on an analog input (the lab: output 1 to AI6); 0 = off',
                 range=(0, 96))
         if self.trigger_output:
-            self._trigger(False, 'connect')
             self.inbox.subscribe(TrialEvent, topics.relative(topics.SWEEP_EVENTS),
                                  self._on_trial_event, qos.EVENTS)
         self._startup_limits = {name: self.get_parameter(name).value for name in DYNAMIC_LIMITS}
@@ -132,9 +134,102 @@ class MotorNode(Node):
         self.pub_beat = ThreadedPublisher(self, self.pub_beat, capacity=10000)
         self.create_timer(1.0 / p['state_rate_hz'], self._tick)
         self.create_timer(1.0, self._publish_diagnostics)
-        self.get_logger().info(f'motor_node ready: backend {self.backend_name}, pitch_backend '
+        if self.autostart:
+            autostart(self)
+
+    # -- lifecycle ----------------------------------------------------------------------------
+    def on_configure(self, _state):
+        return transition(self, 'configure', self._connect)
+
+    def on_activate(self, _state):
+        return transition(self, 'activate', self._allow_motion)
+
+    def on_deactivate(self, _state):
+        return transition(self, 'deactivate', lambda: self._stop_motion('deactivate'))
+
+    def on_cleanup(self, _state):
+        return transition(self, 'cleanup', self._disconnect)
+
+    def on_shutdown(self, _state):
+        return transition(self, 'shutdown', self._leave)
+
+    def on_error(self, _state):
+        self._leave()
+        return SUCCESS
+
+    def _connect(self) -> None:
+        """Connect the wingbeat motor and the pitch arm and read them (configure)."""
+        p, now = self._p, self._now_ns()
+        limits = _limits({name: self.get_parameter(name).value for name in DYNAMIC_LIMITS},
+                         p['pitch_rate_degps'])
+        client = pitch = None
+        try:
+            if p['backend'] == 'galil':
+                client = self._galil_client()
+            pitch = self._pitch_arm(now, p, limits, client)
+            if p['backend'] == 'sim':
+                backend = SimMotor(now, p['kinematics'], pitch)
+            else:
+                backend = self._galil_backend(now, p['kinematics'], pitch, client)
+        except BaseException:
+            for part in (pitch, client):      # a failed configure leaves nothing connected
+                if part is not None:
+                    try:
+                        part.close()
+                    except Exception:
+                        pass
+            raise
+        self.ctl = MotorController(backend, limits, Watchdog(p['watchdog_timeout_s']))
+        self._last_tick = None
+        if self.trigger_output:
+            self._trigger(False, 'connect')
+        self.get_logger().info(f'motor_node configured: backend {self.backend_name}, pitch_backend '
                                f'{self.pitch_backend}, kinematics {backend.kinematics}, max '
                                f'{limits.max_frequency_hz} Hz')
+
+    def _allow_motion(self) -> None:
+        self.active = True
+        self.get_logger().info(f'motor_node ready (active): backend {self.backend_name}, '
+                               f'pitch_backend {self.pitch_backend}')
+
+    def _stop_motion(self, why: str) -> None:
+        """Refuse motion from now on and ramp the wings to rest (the tick carries the ramp)."""
+        self.active = False
+        if self.ctl is None:
+            return
+        ok, msg = self.ctl.stop(self._now_ns(), why)
+        self._log([('warn' if ok else 'error', f'{why}: {msg}' + ('' if ok else '; CHECK THE MOTOR'))])
+        if self.trigger_output:
+            self._trigger(False, why)
+
+    def _disconnect(self) -> None:
+        tick = self._last_tick
+        if tick is not None and tick.reading.moving:
+            raise TransitionRefused(f'the wings are still moving ({tick.reading.frequency_hz:.2f} '
+                                    'Hz): wait until /motor/state reports them at rest')
+        self.release()
+
+    def release(self) -> None:
+        """Close the backend (cleanup, a failed autostart); the wings are at rest or stopping."""
+        ctl, self.ctl, self.active = self.ctl, None, False
+        if ctl is not None:
+            try:
+                ctl.backend.close()
+            except Exception as exc:
+                self.get_logger().error(f'closing the backend failed: {exc}')
+
+    def _leave(self) -> None:
+        self._stop_motion('lifecycle shutdown')
+        self.exit_requested = True        # run() leaves through safe_shutdown (waits for rest)
+
+    def _renew_lease(self, now_ns: int) -> None:
+        if self.ctl is not None:
+            self.ctl.heartbeat(now_ns)
+
+    def _refusal(self, resp, what: str):
+        resp.success, resp.message = False, inactive_refusal(self)
+        self.get_logger().warn(f'{what}: {resp.message}')
+        return resp
 
     # -- parameters ---------------------------------------------------------------------------
     def _declare_parameters(self) -> dict:
@@ -180,6 +275,8 @@ class MotorNode(Node):
         }
 
     def _ro(self, name, default, description, **kw):
+        if self.has_parameter(name):       # a second configure (after cleanup): as declared
+            return self.get_parameter(name).value
         return declare(self, name, default, description, read_only=True, **kw)
 
     def _pitch_backend_name(self, p: dict) -> str:
@@ -340,11 +437,15 @@ class MotorNode(Node):
     def _on_set_parameters(self, params) -> SetParametersResult:
         """Run-time changes: only the limits, applied at once; everything else is read-only."""
         changes = {}
+        params = [prm for prm in params     # a device parameter declared at configure: not a change
+                  if self.has_parameter(prm.name)]
         for prm in params:
             if prm.name not in DYNAMIC_LIMITS:
                 return SetParametersResult(successful=False, reason=(
                     f'{prm.name} is read-only at run time: restart motor_node to change it'))
             changes[prm.name] = prm.value
+        if not changes:
+            return SetParametersResult(successful=True)
         wider = widening(self._startup_limits, changes, MOTOR_LIMITS)    # narrow only, never widen
         if wider:
             self._log([('warn', f'parameters {changes} refused: {wider}')])
@@ -355,7 +456,8 @@ class MotorNode(Node):
             limits = _limits(values, self.get_parameter('pitch_rate_degps').value)
         except (LimitError, TypeError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
-        ok, reason = self.ctl.set_limits(limits)
+        ok, reason = self.ctl.set_limits(limits) if self.ctl is not None else \
+            (True, 'applied at configure')
         level = 'info' if ok else 'warn'
         self._log([(level, f'parameters {changes}: ' + (reason if ok else f'refused: {reason}'))])
         return SetParametersResult(successful=ok, reason=reason)
@@ -379,6 +481,8 @@ class MotorNode(Node):
                       f'{msg.spec.trial_id}')
 
     def _trigger(self, high: bool, why: str) -> None:
+        if self.ctl is None:
+            return
         try:
             self.ctl.backend.trigger(self.trigger_output, high)
         except Exception as exc:   # the trigger is a record, not a safety function: a WARN
@@ -386,12 +490,16 @@ class MotorNode(Node):
                                    f'{"SB" if high else "CB"} failed ({why}): {exc}')
 
     def _on_set_wingbeat(self, req, resp):
+        if not self.active and (self.ctl is None or req.frequency_hz != 0.0):
+            return self._refusal(resp, f'set_wingbeat {req.frequency_hz}')
         resp.success, resp.message = self.ctl.set_wingbeat(self._now_ns(), req.frequency_hz)
         self._log([('info' if resp.success else 'warn',
                     f'set_wingbeat {req.frequency_hz}: {resp.message}')])
         return resp
 
     def _on_set_pitch(self, req, resp):
+        if not self.active:
+            return self._refusal(resp, f'set_pitch {req.pitch_rad}')
         resp.success, resp.message = self.ctl.set_pitch(self._now_ns(), req.pitch_rad)
         if self.sim_pitch_beside_hardware:
             resp.message += f' ({SIM_PITCH_WARNING})'
@@ -405,6 +513,8 @@ class MotorNode(Node):
             self.get_logger().warn(prompts.pop(0))
 
     def _on_confirm_pitch(self, _req, resp):
+        if self.ctl is None:
+            return self._refusal(resp, 'confirm_pitch')
         try:
             resp.success, resp.message = True, self.ctl.backend.pitch.confirm(self._now_ns())
         except RuntimeError as exc:
@@ -413,20 +523,30 @@ class MotorNode(Node):
         return resp
 
     def _on_stop(self, _req, resp):
+        if self.ctl is None:
+            resp.success, resp.message = True, f'{state_label(self)}: no motor connected, nothing moves'
+            return resp
         resp.success, resp.message = self.ctl.stop(self._now_ns())
         self.get_logger().info(f'stop: {resp.message}')
         return resp
 
     def _on_estop(self, _req, resp):
+        if self.ctl is None:
+            resp.success, resp.message = True, f'{state_label(self)}: no motor connected, nothing moves'
+            return resp
         resp.success, resp.message = self.ctl.estop(self._now_ns())
         return resp
 
     def _on_reset(self, _req, resp):
+        if self.ctl is None:
+            return self._refusal(resp, 'reset')
         resp.success, resp.message = self.ctl.reset(self._now_ns())
         self.get_logger().info(f'reset: {resp.message}')
         return resp
 
     def _tick(self) -> None:
+        if self.ctl is None:
+            return
         tick = self.ctl.tick(self._now_ns())
         self._log(tick.logs)
         self._last_tick = tick
@@ -457,8 +577,12 @@ class MotorNode(Node):
         self.pub_state.publish(s)
 
     def _publish_diagnostics(self) -> None:
-        tick = self._last_tick
-        if tick is None:
+        tick, state = self._last_tick, state_label(self)
+        if self.ctl is None or tick is None:
+            text = f'{state}: not connected' + (f' ({self.lifecycle_error})' if self.lifecycle_error else '')
+            self.diag.publish('wingbeat motor', ERROR if self.lifecycle_error else WARN, text, {
+                'backend': self.backend_name, 'pitch_backend': self.pitch_backend,
+                'lifecycle_state': state})
             return
         r, wd = tick.reading, self.ctl.watchdog
         if tick.mode in (Mode.FAULT, Mode.ESTOP):
@@ -473,8 +597,10 @@ class MotorNode(Node):
             level, text = OK, tick.mode.name
         if self.sim_pitch_beside_hardware:
             level, text = max(level, WARN), f'{SIM_PITCH_WARNING} (allow_sim_pitch): {text}'
+        if not self.active:
+            text = f'{state} (motion refused): {text}'
         self.diag.publish('wingbeat motor', level, text, {
-            'backend': self.backend_name, 'pitch_backend': self.pitch_backend,
+            'lifecycle_state': state, 'backend': self.backend_name, 'pitch_backend': self.pitch_backend,
             'pitch_simulated': self.ctl.backend.pitch.simulated, 'mode': tick.mode.name,
             'hold': r.hold, 'estop_input': r.estop_input,
             'frequency_hz': f'{r.frequency_hz:.4f}', 'setpoint_hz': f'{r.frequency_setpoint_hz:.4f}',
@@ -484,8 +610,14 @@ class MotorNode(Node):
 
     # -- shutdown -----------------------------------------------------------------------------
     def safe_shutdown(self, executor) -> None:
-        """Ramp the wings to zero (keep publishing state) before the process exits."""
+        """Ramp the wings to zero (keep publishing state) before the process exits, from any
+        lifecycle state (SIGINT, SIGTERM, an exception, the shutdown transition)."""
         log = self.get_logger()
+        self.active = False
+        if self.ctl is None:          # unconfigured: nothing connected, nothing moves
+            for pub in (self.pub_beat, self.pub_state):
+                pub.close(drain_s=1.0)
+            return
         ok, msg = self.ctl.stop(self._now_ns(), 'node shutdown')
         log.warn(f'shutdown: {msg}')
         ramp_s = (self._last_tick.reading.frequency_hz / self.ctl.limits.acceleration_hzps
@@ -501,10 +633,7 @@ class MotorNode(Node):
             log.error('shutdown: the wings did not report stopped in time; CHECK THE MOTOR')
         if self.trigger_output:
             self._trigger(False, 'shutdown')
-        try:
-            self.ctl.backend.close()
-        except Exception as exc:
-            log.error(f'shutdown: closing the backend failed: {exc}')
+        self.release()
         for pub in (self.pub_beat, self.pub_state):
             pub.close(drain_s=1.0)
 

@@ -8,6 +8,13 @@ tunnel's display reads) for the operator; /tunnel/reset (std_srvs/Trigger) clear
 Subscribes /tunnel/dynamic_pressure, /tunnel/static_pressure (sensor_msgs/FluidPressure, Pa),
 /tunnel/temperature (sensor_msgs/Temperature, degC) and /motor/heartbeat (the fan's lease, the
 same std_msgs/Header the sweep sends the motor). /diagnostics for the drive's health.
+
+A managed (lifecycle) node (flap_common.ros.managed): configure loads the fan calibration and
+connects the drive (ABB: the start-up writes and the comm-loss supervision read back),
+activate accepts wind speeds, deactivate ramps the fan to 0 (the sim on its spin-down, the
+ABB drive on its decel ramp; /tunnel/state keeps reporting it), cleanup disconnects once the
+fan is down, shutdown ramps it down and leaves through safe_shutdown. ``autostart`` (default
+true) configures and activates at start.
 """
 from __future__ import annotations
 
@@ -16,7 +23,7 @@ import time
 from flap_msgs.msg import TunnelState
 from flap_msgs.srv import SetWindSpeed
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode
 from rclpy.qos import qos_profile_sensor_data
 from geometry_msgs.msg import Vector3Stamped
 from sensor_msgs.msg import FluidPressure, Temperature
@@ -29,11 +36,13 @@ from flap_motor.ros.lease_guard import LeaseGuard
 from flap_common.ros import qos
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
+from flap_common.ros.managed import (SUCCESS, TransitionRefused, autostart, declare_autostart,
+                                     inactive_refusal, state_label, transition)
 from flap_common.ros.params import ParameterError, declare
 from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec
 from flap_motor.air import AirState
-from flap_motor.backends.abb_fan import AbbConfig, AbbFan
+from flap_motor.backends.abb_fan import AbbConfig, AbbFan, FanError
 from flap_motor.fan_calibration import CalibrationError, FanCalibration
 from flap_motor.limits import LimitError, TunnelLimits
 from flap_motor.measured_speed import MeasuredSpeed
@@ -43,9 +52,13 @@ from flap_motor.tunnel_controller import TunnelController
 from flap_motor.watchdog import Watchdog
 
 
-class TunnelNode(Node):
+class TunnelNode(LifecycleNode):
     def __init__(self) -> None:
         super().__init__('tunnel_node')
+        self.ctl: TunnelController | None = None    # None while unconfigured
+        self.active = False                          # wind speeds accepted
+        self.exit_requested = False                  # lifecycle shutdown: leave via safe_shutdown
+        self.lifecycle_error = ''
         # Every parameter but max_wind_speed_mps is read-only: a run-time set is refused by
         # rclpy (never answered success while the node keeps the old value).
         d = lambda *a, **k: declare(self, *a, read_only=True, **k)  # noqa: E731
@@ -114,32 +127,13 @@ class TunnelNode(Node):
                                      'operator (the operator confirms the speed) or setpoint '
                                      '(no measurement: trials are marked "wind speed not measured")')
             source = 'sim'
-        now = self._now_ns()
-        try:
-            limits = TunnelLimits(max_wind_speed_mps=max_u)
-            air = AirState(temperature_k, pressure_pa, air_timeout)
-            pitot = PitotWind(wind_timeout, neg_q, topics.TUNNEL_DYNAMIC_PRESSURE) \
-                if source == 'pitot' else MeasuredSpeed(wind_timeout) if source == 'speed' else None
-            if self.sim_speed and self.backend_name != 'sim':
-                raise ValueError('sim.publish_measured_speed needs backend sim: a simulated speed '
-                                 'is never published beside a real fan')
-            calibration = None
-            if self.backend_name == 'sim':
-                fan = SimTunnel(now, tau, band)
-            elif self.backend_name == 'manual':
-                fan = ManualTunnel()
-            else:
-                if not abb['calibration_file']:
-                    raise ParameterError('tunnel_node: backend abb needs abb.calibration_file (YAML '
-                                         '`points: [[wind_speed_mps, fan_rpm], ...]`, measured on the rig)')
-                calibration = FanCalibration.load(abb['calibration_file'])
-                fan = AbbFan(AbbConfig(**{k: abb[k] for k in (
-                    'host', 'port', 'unit_id', 'ref1_per_rpm', 'accel_time_s', 'decel_time_s',
-                    'max_rpm', 'timeout_s', 'start_timeout_s', 'step_s', 'comm_fault_time_s')}))
-            self.ctl = TunnelController(self.backend_name, source, fan, limits, air, Watchdog(wd),
-                                        band, pitot, calibration)
-        except (LimitError, ValueError, CalibrationError) as exc:
-            raise ParameterError(f'tunnel_node: {exc}') from exc
+        self.autostart = declare_autostart(self)
+        self._cfg = dict(source=source, max_u=max_u, tau=tau, band=band, temperature_k=temperature_k,
+                         pressure_pa=pressure_pa, air_timeout=air_timeout, wind_timeout=wind_timeout,
+                         neg_q=neg_q, wd=wd, abb=abb)
+        if self.sim_speed and self.backend_name != 'sim':
+            raise ParameterError('tunnel_node: sim.publish_measured_speed needs backend sim: a '
+                                 'simulated speed is never published beside a real fan')
         self._startup_limits = {'max_wind_speed_mps': max_u}
         self.add_on_set_parameters_callback(self._on_params)
 
@@ -152,7 +146,7 @@ class TunnelNode(Node):
         self.create_service(Trigger, topics.relative(topics.TUNNEL_RESET), self._on_reset)
         self.inbox = Inbox(self)    # an undecodable or unusable message is dropped and reported
         # one lease holder: only its /motor/heartbeat renews the watchdog (a stranger's is refused)
-        self.lease_guard = LeaseGuard(self, self.inbox, self.ctl.heartbeat, self._now_ns, wd)
+        self.lease_guard = LeaseGuard(self, self.inbox, self._renew_lease, self._now_ns, wd)
         sensor = qos_profile_sensor_data   # best effort: matches reliable and best-effort sensors
         self.inbox.subscribe(FluidPressure, topics.relative(topics.TUNNEL_DYNAMIC_PRESSURE), self._on_q, sensor)
         self.inbox.subscribe(Vector3Stamped, topics.relative(topics.TUNNEL_MEASURED_SPEED), self._on_speed, sensor)
@@ -175,13 +169,118 @@ class TunnelNode(Node):
         if source == 'setpoint':
             log.warn('wind_source setpoint: the wind speed is NOT MEASURED; /tunnel/state reports '
                      'the commanded speed and at_setpoint stays false')
+        if self.autostart:
+            autostart(self)
+
+    # -- lifecycle ----------------------------------------------------------------------------
+    def on_configure(self, _state):
+        return transition(self, 'configure', self._connect)
+
+    def on_activate(self, _state):
+        return transition(self, 'activate', self._accept_wind)
+
+    def on_deactivate(self, _state):
+        return transition(self, 'deactivate', lambda: self._fan_to_zero('deactivate'))
+
+    def on_cleanup(self, _state):
+        return transition(self, 'cleanup', self._disconnect)
+
+    def on_shutdown(self, _state):
+        return transition(self, 'shutdown', self._leave)
+
+    def on_error(self, _state):
+        self._leave()
+        return SUCCESS
+
+    def _connect(self) -> None:
+        """Load the fan calibration, connect and configure the drive (configure)."""
+        c = self._cfg
+        source, abb, wd = c['source'], c['abb'], c['wd']
+        now = self._now_ns()
+        try:
+            limits = TunnelLimits(max_wind_speed_mps=self.get_parameter('max_wind_speed_mps').value)
+            air = AirState(c['temperature_k'], c['pressure_pa'], c['air_timeout'])
+            pitot = PitotWind(c['wind_timeout'], c['neg_q'], topics.TUNNEL_DYNAMIC_PRESSURE) \
+                if source == 'pitot' else MeasuredSpeed(c['wind_timeout']) if source == 'speed' else None
+            calibration = None
+            if self.backend_name == 'sim':
+                fan = SimTunnel(now, c['tau'], c['band'])
+            elif self.backend_name == 'manual':
+                fan = ManualTunnel()
+            else:
+                if not abb['calibration_file']:
+                    raise ParameterError('tunnel_node: backend abb needs abb.calibration_file (YAML '
+                                         '`points: [[wind_speed_mps, fan_rpm], ...]`, measured on the rig)')
+                calibration = FanCalibration.load(abb['calibration_file'])
+                fan = AbbFan(AbbConfig(**{k: abb[k] for k in (
+                    'host', 'port', 'unit_id', 'ref1_per_rpm', 'accel_time_s', 'decel_time_s',
+                    'max_rpm', 'timeout_s', 'start_timeout_s', 'step_s', 'comm_fault_time_s')}))
+            ctl = TunnelController(self.backend_name, source, fan, limits, air, Watchdog(wd),
+                                   c['band'], pitot, calibration)
+        except (LimitError, ValueError, CalibrationError) as exc:
+            raise ParameterError(f'tunnel_node: {exc}') from exc
+        if self.backend_name == 'abb':
+            try:
+                self._emit(fan.connect(now))
+            except FanError as exc:
+                fan.close()
+                raise TransitionRefused(f'tunnel_node: cannot connect the {fan.where}: {exc}; check '
+                                        'abb.host/abb.port and the drive') from exc
+        self.ctl = ctl
         a = air.read(now)
-        log.info(f'tunnel_node ready: backend {self.backend_name}, wind_source {source}, rho = '
-                 f'{a.density_kgpm3:.4f} kg/m^3 from {a.source} (T = {a.temperature_k} K, '
-                 f'p = {a.pressure_pa} Pa)'
-                 + (f', calibration {calibration.source} ({calibration.range_text})' if calibration else ''))
-        self._last = self.ctl.tick(now)
+        self.get_logger().info(
+            f'tunnel_node configured: backend {self.backend_name}, wind_source {source}, rho = '
+            f'{a.density_kgpm3:.4f} kg/m^3 from {a.source} (T = {a.temperature_k} K, '
+            f'p = {a.pressure_pa} Pa)'
+            + (f', calibration {calibration.source} ({calibration.range_text})' if calibration else ''))
+        self._last = ctl.tick(now)
         self._emit(self._last.logs)
+
+    def _accept_wind(self) -> None:
+        self.active = True
+        self.get_logger().info(f'tunnel_node ready (active): backend {self.backend_name}, '
+                               f'wind_source {self.ctl.source}')
+
+    def _fan_to_zero(self, why: str) -> None:
+        """Refuse wind speeds from now on and ramp the fan to 0 (the tick reports the ramp)."""
+        self.active = False
+        if self.ctl is None:
+            return
+        if self.backend_name == 'manual':
+            if self.ctl.setpoint > 0:
+                self.get_logger().warn(f'{why}: OPERATOR, switch the tunnel fan off')
+        ok, text = self.ctl.stop(self._now_ns(), why)
+        self._emit([('info' if ok else 'error', text + ('' if ok else '. CHECK THE FAN'))])
+
+    def _fan_down(self) -> bool:
+        """The fan is at rest or, ABB, the drive confirms its ramp stop (it decelerates alone)."""
+        ctl = self.ctl
+        if self.backend_name == 'sim':
+            return ctl.setpoint == 0 and ctl.fan.speed(self._now_ns()) <= self._cfg['band']
+        if self.backend_name == 'abb':
+            st = ctl.drive_status
+            return not ctl.fan.connected or (st is not None and not st.status.ready_ref)
+        return ctl.setpoint == 0
+
+    def _disconnect(self) -> None:
+        if self.ctl is not None and not self._fan_down():
+            raise TransitionRefused('the fan is still running down: wait until /tunnel/state '
+                                    'reports it at 0 m/s')
+        self.release()
+
+    def release(self) -> None:
+        """Close the drive (cleanup, a failed autostart)."""
+        ctl, self.ctl, self.active = self.ctl, None, False
+        if ctl is not None and self.backend_name == 'abb':
+            ctl.fan.close()
+
+    def _leave(self) -> None:
+        self._fan_to_zero('lifecycle shutdown')
+        self.exit_requested = True        # run() leaves through safe_shutdown (waits for the ramp)
+
+    def _renew_lease(self, now_ns: int) -> None:
+        if self.ctl is not None:
+            self.ctl.heartbeat(now_ns)
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
@@ -203,7 +302,7 @@ class TunnelNode(Node):
             self.get_logger().warn(f'parameter change refused: {wider}')
             return SetParametersResult(successful=False, reason=wider)
         for p in params:
-            if p.name == 'max_wind_speed_mps':
+            if p.name == 'max_wind_speed_mps' and self.ctl is not None:   # else: at configure
                 ok, why = self.ctl.set_max_wind_speed(float(p.value))
                 if not ok:
                     return SetParametersResult(successful=False, reason=why)
@@ -212,6 +311,10 @@ class TunnelNode(Node):
 
     # -- services and subscriptions -----------------------------------------------------------
     def _on_set(self, req, resp):
+        if not self.active and (self.ctl is None or req.wind_speed_mps != 0.0):
+            resp.success, resp.message = False, inactive_refusal(self)
+            self.get_logger().warn(f'set_wind_speed {req.wind_speed_mps} refused: {resp.message}')
+            return resp
         resp.success, resp.message = self.ctl.set_wind_speed(self._now_ns(), req.wind_speed_mps)
         log = self.get_logger()
         if resp.success:
@@ -222,26 +325,35 @@ class TunnelNode(Node):
         return resp
 
     def _on_confirm(self, _req, resp):
+        if self.ctl is None:
+            resp.success, resp.message = False, inactive_refusal(self)
+            return resp
         resp.success, resp.message = self.ctl.confirm(self._now_ns())
         self.get_logger().info(f'confirm: {resp.message}')
         return resp
 
     def _on_confirm_speed(self, req, resp):
+        if self.ctl is None:
+            resp.success, resp.message = False, inactive_refusal(self)
+            return resp
         resp.success, resp.message = self.ctl.confirm(self._now_ns(), float(req.wind_speed_mps))
         self.get_logger().info(f'confirm_wind_speed {req.wind_speed_mps}: {resp.message}')
         return resp
 
     def _on_reset(self, _req, resp):
+        if self.ctl is None:
+            resp.success, resp.message = False, inactive_refusal(self)
+            return resp
         resp.success, resp.message = self.ctl.reset(self._now_ns())
         self.get_logger().info(f'reset: {resp.message}')
         return resp
 
     def _on_speed(self, msg: Vector3Stamped) -> None:
-        if isinstance(self.ctl.pitot, MeasuredSpeed):
+        if self.ctl is not None and isinstance(self.ctl.pitot, MeasuredSpeed):
             self.ctl.pitot.on_speed(self._now_ns(), msg.vector.x)
 
     def _on_q(self, msg: FluidPressure) -> None:
-        if isinstance(self.ctl.pitot, PitotWind):
+        if self.ctl is not None and isinstance(self.ctl.pitot, PitotWind):
             self.ctl.pitot.on_dynamic_pressure(self._now_ns(), msg.fluid_pressure)
 
     def _complain(self, text) -> None:
@@ -249,13 +361,17 @@ class TunnelNode(Node):
             self.get_logger().warn(text, throttle_duration_sec=10.0)
 
     def _on_p(self, msg: FluidPressure) -> None:
-        self._complain(self.ctl.air.on_pressure_pa(self._now_ns(), msg.fluid_pressure))
+        if self.ctl is not None:
+            self._complain(self.ctl.air.on_pressure_pa(self._now_ns(), msg.fluid_pressure))
 
     def _on_t(self, msg: Temperature) -> None:
-        self._complain(self.ctl.air.on_temperature_celsius(self._now_ns(), msg.temperature))
+        if self.ctl is not None:
+            self._complain(self.ctl.air.on_temperature_celsius(self._now_ns(), msg.temperature))
 
     # -- periodic -----------------------------------------------------------------------------
     def _tick(self) -> None:
+        if self.ctl is None:
+            return
         t = self._now_ns()
         if self.pub_speed is not None:     # the sim stands in for a tunnel program's bridge
             m = Vector3Stamped()
@@ -276,7 +392,12 @@ class TunnelNode(Node):
         self._last = r
 
     def _diagnostics(self) -> None:
-        r, ctl = self._last, self.ctl
+        r, ctl, state = getattr(self, '_last', None), self.ctl, state_label(self)
+        if ctl is None or r is None:
+            text = f'{state}: not connected' + (f' ({self.lifecycle_error})' if self.lifecycle_error else '')
+            self.diag.publish('tunnel fan', ERROR if self.lifecycle_error else WARN, text,
+                              {'backend': self.backend_name, 'lifecycle_state': state})
+            return
         if r.fault:
             level, text = ERROR, r.fault
         elif r.waiting_for_operator:
@@ -291,7 +412,9 @@ class TunnelNode(Node):
             level, text = WARN, f'the watchdog ramped the fan down {ctl.watchdog_stops} time(s)'
         else:
             level, text = OK, 'at setpoint' if r.at_setpoint else 'changing speed'
-        values = {'backend': self.backend_name, 'wind_source': r.source,
+        if not self.active:
+            text = f'{state} (wind speeds refused): {text}'
+        values = {'lifecycle_state': state, 'backend': self.backend_name, 'wind_source': r.source,
                   'wind_speed_mps': f'{r.wind_speed_mps:.3f}', 'setpoint_mps': f'{r.setpoint_mps:.3f}',
                   'air_density_kgpm3': f'{r.air.density_kgpm3:.4f}', 'air_density_source': r.air.source,
                   'watchdog_armed': ctl.watchdog.armed,
@@ -311,7 +434,10 @@ class TunnelNode(Node):
         """Fan to 0: the sim ramps down (state keeps publishing), the ABB drive gets a ramp stop
         (0x047E) confirmed by its status word, a manual tunnel asks the operator."""
         log = self.get_logger()
-        ctl = self.ctl
+        ctl, self.active = self.ctl, False
+        if ctl is None:            # unconfigured: nothing connected, nothing runs
+            self.pub.close(drain_s=1.0)
+            return
         if self.backend_name == 'manual':
             if ctl.setpoint > 0:
                 log.warn('shutdown: OPERATOR, switch the tunnel fan off')
@@ -338,8 +464,7 @@ class TunnelNode(Node):
                      f'{ctl.drive_status.actuals.speed_rpm:.0f} rpm, decelerating on its own ramp)')
         else:
             log.error('shutdown: the drive did not confirm the ramp stop. CHECK THE FAN')
-        if self.backend_name == 'abb':
-            ctl.fan.close()
+        self.release()
         self.pub.close(drain_s=1.0)
 
 

@@ -1,0 +1,38 @@
+"""What `ros2 lifecycle get/set` does, through the lifecycle services of a managed node
+(lifecycle_msgs/srv/GetState and ChangeState), for the hardware nodes' tests."""
+from __future__ import annotations
+
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+
+TRANSITIONS = {'configure': Transition.TRANSITION_CONFIGURE,
+               'activate': Transition.TRANSITION_ACTIVATE,
+               'deactivate': Transition.TRANSITION_DEACTIVATE,
+               'cleanup': Transition.TRANSITION_CLEANUP}
+SHUTDOWN = {'unconfigured': Transition.TRANSITION_UNCONFIGURED_SHUTDOWN,
+            'inactive': Transition.TRANSITION_INACTIVE_SHUTDOWN,
+            'active': Transition.TRANSITION_ACTIVE_SHUTDOWN}
+
+
+def get_state(probe, node: str, timeout: float = 30.0) -> str:
+    """`ros2 lifecycle get <node>`: the state's label."""
+    return probe.call(GetState, f'{node}/get_state', GetState.Request(), timeout=timeout).current_state.label
+
+
+def change_state(probe, node: str, transition: str, timeout: float = 60.0) -> bool:
+    """`ros2 lifecycle set <node> <transition>` ('shutdown' from the current state)."""
+    if transition == 'shutdown':
+        tid = SHUTDOWN[get_state(probe, node)]
+    else:
+        tid = TRANSITIONS[transition]
+    req = ChangeState.Request(transition=Transition(id=tid))
+    return probe.call(ChangeState, f'{node}/change_state', req, timeout=timeout).success
+
+
+def latest_status(diags: list, name: str):
+    """The newest DiagnosticStatus called ``name`` (e.g. 'motor_node: wingbeat motor')."""
+    for arr in reversed(diags):
+        for st in arr.status:
+            if st.name == name:
+                return st
+    return None
