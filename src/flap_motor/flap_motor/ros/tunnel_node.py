@@ -451,7 +451,8 @@ class TunnelNode(LifecycleNode):
         deadline = time.monotonic() + self.shutdown_s
         while time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-            if self.backend_name == 'sim' and self._last.at_setpoint:
+            # a tick after the stop (setpoint 0): the one before it may still say at_setpoint
+            if self.backend_name == 'sim' and self._last.setpoint_mps == 0 and self._last.at_setpoint:
                 break
             if self.backend_name == 'abb':
                 st = ctl.drive_status
