@@ -20,6 +20,7 @@
             <topic>diagnostics</topic>
             <topic>ft/analog</topic>
             <topic>tunnel/dynamic_pressure</topic>
+            <topic>~/transition_event</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>parameter_events</topic>
@@ -36,6 +37,11 @@
             <service>~/set_parameters</service>
             <service>~/set_parameters_atomically</service>
             <service>~/tare</service>
+            <service>~/change_state</service>
+            <service>~/get_state</service>
+            <service>~/get_available_states</service>
+            <service>~/get_available_transitions</service>
+            <service>~/get_transition_graph</service>
           </services>
         </profile>
       </profiles>
@@ -50,6 +56,7 @@
             <topic>motor/state</topic>
             <topic>motor/wingbeat</topic>
             <topic>diagnostics</topic>
+            <topic>~/transition_event</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>parameter_events</topic>
@@ -70,6 +77,11 @@
             <service>motor/estop</service>
             <service>motor/reset</service>
             <service>motor/confirm_pitch</service>
+            <service>~/change_state</service>
+            <service>~/get_state</service>
+            <service>~/get_available_states</service>
+            <service>~/get_available_transitions</service>
+            <service>~/get_transition_graph</service>
           </services>
         </profile>
       </profiles>
@@ -84,6 +96,7 @@
             <topic>tunnel/state</topic>
             <topic>diagnostics</topic>
             <topic>tunnel/measured_speed</topic>
+            <topic>~/transition_event</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>parameter_events</topic>
@@ -105,6 +118,11 @@
             <service>tunnel/confirm</service>
             <service>tunnel/confirm_wind_speed</service>
             <service>tunnel/reset</service>
+            <service>~/change_state</service>
+            <service>~/get_state</service>
+            <service>~/get_available_states</service>
+            <service>~/get_available_transitions</service>
+            <service>~/get_transition_graph</service>
           </services>
         </profile>
       </profiles>

@@ -26,6 +26,9 @@ COMMON = {'publish': {'rosout', 'parameter_events'}, 'subscribe': {'parameter_ev
           'reply': {'~/describe_parameters', '~/get_parameter_types', '~/get_parameters',
                     '~/get_type_description', '~/list_parameters', '~/set_parameters',
                     '~/set_parameters_atomically'}}
+LIFECYCLE = {'publish': '~/transition_event',
+             'reply': {'~/change_state', '~/get_state', '~/get_available_states',
+                       '~/get_available_transitions', '~/get_transition_graph'}}
 KINDS = {('topics', 'publish'): 'publish', ('topics', 'subscribe'): 'subscribe',
          ('services', 'reply'): 'reply', ('services', 'request'): 'request',
          ('actions', 'execute'): 'execute', ('actions', 'call'): 'call'}
@@ -80,6 +83,9 @@ def used(node: str) -> dict[str, set[str]]:
         found['subscribe'].add(T.MOTOR_HEARTBEAT.lstrip('/'))
     if "create_service(Trigger, '~/tare'" in text:
         found['reply'].add('~/tare')
+    if '(LifecycleNode):' in text:       # a managed node: rclpy.lifecycle's services and topic
+        found['publish'].add(LIFECYCLE['publish'])
+        found['reply'] |= LIFECYCLE['reply']
     return found
 
 
@@ -137,13 +143,14 @@ def test_every_name_is_a_contract_name_and_every_contract_topic_has_one_publishe
     rules = policy()
     contract = {v.lstrip('/') for k, v in vars(T).items() if k.isupper() and isinstance(v, str) and v.startswith('/')}
     extra = {'motor/confirm_pitch', '~/tare', 'daq_node/tare', 'daq_node/set_parameters',
-             'sweep_node/get_parameters'} | set().union(*COMMON.values())
+             'sweep_node/get_parameters', LIFECYCLE['publish']} | LIFECYCLE['reply'] | set().union(*COMMON.values())
     for node, r in rules.items():
         for kind, names in r.items():
             assert names <= contract | extra, f'{node} {kind}: {sorted(names - contract - extra)} not in the contract'
     published = [n for r in rules.values() for n in r['publish'] - COMMON['publish']]
     topic_names = set(published) | {n for r in rules.values() for n in r['subscribe'] - COMMON['subscribe']}
-    for name in topic_names - {T.DIAGNOSTICS.lstrip('/')}:
+    private = {n for n in topic_names if n.startswith('~/')}     # one per node (transition_event)
+    for name in topic_names - {T.DIAGNOSTICS.lstrip('/')} - private:
         # q comes from the DAQ's pitot input or from the lab's own transducer node: one runs
         n = 2 if name == T.TUNNEL_DYNAMIC_PRESSURE.lstrip('/') else 1
         assert published.count(name) == n, f'{name}: {published.count(name)} publishers in the policy'
