@@ -5,6 +5,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from flap_common.ros import qos
 from flap_msgs.msg import WingState
 from flap_msgs.srv import SetPitch, SetWingbeat
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
 from std_srvs.srv import Trigger
 
 from galil_emulator import GalilEmulator
@@ -16,6 +18,13 @@ DIAG = 'motor_node: wingbeat motor'
 
 def flap(probe, hz):
     return probe.call(SetWingbeat, '/motor/set_wingbeat', SetWingbeat.Request(frequency_hz=hz), timeout=30)
+
+
+def set_acceleration(probe, hzps):
+    value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=hzps)
+    req = SetParameters.Request(parameters=[Parameter(name='acceleration_hzps', value=value)])
+    result = probe.call(SetParameters, '/motor_node/set_parameters', req, timeout=30).results[0]
+    assert result.successful, result.reason
 
 
 def test_sim_configure_activate_deactivate_cleanup_and_shutdown_from_active():
@@ -43,8 +52,15 @@ def test_sim_configure_activate_deactivate_cleanup_and_shutdown_from_active():
         assert flap(probe, 2.0).success
         wait_for(lambda: states[-1].frequency_hz > 1.5, 60, 'the wings at 2 Hz')
 
+        # a slow ramp (40 s from 2 Hz): cleanup while the wings still move is refused
+        set_acceleration(probe, 0.05)
         assert change_state(probe, '/motor_node', 'deactivate')
         assert get_state(probe, '/motor_node') == 'inactive'
+        assert not change_state(probe, '/motor_node', 'cleanup'), 'no disconnect while the wings move'
+        assert get_state(probe, '/motor_node') == 'inactive'
+        assert 'cleanup failed: the wings are still moving' in node.log()
+        assert states[-1].frequency_hz > 0.5 and states[-1].frequency_setpoint_hz == 0.0
+        set_acceleration(probe, 5.0)
         wait_for(lambda: states[-1].frequency_hz == 0.0 and states[-1].frequency_setpoint_hz == 0.0
                  and states[-1].mode == 0, 60, 'the wings ramped to rest (IDLE) after deactivate')
         assert not flap(probe, 1.0).success, 'an inactive motor_node refuses motion'
