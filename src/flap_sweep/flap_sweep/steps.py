@@ -163,6 +163,11 @@ def tare_key(spec: TrialSpec) -> tuple:
     return (spec.body_config, spec.wings_attached, spec.pitch_rad)
 
 
+def model_tare_key(spec: TrialSpec) -> tuple:
+    """tare.when model: a tare holds for one set (the reference angle is the rig's own)."""
+    return ('model',) + tuple(spec.set_key())
+
+
 def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step], RigState]:
     """The steps of ``spec`` from rig state ``rig``, and the rig state after them (``apply``).
 
@@ -176,9 +181,12 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
     steps: list[Step] = []
     s = plan.settle
     rig_change = rig.body_config != spec.body_config or rig.wings_attached != spec.wings_attached
+    model = plan.tare.when == 'model'
     tare_needed = (plan.tare.when == 'every_trial'
                    or (plan.tare.when == 'new_angle' and rig.tare_key != tare_key(spec))
-                   or (plan.tare.when == 'once' and not rig.tared))
+                   or (plan.tare.when == 'once' and not rig.tared)
+                   # model: one tare per set, always at the rig configuration's reference angle
+                   or (model and (not rig.tared or rig_change or rig.tare_key != model_tare_key(spec))))
 
     def add(*new: Step) -> None:
         nonlocal rig
@@ -208,7 +216,7 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
         wind(0.0)
         # tare.when once: a re-tare (after a suspend: the DAQ may have restarted and lost its
         # offsets) is taken where the first one was, so every trial keeps the same reference
-        again = plan.tare.when == 'once' and rig.once_pitch_rad is not None
+        again = plan.tare.when in ('once', 'model') and rig.once_pitch_rad is not None
         pitch(rig.once_pitch_rad if again else spec.pitch_rad)
         add(Settle(s.tare_s, 'tare'), Tare('pre'))
     wind(spec.wind_speed_mps)
@@ -283,8 +291,15 @@ def apply(rig: RigState, step: Step, spec: Optional[TrialSpec] = None,
     if isinstance(step, SetWingbeat):
         return replace(rig, frequency_hz=step.frequency_hz)
     if isinstance(step, SetRig):
-        return replace(rig, body_config=step.body_config, wings_attached=step.wings_attached, tare_key=None)
+        model = plan is not None and plan.tare.when == 'model'
+        return replace(rig, body_config=step.body_config, wings_attached=step.wings_attached, tare_key=None,
+                       # a model tare's reference angle belongs to one rig configuration
+                       **({'tared': False, 'once_pitch_rad': None} if model else {}))
     if isinstance(step, Tare):
+        if plan is not None and plan.tare.when == 'model':
+            ref = rig.once_pitch_rad if rig.once_pitch_rad is not None else rig.pitch_rad
+            return replace(rig, tare_key=model_tare_key(spec) if spec is not None and rig.pitch_rad == ref else None,
+                           tared=True, once_pitch_rad=ref)
         at_spec = spec is not None and rig.pitch_rad == spec.pitch_rad
         once = plan is not None and plan.tare.when == 'once'
         return replace(rig, tare_key=tare_key(spec) if at_spec else None, tared=True,

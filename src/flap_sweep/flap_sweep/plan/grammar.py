@@ -30,14 +30,16 @@ from .checker import Checker
 from .model import (DEFAULT_ORDER, DRIFT_CORRECTIONS, DRIFT_OFFSETS, DRIFT_POLICIES,
                     DUPLICATE_ANGLES, LOOPS, MAX_FREQUENCY_HZ, MAX_PLAN_BYTES, MAX_PLAN_VALUES,
                     MAX_TRIALS, MAX_WIND_SPEED_MPS, TARE_WHEN,
-                    DriftPolicy, Estimate, Plan, PlanError, Settle, Suspenders, TarePolicy)
+                    DriftPolicy, Estimate, Plan, PlanError, Settle, StopRule, Suspenders, TarePolicy)
 
 _TOP_KEYS = {
     'name', 'body_configs', 'wings', 'wind_speeds_mps', 'frequencies_hz', 'angles_deg',
     'n_wingbeats', 'gliding_window_s', 'order', 'settle', 'tare', 'drift', 'suspenders',
     'estimate', 'rig', 'early_stop', 'spin_down_between_trials', 'serpentine', 'wind_off_at_end',
-    'exclude', 'duplicate_angles', 'duplicate_frequencies',
+    'exclude', 'duplicate_angles', 'duplicate_frequencies', 'stop',
 }
+_STOP_KEYS = {'se_cm', 'se_moment_nm', 'min_wingbeats', 'max_wingbeats', 'body_config', 'wings',
+              'wind_speed_mps', 'frequency_hz'}
 
 
 def _keys_as_text(value: Any) -> Any:
@@ -62,6 +64,9 @@ def _tare(c: Checker, data: Mapping) -> TarePolicy:
     post = c.boolean(t, 'post_trial', when not in ('never', 'once') and offsets == 'wind_off', 'tare.')
     if when == 'never' and post:
         c.add('tare.post_trial', 'tare.when: never means no tare at all; remove post_trial or pick another tare.when')
+    if when == 'model' and post:
+        c.add('tare.post_trial', 'tare.when: model keeps one tare per set (the gravity model does the rest); '
+                                 'a post-trial tare would replace it: remove post_trial')
     if when == 'once' and post:
         c.add('tare.post_trial', 'tare.when: once keeps the first tare for the whole run; a post-trial '
                                  'tare would replace it: remove post_trial or pick another tare.when')
@@ -87,6 +92,70 @@ def _drift(c: Checker, data: Mapping, tare: TarePolicy) -> DriftPolicy:
         c.add('drift', 'a drift check needs offsets before and after each trial: set '
                        'tare.post_trial: true or tare.drift_offsets: wind_on, or remove the drift section')
     return drift
+
+
+def _stop(c: Checker, data: Mapping) -> tuple[StopRule, ...]:
+    """``stop``: a rule mapping, or a list of them (the first matching a set wins)."""
+    raw = data.get('stop')
+    if raw is None:
+        return ()
+    items = [raw] if isinstance(raw, Mapping) else raw
+    if not isinstance(items, list) or not items:
+        c.add('stop', 'must be a mapping {se_cm, min_wingbeats, max_wingbeats} or a list of them')
+        return ()
+    rules = []
+    for i, item in enumerate(items):
+        path = 'stop.' if isinstance(raw, Mapping) else f'stop[{i}].'
+        if not isinstance(item, Mapping):
+            c.add(path.rstrip('.'), f'must be a mapping like {{se_cm: 0.002, min_wingbeats: 30, max_wingbeats: 180}}, got {item!r}')
+            continue
+        c.unknown_keys(item, _STOP_KEYS, path)
+        se_cm = c.number(item, 'se_cm', 0.0, path, lo=0.0, hi=10.0, lo_open=True) if 'se_cm' in item else None
+        se_m = (c.number(item, 'se_moment_nm', 0.0, path, lo=0.0, hi=100.0, lo_open=True)
+                if 'se_moment_nm' in item else None)
+        if se_cm is None and se_m is None:
+            c.add(path + 'se_cm', 'a stopping rule needs its target: se_cm (C_M_LE) or se_moment_nm (N m)')
+        lo = c.number(item, 'min_wingbeats', 30, path, lo=3, hi=100000, integer=True)
+        hi = c.number(item, 'max_wingbeats', 180, path, lo=3, hi=100000, integer=True)
+        if lo > hi:
+            c.add(path + 'min_wingbeats', f'{lo} is more than max_wingbeats {hi}')
+        wings = item.get('wings')
+        if wings is not None and not isinstance(wings, bool):
+            c.add(path + 'wings', f'must be true or false, got {wings!r}')
+            wings = None
+        body = item.get('body_config')
+        if body is not None and not isinstance(body, str):
+            c.add(path + 'body_config', f'must be a body config name, got {body!r}')
+            body = None
+        u = c.number(item, 'wind_speed_mps', 0.0, path, lo=0.0, hi=MAX_WIND_SPEED_MPS) if 'wind_speed_mps' in item else None
+        f = c.number(item, 'frequency_hz', 0.0, path, lo=0.0, hi=MAX_FREQUENCY_HZ) if 'frequency_hz' in item else None
+        rules.append(StopRule(se_cm=se_cm, se_moment_nm=se_m, min_wingbeats=int(lo), max_wingbeats=int(hi),
+                              body_config=body, wings=wings, wind_speed_mps=u, frequency_hz=f))
+    return tuple(rules)
+
+
+def _check_model_tare(c: Checker, plan: Plan) -> None:
+    """tare.when: model needs, per rig configuration, a wind-off still sweep to fit the model on."""
+    if plan.tare.when != 'model':
+        return
+    from flap_sweep.trials import expand
+    try:
+        trials = expand(plan)
+    except PlanError as exc:
+        c.problems.extend(exc.problems)
+        return
+    sweeps: dict = {}
+    for t in trials:
+        if t.wind_off and t.gliding:
+            sweeps.setdefault((t.body_config, t.wings_attached), set()).add(round(t.pitch_deg, 6))
+    for body in plan.body_configs:
+        for wings in plan.wings:
+            angles = sweeps.get((body, wings), set())
+            if len(angles) < 5 or max(angles) - min(angles) < 4.0:
+                c.add('tare.when', f'model: {body} {"wings" if wings else "body-only"} needs a wind-off still '
+                                   f'sweep (U = 0, f = 0) of at least 5 angles over >= 4 deg for its gravity '
+                                   f'model, has {len(angles)}; add 0 to wind_speeds_mps and frequencies_hz '
+                                   'or pick another tare.when')
 
 
 def parse_plan(data: Any, source: str = 'plan') -> Plan:
@@ -179,17 +248,23 @@ def parse_plan(data: Any, source: str = 'plan') -> Plan:
     spin_down = c.boolean(data, 'spin_down_between_trials', True, '')
     serpentine = c.boolean(data, 'serpentine', False, '')
     wind_off_at_end = c.boolean(data, 'wind_off_at_end', True, '')
+    stop = _stop(c, data)
 
     if c.problems:
         raise PlanError(c.problems, source)
-    return Plan(name=name, body_configs=tuple(bodies), wings=tuple(wings),
+    plan = Plan(name=name, body_configs=tuple(bodies), wings=tuple(wings),
                 wind_speeds_mps=tuple(winds), frequencies_hz=tuple(freqs),
                 angles_rad=tuple(math.radians(a) for a in angles_deg),
                 n_wingbeats=int(n_wingbeats), gliding_window_s=gliding_s, order=tuple(order),
                 settle=settle, tare=tare, drift=drift, suspenders=suspenders, estimate=estimate,
                 rig=rig, early_stop=early_stop, spin_down_between_trials=spin_down, serpentine=serpentine,
                 wind_off_at_end=wind_off_at_end, digest=_digest(data), wingbeats_by_hz=by_hz,
-                exclude=tuple(exclude), duplicate_angles=duplicates, duplicate_frequencies=dup_freqs)
+                exclude=tuple(exclude), duplicate_angles=duplicates, duplicate_frequencies=dup_freqs,
+                stop=stop)
+    _check_model_tare(c, plan)
+    if c.problems:
+        raise PlanError(c.problems, source)
+    return plan
 
 
 def _count_values(data: Any, limit: int) -> int:

@@ -19,7 +19,7 @@ MAX_PLAN_VALUES = 100_000     # YAML values after aliases are followed (an alias
 
 LOOPS = ('body_config', 'wings', 'wind_speed', 'angle', 'frequency')
 DEFAULT_ORDER = ('body_config', 'wings', 'wind_speed', 'angle', 'frequency')
-TARE_WHEN = ('new_angle', 'every_trial', 'once', 'never')
+TARE_WHEN = ('new_angle', 'every_trial', 'once', 'never', 'model')
 DRIFT_OFFSETS = ('wind_off', 'wind_on')
 DRIFT_POLICIES = ('mark', 'repeat')
 DRIFT_CORRECTIONS = ('none', 'linear')
@@ -54,7 +54,10 @@ class TarePolicy:
 
     ``when``: ``new_angle`` (the paper: at each new angle / rig change), ``every_trial``,
     ``once`` (before the first trial of this run only: a wind-off mounting calibration keeps one
-    gravity reference) or ``never``. ``post_trial``: tare again after every trial (wind off) so the offsets before
+    gravity reference), ``never`` or ``model`` (issue 27: one tare per set, at the rig
+    configuration's reference angle, its first; the gravity change with alpha is not tared
+    away but subtracted offline from a gravity/mounting model fitted on the configuration's
+    wind-off still sweep, flap_analysis.gravity_model). ``post_trial``: tare again after every trial (wind off) so the offsets before
     and after each trial bracket it and can be checked for drift. ``drift_offsets``: where the
     before/after offsets come from: ``wind_off`` (those tares) or ``wind_on`` (the lab's
     run_trials.m: the mean load with the wind on and the wings parked, just before spin-up and
@@ -108,6 +111,32 @@ class Estimate:
 
 
 @dataclass(frozen=True)
+class StopRule:
+    """Stop a trial's window when its answer is known (issue 27; flap_analysis.stopping).
+
+    The live reduction ends the window at the first whole wingbeat, from ``min_wingbeats`` on,
+    where the SE of the running cycle-averaged C_M_LE (serial correlation accounted for) is at
+    most ``se_cm``, and at ``max_wingbeats`` at the latest. ``se_moment_nm`` is the same target
+    in N m (wind-off sets have no coefficient). The match keys (None: any) pick the sets a rule
+    holds for; the first matching rule wins.
+    """
+    se_cm: Optional[float] = None
+    se_moment_nm: Optional[float] = None
+    min_wingbeats: int = 30
+    max_wingbeats: int = 180
+    body_config: Optional[str] = None
+    wings: Optional[bool] = None
+    wind_speed_mps: Optional[float] = None
+    frequency_hz: Optional[float] = None
+
+    def matches(self, spec) -> bool:
+        return ((self.body_config is None or self.body_config == spec.body_config)
+                and (self.wings is None or self.wings == spec.wings_attached)
+                and (self.wind_speed_mps is None or self.wind_speed_mps == spec.wind_speed_mps)
+                and (self.frequency_hz is None or self.frequency_hz == spec.frequency_hz))
+
+
+@dataclass(frozen=True)
 class Exclusion:
     """Trials matching every given condition are left out of the matrix (None: any value)."""
     body_config: Optional[str] = None
@@ -155,6 +184,16 @@ class Plan:
     exclude: tuple[Exclusion, ...] = ()
     duplicate_angles: str = 'error'
     duplicate_frequencies: str = 'error'   # 'repeat': a frequency listed again is a replicate set (-v2)
+    stop: tuple[StopRule, ...] = ()        # stopping rules (issue 27); none: every window runs its count
+
+    def stop_rule_for(self, spec) -> Optional[StopRule]:
+        """The stopping rule of a flapping trial (None: gliding, or no rule matches)."""
+        if spec.gliding:
+            return None
+        for rule in self.stop:
+            if rule.matches(spec):
+                return rule
+        return None
 
     @property
     def rig_or_default(self) -> Rig:

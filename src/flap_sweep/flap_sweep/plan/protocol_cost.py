@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Optional, Sequence
 
 from flap_sweep import steps as st
 from flap_sweep.plan.model import Plan
@@ -44,6 +44,7 @@ class NoiseModel:
     sigma_glide_nm: float = 1.0e-3     # gliding moment samples, correlation time tau_glide_s
     tau_glide_s: float = 0.05
     sigma_offset_nm: float = 5.0e-4    # left by a tare / offset (drift, its own noise)
+    rho_cycle: float = 0.0             # lag-1 correlation of consecutive wingbeats (stopping rules)
 
     def describe(self) -> str:
         return (f'sigma_cycle {self.sigma_cycle_nm:g} N m per wingbeat, sigma_glide '
@@ -51,19 +52,59 @@ class NoiseModel:
                 f'{self.sigma_offset_nm:g} N m per trial (assumed; OLS slope over each set\'s angles)')
 
 
-def time_by_kind(plan: Plan, trials: Sequence, rig: st.RigState = st.UNKNOWN) -> dict:
+def _stop_rule(plan: Plan, spec):
+    """The plan's stopping rule for ``spec`` as a flap_analysis.stopping.StopRule and its
+    target in N m (None: the window runs its planned count)."""
+    rule = plan.stop_rule_for(spec)
+    if rule is None or spec.n_wingbeats <= rule.min_wingbeats:
+        return None
+    from flap_analysis.stopping import StopRule
+    if spec.wind_off:
+        target = rule.se_moment_nm
+    else:
+        q = 0.5 * AIR_DENSITY_KGPM3 * spec.wind_speed_mps ** 2
+        rig = plan.rig_or_default
+        target = rule.se_cm * q * rig.wing_area_m2 * rig.chord_m if rule.se_cm is not None else rule.se_moment_nm
+    if target is None:
+        return None
+    return StopRule(se_target=target, min_wingbeats=rule.min_wingbeats, max_wingbeats=rule.max_wingbeats)
+
+
+def expected_wingbeats(plan: Plan, spec, noise: NoiseModel) -> float:
+    """Wingbeats the window of ``spec`` is expected to average under the plan's stopping rule
+    and ``noise`` (its planned count without a rule)."""
+    rule = _stop_rule(plan, spec)
+    if rule is None:
+        return float(spec.n_wingbeats)
+    from flap_analysis.stopping import expected_wingbeats as expected
+    return expected(noise.sigma_cycle_nm, noise.rho_cycle, rule, spec.n_wingbeats)
+
+
+def record_time_s(plan: Plan, spec, noise: Optional[NoiseModel]) -> float:
+    """Expected window length of ``spec`` [s], stopping rule included when ``noise`` is given."""
+    if noise is None or spec.gliding or not plan.stop:
+        return st.record_time_s(spec)
+    n = expected_wingbeats(plan, spec, noise)
+    return (n + 1) / spec.frequency_hz + st.window_margin_s(spec.frequency_hz)
+
+
+def time_by_kind(plan: Plan, trials: Sequence, rig: st.RigState = st.UNKNOWN,
+                 noise: Optional[NoiseModel] = None) -> dict:
     """Seconds of the run order by kind of step (KINDS), settles also by what they wait for
-    (``settle:<what>``), plus ``total``; the final steps (fan off) are included."""
+    (``settle:<what>``), plus ``total``; the final steps (fan off) are included. With ``noise``
+    the windows of a plan with stopping rules last their expected length under it."""
     out = {k: 0.0 for k in KINDS}
 
     def add(steps: Sequence, rig: st.RigState) -> st.RigState:
         for step in steps:
             t = st.step_time_s(plan, step, rig)
+            if isinstance(step, st.Record) and noise is not None and plan.stop:
+                t = plan.estimate.overhead_s + record_time_s(plan, step.spec, noise)
             out[_KIND_OF_STEP.get(type(step), 'other')] += t
             if isinstance(step, st.Settle):
                 key = f'settle:{step.what}'
                 out[key] = out.get(key, 0.0) + t
-            rig = st.apply(rig, step)
+            rig = st.apply(rig, step, plan=plan)
         return rig
 
     for spec in trials:
@@ -85,7 +126,9 @@ def trial_cm_variance(plan: Plan, spec, noise: NoiseModel) -> float:
     if spec.gliding:
         var_m = noise.sigma_glide_nm ** 2 * noise.tau_glide_s / max(spec.duration_s, noise.tau_glide_s)
     else:
-        var_m = noise.sigma_cycle_nm ** 2 / max(spec.n_wingbeats, 1)
+        from flap_analysis.stopping import ar1_mean_variance_factor
+        n = max(int(round(expected_wingbeats(plan, spec, noise))), 1)
+        var_m = noise.sigma_cycle_nm ** 2 * ar1_mean_variance_factor(noise.rho_cycle, n) / n
     return (var_m + noise.sigma_offset_nm ** 2) / scale ** 2
 
 

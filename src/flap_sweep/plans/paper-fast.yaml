@@ -1,0 +1,101 @@
+# The paper's matrix (plans/paper.yaml: the same sets, the same 47 angles, the same wingbeat
+# counts as the most a window takes) run as a protocol that spends the tunnel on measurement
+# (issue 27; docs/tunnel-time.md has the table of where the hours go and the first-night checks).
+# `flap-plan --compare plans/paper.yaml plans/paper-fast.yaml` prints both side by side.
+#
+# What changes, and what each change assumes:
+#   tare.when: model   No wind-off tare at every angle (the lab's fan ramp down and up, 20 s each
+#                      way, at each of 1410 angles). One tare per set, always at the rig
+#                      configuration's reference angle (its first, -16 deg), wind off, wings still;
+#                      the gravity change with alpha is subtracted offline from a gravity/mounting
+#                      model fitted on the configuration's wind-off still sweep (U = 0, f = 0: already
+#                      in the matrix), the same fit as `flap-analyze --mounting`
+#                      (`flap-analyze --gravity-model`).
+#                      ASSUMES: the only load that changes with alpha with the wind off and the
+#                      wings parked is the payload's weight (a rigid mount, no cable that pulls
+#                      differently at each angle), and the sensor's drift over one set (about 35
+#                      min) is small beside the trial-to-trial scatter.
+#                      CHECKED ON THE NIGHT'S DATA: flap-analyze reports the model's residual
+#                      and its leave-one-out residual at every wind-off still angle (what a tare
+#                      there would have read against what the model predicts); the wind-on
+#                      offsets before and after every trial (kept) catch the drift as before.
+#   order              frequency outside angle inside one wind speed: the fan holds each speed for
+#                      all of its sets (it leaves it only for the per-set tare, wind off).
+#   serpentine         the angle loop runs -16 -> +16, then +16 -> -16: no 32 deg move back.
+#                      ASSUMES: nothing depends on the direction the arm came from (hysteresis of
+#                      the mount); consecutive sets sweeping opposite ways make a time-linear drift
+#                      tilt their slopes in opposite directions, visible in the slope table.
+#   stop               each flapping window stops at the first whole wingbeat (>= 30, <= 180)
+#                      where the SE of its running cycle-averaged C_M (serial correlation
+#                      accounted for, flap_analysis.stopping) is at most the target: a moment SE
+#                      of 2.5e-4 N m, half the per-trial offset scatter the noise model assumes
+#                      (5e-4 N m), written as se_cm at each wind speed (2.5e-4 N m / (q S c)).
+#                      Beyond it, more wingbeats shrink what the slope does not suffer from.
+#                      ASSUMES: the trial-to-trial scatter (tare / offset / drift: sigma_offset)
+#                      is at least the within-window SE at 180 wingbeats; the first night's data
+#                      tell (flap-analyze's per-trial cm_le_std and the set residuals).
+#   settles            as the lab's (no overlap is claimed: the after-trial offsets need the arm
+#                      still at the trial's angle, the before-offsets at the next one).
+name: paper-fast
+body_configs: [half, full, tail]
+wings: [true, false]
+wind_speeds_mps: [0, 3.0, 4.0, 5.0, 6.0]
+# the lab's run order at each angle (main.m; shuffled so drift does not follow frequency), then
+# the 2 and 4 Hz replicates
+frequencies_hz: [3.5, 4.0, 3.75, 2.0, 3.0, 0, 0.1, 2.5, 4.5, 5.0, 2.0, 4.0]
+duplicate_frequencies: repeat
+angles_deg:
+  - {from: -16, to: -13, step: 1.5}   # -16, -14.5, -13
+  - {from: -12, to: -9, step: 1}
+  - {from: -8, to: 8, step: 0.5}
+  - {from: 9, to: 12, step: 1}
+  - {from: 13, to: 16, step: 1.5}     # 13, 14.5, 16
+exclude:
+  - {wind_speed_mps: 6.0, frequency_hz: 4.5, reason: 'compareStabilityUI.m: freqs(1:end-4) at 6 m/s'}
+  - {wind_speed_mps: 6.0, frequency_hz: 5.0, reason: 'compareStabilityUI.m: freqs(1:end-4) at 6 m/s'}
+  - {wind_speed_mps: 6.0, replicate: 2, reason: 'no v2 sets at 6 m/s in the analysis (freqs(1:end-4))'}
+n_wingbeats:            # get_sampling_info.m: 180 wingbeats, 12 at f <= 0.5 Hz
+  default: 180
+  slow: 12
+  slow_max_hz: 0.5
+gliding_window_s: 10.0
+# outermost first: swap bodies and wings as rarely as possible, then the wind speed (the fan
+# holds it), then the set (U, f), then the angle, in a serpentine
+order: [body_config, wings, wind_speed, frequency, angle]
+serpentine: true
+settle:
+  wind_s: 10.0
+  pitch_s: 3.0
+  wingbeat_s: 5.0
+  tare_s: 5.0           # run_trials.m: offset_duration = 5 s (tares and wind-on offsets)
+  resume_s: 10.0
+  rig_change_s: 5.0
+tare:
+  when: model           # one tare per set at the reference angle; gravity subtracted offline
+  post_trial: false
+  drift_offsets: wind_on   # run_trials.m: offsets before and after each trial with the wind on, wings parked
+drift:
+  max_force_n: 0.05
+  max_torque_nm: 0.005
+  max_dcm: 0.01         # C_M,LE changes by about 0.027 per degree: 0.01 is well under one degree's worth
+  max_dcl: 0.03
+  policy: repeat
+  max_repeats: 1
+  correct: none         # the lab reported drift but did not correct it; `linear` corrects offline
+suspenders:
+  wind_band_mps: 0.3
+  sensor_stale_s: 3.0
+  max_trips_per_trial: 3
+estimate:
+  wind_ramp_mps_per_s: 0.5
+  pitch_rate_deg_per_s: 4.0   # run_trials.m waits |delta alpha| / 4 + 1 s for the MPS
+  wingbeat_ramp_hz_per_s: 3.0 # run_trials.m: acc = 3 revolutions / s^2
+  tare_s: 5.0
+  rig_change_s: 600.0      # an operator swapping bodies or removing the wings
+early_stop: false
+stop:                 # the first rule matching a set wins; targets = 2.5e-4 N m / (q S c)
+  - {wind_speed_mps: 0, se_moment_nm: 2.5e-4, min_wingbeats: 30, max_wingbeats: 180}
+  - {wind_speed_mps: 3.0, se_cm: 0.0093, min_wingbeats: 30, max_wingbeats: 180}
+  - {wind_speed_mps: 4.0, se_cm: 0.0052, min_wingbeats: 30, max_wingbeats: 180}
+  - {wind_speed_mps: 5.0, se_cm: 0.0033, min_wingbeats: 30, max_wingbeats: 180}
+  - {wind_speed_mps: 6.0, se_cm: 0.0023, min_wingbeats: 30, max_wingbeats: 180}
