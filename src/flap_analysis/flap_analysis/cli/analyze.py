@@ -69,6 +69,9 @@ def build_parser() -> argparse.ArgumentParser:
                             'without it the budget gives C_M per 1 %% FS)')
     paper.add_argument('--subtract-wind-off', action='store_true',
                        help='subtract the matching wind-off (U = 0) trial\'s mean wrench from each wind-on trial')
+    p.add_argument('--gravity-model', action='store_true',
+                   help="subtract each rig configuration's gravity model, fitted on its wind-off still sweep "
+                        "(plans with tare.when: model, e.g. plans/paper-fast.yaml); reports its residuals")
     p.add_argument('--mounting', action='store_true',
                    help='fit the sensor mounting (sensor_rpy_rad) from a wind-off pitch sweep and print it')
     p.add_argument('--jobs', type=int, default=None, metavar='N',
@@ -113,9 +116,14 @@ def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: boo
         rig_source = 'override (--rig)'
     campaign.rig = rig
     wind_off_notes: list[str] = []
+    if options.gravity_model:      # before the wind-off subtraction: that one then sees inertia only
+        from ..gravity_model import subtract_gravity_model
+        campaign.rows, g_notes, g_problems = subtract_gravity_model(campaign.rows, rig)
+        wind_off_notes += g_problems + g_notes
     if options.wind_off_subtract:
         from ..windoff import subtract_wind_off
-        campaign.rows, wind_off_notes = subtract_wind_off(campaign.rows, rig)
+        campaign.rows, off_notes = subtract_wind_off(campaign.rows, rig)
+        wind_off_notes += off_notes
     problems = [str(i) for i in reader.issues]
     problems += [f'{r.source}: {r.message}' if r.source else r.message for r in campaign.invalid_rows]
     problems += [f'trial {tid!r} (sweep {sid!r}): ABORTed, not reduced' for sid, tid in reader.aborted]
@@ -200,6 +208,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                    a0_weighting='weighted' if args.a0_weighted else 'mean',
                    reduced_convention=args.reduced_convention,
                    effective_wind=args.effective_wind, wind_off_subtract=args.subtract_wind_off,
+                   gravity_model=args.gravity_model,
                    pitch_inertia_kgm2=args.pitch_inertia, sensor_accuracy_pct_fs=args.sensor_accuracy_pct_fs)
     for name, v in (('--pitch-inertia', args.pitch_inertia), ('--sensor-accuracy-pct-fs', args.sensor_accuracy_pct_fs)):
         if v is not None and not (math.isfinite(v) and v > 0):
