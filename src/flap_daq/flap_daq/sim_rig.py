@@ -14,7 +14,11 @@ Contents (all deterministic for a given seed):
 - body aerodynamics per body configuration (present with the wings removed) and body weight;
 - with the tail body and the wings on, the flapping-driven flow over the tail (stabilising);
 - gearbox vibration harmonics locked to the wing phase (repeatable, so body subtraction cancels);
-- ATI-Gamma-like white noise and slow thermal drift (so that taring matters).
+- ATI-Gamma-like white noise and slow thermal drift (so that taring matters);
+- optional (``SimNoise``; off by default, so existing figures stay as they are): cycle-to-cycle
+  variation of the wings' aerodynamic load (an AR(1) multiplier per wingbeat) and mains pickup,
+  a non-phase-locked line at 60 Hz whose amplitudes are the lab's own bench recording's
+  (``NOISY``, used by bench/bench_protocols.py; docs/tunnel-time.md gives the derivation).
 """
 from __future__ import annotations
 
@@ -77,6 +81,31 @@ class SectionModel:
 
 
 @dataclass(frozen=True)
+class SimNoise:
+    """Scatter the sim adds beyond white sensor noise and drift (defaults: none).
+
+    ``aero_cycle_sigma``: relative SD of a per-wingbeat multiplier (1 + e_k) on the wings'
+    aerodynamic load, e_k AR(1) from wingbeat to wingbeat with lag-1 correlation
+    ``aero_cycle_rho`` (wingbeat k = floor(phase / 2 pi): the motor's phase counts up).
+    ``mains_amp``: amplitude per axis [N, N m] of a ``mains_hz`` line, not locked to the wings.
+    """
+    aero_cycle_sigma: float = 0.0
+    aero_cycle_rho: float = 0.0
+    mains_amp: tuple[float, ...] = (0.0,) * 6
+    mains_hz: float = 60.0
+
+
+# The lab's 1 kHz bench recording of its ATI Gamma (BreuerLab/wind-tunnel-Control-Daq,
+# Flapperoo/Force Transducer/data/experiment data/force_transducer_test_experiment_061223.csv,
+# 4 s, wind off, nothing moving): 96 % of the pitch-moment variance is a 60 Hz line of
+# 2.2e-3 N m amplitude, the rest 3.4e-4 N m rms (the sim's white noise already covers it).
+# Cycle-to-cycle aerodynamic variation: 3 % of the wings' load per wingbeat, rho 0.3 (assumed:
+# a level at which a stopping rule is not flattered; the bench recording has no wind).
+NOISY = SimNoise(aero_cycle_sigma=0.03, aero_cycle_rho=0.3,
+                 mains_amp=(0.013, 0.0079, 0.040, 0.0017, 0.0022, 0.00027))
+
+
+@dataclass(frozen=True)
 class RigState:
     """Inputs per sample (arrays of equal length)."""
 
@@ -95,8 +124,12 @@ class RigPhysics:
 
     def __init__(self, rig: Rig = Rig(), seed: int = 0, n_elements: int = 16,
                  wing_mass_kg: float = 0.010, section: SectionModel = SectionModel(),
-                 wing_cm_radius_m: float = 0.143) -> None:
+                 wing_cm_radius_m: float = 0.143, extra_noise: SimNoise = SimNoise()) -> None:
         self.rig = rig
+        self.extra_noise = extra_noise
+        self._cycle_rng = np.random.default_rng([int(seed), 17])
+        self._cycle_e = np.zeros(0)
+        self._mains_phase = float(np.random.default_rng([int(seed), 19]).uniform(0, 2 * np.pi))
         self.section = section
         self.wing_mass_kg = wing_mass_kg
         root = rig.tip_radius_m - rig.span_m
@@ -223,6 +256,31 @@ class RigPhysics:
             self._aux_rng = np.random.default_rng([int(self.seed), 13])
         return self._aux_rng.standard_normal(n) * 1e-3
 
+    def cycle_variation(self, cycle: np.ndarray) -> np.ndarray:
+        """e_k of SimNoise for wingbeat indices ``cycle`` (>= 0; the same k, the same e_k)."""
+        sig, rho = self.extra_noise.aero_cycle_sigma, self.extra_noise.aero_cycle_rho
+        if sig == 0.0:
+            return np.zeros(cycle.shape)
+        need = int(cycle.max()) + 1 if cycle.size else 0
+        if need > self._cycle_e.size:
+            old = self._cycle_e
+            e = np.empty(need)
+            e[:old.size] = old
+            innov = self._cycle_rng.standard_normal(need - old.size) * sig * math.sqrt(1 - rho ** 2)
+            prev = old[-1] if old.size else self._cycle_rng.standard_normal() * sig
+            for i in range(old.size, need):
+                prev = rho * prev + innov[i - old.size]
+                e[i] = prev
+            self._cycle_e = e
+        return self._cycle_e[cycle]
+
+    def mains(self, t_s: np.ndarray) -> np.ndarray:
+        """(n, 6) mains pickup at ``t_s`` (zero unless SimNoise.mains_amp says otherwise)."""
+        amp = np.asarray(self.extra_noise.mains_amp, dtype=float)
+        if not np.any(amp):
+            return np.zeros((t_s.shape[0], 6))
+        return np.sin(2 * np.pi * self.extra_noise.mains_hz * t_s + self._mains_phase)[:, None] * amp
+
     def noise(self, n: int) -> np.ndarray:
         return self._noise_rng.standard_normal((n, 6)) * self.noise_sigma
 
@@ -233,7 +291,11 @@ class RigPhysics:
             raise ValueError(f'unknown body_config {body_config!r}; use one of {BODY_CONFIGS}')
         total = self.body(s, body_config) + self.gearbox(s)
         if wings_attached:
-            total += self.wing_aero(s) + self.wing_inertia_and_weight(s)
+            aero = self.wing_aero(s)
+            if self.extra_noise.aero_cycle_sigma:
+                cycle = np.maximum(np.floor(s.phase / (2 * np.pi)), 0).astype(np.int64)
+                aero = aero * (1.0 + self.cycle_variation(cycle))[:, None]
+            total += aero + self.wing_inertia_and_weight(s)
             if body_config == 'tail':
                 total += self.wing_tail_interaction(s)
         return total
@@ -241,4 +303,5 @@ class RigPhysics:
     def measure(self, s: RigState, t_s: np.ndarray, wings_attached: bool,
                 body_config: str) -> np.ndarray:
         """What the sensor reports: load + drift + noise (untared)."""
-        return self.loads(s, wings_attached, body_config) + self.drift(t_s) + self.noise(len(t_s))
+        return (self.loads(s, wings_attached, body_config) + self.drift(t_s) + self.noise(len(t_s))
+                + self.mains(t_s))
