@@ -94,3 +94,30 @@ def test_expected_wingbeats():
     assert expected_wingbeats(0.1, 0.0, rule, 180) == 30.0         # held by the minimum
     assert expected_wingbeats(5.0, 0.0, rule, 180) == 180.0        # never reached
     assert expected_wingbeats(1.0, 0.5, rule, 180) > 290 / 2       # rho 0.5: about 3x as many, capped
+
+
+def test_live_window_averages_whole_wingbeats_and_stops_where_the_offline_rule_does():
+    from flap_analysis.stopping import LiveWindow
+    rng = np.random.default_rng(5)
+    f, fs, n_beats = 4.0, 1000, 200
+    per = int(fs / f)
+    beat_moment = rng.normal(0.01, 0.002, n_beats)          # one mean pitch moment per wingbeat
+    t = np.arange(n_beats * per) * 1_000_000                 # 1 kHz in ns
+    w = np.zeros((t.size, 6))
+    ripple = 0.05 * np.sin(2 * np.pi * np.arange(per) / per)   # phase-locked: averages away per beat
+    w[:, 4] = -(np.repeat(beat_moment, per) + np.tile(ripple, n_beats))
+    rule = StopRule(se_target=3e-4, min_wingbeats=30, max_wingbeats=180)
+    n_off, why_off, _ = rule.run(beat_moment)
+    live = LiveWindow(rule, le_offset_m=0.0)
+    got = None
+    for k in range(0, t.size, 50):                         # 20 Hz blocks, marks as the motor sends them
+        for b in range(k // per, (k + 50) // per + 1):
+            if b * per >= k and b * per < k + 50:
+                live.add_mark(int(t[b * per]))
+        live.add_samples(t[k:k + 50], w[k:k + 50])
+        got = live.poll()
+        if got:
+            break
+    assert (live.running.n, got) == (n_off, why_off)
+    assert live.end_ns == t[n_off * per]
+    assert live.running.mean == pytest.approx(beat_moment[:n_off].mean(), abs=1e-12)

@@ -26,6 +26,8 @@ import math
 from dataclasses import dataclass
 from typing import Iterable, Optional
 
+import numpy as np
+
 RHO_MAX = 0.95
 REASON_SE = 'se_target'
 REASON_MAX = 'max_wingbeats'
@@ -146,3 +148,68 @@ def expected_wingbeats(sigma: float, rho: float, rule: StopRule, n_planned: int)
         if sigma * math.sqrt(ar1_mean_variance_factor(rho, n) / n) <= rule.se_target:
             return float(n)
     return float(hi)
+
+
+class LiveWindow:
+    """The running answer of an open window, fed as the live path receives it (issue 27).
+
+    Wrench samples (sensor frame, as /ft/wrench) and wingbeat marks (/motor/wingbeat: the
+    start of wingbeat ``index`` at ``t_ns``) arrive in any interleaving; each wingbeat whose
+    end mark and samples up to that mark have arrived is averaged once (whole wingbeats only,
+    as the offline reduction averages them) and its pitch moment about the leading edge,
+    divided by q S c when ``q_pa`` > 0 (else in N m), goes into a RunningSE. ``poll`` returns
+    the rule's reason ('se_target' / 'max_wingbeats') at the first wingbeat that meets it,
+    with the wingbeat's end stamp: the window ends there. Cost: O(samples) memory and time,
+    samples before the first mark are dropped, a wingbeat's samples are freed once used.
+    """
+
+    def __init__(self, rule: StopRule, le_offset_m: float, rotation: Optional[np.ndarray] = None,
+                 q_pa: float = 0.0, wing_area_m2: float = 1.0, chord_m: float = 1.0) -> None:
+        self.rule = rule
+        self.le = float(le_offset_m)
+        self.rot = None if rotation is None else np.asarray(rotation, dtype=float)
+        self.scale = q_pa * wing_area_m2 * chord_m if q_pa > 0 else 1.0
+        self.running = RunningSE()
+        self._t: list[np.ndarray] = []
+        self._w: list[np.ndarray] = []
+        self._marks: list[int] = []
+        self.reason: Optional[str] = None
+        self.end_ns: Optional[int] = None
+        self.latest_sample_ns = -1
+
+    def add_samples(self, t_ns: np.ndarray, w: np.ndarray) -> None:
+        t_ns = np.asarray(t_ns, dtype=np.int64)
+        if t_ns.size:
+            self._t.append(t_ns)
+            self._w.append(np.asarray(w, dtype=float))
+            self.latest_sample_ns = max(self.latest_sample_ns, int(t_ns[-1]))
+
+    def add_mark(self, t_ns: int) -> None:
+        self._marks.append(int(t_ns))
+
+    def _moment(self, w: np.ndarray) -> float:
+        mean = w.mean(axis=0)
+        if self.rot is not None:        # sensor -> body axes, as reduction.to_body
+            mean = np.concatenate([self.rot @ mean[:3], self.rot @ mean[3:]])
+        return float(-mean[4] - self.le * mean[2]) / self.scale
+
+    def poll(self) -> Optional[str]:
+        """Average every wingbeat now complete; the reason the window ends, or None."""
+        if self.reason is not None:
+            return self.reason
+        while len(self._marks) >= 2 and self.latest_sample_ns >= self._marks[1]:
+            start, end = self._marks[0], self._marks[1]
+            t = np.concatenate(self._t) if len(self._t) > 1 else (self._t[0] if self._t else np.zeros(0, np.int64))
+            w = np.concatenate(self._w) if len(self._w) > 1 else (self._w[0] if self._w else np.zeros((0, 6)))
+            inside = (t >= start) & (t < end)
+            keep = t >= end
+            self._t, self._w = ([t[keep]], [w[keep]]) if keep.any() else ([], [])
+            self._marks.pop(0)
+            if not inside.any():
+                continue
+            self.running.add(self._moment(w[inside]))
+            why = self.rule.decide(self.running)
+            if why:
+                self.reason, self.end_ns = why, end
+                return why
+        return None
