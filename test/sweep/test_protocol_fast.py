@@ -80,3 +80,33 @@ def test_paper_fast_has_the_papers_sets_and_angles_in_less_time():
     a, b = time_by_kind(slow, ts, noise=noise), time_by_kind(fast, tf, noise=noise)
     assert b['total'] < 0.7 * a['total']
     assert b['fan ramps'] < 0.3 * a['fan ramps']
+
+
+def test_state_machine_runs_a_model_tare_plan_and_retares_at_the_reference_after_a_suspend():
+    import sys
+    sys.path.insert(0, str(Path(__file__).parent))
+    from sweep_driver import FakeRig
+    from flap_sweep import state_machine as sm
+    plan = parse_plan(dict(BASE, body_configs=['half'], n_wingbeats=5, gliding_window_s=1.0))
+    trials = expand(plan)
+    rig = FakeRig(sm.SweepMachine(plan, trials))
+    rig.feed(sm.Start())
+    target = next(t for t in trials if t.wind_speed_mps == 4.0 and t.frequency_hz == 3.0
+                  and abs(t.pitch_deg - 4.0) < 1e-9)
+    rig.run_until(lambda: rig.m.state == 'RECORD' and rig.m.current == target)
+    pitch_at_tare = []
+    orig = rig.complete
+
+    def complete():
+        if isinstance(rig.step, st.Tare):
+            pitch_at_tare.append(math.degrees(rig.m.rig.pitch_rad))
+        return orig()
+    rig.complete = complete
+    rig.feed(sm.Suspend(('sensor stale: x',)))
+    rig.complete()
+    rig.feed(sm.Clear())
+    rig.run_to_end()
+    assert rig.m.result.success
+    assert pitch_at_tare and pitch_at_tare[0] == pytest.approx(-8.0)   # the reference, not 4 deg
+    n_sets = len({t.set_key() for t in trials})
+    assert len(rig.steps_of(st.Tare)) == n_sets + 1                    # one per set, one after the suspend
