@@ -110,3 +110,40 @@ def test_state_machine_runs_a_model_tare_plan_and_retares_at_the_reference_after
     assert pitch_at_tare and pitch_at_tare[0] == pytest.approx(-8.0)   # the reference, not 4 deg
     n_sets = len({t.set_key() for t in trials})
     assert len(rig.steps_of(st.Tare)) == n_sets + 1                    # one per set, one after the suspend
+
+
+def test_shared_offsets_one_offset_serves_after_and_next_before():
+    import sys
+    sys.path.insert(0, str(Path(__file__).parent))
+    from sweep_driver import FakeRig
+    from flap_sweep import state_machine as sm
+    data = dict(BASE, body_configs=['half'], n_wingbeats=5, gliding_window_s=1.0,
+                order=['body_config', 'wings', 'wind_speed', 'angle', 'frequency'],
+                tare={'when': 'model', 'model_scope': 'wind_speed', 'drift_offsets': 'wind_on',
+                      'share_offsets': True})
+    plan = parse_plan(data)
+    trials = expand(plan)
+    n_blocks = len({(t.wind_speed_mps, t.pitch_rad) for t in trials})
+    rig = FakeRig(sm.SweepMachine(plan, trials))
+    count = [0]
+    plain = rig.done_data
+
+    def done_data(step):
+        if isinstance(step, st.Offsets):
+            count[0] += 1
+            return {'offsets': [1e-4 * count[0]] * 6, 'stamp_ns': count[0]}   # under the drift limits
+        return plain(step)
+    rig.done_data = done_data
+    rig.feed(sm.Start())
+    rig.run_to_end()
+    assert rig.m.result.success
+    assert len(rig.steps_of(st.Offsets)) == len(trials) + n_blocks      # not 2 per trial
+    assert len(rig.steps_of(st.Tare)) == 2                                 # one per wind speed
+    outcomes = [e.outcome['offsets'] for e in rig.of(sm.TrialCompleted)]
+    for prev, nxt, a, b in zip(outcomes, outcomes[1:], trials, trials[1:]):
+        if a.pitch_rad == b.pitch_rad and a.wind_speed_mps == b.wind_speed_mps:
+            assert nxt['before'] == prev['after'] and nxt['before_ns'] == prev['after_ns']
+        else:
+            assert nxt['before_ns'] > prev['after_ns']                     # a fresh one after a move
+    with pytest.raises(PlanError, match='wind_on'):
+        parse_plan(dict(BASE, tare={'when': 'model', 'share_offsets': True}))

@@ -323,7 +323,9 @@ class SweepMachine:
         self.attempts[spec.trial_id] = self.attempts.get(spec.trial_id, 0) + 1
         self._record = None
         self._ref_offsets = self._ref_offsets_ns = None
-        self._wind_on = {}
+        shared = self.plan.tare.share_offsets and self.rig.offsets_key == st.offsets_key(spec)
+        # tare.share_offsets: the last trial's after-offsets, taken where this one starts, are its before
+        self._wind_on = {'before': self._wind_on['after']} if shared and 'after' in self._wind_on else {}
         steps, self._rig_after_current = st.trial_steps(self.plan, spec, self.rig)
         out.append(TrialStarted(spec, self.attempts[spec.trial_id]))
         self._run(steps, out)

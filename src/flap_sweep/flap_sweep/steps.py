@@ -153,6 +153,7 @@ class RigState:
     tare_key: Optional[tuple] = None     # conditions of the last tare
     tared: bool = False                  # the tare is in force (tare.when: once; a suspend clears it)
     once_pitch_rad: Optional[float] = None   # where the once-tare was taken: a re-tare goes back there
+    offsets_key: Optional[tuple] = None      # the last after-offsets still hold (nothing moved since)
 
 
 UNKNOWN = RigState()
@@ -163,9 +164,17 @@ def tare_key(spec: TrialSpec) -> tuple:
     return (spec.body_config, spec.wings_attached, spec.pitch_rad)
 
 
-def model_tare_key(spec: TrialSpec) -> tuple:
-    """tare.when model: a tare holds for one set (the reference angle is the rig's own)."""
+def model_tare_key(spec: TrialSpec, plan: Optional[Plan] = None) -> tuple:
+    """tare.when model: a tare holds for one set, or with model_scope wind_speed for one
+    (rig, U) block (the reference angle is the rig's own)."""
+    if plan is not None and plan.tare.model_scope == 'wind_speed':
+        return ('model', spec.body_config, spec.wings_attached, spec.wind_speed_mps)
     return ('model',) + tuple(spec.set_key())
+
+
+def offsets_key(spec: TrialSpec) -> tuple:
+    """The conditions a wind-on offset holds for (tare.share_offsets)."""
+    return (spec.body_config, spec.wings_attached, spec.wind_speed_mps, spec.pitch_rad)
 
 
 def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step], RigState]:
@@ -186,7 +195,7 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
                    or (plan.tare.when == 'new_angle' and rig.tare_key != tare_key(spec))
                    or (plan.tare.when == 'once' and not rig.tared)
                    # model: one tare per set, always at the rig configuration's reference angle
-                   or (model and (not rig.tared or rig_change or rig.tare_key != model_tare_key(spec))))
+                   or (model and (not rig.tared or rig_change or rig.tare_key != model_tare_key(spec, plan))))
 
     def add(*new: Step) -> None:
         nonlocal rig
@@ -224,7 +233,8 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
     wind_on_offsets = plan.tare.drift_offsets == 'wind_on'
     if wind_on_offsets:
         wingbeat(0.0, settle=False)
-        add(Offsets('before', s.tare_s))
+        if not (plan.tare.share_offsets and rig.offsets_key == offsets_key(spec)):
+            add(Offsets('before', s.tare_s))
     wingbeat(spec.frequency_hz, settle=True)
     add(Record(spec))
     if wind_on_offsets:
@@ -284,6 +294,11 @@ def apply(rig: RigState, step: Step, spec: Optional[TrialSpec] = None,
     (unless it turned the fan off) the wind: a suspend may mean a node restarted with its state
     lost, so they are commanded and tared again.
     """
+    if rig.offsets_key is not None and not isinstance(step, (Offsets, Settle)) \
+            and not (isinstance(step, SetWingbeat) and step.frequency_hz == 0.0):
+        rig = replace(rig, offsets_key=None)     # anything that moves, tares or records
+    if isinstance(step, Offsets) and step.when == 'after' and spec is not None:
+        return replace(rig, offsets_key=offsets_key(spec))
     if isinstance(step, SetWind):
         return replace(rig, wind_speed_mps=step.wind_speed_mps)
     if isinstance(step, SetPitch):
@@ -298,7 +313,7 @@ def apply(rig: RigState, step: Step, spec: Optional[TrialSpec] = None,
     if isinstance(step, Tare):
         if plan is not None and plan.tare.when == 'model':
             ref = rig.once_pitch_rad if rig.once_pitch_rad is not None else rig.pitch_rad
-            return replace(rig, tare_key=model_tare_key(spec) if spec is not None and rig.pitch_rad == ref else None,
+            return replace(rig, tare_key=model_tare_key(spec, plan) if spec is not None and rig.pitch_rad == ref else None,
                            tared=True, once_pitch_rad=ref)
         at_spec = spec is not None and rig.pitch_rad == spec.pitch_rad
         once = plan is not None and plan.tare.when == 'once'

@@ -61,7 +61,7 @@ n_wingbeats:            # get_sampling_info.m: 180 wingbeats, 12 at f <= 0.5 Hz
 gliding_window_s: 10.0
 # outermost first: swap bodies and wings as rarely as possible, then the wind speed (the fan
 # holds it), then the set (U, f), then the angle, in a serpentine
-order: [body_config, wings, wind_speed, frequency, angle]
+order: [body_config, wings, wind_speed, angle, frequency]
 serpentine: true
 settle:
   wind_s: 10.0
@@ -71,7 +71,9 @@ settle:
   resume_s: 10.0
   rig_change_s: 5.0
 tare:
-  when: model           # one tare per set at the reference angle; gravity subtracted offline
+  when: model           # one tare per rig and wind speed at the reference angle; gravity offline
+  model_scope: wind_speed
+  share_offsets: true   # a trial's after-offsets are the next one's before-offsets at the same angle
   post_trial: false
   drift_offsets: wind_on   # run_trials.m: offsets before and after each trial with the wind on, wings parked
 drift:

@@ -29,7 +29,7 @@ from . import matrix
 from .checker import Checker
 from .model import (DEFAULT_ORDER, DRIFT_CORRECTIONS, DRIFT_OFFSETS, DRIFT_POLICIES,
                     DUPLICATE_ANGLES, LOOPS, MAX_FREQUENCY_HZ, MAX_PLAN_BYTES, MAX_PLAN_VALUES,
-                    MAX_TRIALS, MAX_WIND_SPEED_MPS, TARE_WHEN,
+                    MAX_TRIALS, MAX_WIND_SPEED_MPS, MODEL_SCOPES, TARE_WHEN,
                     DriftPolicy, Estimate, Plan, PlanError, Settle, StopRule, Suspenders, TarePolicy)
 
 _TOP_KEYS = {
@@ -74,7 +74,13 @@ def _tare(c: Checker, data: Mapping) -> TarePolicy:
         c.add('tare.post_trial', 'drift_offsets: wind_on takes the after-trial offsets with the wind on; '
                                  'a post-trial tare (wind off) on top would ramp the fan twice per trial: '
                                  'set post_trial: false')
-    return TarePolicy(when=when, post_trial=post, drift_offsets=offsets)
+    scope = c.choice(t, 'model_scope', 'set', MODEL_SCOPES, 'tare.')
+    if 'model_scope' in t and when != 'model':
+        c.add('tare.model_scope', 'only with tare.when: model')
+    share = c.boolean(t, 'share_offsets', False, 'tare.')
+    if share and offsets != 'wind_on':
+        c.add('tare.share_offsets', 'shares wind-on offsets between trials: needs tare.drift_offsets: wind_on')
+    return TarePolicy(when=when, post_trial=post, drift_offsets=offsets, model_scope=scope, share_offsets=share)
 
 
 def _drift(c: Checker, data: Mapping, tare: TarePolicy) -> DriftPolicy:

@@ -20,6 +20,7 @@ MAX_PLAN_VALUES = 100_000     # YAML values after aliases are followed (an alias
 LOOPS = ('body_config', 'wings', 'wind_speed', 'angle', 'frequency')
 DEFAULT_ORDER = ('body_config', 'wings', 'wind_speed', 'angle', 'frequency')
 TARE_WHEN = ('new_angle', 'every_trial', 'once', 'never', 'model')
+MODEL_SCOPES = ('set', 'wind_speed')
 DRIFT_OFFSETS = ('wind_off', 'wind_on')
 DRIFT_POLICIES = ('mark', 'repeat')
 DRIFT_CORRECTIONS = ('none', 'linear')
@@ -66,6 +67,12 @@ class TarePolicy:
     when: str = 'new_angle'
     post_trial: bool = True
     drift_offsets: str = 'wind_off'
+    # issue 27: 'set' (a model tare per set) or 'wind_speed' (per rig and wind speed: the fan
+    # leaves a speed only for the next one; the drift is then followed by the offsets' chain)
+    model_scope: str = 'set'
+    # wind-on offsets only: a trial's before-offsets are the previous trial's after-offsets when
+    # nothing moved in between (same rig, U, alpha; wings parked): one offset, both roles
+    share_offsets: bool = False
 
     @property
     def brackets_trials(self) -> bool:
