@@ -30,6 +30,7 @@ class FitOptions:
     effective_wind: Literal['rms', 'mean'] = stability.PAPER_EFFECTIVE_WIND   # lab: mean(u_rel, "all")
     wind_off_subtract: bool = False
     gravity_model: bool = False          # tare.when model: subtract the gravity model (gravity_model.py)
+    drift_chain: bool = False            # model_scope wind_speed: drift from the offsets' chain (drift_chain.py)
     se_target_per_rad: Optional[float] = None
     pitch_inertia_kgm2: Optional[float] = None                    # for f / f_n (calc_nat_freq.m)
     sensor_accuracy_pct_fs: Optional[float] = None                 # the certificate's, for the budget

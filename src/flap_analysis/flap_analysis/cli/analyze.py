@@ -72,6 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--gravity-model', action='store_true',
                    help="subtract each rig configuration's gravity model, fitted on its wind-off still sweep "
                         "(plans with tare.when: model, e.g. plans/paper-fast.yaml); reports its residuals")
+    p.add_argument('--drift-chain', action='store_true',
+                   help='follow the drift along the chain of wind-on offsets and subtract it from each trial '
+                        '(plans with one tare per wind speed, e.g. plans/paper-fast.yaml)')
     p.add_argument('--mounting', action='store_true',
                    help='fit the sensor mounting (sensor_rpy_rad) from a wind-off pitch sweep and print it')
     p.add_argument('--jobs', type=int, default=None, metavar='N',
@@ -116,6 +119,10 @@ def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: boo
         rig_source = 'override (--rig)'
     campaign.rig = rig
     wind_off_notes: list[str] = []
+    if options.drift_chain:        # first: the gravity model is fitted on drift-free readings
+        from ..drift_chain import subtract_chained_drift
+        campaign.rows, c_notes = subtract_chained_drift(campaign.rows, list(bags), rig)
+        wind_off_notes += c_notes
     if options.gravity_model:      # before the wind-off subtraction: that one then sees inertia only
         from ..gravity_model import subtract_gravity_model
         campaign.rows, g_notes, g_problems = subtract_gravity_model(campaign.rows, rig)
@@ -208,7 +215,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                    a0_weighting='weighted' if args.a0_weighted else 'mean',
                    reduced_convention=args.reduced_convention,
                    effective_wind=args.effective_wind, wind_off_subtract=args.subtract_wind_off,
-                   gravity_model=args.gravity_model,
+                   gravity_model=args.gravity_model, drift_chain=args.drift_chain,
                    pitch_inertia_kgm2=args.pitch_inertia, sensor_accuracy_pct_fs=args.sensor_accuracy_pct_fs)
     for name, v in (('--pitch-inertia', args.pitch_inertia), ('--sensor-accuracy-pct-fs', args.sensor_accuracy_pct_fs)):
         if v is not None and not (math.isfinite(v) and v > 0):
