@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flap_analysis.drift_chain import chain_drift
 from flap_analysis.gravity_model import fit_gravity
 from flap_analysis.stopping import LiveWindow, RunningSE, StopRule
 from flap_common.kinematics import theta_of_phase
@@ -77,18 +78,27 @@ def reduced(plan):
 
 
 def timeline(plan):
-    """(trial spec, record start [s], tare time [s] of the tare in force) in run order."""
-    rig, t, t_tare, out = st.UNKNOWN, 0.0, 0.0, []
+    """Per trial in run order: spec, record start, tare in force (time, pitch) and the start
+    times of its before / after wind-on offsets (a shared before is the last trial's after) [s]."""
+    rig, t, out = st.UNKNOWN, 0.0, []
+    tare = (0.0, None)
+    last_after = None
     for spec in expand(plan):
         steps, _ = st.trial_steps(plan, spec, rig)
+        item = {'spec': spec, 'before': last_after}
         for step in steps:
             if isinstance(step, st.Tare):
-                t_tare = t
+                tare = (t, rig.pitch_rad)
             if isinstance(step, st.Record):
-                out.append((spec, t + plan.estimate.overhead_s, t_tare, rig.pitch_rad))
+                item['t_rec'] = t + plan.estimate.overhead_s
+            if isinstance(step, st.Offsets):
+                item[step.when] = t + plan.estimate.overhead_s
             dt = st.step_time_s(plan, step, rig)
             rig = st.apply(rig, step, spec=spec, plan=plan)
             t += dt
+        item['tare'] = tare
+        last_after = item.get('after')
+        out.append(item)
     return out
 
 
@@ -168,28 +178,39 @@ def m_le(w: np.ndarray, rig) -> np.ndarray:
 
 
 def run_protocol(plan, phys: Physics, rng, fast: bool) -> dict:
-    """set key -> (alphas [deg], C_M values, wingbeats used) for the wind-on flapping sets."""
+    """set key -> [(alpha [deg], C_M, wingbeats used)] for the wind-on flapping sets.
+
+    lab: the readings as tared at each angle. fast: the drift followed along the offsets' chain
+    (flap_analysis.drift_chain) and the gravity model (flap_analysis.gravity_model) subtracted.
+    """
     rig = phys.p.rig
-    tl = timeline(plan)
     tare_s = plan.estimate.tare_s
-    readings = {}      # trial -> (tared mean wrench, n)
-    stills = {}        # (wings) -> list of (alpha, tared wrench) for the gravity model
-    tare_cache: dict = {}
-    for spec, t_rec, t_tare, _ in tl:
-        # the tare in force: taken at t_tare at the tare's pitch (lab: this angle; fast: the reference)
-        ref = plan.angles_rad[0] if fast else spec.pitch_rad
+    tares: dict = {}
+    trials = []           # (spec, tared mean wrench, n, before stamp, after stamp)
+    offsets: dict = {}    # (wings, U) -> [(stamp, alpha, tared offsets)]
+    for item in timeline(plan):
+        spec = item['spec']
+        t_tare, pitch_tare = item['tare']
         key = (spec.wings_attached, round(t_tare, 6))
-        if key not in tare_cache:
-            tare_cache[key] = still(phys, rng, spec.wings_attached, ref, 0.0, t_tare - tare_s, tare_s)
-        tare = tare_cache[key]
+        if key not in tares:
+            tares[key] = still(phys, rng, spec.wings_attached, pitch_tare, 0.0, t_tare - tare_s, tare_s)
+        tare = tares[key]
+        block = offsets.setdefault((spec.wings_attached, spec.wind_speed_mps), [])
+        for when in ('before', 'after'):
+            t_off = item.get(when)
+            if t_off is not None and (not block or block[-1][0] != int(t_off * 1e9)):
+                block.append((int(t_off * 1e9), spec.pitch_rad,
+                              still(phys, rng, spec.wings_attached, spec.pitch_rad, spec.wind_speed_mps,
+                                    t_off, tare_s) - tare))
+        stamps = (int(item['before'] * 1e9), int(item['after'] * 1e9))
         if spec.gliding:
-            w = still(phys, rng, spec.wings_attached, spec.pitch_rad, spec.wind_speed_mps, t_rec, spec.duration_s) - tare
-            if spec.wind_off:
-                stills.setdefault(spec.wings_attached, []).append((spec.pitch_rad, w))
+            w = still(phys, rng, spec.wings_attached, spec.pitch_rad, spec.wind_speed_mps, item['t_rec'],
+                      spec.duration_s) - tare
+            trials.append((spec, w, 0, *stamps))
             continue
         if spec.wind_off:
             continue
-        t0 = t_rec + (0.5 / spec.frequency_hz)            # the first whole wingbeat
+        t0 = item['t_rec'] + 0.5 / spec.frequency_hz            # the first whole wingbeat
         n_max = spec.n_wingbeats
         b = beats(phys, rng, spec, t0, n_max) - tare
         n = n_max
@@ -204,20 +225,43 @@ def run_protocol(plan, phys: Physics, rng, fast: bool) -> dict:
                 if stop.decide(running):
                     n = k + 1
                     break
-        readings[spec] = (b[:n].mean(axis=0), n)
-    models = {}
+        trials.append((spec, b[:n].mean(axis=0), n, *stamps))
     if fast:
-        for wings, pts in stills.items():
-            alpha = np.array([a for a, _ in pts])
-            means = np.array([w for _, w in pts])
-            models[wings] = fit_gravity('half', wings, alpha, means, leave_one_out=False)
+        chains = {k: chain_drift(v) for k, v in offsets.items()}
+        corrected = []
+        for spec, w, n, sb, sa in trials:
+            d = chains[(spec.wings_attached, spec.wind_speed_mps)]
+            corrected.append((spec, w - 0.5 * (d[sb] + d[sa]), n, sb, sa))
+        trials = corrected
+        models = {}
+        for wings in {s.wings_attached for s, *_ in trials}:
+            pts = [(s.pitch_rad, w) for s, w, *_ in trials if s.wings_attached == wings and s.wind_off and s.gliding]
+            models[wings] = fit_gravity('half', wings, np.array([a for a, _ in pts]),
+                                        np.array([w for _, w in pts]), leave_one_out=False)
     sets: dict = {}
-    for spec, (w, n) in readings.items():
+    for spec, w, n, *_ in trials:
+        if spec.wind_off or spec.gliding:
+            continue
         if fast:
             w = w - models[spec.wings_attached].predict(spec.pitch_rad)
         qsc = 0.5 * RHO * spec.wind_speed_mps ** 2 * rig.wing_area_m2 * rig.chord_m
         sets.setdefault(spec.set_key(), []).append((math.degrees(spec.pitch_rad), float(m_le(w, rig)) / qsc, n))
     return sets
+
+
+def truth(plan, phys: Physics) -> dict:
+    """set key -> the noise-free, drift-free slope: each angle's wingbeat mean tared exactly at
+    that angle (what either protocol should give back on average)."""
+    rig = phys.p.rig
+    sets: dict = {}
+    for spec in expand(plan):
+        if spec.wind_off or spec.gliding:
+            continue
+        total, _ = phys.cycle_mean(spec.wings_attached, spec.wind_speed_mps, spec.frequency_hz, spec.pitch_rad)
+        tare, _ = phys.cycle_mean(spec.wings_attached, 0.0, 0.0, spec.pitch_rad)
+        qsc = 0.5 * RHO * spec.wind_speed_mps ** 2 * rig.wing_area_m2 * rig.chord_m
+        sets.setdefault(spec.set_key(), []).append((math.degrees(spec.pitch_rad), float(m_le(total - tare, rig)) / qsc, 0))
+    return {k: ols(v)[0] for k, v in sets.items()}
 
 
 def ols(points):
@@ -244,6 +288,8 @@ def part2(reps: int, seed: int, drift: bool = True) -> dict:
     t_start = time.perf_counter()
     for r in range(reps):
         phys = Physics(seed + r, drift)
+        if r == 0:
+            true = truth(slow, phys)       # the phase-locked physics is the same for every seed
         lab = run_protocol(slow, phys, np.random.default_rng([seed, r, 1]), fast=False)
         fst = run_protocol(fast, phys, np.random.default_rng([seed, r, 2]), fast=True)
         for key in sorted(lab):
@@ -252,7 +298,7 @@ def part2(reps: int, seed: int, drift: bool = True) -> dict:
             within += abs(sf - sl) <= comb
             total += 1
             ratios.append(ef / el)
-            diffs.setdefault(key, []).append((sf - sl, el, ef, sl))
+            diffs.setdefault(key, []).append((sf - sl, el, ef, sl, sf - true[key], sl - true[key]))
             beats_used += [n for _, _, n in fst[key]]
     elapsed = time.perf_counter() - t_start
     print(f'    per set and repetition ({total}): fast slope within 1 combined SE of the lab\'s: '
@@ -260,9 +306,12 @@ def part2(reps: int, seed: int, drift: bool = True) -> dict:
     ratios = np.array(ratios)
     print(f'    SE(fast) / SE(lab): median {np.median(ratios):.3f}, mean {ratios.mean():.3f}, '
           f'90th percentile {np.percentile(ratios, 90):.3f}  (target <= 1.10)')
-    worst = 0.0
-    print('    bias over the repetitions, per set: mean(slope_fast - slope_lab) / SE')
-    print(f'      {"set":34s}{"lab slope /deg":>16s}{"SE lab":>10s}{"SE fast":>10s}{"bias/SE":>10s}')
+    worst = worst_fast = 0.0
+    print('    bias over the repetitions, per set: mean(slope_fast - slope_lab) / SE (SE: the two SEs combined);')
+    print('    t: that mean over its own standard error (|t| > 2: a difference the repetitions resolve);')
+    print('    fast-true, lab-true: each protocol against the noise-free, drift-free slope, in its own SE')
+    print(f'      {"set":34s}{"lab slope /deg":>16s}{"SE lab":>10s}{"SE fast":>10s}{"bias/SE":>10s}{"t":>7s}'
+          f'{"fast-true":>11s}{"lab-true":>10s}')
     for key, rows in diffs.items():
         d = np.array(rows)
         se = math.hypot(d[:, 1].mean(), d[:, 2].mean())
@@ -270,9 +319,17 @@ def part2(reps: int, seed: int, drift: bool = True) -> dict:
         worst = max(worst, abs(b))
         body, wings, u, f = key
         lab_slope = d[:, 3].mean()
+        t_stat = d[:, 0].mean() / (d[:, 0].std(ddof=1) / math.sqrt(len(d))) if len(d) > 1 else math.nan
+        fast_true = d[:, 4].mean() / d[:, 2].mean()
+        lab_true = d[:, 5].mean() / d[:, 1].mean()
+        worst_fast = max(worst_fast, abs(fast_true))
         print(f'      {body} {"wings" if wings else "body-only":9s} U {u:g} f {f:g} Hz{"":8s}'
-              f'{lab_slope:>16.3g}{d[:, 1].mean():>10.2e}{d[:, 2].mean():>10.2e}{b:>+10.3f}')
-    print(f'    largest |bias| / SE: {worst:.3f}  (target < 0.2)')
+              f'{lab_slope:>16.3g}{d[:, 1].mean():>10.2e}{d[:, 2].mean():>10.2e}{b:>+10.3f}{t_stat:>+7.1f}'
+              f'{fast_true:>+11.3f}{lab_true:>+10.3f}')
+    print(f'    largest |bias| / SE: {worst:.3f}  (target < 0.2; over {reps} repetitions a mean is resolved to '
+          f'about {1 / math.sqrt(reps):.2f} SE)')
+    print(f'    largest |mean(slope_fast - true)| / SE_fast: {worst_fast:.3f} (the fast protocol\'s own bias: '
+          'stopping, gravity model, drift chain)')
     print(f'    fast windows: {np.mean(beats_used):.1f} wingbeats on average (of 180), '
           f'{np.percentile(beats_used, 10):.0f}-{np.percentile(beats_used, 90):.0f} (10-90 %)')
     print(f'    ({elapsed:.1f} s for {reps} repetitions of both protocols)')

@@ -1,41 +1,47 @@
 # The paper's matrix (plans/paper.yaml: the same sets, the same 47 angles, the same wingbeat
 # counts as the most a window takes) run as a protocol that spends the tunnel on measurement
 # (issue 27; docs/tunnel-time.md has the table of where the hours go and the first-night checks).
-# `flap-plan --compare plans/paper.yaml plans/paper-fast.yaml` prints both side by side.
+# `flap-plan --compare plans/paper.yaml plans/paper-fast.yaml` prints both side by side;
+# analyse with `flap-analyze BAGS --out DIR --drift-chain --gravity-model`.
 #
-# What changes, and what each change assumes:
-#   tare.when: model   No wind-off tare at every angle (the lab's fan ramp down and up, 20 s each
-#                      way, at each of 1410 angles). One tare per set, always at the rig
-#                      configuration's reference angle (its first, -16 deg), wind off, wings still;
-#                      the gravity change with alpha is subtracted offline from a gravity/mounting
-#                      model fitted on the configuration's wind-off still sweep (U = 0, f = 0: already
-#                      in the matrix), the same fit as `flap-analyze --mounting`
-#                      (`flap-analyze --gravity-model`).
-#                      ASSUMES: the only load that changes with alpha with the wind off and the
-#                      wings parked is the payload's weight (a rigid mount, no cable that pulls
-#                      differently at each angle), and the sensor's drift over one set (about 35
-#                      min) is small beside the trial-to-trial scatter.
-#                      CHECKED ON THE NIGHT'S DATA: flap-analyze reports the model's residual
-#                      and its leave-one-out residual at every wind-off still angle (what a tare
-#                      there would have read against what the model predicts); the wind-on
-#                      offsets before and after every trial (kept) catch the drift as before.
-#   order              frequency outside angle inside one wind speed: the fan holds each speed for
-#                      all of its sets (it leaves it only for the per-set tare, wind off).
-#   serpentine         the angle loop runs -16 -> +16, then +16 -> -16: no 32 deg move back.
-#                      ASSUMES: nothing depends on the direction the arm came from (hysteresis of
-#                      the mount); consecutive sets sweeping opposite ways make a time-linear drift
-#                      tilt their slopes in opposite directions, visible in the slope table.
-#   stop               each flapping window stops at the first whole wingbeat (>= 30, <= 180)
+# What changes, what each change assumes, and how the night's own data check it:
+#   tare.when: model,  No wind-off tare at every angle (the lab's fan ramp down and up at each of
+#   model_scope:       1410 angles). One tare per rig and wind speed, always at the rig's
+#   wind_speed         reference angle (its first, -16 deg), fan off, wings still. Two things the
+#                      per-angle tare did are done offline instead:
+#                      - gravity: the change of the payload's weight with alpha is subtracted from
+#                        a gravity/mounting model fitted on the rig's wind-off still sweep (U = 0,
+#                        f = 0: already in the matrix), the fit of `flap-analyze --mounting`
+#                        (`--gravity-model`). ASSUMES a rigid mount: with the wind off and the
+#                        wings parked only the weight changes with alpha. CHECKED: the model's
+#                        residual and its leave-one-out residual at every still angle (what a tare
+#                        there reads against what the model predicts) are in summary.md; a load
+#                        the model cannot explain is a problem line.
+#                      - drift: followed along the chain of wind-on offsets (`--drift-chain`):
+#                        consecutive offsets at one angle differ by the drift alone. ASSUMES the
+#                        drift rate does not jump during a pitch move (seconds). CHECKED: each
+#                        chain's length, the drift it followed and the RMS of its links are
+#                        reported; the drift check (after vs before offsets, every trial) runs as
+#                        in the lab's protocol.
+#   share_offsets      A trial's after-offsets are the next trial's before-offsets when nothing
+#                      moved in between (same rig, U, alpha; wings parked): one 5 s offset, both
+#                      roles. The drift check sees the same numbers as with two.
+#   order, serpentine  Angle outside frequency within one wind speed (the lab's order), the fan
+#                      held at each speed for its whole angle sweep; the angle loop reverses at
+#                      every other speed (no 32 deg move back). ASSUMES no direction-dependent
+#                      mount hysteresis; the slope table of two speeds swept opposite ways shows it.
+#   stop               Each flapping window stops at the first whole wingbeat (>= 30, <= 180)
 #                      where the SE of its running cycle-averaged C_M (serial correlation
 #                      accounted for, flap_analysis.stopping) is at most the target: a moment SE
-#                      of 2.5e-4 N m, half the per-trial offset scatter the noise model assumes
-#                      (5e-4 N m), written as se_cm at each wind speed (2.5e-4 N m / (q S c)).
-#                      Beyond it, more wingbeats shrink what the slope does not suffer from.
-#                      ASSUMES: the trial-to-trial scatter (tare / offset / drift: sigma_offset)
-#                      is at least the within-window SE at 180 wingbeats; the first night's data
-#                      tell (flap-analyze's per-trial cm_le_std and the set residuals).
-#   settles            as the lab's (no overlap is claimed: the after-trial offsets need the arm
-#                      still at the trial's angle, the before-offsets at the next one).
+#                      of 2.5e-4 N m, half the per-trial offset scatter flap-plan's noise model
+#                      assumes (5e-4 N m), written as se_cm at each wind speed (2.5e-4 N m / (q S c)).
+#                      ASSUMES the trial-to-trial scatter is at least the within-window SE at 180
+#                      wingbeats (more wingbeats then shrink what the slope does not suffer from).
+#                      CHECKED: flap-analyze's per-trial cm_le_std and n_wingbeats_used, and the
+#                      set residuals. NOT YET WIRED into the live nodes: a plan with `stop` runs
+#                      every window to its full count today (docs/tunnel-time.md).
+#   settles            as the lab's (5 s after spin-up, 5 s after spin-down): they are the largest
+#                      motion cost left; the first night should measure them (docs/tunnel-time.md).
 name: paper-fast
 body_configs: [half, full, tail]
 wings: [true, false]

@@ -14,7 +14,8 @@ from typing import Optional
 
 from flap_sweep.plan import PlanError, load_plan
 from flap_sweep.plan.estimate import survey
-from flap_sweep.plan.protocol_cost import KINDS, NoiseModel, slope_se_by_set, time_by_kind
+from flap_sweep.plan.protocol_cost import (KINDS, NoiseModel, expected_wingbeats, slope_se_by_set,
+                                           time_by_kind)
 from flap_sweep.trials import expand, repeat_and_replicate
 
 
@@ -55,7 +56,7 @@ def compare(path_a: str, path_b: str, noise: NoiseModel) -> int:
     except PlanError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 1
-    ta, tb = time_by_kind(plan_a, trials_a), time_by_kind(plan_b, trials_b)
+    ta, tb = time_by_kind(plan_a, trials_a, noise=noise), time_by_kind(plan_b, trials_b, noise=noise)
     print(f'A = {plan_a.name!r} ({path_a}): {len(trials_a)} trials, {format_duration(ta["total"])}')
     print(f'B = {plan_b.name!r} ({path_b}): {len(trials_b)} trials, {format_duration(tb["total"])}'
           f' = {100 * tb["total"] / ta["total"]:.1f} % of A')
@@ -160,8 +161,14 @@ def _main(argv: Optional[list[str]] = None) -> int:
     if plan.tare.brackets_trials:
         print(f'  drift: {d.max_force_n:g} N / {d.max_torque_nm:g} N m' + (f', {coeff}' if coeff else '')
               + f' -> {d.policy}; correction {d.correct}')
+    noise = NoiseModel()
+    if plan.stop:
+        n_exp = [expected_wingbeats(plan, t, noise) for t in trials if not t.gliding]
+        print(f'  stopping rules: {len(plan.stop)}; a window is expected to stop after '
+              f'{sum(n_exp) / max(len(n_exp), 1):.0f} wingbeats on average under the noise model '
+              f'({noise.describe()}); the hours below assume it')
     print('  where the hours go:')
-    for row in _hours_table([('', time_by_kind(plan, trials))]):
+    for row in _hours_table([('', time_by_kind(plan, trials, noise=noise if plan.stop else None))]):
         print(row)
     if args.list:
         for i, t in enumerate(trials):
