@@ -330,6 +330,11 @@ def part2(reps: int, seed: int, drift: bool = True) -> dict:
           f'about {1 / math.sqrt(reps):.2f} SE)')
     print(f'    largest |mean(slope_fast - true)| / SE_fast: {worst_fast:.3f} (the fast protocol\'s own bias: '
           'stopping, gravity model, drift chain)')
+    cover_f = [np.array(r)[:, 4].std(ddof=1) / np.array(r)[:, 2].mean() for r in diffs.values()]
+    cover_l = [np.array(r)[:, 5].std(ddof=1) / np.array(r)[:, 1].mean() for r in diffs.values()]
+    print(f'    does the fit\'s SE cover the real scatter? SD over the repetitions of (slope - true) / mean SE: '
+          f'fast median {np.median(cover_f):.2f} (max {max(cover_f):.2f}), lab median {np.median(cover_l):.2f} '
+          f'(max {max(cover_l):.2f}); 1 = the SE is right, > 1 = it understates the error')
     print(f'    fast windows: {np.mean(beats_used):.1f} wingbeats on average (of 180), '
           f'{np.percentile(beats_used, 10):.0f}-{np.percentile(beats_used, 90):.0f} (10-90 %)')
     print(f'    ({elapsed:.1f} s for {reps} repetitions of both protocols)')
