@@ -22,7 +22,7 @@ The defaults are stated assumptions, not measurements: give the rig's own with t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional, Sequence
 
 from flap_sweep import steps as st
@@ -84,8 +84,8 @@ def record_time_s(plan: Plan, spec, noise: Optional[NoiseModel]) -> float:
     """Expected window length of ``spec`` [s], stopping rule included when ``noise`` is given."""
     if noise is None or spec.gliding or not plan.stop:
         return st.record_time_s(spec)
-    n = expected_wingbeats(plan, spec, noise)
-    return (n + 1) / spec.frequency_hz + st.window_margin_s(spec.frequency_hz)
+    n = int(round(expected_wingbeats(plan, spec, noise)))
+    return st.record_time_s(replace(spec, n_wingbeats=n))    # the sweep's own window rule
 
 
 def time_by_kind(plan: Plan, trials: Sequence, rig: st.RigState = st.UNKNOWN,
