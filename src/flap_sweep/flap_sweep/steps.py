@@ -155,6 +155,7 @@ class RigState:
     tare_key: Optional[tuple] = None     # conditions of the last tare
     tared: bool = False                  # the tare is in force (tare.when: once; a suspend clears it)
     once_pitch_rad: Optional[float] = None   # where the once-tare was taken: a re-tare goes back there
+    offsets_key: Optional[tuple] = None      # the last after-offsets still hold (nothing moved since)
 
 
 UNKNOWN = RigState()
@@ -163,6 +164,19 @@ UNKNOWN = RigState()
 def tare_key(spec: TrialSpec) -> tuple:
     """The conditions a tare holds for: the rig and the angle (always wind off, wings still)."""
     return (spec.body_config, spec.wings_attached, spec.pitch_rad)
+
+
+def model_tare_key(spec: TrialSpec, plan: Optional[Plan] = None) -> tuple:
+    """tare.when model: a tare holds for one set, or with model_scope wind_speed for one
+    (rig, U) block (the reference angle is the rig's own)."""
+    if plan is not None and plan.tare.model_scope == 'wind_speed':
+        return ('model', spec.body_config, spec.wings_attached, spec.wind_speed_mps)
+    return ('model',) + tuple(spec.set_key())
+
+
+def offsets_key(spec: TrialSpec) -> tuple:
+    """The conditions a wind-on offset holds for (tare.share_offsets)."""
+    return (spec.body_config, spec.wings_attached, spec.wind_speed_mps, spec.pitch_rad)
 
 
 def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step], RigState]:
@@ -178,9 +192,12 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
     steps: list[Step] = []
     s = plan.settle
     rig_change = rig.body_config != spec.body_config or rig.wings_attached != spec.wings_attached
+    model = plan.tare.when == 'model'
     tare_needed = (plan.tare.when == 'every_trial'
                    or (plan.tare.when == 'new_angle' and rig.tare_key != tare_key(spec))
-                   or (plan.tare.when == 'once' and not rig.tared))
+                   or (plan.tare.when == 'once' and not rig.tared)
+                   # model: one tare per set, always at the rig configuration's reference angle
+                   or (model and (not rig.tared or rig_change or rig.tare_key != model_tare_key(spec, plan))))
 
     def add(*new: Step) -> None:
         nonlocal rig
@@ -210,7 +227,7 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
         wind(0.0)
         # tare.when once: a re-tare (after a suspend: the DAQ may have restarted and lost its
         # offsets) is taken where the first one was, so every trial keeps the same reference
-        again = plan.tare.when == 'once' and rig.once_pitch_rad is not None
+        again = plan.tare.when in ('once', 'model') and rig.once_pitch_rad is not None
         pitch(rig.once_pitch_rad if again else spec.pitch_rad)
         add(Settle(s.tare_s, 'tare'), Tare('pre'))
     wind(spec.wind_speed_mps)
@@ -218,7 +235,8 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
     wind_on_offsets = plan.tare.drift_offsets == 'wind_on'
     if wind_on_offsets:
         wingbeat(0.0, settle=False)
-        add(Offsets('before', s.tare_s))
+        if not (plan.tare.share_offsets and rig.offsets_key == offsets_key(spec)):
+            add(Offsets('before', s.tare_s))
     wingbeat(spec.frequency_hz, settle=True)
     add(Record(spec))
     if wind_on_offsets:
@@ -267,6 +285,11 @@ def apply(rig: RigState, step: Step, spec: Optional[TrialSpec] = None,
     (unless it turned the fan off) the wind: a suspend may mean a node restarted with its state
     lost, so they are commanded and tared again.
     """
+    if rig.offsets_key is not None and not isinstance(step, (Offsets, Settle)) \
+            and not (isinstance(step, SetWingbeat) and step.frequency_hz == 0.0):
+        rig = replace(rig, offsets_key=None)     # anything that moves, tares or records
+    if isinstance(step, Offsets) and step.when == 'after' and spec is not None:
+        return replace(rig, offsets_key=offsets_key(spec))
     if isinstance(step, SetWind):
         return replace(rig, wind_speed_mps=step.wind_speed_mps)
     if isinstance(step, SetPitch):
@@ -274,8 +297,15 @@ def apply(rig: RigState, step: Step, spec: Optional[TrialSpec] = None,
     if isinstance(step, SetWingbeat):
         return replace(rig, frequency_hz=step.frequency_hz)
     if isinstance(step, SetRig):
-        return replace(rig, body_config=step.body_config, wings_attached=step.wings_attached, tare_key=None)
+        model = plan is not None and plan.tare.when == 'model'
+        return replace(rig, body_config=step.body_config, wings_attached=step.wings_attached, tare_key=None,
+                       # a model tare's reference angle belongs to one rig configuration
+                       **({'tared': False, 'once_pitch_rad': None} if model else {}))
     if isinstance(step, Tare):
+        if plan is not None and plan.tare.when == 'model':
+            ref = rig.once_pitch_rad if rig.once_pitch_rad is not None else rig.pitch_rad
+            return replace(rig, tare_key=model_tare_key(spec, plan) if spec is not None and rig.pitch_rad == ref else None,
+                           tared=True, once_pitch_rad=ref)
         at_spec = spec is not None and rig.pitch_rad == spec.pitch_rad
         once = plan is not None and plan.tare.when == 'once'
         return replace(rig, tare_key=tare_key(spec) if at_spec else None, tared=True,
