@@ -55,6 +55,32 @@ def transition(node, name: str, body: Callable[[], None]) -> TransitionCallbackR
     return SUCCESS
 
 
+class ManagedDevice:
+    """The lifecycle callbacks of a managed hardware node, mixed into its LifecycleNode class:
+    each transition runs one device step through ``transition``. The node defines
+    ``_connect`` (configure), ``_activate``, ``_deactivate`` (to the safe state), ``_cleanup``
+    (disconnect) and ``_leave`` (shutdown and error: the safe state, then exit)."""
+
+    def on_configure(self, _state):
+        return transition(self, 'configure', self._connect)
+
+    def on_activate(self, _state):
+        return transition(self, 'activate', self._activate)
+
+    def on_deactivate(self, _state):
+        return transition(self, 'deactivate', self._deactivate)
+
+    def on_cleanup(self, _state):
+        return transition(self, 'cleanup', self._cleanup)
+
+    def on_shutdown(self, _state):
+        return transition(self, 'shutdown', self._leave)
+
+    def on_error(self, _state):
+        self._leave()
+        return SUCCESS
+
+
 def _after(name: str) -> str:
     return {'configure': 'inactive', 'activate': 'active', 'deactivate': 'inactive',
             'cleanup': 'unconfigured', 'shutdown': 'finalized'}.get(name, '?')

@@ -48,8 +48,8 @@ from flap_common.ros.time_rules import refuse_sim_time
 from flap_common.frequency_status import FrequencyBounds, FrequencyStatus
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
-from flap_common.ros.managed import (SUCCESS, autostart, declare_autostart, inactive_refusal,
-                                     state_label, transition)
+from flap_common.ros.managed import (ManagedDevice, autostart, declare_autostart, inactive_refusal,
+                                     state_label)
 from flap_common.ros.params import ParameterError, declare
 from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
@@ -71,7 +71,7 @@ DEFAULT_SAMPLE_RATE_HZ = 9000.0  # netft: the box's rate unless sample_rate_hz i
 SIM_PITOT_ZERO_V = 0.02         # the sim transducer's zero offset (a wind-off tare removes it)
 
 
-class DaqNode(LifecycleNode):
+class DaqNode(ManagedDevice, LifecycleNode):
     def __init__(self) -> None:
         super().__init__('daq_node')
         refuse_sim_time(self)          # device time (flap_common.ros.time_rules)
@@ -152,24 +152,15 @@ class DaqNode(LifecycleNode):
             autostart(self)
 
     # ---- lifecycle ----------------------------------------------------------------------
-    def on_configure(self, _state):
-        return transition(self, 'configure', self._connect)
+    # ManagedDevice's transitions: configure = _connect, then these
+    def _activate(self) -> None:
+        self._start_streaming()
 
-    def on_activate(self, _state):
-        return transition(self, 'activate', self._start_streaming)
+    def _deactivate(self) -> None:
+        self._stop_streaming()
 
-    def on_deactivate(self, _state):
-        return transition(self, 'deactivate', self._stop_streaming)
-
-    def on_cleanup(self, _state):
-        return transition(self, 'cleanup', self.release)
-
-    def on_shutdown(self, _state):
-        return transition(self, 'shutdown', self._leave)
-
-    def on_error(self, _state):
-        self._leave()
-        return SUCCESS
+    def _cleanup(self) -> None:
+        self.release()
 
     def _connect(self) -> None:
         """Make the backend and read the device: calibration, rate, serial (configure)."""

@@ -42,8 +42,8 @@ from flap_motor.ros.lease_guard import LeaseGuard
 from flap_common.ros import qos
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
-from flap_common.ros.managed import (SUCCESS, TransitionRefused, autostart, declare_autostart,
-                                     inactive_refusal, state_label, transition)
+from flap_common.ros.managed import (ManagedDevice, TransitionRefused, autostart, declare_autostart,
+                                     inactive_refusal, state_label)
 from flap_common.ros.params import ParameterError, declare
 from flap_common.ros.rig_model import RigModelPublisher
 from flap_common.ros.time_rules import refuse_sim_time
@@ -77,7 +77,7 @@ def _limits(values: dict, pitch_rate_degps: float) -> MotorLimits:
                        **{field: conv(values[name]) for name, (field, conv) in DYNAMIC_LIMITS.items()})
 
 
-class MotorNode(LifecycleNode):
+class MotorNode(ManagedDevice, LifecycleNode):
     def __init__(self) -> None:
         super().__init__('motor_node')
         refuse_sim_time(self)          # device time (flap_common.ros.time_rules)
@@ -150,24 +150,15 @@ class MotorNode(LifecycleNode):
             autostart(self)
 
     # -- lifecycle ----------------------------------------------------------------------------
-    def on_configure(self, _state):
-        return transition(self, 'configure', self._connect)
+    # ManagedDevice's transitions: configure = _connect, then these
+    def _activate(self) -> None:
+        self._allow_motion()
 
-    def on_activate(self, _state):
-        return transition(self, 'activate', self._allow_motion)
+    def _deactivate(self) -> None:
+        self._stop_motion('deactivate')
 
-    def on_deactivate(self, _state):
-        return transition(self, 'deactivate', lambda: self._stop_motion('deactivate'))
-
-    def on_cleanup(self, _state):
-        return transition(self, 'cleanup', self._disconnect)
-
-    def on_shutdown(self, _state):
-        return transition(self, 'shutdown', self._leave)
-
-    def on_error(self, _state):
-        self._leave()
-        return SUCCESS
+    def _cleanup(self) -> None:
+        self._disconnect()
 
     def _connect(self) -> None:
         """Connect the wingbeat motor and the pitch arm and read them (configure)."""

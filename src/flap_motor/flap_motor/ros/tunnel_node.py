@@ -38,8 +38,8 @@ from flap_common.ros import qos
 from flap_common.ros.time_rules import refuse_sim_time
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
-from flap_common.ros.managed import (SUCCESS, TransitionRefused, autostart, declare_autostart,
-                                     inactive_refusal, state_label, transition)
+from flap_common.ros.managed import (ManagedDevice, TransitionRefused, autostart, declare_autostart,
+                                     inactive_refusal, state_label)
 from flap_common.ros.params import ParameterError, declare
 from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec
@@ -54,7 +54,7 @@ from flap_motor.tunnel_controller import TunnelController
 from flap_motor.watchdog import Watchdog
 
 
-class TunnelNode(LifecycleNode):
+class TunnelNode(ManagedDevice, LifecycleNode):
     def __init__(self) -> None:
         super().__init__('tunnel_node')
         refuse_sim_time(self)          # device time (flap_common.ros.time_rules)
@@ -176,24 +176,15 @@ class TunnelNode(LifecycleNode):
             autostart(self)
 
     # -- lifecycle ----------------------------------------------------------------------------
-    def on_configure(self, _state):
-        return transition(self, 'configure', self._connect)
+    # ManagedDevice's transitions: configure = _connect, then these
+    def _activate(self) -> None:
+        self._accept_wind()
 
-    def on_activate(self, _state):
-        return transition(self, 'activate', self._accept_wind)
+    def _deactivate(self) -> None:
+        self._fan_to_zero('deactivate')
 
-    def on_deactivate(self, _state):
-        return transition(self, 'deactivate', lambda: self._fan_to_zero('deactivate'))
-
-    def on_cleanup(self, _state):
-        return transition(self, 'cleanup', self._disconnect)
-
-    def on_shutdown(self, _state):
-        return transition(self, 'shutdown', self._leave)
-
-    def on_error(self, _state):
-        self._leave()
-        return SUCCESS
+    def _cleanup(self) -> None:
+        self._disconnect()
 
     def _connect(self) -> None:
         """Load the fan calibration, connect and configure the drive (configure)."""
