@@ -259,7 +259,8 @@ def test_netft_backend_node_against_emulator(probe):
         with NodeProcess('flap_daq', 'daq_node', params) as node:
             wait_for(lambda: any(b.first_index > 22000 for b in blocks), 40, 'netft blocks past the drop')
             wait_for(lambda: any(s.backend == 'netft' and s.samples_dropped == 1 for s in status),
-                     10, 'netft status counting the dropped record')
+                     10, 'netft status counting the dropped record '
+                     f'{[(s.backend, s.samples_dropped, s.stream_gaps, s.message) for s in status[-3:]]}')
             wait_for(lambda: any(s.sensor_status == 0x80000001 and not s.ok for s in status), 20,
                      'the sensor fault on /ft/status')
             wait_for(lambda: any(st.level == DiagnosticStatus.ERROR and 'status word' in st.message

@@ -85,7 +85,7 @@ def used(node: str) -> dict[str, set[str]]:
         found['subscribe'].add(T.MOTOR_HEARTBEAT.lstrip('/'))
     if "create_service(Trigger, '~/tare'" in text:
         found['reply'].add('~/tare')
-    if '(LifecycleNode):' in text:       # a managed node: rclpy.lifecycle's services and topic
+    if re.search(r'class \w+\((\w+, )*LifecycleNode\):', text):   # a managed node: rclpy.lifecycle's services and topic
         found['publish'].add(LIFECYCLE['publish'])
         found['reply'] |= LIFECYCLE['reply']
     return found
