@@ -4,7 +4,9 @@ SIGINT, SIGTERM and SIGHUP (the terminal or SSH session the node was started fro
 stop spinning; then ``node.safe_shutdown()`` (if the node has one) runs while the context is
 still valid, so a motor node can still command its ramp to zero and a recorder can close its
 bag, before the node is destroyed. A managed node that sets ``exit_requested`` (its lifecycle
-shutdown transition) leaves the same way.
+shutdown transition) leaves the same way. A node with ``on_stop_signal(signum)`` hears of every
+stop signal, also those arriving during its safe shutdown (the recorder: a second one closes
+its bag at once).
 """
 from __future__ import annotations
 
@@ -26,7 +28,7 @@ def run(node_factory: Callable[[], object], args: Optional[list[str]] = None,
         events_executor: bool = False, multi_threaded: bool = False) -> int:
     """Create the node, spin until SIGINT/SIGTERM/SIGHUP, run its safe shutdown, return an exit code."""
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    stop = {'requested': False}
+    stop = {'requested': False, 'node': None}
     if events_executor:
         from rclpy.experimental import EventsExecutor  # not imported by `import rclpy`
         executor = EventsExecutor()
@@ -37,6 +39,9 @@ def run(node_factory: Callable[[], object], args: Optional[list[str]] = None,
 
     def _on_signal(signum, _frame):
         stop['requested'] = True
+        hook = getattr(stop['node'], 'on_stop_signal', None)
+        if hook is not None:
+            hook(signum)
         executor.wake() if hasattr(executor, 'wake') else None
 
     for signum in STOP_SIGNALS:
@@ -49,6 +54,7 @@ def run(node_factory: Callable[[], object], args: Optional[list[str]] = None,
         except ParameterError as exc:
             print(f'error: {exc}', file=sys.stderr)
             return 2
+        stop['node'] = node
         executor.add_node(node)
         # a managed node's lifecycle shutdown asks to leave by the same safe path
         while not stop['requested'] and rclpy.ok() and not getattr(node, 'exit_requested', False):

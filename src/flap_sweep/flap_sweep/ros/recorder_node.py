@@ -50,12 +50,19 @@ flap_sweep.disk_space), which the sweep reads to refuse a plan too big for the d
 /tf_static is derived from /robot_description and /tf from /joint_states:
 flap_sweep.ros.recorder_extras); /joint_states and /tf by default. ``extra_topics`` adds topics of any installed type, their definitions in the bag.
 
+The recorder outlives the rig on a stop signal (SIGINT, SIGTERM, SIGHUP; ``ros2 launch``
+signals every node at once): it records on until /motor/state and /tunnel/state say at rest
+(or fall silent) and the sweep has sent its last events, ``shutdown_drain_s`` at most, then
+closes the bag; a second signal closes it at once (flap_sweep.recorder_drain).
+
 Parameters: bag_path, storage (mcap|sqlite3), topics, extra_topics, segment_max_s, flush_period_s,
-roll_delay_s, roll_timeout_s, fsync, min_free_hours, assumed_rate_mb_per_h. Logs ``recording <n> topics to <bag>`` once subscribed (the ready line).
+roll_delay_s, roll_timeout_s, fsync, min_free_hours, assumed_rate_mb_per_h, max_gap_periods,
+shutdown_drain_s. Logs ``recording <n> topics to <bag>`` once subscribed (the ready line).
 """
 from __future__ import annotations
 
 import errno
+import signal
 import time
 from pathlib import Path
 
@@ -66,7 +73,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
-from flap_msgs.msg import TrialEvent, WrenchBlock
+from flap_msgs.msg import SweepStatus, TrialEvent, TunnelState, WingState, WrenchBlock
 from rclpy.serialization import deserialize_message
 
 from flap_common import topics as T
@@ -77,6 +84,7 @@ from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
 from flap_common.ros.params import ParameterError, declare
 from flap_common.ros.inbox import Inbox
 from flap_sweep import recorded_topics as RT
+from flap_sweep import recorder_drain as drain
 from flap_sweep import recorder_input
 from flap_sweep.block_samples import BlockSamples
 from flap_sweep.ros import recorder_extras as extras
@@ -170,6 +178,14 @@ class RecorderNode(Node):
         max_gap_periods = declare(self, 'max_gap_periods', 5.0,
                                   'a trial is confirmed whole only if no gap between its /ft/wrench '
                                   'samples exceeds this many sample periods', range=(1.0, 1e6))
+        drain_s = declare(self, 'shutdown_drain_s', 30.0,
+                          'on a stop signal, record on until the wings and the fan are at rest (or '
+                          'their nodes gone) and the sweep has sent its last events, at most this '
+                          'long, then close the bag; a second signal closes it at once [s]',
+                          range=(0.0, 600.0))
+        self._drain = drain.ShutdownDrain(drain_s)
+        # the latest raw message of each source the drain watches, decoded only when it is asked
+        self._drain_latest: dict[str, tuple[float, bytes]] = {}
         self._pub_trials = self.create_publisher(
             TrialEvent, T.relative(T.RECORDER_TRIALS),
             QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
@@ -301,6 +317,9 @@ class RecorderNode(Node):
         bag, name = self.bag, topic.name
         check = recorder_input.checker(self.bag.typestore, name, topic.msgtype)
 
+        watched = DRAIN_SOURCES.get(name)
+        latest = self._drain_latest
+
         def on_message(data: bytes) -> None:
             if self._closed:
                 return
@@ -308,6 +327,8 @@ class RecorderNode(Node):
             if name not in self._qos_known:
                 self._learn_qos(name)
             bag.write(name, data)
+            if watched is not None:
+                latest[name] = (time.monotonic(), data)
         return on_message
 
     def _on_block(self, data: bytes) -> None:
@@ -391,10 +412,62 @@ class RecorderNode(Node):
         return {'samples_from_blocks': e.samples, 'samples_lost': e.lost, 'sample_gaps': e.n_gaps,
                 'daq_restarts': e.restarts, 'bad_blocks': self._bad_blocks}
 
+    def on_stop_signal(self, signum: int) -> None:
+        """flap_common.ros.main.run: every stop signal, also those during safe_shutdown."""
+        self._drain.signal(time.monotonic(), signal.Signals(signum).name)
+
+    def _drain_view(self, now: float) -> tuple[dict, dict]:
+        """The drain's inputs: the latest message of each source, and which have no publisher."""
+        latest: dict[str, drain.Latest] = {}
+        for topic, (source, msg_class) in DRAIN_SOURCES.items():
+            got = self._drain_latest.get(topic)
+            if got is None:
+                continue
+            received, data = got
+            try:
+                msg = deserialize_message(bytes(data), msg_class)
+            except Exception:    # checked when recorded; never let the drain stop the close
+                continue
+            seen = _judge(source, received, msg)
+            mine = latest.get(source)
+            if mine is None or seen.received_s > mine.received_s:   # the sweep: status or event
+                latest[source] = seen
+        gone = {}
+        for topic, (source, _cls) in DRAIN_SOURCES.items():
+            if source in latest:
+                n = self.count_publishers(self.resolve_topic_name(T.relative(topic)))
+                gone[source] = gone.get(source, True) and n == 0
+        return latest, gone
+
+    def _wait_for_rig(self, executor) -> None:
+        """Record on until the rig is at rest or silent and the sweep's last events are in,
+        shutdown_drain_s at most (flap_sweep.recorder_drain)."""
+        log = self.get_logger()
+        now = time.monotonic()
+        self._drain.start(now)
+        verdict = self._drain.verdict(now, *self._drain_view(now))
+        if not verdict.close:
+            log.warning(f'shutdown ({self._drain.first_signal or "no signal"}): recording on until the '
+                        f'rig is at rest, at most {self._drain.bound_s:g} s (a second signal closes the '
+                        f'bag at once); waiting for {verdict.reason}')
+        while not verdict.close:
+            try:
+                executor.spin_once(timeout_sec=0.05)
+            except Exception as exc:   # context already shut down: nothing more will come
+                verdict = drain.Verdict(True, f'the ROS context ended ({exc}); still waiting for '
+                                              f'{verdict.reason}')
+                break
+            now = time.monotonic()
+            verdict = self._drain.verdict(now, *self._drain_view(now))
+        log.info(f'shutdown: closing the bag: {verdict.reason}')
+
     def safe_shutdown(self, executor) -> None:
-        """Close the open segment so the bag is complete."""
+        """Record on until the rig is at rest (_wait_for_rig), then close the open segment so
+        the bag is complete."""
         if self._closed:
             return
+        if self.bag.failed is None:
+            self._wait_for_rig(executor)
         # drain what DDS already holds for us (a backlog at 9 kHz), then close
         deadline, quiet_since = time.monotonic() + 3.0, time.monotonic()
         last = sum(self.bag.counts.values())
@@ -411,6 +484,28 @@ class RecorderNode(Node):
         counts = ', '.join(f'{k}={v}' for k, v in self.bag.counts.items() if v)
         self.get_logger().info(f'bag {self.bag.bag_dir} closed: {self.bag.segment_count} '
                                f'segment(s); {counts}')
+
+
+# topic -> (the drain's source, message class); the sweep counts as gone once neither topic has a publisher
+DRAIN_SOURCES = {T.MOTOR_STATE: (drain.MOTOR, WingState), T.TUNNEL_STATE: (drain.TUNNEL, TunnelState),
+                 T.SWEEP_STATUS: (drain.SWEEP, SweepStatus), T.SWEEP_EVENTS: (drain.SWEEP, TrialEvent)}
+_MODES = {WingState.IDLE: 'IDLE', WingState.RAMPING: 'RAMPING', WingState.RUNNING: 'RUNNING',
+          WingState.FAULT: 'FAULT', WingState.ESTOP: 'ESTOP'}
+_EVENTS = {TrialEvent.START: 'START', TrialEvent.END: 'END', TrialEvent.ABORT: 'ABORT'}
+
+
+def _judge(source: str, received: float, msg) -> drain.Latest:
+    """One decoded message as the drain sees it."""
+    if source == drain.MOTOR:
+        return drain.Latest(received, drain.wings_at_rest(msg.frequency_hz, msg.mode),
+                            f'{_MODES.get(msg.mode, msg.mode)} at {msg.frequency_hz:.2f} Hz')
+    if source == drain.TUNNEL:
+        return drain.Latest(received, drain.fan_at_rest(msg.wind_speed_mps, msg.wind_speed_setpoint_mps),
+                            f'{msg.wind_speed_mps:.2f} m/s, setpoint {msg.wind_speed_setpoint_mps:g} m/s')
+    if isinstance(msg, SweepStatus):
+        return drain.Latest(received, drain.sweep_at_rest(msg.state), f'status {msg.state}')
+    # an event: the sweep is still sending (an ABORT is its last word of a trial)
+    return drain.Latest(received, False, f'{_EVENTS.get(msg.event, msg.event)} of {msg.spec.trial_id}')
 
 
 def _import_msg(msgtype: str):
