@@ -16,7 +16,9 @@ interface; docs/network-security.md has the set-up, and the SROS2 policy for a f
 daq_node, motor_node and tunnel_node are lifecycle nodes: ``autostart:=false`` leaves the
 bring-up to this launch file's lifecycle events, in order (DAQ, motor, tunnel; a device that
 fails to configure stays unconfigured with its reason on /diagnostics), or to the operator's
-``ros2 lifecycle set`` (docs/crash-safety.md).
+``ros2 lifecycle set`` (docs/crash-safety.md). On shutdown the launch file deactivates the
+wingbeat motor and the tunnel fan first (not waited for: launch signals every node at once);
+the recorder records on until they are at rest, ``shutdown_drain_s`` at most.
 """
 import os
 
@@ -27,7 +29,7 @@ from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import LifecycleNode, Node
 
-from flap_sweep.ros.lifecycle_launch import MANAGED, ordered_bringup
+from flap_sweep.ros.lifecycle_launch import MANAGED, ordered_bringup, shutdown_order, sigterm_timeout
 
 # (package, executable, extra parameters beside the params file)
 LAB_NODES = [
@@ -57,7 +59,7 @@ def generate_launch_description() -> LaunchDescription:
             kind, params = LifecycleNode, {**params, 'autostart': LaunchConfiguration('autostart')}
         common = dict(package=package, executable=executable, name=executable,
                       namespace=LaunchConfiguration('namespace'), parameters=[params_file, params],
-                      output='screen', sigterm_timeout='30')
+                      output='screen', sigterm_timeout=sigterm_timeout(executable, 30.0))
         # enclaves:=true: each node in its SROS2 enclave (config/sros2/flap_policy.xml)
         plain = kind(**common, condition=UnlessCondition(LaunchConfiguration('enclaves')))
         enclaved = kind(**common, ros_arguments=['--enclave', f'/flap/{executable}'],
@@ -66,8 +68,10 @@ def generate_launch_description() -> LaunchDescription:
         if executable in MANAGED:
             managed[False][executable], managed[True][executable] = plain, enclaved
     manual = UnlessCondition(LaunchConfiguration('autostart'))
-    for variant in managed.values():     # only the variant that runs sees its transitions
+    for enclaved, variant in managed.items():     # only the variant that runs sees its transitions
         nodes += ordered_bringup([variant[name] for name in MANAGED], manual)
+        nodes += shutdown_order(variant, (IfCondition if enclaved else UnlessCondition)(
+            LaunchConfiguration('enclaves')))
     discovery = []
     for arg, (variable, default) in DISCOVERY.items():
         discovery += [DeclareLaunchArgument(arg, default_value=default,

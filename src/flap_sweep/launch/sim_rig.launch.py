@@ -9,7 +9,9 @@ Discovery stays on this host (``discovery_range:=LOCALHOST``, as flap-demo does)
 
 daq_node, motor_node and tunnel_node are lifecycle nodes: ``autostart:=false`` leaves the
 bring-up to the launch file's lifecycle events, in order (DAQ, motor, tunnel;
-flap_sweep.ros.lifecycle_launch), or to ``ros2 lifecycle set`` (docs/crash-safety.md).
+flap_sweep.ros.lifecycle_launch), or to ``ros2 lifecycle set`` (docs/crash-safety.md). On
+shutdown the motor and the tunnel are deactivated first, and the recorder records on until
+they are at rest (``shutdown_drain_s``).
 """
 from pathlib import Path
 
@@ -18,7 +20,7 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironment
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import LifecycleNode, Node
 
-from flap_sweep.ros.lifecycle_launch import MANAGED, ordered_bringup
+from flap_sweep.ros.lifecycle_launch import MANAGED, ordered_bringup, shutdown_order, sigterm_timeout
 from flap_sweep.sim_graph import sim_rig
 
 
@@ -29,7 +31,7 @@ def _nodes(context):
     actions, managed = [], {}
     for n in sim_rig(out, namespace):
         common = dict(package=n.package, executable=n.executable, name=n.executable,
-                      namespace=n.namespace, output='screen', sigterm_timeout=str(n.stop_timeout_s))
+                      namespace=n.namespace, output='screen', sigterm_timeout=sigterm_timeout(n.executable, n.stop_timeout_s))
         if n.executable in MANAGED:
             managed[n.executable] = LifecycleNode(**common, parameters=[{**n.params, 'autostart': autostart}])
             actions.append(managed[n.executable])
@@ -37,7 +39,7 @@ def _nodes(context):
             actions.append(Node(**common, parameters=[n.params]))
     if not autostart:
         actions += ordered_bringup([managed[name] for name in MANAGED if name in managed])
-    return actions
+    return actions + shutdown_order(managed)
 
 
 def generate_launch_description() -> LaunchDescription:
