@@ -60,12 +60,13 @@ def test_a_silent_topic_counts_as_its_node_gone_after_silent_s():
     assert v.close and '/tunnel/state silent for 2.1 s' in v.reason
 
 
-def test_no_publisher_left_counts_as_gone_at_once():
+def test_no_publisher_left_counts_as_gone_once_what_it_sent_is_in():
     d = ShutdownDrain(30.0)
     d.signal(0.0, 'SIGINT')
     latest = {MOTOR: motor(0.9, 2.0, RAMPING)}
-    assert not d.verdict(1.0, latest, {MOTOR: False}).close
-    v = d.verdict(1.0, latest, {MOTOR: True})
+    assert not d.verdict(1.3, latest, {MOTOR: False}).close
+    assert not d.verdict(1.0, latest, {MOTOR: True}).close    # its last messages may still be queued
+    v = d.verdict(1.3, latest, {MOTOR: True})
     assert v.close and '/motor/state gone' in v.reason
 
 
@@ -76,6 +77,7 @@ def test_the_sweep_is_waited_for_until_terminal_or_gone_never_by_silence():
     # its status is latched, published on change: 10 s without one says nothing
     assert not d.verdict(10.0, {**rig, SWEEP: sweep(-5.0, 'RECORD')}, {SWEEP: False}).close
     assert d.verdict(10.0, {**rig, SWEEP: sweep(-5.0, 'RECORD')}, {SWEEP: True}).close
+    assert not d.verdict(10.0, {**rig, SWEEP: Latest(9.9, False, 'ABORT of t1')}, {SWEEP: True}).close
     assert d.verdict(10.0, {**rig, SWEEP: sweep(9.0, 'CANCELLED')}, {SWEEP: False}).close
 
 

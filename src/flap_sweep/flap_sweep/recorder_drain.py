@@ -5,7 +5,8 @@ the recorder would close its bag before the actuators' ramp-down and the sweep's
 Instead it keeps recording until, for each source it has seen:
 
 - the wingbeat motor (/motor/state): the latest state is at rest (frequency 0, not RAMPING or
-  RUNNING), or the topic has been silent for ``silent_s`` or has no publisher (its node exited);
+  RUNNING), or the topic has been silent for ``silent_s``, or has no publisher and nothing came
+  for ``GONE_QUIET_S`` (its node exited and what it sent is in);
 - the tunnel (/tunnel/state): setpoint 0 and the measured speed below ``REST_SPEED_MPS``, or
   silent, or no publisher;
 - the sweep (/sweep/status, /sweep/events): the latest status is terminal or IDLE, or no node
@@ -27,6 +28,9 @@ LABEL = {MOTOR: '/motor/state', TUNNEL: '/tunnel/state', SWEEP: 'the sweep'}
 TIMED = (MOTOR, TUNNEL)           # sources published periodically: silence means their node is gone
 
 SILENT_S = 2.0                    # a periodic state topic this long silent: its node has exited
+# a source without a publisher counts as gone once this quiet: the messages it sent before it
+# left may still be queued for us (the graph can learn of its exit before we read them all)
+GONE_QUIET_S = 0.3
 REPEAT_S = 0.5                    # signals closer than this to the first are one delivery
 REST_SPEED_MPS = 0.2              # the fan counts as at rest below this measured speed
 MOVING_MODES = (1, 2)             # WingState RAMPING, RUNNING
@@ -100,7 +104,7 @@ class ShutdownDrain:
             quiet = now_s - seen.received_s
             if seen.at_rest:
                 settled.append(f'{LABEL[source]} at rest ({seen.text})')
-            elif gone.get(source, False):
+            elif gone.get(source, False) and quiet > GONE_QUIET_S:
                 settled.append(f'{LABEL[source]} gone (last: {seen.text}; no publisher left)')
             elif source in TIMED and quiet > self.silent_s:
                 settled.append(f'{LABEL[source]} silent for {quiet:.1f} s (last: {seen.text})')

@@ -450,6 +450,7 @@ class RecorderNode(Node):
             log.warning(f'shutdown ({self._drain.first_signal or "no signal"}): recording on until the '
                         f'rig is at rest, at most {self._drain.bound_s:g} s (a second signal closes the '
                         f'bag at once); waiting for {verdict.reason}')
+        asked = now
         while not verdict.close:
             try:
                 executor.spin_once(timeout_sec=0.05)
@@ -458,7 +459,9 @@ class RecorderNode(Node):
                                               f'{verdict.reason}')
                 break
             now = time.monotonic()
-            verdict = self._drain.verdict(now, *self._drain_view(now))
+            if now - asked >= 0.05:     # spin_once returns per message: ask 20 times a second
+                asked = now
+                verdict = self._drain.verdict(now, *self._drain_view(now))
         log.info(f'shutdown: closing the bag: {verdict.reason}')
 
     def safe_shutdown(self, executor) -> None:
@@ -468,10 +471,12 @@ class RecorderNode(Node):
             return
         if self.bag.failed is None:
             self._wait_for_rig(executor)
-        # drain what DDS already holds for us (a backlog at 9 kHz), then close
+        # drain what DDS already holds for us (a backlog at 9 kHz), then close; not after a
+        # second signal (the operator wants the bag closed now)
         deadline, quiet_since = time.monotonic() + 3.0, time.monotonic()
         last = sum(self.bag.counts.values())
-        while time.monotonic() < deadline and time.monotonic() - quiet_since < 0.3:
+        while (time.monotonic() < deadline and time.monotonic() - quiet_since < 0.3
+               and self._drain.hurry is None):
             try:
                 executor.spin_once(timeout_sec=0.05)
             except Exception:   # context already shut down: nothing more will come
