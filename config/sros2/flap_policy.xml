@@ -155,6 +155,7 @@
             <topic>motor/wingbeat</topic>
             <topic>ft/wrench_block</topic>
             <topic>analysis/stability</topic>
+            <topic>analysis/window_stop</topic>
             <topic>recorder/trials</topic>
             <topic>recorder/disk</topic>
           </topics>
@@ -240,6 +241,7 @@
             <topic>analysis/trial_result</topic>
             <topic>analysis/stability</topic>
             <topic>analysis/stability_table</topic>
+            <topic>analysis/window_stop</topic>
             <topic>diagnostics</topic>
           </topics>
           <topics subscribe="ALLOW">

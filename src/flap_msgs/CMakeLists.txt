@@ -20,6 +20,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DriftOffsets.msg"
   "msg/StabilityTable.msg"
   "msg/AnalogBlock.msg"
+  "msg/WindowStop.msg"
   "srv/SetWingbeat.srv"
   "srv/SetPitch.srv"
   "srv/SetWindSpeed.srv"

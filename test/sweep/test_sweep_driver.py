@@ -18,7 +18,7 @@ class Shell:
         self.log = SimpleNamespace(debug=lambda *a: None, info=lambda *a: None, warn=lambda *a: None,
                                    error=lambda *a: None)
 
-    def publish_event(self, kind, spec, stamp_ns):
+    def publish_event(self, kind, spec, stamp_ns, window=None):
         self.events.append(kind)
 
     def publish_drift(self, run, completed):

@@ -29,6 +29,7 @@ from flap_bag.mcapfast import eligible_chunks, first_message, read_chunk
 from flap_bag.salvage import salvage_copy
 from flap_bag.msgdefs import MessageTypeError, build_typestore
 from .progress import Progress
+from .trialspec import event_spec
 from .wrench_input import block_stamps, decode_records
 
 REQUIRED_TOPICS = (topics.FT_WRENCH, topics.MOTOR_WINGBEAT, topics.TUNNEL_STATE, topics.SWEEP_EVENTS)
@@ -378,7 +379,7 @@ class ContractReader:
             elif topic == topics.SWEEP_EVENTS:
                 flush_wrench()
                 try:
-                    asm.add_event(stamp_to_ns(msg.header.stamp), int(msg.event), msg.sweep_id, msg.spec)
+                    asm.add_event(stamp_to_ns(msg.header.stamp), int(msg.event), msg.sweep_id, event_spec(msg))
                 except ValueError as exc:
                     self.issues.append(BagIssue(source, f'{topic}: {exc}'))
                     continue

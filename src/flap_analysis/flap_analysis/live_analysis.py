@@ -15,6 +15,10 @@ a property of a whole (config, U, f) set and shows on the slopes, which are re-p
 a set changes (a new point, its body replicates completed, a new a0). Only the sets a trial
 touches are refitted (``Campaign.fit_changed``), and only their (body_config, body_subtracted)
 power laws, so a refit costs the same at the 14,112th trial as at the 100th.
+
+A window whose START carries a stopping rule (issue 27) is also followed wingbeat by wingbeat
+(``live_stops.LiveStops``): ``LiveUpdate.stops`` says when its answer is known, at once, without
+waiting for END or the other streams.
 """
 from __future__ import annotations
 
@@ -26,10 +30,12 @@ import numpy as np
 
 from flap_common.rig import Rig
 
-from .assembler import END, TrialAssembler, TrialWindow
+from .assembler import ABORT, END, START, TrialAssembler, TrialWindow
 from .campaign import Campaign, power_fits
+from .live_stops import LiveStops, Stop
 from .records import SlopeRow, TrialRow
 from .reduction import invalid_row, reduce_trial
+from .trialspec import reduced_spec
 from .wrench_input import decode_records
 
 SetKey = tuple[str, float, float]
@@ -53,6 +59,7 @@ class LiveUpdate:
     trials: list[tuple[TrialRow, TrialWindow]] = field(default_factory=list)
     slopes: list[SlopeRow] = field(default_factory=list)
     removed: list[SetKey] = field(default_factory=list)   # sets that no longer exist
+    stops: list[Stop] = field(default_factory=list)       # windows whose answer became known
 
 
 class LiveAnalysis:
@@ -66,6 +73,8 @@ class LiveAnalysis:
         if settle_s < 0 or batch < 1:
             raise ValueError('settle_s must be >= 0 and batch >= 1')
         self.assembler = TrialAssembler(rig=rig, prebuffer_s=prebuffer_s, grace_s=grace_s)
+        self.stops = LiveStops(prebuffer_s=prebuffer_s)
+        self.stops.rig = rig or Rig()
         self.campaign = Campaign(rig or Rig())
         self.se_target = se_target_per_rad
         self.settle_s = float(settle_s)
@@ -88,6 +97,7 @@ class LiveAnalysis:
     def set_rig(self, rig: Rig) -> None:
         self.flush_wrench()
         self.assembler.set_rig(rig, first=not self._rig_seen)
+        self.stops.rig = rig
         self._rig_seen = True
         self.campaign.rig = rig
 
@@ -102,6 +112,7 @@ class LiveAnalysis:
         self.flush_wrench()
         self.samples_in += int(np.size(t_ns))
         self.assembler.add_wrench(t_ns, w)
+        self.stops.add_samples(t_ns, w)
 
     def flush_wrench(self) -> None:
         if not self._pending:
@@ -113,21 +124,32 @@ class LiveAnalysis:
             if self.corrupt_records <= 5:
                 self.notes.append(f'/ft/wrench: corrupt record skipped ({exc})')
         self.samples_in += int(t.size)
+        self.stops.add_samples(t, w)
         self.assembler.add_wrench(t, w, owned=True)
 
     def add_wingbeat(self, t_ns: int, index: int) -> None:
         self.assembler.add_wingbeat(t_ns, index)
+        self.stops.add_mark(t_ns)
 
     def add_tunnel(self, t_ns: int, wind_speed_mps: float, air_density_kgpm3: float,
                    wind_speed_source: str = '') -> None:
         """One /tunnel/state; ``wind_speed_source`` as flap-analyze reads it (setpoint flags)."""
         self.assembler.add_tunnel(t_ns, wind_speed_mps, air_density_kgpm3, wind_speed_source)
         self._latest_tunnel_ns = max(self._latest_tunnel_ns, int(t_ns))
+        self.stops.add_tunnel(wind_speed_mps, air_density_kgpm3)
 
-    def add_event(self, t_ns: int, event: int, sweep_id: str, spec: Any, wall_s: float) -> None:
-        """One TrialEvent; raises ValueError (from the assembler) for an unknown event code."""
+    def add_event(self, t_ns: int, event: int, sweep_id: str, spec: Any, wall_s: float,
+                  end_reason: str = '', end_wingbeats: int = 0) -> None:
+        """One TrialEvent: its spec (the message's: a START's carries its stopping rule) and an
+        END's ``end_reason``/``end_wingbeats`` (a stopped window averages its whole wingbeats,
+        ``trialspec.reduced_spec``); raises ValueError for an unknown event code or a bad spec."""
         self.flush_wrench()
-        self.assembler.add_event(t_ns, event, sweep_id, spec)
+        reduced = reduced_spec(spec, event, end_reason, end_wingbeats)
+        self.assembler.add_event(t_ns, event, sweep_id, reduced)
+        if event == START:
+            self.stops.start(t_ns, sweep_id, spec)
+        elif event in (END, ABORT):
+            self.stops.end(sweep_id, reduced.trial_id)
         if event == END:
             self._ends.append((int(t_ns), float(wall_s)))
 
@@ -139,7 +161,9 @@ class LiveAnalysis:
     def poll(self, wall_s: float) -> LiveUpdate:
         """Reduce the windows that are complete; refit and return the slope sets that changed."""
         self.flush_wrench()
-        update = LiveUpdate()
+        update = LiveUpdate(stops=self.stops.poll())
+        self.notes.extend(self.stops.notes)
+        self.stops.notes.clear()
         if not self._settled(wall_s):
             return update
         windows = self.assembler.pop_complete()

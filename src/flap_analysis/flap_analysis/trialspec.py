@@ -44,3 +44,25 @@ def to_spec(obj: Any) -> TrialSpec:
         return TrialSpec(**{k: casts[k](v) for k, v in values.items()})
     except (TypeError, ValueError) as exc:
         raise ValueError(f'trial spec {values.get("trial_id", "?")!r}: bad field value: {exc}') from exc
+
+
+
+STOPPED_PREFIX = 'stopped'
+END_EVENT = 1
+
+
+def reduced_spec(spec: Any, event: int, end_reason: str = '', end_wingbeats: int = 0) -> TrialSpec:
+    """The spec a TrialEvent's window is reduced with. An END whose ``end_reason`` says its
+    stopping rule ended it (issue 27: 'stopped: ...') holds ``end_wingbeats`` whole wingbeats,
+    and those are averaged instead of the planned ``n_wingbeats`` (the reduction averages whole
+    wingbeats, whatever their number); any other event keeps its spec (older bags included)."""
+    spec = to_spec(spec)
+    n = int(end_wingbeats or 0)
+    if int(event) == END_EVENT and n > 0 and str(end_reason or '').startswith(STOPPED_PREFIX):
+        spec = dataclasses.replace(spec, n_wingbeats=n)
+    return spec
+
+
+def event_spec(msg: Any) -> TrialSpec:
+    """``reduced_spec`` of a TrialEvent message (one without the END fields: its own spec)."""
+    return reduced_spec(msg.spec, int(msg.event), getattr(msg, 'end_reason', ''), getattr(msg, 'end_wingbeats', 0))

@@ -35,6 +35,7 @@ RIG_DESCRIPTION = '/rig/description'
 ANALYSIS_TRIAL_RESULT = '/analysis/trial_result'
 ANALYSIS_STABILITY = '/analysis/stability'
 ANALYSIS_STABILITY_TABLE = '/analysis/stability_table'   # latched: the full table
+ANALYSIS_WINDOW_STOP = '/analysis/window_stop'   # flap_msgs/WindowStop: a window's answer is known (issue 27)
 DIAGNOSTICS = '/diagnostics'
 # the rig model (flap_common.rig_model): URDF, TF and joint states as ROS tools expect them
 ROBOT_DESCRIPTION = '/robot_description'    # std_msgs/String, latched

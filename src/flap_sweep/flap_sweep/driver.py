@@ -38,7 +38,8 @@ class Shell(Protocol):
     """What the driver asks of the node around it."""
     log: Any                                               # .debug .info .warn .error
 
-    def publish_event(self, kind: str, spec, stamp_ns: int) -> None: ...   # 'START' | 'END' | 'ABORT'
+    def publish_event(self, kind: str, spec, stamp_ns: int,
+                      window: Optional[Window] = None) -> None: ...   # 'START' | 'END' | 'ABORT'
     def publish_drift(self, run: SweepRun, completed: sm.TrialCompleted) -> None: ...
     def publish_status(self, run: SweepRun) -> None: ...
     def finished(self, run: SweepRun, result: sm.Finished) -> None: ...
@@ -59,10 +60,10 @@ class Driver:
         self.window_opened_s = self.port.view.now()
         if self.run is not None:
             self.run.started_windows.add(window.spec.trial_id)
-        self.shell.publish_event('START', window.spec, window.start_ns)
+        self.shell.publish_event('START', window.spec, window.start_ns, window)
 
     def close_window(self, window: Window) -> None:
-        self.shell.publish_event('END', window.spec, window.end_ns)
+        self.shell.publish_event('END', window.spec, window.end_ns, window)
         self.window = None
 
     def abort_open_window(self) -> None:

@@ -25,7 +25,7 @@ from flap_common.codes import WingMode
 from flap_sweep import steps as st
 from flap_sweep.drift import OffsetCapture
 from flap_sweep.rig_view import MOTOR, TARE_OFFSETS, TUNNEL, RigView
-from flap_sweep.window import Window
+from flap_sweep.window import Window, WindowRule
 
 Gen = Generator[None, None, Any]
 
@@ -67,6 +67,7 @@ class StepPort(Protocol):
     def current_sweep_id(self) -> str: ...
     def request_rig_change(self, what: str) -> None: ...
     def rig_change_confirmed(self) -> bool: ...
+    def stop_rule(self, spec) -> Optional[WindowRule]: ...   # the plan's stopping rule of a trial
 
 
 class StepError(RuntimeError):
@@ -237,11 +238,24 @@ def set_rig(p: StepPort, step: st.SetRig) -> Gen:
 
 def record(p: StepPort, spec) -> Gen:
     """Open the window now (START), close it when the wingbeats / duration are in (END), then
-    check its data is whole: samples throughout, and the recorder holding START to END."""
+    check its data is whole: samples throughout, and the recorder holding START to END.
+
+    With a stopping rule (``p.stop_rule``) the window closes after the wingbeat at which the
+    live analysis says the answer is known (/analysis/window_stop for this trial, n >=
+    min_wingbeats), at the rule's max_wingbeats at the latest; END and the facts say why."""
     v = p.view
-    window = Window(spec, v.now_ns())
+    rule = p.stop_rule(spec)
+    key = (p.current_sweep_id(), spec.trial_id)
+    v.window_stops.pop(key, None)          # a stop left from an earlier attempt of this trial
+    window = Window(spec, v.now_ns(), rule)
     p.open_window(window)
     while not window.closed(v.now_ns()):
+        stop = v.window_stops.pop(key, None) if rule is not None else None
+        if stop is not None:
+            refused = window.stop_at(stop.stamp_ns, stop.n_wingbeats, stop.describe())
+            if refused and window.end_ns is None:
+                p.warn(f'trial {spec.trial_id}: /analysis/window_stop ignored ({refused}); the '
+                       'window goes on to its count')
         yield
     p.close_window(window)
     stamps = window.stamps
@@ -249,6 +263,7 @@ def record(p: StepPort, spec) -> Gen:
     facts = {'start_ns': window.start_ns, 'end_ns': window.end_ns,
              'air_density_kgpm3': float(tunnel.air_density_kgpm3) if tunnel is not None else None,
              'n_complete_wingbeats': window.n_complete_wingbeats,
+             'end_reason': window.end_reason or ('duration' if spec.gliding else 'count'),
              'mean_period_s': ((stamps[-1] - stamps[0]) / 1e9 / (len(stamps) - 1)) if len(stamps) > 1 else None}
     facts.update((yield from verify_window(p, window)))
     return facts

@@ -7,8 +7,9 @@ steady clock in seconds (``now``: ages, timeouts, settle times) and the stamp cl
 (``ManualClock``): no rclpy, no sleeps.
 
 Beside the latest messages it holds what is accumulated from them: the /ft/status sample
-counters (``counter``), the wind-on offset captures fed by /ft/wrench_block (``offset_captures``)
-and the windows the recorder confirmed on /recorder/trials (``recorder_closed``).
+counters (``counter``), the wind-on offset captures fed by /ft/wrench_block (``offset_captures``),
+the windows the recorder confirmed on /recorder/trials (``recorder_closed``) and the live
+analysis's "answer known" per window on /analysis/window_stop (``window_stops``, issue 27).
 """
 from __future__ import annotations
 
@@ -31,6 +32,27 @@ class TareOffsets:
     """The DAQ's tare offsets (Fx, Fy, Fz, Tx, Ty, Tz) and their stamp [ns]."""
     values: tuple[float, ...]
     stamp_ns: Optional[int]
+
+
+@dataclass(frozen=True)
+class WindowStop:
+    """/analysis/window_stop: the answer of (sweep_id, trial_id) is known after ``n_wingbeats``
+    whole wingbeats, the last completed by the mark ``stamp_ns``."""
+    sweep_id: str
+    trial_id: str
+    stamp_ns: int
+    n_wingbeats: int
+    reason: str                 # 'se_target' | 'max_wingbeats'
+    se: float
+    se_target: float
+    unit: str                   # 'cm_le' | 'N m'
+
+    def describe(self) -> str:
+        """Why the window ends, for END and the journal."""
+        if self.reason == 'se_target':
+            what = 'se_cm' if self.unit == 'cm_le' else 'se_moment_nm'
+            return f'{what} {self.se:.3g} <= {self.se_target:.3g} after {self.n_wingbeats} wingbeats'
+        return f'{self.reason} after {self.n_wingbeats} wingbeats (se {self.se:.3g} {self.unit})'
 
 
 class ManualClock:
@@ -59,6 +81,7 @@ class RigView:
     offset_captures: list = field(default_factory=list)
     recorder_closed: set = field(default_factory=set)    # (sweep_id, trial_id, END stamp ns)
     recorder_held: set = field(default_factory=set)      # the same, held while the recorder restarts
+    window_stops: dict = field(default_factory=dict)     # (sweep_id, trial_id) -> WindowStop
     _latest: dict = field(default_factory=dict)          # topic -> (message, arrival time [s])
 
     def now(self) -> float:

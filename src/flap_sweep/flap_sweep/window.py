@@ -5,10 +5,16 @@ START opens the window at ``start_ns``. A flapping window closes ``margin`` afte
 stamps all lie inside [START, END] (the contract in DESIGN.md; flap_common.window holds the one
 rule, a closed window). A gliding window closes
 ``duration_s`` after START.
+
+A window with a stopping rule (``WindowRule``, from the plan's ``stop``; issue 27) closes
+earlier: when the live analysis says the answer is known after n >= min_wingbeats whole
+wingbeats (``stop_at``: END ``margin`` after the mark that completes the n-th wingbeat), and at
+``max_wingbeats`` at the latest. ``end_reason`` and ``end_wingbeats`` say why and after how many.
 """
 from __future__ import annotations
 
-from typing import Optional
+from dataclasses import dataclass
+from typing import Any, Optional
 
 from flap_common.timeutil import NS
 from flap_common.window import wingbeats_needed, window_margin_s
@@ -16,14 +22,36 @@ from flap_common.window import wingbeats_needed, window_margin_s
 from flap_sweep.trials import TrialSpec
 
 
+@dataclass(frozen=True)
+class WindowRule:
+    """The stopping rule of one window, as START carries it (TrialSpec.stop_*; 0 = no target)."""
+    se_cm: float
+    se_moment_nm: float
+    min_wingbeats: int
+    max_wingbeats: int          # capped at the spec's n_wingbeats
+
+    @classmethod
+    def for_spec(cls, rule: Any, spec: TrialSpec) -> Optional['WindowRule']:
+        """The plan's StopRule (flap_sweep.plan.StopRule or None) applied to ``spec``: None when
+        there is none, the trial glides, or its count leaves nothing to stop early."""
+        if rule is None or spec.gliding or spec.n_wingbeats <= rule.min_wingbeats:
+            return None
+        return cls(float(rule.se_cm or 0.0), float(rule.se_moment_nm or 0.0), int(rule.min_wingbeats),
+                   int(min(rule.max_wingbeats, spec.n_wingbeats)))
+
+
 class Window:
     """Counts wingbeats inside an open window and says when (and at which stamp) it closes."""
 
-    def __init__(self, spec: TrialSpec, start_ns: int) -> None:
+    def __init__(self, spec: TrialSpec, start_ns: int, rule: Optional[WindowRule] = None) -> None:
         self.spec = spec
         self.start_ns = int(start_ns)
+        self.rule = None if spec.gliding else rule
         self.stamps: list[int] = []
         self._end_ns: Optional[int] = None
+        self.end_reason = ''          # '' = ran its count; 'stopped: ...' (issue 27)
+        self.end_wingbeats = 0        # whole wingbeats of a stopped window
+        self._count = spec.n_wingbeats if self.rule is None else self.rule.max_wingbeats
         if spec.gliding:
             self._end_ns = self.start_ns + int(round(spec.duration_s * NS))
 
@@ -36,8 +64,35 @@ class Window:
         if self.stamps and stamp_ns <= self.stamps[-1]:
             return
         self.stamps.append(stamp_ns)
-        if len(self.stamps) == wingbeats_needed(self.spec.n_wingbeats):
-            self._end_ns = stamp_ns + int(round(window_margin_s(self.spec.frequency_hz) * NS))
+        if len(self.stamps) == wingbeats_needed(self._count):
+            self._end_ns = self._after(stamp_ns)
+            if self._count < self.spec.n_wingbeats:
+                self.end_reason = f'stopped: max_wingbeats {self._count} reached'
+                self.end_wingbeats = self._count
+
+    def _after(self, stamp_ns: int) -> int:
+        return stamp_ns + int(round(window_margin_s(self.spec.frequency_hz) * NS))
+
+    def stop_at(self, stamp_ns: int, n_wingbeats: int, why: str) -> str:
+        """The live analysis says the answer is known after ``n_wingbeats`` whole wingbeats,
+        the last one completed by the mark ``stamp_ns``: close the window there. Returns '' when
+        done, else why not (no rule, already closing, before START, fewer than min_wingbeats)."""
+        stamp_ns, n = int(stamp_ns), int(n_wingbeats)
+        if self.rule is None:
+            return 'the window has no stopping rule'
+        if self._end_ns is not None:
+            return 'the window is already closing'
+        if stamp_ns <= self.start_ns:
+            return f'the stop is stamped {stamp_ns} ns, not after START ({self.start_ns} ns)'
+        if n < self.rule.min_wingbeats:
+            return f'{n} wingbeats is fewer than min_wingbeats {self.rule.min_wingbeats}'
+        if n > self._count:
+            return f'{n} wingbeats is more than the window\'s {self._count}'
+        self._end_ns = self._after(stamp_ns)
+        self.stamps = [s for s in self.stamps if s <= stamp_ns]
+        self.end_reason = f'stopped: {why}'
+        self.end_wingbeats = n
+        return ''
 
     @property
     def end_ns(self) -> Optional[int]:
@@ -50,7 +105,7 @@ class Window:
 
     @property
     def n_complete_wingbeats(self) -> int:
-        return max(0, len(self.stamps) - 1)
+        return self.end_wingbeats or max(0, len(self.stamps) - 1)
 
     def last_activity_ns(self) -> int:
         """Stamp of the latest wingbeat (or START): lets the driver notice stopped wingbeats."""

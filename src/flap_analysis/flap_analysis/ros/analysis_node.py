@@ -7,7 +7,10 @@ END has arrived and its data is complete, with the offline analyzer's code (Live
 publishes /analysis/trial_result per trial and /analysis/stability for every set that changed
 (only those: nothing is re-sent periodically). The full table is latched on
 /analysis/stability_table (StabilityTable), re-published when something changed and at most
-every ``table_period_s``, so a monitor that joins late gets every set at once. A node that fell
+every ``table_period_s``, so a monitor that joins late gets every set at once. A window whose
+START carries a stopping rule (issue 27) is followed wingbeat by wingbeat: at the first whole
+wingbeat where its answer is known the node publishes /analysis/window_stop (WindowStop), which
+the sweep ends the window on. A node that fell
 further behind than the block writer's history loses the oldest blocks: the jump in their device
 index is logged with the exact count and counted on /diagnostics (``samples_lost``).
 Spun by the EventsExecutor (the SingleThreadedExecutor cannot keep up with 9 kHz here).
@@ -18,7 +21,7 @@ import math
 import time
 
 from flap_msgs.msg import (RigDescription, StabilitySlope, StabilityTable, TrialEvent, TrialResult, TunnelState,
-                           Wingbeat, WrenchBlock)
+                           WindowStop, Wingbeat, WrenchBlock)
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
@@ -33,6 +36,7 @@ from flap_common.ros.diagnostics import DiagnosticsPublisher
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
 
 from flap_analysis.live_analysis import LiveAnalysis, set_key
+from flap_analysis.live_stops import Stop
 from flap_analysis.analysis_health import AnalysisLimits, AnalysisTracker, assess
 from flap_analysis.records import SlopeRow, TrialRow
 from flap_analysis.wrench_input import block_arrays
@@ -66,6 +70,14 @@ def stability_msg(row: SlopeRow, stamp_ns: int) -> StabilitySlope:
     msg.qsbe_full_per_rad, msg.qsbe_reduced_per_rad = row.qsbe_full_per_rad, row.qsbe_reduced_per_rad
     msg.x_ac_chord, msg.deviation_se = row.x_ac_chord, row.deviation_se
     msg.body_subtracted, msg.se_target_met = bool(row.body_subtracted), bool(row.se_target_met)
+    return msg
+
+
+def window_stop_msg(stop: Stop) -> WindowStop:
+    msg = WindowStop(sweep_id=stop.sweep_id, trial_id=stop.trial_id, n_wingbeats=int(stop.n_wingbeats),
+                     mean=float(stop.mean), se=float(stop.se), se_target=float(stop.se_target),
+                     unit=stop.unit, reason=stop.reason)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_sec_nanosec(stop.stamp_ns)
     return msg
 
 
@@ -111,6 +123,7 @@ class AnalysisNode(Node):
         self.pub_trial = self.create_publisher(TrialResult, topics.relative(topics.ANALYSIS_TRIAL_RESULT), qos.EVENTS)
         self.pub_slope = self.create_publisher(StabilitySlope, topics.relative(topics.ANALYSIS_STABILITY), qos.EVENTS)
         self.pub_table = self.create_publisher(StabilityTable, topics.relative(topics.ANALYSIS_STABILITY_TABLE), qos.LATCHED)
+        self.pub_stop = self.create_publisher(WindowStop, topics.relative(topics.ANALYSIS_WINDOW_STOP), qos.EVENTS)
         self._stamp_of: dict = {}            # set key -> stamp of its last /analysis/stability message
         self._table_dirty = False
         self._table_sent = -math.inf
@@ -156,7 +169,7 @@ class AnalysisNode(Node):
     def _on_event(self, msg: TrialEvent) -> None:
         try:
             self.live.add_event(stamp_to_ns(msg.header.stamp), int(msg.event), msg.sweep_id, msg.spec,
-                                time.monotonic())
+                                time.monotonic(), msg.end_reason, int(msg.end_wingbeats))
             self.health.on_event(int(msg.event), msg.sweep_id, msg.spec.trial_id, stamp_to_ns(msg.header.stamp))
         except ValueError as exc:
             self.get_logger().error(f'/sweep/events: {exc}; event ignored')
@@ -170,6 +183,10 @@ class AnalysisNode(Node):
     # ----- outputs ------------------------------------------------------------------------
     def _poll(self) -> None:
         update = self.live.poll(time.monotonic())
+        for stop in update.stops:
+            self.pub_stop.publish(window_stop_msg(stop))
+            self.get_logger().info(f'trial {stop.trial_id}: answer known after {stop.n_wingbeats} wingbeats '
+                                   f'({stop.reason}: se {stop.se:.3g} {stop.unit}, target {stop.se_target:.3g})')
         now = self.get_clock().now().nanoseconds
         for row, window in update.trials:
             self.pub_trial.publish(trial_result_msg(row, window, window.end_ns))

@@ -33,7 +33,7 @@ from typing import Optional
 
 from flap_msgs.action import RunSweep
 from flap_msgs.msg import (DaqStatus, DriftOffsets, RigDescription, StabilitySlope, SweepStatus, TrialEvent,
-                           TrialSpec as TrialSpecMsg, TunnelState, WingState, Wingbeat, WrenchBlock)
+                           TrialSpec as TrialSpecMsg, TunnelState, WindowStop, WingState, Wingbeat, WrenchBlock)
 from flap_msgs.srv import SetPitch, SetWindSpeed, SetWingbeat
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.srv import SetParameters
@@ -66,6 +66,7 @@ from flap_sweep.phases import Phase
 from flap_sweep.plan import PlanError, parse_plan_text
 from flap_sweep.recorder_identity import ForgedConfirmation, RecorderIdentity
 from flap_sweep.rig_view import RigView
+from flap_sweep.window import Window, WindowRule
 from flap_sweep.ros.rig_steps import RosRequests, StepConfig
 from flap_sweep.trials import TrialSpec, expand
 
@@ -80,13 +81,17 @@ WATCHED_NODES = ((topics.FT_STATUS, 'daq_node'), (topics.MOTOR_STATE, 'motor_nod
                  (topics.TUNNEL_STATE, 'tunnel_node'))
 
 
-def spec_to_msg(spec: Optional[TrialSpec]) -> TrialSpecMsg:
+def spec_to_msg(spec: Optional[TrialSpec], rule: Optional[WindowRule] = None) -> TrialSpecMsg:
     if spec is None:
         return TrialSpecMsg()
-    return TrialSpecMsg(trial_id=spec.trial_id, body_config=spec.body_config,
-                        wings_attached=spec.wings_attached, wind_speed_mps=float(spec.wind_speed_mps),
-                        frequency_hz=float(spec.frequency_hz), pitch_rad=float(spec.pitch_rad),
-                        n_wingbeats=int(spec.n_wingbeats), duration_s=float(spec.duration_s))
+    msg = TrialSpecMsg(trial_id=spec.trial_id, body_config=spec.body_config,
+                       wings_attached=spec.wings_attached, wind_speed_mps=float(spec.wind_speed_mps),
+                       frequency_hz=float(spec.frequency_hz), pitch_rad=float(spec.pitch_rad),
+                       n_wingbeats=int(spec.n_wingbeats), duration_s=float(spec.duration_s))
+    if rule is not None:
+        msg.stop_se_cm, msg.stop_se_moment_nm = float(rule.se_cm), float(rule.se_moment_nm)
+        msg.stop_min_wingbeats, msg.stop_max_wingbeats = int(rule.min_wingbeats), int(rule.max_wingbeats)
+    return msg
 
 
 class _Run(SweepRun):
@@ -117,6 +122,11 @@ class _Port:
         self.recorder_expected, self.current_sweep_id = node.recorder_expected, node.current_sweep_id
         self.request_rig_change, self.rig_change_confirmed = node.request_rig_change, node.rig_change_confirmed
         self.warn = node.get_logger().warning
+        self._node = node
+
+    def stop_rule(self, spec: TrialSpec) -> Optional[WindowRule]:
+        r = self._node.run
+        return WindowRule.for_spec(r.plan.stop_rule_for(spec), spec) if r is not None else None
 
 
 class SweepNode(Node):
@@ -200,6 +210,8 @@ class SweepNode(Node):
         self.inbox.subscribe(Wingbeat, topics.relative(topics.MOTOR_WINGBEAT), self._on_wingbeat, qos.EVENTS)
         self.inbox.subscribe(WrenchBlock, topics.relative(topics.FT_BLOCK), self._on_block, qos.blocks(10.0))
         self.inbox.subscribe(StabilitySlope, topics.relative(topics.ANALYSIS_STABILITY), self._on_stability, qos.EVENTS)
+        self.inbox.subscribe(WindowStop, topics.relative(topics.ANALYSIS_WINDOW_STOP), self._on_window_stop,
+                             qos.EVENTS)
         self.recorder_disk = None       # disk_space.DiskReport from the recorder
         self.inbox.subscribe(DiagnosticStatus, topics.relative(topics.RECORDER_DISK), self._on_recorder_disk,
                              QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -298,6 +310,15 @@ class SweepNode(Node):
         if window is not None:
             self.view.put(rig_view.WINGBEAT, msg)
             window.add_wingbeat(stamp_to_ns(msg.header.stamp))
+
+    def _on_window_stop(self, msg: WindowStop) -> None:
+        """The live analysis knows the answer of a window: the RECORD step ends it there."""
+        window = self.driver.window
+        if window is None or window.spec.trial_id != msg.trial_id or msg.sweep_id != self.current_sweep_id():
+            return
+        self.view.window_stops[(msg.sweep_id, msg.trial_id)] = rig_view.WindowStop(
+            msg.sweep_id, msg.trial_id, stamp_to_ns(msg.header.stamp), int(msg.n_wingbeats), msg.reason,
+            float(msg.se), float(msg.se_target), msg.unit)
 
     def _on_recorder_trial(self, msg: TrialEvent) -> None:
         # only the recorder identified on the graph confirms (a forged confirmation is refused)
@@ -557,8 +578,8 @@ class SweepNode(Node):
                 self._stop_for(r, r.journal.error)
             self.driver.tick(r.goal_handle.is_cancel_requested)
 
-    def publish_event(self, kind: str, spec: TrialSpec, stamp_ns: int) -> None:
-        self._publish_event(EVENT_KINDS[kind], spec, stamp_ns)
+    def publish_event(self, kind: str, spec: TrialSpec, stamp_ns: int, window: Optional[Window] = None) -> None:
+        self._publish_event(EVENT_KINDS[kind], spec, stamp_ns, window)
 
     def publish_drift(self, r: _Run, e: sm.TrialCompleted) -> None:
         self._publish_drift(r, e)
@@ -582,8 +603,11 @@ class SweepNode(Node):
             pub.publish(msg)
         self._diag_gap.beat(time.monotonic())
 
-    def _publish_event(self, kind: int, spec: TrialSpec, stamp_ns: int) -> None:
-        msg = TrialEvent(event=kind, sweep_id=self.run.sweep_id if self.run else '', spec=spec_to_msg(spec))
+    def _publish_event(self, kind: int, spec: TrialSpec, stamp_ns: int, window: Optional[Window] = None) -> None:
+        rule = window.rule if window is not None else None
+        msg = TrialEvent(event=kind, sweep_id=self.run.sweep_id if self.run else '', spec=spec_to_msg(spec, rule))
+        if kind == TrialEvent.END and window is not None and window.end_reason:
+            msg.end_reason, msg.end_wingbeats = window.end_reason, int(window.end_wingbeats)
         msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_sec_nanosec(stamp_ns)
         msg.header.frame_id = topics.FT_FRAME
         self.pub_events.publish(msg)
