@@ -5,6 +5,8 @@ import dataclasses
 from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
+from flap_common.window import stopped_wingbeats
+
 
 @dataclass(frozen=True)
 class TrialSpec:
@@ -47,7 +49,6 @@ def to_spec(obj: Any) -> TrialSpec:
 
 
 
-STOPPED_PREFIX = 'stopped'
 END_EVENT = 1
 
 
@@ -57,8 +58,8 @@ def reduced_spec(spec: Any, event: int, end_reason: str = '', end_wingbeats: int
     and those are averaged instead of the planned ``n_wingbeats`` (the reduction averages whole
     wingbeats, whatever their number); any other event keeps its spec (older bags included)."""
     spec = to_spec(spec)
-    n = int(end_wingbeats or 0)
-    if int(event) == END_EVENT and n > 0 and str(end_reason or '').startswith(STOPPED_PREFIX):
+    n = stopped_wingbeats(end_reason, end_wingbeats)
+    if int(event) == END_EVENT and n:
         spec = dataclasses.replace(spec, n_wingbeats=n)
     return spec
 

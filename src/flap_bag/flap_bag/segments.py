@@ -71,7 +71,7 @@ from rosbags.typesys.store import Typestore
 from flap_common.codes import TrialEventCode
 from flap_common.timeutil import NS, stamp_to_ns
 from flap_common.topics import FT_WRENCH, MOTOR_WINGBEAT, SWEEP_EVENTS
-from flap_common.window import count_in_window, wingbeats_needed
+from flap_common.window import count_in_window, stopped_wingbeats, wingbeats_needed
 from flap_bag import chunkcrc, rosbags_adapter
 from flap_bag import metadata as bag_metadata
 from flap_bag.durable import replace_durably
@@ -478,6 +478,9 @@ class SegmentedBag:
         elif (msg.event == TRIAL_END and watch is not None and watch.trial_id == msg.spec.trial_id
               and watch.sweep_id == msg.sweep_id):
             watch.end_ns, watch.event = stamp, bytes(data)
+            stopped = stopped_wingbeats(getattr(msg, 'end_reason', ''), getattr(msg, 'end_wingbeats', 0))
+            if stopped and watch.wingbeats_needed:     # a stopped window holds its n whole wingbeats
+                watch.wingbeats_needed = wingbeats_needed(stopped)
             self._ended.append(watch)
             self._sampling.append(watch)
         elif msg.event == TRIAL_ABORT:

@@ -39,3 +39,14 @@ def window_margin_s(frequency_hz: float) -> float:
     if frequency_hz <= 0:
         return 0.0
     return max(WINDOW_MARGIN_MIN_S, WINDOW_MARGIN_FRACTION / frequency_hz)
+
+
+STOPPED_PREFIX = 'stopped'     # TrialEvent.end_reason of a window its stopping rule ended (issue 27)
+
+
+def stopped_wingbeats(end_reason: str, end_wingbeats: int) -> int:
+    """Whole wingbeats of a window whose END says its stopping rule ended it (end_reason
+    'stopped: ...', end_wingbeats n > 0): those n are the window's, not the spec's n_wingbeats.
+    0 for any other END (it ran its count; a bag from before the fields existed)."""
+    n = int(end_wingbeats or 0)
+    return n if n > 0 and str(end_reason or '').startswith(STOPPED_PREFIX) else 0
