@@ -78,10 +78,11 @@ def test_a_bag_with_a_newer_trialspec_is_read_with_its_own_definition(tmp_path):
     T = newer.types
     s = trial[0].spec
     spec = T['flap_msgs/msg/TrialSpec'](s.trial_id, s.body_config, s.wings_attached, s.wind_speed_mps,
-                                        s.frequency_hz, s.pitch_rad, s.n_wingbeats, s.duration_s, 'hello')
+                                        s.frequency_hz, s.pitch_rad, s.n_wingbeats, s.duration_s, 0.0, 0.0, 0, 0,
+                                        'hello')
     for k, t_ns in ((0, 100 * 10 ** 9 + 300_000_000), (1, 101 * 10 ** 9 + 300_000_000)):
         hdr = T['std_msgs/msg/Header'](T['builtin_interfaces/msg/Time'](t_ns // 10 ** 9, t_ns % 10 ** 9), '')
-        msg = T['flap_msgs/msg/TrialEvent'](hdr, k, 'sw', spec)
+        msg = T['flap_msgs/msg/TrialEvent'](hdr, k, 'sw', spec, '', 0)
         w.write(conn, t_ns, bytes(newer.serialize_cdr(msg, 'flap_msgs/msg/TrialEvent')))
     w.close()
     reader = ContractReader([bag, ev])

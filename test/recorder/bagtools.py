@@ -31,9 +31,9 @@ def wrench_cdr(k: int, stamp_ns: int = 0) -> bytes:
 
 def event_cdr(event: int, trial_id: str, stamp_ns: int = 0) -> bytes:
     t = TS.types
-    spec = t['flap_msgs/msg/TrialSpec'](trial_id, 'full', True, 4.0, 2.0, 0.0, 180, 0.0)
+    spec = t['flap_msgs/msg/TrialSpec'](trial_id, 'full', True, 4.0, 2.0, 0.0, 180, 0.0, 0.0, 0.0, 0, 0)
     msg = t[EVENT](t['std_msgs/msg/Header'](_time(stamp_ns), ''),
-                   event, 'sweep', spec)
+                   event, 'sweep', spec, '', 0)
     return bytes(TS.serialize_cdr(msg, EVENT))
 
 

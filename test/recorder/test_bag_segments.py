@@ -326,11 +326,13 @@ def test_a_trial_is_confirmed_only_when_its_segment_holds_it_whole(tmp_path):
     assert f'sweep/whole@{end}' in meta and 'holed' not in meta
 
 
-def _flapping_event(event: int, trial_id: str, stamp_ns: int, n_wingbeats: int) -> bytes:
+def _flapping_event(event: int, trial_id: str, stamp_ns: int, n_wingbeats: int, end_reason: str = '',
+                    end_wingbeats: int = 0) -> bytes:
     t = TS.types
-    spec = t['flap_msgs/msg/TrialSpec'](trial_id, 'full', True, 4.0, 4.0, 0.0, n_wingbeats, 0.0)
+    spec = t['flap_msgs/msg/TrialSpec'](trial_id, 'full', True, 4.0, 4.0, 0.0, n_wingbeats, 0.0, 0.0, 0.0, 0, 0)
     msg = t['flap_msgs/msg/TrialEvent'](t['std_msgs/msg/Header'](
-        t['builtin_interfaces/msg/Time'](stamp_ns // 10**9, stamp_ns % 10**9), ''), event, 'sweep', spec)
+        t['builtin_interfaces/msg/Time'](stamp_ns // 10**9, stamp_ns % 10**9), ''), event, 'sweep', spec,
+        end_reason, end_wingbeats)
     return bytes(TS.serialize_cdr(msg, 'flap_msgs/msg/TrialEvent'))
 
 
@@ -432,3 +434,25 @@ def test_a_start_event_received_after_samples_stamped_past_it_still_makes_a_whol
     k = stream(bag, clock, k, RATE // 2)
     bag.close()
     assert [t.trial_id for t in got] == ['late-start']
+
+
+def test_a_stopped_window_is_whole_with_its_own_wingbeats(tmp_path):
+    """A window its stopping rule ended (END end_reason 'stopped: ...', end_wingbeats 3 of the
+    spec's 40; issue 27) is whole once its 3 + 1 stamps are in, not waiting for 41."""
+    clock = FakeClock()
+    got = []
+    bag = make_bag(tmp_path / 'run', clock, roll_delay_s=0.2, roll_timeout_s=3.0, on_trial_closed=got.append)
+    bag.register('/motor/wingbeat', 'flap_msgs/msg/Wingbeat')
+    bag.open()
+    k = stream(bag, clock, 0, RATE // 2)
+    start = clock.t
+    bag.write('/sweep/events', _flapping_event(0, 'stopped', start, 40))
+    for i in range(4):                                              # 4 stamps at 4 Hz inside
+        k = stream(bag, clock, k, RATE // 4)
+        bag.write('/motor/wingbeat', _wingbeat_cdr(i, clock.t - DT))
+    end = clock.t
+    bag.write('/sweep/events', _flapping_event(1, 'stopped', end, 40, 'stopped: se_cm 0.001 <= 0.002', 3))
+    k = stream(bag, clock, k, RATE // 2)                            # samples past END + 0.2 s
+    assert bag.segment_count == 1, 'a stopped window waited for its planned wingbeats'
+    bag.close()
+    assert [(t.trial_id, t.start_ns, t.end_ns) for t in got] == [('stopped', start, end)]

@@ -119,14 +119,21 @@ class ContractBagWriter:
         self._write(topics.TUNNEL_STATE, msg, t_ns, log_ns)
 
     def event(self, t_ns: int, event: int, sweep_id: str, spec: Any,
-              log_ns: Optional[int] = None) -> None:
+              log_ns: Optional[int] = None, end_reason: str = '', end_wingbeats: int = 0) -> None:
+        """One /sweep/events record; a stopping rule's fields (stop_*) are taken from ``spec``
+        when it has them, ``end_reason``/``end_wingbeats`` from the arguments (issue 27)."""
         s = to_spec(spec)
         S = self.store.types['flap_msgs/msg/TrialSpec']
+        rule = {k: getattr(spec, k) for k in ('stop_se_cm', 'stop_se_moment_nm', 'stop_min_wingbeats',
+                                              'stop_max_wingbeats') if hasattr(spec, k)}
         spec_msg = S(trial_id=s.trial_id, body_config=s.body_config, wings_attached=s.wings_attached,
                      wind_speed_mps=s.wind_speed_mps, frequency_hz=s.frequency_hz,
-                     pitch_rad=s.pitch_rad, n_wingbeats=s.n_wingbeats, duration_s=s.duration_s)
+                     pitch_rad=s.pitch_rad, n_wingbeats=s.n_wingbeats, duration_s=s.duration_s,
+                     **{**dict(stop_se_cm=0.0, stop_se_moment_nm=0.0, stop_min_wingbeats=0,
+                               stop_max_wingbeats=0), **rule})
         msg = self.store.types[EVENT_T](header=self._header(t_ns), event=int(event),
-                                        sweep_id=str(sweep_id), spec=spec_msg)
+                                        sweep_id=str(sweep_id), spec=spec_msg, end_reason=str(end_reason),
+                                        end_wingbeats=int(end_wingbeats))
         self._write(topics.SWEEP_EVENTS, msg, t_ns, log_ns)
 
     def rig(self, t_ns: int, rig: Rig, log_ns: Optional[int] = None) -> None:
