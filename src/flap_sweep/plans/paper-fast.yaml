@@ -38,8 +38,9 @@
 #                      ASSUMES the trial-to-trial scatter is at least the within-window SE at 180
 #                      wingbeats (more wingbeats then shrink what the slope does not suffer from).
 #                      CHECKED: flap-analyze's per-trial cm_le_std and n_wingbeats_used, and the
-#                      set residuals. NOT YET WIRED into the live nodes: a plan with `stop` runs
-#                      every window to its full count today (docs/tunnel-time.md).
+#                      set residuals. LIVE: analysis_node publishes /analysis/window_stop and
+#                      sweep_node ends the window there (it needs analysis_node running; without
+#                      it every window runs to max_wingbeats; docs/tunnel-time.md).
 #   settles            as the lab's (5 s after spin-up, 5 s after spin-down): they are the largest
 #                      motion cost left; the first night should measure them (docs/tunnel-time.md).
 name: paper-fast
