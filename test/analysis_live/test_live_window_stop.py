@@ -89,7 +89,7 @@ def test_the_stop_comes_at_the_first_wingbeat_whose_se_meets_the_target():
     s = stops[0]
     assert (s.sweep_id, s.trial_id, s.n_wingbeats, s.reason, s.unit) == ('s', 't1', n, 'se_target', 'cm_le')
     assert s.stamp_ns == FIRST_MARK + int(n * NS / F_HZ)
-    assert s.mean == np.float64(values[:n].mean()) or abs(s.mean - values[:n].mean()) < 1e-9
+    assert abs(s.mean - values[:n].mean()) < 1e-9
     assert abs(s.se - np.std(values[:n], ddof=1) / math.sqrt(n)) < 1e-9
 
 

@@ -89,22 +89,23 @@ def test_a_late_stop_still_ends_the_window_at_its_wingbeat():
     """The stop comes after more marks arrived (a slow analysis): END stays after its own mark,
     the window keeps exactly its n whole wingbeats."""
     node, world, state, events, _ = rig()
-    gen_stop_mark = 8
-    node_facts = None
+    stop_mark = 8
+    facts = None
     gen = rs.record(node, SPEC)
     for _ in range(100000):
         node.clock.advance(0.005)
         world()
         if len(state.marks) == 12 and ('s', 't1') not in node.view.window_stops and len(events) == 1:
-            node.view.window_stops[('s', 't1')] = WindowStop('s', 't1', state.marks[gen_stop_mark - 1], 7,
+            node.view.window_stops[('s', 't1')] = WindowStop('s', 't1', state.marks[stop_mark - 1], 7,
                                                              'se_target', 0.004, 0.01, 'cm_le')
         try:
             next(gen)
         except StopIteration as done:
-            node_facts = done.value
+            facts = done.value
             break
-    assert events[1][1] == state.marks[gen_stop_mark - 1] + int(0.1 / F_HZ * NS)
-    assert node_facts['n_complete_wingbeats'] == 7
+    assert events[1][1] == state.marks[stop_mark - 1] + int(0.1 / F_HZ * NS)
+    assert facts['n_complete_wingbeats'] == 7
+    assert facts['mean_period_s'] == pytest.approx(0.25)
 
 
 @pytest.mark.parametrize('case', ['below_min', 'no_rule', 'other_trial'])
