@@ -5,6 +5,8 @@ import dataclasses
 from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
+from flap_common.window import stopped_wingbeats
+
 
 @dataclass(frozen=True)
 class TrialSpec:
@@ -44,3 +46,24 @@ def to_spec(obj: Any) -> TrialSpec:
         return TrialSpec(**{k: casts[k](v) for k, v in values.items()})
     except (TypeError, ValueError) as exc:
         raise ValueError(f'trial spec {values.get("trial_id", "?")!r}: bad field value: {exc}') from exc
+
+
+
+END_EVENT = 1
+
+
+def reduced_spec(spec: Any, event: int, end_reason: str = '', end_wingbeats: int = 0) -> TrialSpec:
+    """The spec a TrialEvent's window is reduced with. An END whose ``end_reason`` says its
+    stopping rule ended it (issue 27: 'stopped: ...') holds ``end_wingbeats`` whole wingbeats,
+    and those are averaged instead of the planned ``n_wingbeats`` (the reduction averages whole
+    wingbeats, whatever their number); any other event keeps its spec (older bags included)."""
+    spec = to_spec(spec)
+    n = stopped_wingbeats(end_reason, end_wingbeats)
+    if int(event) == END_EVENT and n:
+        spec = dataclasses.replace(spec, n_wingbeats=n)
+    return spec
+
+
+def event_spec(msg: Any) -> TrialSpec:
+    """``reduced_spec`` of a TrialEvent message (one without the END fields: its own spec)."""
+    return reduced_spec(msg.spec, int(msg.event), getattr(msg, 'end_reason', ''), getattr(msg, 'end_wingbeats', 0))
