@@ -435,7 +435,7 @@ class RecorderNode(Node):
         gone = {}
         for topic, (source, _cls) in DRAIN_SOURCES.items():
             if source in latest:
-                n = self.count_publishers(self.resolve_topic_name(T.relative(topic)))
+                n = self.count_publishers(T.relative(topic))
                 gone[source] = gone.get(source, True) and n == 0
         return latest, gone
 
