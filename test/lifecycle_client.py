@@ -36,3 +36,18 @@ def latest_status(diags: list, name: str):
             if st.name == name:
                 return st
     return None
+
+
+def configure_fails(probe, node, name: str, diags: list, diag_name: str):
+    """A configure that must fail: refused, the process alive and unconfigured, the reason on
+    /diagnostics at ERROR. Returns that DiagnosticStatus for the caller's own checks."""
+    from rosproc import wait_for
+    assert not change_state(probe, name, 'configure')
+    assert node.alive(), 'a failed configure is not a crash: the node waits in unconfigured'
+    assert get_state(probe, name) == 'unconfigured'
+    wait_for(lambda: latest_status(diags, diag_name) is not None
+             and 'configure failed' in latest_status(diags, diag_name).message, 30,
+             'the configure error on /diagnostics')
+    st = latest_status(diags, diag_name)
+    assert st.level == b'\x02', st
+    return st

@@ -8,7 +8,7 @@ from flap_daq import rdt
 from flap_msgs.msg import WrenchBlock
 from std_srvs.srv import Trigger
 
-from lifecycle_client import change_state, get_state, latest_status
+from lifecycle_client import change_state, get_state, latest_status, configure_fails
 from rdt_emulator import RdtEmulator
 from rosproc import NodeProcess, Probe, wait_for
 
@@ -65,13 +65,8 @@ def test_netft_unreachable_box_fails_configure_and_stays_unconfigured():
     # the emulator is closed: nothing answers on its ports now
     with NodeProcess('flap_daq', 'daq_node', params) as node, Probe('daq_lc_bad') as probe:
         diags = probe.collect(DiagnosticArray, '/diagnostics', qos.STATE)
-        assert not change_state(probe, '/daq_node', 'configure')
-        assert node.alive() and get_state(probe, '/daq_node') == 'unconfigured'
-        wait_for(lambda: latest_status(diags, DIAG) is not None
-                 and 'configure failed' in latest_status(diags, DIAG).message, 30,
-                 'the configure error on /diagnostics')
-        st = latest_status(diags, DIAG)
-        assert st.level == b'\x02' and 'backend netft failed to start' in st.message
+        st = configure_fails(probe, node, '/daq_node', diags, DIAG)
+        assert 'backend netft failed to start' in st.message
 
 
 def test_sim_streams_only_while_active():

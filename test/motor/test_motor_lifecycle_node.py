@@ -10,7 +10,7 @@ from rcl_interfaces.srv import SetParameters
 from std_srvs.srv import Trigger
 
 from galil_emulator import GalilEmulator
-from lifecycle_client import change_state, get_state, latest_status
+from lifecycle_client import change_state, get_state, latest_status, configure_fails
 from rosproc import NodeProcess, Probe, wait_for
 
 DIAG = 'motor_node: wingbeat motor'
@@ -89,14 +89,8 @@ def test_galil_unreachable_fails_configure_and_stays_unconfigured():
               'galil.host': '127.0.0.1', 'galil.port': port, 'watchdog_timeout_s': 0.0}
     with NodeProcess('flap_motor', 'motor_node', params) as node, Probe('motor_lc_galil') as probe:
         diags = probe.collect(DiagnosticArray, '/diagnostics', qos.STATE)
-        assert not change_state(probe, '/motor_node', 'configure')
-        assert node.alive(), 'a failed configure is not a crash: the node waits in unconfigured'
-        assert get_state(probe, '/motor_node') == 'unconfigured'
-        wait_for(lambda: latest_status(diags, DIAG) is not None
-                 and 'configure failed' in latest_status(diags, DIAG).message, 30,
-                 'the configure error on /diagnostics')
-        st = latest_status(diags, DIAG)
-        assert st.level == b'\x02' and 'cannot start the Galil backend' in st.message and 'galil.host' in st.message
+        st = configure_fails(probe, node, '/motor_node', diags, DIAG)
+        assert 'cannot start the Galil backend' in st.message and 'galil.host' in st.message
         assert 'configure failed: motor_node: cannot start the Galil backend' in node.log()
         resp = flap(probe, 1.0)
         assert not resp.success and 'unconfigured' in resp.message

@@ -9,7 +9,7 @@ from flap_msgs.srv import SetWindSpeed
 from std_msgs.msg import Header
 
 from abb_emulator import AbbDriveEmulator, free_port
-from lifecycle_client import change_state, get_state, latest_status
+from lifecycle_client import change_state, get_state, latest_status, configure_fails
 from rosproc import NodeProcess, Probe, wait_for
 
 DIAG = 'tunnel_node: tunnel fan'
@@ -62,13 +62,8 @@ def test_abb_unreachable_drive_fails_configure_and_stays_unconfigured(tmp_path):
               'abb.port': free_port(), 'abb.calibration_file': str(table), 'autostart': False}
     with NodeProcess('flap_motor', 'tunnel_node', params) as node, Probe('tunnel_lc_abb') as probe:
         diags = probe.collect(DiagnosticArray, '/diagnostics', qos.STATE)
-        assert not change_state(probe, '/tunnel_node', 'configure')
-        assert node.alive() and get_state(probe, '/tunnel_node') == 'unconfigured'
-        wait_for(lambda: latest_status(diags, DIAG) is not None
-                 and 'configure failed' in latest_status(diags, DIAG).message, 30,
-                 'the configure error on /diagnostics')
-        st = latest_status(diags, DIAG)
-        assert st.level == b'\x02' and 'cannot connect' in st.message and 'abb.host' in st.message
+        st = configure_fails(probe, node, '/tunnel_node', diags, DIAG)
+        assert 'cannot connect' in st.message and 'abb.host' in st.message
         assert not wind(probe, 1.0).success
 
 
