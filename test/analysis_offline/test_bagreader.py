@@ -187,3 +187,17 @@ def test_a_bag_whose_wrench_lags_the_events_by_20_s(tmp_path, one_bag):
         assert lagged.keys() == prompt.keys()
         for tid, row in lagged.items():
             assert row.valid and row == prompt[tid], tid
+
+
+def test_a_bag_whose_wingbeats_were_written_10_s_after_the_samples(tmp_path, one_bag):
+    """A recorder stalled mid-window writes its backlog of /motor/wingbeat after the samples
+    (seen in the SIGSTOP fault test): the samples pass END + 2 s long before the window's
+    wingbeats are read, and the window must still wait for them."""
+    write_campaign(tmp_path / 'late', trials(), rate_hz=500, seed=5, wingbeat_lag_s=10.0)
+    prompt, _ = reduce_all([one_bag])
+    for fast in (True, False):
+        late, reader = reduce_all([tmp_path / 'late'], fast=fast)
+        assert reader.issues == []
+        assert late.keys() == prompt.keys()
+        for tid, row in late.items():
+            assert row.valid and row == prompt[tid], tid

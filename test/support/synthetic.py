@@ -57,11 +57,13 @@ def write_campaign(path: Union[str, Path], trials: Iterable[SyntheticTrial], rig
                    seed: int = 0, sweep_id: str = 'synthetic', storage: str = 'mcap',
                    write_rig: bool = True, topics_: Optional[list[str]] = None,
                    t0_s: float = 100.0, gap_s: float = 0.3, wrench_lag_s: float = 0.0,
-                   sensor_rpy_rad: Optional[tuple] = None) -> list[SyntheticTrial]:
+                   wingbeat_lag_s: float = 0.0, sensor_rpy_rad: Optional[tuple] = None) -> list[SyntheticTrial]:
     """Write all trials, one after another, to a new bag at ``path``; returns the trials.
 
     Bag (log) time is the stamp, except that /ft/wrench is logged ``wrench_lag_s`` after its
-    stamps, as a recorder starved of CPU receives it; messages are written in log-time order.
+    stamps, as a recorder starved of CPU receives it, and /motor/wingbeat ``wingbeat_lag_s`` after
+    theirs, as a recorder stalled mid-window (SIGSTOP) writes its backlog of wingbeats after the
+    samples; messages are written in log-time order.
     ``sensor_rpy_rad`` mounts the cell like that (F_s = R^T F_b) and, unless ``rig`` says
     otherwise, records it in /rig/description.
     """
@@ -75,6 +77,7 @@ def write_campaign(path: Union[str, Path], trials: Iterable[SyntheticTrial], rig
     dt = 1.0 / rate_hz
     wb_index = 0
     lag = int(wrench_lag_s * NS)
+    beat_lag = int(wingbeat_lag_s * NS)
     pending: list = []
     with ContractBagWriter(path, storage=storage, topics_=topics_) as bag:
         if write_rig:
@@ -130,7 +133,8 @@ def write_campaign(path: Union[str, Path], trials: Iterable[SyntheticTrial], rig
                 j = int(np.searchsorted(ts, tt, 'left'))
                 pending.append((int(ts[k]) + lag if j > k else tt, len(pending), 'wrench', (ts[k:j], w[k:j])))
                 k = j
-                pending.append((tt, len(pending), kind, (tt, extra, s, u, tr.air_density_kgpm3)))
+                pending.append((tt + (beat_lag if kind == 'beat' else 0), len(pending), kind,
+                                (tt, extra, s, u, tr.air_density_kgpm3)))
             pending.append((int(ts[k]) + lag if ts.size > k else seg_end, len(pending), 'wrench', (ts[k:], w[k:])))
             t = seg_end
             pending = _write_until(bag, pending, t, sweep_id, lag)
@@ -156,7 +160,7 @@ def _write_until(bag: ContractBagWriter, pending: list, until_ns: Optional[int],
         if kind == 'tunnel':
             bag.tunnel(tt, u, rho)
         elif kind == 'beat':
-            bag.wingbeat(tt, extra, 1.0 / spec.frequency_hz)
+            bag.wingbeat(tt, extra, 1.0 / spec.frequency_hz, log_ns=log_ns)
         else:
             bag.event(tt, {'start': START, 'end': END, 'abort': ABORT}[kind], sweep_id, spec)
     return [(item[0], k, item[2], item[3]) for k, item in enumerate(keep)]

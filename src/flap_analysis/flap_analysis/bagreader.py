@@ -35,6 +35,11 @@ from .wrench_input import block_stamps, decode_records
 REQUIRED_TOPICS = (topics.FT_WRENCH, topics.MOTOR_WINGBEAT, topics.TUNNEL_STATE, topics.SWEEP_EVENTS)
 BAG_SUFFIXES = ('.mcap', '.db3')
 CUT_NS = 250_000_000         # fast path: longest run of samples fed without the other topics
+# How far one topic's stamps may lead another's in a bag's log order: a recorder that was stalled
+# (SIGSTOP, CPU starvation) writes each topic's backlog in whatever order DDS hands it over, e.g.
+# 5 s of samples before the wingbeats of the same 5 s. The lossless block path keeps 30 s of
+# history (flap_common.ros.qos.BLOCK_HISTORY_S); twice that covers any stall a bag survives whole.
+STREAM_SKEW_S = 60.0
 
 
 @dataclass
@@ -126,8 +131,10 @@ class ContractReader:
         self.fast = fast                 # chunk-wise numpy path for indexed MCAP (mcapfast.py)
         self.on_progress = on_progress   # called with the messages read so far (parallel runs)
         # A bag holds everything: wait for the F/T stream however far it lags the events
-        # (grace off), and keep ``prebuffer_s`` of samples for a START logged late.
-        self.assembler = assembler or TrialAssembler(rig=rig, prebuffer_s=prebuffer_s, grace_s=None)
+        # (grace off), keep ``prebuffer_s`` of samples for a START logged late, and wait for
+        # wingbeats however far the samples lead them (STREAM_SKEW_S).
+        self.assembler = assembler or TrialAssembler(rig=rig, prebuffer_s=prebuffer_s, grace_s=None,
+                                                     wrench_grace_s=STREAM_SKEW_S)
         self.paths = expand_inputs(paths, self.issues)
         self.counts: dict[str, int] = {t: 0 for t in CONTRACT_TYPES}
         self.max_buffered = 0            # most samples held at once (assembler + pending batch)

@@ -11,7 +11,7 @@ from flap_common import topics
 from flap_common.rig import Rig
 
 from ..assembler import START, TrialAssembler
-from ..bagreader import BagIssue, ContractReader
+from ..bagreader import STREAM_SKEW_S, BagIssue, ContractReader
 from ..drift_correction import DriftCorrector, read_drift_records
 from ..records import TrialRow
 from ..reduction import reduce_trial
@@ -150,7 +150,7 @@ def reduce_unit(index: int, paths: Sequence[str], rig: Optional[Rig] = None, pre
         q = _QUEUE
         report = lambda i, done: q.put((i, done))  # noqa: E731
     cb = (lambda done: report(index, done)) if report is not None else None
-    asm = _EdgeAssembler(rig=rig, prebuffer_s=prebuffer_s, grace_s=None)
+    asm = _EdgeAssembler(rig=rig, prebuffer_s=prebuffer_s, grace_s=None, wrench_grace_s=STREAM_SKEW_S)
     reader = ContractReader(list(paths), rig=rig, progress=False, prebuffer_s=prebuffer_s, on_progress=cb,
                             assembler=asm, label=label, check_frame=label is None)
     if drift_records is not None:
