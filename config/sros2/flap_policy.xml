@@ -210,6 +210,7 @@
             <topic>sweep/status</topic>
             <topic>analysis/trial_result</topic>
             <topic>analysis/stability</topic>
+            <topic>analysis/window_stop</topic>
             <topic>diagnostics</topic>
             <topic>ft/wrench_block</topic>
             <topic>ft/analog</topic>

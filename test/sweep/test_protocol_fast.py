@@ -147,3 +147,18 @@ def test_shared_offsets_one_offset_serves_after_and_next_before():
             assert nxt['before_ns'] > prev['after_ns']                     # a fresh one after a move
     with pytest.raises(PlanError, match='wind_on'):
         parse_plan(dict(BASE, tare={'when': 'model', 'share_offsets': True}))
+
+
+def test_the_settle_after_spin_down_is_its_own_and_defaults_to_the_offset_time():
+    """settle.wings_s waits before the after-offsets; a plan without it keeps tare_s (the lab's)."""
+    def wings_settles(settle):
+        plan = parse_plan(dict(BASE, settle=settle))
+        rig, waits = st.UNKNOWN, set()
+        for spec in expand(plan):
+            steps, rig = st.trial_steps(plan, spec, rig)
+            waits |= {s.seconds for s in steps if isinstance(s, st.Settle) and s.what == 'wings'}
+        return waits
+    assert wings_settles({'tare_s': 5.0}) == {5.0}
+    assert wings_settles({'tare_s': 5.0, 'wings_s': 2.0}) == {2.0}
+    with pytest.raises(PlanError, match='wings_s'):
+        parse_plan(dict(BASE, settle={'wings_s': -1.0}))

@@ -32,7 +32,9 @@ TRIAL_COLUMNS = ('trial_id', 'body_config', 'wings_attached', 'wind_speed_mps', 
                  'cn_std', 'n_std', 'replicate', 'wind_speed_source', 'daq_backend', 'sensor_serial',
                  'cal_file', 'motor_backend', 'pitch_backend', 'fan_backend',
                  # appended by issue 22: the stroke's phase offset of wind-off flapping trials
-                 'phase_offset_deg', 'phase_offset_se_deg')
+                 'phase_offset_deg', 'phase_offset_se_deg',
+                 # appended by issue 27: did the flow settle before START (settle_check.py)
+                 'settle_z')
 PROVENANCE_COLUMNS = ('daq_backend', 'sensor_serial', 'cal_file', 'motor_backend', 'pitch_backend',
                       'fan_backend')
 SLOPE_COLUMNS = ('body_config', 'wind_speed_mps', 'frequency_hz', 'strouhal', 'n_angles',
@@ -81,7 +83,8 @@ def trial_record(row: TrialRow) -> dict:
             'cn_std': row.cn_std, 'n_std': row.n_std, 'replicate': replicate_of(row.trial_id),
             'wind_speed_source': row.wind_speed_source or 'unknown',
             **{k: (row.provenance or {}).get(k, 'unknown') for k in PROVENANCE_COLUMNS},
-            'phase_offset_deg': row.phase_offset_deg, 'phase_offset_se_deg': row.phase_offset_se_deg}
+            'phase_offset_deg': row.phase_offset_deg, 'phase_offset_se_deg': row.phase_offset_se_deg,
+            'settle_z': row.settle_z}
 
 
 def slope_record(s: SlopeRow) -> dict:

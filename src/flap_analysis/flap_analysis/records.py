@@ -70,6 +70,8 @@ class TrialRow:
     # (phase_calibration.py, fourbar kinematics) [deg]; moving between trials = lost steps
     phase_offset_deg: float = math.nan
     phase_offset_se_deg: float = math.nan
+    # issue 27: first wingbeats vs the rest of the window, in SE units (settle_check.py)
+    settle_z: float = math.nan
     provenance: dict = field(default_factory=dict, compare=False)   # where the data came from (provenance.py)
 
 

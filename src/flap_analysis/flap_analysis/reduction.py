@@ -25,6 +25,7 @@ from flap_common.rig import Rig
 
 from .assembler import NS, TrialWindow
 from .records import TrialRow
+from .settle_check import settle_z
 
 GLIDE_BLOCK_S = 1.0
 WIND_NOT_MEASURED = 'wind speed not measured'
@@ -151,7 +152,7 @@ def reduce_trial(window: TrialWindow, rig: Optional[Rig] = None) -> TrialRow:
     std = {k: float(np.std(c[k], ddof=1)) if n >= 2 else math.nan for k in ('cl', 'cd', 'cm_le', 'cn')}
     return _row(win, rig, n_wingbeats_used=n, cl=mean['cl'], cd=mean['cd'], cm_le=mean['cm_le'],
                 cn=mean['cn'], cl_std=std['cl'], cd_std=std['cd'], cm_le_std=std['cm_le'],
-                cn_std=std['cn'], n_std=n,
+                cn_std=std['cn'], n_std=n, settle_z=settle_z(c['cm_le']),
                 message=note, **_wrench_fields(per_beat.mean(axis=0)))
 
 

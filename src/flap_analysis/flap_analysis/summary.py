@@ -6,6 +6,7 @@ from typing import Sequence
 
 from flap_common.rig import Rig
 
+from .settle_check import settle_lines
 from .records import SlopeRow, TrialRow
 
 PER_DEG = math.pi / 180.0
@@ -140,6 +141,7 @@ def render_summary(*, bags: Sequence[str], rig: Rig, rig_source: str, rows: Sequ
              f'{sum(r.body_subtracted for r in valid)}, wind-off {sum(r.wind_off for r in valid)}.', '',
              *_provenance(provenance),
              *_wind_not_measured(rows),
+             *settle_lines(rows)[0],
              '## Stability slopes (per degree; QSBE given a0 from the gliding sets)', '',
              '| config | sub | U [m/s] | f [Hz] | St | n | slope | SE | QSBE full | QSBE red. | x_ac [c] | C_M_AC |',
              '|---|---|---|---|---|---|---|---|---|---|---|---|']

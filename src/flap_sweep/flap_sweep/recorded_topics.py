@@ -33,6 +33,8 @@ KNOWN_TOPICS: dict[str, RecordedTopic] = {t.name: t for t in (
     RecordedTopic(T.SWEEP_STATUS, 'flap_msgs/msg/SweepStatus', LATCHED),
     RecordedTopic(T.ANALYSIS_TRIAL_RESULT, 'flap_msgs/msg/TrialResult', EVENTS),
     RecordedTopic(T.ANALYSIS_STABILITY, 'flap_msgs/msg/StabilitySlope', EVENTS),
+    # the live stopping rule's answer (issue 27): the running mean and SE a window stopped at
+    RecordedTopic(T.ANALYSIS_WINDOW_STOP, 'flap_msgs/msg/WindowStop', EVENTS),
     RecordedTopic(T.DIAGNOSTICS, 'diagnostic_msgs/msg/DiagnosticArray', DIAGNOSTICS),
     # the DAQ's trigger / pitot volts on the F/T sample clock (issue 21: the analysis places the
     # window from the trigger's edges); only published when such an input is configured

@@ -242,7 +242,7 @@ def trial_steps(plan: Plan, spec: TrialSpec, rig: RigState) -> tuple[list[Step],
     if wind_on_offsets:
         if rig.frequency_hz != 0.0:
             wingbeat(0.0, settle=False)
-            add(Settle(s.tare_s, 'wings'))
+            add(Settle(s.wings_s, 'wings'))
         add(Offsets('after', s.tare_s))
     elif plan.tare.post_trial:
         wingbeat(0.0, settle=False)

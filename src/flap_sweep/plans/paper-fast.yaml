@@ -41,8 +41,19 @@
 #                      set residuals. LIVE: analysis_node publishes /analysis/window_stop and
 #                      sweep_node ends the window there (it needs analysis_node running; without
 #                      it every window runs to max_wingbeats; docs/tunnel-time.md).
-#   settles            as the lab's (5 s after spin-up, 5 s after spin-down): they are the largest
-#                      motion cost left; the first night should measure them (docs/tunnel-time.md).
+#   settles            2 s after spin-up (wingbeat_s) and 2 s after spin-down (wings_s) instead of
+#                      the lab's 5 s each. After spin-up: ASSUMES the flow and the rig reach their
+#                      periodic state within the ramp and 2 s more (4-10 wingbeats at 2-5 Hz; the
+#                      air crosses the chord in ~30 ms). CHECKED: flap-analyze's settle check
+#                      (settle_z per trial in trials.csv, the night's mean in summary.md): the
+#                      first 5 wingbeats of every window against the rest; a transient shifts
+#                      them the same way in every trial and becomes a problem line ("lengthen
+#                      settle.wingbeat_s"). After spin-down: ASSUMES what the mount still rings
+#                      2 s after the wings park averages out over the 5 s offset (a ringing at
+#                      the mount's natural frequency, tens of Hz) or, whatever is left, is the
+#                      same in every offset (each is taken the same 2 s after a spin-down), so it
+#                      cancels in after - before. CHECKED: the drift check and the drift chain's
+#                      link RMS, which a ringing that differs from offset to offset would raise.
 name: paper-fast
 body_configs: [half, full, tail]
 wings: [true, false]
@@ -73,7 +84,8 @@ serpentine: true
 settle:
   wind_s: 10.0
   pitch_s: 3.0
-  wingbeat_s: 5.0
+  wingbeat_s: 2.0       # the lab's 5 s, shortened: see settles above (checked by flap-analyze)
+  wings_s: 2.0          # after spin-down, before the after-offsets (the lab waits its 5 s offset time)
   tare_s: 5.0           # run_trials.m: offset_duration = 5 s (tares and wind-on offsets)
   resume_s: 10.0
   rig_change_s: 5.0

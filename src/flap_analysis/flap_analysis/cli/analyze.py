@@ -154,6 +154,8 @@ def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: boo
     problems += campaign.notes + wind_off_notes
     from ..phase_calibration import row_lost_step_notes
     problems += row_lost_step_notes(rows)
+    from ..settle_check import settle_lines
+    problems += settle_lines(rows)[1]
     from ..fits import CampaignFits
     slopes = []
     fit_notes: list[str] = []

@@ -15,6 +15,7 @@ A minimal plan (everything else has the paper's defaults)::
 """
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import hashlib
 import json
@@ -250,6 +251,8 @@ def parse_plan(data: Any, source: str = 'plan') -> Plan:
     s = c.section(data, 'settle', set(Settle.__dataclass_fields__))
     settle = Settle(**{k: c.number(s, k, getattr(Settle(), k), 'settle.', lo=0.0, hi=3600.0)
                        for k in Settle.__dataclass_fields__})
+    if 'wings_s' not in s:         # plans from before wings_s: the spin-down settle was tare_s
+        settle = dataclasses.replace(settle, wings_s=settle.tare_s)
     tare = _tare(c, data)
     drift = _drift(c, data, tare)
 

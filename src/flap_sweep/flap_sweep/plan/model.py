@@ -44,6 +44,9 @@ class Settle:
     tare_s: float = 1.0          # wings still, before a tare
     resume_s: float = 5.0        # after a suspender clears, before the trial is redone
     rig_change_s: float = 2.0    # after a rig change (wings on/off, body config)
+    # wings still after a spin-down, before the wind-on after-offsets; not given in a plan: tare_s
+    # (the lab's protocol waits its offset time, run_trials.m)
+    wings_s: float = 1.0
 
 
 @dataclass(frozen=True)
