@@ -368,8 +368,8 @@ def part3(block_hz: float = 20.0) -> float:
           f'1 kHz in {block_hz:g} Hz blocks')
     print(f'    processing per block: median {np.median(costs):.3f} ms, max {costs.max():.3f} ms; '
           f'a wingbeat is in the estimate at most {worst:.1f} ms after its end (target <= 200 ms)')
-    print('    (the DDS hop from the DAQ node and the node\'s executor come on top; the stopper is not '
-          'yet wired into the nodes, see docs/tunnel-time.md)')
+    print('    (the DDS hop from the DAQ node and analysis_node\'s executor come on top: '
+          'bench/bench_live_analysis.py measures the live path end to end)')
     return worst
 
 
