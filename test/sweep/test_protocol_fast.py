@@ -162,3 +162,18 @@ def test_the_settle_after_spin_down_is_its_own_and_defaults_to_the_offset_time()
     assert wings_settles({'tare_s': 5.0, 'wings_s': 2.0}) == {2.0}
     with pytest.raises(PlanError, match='wings_s'):
         parse_plan(dict(BASE, settle={'wings_s': -1.0}))
+
+
+def test_flap_plan_notes_stopping_rules_that_cannot_act_as_written():
+    from flap_sweep.plan.protocol_cost import stop_rule_notes
+    data = dict(BASE, frequencies_hz=[0, 0.1, 3.0], n_wingbeats={'default': 40, 'slow': 12, 'slow_max_hz': 0.5},
+                stop={'se_cm': 0.01, 'min_wingbeats': 20, 'max_wingbeats': 180})
+    plan = parse_plan(data)
+    trials = expand(plan)
+    never, capped = stop_rule_notes(plan, trials)
+    n_slow = sum(1 for t in trials if t.frequency_hz == 0.1)
+    n_fast = sum(1 for t in trials if t.frequency_hz == 3.0)
+    assert never.startswith(f'{n_slow} flapping trials') and '0.1 Hz: 12 <= 20' in never
+    assert capped.startswith(f'{n_fast} flapping trials') and '3 Hz: 40 < 180' in capped
+    ok = parse_plan(dict(data, frequencies_hz=[0, 3.0], n_wingbeats=180))
+    assert stop_rule_notes(ok, expand(ok)) == []

@@ -15,7 +15,7 @@ from typing import Optional
 from flap_sweep.plan import PlanError, load_plan
 from flap_sweep.plan.estimate import survey
 from flap_sweep.plan.protocol_cost import (KINDS, NoiseModel, expected_wingbeats, slope_se_by_set,
-                                           time_by_kind)
+                                           stop_rule_notes, time_by_kind)
 from flap_sweep.trials import expand, repeat_and_replicate
 
 
@@ -167,6 +167,8 @@ def _main(argv: Optional[list[str]] = None) -> int:
         print(f'  stopping rules: {len(plan.stop)}; a window is expected to stop after '
               f'{sum(n_exp) / max(len(n_exp), 1):.0f} wingbeats on average under the noise model '
               f'({noise.describe()}); the hours below assume it')
+        for note in stop_rule_notes(plan, trials):
+            print(f'  note: {note}')
     print('  where the hours go:')
     for row in _hours_table([('', time_by_kind(plan, trials, noise=noise if plan.stop else None))]):
         print(row)

@@ -70,6 +70,33 @@ def _stop_rule(plan: Plan, spec):
     return StopRule(se_target=target, min_wingbeats=rule.min_wingbeats, max_wingbeats=rule.max_wingbeats)
 
 
+def stop_rule_notes(plan: Plan, trials: Sequence) -> list[str]:
+    """What a plan's stopping rules will not do as written: flapping trials whose count is not
+    above their rule's min_wingbeats (no early stop: they run their count) and trials whose
+    count is below their rule's max_wingbeats (the count is the latest stop)."""
+    never: dict[float, tuple[int, int, int]] = {}
+    capped: dict[float, tuple[int, int, int]] = {}
+    for spec in trials:
+        rule = plan.stop_rule_for(spec)
+        if rule is None:
+            continue
+        n = int(spec.n_wingbeats)
+        into = never if n <= rule.min_wingbeats else capped if n < rule.max_wingbeats else None
+        if into is not None:
+            k, _, _ = into.get(spec.frequency_hz, (0, n, 0))
+            into[spec.frequency_hz] = (k + 1, n, rule.min_wingbeats if into is never else rule.max_wingbeats)
+    notes = []
+    if never:
+        notes.append(f'{sum(k for k, _, _ in never.values())} flapping trials ask for no more wingbeats than '
+                     'their stopping rule\'s min_wingbeats, so the rule never stops them early ('
+                     + ', '.join(f'{f:g} Hz: {n} <= {m}' for f, (_, n, m) in sorted(never.items())) + ')')
+    if capped:
+        notes.append(f'{sum(k for k, _, _ in capped.values())} flapping trials ask for fewer wingbeats than '
+                     'their stopping rule\'s max_wingbeats; they stop at their count at the latest ('
+                     + ', '.join(f'{f:g} Hz: {n} < {m}' for f, (_, n, m) in sorted(capped.items())) + ')')
+    return notes
+
+
 def expected_wingbeats(plan: Plan, spec, noise: NoiseModel) -> float:
     """Wingbeats the window of ``spec`` is expected to average under the plan's stopping rule
     and ``noise`` (its planned count without a rule)."""
