@@ -196,6 +196,32 @@ def test_the_window_check_wants_samples_throughout_and_the_recorder_confirmation
     assert facts['complete'] is True and facts['recorded'] is True
 
 
+def test_a_recorder_confirmation_before_the_next_status_ends_the_wait_unless_a_status_shows_a_stall():
+    """The recorder checks every sample stamp of the window: once it confirms, the sweep need not
+    wait for the ~1 Hz /ft/status after END; a restart or stall the statuses so far show still
+    fails the window."""
+    spec = TrialSpec('t', 'half', True, 4.0, 4.0, 0.0, 2, 0.0)
+    w = Window(spec, 10 * NS)
+    for t in (10.1, 10.35, 10.6):
+        w.add_wingbeat(int(t * NS))
+    cnt = SampleCounter()
+    cnt.add_status(9 * NS, 0, 1000.0, 1000.0)
+    cnt.add_status(10 * NS + NS // 2, 500, 1000.0, 1000.0)      # inside the window; none after END
+    node = make_node(counter=cnt, data_timeout_s=10.0, recorder_expected=lambda: True,
+                     recorder_timeout_s=10.0, recorder_closed={('s', 't', w.end_ns)},
+                     current_sweep_id=lambda: 's')
+    t0 = node.clock.now()
+    facts = drive(rs.verify_window(node, w), node, dt=0.05)
+    assert facts['complete'] is True and facts['samples_ok'] is True and facts['recorded'] is True
+    assert node.clock.now() - t0 < 1.0                            # not the data timeout
+    stalled = SampleCounter()
+    stalled.add_status(9 * NS, 0, 1000.0, 1000.0)
+    stalled.add_status(10 * NS + NS // 2, 10, 1000.0, 5.0)       # the DAQ stalled inside the window
+    node.view.counter = stalled
+    facts = drive(rs.verify_window(node, w), node, dt=0.05)
+    assert facts['complete'] is False and 'the DAQ stalled' in facts['incomplete']
+
+
 def test_a_confirmation_held_while_the_recorder_restarts_is_waited_for():
     """A restarted recorder's confirmation held until DDS drops its dead writer (~20 s, after the
     recorder timeout): the window waits for it, up to recorder_reidentify_s more, and completes

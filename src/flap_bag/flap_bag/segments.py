@@ -229,7 +229,7 @@ class SegmentedBag:
 
     def __init__(self, bag_dir: Path, typestore: Typestore, *, storage: str = 'mcap',
                  segment_max_s: float = 60.0, flush_period_s: float = 1.0,
-                 roll_delay_s: float = 0.5, roll_timeout_s: float = 10.0,
+                 roll_delay_s: float = 0.2, roll_timeout_s: float = 10.0,
                  sample_topic: str = FT_WRENCH, fsync: bool = True,
                  wingbeat_topic: str = MOTOR_WINGBEAT,
                  clock_ns: Callable[[], int] = time.time_ns, max_gap_periods: float = 5.0,

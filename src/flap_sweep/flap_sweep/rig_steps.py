@@ -275,15 +275,20 @@ def verify_window(p: StepPort, window: Window) -> Gen:
     v, cfg = p.view, p.cfg
     start, end = window.start_ns, window.end_ns
     counter = v.counter
+    expected = p.recorder_expected()
+    key = (p.current_sweep_id(), window.spec.trial_id, int(end))
     deadline = v.now() + cfg.data_timeout_s
-    while not counter.has_status_after(end) and v.now() < deadline:    # ~1 Hz statuses
+    # ~1 Hz statuses: a recorder that confirms the window first has checked every sample stamp
+    # of it in the bag, which the status after END would only count (half a second per trial)
+    while not counter.has_status_after(end) and not (expected and key in v.recorder_closed) \
+            and v.now() < deadline:
         yield
-    why = counter.check(start, end, cfg.min_sample_fraction)
+    why = counter.check(start, end, cfg.min_sample_fraction,
+                        need_after=not (expected and key in v.recorder_closed))
     problems = [why] if why else []
     recorded = None
-    if not problems and p.recorder_expected():
+    if not problems and expected:
         deadline = v.now() + cfg.recorder_timeout_s
-        key = (p.current_sweep_id(), window.spec.trial_id, int(end))
         # a confirmation held while a restarted recorder is identified again waits for that
         held_deadline = deadline + cfg.recorder_reidentify_s
         while key not in v.recorder_closed and (

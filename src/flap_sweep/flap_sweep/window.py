@@ -147,21 +147,29 @@ class SampleCounter:
         p = self.latest
         return p is not None and p[0] >= stamp_ns and p[3] >= self.STALLED_FRACTION * p[2]
 
-    def check(self, start_ns: int, end_ns: int, min_fraction: float = 0.25) -> str:
-        """'' if the DAQ streamed throughout [start_ns, end_ns], else why not."""
+    def check(self, start_ns: int, end_ns: int, min_fraction: float = 0.25,
+              need_after: bool = True) -> str:
+        """'' if the DAQ streamed throughout [start_ns, end_ns], else why not.
+
+        ``need_after`` False: the recorder has already confirmed every sample stamp of the window
+        in the bag, so the statuses so far need only show no restart and no stall (the count
+        over the window needs the status after END, which the recorder's check stands in for)."""
         before = [p for p in self._points if p[0] <= start_ns]
         after = [p for p in self._points if p[0] >= end_ns]
         if not before:
             return 'no /ft/status from before START'
-        if not after:
+        if not after and need_after:
             return 'no /ft/status after END (the DAQ stopped?)'
-        span = [p for p in self._points if before[-1][0] <= p[0] <= after[0][0]]
+        last = after[0][0] if after else self._points[-1][0]
+        span = [p for p in self._points if before[-1][0] <= p[0] <= last]
         if any(b[1] < a[1] for a, b in zip(span, span[1:])):
             return 'the DAQ restarted inside the window (its sample counter went back)'
         stalled = [p for p in span[1:] if p[3] < self.STALLED_FRACTION * p[2]]
         if stalled:
             return (f'the DAQ stalled around the window (effective rate {stalled[0][3]:.0f} Hz of '
                     f'{stalled[0][2]:.0f} Hz)')
+        if not after:
+            return ''
         s0, s1 = span[0], span[-1]
         expected = s0[2] * (s1[0] - s0[0]) / NS
         got = s1[1] - s0[1]

@@ -159,7 +159,10 @@ class RecorderNode(Node):
         flush_period_s = declare(self, 'flush_period_s', 1.0,
                                  'write the open segment to disk this often: the most a '
                                  'kill -9 can lose [s]', range=(0.05, 10.0))
-        roll_delay_s = declare(self, 'roll_delay_s', 0.5,
+        # 0.2 s: the lossless blocks arrive in order, so one sample past END means all before it
+        # are in; the margin keeps a tunnel state (20 Hz) past END in the trial's own segment,
+        # and every trial's confirmation waits for it (a night of 15,000 trials: 0.3 s each is 1 h)
+        roll_delay_s = declare(self, 'roll_delay_s', 0.2,
                                'close a trial\'s segment once /ft/wrench is this far past the '
                                'END stamp [s]', range=(0.0, 10.0))
         roll_timeout_s = declare(self, 'roll_timeout_s', 10.0,
@@ -257,7 +260,7 @@ class RecorderNode(Node):
             # one subscription feeds both: the samples as /ft/wrench, the blocks if recorded too
             self._subs.append(self.inbox.subscribe(
                 WrenchBlock, T.relative(T.FT_BLOCK), self._on_block, BLOCK_QOS, raw=True))
-        self._timer = self.create_timer(0.2, self._on_timer)
+        self._timer = self.create_timer(0.1, self._on_timer)   # rolls a segment at most 0.1 s late
         self._diag = DiagnosticsPublisher(self, hardware_id=f'recorder:{bag_path}')
         self._disk = DiskWatch(self.bag.bag_dir, min_free_hours, assumed_rate * 1e6 / 3600)
         self._pub_disk = self.create_publisher(
