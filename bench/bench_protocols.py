@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flap_analysis.drift_chain import chain_drift
+from flap_analysis.drift_chain import chain_drift, chain_slope_variance, chain_steps, step_variance
 from flap_analysis.gravity_model import fit_gravity
 from flap_analysis.stopping import LiveWindow, RunningSE, StopRule
 from flap_common.kinematics import theta_of_phase
@@ -226,8 +226,11 @@ def run_protocol(plan, phys: Physics, rng, fast: bool) -> dict:
                     n = k + 1
                     break
         trials.append((spec, b[:n].mean(axis=0), n, *stamps))
+    steps: dict = {}
     if fast:
         chains = {k: chain_drift(v) for k, v in offsets.items()}
+        steps = {k: chain_steps(v) for k, v in offsets.items()}
+        var = {k: step_variance(v) for k, v in offsets.items()}
         corrected = []
         for spec, w, n, sb, sa in trials:
             d = chains[(spec.wings_attached, spec.wind_speed_mps)]
@@ -239,14 +242,25 @@ def run_protocol(plan, phys: Physics, rng, fast: bool) -> dict:
             models[wings] = fit_gravity('half', wings, np.array([a for a, _ in pts]),
                                         np.array([w for _, w in pts]), leave_one_out=False)
     sets: dict = {}
-    for spec, w, n, *_ in trials:
+    for spec, w, n, sb, _ in trials:
         if spec.wind_off or spec.gliding:
             continue
+        block = (spec.wings_attached, spec.wind_speed_mps)
         if fast:
             w = w - models[spec.wings_attached].predict(spec.pitch_rad)
         qsc = 0.5 * RHO * spec.wind_speed_mps ** 2 * rig.wing_area_m2 * rig.chord_m
-        sets.setdefault(spec.set_key(), []).append((math.degrees(spec.pitch_rad), float(m_le(w, rig)) / qsc, n))
+        chain = (steps[block][sb], var[block], qsc) if fast else None
+        sets.setdefault(spec.set_key(), []).append((math.degrees(spec.pitch_rad), float(m_le(w, rig)) / qsc, n,
+                                                    chain))
     return sets
+
+
+def fast_se(points, fit_se: float) -> float:
+    """The fast protocol's slope SE as flap-analyze --drift-chain reports it: the fit's, with the
+    chain's random walk added (flap_analysis.drift_chain.chain_slope_variance)."""
+    extra = chain_slope_variance([p[0] for p in points], [p[3][0] for p in points],
+                                 [p[3][1] for p in points], [p[3][2] for p in points])
+    return math.sqrt(fit_se ** 2 + extra)
 
 
 def truth(plan, phys: Physics) -> dict:
@@ -294,12 +308,13 @@ def part2(reps: int, seed: int, drift: bool = True) -> dict:
         fst = run_protocol(fast, phys, np.random.default_rng([seed, r, 2]), fast=True)
         for key in sorted(lab):
             (sl, el), (sf, ef) = ols(lab[key]), ols(fst[key])
+            ef = fast_se(fst[key], ef)
             comb = math.hypot(el, ef)
             within += abs(sf - sl) <= comb
             total += 1
             ratios.append(ef / el)
             diffs.setdefault(key, []).append((sf - sl, el, ef, sl, sf - true[key], sl - true[key]))
-            beats_used += [n for _, _, n in fst[key]]
+            beats_used += [p[2] for p in fst[key]]
     elapsed = time.perf_counter() - t_start
     print(f'    per set and repetition ({total}): fast slope within 1 combined SE of the lab\'s: '
           f'{100 * within / total:.1f} %  (target >= 95 %)')

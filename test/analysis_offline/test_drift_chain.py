@@ -80,3 +80,59 @@ def test_rows_without_records_stay():
     out, notes = correct_rows(rows, recs, RIG)
     assert out[0] == rows[0]
     assert any('without wind-on offsets' in n for n in notes)
+
+
+def test_the_chains_random_walk_in_a_slope_by_hand_and_by_monte_carlo():
+    from flap_analysis.drift_chain import chain_slope_variance
+    # 3 angles after 0, 1, 2 moves: the errors are 0, xi1, xi1 + xi2, the OLS slope over
+    # alpha = -1, 0, 1 is (e3 - e1) / 2 = (xi1 + xi2) / 2: variance 2 s^2 / 4
+    assert chain_slope_variance([-1, 0, 1], [0, 1, 2], [1.0] * 3, [1.0] * 3) == pytest.approx(0.5)
+    assert chain_slope_variance([-1, 0, 1], [0, 1, 2], [1.0] * 3, [2.0] * 3) == pytest.approx(0.125)
+    # the ends after 2 moves each: in one chain they share both steps, the slope sees none of it;
+    # in two chains (two nights) they share nothing: var((e3 - e1) / 2) = (2 + 2) / 4
+    assert chain_slope_variance([-1, 0, 1], [2, 1, 2], [1.0] * 3, [1.0] * 3) == pytest.approx(0.0)
+    assert chain_slope_variance([-1, 0, 1], [2, 1, 2], [1.0] * 3, [1.0] * 3,
+                                chains=['a', 'b', 'b']) == pytest.approx(1.0)
+    # 47 angles in one pass, one move between each: the formula against 20000 simulated walks
+    rng = np.random.default_rng(4)
+    alpha = np.radians(np.linspace(-16, 16, 47))
+    walks = np.cumsum(rng.normal(0.0, 3e-4, (20000, 47)), axis=1)
+    dx = alpha - alpha.mean()
+    slopes = walks @ dx / (dx @ dx) / 0.5
+    expected = chain_slope_variance(alpha, np.arange(1, 48), [9e-8] * 47, [0.5] * 47)
+    assert slopes.var() == pytest.approx(expected, rel=0.05)
+
+
+def test_chained_rows_carry_their_step_and_the_set_slope_se_includes_the_walk():
+    from dataclasses import replace
+    from flap_analysis.stability import fit_set, linear_fit
+    rows, recs, _ = campaign()
+    out, _ = correct_rows(rows, recs, RIG)
+    steps = sorted({(round(math.degrees(r.pitch_rad)), r.drift_chain_step) for r in out})
+    assert [k for _, k in steps] == list(range(len(steps)))      # one more move per angle
+    assert all(r.drift_chain_var_nm2 > 0 for r in out)
+    members = [replace(r, cm_le=r.ty_nm) for r in out if r.frequency_hz == 3.0]
+    plain = linear_fit([r.pitch_rad for r in members], [r.cm_le for r in members])
+    sf = fit_set(('half', False, 4.0, 3.0), members, RIG)
+    assert sf.fit.slope == plain.slope and sf.fit.slope_se > plain.slope_se
+    unchained = [replace(r, drift_chain_step=-1) for r in members]
+    assert fit_set(('half', False, 4.0, 3.0), unchained, RIG).fit.slope_se == plain.slope_se
+
+
+def test_the_step_variance_sees_the_offsets_noise_not_the_drift():
+    from flap_analysis.drift_chain import step_variance
+    rng = np.random.default_rng(8)
+    sigma = 2e-5
+    pts = []
+    t = 0
+    for a in np.radians(np.r_[-16:16.1:1.0]):
+        for _ in range(13):                          # 12 trials per angle: 13 shared offsets
+            w = np.zeros(6)
+            w[4] = 0.01 * a + 3e-6 * t / S + sigma * rng.standard_normal()    # drift 3 uN m/s
+            pts.append((t, float(a), w))
+            t += 40 * S
+        t += 4 * S
+    assert step_variance(pts) == pytest.approx(2 * sigma ** 2, rel=0.15)
+    # one trial per angle: no triple at an angle, the increments' mean square (drift included)
+    sparse = [p for i, p in enumerate(pts) if i % 13 in (0, 1)]
+    assert step_variance(sparse) > 10 * 2 * sigma ** 2

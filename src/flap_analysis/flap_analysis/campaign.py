@@ -237,6 +237,9 @@ class Campaign:
             vals[k] = math.sqrt(getattr(on, k) ** 2 + body_var)
         ids = ','.join(b.trial_id for b in bodies)
         msg = '; '.join(x for x in (on.message, f'body replicate {ids} subtracted') if x)
+        # the body's drift chain is its own (another rig block): its walk adds, at about the same
+        # steps (both blocks sweep the angles in the same order)
+        vals['drift_chain_var_nm2'] = on.drift_chain_var_nm2 + sum(b.drift_chain_var_nm2 for b in bodies) / n / n
         return replace(on, body_subtracted=True, message=msg, **vals)
 
     def _refresh_set(self, s: _Set) -> None:

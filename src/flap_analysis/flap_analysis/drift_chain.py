@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import Iterable, Mapping, Optional
+from typing import Iterable, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -63,6 +63,46 @@ def chain_drift(points: list[tuple[int, float, np.ndarray]], alpha_tol_rad: floa
     return out
 
 
+def chain_steps(points: list[tuple[int, float, np.ndarray]], alpha_tol_rad: float = 1e-6) -> dict[int, int]:
+    """stamp -> how many pitch moves the chain has crossed since the block's first offset."""
+    out: dict[int, int] = {}
+    k, prev = 0, None
+    for stamp, alpha, _ in sorted(points, key=lambda p: p[0]):
+        if prev is not None and abs(alpha - prev) > alpha_tol_rad:
+            k += 1
+        out.setdefault(stamp, k)
+        prev = alpha
+    return out
+
+
+def chain_slope_variance(alpha_rad: Sequence[float], steps: Sequence[int], step_var_nm2: Sequence[float],
+                         qsc_nm: Sequence[float], chains: Optional[Sequence] = None) -> float:
+    """The variance the chain's random walk adds to an OLS slope of C_M against alpha.
+
+    Inside one angle's run of offsets the chain's errors telescope; each pitch move starts the
+    next run from the last one's estimate, so the drift's error after k moves is a random walk
+    of k steps, each of the variance of a same-angle increment (twice an offset's own variance;
+    ``step_var_nm2`` per trial, in the pitch moment). Two trials of one chain (``chains``: a
+    label per trial, default all one) after j and k moves share min(j, k) steps; trials of
+    different chains share none: var(slope) = sum_jk c_j c_k s_j s_k min(k_j, k_k) [same chain],
+    c = the OLS weights over q S c. A smooth error like this moves the whole line, so the fit's
+    residuals never see it."""
+    a = np.asarray(alpha_rad, dtype=float)
+    k = np.asarray(steps, dtype=float)
+    q = np.asarray(qsc_nm, dtype=float)
+    sd = np.sqrt(np.asarray(step_var_nm2, dtype=float))
+    dx = a - a.mean()
+    sxx = float(dx @ dx)
+    if a.size < 2 or sxx == 0 or not np.all(np.isfinite(sd)):
+        return math.nan
+    c = dx / sxx / q * sd
+    cov = np.minimum.outer(k, k)
+    if chains is not None:
+        labels = list(chains)
+        cov = cov * np.array([[x == y for y in labels] for x in labels], dtype=float)
+    return float(c @ cov @ c)
+
+
 def _last(rates: list, i: int):
     for j in range(i - 1, 0, -1):
         if rates[j] is not None:
@@ -100,6 +140,8 @@ def correct_rows(rows: Iterable[TrialRow], records: Mapping[tuple[str, str], lis
         blocks.setdefault(key, []).extend([(rec.before_ns, r.pitch_rad, np.array(rec.before, dtype=float)),
                                            (rec.after_ns, r.pitch_rad, np.array(rec.after, dtype=float))])
     drift = {k: chain_drift(v) for k, v in blocks.items()}
+    steps = {k: chain_steps(v) for k, v in blocks.items()}
+    step_var = {k: step_variance(v) for k, v in blocks.items()}
     out, missing, notes = [], 0, []
     for r in rows:
         rec = brackets.get((r.sweep_id, r.trial_id))
@@ -108,7 +150,8 @@ def correct_rows(rows: Iterable[TrialRow], records: Mapping[tuple[str, str], lis
             missing += r.valid
             out.append(r)
             continue
-        d_chain = drift[(r.sweep_id, r.body_config, r.wings_attached, round(_nominal_u(r), 6))]
+        block = (r.sweep_id, r.body_config, r.wings_attached, round(_nominal_u(r), 6))
+        d_chain = drift[block]
         d = 0.5 * (d_chain[rec.before_ns] + d_chain[rec.after_ns])
         wb = w - to_body(d, rig)[0]
         fields = dict(zip(WRENCH, (float(v) for v in wb)))
@@ -117,7 +160,8 @@ def correct_rows(rows: Iterable[TrialRow], records: Mapping[tuple[str, str], lis
             fields.update(cl=float(c['cl'][0]), cd=float(c['cd'][0]), cm_le=float(c['cm_le'][0]),
                           cn=float(c['cn'][0]))
         msg = '; '.join(x for x in (r.message, 'drift chained from the wind-on offsets') if x)
-        out.append(replace(r, message=msg, **fields))
+        out.append(replace(r, message=msg, drift_chain_step=steps[block][rec.before_ns],
+                           drift_chain_var_nm2=step_var[block], **fields))
     for key, pts in sorted(blocks.items(), key=lambda kv: str(kv[0])):
         d = np.array(list(drift[key].values()))
         same = _same_angle_increments(pts)
@@ -128,6 +172,31 @@ def correct_rows(rows: Iterable[TrialRow], records: Mapping[tuple[str, str], lis
     if missing and brackets:
         notes.append(f'drift chain: {missing} valid trial(s) without wind-on offsets are not corrected')
     return out, notes
+
+
+def step_variance(points: list, alpha_tol_rad: float = 1e-6) -> float:
+    """The variance of one step of the chain's random walk in the pitch moment [N^2 m^2]: twice
+    an offset's own noise variance (a run's last offset minus its first), from the offsets.
+
+    The chain follows the drift itself; what it gets wrong is the offsets' noise. Three
+    consecutive offsets at one angle give two links; their increments differ by the noise alone
+    when the drift is linear over the pair: d = D2 - rho D1 (rho = dt2 / dt1) has variance
+    sigma^2 (1 + (1 + rho)^2 + rho^2). Without such a triple (one trial per angle) the mean square
+    of the same-angle increments is used, drift included: an upper bound."""
+    pts = sorted({p[0]: p for p in points}.values(), key=lambda p: p[0])
+    ests = []
+    for a, b, c in zip(pts, pts[1:], pts[2:]):
+        if abs(a[1] - b[1]) > alpha_tol_rad or abs(b[1] - c[1]) > alpha_tol_rad:
+            continue
+        dt1, dt2 = b[0] - a[0], c[0] - b[0]
+        if dt1 <= 0 or dt2 <= 0:
+            continue
+        rho = dt2 / dt1
+        d = (c[2][4] - b[2][4]) - rho * (b[2][4] - a[2][4])
+        ests.append(d * d / (1.0 + (1.0 + rho) ** 2 + rho ** 2))
+    if ests:
+        return 2.0 * float(np.mean(ests))
+    return _same_angle_increments(points) ** 2
 
 
 def _same_angle_increments(points: list) -> float:

@@ -33,8 +33,9 @@ TRIAL_COLUMNS = ('trial_id', 'body_config', 'wings_attached', 'wind_speed_mps', 
                  'cal_file', 'motor_backend', 'pitch_backend', 'fan_backend',
                  # appended by issue 22: the stroke's phase offset of wind-off flapping trials
                  'phase_offset_deg', 'phase_offset_se_deg',
-                 # appended by issue 27: did the flow settle before START (settle_check.py)
-                 'settle_z')
+                 # appended by issue 27: did the flow settle before START (settle_check.py); the
+                 # drift chain's step and step variance the slope SE adds (--drift-chain)
+                 'settle_z', 'drift_chain_step', 'drift_chain_var_nm2')
 PROVENANCE_COLUMNS = ('daq_backend', 'sensor_serial', 'cal_file', 'motor_backend', 'pitch_backend',
                       'fan_backend')
 SLOPE_COLUMNS = ('body_config', 'wind_speed_mps', 'frequency_hz', 'strouhal', 'n_angles',
@@ -84,7 +85,8 @@ def trial_record(row: TrialRow) -> dict:
             'wind_speed_source': row.wind_speed_source or 'unknown',
             **{k: (row.provenance or {}).get(k, 'unknown') for k in PROVENANCE_COLUMNS},
             'phase_offset_deg': row.phase_offset_deg, 'phase_offset_se_deg': row.phase_offset_se_deg,
-            'settle_z': row.settle_z}
+            'settle_z': row.settle_z, 'drift_chain_step': row.drift_chain_step,
+            'drift_chain_var_nm2': row.drift_chain_var_nm2}
 
 
 def slope_record(s: SlopeRow) -> dict:

@@ -72,6 +72,10 @@ class TrialRow:
     phase_offset_se_deg: float = math.nan
     # issue 27: first wingbeats vs the rest of the window, in SE units (settle_check.py)
     settle_z: float = math.nan
+    # --drift-chain: pitch moves the chain crossed before this trial, and the variance of one
+    # step of its random walk in the pitch moment [N^2 m^2] (drift_chain.chain_slope_variance)
+    drift_chain_step: int = -1
+    drift_chain_var_nm2: float = math.nan
     provenance: dict = field(default_factory=dict, compare=False)   # where the data came from (provenance.py)
 
 

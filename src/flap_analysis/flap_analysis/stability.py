@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Iterable, Literal, Optional, Sequence
 
 import numpy as np
@@ -208,12 +208,29 @@ class SetFit:
     effective_wind: str
 
 
+def with_chain_error(fit: LinearFit, members: list[TrialRow], rig: Rig) -> LinearFit:
+    """``fit`` with the drift chain's random walk added to its slope SE when every member was
+    corrected along a chain (flap-analyze --drift-chain; drift_chain.chain_slope_variance)."""
+    if not members or not _finite(fit.slope_se) or any(
+            r.drift_chain_step < 0 or not _finite(r.drift_chain_var_nm2) for r in members):
+        return fit
+    from .drift_chain import chain_slope_variance
+    qsc = [0.5 * r.air_density_kgpm3 * r.wind_speed_mps ** 2 * rig.wing_area_m2 * rig.chord_m for r in members]
+    extra = chain_slope_variance([r.pitch_rad for r in members], [r.drift_chain_step for r in members],
+                                 [r.drift_chain_var_nm2 for r in members], qsc,
+                                 chains=[r.sweep_id for r in members])
+    if not _finite(extra):
+        return fit
+    return replace(fit, slope_se=math.sqrt(fit.slope_se ** 2 + extra))
+
+
 def fit_set(key: tuple, members: list[TrialRow], rig: Rig, *,
             reduced_convention: Literal['small_angle', 'as_plotted'] = PAPER_REDUCED_CONVENTION,
             effective_wind: Literal['rms', 'mean'] = PAPER_EFFECTIVE_WIND) -> SetFit:
     """Step 1 of ``fit_sets`` for one set of ``group_sets``: everything but a0."""
     _config, _sub, u, f = key
-    fit = linear_fit([r.pitch_rad for r in members], [r.cm_le for r in members])
+    fit = with_chain_error(linear_fit([r.pitch_rad for r in members], [r.cm_le for r in members]),
+                           members, rig)
     st_values = [r.strouhal for r in members if _finite(r.strouhal)]
     st = 0.0 if f == 0 else (float(np.mean(st_values)) if st_values else rig.strouhal(f, u))
     have_st = _finite(st) and st >= 0
