@@ -390,7 +390,7 @@ def part3(block_hz: float = 20.0) -> float:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--reps', type=int, default=20)
+    ap.add_argument('--reps', type=int, default=80)   # 20 resolve a mean only to 0.22 SE
     ap.add_argument('--seed', type=int, default=0)
     ap.add_argument('--only', choices=('hours', 'sim', 'latency'), help='run one part')
     ap.add_argument('--no-drift', action='store_true', help="diagnosis: the sim without its thermal drift")
