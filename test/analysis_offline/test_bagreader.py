@@ -177,23 +177,14 @@ def test_an_unfinished_recorder_segment_is_mentioned(tmp_path, one_bag):
     assert any('unfinished segment in .writing' in str(i) and str(bag) in str(i) for i in reader.issues)
 
 
-def test_a_bag_whose_wrench_lags_the_events_by_20_s(tmp_path, one_bag):
-    """As recorded on a starved machine (seen in a demo bag): same rows as the prompt bag."""
-    write_campaign(tmp_path / 'lag', trials(), rate_hz=500, seed=5, wrench_lag_s=20.0)
-    prompt, _ = reduce_all([one_bag])
-    for fast in (True, False):
-        lagged, reader = reduce_all([tmp_path / 'lag'], fast=fast)
-        assert reader.issues == []
-        assert lagged.keys() == prompt.keys()
-        for tid, row in lagged.items():
-            assert row.valid and row == prompt[tid], tid
-
-
-def test_a_bag_whose_wingbeats_were_written_10_s_after_the_samples(tmp_path, one_bag):
-    """A recorder stalled mid-window writes its backlog of /motor/wingbeat after the samples
-    (seen in the SIGSTOP fault test): the samples pass END + 2 s long before the window's
-    wingbeats are read, and the window must still wait for them."""
-    write_campaign(tmp_path / 'late', trials(), rate_hz=500, seed=5, wingbeat_lag_s=10.0)
+@pytest.mark.parametrize('lag', [{'wrench_lag_s': 20.0}, {'wingbeat_lag_s': 10.0}],
+                         ids=['wrench_20s_after_the_events', 'wingbeats_10s_after_the_samples'])
+def test_a_bag_whose_streams_were_logged_late_gives_the_prompt_bags_rows(tmp_path, one_bag, lag):
+    """As recorded on a starved machine (the wrench, seen in a demo bag) and by a recorder stalled
+    mid-window, which writes its backlog of /motor/wingbeat after the samples (seen in the SIGSTOP
+    fault test): the samples pass END + 2 s long before the window's wingbeats are read, and the
+    window must still wait for them. Same rows as the prompt bag."""
+    write_campaign(tmp_path / 'late', trials(), rate_hz=500, seed=5, **lag)
     prompt, _ = reduce_all([one_bag])
     for fast in (True, False):
         late, reader = reduce_all([tmp_path / 'late'], fast=fast)
