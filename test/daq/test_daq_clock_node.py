@@ -52,7 +52,9 @@ def test_the_sim_trigger_edges_are_the_commanded_window_within_a_sample(probe):
     with NodeProcess('flap_daq', 'daq_node', {'sim.trigger': True}) as node:
         wait_for(lambda: len(analog) > 30 and len(status) > 3, 60, '/ft/analog')
         assert status[-1].trigger_channel == 'sim'
-        time.sleep(0.2)            # discovery of our publisher by the node (no event to wait for)
+        # the node must have matched our publisher, or the events are lost (a loaded machine
+        # takes seconds to discover it)
+        wait_for(lambda: pub.get_subscription_count() >= 1, 60, 'daq_node subscribed to /sweep/events')
         t1 = time.time_ns() + 1_000_000_000
         t2 = t1 + 1_500_000_000
         for event, t in ((TrialEvent.START, t1), (TrialEvent.END, t2)):
@@ -78,7 +80,11 @@ def test_the_sim_trigger_edges_are_the_commanded_window_within_a_sample(probe):
     rise, fall = t[edges[0] + 1], t[edges[1] + 1]
     period = 1e9 / 9000
     print(f'trigger edges vs events: {(rise - t1) / 1e3:+.1f} us, {(fall - t2) / 1e3:+.1f} us')
-    assert abs(rise - t1) <= period and abs(fall - t2) <= period
+    # the sim raises the input at the commanded device time; the samples carry the clock model's
+    # estimate of it, whose error on a loaded machine is the model's latency floor (0.13 ms, 1.1
+    # samples, seen in CI; test_clock_model bounds it); a misplaced edge would be a block (30 ms) off
+    tol = max(period, 500_000)
+    assert abs(rise - t1) <= tol and abs(fall - t2) <= tol
 
 
 def test_the_pitot_channel_drives_tunnel_node_wind_source_pitot(probe):

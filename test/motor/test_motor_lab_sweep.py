@@ -64,6 +64,7 @@ def test_a_sweep_runs_on_the_lab_backends_against_the_emulators(tmp_path):
                 wait_for(lambda: probe.node.count_publishers('/sweep/events') >= 1, 60,
                          'the /sweep/events publisher')
                 time.sleep(0.5)
+                sweep_t0 = time.time_ns()
                 result = run_sweep(plan_path=str(plan), timeout_s=400)
                 assert result.success, result.message + '\n' + sweep.log()[-3000:]
                 assert (result.n_trials, result.n_completed, result.n_failed) == (4, 4, 0)
@@ -88,6 +89,9 @@ def test_a_sweep_runs_on_the_lab_backends_against_the_emulators(tmp_path):
                 if e.event == TrialEvent.START:
                     assert not akd.enabled_at(stamp_to_ns(e.header.stamp) / 1e9), \
                         'the AKD was enabled when a trial started'
+            # the sweep's tares; not the DAQ's latched zero offsets from its start, which may
+            # come after the motor node enabled the drive at connect
+            tares = [t for t in tares if stamp_to_ns(t.header.stamp) >= sweep_t0]
             assert tares, 'tares were taken'
             for t in tares:
                 assert not akd.enabled_at(stamp_to_ns(t.header.stamp) / 1e9), \
