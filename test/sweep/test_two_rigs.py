@@ -83,7 +83,11 @@ def test_two_namespaced_rigs_share_a_domain_without_crosstalk(tmp_path):
                 [sys.executable, '-u', '-m', 'flap_sweep.cli.demo', '--namespace', f'/{ns}',
                  '--plan', str(plan), '--out', str(tmp_path / ns), '--no-analysis',
                  '--param', f'daq.sample_rate_hz={SAMPLE_RATE_HZ}', '--param', 'foxglove.port=0',
-                 '--param', 'tunnel.sim.tau_s=0.1', '--param', 'motor.pitch_rate_degps=30.0'],
+                 '--param', 'tunnel.sim.tau_s=0.1', '--param', 'motor.pitch_rate_degps=30.0',
+                 # two whole graphs on two shared cores starve a recorder by tens of seconds
+                 # (seen in CI: both confirmed 20-44 s after END, and the sweeps redid every
+                 # trial); the redo is right, but this test is about names, not load
+                 '--param', 'sweep.recorder_timeout_s=90.0'],
                 cwd=tmp_path, stdout=open(logs[ns], 'w'), stderr=subprocess.STDOUT,
                 env={**os.environ}, start_new_session=True)
         text = lambda ns: logs[ns].read_text()   # noqa: E731
