@@ -381,6 +381,41 @@ def test_a_flapping_trial_rolls_only_once_its_wingbeats_are_in_and_without_them_
     assert 'no-beats' not in (tmp_path / 'run' / 'metadata.yaml').read_text()
 
 
+def test_a_new_start_closes_the_segment_of_windows_still_waiting_for_their_wingbeats(tmp_path):
+    """Seen in the fault suite: a recorder stalled 10 s never got one window's wingbeats in, the
+    sweep gave up on it and redid the trial, and each new START cancelled the pending roll: the
+    recorder never rolled or confirmed again. A START closes the waiting windows' segment as they
+    stand (not whole: not confirmed), and the next window is confirmed as usual."""
+    clock = FakeClock()
+    got = []
+    bag = make_bag(tmp_path / 'run', clock, roll_delay_s=0.2, roll_timeout_s=10.0, on_trial_closed=got.append)
+    bag.register('/motor/wingbeat', 'flap_msgs/msg/Wingbeat')
+    bag.open()
+    k = stream(bag, clock, 0, RATE // 2)
+    bag.write('/sweep/events', _flapping_event(0, 'stalled', clock.t, 3))
+    bag.write('/motor/wingbeat', _wingbeat_cdr(0, clock.t + DT))      # one of its four stamps only
+    k = stream(bag, clock, k, RATE)
+    bag.write('/sweep/events', _flapping_event(1, 'stalled', clock.t, 3))
+    k = stream(bag, clock, k, RATE // 2)
+    assert bag.segment_count == 0                                   # waiting (roll_timeout_s 10 s)
+    start = clock.t
+    bag.write('/sweep/events', _flapping_event(0, 'redo', start, 3))  # the sweep's redo
+    assert bag.segment_count == 1, 'the START did not close the waiting window\'s segment'
+    beats = [start + i * RATE // 4 * DT + DT for i in range(4)]
+    for i, stamp in enumerate(beats, 1):
+        k = stream(bag, clock, k, RATE // 4)
+        bag.write('/motor/wingbeat', _wingbeat_cdr(i, stamp))
+    k = stream(bag, clock, k, 20)
+    end = clock.t
+    bag.write('/sweep/events', _flapping_event(1, 'redo', end, 3))
+    k = stream(bag, clock, k, RATE // 2)
+    assert bag.segment_count == 2
+    bag.close()
+    assert [(t.trial_id, t.start_ns, t.end_ns) for t in got] == [('redo', start, end)]
+    content = read_bag(tmp_path / 'run')                            # the extra roll lost nothing
+    assert len(content['/ft/wrench']) == k and len(content['/sweep/events']) == 4
+
+
 def test_a_wingbeat_received_before_its_start_event_still_counts(tmp_path):
     """The motor's first wingbeat of a window can reach the recorder before the sweep's START
     (two publishers, no order between them; seen in make demo under load): it still counts, so

@@ -400,6 +400,12 @@ class SegmentedBag:
 
     def _write_one(self, topic: str, data: bytes, t_ns: Optional[int]) -> None:
         t_ns = self.clock_ns() if t_ns is None else t_ns
+        if topic == SWEEP_EVENTS and self._ended and self._is_start(data):
+            # a window opens while ended ones still wait for their samples or wingbeats (a
+            # recorder that fell behind; a sweep that gave up on them and redoes the trial):
+            # close their segment now, as they stand. Left open, the START would cancel their
+            # roll, and a recorder whose every trial is redone would never roll again.
+            self.roll()
         self._write(topic, data, t_ns)
         info = self.topics[topic]
         if info.latched:
@@ -465,6 +471,10 @@ class SegmentedBag:
         if t_ns < self._segment_start:
             self._segment_start = t_ns
         self._segment_end = t_ns
+
+    def _is_start(self, data: bytes) -> bool:
+        msg = self.typestore.deserialize_cdr(bytes(data), 'flap_msgs/msg/TrialEvent')
+        return msg.event == TRIAL_START
 
     def _on_trial_event(self, data: bytes, t_ns: int) -> None:
         msg = self.typestore.deserialize_cdr(bytes(data), 'flap_msgs/msg/TrialEvent')
