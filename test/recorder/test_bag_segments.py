@@ -32,6 +32,14 @@ def make_bag(path: Path, clock: FakeClock, **kw) -> SegmentedBag:
     return bag
 
 
+def wingbeat_bag(path: Path, clock: FakeClock, got: list, **kw) -> SegmentedBag:
+    """An open bag that also records /motor/wingbeat and reports confirmed trials into ``got``."""
+    bag = make_bag(path, clock, on_trial_closed=got.append, **kw)
+    bag.register('/motor/wingbeat', 'flap_msgs/msg/Wingbeat')
+    bag.open()
+    return bag
+
+
 def stream(bag: SegmentedBag, clock: FakeClock, first: int, n: int, lag_ns: int = 0) -> int:
     """Samples first..first+n-1, one per DT, each stamped ``lag_ns`` before its arrival."""
     for k in range(first, first + n):
@@ -349,9 +357,7 @@ def test_a_flapping_trial_rolls_only_once_its_wingbeats_are_in_and_without_them_
     window (roll_timeout_s at most); a window whose wingbeats never came is not confirmed."""
     clock = FakeClock()
     got = []
-    bag = make_bag(tmp_path / 'run', clock, roll_delay_s=0.2, roll_timeout_s=3.0, on_trial_closed=got.append)
-    bag.register('/motor/wingbeat', 'flap_msgs/msg/Wingbeat')
-    bag.open()
+    bag = wingbeat_bag(tmp_path / 'run', clock, got, roll_delay_s=0.2, roll_timeout_s=3.0)
     k = stream(bag, clock, 0, RATE // 2)
     start = clock.t
     bag.write('/sweep/events', _flapping_event(0, 'late-beats', start, 3))
@@ -388,9 +394,7 @@ def test_a_new_start_closes_the_segment_of_windows_still_waiting_for_their_wingb
     stand (not whole: not confirmed), and the next window is confirmed as usual."""
     clock = FakeClock()
     got = []
-    bag = make_bag(tmp_path / 'run', clock, roll_delay_s=0.2, roll_timeout_s=10.0, on_trial_closed=got.append)
-    bag.register('/motor/wingbeat', 'flap_msgs/msg/Wingbeat')
-    bag.open()
+    bag = wingbeat_bag(tmp_path / 'run', clock, got, roll_delay_s=0.2, roll_timeout_s=10.0)
     k = stream(bag, clock, 0, RATE // 2)
     bag.write('/sweep/events', _flapping_event(0, 'stalled', clock.t, 3))
     bag.write('/motor/wingbeat', _wingbeat_cdr(0, clock.t + DT))      # one of its four stamps only
@@ -422,9 +426,7 @@ def test_a_wingbeat_received_before_its_start_event_still_counts(tmp_path):
     the window is whole and confirmed, not redone 15 s later for want of one wingbeat."""
     clock = FakeClock()
     got = []
-    bag = make_bag(tmp_path / 'run', clock, roll_delay_s=0.2, roll_timeout_s=3.0, on_trial_closed=got.append)
-    bag.register('/motor/wingbeat', 'flap_msgs/msg/Wingbeat')
-    bag.open()
+    bag = wingbeat_bag(tmp_path / 'run', clock, got, roll_delay_s=0.2, roll_timeout_s=3.0)
     bag.write('/motor/wingbeat', _wingbeat_cdr(0, clock.t))         # the previous trial's: before START
     k = stream(bag, clock, 0, RATE // 2)
     start = clock.t
@@ -476,9 +478,7 @@ def test_a_stopped_window_is_whole_with_its_own_wingbeats(tmp_path):
     spec's 40; issue 27) is whole once its 3 + 1 stamps are in, not waiting for 41."""
     clock = FakeClock()
     got = []
-    bag = make_bag(tmp_path / 'run', clock, roll_delay_s=0.2, roll_timeout_s=3.0, on_trial_closed=got.append)
-    bag.register('/motor/wingbeat', 'flap_msgs/msg/Wingbeat')
-    bag.open()
+    bag = wingbeat_bag(tmp_path / 'run', clock, got, roll_delay_s=0.2, roll_timeout_s=3.0)
     k = stream(bag, clock, 0, RATE // 2)
     start = clock.t
     bag.write('/sweep/events', _flapping_event(0, 'stopped', start, 40))
