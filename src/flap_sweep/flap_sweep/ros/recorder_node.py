@@ -260,7 +260,7 @@ class RecorderNode(Node):
             # one subscription feeds both: the samples as /ft/wrench, the blocks if recorded too
             self._subs.append(self.inbox.subscribe(
                 WrenchBlock, T.relative(T.FT_BLOCK), self._on_block, BLOCK_QOS, raw=True))
-        self._timer = self.create_timer(0.1, self._on_timer)   # rolls a segment at most 0.1 s late
+        self._timer = self.create_timer(0.2, self._on_timer)
         self._diag = DiagnosticsPublisher(self, hardware_id=f'recorder:{bag_path}')
         self._disk = DiskWatch(self.bag.bag_dir, min_free_hours, assumed_rate * 1e6 / 3600)
         self._pub_disk = self.create_publisher(
