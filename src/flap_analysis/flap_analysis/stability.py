@@ -41,6 +41,7 @@ from scipy.optimize import OptimizeWarning, curve_fit
 
 from flap_analysis import qsbe
 from flap_analysis.records import SlopeRow, TrialRow, replicate_of
+from flap_common.coefficients import dynamic_pressure
 from flap_common.rig import Rig
 
 
@@ -215,7 +216,7 @@ def with_chain_error(fit: LinearFit, members: list[TrialRow], rig: Rig) -> Linea
             r.drift_chain_step < 0 or not _finite(r.drift_chain_var_nm2) for r in members):
         return fit
     from .drift_chain import chain_slope_variance
-    qsc = [0.5 * r.air_density_kgpm3 * r.wind_speed_mps ** 2 * rig.wing_area_m2 * rig.chord_m for r in members]
+    qsc = [dynamic_pressure(r.air_density_kgpm3, r.wind_speed_mps) * rig.wing_area_m2 * rig.chord_m for r in members]
     extra = chain_slope_variance([r.pitch_rad for r in members], [r.drift_chain_step for r in members],
                                  [r.drift_chain_var_nm2 for r in members], qsc,
                                  chains=[r.sweep_id for r in members])

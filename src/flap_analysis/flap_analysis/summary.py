@@ -6,7 +6,6 @@ from typing import Sequence
 
 from flap_common.rig import Rig
 
-from .settle_check import settle_lines
 from .records import SlopeRow, TrialRow
 
 PER_DEG = math.pi / 180.0
@@ -125,7 +124,8 @@ def _provenance(prov) -> list[str]:
 def render_summary(*, bags: Sequence[str], rig: Rig, rig_source: str, rows: Sequence[TrialRow],
                    slopes: Sequence[SlopeRow], power_fits, problems: Sequence[str],
                    figures: Sequence, counts: dict, options=None,
-                   skipped_figures: Sequence[tuple[str, str]] = (), provenance=None, tables=None) -> str:
+                   skipped_figures: Sequence[tuple[str, str]] = (), provenance=None, tables=None,
+                   settle: Sequence[str] = ()) -> str:   # settle: settle_check.settle_lines()[0]
     valid = [r for r in rows if r.valid]
     invalid = [r for r in rows if not r.valid]
     wings = [r for r in valid if r.wings_attached]
@@ -141,7 +141,7 @@ def render_summary(*, bags: Sequence[str], rig: Rig, rig_source: str, rows: Sequ
              f'{sum(r.body_subtracted for r in valid)}, wind-off {sum(r.wind_off for r in valid)}.', '',
              *_provenance(provenance),
              *_wind_not_measured(rows),
-             *settle_lines(rows)[0],
+             *settle,
              '## Stability slopes (per degree; QSBE given a0 from the gliding sets)', '',
              '| config | sub | U [m/s] | f [Hz] | St | n | slope | SE | QSBE full | QSBE red. | x_ac [c] | C_M_AC |',
              '|---|---|---|---|---|---|---|---|---|---|---|---|']

@@ -155,7 +155,8 @@ def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: boo
     from ..phase_calibration import row_lost_step_notes
     problems += row_lost_step_notes(rows)
     from ..settle_check import settle_lines
-    problems += settle_lines(rows)[1]
+    settle_text, settle_problems = settle_lines(rows)
+    problems += settle_problems
     from ..fits import CampaignFits
     slopes = []
     fit_notes: list[str] = []
@@ -196,7 +197,8 @@ def run(bags: Sequence[str], out: Path, rig: Optional[Rig] = None, progress: boo
     (out / 'summary.md').write_text(render_summary(
         bags=reader.bags_read or [str(b) for b in bags], rig=rig, rig_source=rig_source, rows=rows,
         slopes=slopes, power_fits=fits, problems=problems, figures=figs, counts=reader.counts,
-        options=options, skipped_figures=skipped, provenance=provenance, tables=tables), encoding='utf-8')
+        options=options, skipped_figures=skipped, provenance=provenance, tables=tables,
+        settle=settle_text), encoding='utf-8')
     (out / 'problems.txt').write_text(''.join(p + '\n' for p in problems), encoding='utf-8')
     written += [f.path for f in figs] + [out / 'summary.md', out / 'problems.txt']
     return {'rows': rows, 'slopes': slopes, 'problems': problems, 'written': written,
