@@ -5,6 +5,10 @@ model every trial is valid, its coefficients are within noise of a drift-free ru
 the wing's inertial load against /motor/wingbeat is that of the drift-free run, and
 DaqStatus.clock_drift_ppm is within 10 % of 3000. With the model switched off
 (``clock.model:=false``) the same comparison fails: the samples slide against the wingbeats.
+
+The plan takes the lab's wind-on offsets before and after every trial: the sim sensor's thermal
+drift (up to 1 mN/s on Fz in the first minutes) would otherwise make a trial's mean depend on how
+long after its tare it ran, which on a loaded machine varies by seconds between two runs.
 """
 from __future__ import annotations
 
@@ -29,7 +33,7 @@ gliding_window_s: 1.0
 order: [body_config, wings, angle, wind_speed, frequency]
 spin_down_between_trials: false
 settle: {wind_s: 0.3, pitch_s: 0.1, wingbeat_s: 0.2, tare_s: 0.1, resume_s: 0.5, rig_change_s: 0.2}
-tare: {when: new_angle, post_trial: false}
+tare: {when: new_angle, post_trial: false, drift_offsets: wind_on}
 suspenders: {sensor_stale_s: 10.0, max_trips_per_trial: 5}
 """
 FAST_RIG = ('--param', 'tunnel.sim.tau_s=0.1', '--param', 'motor.acceleration_hzps=8.0',

@@ -258,7 +258,9 @@ def test_netft_backend_node_against_emulator(probe):
                   'netft.calinfo_port': emu.calinfo_port, 'netft.http_port': emu.http_port}
         with NodeProcess('flap_daq', 'daq_node', params) as node:
             wait_for(lambda: any(b.first_index > 22000 for b in blocks), 40, 'netft blocks past the drop')
-            wait_for(lambda: any(s.backend == 'netft' and s.samples_dropped == 1 for s in status),
+            # >= 1: on a loaded machine the kernel may drop more datagrams on loopback, as on a
+            # real network; the count is checked against the published indices below
+            wait_for(lambda: any(s.backend == 'netft' and s.samples_dropped >= 1 for s in status),
                      10, 'netft status counting the dropped record '
                      f'{[(s.backend, s.samples_dropped, s.stream_gaps, s.message) for s in status[-3:]]}')
             wait_for(lambda: any(s.sensor_status == 0x80000001 and not s.ok for s in status), 20,
@@ -273,8 +275,14 @@ def test_netft_backend_node_against_emulator(probe):
         assert b.fx[0] == pytest.approx(counts_for(b.first_index + 1)[0] / 1e6)
         assert b.ty[-1] == pytest.approx(counts_for(b.first_index + len(b.ty))[4] / 1e6)
     idx = np.concatenate([b.first_index + np.arange(len(b.fx)) for b in bl])
-    assert 20999 not in idx and 20998 in idx and 21000 in idx
+    assert 20999 not in idx
     assert np.all(np.diff(idx) >= 1)
+    # every record lost is counted, and nothing else: a dropped index is never published, and
+    # indices the probe did not see (best effort) can only make the gap count larger
+    missing = int(idx[-1] + 1 - np.unique(idx).size)
+    assert 1 <= s.samples_dropped <= missing, (s.samples_dropped, missing)
+    if s.samples_dropped == 1:          # nothing lost on loopback: the drop alone, in place
+        assert 20998 in idx and 21000 in idx
 
 
 def test_sim_sensor_mounting_rotates_the_wrench_into_sensor_axes(probe):

@@ -272,3 +272,50 @@ def test_set_wind_waits_for_at_setpoint_unless_nothing_is_measured():
                            tunnel_state=SimpleNamespace(wind_speed_mps=4.0, wind_speed_setpoint_mps=4.0,
                                                         at_setpoint=False, wind_speed_source='setpoint'))
     drive(rs.set_wind(unmeasured, 4.0), unmeasured, lambda: fresh(unmeasured))
+
+
+def block_world(node, rate_hz=1000.0, block_s=0.05, latency_s=0.2, value=lambda t: 1.0,
+                lost=lambda k: False):
+    """A DAQ on the node's clock: a block of ``block_s`` of samples arrives ``latency_s`` after
+    its last sample was taken; each axis reads ``value(t)`` at sample time t [s]; block k is
+    lost on the way when ``lost(k)``."""
+    state = {'next_ns': node.view.now_ns() - int(2 * NS), 'k': 0}   # streaming for 2 s
+    step_ns = int(block_s * NS)
+
+    def world():
+        now = node.view.now_ns()
+        while state['next_ns'] + step_ns + int(latency_s * NS) <= now:
+            t0 = state['next_ns']
+            n = int(round(block_s * rate_hz))
+            col = [value((t0 + k * NS / rate_hz) / NS) for k in range(n)]
+            if not lost(state['k']):
+                for cap in list(node.view.offset_captures):
+                    cap.add_block(t0, rate_hz, [col] * 6)
+            state['next_ns'] = t0 + step_ns
+            state['k'] += 1
+    return world
+
+
+def test_wind_on_offsets_average_the_samples_taken_in_their_interval_not_those_that_arrived_in_it():
+    """Blocks arrive 0.2 s late: a capture by arrival would average the 0.2 s before the
+    interval (the rig still settling, here reading 5) and miss its end."""
+    node = make_node(data_timeout_s=2.0)
+    start = node.view.now_ns() / NS
+    world = block_world(node, latency_s=0.2,
+                        value=lambda t: 5.0 if t < start + 0.005 else 1.0)
+    out = drive(rs.wind_on_offsets(node, st.Offsets('before', 0.5)), node, world)
+    assert out['offsets'] == pytest.approx([1.0] * 6)
+    assert 490 <= out['n_samples'] <= 500
+    assert out['stamp_ns'] == pytest.approx((start + 0.25) * NS, abs=0.01 * NS)
+    assert not node.view.offset_captures
+
+
+def test_wind_on_offsets_fail_naming_the_stream_when_no_sample_of_their_interval_arrives():
+    node = make_node(data_timeout_s=0.3)
+    with pytest.raises(rs.StepError, match='no /ft/wrench_block samples stamped in the 0.1 s'):
+        drive(rs.wind_on_offsets(node, st.Offsets('after', 0.1)), node, block_world(node, latency_s=5.0))
+    assert not node.view.offset_captures
+    sparse = make_node(data_timeout_s=1.0, min_sample_fraction=0.5)
+    three_in_four_lost = block_world(sparse, latency_s=0.05, lost=lambda k: k % 4 != 0)
+    with pytest.raises(rs.StepError, match='only .* of 500 .*min_sample_fraction 0.5'):
+        drive(rs.wind_on_offsets(sparse, st.Offsets('after', 0.5)), sparse, three_in_four_lost)

@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from typing import Any, Optional, Sequence
 
+import numpy as np
+
 from flap_common.coefficients import coefficients, dynamic_pressure
 from flap_common.frames import wrench_to_body as to_body
 from flap_common.rig import Rig
@@ -79,25 +81,54 @@ def check(policy: DriftPolicy, before: Sequence[float], after: Sequence[float], 
 
 
 class OffsetCapture:
-    """Running mean of F/T blocks while a wind-on offset is taken (no samples kept)."""
+    """Mean of the F/T samples *stamped* in ``[start_ns, end_ns)`` (wind on, wings parked).
 
-    def __init__(self) -> None:
+    Blocks arrive late and in lumps, and a block that arrives inside the interval carries samples
+    taken before it (the rig may still have been settling then): what counts is when a sample was
+    taken, on the host timeline the DAQ maps its device clock onto, never when its block arrived.
+    No samples are kept, only sums.
+    """
+
+    def __init__(self, start_ns: int, end_ns: int) -> None:
+        if end_ns <= start_ns:
+            raise ValueError(f'offset capture: empty interval [{start_ns}, {end_ns}) ns')
+        self.start_ns, self.end_ns = int(start_ns), int(end_ns)
         self.n = 0
         self.sums = [0.0] * 6
         self.first_ns: Optional[int] = None
         self.last_ns: Optional[int] = None
+        self.rate_hz = 0.0
+        self.newest_ns: Optional[int] = None     # the newest sample stamp seen, in the interval or not
 
     def add_block(self, stamp_ns: int, rate_hz: float, columns: Sequence[Sequence[float]]) -> None:
-        """One WrenchBlock: first-sample stamp, rate and the six columns fx fy fz tx ty tz."""
+        """One WrenchBlock: first-sample stamp, rate and the six columns fx fy fz tx ty tz.
+
+        Sample k is stamped ``stamp_ns + round(k * 1e9 / rate_hz)`` (the WrenchBlock rule)."""
         n = len(columns[0])
-        if n == 0:
+        if n == 0 or not rate_hz > 0:
+            return
+        stamps = int(stamp_ns) + np.round(np.arange(n) * (1e9 / rate_hz)).astype(np.int64)
+        self.rate_hz = float(rate_hz)
+        self.newest_ns = int(stamps[-1]) if self.newest_ns is None else max(self.newest_ns, int(stamps[-1]))
+        k0 = int(np.searchsorted(stamps, self.start_ns, side='left'))
+        k1 = int(np.searchsorted(stamps, self.end_ns, side='left'))
+        if k1 <= k0:
             return
         for j in range(6):
-            self.sums[j] += float(sum(columns[j]))
-        self.n += n
-        if self.first_ns is None:
-            self.first_ns = int(stamp_ns)
-        self.last_ns = int(stamp_ns + (n - 1) * 1e9 / rate_hz) if rate_hz > 0 else int(stamp_ns)
+            self.sums[j] += float(np.sum(np.asarray(columns[j][k0:k1], dtype=np.float64)))
+        self.n += k1 - k0
+        first, last = int(stamps[k0]), int(stamps[k1 - 1])
+        self.first_ns = first if self.first_ns is None else min(self.first_ns, first)
+        self.last_ns = last if self.last_ns is None else max(self.last_ns, last)
+
+    @property
+    def complete(self) -> bool:
+        """A sample stamped at or after the end has arrived: the interval's samples are in."""
+        return self.newest_ns is not None and self.newest_ns >= self.end_ns
+
+    def expected(self) -> float:
+        """Samples the interval holds at the blocks' rate (0 before any block)."""
+        return (self.end_ns - self.start_ns) * 1e-9 * self.rate_hz
 
     def mean(self) -> list[float]:
         return [s / self.n for s in self.sums]

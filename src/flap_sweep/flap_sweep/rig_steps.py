@@ -207,16 +207,29 @@ def tare(p: StepPort) -> Gen:
 
 
 def wind_on_offsets(p: StepPort, step: st.Offsets) -> Gen:
-    """Mean tared load over ``step.seconds`` from /ft/wrench_block (wind on, wings parked)."""
-    capture = OffsetCapture()
-    p.view.offset_captures.append(capture)
+    """Mean tared load of the samples stamped in the next ``step.seconds`` (wind on, wings
+    parked), from /ft/wrench_block; waits up to ``data_timeout_s`` after the interval for its
+    last samples to arrive."""
+    v, cfg = p.view, p.cfg
+    start = v.now_ns()
+    capture = OffsetCapture(start, start + max(1, int(round(step.seconds * 1e9))))
+    v.offset_captures.append(capture)
     try:
         yield from settle(p, step.seconds)
+        deadline = v.now() + cfg.data_timeout_s
+        while not capture.complete and v.now() < deadline:
+            yield
     finally:
-        p.view.offset_captures.remove(capture)
-    if capture.n == 0:
-        raise StepError(f'no {p.cfg.block_topic} samples in {step.seconds:g} s for the offsets '
-                        f'{step.when} the trial (is daq_node publishing blocks?)')
+        v.offset_captures.remove(capture)
+    where = f'for the offsets {step.when} the trial'
+    if capture.n == 0 or not capture.complete:
+        raise StepError(f'no {cfg.block_topic} samples stamped in the {step.seconds:g} s {where} '
+                        f'arrived within {cfg.data_timeout_s:g} s after it (is daq_node '
+                        'publishing blocks? is its clock mapping far off the host clock?)')
+    if capture.n < cfg.min_sample_fraction * capture.expected():
+        raise StepError(f'only {capture.n} of {capture.expected():.0f} {cfg.block_topic} samples '
+                        f'{where} (below min_sample_fraction {cfg.min_sample_fraction:g}): the '
+                        'stream has gaps; see /ft/status')
     return {'offsets': capture.mean(), 'stamp_ns': capture.mid_ns(), 'n_samples': capture.n}
 
 
