@@ -144,12 +144,6 @@ def test_a_viewer_costs_no_sample_and_holds_no_sweep(args, sigstop, tmp_path):
     print('VIEWER-COST', args, figures)
 
 
-RECORDER_BLOCK_STALL = pytest.mark.xfail(
-    reason='issue 23 (open): after a SIGSTOP the recorder sometimes receives no more '
-           '/ft/wrench_block (cause not found; the sweep then refuses every later trial)', strict=False)
-
-
-@RECORDER_BLOCK_STALL
 def test_sigstopped_recorder_10s_loses_nothing_or_says_exactly_what(tmp_path):
     """The recorder frozen 10 s mid-window at 9 kHz: the lossless /ft/wrench_block's 30 s of
     writer history carry it; the DAQ never slows (no reader can throttle it), and the bag holds

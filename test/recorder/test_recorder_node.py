@@ -25,10 +25,10 @@ def start_recorder(bag: Path, log_dir: Path, **params) -> NodeProcess:
     return rec
 
 
-def run_source(log_dir: Path, duration: float, trial_s: float = 1.0) -> subprocess.Popen:
+def run_source(log_dir: Path, duration: float, trial_s: float = 1.0, *extra: str) -> subprocess.Popen:
     log = open(log_dir / f'source-{time.monotonic_ns()}.log', 'w')
     proc = subprocess.Popen([sys.executable, '-u', SOURCE, '--duration', str(duration),
-                             '--trial-s', str(trial_s)], stdout=log, stderr=subprocess.STDOUT)
+                             '--trial-s', str(trial_s), *extra], stdout=log, stderr=subprocess.STDOUT)
     proc.log_path = Path(log.name)
     return proc
 
@@ -224,3 +224,34 @@ def test_a_stalled_recorder_catches_up_without_loss(tmp_path):
         assert rec.stop(timeout=30) == 0, rec.log()
     got = wrench_indices(read_bag(bag))
     assert got == list(range(63000)), f'{63000 - len(set(got))} samples lost across the stall'
+
+
+def test_a_block_stream_that_stops_while_the_daq_counts_on_is_resubscribed_and_the_loss_counted(tmp_path):
+    """No block for 6 s while /ft/status counts on (what a reader that stopped receiving sees):
+    the recorder says so, subscribes afresh, records the blocks that follow, and the samples it
+    reports lost are exactly those missing from the bag."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from flap_common.ros import qos
+    from rosproc import Probe
+    bag = tmp_path / 'bag'
+    rec = start_recorder(bag, tmp_path)
+    with Probe() as probe:
+        diags = probe.collect(DiagnosticArray, '/diagnostics', qos.STATE)
+        try:
+            src = run_source(tmp_path, 10.0, 1.0, '--mute', '1:7')
+            assert src.wait(timeout=120) == 0, src.log_path.read_text()
+            wait_for(lambda: 'subscribing afresh' in rec.log(), 10, 'the resubscription')
+        finally:
+            assert rec.stop(timeout=30) == 0, rec.log()
+    log = rec.log()
+    assert 'no /ft/wrench_block for' in log and 'resubscription 1' in log, log[-3000:]
+    got = wrench_indices(read_bag(bag))
+    n_published = source_lines(src)[-1][0] + 1
+    missing = n_published - len(set(got))
+    assert got == sorted(got) and got[-1] == n_published - 1
+    assert missing >= 6 * 9000 - 9000 // 10, missing       # the 6 s muted (a block of slack)
+    reported = [int(v.value) for d in diags for st in d.status if st.hardware_id.startswith('recorder:')
+                for v in st.values if v.key == 'samples_lost']
+    assert max(reported) == missing, (max(reported), missing)
+    resub = [st for d in diags for st in d.status if 'resubscribed' in st.message]
+    assert resub and resub[0].level in (DiagnosticStatus.ERROR, b'\x02'), resub

@@ -32,7 +32,10 @@ writer history), each written as its own geometry_msgs/WrenchStamped with its ow
 (flap_sweep.block_samples): the live /ft/wrench is best effort, for viewers, and never feeds the
 bag (docs/qos.md). A recorder stalled longer than the writer's history loses the oldest blocks;
 the jump in their device index says exactly how many samples, logged and on /diagnostics
-(``samples_lost``), and the trial hit is not confirmed (the sweep redoes it).
+(``samples_lost``), and the trial hit is not confirmed (the sweep redoes it). A block stream
+that stops reaching the recorder while the DAQ's /ft/status shows it publishing on
+(flap_sweep.block_watch) is an ERROR on /diagnostics and the block subscription is made afresh
+(``block_resubscribes``).
 
 Each trial the bag holds whole (START, END, gap-free /ft/wrench samples and, flapping, its
 n + 1 /motor/wingbeat stamps in one closed segment) is confirmed by republishing its END event on /recorder/trials (latched, depth 100):
@@ -73,7 +76,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
-from flap_msgs.msg import SweepStatus, TrialEvent, TunnelState, WingState, WrenchBlock
+from flap_msgs.msg import DaqStatus, SweepStatus, TrialEvent, TunnelState, WingState, WrenchBlock
 from rclpy.serialization import deserialize_message
 
 from flap_common import topics as T
@@ -87,6 +90,7 @@ from flap_sweep import recorded_topics as RT
 from flap_sweep import recorder_drain as drain
 from flap_sweep import recorder_input
 from flap_sweep.block_samples import BlockSamples
+from flap_sweep.block_watch import BlockWatch
 from flap_sweep.ros import recorder_extras as extras
 from flap_sweep.disk_space import DiskWatch
 from flap_bag.segments import BagError, SegmentedBag
@@ -256,10 +260,13 @@ class RecorderNode(Node):
             lambda name, msgtype: self._callback_for(RT.RecordedTopic(name, msgtype, RT.STATE)), _import_msg)
         block_topic = next((t for t in self._topics if t.name == T.FT_BLOCK), None)
         self._write_block = self._callback_for(block_topic) if block_topic is not None else None
+        self._block_sub = None
+        self._block_watch = BlockWatch()
         if self._expand is not None or self._block_raw:
             # one subscription feeds both: the samples as /ft/wrench, the blocks if recorded too
-            self._subs.append(self.inbox.subscribe(
-                WrenchBlock, T.relative(T.FT_BLOCK), self._on_block, BLOCK_QOS, raw=True))
+            self._block_sub = self.inbox.subscribe(
+                WrenchBlock, T.relative(T.FT_BLOCK), self._on_block, BLOCK_QOS, raw=True)
+            self._subs.append(self._block_sub)
         self._timer = self.create_timer(0.2, self._on_timer)
         self._diag = DiagnosticsPublisher(self, hardware_id=f'recorder:{bag_path}')
         self._disk = DiskWatch(self.bag.bag_dir, min_free_hours, assumed_rate * 1e6 / 3600)
@@ -323,6 +330,8 @@ class RecorderNode(Node):
         watched = DRAIN_SOURCES.get(name)
         latest = self._drain_latest
 
+        status = name == T.FT_STATUS
+
         def on_message(data: bytes) -> None:
             if self._closed:
                 return
@@ -332,6 +341,9 @@ class RecorderNode(Node):
             bag.write(name, data)
             if watched is not None:
                 latest[name] = (time.monotonic(), data)
+            if status:
+                msg = deserialize_message(bytes(data), DaqStatus)
+                self._block_watch.status(stamp_to_ns(msg.header.stamp), msg.samples_total)
         return on_message
 
     def _on_block(self, data: bytes) -> None:
@@ -350,7 +362,7 @@ class RecorderNode(Node):
             wrench = np.column_stack([np.frombuffer(c, dtype=np.float64) if len(c) else
                                       np.empty(0) for c in cols])
             t0 = stamp_to_ns(msg.header.stamp)
-            records, _, gap = self._expand.expand(t0, msg.sample_rate_hz, msg.first_index,
+            records, stamps, gap = self._expand.expand(t0, msg.sample_rate_hz, msg.first_index,
                                                   msg.header.frame_id, wrench)
         except Exception as exc:     # a bad block must not stop the recording
             self.inbox.drop(self.resolve_topic_name(T.relative(T.FT_BLOCK)), 'undecodable', exc)
@@ -370,6 +382,8 @@ class RecorderNode(Node):
             self._learn_qos(T.FT_WRENCH)
             if not self.get_publishers_info_by_topic(T.relative(T.FT_WRENCH)):
                 self.bag.set_offered_qos(T.FT_WRENCH, [to_bag_qos(flap_qos.SENSOR_DATA)])
+        if len(records):
+            self._block_watch.block(int(stamps[-1]))
         now = self.bag.clock_ns()
         write = self.bag.write
         for rec in records:
@@ -387,6 +401,7 @@ class RecorderNode(Node):
             return
         self.bag.tick()
         now = time.monotonic()
+        self._watch_blocks(now)
         if now - self._last_diag >= 1.0:
             self._check_disk()
             total = sum(self.bag.counts.values())
@@ -408,12 +423,31 @@ class RecorderNode(Node):
                                 **{f'count {k}': v for k, v in self.bag.counts.items()},
                                 **{f'on_disk {k}': v for k, v in self.bag.flushed_counts.items()}})
 
+    def _watch_blocks(self, now: float) -> None:
+        """A block stream that stopped reaching us while the DAQ publishes: subscribe afresh."""
+        why = self._block_watch.check(now) if self._block_sub is not None else None
+        if why is None:
+            return
+        self.get_logger().error(f'{why}: the block subscription stopped delivering; subscribing '
+                                f'afresh (resubscription {self._block_watch.resubscribes}); the '
+                                'samples that never arrive are counted as lost')
+        self._diag.publish('blocks', ERROR, f'{why}; resubscribed',
+                           {'resubscribes': self._block_watch.resubscribes,
+                            'lag_s': f'{self._block_watch.lag_s():.1f}'})
+        old = self._block_sub
+        self._subs.remove(old)
+        self.destroy_subscription(old)
+        self._block_sub = self.inbox.subscribe(
+            WrenchBlock, T.relative(T.FT_BLOCK), self._on_block, BLOCK_QOS, raw=True)
+        self._subs.append(self._block_sub)
+
     def _sample_books(self) -> dict:
         e = self._expand
         if e is None:
             return {}
         return {'samples_from_blocks': e.samples, 'samples_lost': e.lost, 'sample_gaps': e.n_gaps,
-                'daq_restarts': e.restarts, 'bad_blocks': self._bad_blocks}
+                'daq_restarts': e.restarts, 'bad_blocks': self._bad_blocks,
+                'block_resubscribes': self._block_watch.resubscribes}
 
     def on_stop_signal(self, signum: int) -> None:
         """flap_common.ros.main.run: every stop signal, also those during safe_shutdown."""
