@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import Optional
 
-NS = 1_000_000_000
+from flap_common.timeutil import NS
 
 
 class BlockWatch:

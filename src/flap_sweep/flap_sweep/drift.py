@@ -14,6 +14,7 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
+from flap_analysis.wrench_input import block_stamps
 from flap_common.coefficients import coefficients, dynamic_pressure
 from flap_common.frames import wrench_to_body as to_body
 from flap_common.rig import Rig
@@ -107,7 +108,7 @@ class OffsetCapture:
         n = len(columns[0])
         if n == 0 or not rate_hz > 0:
             return
-        stamps = int(stamp_ns) + np.round(np.arange(n) * (1e9 / rate_hz)).astype(np.int64)
+        stamps = block_stamps(stamp_ns, n, rate_hz)
         self.rate_hz = float(rate_hz)
         self.newest_ns = int(stamps[-1]) if self.newest_ns is None else max(self.newest_ns, int(stamps[-1]))
         k0 = int(np.searchsorted(stamps, self.start_ns, side='left'))
