@@ -19,13 +19,27 @@ def get_state(probe, node: str, timeout: float = 30.0) -> str:
     return probe.call(GetState, f'{node}/get_state', GetState.Request(), timeout=timeout).current_state.label
 
 
+GOALS = {'configure': 'inactive', 'activate': 'active', 'deactivate': 'inactive',
+         'cleanup': 'unconfigured'}
+
+
 def change_state(probe, node: str, transition: str, timeout: float = 60.0) -> bool:
-    """`ros2 lifecycle set <node> <transition>` ('shutdown' from the current state)."""
+    """`ros2 lifecycle set <node> <transition>` ('shutdown' from the current state).
+
+    A service response can be lost while DDS is still matching the client's reply reader (the
+    request arrived, the answer went nowhere): if none comes, the node's state says whether the
+    transition happened, and one that did not is asked for once more."""
     if transition == 'shutdown':
-        tid = SHUTDOWN[get_state(probe, node)]
-    else:
-        tid = TRANSITIONS[transition]
-    req = ChangeState.Request(transition=Transition(id=tid))
+        req = ChangeState.Request(transition=Transition(id=SHUTDOWN[get_state(probe, node)]))
+        return probe.call(ChangeState, f'{node}/change_state', req, timeout=timeout).success
+    req = ChangeState.Request(transition=Transition(id=TRANSITIONS[transition]))
+    try:
+        return probe.call(ChangeState, f'{node}/change_state', req, timeout=timeout / 3).success
+    except AssertionError as lost:
+        if 'response from' not in str(lost):
+            raise
+    if get_state(probe, node) == GOALS[transition]:
+        return True
     return probe.call(ChangeState, f'{node}/change_state', req, timeout=timeout).success
 
 
