@@ -94,3 +94,14 @@ def test_sensor_axes_rotation_is_r_transpose():
     # roll then pitch then yaw about fixed axes: R = Rz Ry Rx, checked on one vector by hand
     r = rpy_matrix(math.pi / 2, math.pi / 2, 0.0)
     np.testing.assert_allclose(r @ [0, 1, 0], [1, 0, 0], atol=1e-12)   # Rx: y->z, Ry: z->x
+
+
+def test_a_tare_is_refused_while_the_latest_tunnel_state_says_the_wind_is_on():
+    from flap_daq.tare import TunnelSnapshot, wind_refusal
+    assert wind_refusal(None) is None                                  # no tunnel heard
+    assert wind_refusal(TunnelSnapshot(0.0, 0.05, 'sim', 0.1)) is None     # wind off
+    assert wind_refusal(TunnelSnapshot(0.0, 0.6, 'pitot', 0.1)) is None    # our own unzeroed pitot
+    # a tunnel_node that died with the fan on: its last state, however old, still says so
+    why = wind_refusal(TunnelSnapshot(4.0, 3.99, 'sim', 7.5))
+    assert why.startswith('refused: the latest /tunnel/state (7.5 s old)') and 'setpoint 4 m/s' in why
+    assert wind_refusal(TunnelSnapshot(0.0, 1.2, 'sim', 0.1)) is not None   # spinning down

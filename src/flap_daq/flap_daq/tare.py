@@ -1,6 +1,7 @@
 """Taring: average wind-off samples into offsets, and the rules that refuse a tare."""
 from __future__ import annotations
 
+import math
 import threading
 from dataclasses import dataclass
 from typing import Optional
@@ -20,6 +21,35 @@ class MotorSnapshot:
 
 
 IDLE = WingMode.IDLE
+WIND_OFF_MPS = 0.2      # a measured speed at or below this is wind off (pitot noise, fan creep)
+
+
+@dataclass(frozen=True)
+class TunnelSnapshot:
+    """The latest /tunnel/state the DAQ heard."""
+
+    setpoint_mps: float
+    measured_mps: float
+    source: str             # wind_speed_source ('pitot': our own, not yet zeroed, pitot)
+    age_s: float            # how long ago it arrived
+
+    @property
+    def wind_on(self) -> bool:
+        """Commanded on, or measured on by something other than our own pitot."""
+        return self.setpoint_mps > 0 or (math.isfinite(self.measured_mps)
+                                         and self.measured_mps > WIND_OFF_MPS and self.source != 'pitot')
+
+
+def wind_refusal(tunnel: Optional[TunnelSnapshot]) -> Optional[str]:
+    """Why a tare must not happen with the tunnel's latest state, or None (also: no tunnel heard).
+
+    A tare is taken wind off. The latest state counts even when it is old: a tunnel_node that
+    died with the fan running left the wind on as far as anyone knows."""
+    if tunnel is None or not tunnel.wind_on:
+        return None
+    return (f'refused: the latest /tunnel/state ({tunnel.age_s:.1f} s old) says the wind is on '
+            f'(setpoint {tunnel.setpoint_mps:g} m/s, measured {tunnel.measured_mps:.2f} m/s); a tare '
+            'is taken wind off: stop the fan, or wait until /tunnel/state says it has stopped')
 
 
 def tare_refusal(motor: Optional[MotorSnapshot], saturated: bool) -> Optional[str]:

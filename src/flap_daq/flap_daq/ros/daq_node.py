@@ -59,7 +59,8 @@ from flap_common.ring import BlockRing, RingDrainer
 from flap_common.wrench_cdr import WrenchStampedEncoder
 from flap_daq.saturation import SaturationMonitor
 from flap_daq.sim_rig import BODY_CONFIGS
-from flap_daq.tare import AXES, MotorSnapshot, TareCollector, tare_refusal, unsteady_refusal
+from flap_daq.tare import (AXES, MotorSnapshot, TareCollector, TunnelSnapshot, tare_refusal,
+                           unsteady_refusal, wind_refusal)
 from flap_daq.pitot import PitotChannel
 from flap_msgs.msg import AnalogBlock, DaqStatus, TrialEvent, TunnelState, WingState, WrenchBlock
 
@@ -104,6 +105,7 @@ class DaqNode(ManagedDevice, LifecycleNode):
         self._tare: Optional[TareCollector] = None
         self._motor: Optional[MotorSnapshot] = None
         self._wind_on: Optional[bool] = None    # from /tunnel/state (None: not heard)
+        self._tunnel: Optional[tuple] = None    # (TunnelState, monotonic arrival) of the latest
         self.samples_acquired = 0       # read from the backend (acquisition thread)
         self.samples_total = 0          # published (publishing thread)
         self._last_index: Optional[int] = None
@@ -515,10 +517,8 @@ class DaqNode(ManagedDevice, LifecycleNode):
             self.backend.set_trigger(False, stamp_to_ns(msg.header.stamp))
 
     def _on_tunnel(self, msg: TunnelState) -> None:
-        # wind on: commanded, or measured by something other than our own (not yet zeroed) pitot
-        self._wind_on = bool(msg.wind_speed_setpoint_mps > 0 or (
-            math.isfinite(msg.wind_speed_mps) and msg.wind_speed_mps > 0.2
-            and msg.wind_speed_source != 'pitot'))
+        self._tunnel = (msg, time.monotonic())
+        self._wind_on = self._tunnel_snapshot().wind_on
         if self.backend_name == 'sim' and self.backend is not None:
             own_pitot = self.pitot is not None and msg.wind_speed_source == 'pitot'
             self.backend.set_tunnel(msg.wind_speed_mps, msg.air_density_kgpm3 or 1.204,
@@ -652,12 +652,19 @@ class DaqNode(ManagedDevice, LifecycleNode):
             self.pub_q.publish(q)
 
     # ---- tare -------------------------------------------------------------------------
+    def _tunnel_snapshot(self) -> Optional[TunnelSnapshot]:
+        if self._tunnel is None:
+            return None
+        msg, at = self._tunnel
+        return TunnelSnapshot(msg.wind_speed_setpoint_mps, msg.wind_speed_mps, msg.wind_speed_source,
+                              time.monotonic() - at)
+
     def _on_tare(self, request, response):
         if not self.streaming:
             response.success, response.message = False, 'refused: ' + inactive_refusal(self)
             self.get_logger().warning(f'tare {response.message}')
             return response
-        reason = tare_refusal(self._motor, self.saturation.saturated)
+        reason = tare_refusal(self._motor, self.saturation.saturated) or wind_refusal(self._tunnel_snapshot())
         if reason is None:
             # only settled data: stamped after the request (+ tare_settle_s) and after the
             # settle stamp the sweep may have set
