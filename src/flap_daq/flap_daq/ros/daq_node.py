@@ -104,7 +104,6 @@ class DaqNode(ManagedDevice, LifecycleNode):
         self._offsets_lock = threading.Lock()
         self._tare: Optional[TareCollector] = None
         self._motor: Optional[MotorSnapshot] = None
-        self._wind_on: Optional[bool] = None    # from /tunnel/state (None: not heard)
         self._tunnel: Optional[tuple] = None    # (TunnelState, monotonic arrival) of the latest
         self.samples_acquired = 0       # read from the backend (acquisition thread)
         self.samples_total = 0          # published (publishing thread)
@@ -518,7 +517,6 @@ class DaqNode(ManagedDevice, LifecycleNode):
 
     def _on_tunnel(self, msg: TunnelState) -> None:
         self._tunnel = (msg, time.monotonic())
-        self._wind_on = self._tunnel_snapshot().wind_on
         if self.backend_name == 'sim' and self.backend is not None:
             own_pitot = self.pitot is not None and msg.wind_speed_source == 'pitot'
             self.backend.set_tunnel(msg.wind_speed_mps, msg.air_density_kgpm3 or 1.204,
@@ -652,6 +650,12 @@ class DaqNode(ManagedDevice, LifecycleNode):
             self.pub_q.publish(q)
 
     # ---- tare -------------------------------------------------------------------------
+    @property
+    def _wind_on(self) -> Optional[bool]:
+        """The latest /tunnel/state says the wind is on (None: no state heard)."""
+        snap = self._tunnel_snapshot()
+        return None if snap is None else snap.wind_on
+
     def _tunnel_snapshot(self) -> Optional[TunnelSnapshot]:
         if self._tunnel is None:
             return None
