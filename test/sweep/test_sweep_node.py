@@ -81,16 +81,35 @@ class Goal:
     def __init__(self, probe, text, sweep_id='', resume=False):
         from rclpy.action import ActionClient
         self.client = ActionClient(probe.node, RunSweep, '/sweep/run')
+        # A long-lived probe may still list a stopped sweep node's endpoints (its goodbye is a UDP
+        # datagram a loaded machine can drop): then server_is_ready() is true at once and a goal
+        # sent to the dead server's reader is lost. A latched status reaching a fresh subscription
+        # can only come from a live node, so wait for that first.
+        live = probe.collect(SweepStatus, '/sweep/status', qos.LATCHED)
+        wait_for(lambda: live, 30, 'latched /sweep/status from a live sweep node')
         wait_for(self.client.server_is_ready, 30, 'the /sweep/run action server')
         # /sweep/events is volatile: see the new sweep node's publisher before anything happens
         wait_for(lambda: probe.node.count_publishers('/sweep/events') >= 1, 30, 'the /sweep/events publisher')
         time.sleep(0.5)
         self.feedback = []
-        fut = self.client.send_goal_async(RunSweep.Goal(plan_yaml=text, sweep_id=sweep_id, resume=resume),
-                                          feedback_callback=lambda m: self.feedback.append(m.feedback))
-        wait_for(fut.done, 20, 'the goal to be accepted')
-        self.handle = fut.result()
-        assert self.handle.accepted
+        goal = RunSweep.Goal(plan_yaml=text, sweep_id=sweep_id, resume=resume)
+        sent = []
+        # one resend if the first goal is not answered: the sweep node refuses a second goal while
+        # it runs one, so whichever is accepted is the one followed
+        for attempt in (1, 2):
+            sent.append(self.client.send_goal_async(goal, feedback_callback=lambda m: self.feedback.append(m.feedback)))
+            try:
+                wait_for(lambda: any(f.done() for f in sent), 15, f'the goal to be answered (attempt {attempt})')
+                break
+            except AssertionError:
+                if attempt == 2:
+                    raise
+        if not any(f.done() and f.result().accepted for f in sent):
+            # a refused resend may mean the first goal arrived late and runs: wait for its answer
+            wait_for(lambda: all(f.done() for f in sent), 15, 'the first goal to be answered')
+        accepted = [f.result() for f in sent if f.done() and f.result().accepted]
+        assert accepted, 'the sweep node rejected the goal'
+        self.handle = accepted[0]
         self.result_future = self.handle.get_result_async()
 
     def result(self, timeout):
