@@ -389,3 +389,43 @@ def test_low_effective_rate_is_an_error():
             assert node.alive(), node.log()
     finally:
         p.close()
+
+
+def _thread_nices(pid: int) -> list[int]:
+    import os
+    out = []
+    for tid in os.listdir(f'/proc/{pid}/task'):
+        try:
+            with open(f'/proc/{pid}/task/{tid}/stat') as fh:
+                out.append(int(fh.read().rsplit(')', 1)[1].split()[16]))
+        except FileNotFoundError:       # the thread ended meanwhile
+            pass
+    return out
+
+
+def test_acquisition_runs_at_the_cpu_priority_asked_for_and_says_so():
+    """cpu_nice -3: every thread of the node (acquisition, publishers, DDS) at nice -3 once it
+    streams, and /diagnostics carries the value; a refusal would be there instead (issue 23)."""
+    import os
+    import resource
+    from diagnostic_msgs.msg import DiagnosticArray
+    if os.geteuid() != 0 and resource.getrlimit(resource.RLIMIT_NICE)[0] <= 23:
+        pytest.skip('this user may not lower its nice value to -3 (no CAP_SYS_NICE or RLIMIT_NICE)')
+    DaqStatus, _, _, _, _ = msgs()
+    p = Probe('nice_probe')
+    try:
+        status = p.collect(DaqStatus, '/ft/status', qos.STATE)
+        diags = p.collect(DiagnosticArray, '/diagnostics', qos.STATE)
+
+        def acq_values():
+            return [{kv.key: kv.value for kv in st.values} for d in diags for st in d.status
+                    if st.name.endswith('F/T acquisition')]
+        with NodeProcess('flap_daq', 'daq_node', {'cpu_nice': -3}) as node:
+            wait_for(lambda: any(s.ok for s in status), 60, 'healthy /ft/status')
+            wait_for(lambda: any('cpu_nice' in v for v in acq_values()), 30, 'cpu_nice on /diagnostics')
+            nices = _thread_nices(node.proc.pid)
+            assert len(nices) >= 4 and set(nices) == {-3}, nices
+            assert acq_values()[-1]['cpu_nice'] == '-3' and 'cpu_priority' not in acq_values()[-1]
+            assert node.alive(), node.log()
+    finally:
+        p.close()

@@ -108,13 +108,11 @@ VIEWERS = [
     pytest.param(('--reliability', 'reliable'), True, id='reliable_sigstopped_10s'),
     pytest.param(('--reliability', 'reliable', '--sleep-ms', '1', '--block-sleep-ms', '150'), False,
                  id='reliable_never_keeps_up'),
-    # issue 23, open: on two shared cores this viewer, resumed after its stop, now and then
-    # starves the DAQ below 50 % of its rate (seen: 3277 of 9000 Hz) and the sweep suspends once;
-    # nothing is lost
+    # resumed after its stop this viewer takes a whole core to work off its backlog: on two cores
+    # it starved the DAQ to 3277 of 9000 Hz and suspended the sweep, until daq_node ran at
+    # cpu_nice -5 (flap_common.priority); measured since with two busy loops beside: >= 5800 Hz
     pytest.param(('--reliability', 'best_effort', '--depth', '1000', '--sleep-ms', '1'), True,
-                 id='best_effort_slow_and_sigstopped_10s', marks=pytest.mark.xfail(
-                     reason='issue 23 (open): a slow 9 kHz viewer resumed after a SIGSTOP can still '
-                            'starve the DAQ of CPU on 2 cores', strict=False)),
+                 id='best_effort_slow_and_sigstopped_10s'),
 ]
 
 

@@ -55,6 +55,7 @@ from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
 from flap_daq.backend import Backend, BackendFault, Block
 from flap_daq.calibration import GAMMA_SI_65_5_MAX, CalibrationError, load_calibration
+from flap_common.priority import raise_priority
 from flap_common.ring import BlockRing, RingDrainer
 from flap_common.wrench_cdr import WrenchStampedEncoder
 from flap_daq.saturation import SaturationMonitor
@@ -97,6 +98,11 @@ class DaqNode(ManagedDevice, LifecycleNode):
         self.tare_not_before_ns = p['tare_not_before_ns']
         self.tare_timeout_s = p['tare_timeout_s']
         self.min_rate_fraction = p['min_rate_fraction']
+        # before any acquisition thread starts (they inherit it): a viewer that takes a core must
+        # not take the DAQ's share of the CPU with it (issue 23)
+        self.priority = raise_priority(p['cpu_nice'])
+        if not self.priority.ok:
+            self.get_logger().warning(self.priority.error)
         self.publish_samples = p['publish_samples']
         self.block_rate_hz = p['block_rate_hz']
         self.drain_s = 5.0                      # at exit, publish the ring's backlog for up to this
@@ -278,6 +284,11 @@ class DaqNode(ManagedDevice, LifecycleNode):
                                          '/ft/status ok = false and /diagnostics ERROR while the '
                                          'published rate is below this fraction of sample_rate_hz',
                                          range=(0.0, 1.0), read_only=False)
+        d['cpu_nice'] = declare(self, 'cpu_nice', -5,
+                                'Nice value asked for every thread of this node at start, so that '
+                                'a busy viewer cannot starve acquisition of CPU (needs CAP_SYS_NICE '
+                                'or limits.conf "nice"; refused: a warning and /diagnostics say so)',
+                                range=(-20, 0), read_only=True)
         d['publish_buffer_s'] = declare(self, 'publish_buffer_s', 60.0,
                                         'Seconds of samples acquisition holds for the publishing '
                                         'thread (then the oldest are dropped and counted)',
@@ -840,7 +851,10 @@ class DaqNode(ManagedDevice, LifecycleNode):
             'faults': h.faults, 'reconnects': h.reconnects,
             'saturated': self.saturation.saturated,
             'tare_offsets': ' '.join(f'{v:.6g}' for v in self.offsets),
-            'sensor_serial': self.backend.serial, 'cal_file': getattr(self, 'cal_file', '')}
+            'sensor_serial': self.backend.serial, 'cal_file': getattr(self, 'cal_file', ''),
+            'cpu_nice': self.priority.nice}
+        if not self.priority.ok:
+            values['cpu_priority'] = self.priority.error
         if load is not None:
             values['load_fraction'] = ' '.join(f'{v:.3f}' for v in load)
         if clock is not None:
