@@ -55,8 +55,8 @@ def test_lease_gap_warns_above_its_threshold_only():
 
 
 def test_failures_are_errors_and_make_safe_is_named():
-    h = assess(SweepSnapshot(phase='FAILED', result_message='3 trials failed in a row, last: x; rig safe'))
-    assert h.level == ERROR and h.message.startswith('sweep failed: 3 trials') and h.values['state'] == 'failed'
+    h = assess(SweepSnapshot(phase='FAILED', result_message='3 failures in a row, last: x; rig safe'))
+    assert h.level == ERROR and h.message.startswith('sweep failed: 3 failures') and h.values['state'] == 'failed'
     h = assess(SweepSnapshot(phase='FAILED', n_failed=1, result_message='could not make the rig safe (MAKE_SAFE): '
                              'MAKE_SAFE not confirmed after 60 s'))
     assert h.level == ERROR and h.message.startswith('MAKE_SAFE could not confirm') and 'given up' in h.message
@@ -102,8 +102,9 @@ def test_snapshot_of_a_machine_through_redo_and_a_failed_make_safe():
 
 def test_a_completed_sweep_with_a_given_up_trial_stays_warn_when_idle():
     rig, _ = start(make_plan(frequencies_hz=[1.0, 2.0]))
-    rig.run_until(lambda: rig.m.state == 'SPIN_UP')
-    rig.fail('the motor refused 1 Hz')
+    for _ in range(2):                   # the trial and its one redo
+        rig.run_until(lambda: rig.m.state == 'SPIN_UP')
+        rig.fail('the motor refused 1 Hz')
     rig.run_to_end()
     h = assess(snapshot(rig.m, 'sw', False))
     assert h.level == WARN and h.values['state'] == 'idle' and h.values['trials_failed'] == 1

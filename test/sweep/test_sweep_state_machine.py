@@ -273,26 +273,60 @@ def test_unknown_offsets_do_not_block_the_trial():
     assert c.outcome['accepted'] and 'unknown' in c.outcome['drift']
 
 
-def test_a_failed_step_fails_the_trial_makes_safe_and_goes_on():
+def test_a_failed_step_makes_safe_and_redoes_the_trial_once():
     rig, trials = start(make_plan(frequencies_hz=[1.0, 2.0]))
     rig.run_until(lambda: rig.m.state == 'SPIN_UP')
+    first = rig.m.current
     out = rig.fail('the motor refused 1 Hz')
-    assert isinstance(out[0], sm.TrialAborted) and out[0].final
+    assert isinstance(out[0], sm.TrialAborted) and not out[0].final
+    assert 'SPIN_UP failed: the motor refused 1 Hz; redoing the trial' in out[0].reason
     assert out[-1].step == st.MakeSafe(False, 'SPIN_UP failed')
+    out = rig.complete()                                   # the rig is safe: the same trial again
+    started = [e for e in out if isinstance(e, sm.TrialStarted)]
+    assert [(e.spec, e.attempt) for e in started] == [(first, 2)]
+    rig.run_to_end()
+    assert rig.m.counts.failed == 0 and rig.m.counts.completed == 2
+    assert rig.m.result.success, rig.m.result.message
+
+
+def test_a_step_that_fails_again_fails_the_trial_and_the_sweep_goes_on():
+    rig, trials = start(make_plan(frequencies_hz=[1.0, 2.0]))
+    for attempt in (1, 2):
+        rig.run_until(lambda: rig.m.state == 'SPIN_UP')
+        assert rig.m.current.frequency_hz == 1.0 and rig.m.attempts[rig.m.current.trial_id] == attempt
+        out = rig.fail('the motor refused 1 Hz')
+    assert out[0].final and out[0].reason.endswith('failed again, given up')
     rig.run_to_end()
     assert rig.m.counts.failed == 1 and rig.m.counts.completed == 1
-    assert not rig.m.result.success and 'failed' in rig.m.result.message
+    assert [c.spec.frequency_hz for c in rig.of(sm.TrialCompleted)] == [2.0]
+    assert not rig.m.result.success and '1 failed' in rig.m.result.message
+
+
+def test_a_completed_trial_between_two_failures_resets_the_count():
+    rig, _ = start(make_plan(frequencies_hz=[0.5, 1.0, 2.0, 3.0]))
+    for _ in range(2):                           # 0.5 Hz fails twice: given up (2 in a row)
+        rig.run_until(lambda: rig.m.state == 'SPIN_UP')
+        rig.fail('refused')
+    rig.run_until(lambda: rig.m.counts.completed == 1)       # 1 Hz completes
+    for _ in range(2):                           # 2 Hz fails twice: 2 in a row again, not 4
+        rig.run_until(lambda: rig.m.state == 'SPIN_UP')
+        rig.fail('refused')
+    rig.run_to_end()
+    assert rig.m.state == 'DONE' and (rig.m.counts.failed, rig.m.counts.completed) == (2, 2)
 
 
 def test_three_failures_in_a_row_stop_the_sweep_safely():
     rig, trials = start(make_plan(frequencies_hz=[0.5, 1.0, 2.0, 3.0]))
-    for _ in range(3):
+    for _ in range(3):                 # the first trial and its redo, then the second trial
         rig.run_until(lambda: rig.m.state == 'SPIN_UP')
         rig.fail('refused')
     assert rig.m.state == 'STOPPING' and rig.step == st.MakeSafe(True, 'sweep failed')
     rig.complete()
-    assert rig.m.state == 'FAILED' and '3 trials failed in a row' in rig.m.result.message
-    assert rig.m.counts.failed == 3
+    assert rig.m.state == 'FAILED' and '3 failures in a row' in rig.m.result.message
+    # the first trial failed for good; the second, stopped before its redo, is left for --resume
+    assert rig.m.counts.failed == 1 and rig.m.counts.completed == 0
+    aborted = rig.of(sm.TrialAborted)
+    assert [a.final for a in aborted] == [False, True, False]
 
 
 def test_failing_to_make_safe_ends_the_sweep_and_says_so():

@@ -15,8 +15,11 @@ abort the trial, MAKE_SAFE (the tunnel too if a tripped suspender's safe action 
 SUSPENDED until Clear, then RESUME_SETTLE (the longest resume delay of the suspenders that
 tripped) and the interrupted trial is redone from the start. Cancel: abort the trial,
 MAKE_SAFE (STOPPING) -> CANCELLED. What each done step changes in the record of the rig is
-``steps.apply``, the same rule the step list and the ETA use. A failed step fails the trial, makes the rig safe and goes
-on; ``MAX_CONSECUTIVE_FAILURES`` in a row, or a failed MAKE_SAFE, ends the sweep as FAILED.
+``steps.apply``, the same rule the step list and the ETA use. A failed step aborts the trial and
+makes the rig safe; the trial is then redone from its start (``MAX_STEP_REDOS`` times: a tare
+refused while a wing still rang, a drive that timed out once), after that it fails and the sweep
+goes on. ``MAX_CONSECUTIVE_FAILURES`` failed attempts in a row, or a failed MAKE_SAFE, end the
+sweep as FAILED.
 A trial whose Record data says ``complete: False`` (samples missing in the window, or the
 recorder did not confirm it holds the window whole) is never completed: it is redone
 (``MAX_DATA_REDOS`` times at most). After a MAKE_SAFE the pitch and wind are re-commanded
@@ -39,6 +42,7 @@ from flap_sweep.suspenders import Suspender, suspender_of
 
 MAX_CONSECUTIVE_FAILURES = 3
 MAX_DATA_REDOS = 3                 # a trial whose data is not whole is redone this often, then failed
+MAX_STEP_REDOS = 1                 # a trial whose step failed is redone this often, then failed
 EARLY_STOP_WIND_TOL_MPS = 0.25     # /analysis/stability's U may be a measured mean
 EARLY_STOP_FREQ_TOL_HZ = 1e-3
 
@@ -175,6 +179,7 @@ class SweepMachine:
         self.trips: dict[str, int] = {}
         self.drift_repeats: dict[str, int] = {}
         self.data_redos: dict[str, int] = {}
+        self.step_redos: dict[str, int] = {}
         self.pause_requested = False
         self.suspend_reasons: tuple[str, ...] = ()
         self._tripped: dict[str, Suspender] = {}   # every suspender tripped since the suspension began
@@ -463,7 +468,7 @@ class SweepMachine:
             self.counts.failed += 1
             self._consecutive_failures += 1
             if self._consecutive_failures >= MAX_CONSECUTIVE_FAILURES:
-                self._failure_message = f'{self._consecutive_failures} trials failed in a row, last: {reason}'
+                self._failure_message = f'{self._consecutive_failures} failures in a row, last: {reason}'
                 self._enter(Phase.STOPPING_FAILED)
                 self._run([st.MakeSafe(self.plan.wind_off_at_end, 'sweep failed')], out)
                 return
@@ -499,15 +504,25 @@ class SweepMachine:
             self._fail_sweep(f'{what} failed after the last trial: {reason}', out)
             return
         self._consecutive_failures += 1
-        self._abort_current(f'{what} failed: {reason}', final=True, out=out)
-        if self._consecutive_failures >= MAX_CONSECUTIVE_FAILURES:
-            self._failure_message = (f'{self._consecutive_failures} trials failed in a row, '
+        spec = self.current
+        redo = False
+        if spec is not None:
+            n = self.step_redos.get(spec.trial_id, 0) + 1
+            self.step_redos[spec.trial_id] = n
+            redo = n <= MAX_STEP_REDOS
+        stop = self._consecutive_failures >= MAX_CONSECUTIVE_FAILURES
+        note = '; redoing the trial once the rig is safe' if redo and not stop else \
+            ('; failed again, given up' if spec is not None and not redo else '')
+        # a sweep that stops leaves a pending redo unmeasured (not failed): --resume takes it up
+        self._abort_current(f'{what} failed: {reason}{note}', final=not redo, out=out)
+        if stop:
+            self._failure_message = (f'{self._consecutive_failures} failures in a row, '
                                      f'last: {what}: {reason}')
             self._enter(Phase.STOPPING_FAILED)
             self._run([st.MakeSafe(self.plan.wind_off_at_end, 'sweep failed')], out)
             return
         self._enter(Phase.FAILING)
-        self._run([st.MakeSafe(False, f'{what} failed')], out)
+        self._run([st.MakeSafe(False, f'{what} failed')], out)     # then the next (or the same) trial
 
     def _suspend(self, reasons: tuple[str, ...], out: list) -> None:
         if not reasons:
