@@ -3,10 +3,12 @@ sets the fan by hand and confirms), plus air density from temperature and pressu
 from __future__ import annotations
 
 import math
+import random
 from dataclasses import dataclass
 from typing import Protocol
 
 from flap_common.timeutil import NS
+from flap_common.wind_unsteadiness import WindUnsteadiness
 
 R_DRY_AIR = 287.05   # specific gas constant of dry air [J/(kg K)]
 
@@ -44,30 +46,46 @@ class TunnelFan(Protocol):
 
 
 class SimTunnel:
-    """Fan speed follows the setpoint as a first-order lag with time constant ``tau_s``.
+    """Fan speed follows the setpoint as a first-order lag with time constant ``tau_s``, and
+    the flow wanders about it as a real tunnel's does.
 
-    ``at_setpoint`` when within ``band_mps`` of the setpoint.
+    ``unsteadiness`` scales the lag by the slow wander of the mean speed
+    (flap_common.wind_unsteadiness); ``noise_fraction`` is the rms of the measurement noise of
+    each reading (white, relative, drawn from ``seed``). ``speed`` is the air itself, ``read``
+    what the tunnel's instrument reports. ``at_setpoint`` when the reading is within
+    ``band_mps`` of the setpoint.
     """
 
     pending = False         # never waits for an operator
 
-    def __init__(self, t_ns: int, tau_s: float, band_mps: float) -> None:
+    def __init__(self, t_ns: int, tau_s: float, band_mps: float,
+                 unsteadiness: WindUnsteadiness = WindUnsteadiness(), noise_fraction: float = 0.0,
+                 seed: int = 0) -> None:
         if not (tau_s > 0 and math.isfinite(tau_s)):
             raise ValueError(f'tunnel time constant must be > 0 s, got {tau_s!r}')
         if not (band_mps > 0 and math.isfinite(band_mps)):
             raise ValueError(f'tunnel at-setpoint band must be > 0 m/s, got {band_mps!r}')
+        if not (math.isfinite(noise_fraction) and 0.0 <= noise_fraction < 0.1):
+            raise ValueError(f'tunnel measurement noise must be a fraction in [0, 0.1), got {noise_fraction!r}')
         self.tau_s, self.band = tau_s, band_mps
+        self.unsteadiness, self.noise_fraction = unsteadiness, noise_fraction
+        self._rng = random.Random(seed)
         self._t0, self._u0, self.setpoint = int(t_ns), 0.0, 0.0
 
-    def speed(self, t_ns: int) -> float:
+    def _lag(self, t_ns: int) -> float:
         dt = max(0, int(t_ns) - self._t0) / NS
         return self.setpoint + (self._u0 - self.setpoint) * math.exp(-dt / self.tau_s)
 
+    def speed(self, t_ns: int) -> float:
+        return self._lag(t_ns) * self.unsteadiness.factor(t_ns)
+
     def command(self, t_ns: int, wind_speed_mps: float) -> None:
-        self._u0, self._t0, self.setpoint = self.speed(t_ns), int(t_ns), wind_speed_mps
+        self._u0, self._t0, self.setpoint = self._lag(t_ns), int(t_ns), wind_speed_mps
 
     def read(self, t_ns: int) -> TunnelReading:
         u = self.speed(t_ns)
+        if self.noise_fraction:
+            u = max(0.0, u * (1.0 + self.noise_fraction * self._rng.gauss(0.0, 1.0)))
         return TunnelReading(u, self.setpoint, abs(u - self.setpoint) <= self.band)
 
     def confirm(self, t_ns: int) -> str:

@@ -229,7 +229,7 @@ class TunnelController:
         if self.backend == 'abb':
             at_ref, fan_info = self._tick_abb(t_ns)
         elif self.backend == 'sim':
-            model_u = self.fan.speed(t_ns)
+            model_u = self.fan.read(t_ns).wind_speed_mps     # the sim's instrument: noise included
         waiting = self.needs_operator and self._pending()
         fault = self.latched
         if self.backend == 'abb' and not self.fan.connected:

@@ -35,6 +35,7 @@ from flap_daq.sim_rig import BODY_CONFIGS, RigPhysics, RigState
 from flap_common.kinematics import extrapolate_ramp, theta_of_phase
 
 from flap_common.timeutil import NS
+from flap_common.wind_unsteadiness import WindUnsteadiness
 
 
 @dataclass(frozen=True)
@@ -68,7 +69,8 @@ class SimBackend(Backend):
                  clock_drift_ppm: float = 0.0, clock_start_latency_s: float = 0.0,
                  delivery_jitter_s: float = 0.0, stroke_phase_offset_deg: float = 0.0,
                  trigger: bool = False, pitot_v_per_pa: float = 0.0,
-                 pitot_zero_v: float = 0.0) -> None:
+                 pitot_zero_v: float = 0.0,
+                 wind_unsteadiness: WindUnsteadiness = WindUnsteadiness()) -> None:
         super().__init__(sample_rate_hz, rated_max, serial)
         if not abs(clock_drift_ppm) < 1e5:
             raise ValueError(f'sim.clock_drift_ppm {clock_drift_ppm} is not a crystal\'s (|x| < 1e5)')
@@ -94,6 +96,7 @@ class SimBackend(Backend):
         self._fan = (0.0, 0, 0.0)            # (speed, since, setpoint) of the modelled fan
         self._fan_model = False
         self.fan_tau_s = 2.0
+        self.wind_unsteadiness = wind_unsteadiness     # the modelled fan's air wanders (pitot mode)
         self._lock = threading.Lock()
         self._next_index = 0
         self.t0_ns = 0
@@ -136,7 +139,7 @@ class SimBackend(Backend):
         so it cannot drive the sim) the air follows the fan from the setpoint, first order with
         ``fan_tau_s``, and the pitot measures that."""
         if setpoint_mps is not None and math.isfinite(setpoint_mps):
-            u_now = self._fan_speed(t_ns)
+            u_now = self._fan_lag(t_ns)
             if setpoint_mps != self._fan[2]:
                 self._fan = (u_now, int(t_ns), max(0.0, float(setpoint_mps)))
             rho = air_density_kgpm3 if math.isfinite(air_density_kgpm3) and air_density_kgpm3 > 0 \
@@ -149,6 +152,9 @@ class SimBackend(Backend):
             self._wind = (max(0.0, float(wind_speed_mps)), float(air_density_kgpm3))
 
     def _fan_speed(self, t_ns: int) -> float:
+        return self._fan_lag(t_ns) * self.wind_unsteadiness.factor(t_ns)
+
+    def _fan_lag(self, t_ns: int) -> float:
         u0, t0, sp = self._fan
         return sp + (u0 - sp) * math.exp(-max(0.0, (t_ns - t0) / NS) / self.fan_tau_s)
 

@@ -57,6 +57,7 @@ from flap_daq.backend import Backend, BackendFault, Block
 from flap_daq.calibration import GAMMA_SI_65_5_MAX, CalibrationError, load_calibration
 from flap_common.priority import raise_priority
 from flap_common.ring import BlockRing, RingDrainer
+from flap_common.wind_unsteadiness import WindUnsteadiness
 from flap_common.wrench_cdr import WrenchStampedEncoder
 from flap_daq.saturation import SaturationMonitor
 from flap_daq.sim_rig import BODY_CONFIGS
@@ -378,6 +379,10 @@ class DaqNode(ManagedDevice, LifecycleNode):
             self, 'sim.stroke_phase_offset_deg', 0.0, 'Sim (hidden from the analysis, for the '
             'phase calibration): the true top of stroke comes this many degrees of phase after '
             'the phase the motor reports', range=(-360.0, 360.0), read_only=True)
+        d['sim.wind_wander_fraction'] = declare(
+            self, 'sim.wind_wander_fraction', 0.0015, 'Sim, with a sim pitot (pitot.channel): rms of '
+            'the slow wander of the modelled fan\'s mean speed (flap_common.wind_unsteadiness)',
+            range=(0.0, 0.05), read_only=True)
         d['sim.trigger'] = declare(self, 'sim.trigger', False, 'Sim: record a trigger input, '
                                    'high (5 V) from each trial START to its END, as the lab\'s '
                                    'Galil output on ai6', read_only=True)
@@ -454,7 +459,8 @@ class DaqNode(ManagedDevice, LifecycleNode):
                               stroke_phase_offset_deg=p['sim.stroke_phase_offset_deg'],
                               trigger=p['sim.trigger'],
                               pitot_v_per_pa=(1.0 / p['pitot.pa_per_v']) if p['pitot.channel'] else 0.0,
-                              pitot_zero_v=SIM_PITOT_ZERO_V)
+                              pitot_zero_v=SIM_PITOT_ZERO_V,
+                              wind_unsteadiness=WindUnsteadiness(p['sim.wind_wander_fraction'], p['seed']))
         if p['backend'] == 'netft':
             from flap_daq.backends.netft import NetFTBackend
             asked = p['netft.rdt_rate_hz'] or (p['sample_rate_hz'] if p['sample_rate_hz']

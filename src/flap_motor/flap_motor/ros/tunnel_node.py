@@ -43,6 +43,7 @@ from flap_common.ros.managed import (ManagedDevice, TransitionRefused, autostart
 from flap_common.ros.params import ParameterError, declare
 from flap_common.ros.threaded_publisher import ThreadedPublisher
 from flap_common.timeutil import ns_to_sec_nanosec
+from flap_common.wind_unsteadiness import WindUnsteadiness
 from flap_motor.air import AirState
 from flap_motor.backends.abb_fan import AbbConfig, AbbFan, FanError
 from flap_motor.fan_calibration import CalibrationError, FanCalibration
@@ -80,6 +81,11 @@ class TunnelNode(ManagedDevice, LifecycleNode):
                         '(applied at once; refused while the setpoint is above it)', range=(0.1, MAX_WIND_SPEED_MPS),
                         read_only=False)
         tau = d('sim.tau_s', 2.0, 'sim fan spin-up time constant [s]', range=(0.01, 120.0))
+        wander = d('sim.wind_wander_fraction', 0.0015, 'sim: rms of the slow wander of the mean '
+                   'speed about the steady one (minutes; flap_common.wind_unsteadiness)', range=(0.0, 0.05))
+        noise = d('sim.wind_noise_fraction', 0.001, 'sim: rms of the relative noise of each speed '
+                  'reading', range=(0.0, 0.05))
+        sim_seed = d('sim.seed', 0, 'sim: seed of the wander and the reading noise', range=(0, 2**31 - 1))
         band = d('at_setpoint_band_mps', 0.05, 'measured speed within this of the setpoint counts '
                  'as at_setpoint [m/s]', range=(0.001, 1.0))
         temperature_k = d('temperature_k', 293.15, 'air temperature when /tunnel/temperature is '
@@ -131,7 +137,8 @@ class TunnelNode(ManagedDevice, LifecycleNode):
                                      '(no measurement: trials are marked "wind speed not measured")')
             source = 'sim'
         self.autostart = declare_autostart(self)
-        self._cfg = dict(source=source, max_u=max_u, tau=tau, band=band, temperature_k=temperature_k,
+        self._cfg = dict(source=source, max_u=max_u, tau=tau, wander=wander, noise=noise, sim_seed=sim_seed,
+                         band=band, temperature_k=temperature_k,
                          pressure_pa=pressure_pa, air_timeout=air_timeout, wind_timeout=wind_timeout,
                          neg_q=neg_q, wd=wd, abb=abb)
         if self.sim_speed and self.backend_name != 'sim':
@@ -198,7 +205,8 @@ class TunnelNode(ManagedDevice, LifecycleNode):
                 if source == 'pitot' else MeasuredSpeed(c['wind_timeout']) if source == 'speed' else None
             calibration = None
             if self.backend_name == 'sim':
-                fan = SimTunnel(now, c['tau'], c['band'])
+                fan = SimTunnel(now, c['tau'], c['band'], WindUnsteadiness(c['wander'], c['sim_seed']),
+                                c['noise'], c['sim_seed'])
             elif self.backend_name == 'manual':
                 fan = ManualTunnel()
             else:
@@ -371,7 +379,7 @@ class TunnelNode(ManagedDevice, LifecycleNode):
             m = Vector3Stamped()
             m.header.stamp.sec, m.header.stamp.nanosec = ns_to_sec_nanosec(t)
             m.header.frame_id = 'tunnel'
-            m.vector.x = float(self.ctl.fan.speed(t))
+            m.vector.x = float(self.ctl.fan.read(t).wind_speed_mps)   # a measurement: noisy
             self.pub_speed.publish(m)
         r = self.ctl.tick(t)
         self._emit(r.logs)
