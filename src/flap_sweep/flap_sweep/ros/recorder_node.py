@@ -81,6 +81,7 @@ from rclpy.serialization import deserialize_message
 
 from flap_common import topics as T
 from flap_common.ros import qos as flap_qos
+from flap_common.priority import raise_priority
 from flap_common.ros.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from flap_common.ros.main import run
 from flap_common.timeutil import ns_to_sec_nanosec, stamp_to_ns
@@ -190,6 +191,14 @@ class RecorderNode(Node):
                           'their nodes gone) and the sweep has sent its last events, at most this '
                           'long, then close the bag; a second signal closes it at once [s]',
                           range=(0.0, 600.0))
+        cpu_nice = declare(self, 'cpu_nice', -3,
+                           'Nice value asked for every thread at start: the recorder is the second '
+                           'lossless reader after the DAQ (-5), ahead of viewers (0) on a busy host '
+                           '(needs CAP_SYS_NICE or limits.conf "nice"; refused: a warning)',
+                           range=(-20, 0))
+        self.priority = raise_priority(cpu_nice)
+        if not self.priority.ok:
+            self.get_logger().warning(self.priority.error)
         self._drain = drain.ShutdownDrain(drain_s)
         # the latest raw message of each source the drain watches, decoded only when it is asked
         self._drain_latest: dict[str, tuple[float, bytes]] = {}
@@ -418,6 +427,8 @@ class RecorderNode(Node):
             self._diag.publish('bag', ERROR if failed else OK if total and not lost else WARN, text,
                                {'bag_path': str(self.bag.bag_dir), 'messages': total,
                                 'rate_hz': f'{rate:.0f}', 'segments_closed': self.bag.segment_count,
+                                'cpu_nice': self.priority.nice,
+                                **({} if self.priority.ok else {'cpu_priority': self.priority.error}),
                                 'messages_on_disk': sum(self.bag.flushed_counts.values()),
                                 **self._sample_books(),
                                 **{f'count {k}': v for k, v in self.bag.counts.items()},
