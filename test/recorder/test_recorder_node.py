@@ -85,6 +85,26 @@ def _recorder_on_disk(diags: list) -> int:
     return best
 
 
+def _check_priority(pid: int, diags: list) -> None:
+    """The recorder's threads run at its cpu_nice (-3), and its 'bag' diagnostics say so (or,
+    for a user who may not raise priorities, say why not)."""
+    import os
+    bag_values = [{kv.key: kv.value for kv in st.values} for arr in list(diags) for st in arr.status
+                  if st.hardware_id.startswith('recorder:') and 'cpu_nice' in {kv.key for kv in st.values}]
+    assert bag_values, 'no cpu_nice on the recorder diagnostics'
+    nices = set()
+    for t in os.listdir(f'/proc/{pid}/task'):
+        try:
+            with open(f'/proc/{pid}/task/{t}/stat') as fh:
+                nices.add(int(fh.read().rsplit(')', 1)[1].split()[16]))
+        except FileNotFoundError:          # the thread ended meanwhile
+            pass
+    if os.geteuid() == 0:
+        assert nices == {-3} and bag_values[-1]['cpu_nice'] == '-3', (nices, bag_values[-1])
+    else:
+        assert 'cpu_priority' in bag_values[-1] or nices == {-3}, bag_values[-1]
+
+
 def test_kill9_keeps_every_confirmed_trial_and_everything_reported_on_disk(tmp_path):
     """Loss after a kill -9 is bounded by what the recorder itself said, not by a clock:
     every trial it confirmed on /recorder/trials is in the closed segments as they are, and
@@ -109,6 +129,7 @@ def test_kill9_keeps_every_confirmed_trial_and_everything_reported_on_disk(tmp_p
             trials = [(m.spec.trial_id, m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)
                       for m in list(confirmed)]
             on_disk = _recorder_on_disk(diags)
+            _check_priority(rec.proc.pid, diags)
             rec.proc.send_signal(signal.SIGKILL)
             rec.proc.wait(timeout=10)
         finally:
