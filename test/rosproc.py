@@ -96,6 +96,18 @@ class NodeProcess:
         self.stop()
 
 
+def thread_nices(pid: int) -> list[int]:
+    """The nice value of every thread of process ``pid`` (field 19 of /proc/pid/task/tid/stat)."""
+    out = []
+    for tid in os.listdir(f'/proc/{pid}/task'):
+        try:
+            with open(f'/proc/{pid}/task/{tid}/stat') as fh:
+                out.append(int(fh.read().rsplit(')', 1)[1].split()[16]))
+        except FileNotFoundError:       # the thread ended meanwhile
+            pass
+    return out
+
+
 def wait_for(predicate: Callable[[], bool], timeout: float, what: str, interval: float = 0.02) -> None:
     """Poll ``predicate`` until true or fail with a message naming ``what``."""
     deadline = time.monotonic() + timeout

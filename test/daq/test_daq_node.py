@@ -5,7 +5,7 @@ import time
 import numpy as np
 import pytest
 
-from rosproc import NodeProcess, Probe, wait_for
+from rosproc import NodeProcess, Probe, thread_nices, wait_for
 
 from flap_common.ros import qos
 from flap_common.wrench_cdr import decode_one
@@ -391,18 +391,6 @@ def test_low_effective_rate_is_an_error():
         p.close()
 
 
-def _thread_nices(pid: int) -> list[int]:
-    import os
-    out = []
-    for tid in os.listdir(f'/proc/{pid}/task'):
-        try:
-            with open(f'/proc/{pid}/task/{tid}/stat') as fh:
-                out.append(int(fh.read().rsplit(')', 1)[1].split()[16]))
-        except FileNotFoundError:       # the thread ended meanwhile
-            pass
-    return out
-
-
 def test_acquisition_runs_at_the_cpu_priority_asked_for_and_says_so():
     """cpu_nice -3: every thread of the node (acquisition, publishers, DDS) at nice -3 once it
     streams, and /diagnostics carries the value; a refusal would be there instead (issue 23)."""
@@ -423,7 +411,7 @@ def test_acquisition_runs_at_the_cpu_priority_asked_for_and_says_so():
         with NodeProcess('flap_daq', 'daq_node', {'cpu_nice': -3}) as node:
             wait_for(lambda: any(s.ok for s in status), 60, 'healthy /ft/status')
             wait_for(lambda: any('cpu_nice' in v for v in acq_values()), 30, 'cpu_nice on /diagnostics')
-            nices = _thread_nices(node.proc.pid)
+            nices = thread_nices(node.proc.pid)
             assert len(nices) >= 4 and set(nices) == {-3}, nices
             assert acq_values()[-1]['cpu_nice'] == '-3' and 'cpu_priority' not in acq_values()[-1]
             assert node.alive(), node.log()

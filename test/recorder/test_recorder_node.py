@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from bagtools import TS, read_bag, read_segment, wrench_indices
-from rosproc import NodeProcess, wait_for
+from rosproc import NodeProcess, thread_nices, wait_for
 from flap_bag.segments import recover
 
 SOURCE = str(Path(__file__).parent / 'wrench_source.py')
@@ -92,13 +92,7 @@ def _check_priority(pid: int, diags: list) -> None:
     bag_values = [{kv.key: kv.value for kv in st.values} for arr in list(diags) for st in arr.status
                   if st.hardware_id.startswith('recorder:') and 'cpu_nice' in {kv.key for kv in st.values}]
     assert bag_values, 'no cpu_nice on the recorder diagnostics'
-    nices = set()
-    for t in os.listdir(f'/proc/{pid}/task'):
-        try:
-            with open(f'/proc/{pid}/task/{t}/stat') as fh:
-                nices.add(int(fh.read().rsplit(')', 1)[1].split()[16]))
-        except FileNotFoundError:          # the thread ended meanwhile
-            pass
+    nices = set(thread_nices(pid))
     if os.geteuid() == 0:
         assert nices == {-3} and bag_values[-1]['cpu_nice'] == '-3', (nices, bag_values[-1])
     else:
