@@ -1,4 +1,4 @@
-"""CPU priority of a process that must not be starved (the DAQ): its nice value, for every thread.
+"""CPU priority of a process that must not be starved (the DAQ, the recorder): its nice value, for every thread.
 
 On a lab PC of two or four cores a viewer that wakes up with a backlog (a resumed
 ``ros2 topic echo``, PlotJuggler at 9 kHz) takes a whole core; at equal priority the scheduler
@@ -15,7 +15,6 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable
 
 NICE_MIN, NICE_MAX = -20, 19
 
@@ -40,7 +39,7 @@ def _thread_ids() -> list[int]:
         return [0]
 
 
-def raise_priority(nice: int, thread_ids: Callable[[], Iterable[int]] = _thread_ids) -> PriorityResult:
+def raise_priority(nice: int) -> PriorityResult:
     """Set the nice value of every thread of this process to ``nice`` unless already lower.
 
     Never lowers a thread's priority. A refusal (EPERM) is not raised: it comes back in
@@ -49,7 +48,7 @@ def raise_priority(nice: int, thread_ids: Callable[[], Iterable[int]] = _thread_
     if not NICE_MIN <= nice <= NICE_MAX:
         raise ValueError(f'nice {nice} is outside {NICE_MIN}..{NICE_MAX}')
     current = os.getpriority(os.PRIO_PROCESS, 0)
-    tids = list(thread_ids())
+    tids = _thread_ids()
     if current <= nice:
         return PriorityResult(nice, current, len(tids))
     try:
