@@ -118,7 +118,11 @@ def test_galil_activate_deactivate_leaves_the_axis_at_rest():
             assert change_state(probe, '/motor_node', 'deactivate')
             wait_for(lambda: not galil.axis('B').moving, 60, 'the Galil axis at rest after deactivate')
             wait_for(lambda: states[-1].frequency_hz == 0.0, 60, '/motor/state at rest')
-            assert change_state(probe, '/motor_node', 'cleanup')
+            # motor_node refuses cleanup until its own reading has the moving bit clear: after
+            # the stop come the parking move and the last smoothed steps (KS), so a 0 Hz state
+            # may come a poll earlier; an operator asks again, and so does this test
+            wait_for(lambda: change_state(probe, '/motor_node', 'cleanup'), 60,
+                     'cleanup accepted once the axis is at rest', interval=0.5)
             n, seen = len(galil.sent()), len(diags)
             wait_for(lambda: sum(1 for d in diags[seen:] for st in d.status if st.name == DIAG
                                  and st.message.startswith('unconfigured: not connected')) >= 2, 30,
