@@ -23,25 +23,40 @@ CHILD = textwrap.dedent('''
     start = int(sys.argv[2])
     if start:
         os.setpriority(os.PRIO_PROCESS, 0, start)
+
+    def task_nices():
+        out = []
+        for tid in os.listdir('/proc/self/task'):
+            try:                                    # a joined thread may still be listed
+                stat = Path(f'/proc/self/task/{tid}/stat').read_text()
+            except FileNotFoundError:
+                continue
+            out.append(int(stat.rsplit(')', 1)[1].split()[16]))
+        return out
+
     stop = threading.Event()
-    before = [threading.Thread(target=stop.wait) for _ in range(3)]
-    for t in before:
-        t.start()
-    r = raise_priority(int(sys.argv[3]))
-    later = {}
-    t = threading.Thread(target=lambda: later.update(nice=os.getpriority(os.PRIO_PROCESS, 0)))
-    t.start(); t.join()
-    nices = [int(Path(f'/proc/self/task/{tid}/stat').read_text().rsplit(')', 1)[1].split()[16])
-             for tid in os.listdir('/proc/self/task')]
-    stop.set()
+    before = [threading.Thread(target=stop.wait, daemon=True) for _ in range(3)]
+    try:
+        for t in before:
+            t.start()
+        r = raise_priority(int(sys.argv[3]))
+        later = {}
+        t = threading.Thread(target=lambda: later.update(nice=os.getpriority(os.PRIO_PROCESS, 0)))
+        t.start(); t.join()
+        nices = task_nices()
+    finally:
+        stop.set()                                  # an error must not leave the child hanging
     print(json.dumps({'nice': r.nice, 'error': r.error, 'threads': r.threads,
                       'task_nices': nices, 'later': later['nice']}))
 ''')
 
 
 def child(mode: str, start: int, wanted: int) -> dict:
-    out = subprocess.run([sys.executable, '-c', CHILD, mode, str(start), str(wanted)],
-                         capture_output=True, text=True, timeout=60)
+    try:
+        out = subprocess.run([sys.executable, '-c', CHILD, mode, str(start), str(wanted)],
+                             capture_output=True, text=True, timeout=60)
+    except subprocess.TimeoutExpired as exc:     # run() has killed it; show where it hung
+        pytest.fail(f'the child did not finish in 60 s; its stderr: {exc.stderr!r}')
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout)
 
