@@ -7,7 +7,7 @@ import random
 from dataclasses import dataclass
 from typing import Protocol
 
-from flap_common.timeutil import NS
+from flap_common.fan_lag import FanLag
 from flap_common.wind_unsteadiness import WindUnsteadiness
 
 R_DRY_AIR = 287.05   # specific gas constant of dry air [J/(kg K)]
@@ -70,17 +70,17 @@ class SimTunnel:
         self.tau_s, self.band = tau_s, band_mps
         self.unsteadiness, self.noise_fraction = unsteadiness, noise_fraction
         self._rng = random.Random(seed)
-        self._t0, self._u0, self.setpoint = int(t_ns), 0.0, 0.0
+        self._fan = FanLag(tau_s, t_ns)
 
-    def _lag(self, t_ns: int) -> float:
-        dt = max(0, int(t_ns) - self._t0) / NS
-        return self.setpoint + (self._u0 - self.setpoint) * math.exp(-dt / self.tau_s)
+    @property
+    def setpoint(self) -> float:
+        return self._fan.setpoint
 
     def speed(self, t_ns: int) -> float:
-        return self._lag(t_ns) * self.unsteadiness.factor(t_ns)
+        return self._fan.speed(t_ns) * self.unsteadiness.factor(t_ns)
 
     def command(self, t_ns: int, wind_speed_mps: float) -> None:
-        self._u0, self._t0, self.setpoint = self._lag(t_ns), int(t_ns), wind_speed_mps
+        self._fan.command(t_ns, wind_speed_mps)
 
     def read(self, t_ns: int) -> TunnelReading:
         u = self.speed(t_ns)

@@ -34,6 +34,7 @@ from flap_daq.calibration import GAMMA_SI_65_5_MAX
 from flap_daq.sim_rig import BODY_CONFIGS, RigPhysics, RigState
 from flap_common.kinematics import extrapolate_ramp, theta_of_phase
 
+from flap_common.fan_lag import FanLag
 from flap_common.timeutil import NS
 from flap_common.wind_unsteadiness import WindUnsteadiness
 
@@ -93,9 +94,8 @@ class SimBackend(Backend):
         self._wings: deque[WingSample] = deque()
         self._history_ns = int(history_s * NS)
         self._wind = (0.0, 1.204)
-        self._fan = (0.0, 0, 0.0)            # (speed, since, setpoint) of the modelled fan
+        self._fan = FanLag(tau_s=2.0)        # the modelled fan (pitot mode)
         self._fan_model = False
-        self.fan_tau_s = 2.0
         self.wind_unsteadiness = wind_unsteadiness     # the modelled fan's air wanders (pitot mode)
         self._lock = threading.Lock()
         self._next_index = 0
@@ -137,11 +137,10 @@ class SimBackend(Backend):
                    setpoint_mps: Optional[float] = None, t_ns: int = 0) -> None:
         """The tunnel's air. With ``setpoint_mps`` (the reported speed is this sim's own pitot,
         so it cannot drive the sim) the air follows the fan from the setpoint, first order with
-        ``fan_tau_s``, and the pitot measures that."""
+        a 2 s time constant, and the pitot measures that."""
         if setpoint_mps is not None and math.isfinite(setpoint_mps):
-            u_now = self._fan_lag(t_ns)
-            if setpoint_mps != self._fan[2]:
-                self._fan = (u_now, int(t_ns), max(0.0, float(setpoint_mps)))
+            if max(0.0, float(setpoint_mps)) != self._fan.setpoint:
+                self._fan.command(t_ns, max(0.0, float(setpoint_mps)))
             rho = air_density_kgpm3 if math.isfinite(air_density_kgpm3) and air_density_kgpm3 > 0 \
                 else self._wind[1]
             self._wind = (self._wind[0], float(rho))
@@ -152,11 +151,7 @@ class SimBackend(Backend):
             self._wind = (max(0.0, float(wind_speed_mps)), float(air_density_kgpm3))
 
     def _fan_speed(self, t_ns: int) -> float:
-        return self._fan_lag(t_ns) * self.wind_unsteadiness.factor(t_ns)
-
-    def _fan_lag(self, t_ns: int) -> float:
-        u0, t0, sp = self._fan
-        return sp + (u0 - sp) * math.exp(-max(0.0, (t_ns - t0) / NS) / self.fan_tau_s)
+        return self._fan.speed(t_ns) * self.wind_unsteadiness.factor(t_ns)
 
     # ---- Backend ------------------------------------------------------------------------
     def start(self) -> None:
