@@ -10,6 +10,7 @@ from flap_motor.pitot import PitotWind
 from flap_motor.tunnel import ManualTunnel, SimTunnel
 from flap_motor.tunnel_controller import TunnelController
 from flap_motor.watchdog import Watchdog
+from flap_common.wind_unsteadiness import WindUnsteadiness
 from flap_sweep.plan import Suspenders
 from flap_sweep.suspenders import RigSnapshot, tripped
 
@@ -102,6 +103,19 @@ def test_fan_lease_ramps_the_fan_down_when_the_heartbeat_lapses():
     off = sim_controller(0.0)
     assert off.set_wind_speed(0, 4.0)[0]
     assert off.tick(int(100 * NS)).setpoint_mps == 4.0 and off.watchdog_stops == 0
+
+
+def test_sim_source_at_setpoint_is_the_fans_state_not_a_gust_of_its_air():
+    """Backend and source sim at 15 m/s: the air wanders beyond the 0.05 m/s band (1 % here),
+    the reading says so, and at_setpoint still follows the fan, as a drive's would."""
+    gusty = WindUnsteadiness(0.01, seed=3)
+    c = TunnelController('sim', 'sim', SimTunnel(0, 0.2, 0.05, unsteadiness=gusty),
+                         TunnelLimits(15.0), AirState(293.15, 101325.0, 10.0), Watchdog(0.0), 0.05)
+    assert c.set_wind_speed(0, 15.0)[0]
+    assert not c.tick(int(0.1 * NS)).at_setpoint                       # spinning up
+    ticks = [c.tick(int((5 + k) * NS)) for k in range(0, 3600, 10)]
+    assert max(abs(r.wind_speed_mps - 15.0) for r in ticks) > 0.05
+    assert all(r.at_setpoint for r in ticks)
 
 
 def test_max_wind_speed_applies_at_once_and_refuses_below_the_setpoint():

@@ -61,11 +61,29 @@ def test_the_sim_tunnel_reports_the_wandering_air_with_noisy_readings():
 
 @pytest.mark.parametrize('setpoint', [2.0, 4.0, 6.0])
 def test_the_default_sim_stays_within_the_at_setpoint_band_all_night(setpoint):
-    """The node's defaults (wander 0.15 %, noise 0.1 %, band 0.05 m/s): at the paper's speeds a
-    settled fan is at its setpoint all night, so a SET_WIND never waits on the sim's wander."""
+    """The node's defaults (wander 0.15 %, noise 0.1 %, band 0.05 m/s): at the paper's speeds
+    every reading of a settled fan is within the band all night."""
     w = WindUnsteadiness(0.0015, seed=0)
     t0 = 1_766_000_000 * NS
     tun = SimTunnel(t0, tau_s=2.0, band_mps=0.05, unsteadiness=w, noise_fraction=0.001, seed=0)
     tun.command(t0, setpoint)
-    at = [tun.read(t0 + int((60 + k * 10) * NS)).at_setpoint for k in range(NIGHT_S // 10)]
-    assert all(at), f'{at.count(False)} readings out of the band'
+    reads = [tun.read(t0 + int((60 + k * 10) * NS)) for k in range(NIGHT_S // 10)]
+    out = [r for r in reads if abs(r.wind_speed_mps - setpoint) > 0.05]
+    assert not out, f'{len(out)} readings out of the band'
+    assert all(r.at_setpoint for r in reads)
+
+
+def test_at_setpoint_is_the_fans_state_so_a_fast_tunnels_gusts_do_not_clear_it():
+    """At 15 m/s (the limit) the air wanders beyond the 0.05 m/s band; a drive still reports
+    its fan at the reference, so a SET_WIND is not kept waiting on a gust."""
+    w = WindUnsteadiness(0.0015, seed=0)
+    t0 = 1_766_000_000 * NS
+    tun = SimTunnel(t0, tau_s=2.0, band_mps=0.05, unsteadiness=w, noise_fraction=0.001, seed=0)
+    tun.command(t0, 15.0)
+    spin_up = [tun.read(t0 + int(k * 0.5 * NS)) for k in range(1, 16)]   # the first 3.75 tau
+    assert not any(r.at_setpoint for r in spin_up)
+    reads = [tun.read(t0 + int((60 + k * 10) * NS)) for k in range(NIGHT_S // 10)]
+    assert max(abs(r.wind_speed_mps - 15.0) for r in reads) > 0.05     # the air does wander out
+    assert all(r.at_setpoint for r in reads)
+    tun.command(t0 + 60 * NS, 10.0)                                    # a new setpoint clears it
+    assert not tun.read(t0 + 61 * NS).at_setpoint

@@ -52,8 +52,10 @@ class SimTunnel:
     ``unsteadiness`` scales the lag by the slow wander of the mean speed
     (flap_common.wind_unsteadiness); ``noise_fraction`` is the rms of the measurement noise of
     each reading (white, relative, drawn from ``seed``). ``speed`` is the air itself, ``read``
-    what the tunnel's instrument reports. ``at_setpoint`` when the reading is within
-    ``band_mps`` of the setpoint.
+    what the tunnel's instrument reports. ``at_setpoint`` as a fan drive reports it (the ABB's
+    "actual = reference"): the fan's own speed, the lag, is within ``band_mps`` of the setpoint.
+    The air's wander and the instrument's noise do not clear it, so a fast tunnel is not kept
+    waiting on a gust; the wind each trial had is the measured one in its window.
     """
 
     pending = False         # never waits for an operator
@@ -86,7 +88,7 @@ class SimTunnel:
         u = self.speed(t_ns)
         if self.noise_fraction:
             u = max(0.0, u * (1.0 + self.noise_fraction * self._rng.gauss(0.0, 1.0)))
-        return TunnelReading(u, self.setpoint, abs(u - self.setpoint) <= self.band)
+        return TunnelReading(u, self.setpoint, abs(self._fan.speed(t_ns) - self.setpoint) <= self.band)
 
     def confirm(self, t_ns: int) -> str:
         raise RuntimeError('the sim tunnel needs no confirmation (backend is sim)')

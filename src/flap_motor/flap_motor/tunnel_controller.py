@@ -225,18 +225,20 @@ class TunnelController:
         warnings: list[str] = [f'{s} stopped publishing: using the parameter'
                                for s in self.air.stale_sensors(t_ns)]
         at_ref = True
-        model_u = math.nan
+        model = None
         if self.backend == 'abb':
             at_ref, fan_info = self._tick_abb(t_ns)
         elif self.backend == 'sim':
-            model_u = self.fan.read(t_ns).wind_speed_mps     # the sim's instrument: noise included
+            model = self.fan.read(t_ns)          # the sim's instrument (noise included) and fan
         waiting = self.needs_operator and self._pending()
         fault = self.latched
         if self.backend == 'abb' and not self.fan.connected:
             fault = fault or f'{self.fan.where} not connected: {self._conn_error}'
         if self.source == 'sim':
-            u = model_u
-            at = abs(u - self.setpoint) <= self.band
+            # at the setpoint as a drive says it (the fan at its reference): the air's wander
+            # about it, beyond the band at high speed, must not keep a SET_WIND waiting
+            u = model.wind_speed_mps if model is not None else math.nan
+            at = model is not None and model.at_setpoint
         elif self.source in ('pitot', 'speed'):
             u, stale = self.pitot.speed(t_ns, air.density_kgpm3)
             fault = fault or stale
