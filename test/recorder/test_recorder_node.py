@@ -224,21 +224,40 @@ def test_zero_loss_against_the_real_daq_node(tmp_path):
 
 def test_a_stalled_recorder_catches_up_without_loss(tmp_path):
     """A recorder frozen for 5 s (disk stall, CPU starvation) loses nothing: the reliable
-    /ft/wrench_block with deep writer and reader histories (qos.blocks) carries it."""
+    /ft/wrench_block with deep writer and reader histories (qos.blocks) carries it. Its
+    /recorder/disk says how far it has written (the sweep waits on that): never backwards, and
+    in the end the stamp of the last sample in the bag."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from flap_common.ros import qos
+    from rosproc import Probe
+
+    def written(status) -> int:
+        return int(dict((kv.key, kv.value) for kv in status.values)['written_through_ns'])
+
     bag = tmp_path / 'bag'
-    rec = start_recorder(bag, tmp_path)
-    try:
-        src = run_source(tmp_path, duration=7.0, trial_s=10.0)
-        wait_for(lambda: any(k > 9000 for k, _, _ in source_lines(src)), 60, '1 s of samples')
-        rec.proc.send_signal(signal.SIGSTOP)
-        time.sleep(5.0)
-        rec.proc.send_signal(signal.SIGCONT)
-        assert src.wait(timeout=90) == 0, src.log_path.read_text()
-    finally:
-        rec.proc.send_signal(signal.SIGCONT)
-        assert rec.stop(timeout=30) == 0, rec.log()
-    got = wrench_indices(read_bag(bag))
+    with Probe('catchup_probe') as probe:
+        disk = probe.collect(DiagnosticStatus, '/recorder/disk', qos.LATCHED)
+        rec = start_recorder(bag, tmp_path)
+        try:
+            src = run_source(tmp_path, duration=7.0, trial_s=10.0)
+            wait_for(lambda: any(k > 9000 for k, _, _ in source_lines(src)), 60, '1 s of samples')
+            rec.proc.send_signal(signal.SIGSTOP)
+            time.sleep(5.0)
+            rec.proc.send_signal(signal.SIGCONT)
+            assert src.wait(timeout=90) == 0, src.log_path.read_text()
+            n = len(disk)                # the recorder has all: two statuses alike, past the end
+            wait_for(lambda: len(disk) >= n + 3 and written(disk[-1]) == written(disk[-2]) > 0, 60,
+                     '/recorder/disk to stop advancing after the source ended')
+            seen = [written(d) for d in list(disk)]
+        finally:
+            rec.proc.send_signal(signal.SIGCONT)
+            assert rec.stop(timeout=30) == 0, rec.log()
+    whole = read_bag(bag)
+    got = wrench_indices(whole)
     assert got == list(range(63000)), f'{63000 - len(set(got))} samples lost across the stall'
+    assert seen == sorted(seen) and len(set(seen)) > 3
+    last = max(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in whole['/ft/wrench'])
+    assert seen[-1] == last
 
 
 def test_a_block_stream_that_stops_while_the_daq_counts_on_is_resubscribed_and_the_loss_counted(tmp_path):

@@ -46,3 +46,14 @@ def test_a_failed_write_is_an_error_that_round_trips_through_the_message_values(
     back = DiskReport.from_values(r.level, r.message, r.to_values())
     assert back.disk_full and back.free_bytes == 0 and back.mount == watch.mount
     assert 'recorder cannot write' in refusal(back, plan_s=1)
+
+
+def test_how_far_the_recorder_has_written_survives_the_status_to_the_nanosecond(tmp_path):
+    """written_through_ns (the sweep waits on it) is a host stamp of 19 digits: not via float."""
+    watch = DiskWatch(tmp_path, statvfs=FakeFs(free=2_000_000_000))
+    r = watch.report(10)
+    assert DiskReport.from_values(r.level, r.message, r.to_values()).written_through_ns == 0
+    r.written_through_ns = 1_766_000_123_456_789_123
+    back = DiskReport.from_values(r.level, r.message, r.to_values())
+    assert back.written_through_ns == 1_766_000_123_456_789_123
+    assert DiskReport.from_values(0, '', {'written_through_ns': 'x'}).written_through_ns == 0

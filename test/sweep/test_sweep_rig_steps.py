@@ -78,7 +78,7 @@ def make_node(**kw):
     view.put(TUNNEL, kw.pop('tunnel_state', tunnel(4.0, 4.0)))
     clients = SimpleNamespace(**{k[4:]: kw.pop(k) for k in list(kw) if k.startswith('cli_')})
     node = SimpleNamespace(view=view, cfg=cfg, clients=clients, requests=Requests, clock=clock,
-                           warn=lambda text: None, **kw)
+                           warn=kw.pop('warn', lambda text: None), **kw)
     return node
 
 
@@ -251,6 +251,80 @@ def test_a_confirmation_held_while_the_recorder_restarts_is_waited_for():
     t1 = node.clock.now()
     facts = drive(rs.verify_window(node, w), node, dt=0.05)
     assert facts['complete'] is False and 39.0 < node.clock.now() - t1 < 41.0
+
+
+def recorder_at(node, t0, written_at):
+    """The recorder's /recorder/disk status once a (steady) second, saying ``written_at(elapsed)``."""
+    sent = {'n': -1}
+
+    def world():
+        elapsed = node.clock.now() - t0
+        if int(elapsed) > sent['n']:
+            sent['n'] = int(elapsed)
+            node.view.recorder_progress.update(node.clock.now(), int(written_at(elapsed)))
+    return world
+
+
+def window_and_counter():
+    """A window at 1000 s of host time (room for a recorder 100 s behind) and its samples."""
+    spec = TrialSpec('t', 'half', True, 4.0, 4.0, 0.0, 2, 0.0)
+    w = Window(spec, 1000 * NS)
+    for t in (1000.1, 1000.35, 1000.6):
+        w.add_wingbeat(int(t * NS))
+    cnt = SampleCounter()
+    for k in range(4):
+        cnt.add_status((999 + k) * NS, 1000 * k, 1000.0, 1000.0)
+    return w, cnt
+
+
+def test_a_recorder_behind_end_and_catching_up_is_waited_for_not_redone():
+    """20 s behind at END, writing at twice real time: past END after 10 s, confirming 2 s later.
+    With a 5 s recorder timeout the trial would be redone; it completes, and the wait is said."""
+    w, cnt = window_and_counter()
+    warned = []
+    node = make_node(counter=cnt, data_timeout_s=0.1, recorder_expected=lambda: True,
+                     recorder_timeout_s=5.0, recorder_catchup_s=60.0, current_sweep_id=lambda: 's',
+                     warn=warned.append)
+    key, t0 = ('s', 't', w.end_ns), node.clock.now()
+    behind = recorder_at(node, t0, lambda e: w.end_ns - 20 * NS + 2 * e * NS)
+
+    def world():
+        behind()
+        if node.clock.now() - t0 > 12.0:
+            node.view.recorder_closed.add(key)
+    facts = drive(rs.verify_window(node, w), node, world, dt=0.05)
+    assert facts['complete'] is True and facts['recorded'] is True
+    assert node.clock.now() - t0 > 12.0
+    assert len(warned) == 1 and 'catching up' in warned[0] and '19.9 s before END' in warned[0]
+
+
+def test_a_stalled_or_too_slow_recorder_still_costs_the_trial_and_says_how_far_behind():
+    w, cnt = window_and_counter()
+    node = make_node(counter=cnt, data_timeout_s=0.1, recorder_expected=lambda: True,
+                     recorder_timeout_s=5.0, recorder_catchup_s=60.0, current_sweep_id=lambda: 's')
+    t0 = node.clock.now()          # stalled 20 s behind: one status, then none advancing
+    facts = drive(rs.verify_window(node, w), node, recorder_at(node, t0, lambda e: w.end_ns - 20 * NS),
+                  dt=0.05)
+    assert facts['complete'] is False and 'it was up to 20.0 s behind END' in facts['incomplete']
+    assert node.clock.now() - t0 < 5.0 + 3.0 + 0.2        # the timeout runs from the stall
+    node.view.recorder_progress = type(node.view.recorder_progress)()
+    t1 = node.clock.now()          # 100 s behind, catching up 0.5 s a second: beyond the 60 s more
+    facts = drive(rs.verify_window(node, w), node,
+                  recorder_at(node, t1, lambda e: w.end_ns - 100 * NS + 1.5 * e * NS), dt=0.05)
+    assert facts['complete'] is False and 'behind END' in facts['incomplete']
+    assert 64.9 < node.clock.now() - t1 < 65.2
+
+
+def test_a_recorder_past_end_without_a_confirmation_gets_only_the_timeout():
+    """A restarted recorder that never saw the START has written past END: no extra wait."""
+    w, cnt = window_and_counter()
+    node = make_node(counter=cnt, data_timeout_s=0.1, recorder_expected=lambda: True,
+                     recorder_timeout_s=5.0, recorder_catchup_s=60.0, current_sweep_id=lambda: 's')
+    t0 = node.clock.now()
+    facts = drive(rs.verify_window(node, w), node,
+                  recorder_at(node, t0, lambda e: w.end_ns + (1 + e) * NS), dt=0.05)
+    assert facts['complete'] is False and 'behind END' not in facts['incomplete']
+    assert 4.9 < node.clock.now() - t0 < 5.2
 
 
 def test_set_wind_waits_for_at_setpoint_unless_nothing_is_measured():

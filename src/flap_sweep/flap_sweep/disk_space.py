@@ -55,6 +55,7 @@ class DiskReport:
     rate_bps: float           # bytes per second the recorder writes (measured, or assumed)
     rate_measured: bool
     disk_full: bool = False
+    written_through_ns: int = 0   # stamp of the newest /ft/wrench sample written (0: none yet)
 
     @property
     def hours_left(self) -> float:
@@ -64,7 +65,8 @@ class DiskReport:
         return {'bag_path': self.bag_path, 'mount': self.mount, 'free_bytes': str(self.free_bytes),
                 'total_bytes': str(self.total_bytes), 'rate_bytes_per_s': f'{self.rate_bps:.0f}',
                 'rate_measured': str(self.rate_measured).lower(),
-                'hours_left': f'{self.hours_left:.2f}', 'disk_full': str(self.disk_full).lower()}
+                'hours_left': f'{self.hours_left:.2f}', 'disk_full': str(self.disk_full).lower(),
+                'written_through_ns': str(self.written_through_ns)}
 
     @classmethod
     def from_values(cls, level: int, message: str, values: Mapping[str, str]) -> 'DiskReport':
@@ -76,7 +78,15 @@ class DiskReport:
                 return 0.0
         return cls(int(level), message, values.get('bag_path', ''), values.get('mount', ''),
                    int(num('free_bytes')), int(num('total_bytes')), num('rate_bytes_per_s'),
-                   values.get('rate_measured') == 'true', values.get('disk_full') == 'true')
+                   values.get('rate_measured') == 'true', values.get('disk_full') == 'true',
+                   _int(values.get('written_through_ns', '0')))
+
+
+def _int(text: str) -> int:
+    try:
+        return int(text)         # not via float: a stamp in ns needs all of its 19 digits
+    except ValueError:
+        return 0
 
 
 class DiskWatch:

@@ -49,6 +49,7 @@ class StepConfig:
     min_sample_fraction: float = 0.25
     recorder_timeout_s: float = 15.0
     recorder_reidentify_s: float = 30.0      # > DDS's lease on a killed recorder's writer (~20 s)
+    recorder_catchup_s: float = 60.0         # more, while the recorder is behind END and writing
     rig_mode: str = 'sim'
     block_topic: str = '/ft/wrench_block'
 
@@ -301,16 +302,31 @@ def verify_window(p: StepPort, window: Window) -> Gen:
     problems = [why] if why else []
     recorded = None
     if not problems and expected:
-        deadline = v.now() + cfg.recorder_timeout_s
+        t0 = v.now()
+        deadline = t0 + cfg.recorder_timeout_s
         # a confirmation held while a restarted recorder is identified again waits for that
         held_deadline = deadline + cfg.recorder_reidentify_s
-        while key not in v.recorder_closed and (
-                v.now() < deadline or (key in v.recorder_held and v.now() < held_deadline)):
+        # a recorder behind END and still writing will confirm: its timeout runs from when it
+        # has caught up (or stalls), up to recorder_catchup_s more
+        cap = deadline + cfg.recorder_catchup_s
+        progress, waited_for = v.recorder_progress, 0.0
+        while key not in v.recorder_closed:
+            now = v.now()
+            if now < cap and progress.catching_up(now, end):
+                if not waited_for:
+                    p.warn(f'trial {window.spec.trial_id}: the recorder has written the samples only up '
+                           f'to {progress.behind_s(end):.1f} s before END and is catching up: waiting '
+                           f'for it (up to {cfg.recorder_catchup_s:g} s more) instead of redoing the trial')
+                waited_for = max(waited_for, progress.behind_s(end))
+                deadline = max(deadline, min(cap, now + cfg.recorder_timeout_s))
+            if not (now < deadline or (key in v.recorder_held and now < held_deadline)):
+                break
             yield
         recorded = key in v.recorder_closed
         if not recorded:
-            problems.append(f'the recorder did not confirm within {cfg.recorder_timeout_s:g} s that a '
-                            'closed bag segment holds the window whole (START to END with its samples)')
+            problems.append(f'the recorder did not confirm within {v.now() - t0:.0f} s that a '
+                            'closed bag segment holds the window whole (START to END with its samples)'
+                            + (f'; it was up to {waited_for:.1f} s behind END' if waited_for else ''))
     return {'samples_ok': not why, 'recorded': recorded, 'complete': not problems, 'incomplete': '; '.join(problems)}
 
 

@@ -8,7 +8,8 @@ steady clock in seconds (``now``: ages, timeouts, settle times) and the stamp cl
 
 Beside the latest messages it holds what is accumulated from them: the /ft/status sample
 counters (``counter``), the wind-on offset captures fed by /ft/wrench_block (``offset_captures``),
-the windows the recorder confirmed on /recorder/trials (``recorder_closed``) and the live
+the windows the recorder confirmed on /recorder/trials (``recorder_closed``), how far it has
+written the samples (``recorder_progress``, from /recorder/disk) and the live
 analysis's "answer known" per window on /analysis/window_stop (``window_stops``, issue 27).
 """
 from __future__ import annotations
@@ -17,6 +18,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional
 
+from flap_sweep.recorder_progress import RecorderProgress
 from flap_sweep.suspenders import RigSnapshot
 from flap_sweep.window import SampleCounter
 
@@ -81,6 +83,7 @@ class RigView:
     offset_captures: list = field(default_factory=list)
     recorder_closed: set = field(default_factory=set)    # (sweep_id, trial_id, END stamp ns)
     recorder_held: set = field(default_factory=set)      # the same, held while the recorder restarts
+    recorder_progress: RecorderProgress = field(default_factory=RecorderProgress)   # /recorder/disk
     window_stops: dict = field(default_factory=dict)     # (sweep_id, trial_id) -> WindowStop
     _latest: dict = field(default_factory=dict)          # topic -> (message, arrival time [s])
 

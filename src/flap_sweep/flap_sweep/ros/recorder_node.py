@@ -279,6 +279,7 @@ class RecorderNode(Node):
         self._timer = self.create_timer(0.2, self._on_timer)
         self._diag = DiagnosticsPublisher(self, hardware_id=f'recorder:{bag_path}')
         self._disk = DiskWatch(self.bag.bag_dir, min_free_hours, assumed_rate * 1e6 / 3600)
+        self._written_through_ns = 0     # stamp of the newest /ft/wrench sample written
         self._pub_disk = self.create_publisher(
             DiagnosticStatus, T.relative(T.RECORDER_DISK),
             QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -315,6 +316,7 @@ class RecorderNode(Node):
         except OSError as exc:
             self.get_logger().error(f'cannot read the free space of {self.bag.bag_dir}: {exc}')
             return
+        report.written_through_ns = self._written_through_ns   # the sweep waits while it advances
         level = {0: OK, 1: WARN, 2: ERROR}[report.level]
         if level != self._disk_level or not hasattr(self, '_disk_said'):
             self._disk_said = True       # (rclpy: one severity per logging call site)
@@ -397,6 +399,8 @@ class RecorderNode(Node):
         write = self.bag.write
         for rec in records:
             write(T.FT_WRENCH, rec, now)
+        if len(records) and self.bag.failed is None:
+            self._written_through_ns = max(self._written_through_ns, int(stamps[-1]))
 
     def _learn_qos(self, name: str) -> None:
         self._qos_known.add(name)

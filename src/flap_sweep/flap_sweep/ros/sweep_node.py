@@ -171,6 +171,11 @@ class SweepNode(Node):
         recorder_timeout_s = d('recorder_timeout_s', 15.0, 'longest wait for that confirmation '
                                '(the recorder closes a segment up to roll_timeout_s after END) [s]',
                                range=(0.1, 600.0))
+        recorder_catchup_s = d('recorder_catchup_s', 2 * qos.BLOCK_HISTORY_S, 'more wait for it while '
+                               'the recorder is behind END and still writing (/recorder/disk '
+                               'written_through_ns): it confirms late but loses nothing while its '
+                               'backlog fits the block history; 0 = never wait longer [s]',
+                               range=(0.0, 600.0))
         hb_rate = d('heartbeat_rate_hz', 10.0, f'{topics.MOTOR_HEARTBEAT} rate (the motor lease) [Hz]',
                     range=(5.0, 100.0))
         tick_rate = d('tick_rate_hz', 50.0, 'state machine poll rate [Hz]', range=(5.0, 500.0))
@@ -181,7 +186,8 @@ class SweepNode(Node):
             tare_timeout_s=tare_timeout_s, make_safe_timeout_s=make_safe_timeout_s,
             make_safe_resend_s=make_safe_resend_s, tare_retries=tare_retries, tare_retry_s=tare_retry_s,
             data_timeout_s=data_timeout_s, min_sample_fraction=min_sample_fraction,
-            recorder_timeout_s=recorder_timeout_s, rig_mode=rig_mode, block_topic=topics.FT_BLOCK)
+            recorder_timeout_s=recorder_timeout_s, recorder_catchup_s=recorder_catchup_s,
+            rig_mode=rig_mode, block_topic=topics.FT_BLOCK)
 
         self.pub_events = self.create_publisher(TrialEvent, topics.relative(topics.SWEEP_EVENTS), qos.EVENTS)
         self.pub_status = self.create_publisher(SweepStatus, topics.relative(topics.SWEEP_STATUS), qos.LATCHED)
@@ -370,6 +376,7 @@ class SweepNode(Node):
 
     def _on_recorder_disk(self, msg: DiagnosticStatus) -> None:
         self.recorder_disk = disk_space.report_from_msg(msg)
+        self.view.recorder_progress.update(self.view.now(), self.recorder_disk.written_through_ns)
         if self.recorder_disk.disk_full and self.run is not None:
             self._stop_for(self.run, self.recorder_disk.message)
 
