@@ -29,7 +29,7 @@ CHILD = textwrap.dedent('''
         for tid in os.listdir('/proc/self/task'):
             try:                                    # a joined thread may still be listed
                 stat = Path(f'/proc/self/task/{tid}/stat').read_text()
-            except FileNotFoundError:
+            except OSError:                         # (ENOENT, or ESRCH mid-exit)
                 continue
             out.append(int(stat.rsplit(')', 1)[1].split()[16]))
         return out
