@@ -233,6 +233,36 @@ def test_cancel_stops_the_wings(rig, tmp_path):
     assert [e.event for e in events] == [TrialEvent.START, TrialEvent.ABORT]
 
 
+def test_a_stop_signal_mid_trial_stops_the_wings_and_leaves_a_final_status(rig, tmp_path):
+    """SIGINT (Ctrl+C, ros2 launch) during a trial: the wings are stopped by the sweep itself, the
+    open window is ABORTed, and the last status says the sweep no longer runs, with how far it got."""
+    probe, got, procs = rig
+    watchdog_stops = procs[1].log().count('watchdog: no heartbeat')
+    t0 = probe.node.get_clock().now().nanoseconds
+    sweep = sweep_node(tmp_path).start()
+    try:
+        goal = Goal(probe, plan_yaml('sigint', wings='[true]', freqs='[4.0]', n=200, post_trial='false'))
+        status = probe.collect(SweepStatus, '/sweep/status', qos.LATCHED)
+        wait_for(lambda: any(f.state == 'RECORD' for f in goal.feedback), 60, 'the window to open')
+        wait_for(lambda: got['motor'][-1].frequency_hz > 3.9, 10, 'the wings to flap')
+        wait_for(lambda: any(e.sweep_id == 'sigint' for e in got['events']), 10, 'the START event')
+        sweep.send_signal(signal.SIGINT)
+        assert sweep.wait(30) == 0, sweep.log()[-2000:]
+        goal.close()
+        wait_for(lambda: status and status[-1].state == 'CANCELLED', 10,
+                 f'the final status (got {[(m.sweep_id, m.state) for m in status][-3:]})')
+        final = status[-1]
+        assert final.sweep_id == 'sigint' and (final.n_completed, final.n_trials) == (0, 1)
+        assert 'shut down' in final.suspend_reason and 'the wings were stopped' in final.suspend_reason
+        assert 'resume' in final.suspend_reason
+        wait_for(lambda: got['motor'][-1].frequency_hz == 0.0, 30, 'the wings at rest')
+        assert procs[1].log().count('watchdog: no heartbeat') == watchdog_stops, 'stopped by the lease'
+    finally:
+        sweep.stop()
+    events = [e for e in events_of(got['events'], t0) if e.sweep_id == 'sigint']
+    assert [e.event for e in events] == [TrialEvent.START, TrialEvent.ABORT]
+
+
 def test_operator_rig_change_estop_suspends_and_redoes_then_pause_and_resume(rig, tmp_path):
     from std_srvs.srv import Trigger
     probe, got, _ = rig

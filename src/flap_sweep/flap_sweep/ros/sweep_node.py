@@ -663,13 +663,19 @@ class SweepNode(Node):
                 self.driver.suspend(reason)        # the next suspender check clears it
 
     def _publish_status(self, r: Optional[_Run], final: Optional[_Run] = None) -> None:
+        msg = self._status_msg(r or final)
+        self.pub_status.publish(msg)
+        if r is not None:
+            fb = RunSweep.Feedback(trial_index=msg.trial_index, n_trials=msg.n_trials, spec=msg.spec,
+                                   state=msg.state, eta_s=msg.eta_s)
+            r.goal_handle.publish_feedback(fb)
+
+    def _status_msg(self, src: Optional[_Run]) -> SweepStatus:
         msg = SweepStatus()
         msg.header.stamp = self.get_clock().now().to_msg()
-        src = r or final
         if src is None:
             msg.state = str(phases.STATUS[Phase.IDLE])
-            self.pub_status.publish(msg)
-            return
+            return msg
         m = src.machine
         spec = m.current or (m.queue[0] if m.queue else None)
         msg.sweep_id = src.sweep_id
@@ -681,11 +687,7 @@ class SweepNode(Node):
         msg.eta_s = float(m.eta_s())
         msg.paused = m.pause_requested or m.phase == Phase.PAUSED
         msg.suspend_reason = '; '.join(m.suspend_reasons)
-        self.pub_status.publish(msg)
-        if r is not None:
-            fb = RunSweep.Feedback(trial_index=msg.trial_index, n_trials=msg.n_trials, spec=msg.spec,
-                                   state=msg.state, eta_s=msg.eta_s)
-            r.goal_handle.publish_feedback(fb)
+        return msg
 
     # ------------------------------------------------------------------ /diagnostics
     def _init_diagnostics(self) -> None:
@@ -743,7 +745,8 @@ class SweepNode(Node):
         deadline = time.monotonic() + 5.0
         while time.monotonic() < deadline and not all(f.done() for f in futures):
             executor.spin_once(timeout_sec=0.05)
-        if not futures or not all(f.done() for f in futures):
+        stopped = bool(futures) and all(f.done() and f.result().success for f in futures)
+        if not stopped:
             log.error('shutdown: the stop was not confirmed; the motor watchdog stops the wings '
                       'when the heartbeat lapses. CHECK THE RIG')
         try:
@@ -751,6 +754,17 @@ class SweepNode(Node):
             r.journal.close()
         except (OSError, ValueError):
             pass
+        # the last word on the latched status: a monitor (and the recorder's drain) must not be
+        # left with the RECORD of a sweep that no longer runs
+        msg = self._status_msg(r)
+        msg.state = str(phases.STATUS[Phase.CANCELLED])
+        msg.paused = False
+        msg.suspend_reason = (f'sweep_node shut down during the sweep after {msg.n_completed} of '
+                              f'{msg.n_trials} trials: '
+                              + ('the wings were stopped' if stopped else
+                                 'the stop was not confirmed, CHECK THE RIG')
+                              + '; run the plan again with resume to complete it')
+        self.pub_status.publish(msg)
 
 
 def main(args=None) -> int:
