@@ -172,23 +172,27 @@ def test_a_refused_tare_is_retried_and_a_tare_waits_for_the_rig_at_rest():
         drive(rs.tare(node2), node2, world2)
 
 
-def test_the_window_check_wants_samples_throughout_and_the_recorder_confirmation():
+def window_and_counter(start_s=1000, statuses=((0, 1e3), (1000, 1e3), (2000, 1e3), (3000, 1e3))):
+    """A window of two wingbeats opened at ``start_s`` of host time (1000 s: room for a recorder
+    100 s behind) and the DAQ's 1 Hz statuses around it, from a second before: (total, rate)."""
     spec = TrialSpec('t', 'half', True, 4.0, 4.0, 0.0, 2, 0.0)
-    w = Window(spec, 10 * NS)
-    for t in (10.1, 10.35, 10.6):
-        w.add_wingbeat(int(t * NS))
+    w = Window(spec, start_s * NS)
+    for t in (0.1, 0.35, 0.6):
+        w.add_wingbeat(int((start_s + t) * NS))
     cnt = SampleCounter()
-    for k, (total, eff) in enumerate([(0, 1e3), (1000, 1e3), (1010, 10.0), (2010, 1e3)]):   # stalled
-        cnt.add_status((9 + k) * NS, total, 1000.0, eff)
+    for k, (total, eff) in enumerate(statuses):
+        cnt.add_status((start_s - 1 + k) * NS, total, 1000.0, eff)
+    return w, cnt
+
+
+def test_the_window_check_wants_samples_throughout_and_the_recorder_confirmation():
+    w, cnt = window_and_counter(10, [(0, 1e3), (1000, 1e3), (1010, 10.0), (2010, 1e3)])   # stalled
     node = make_node(counter=cnt, data_timeout_s=0.1, min_sample_fraction=0.25,
                      recorder_expected=lambda: True, recorder_timeout_s=0.1, recorder_closed=set(),
                      current_sweep_id=lambda: 's')
     facts = drive(rs.verify_window(node, w), node)
     assert facts['complete'] is False and 'the DAQ stalled' in facts['incomplete']
-    cnt2 = SampleCounter()
-    for k in range(4):
-        cnt2.add_status((9 + k) * NS, 1000 * k, 1000.0, 1000.0)
-    node.view.counter = cnt2
+    node.view.counter = window_and_counter(10)[1]
     facts = drive(rs.verify_window(node, w), node)
     assert facts['samples_ok'] and facts['complete'] is False and 'recorder did not confirm' in facts['incomplete']
     node.view.recorder_closed.add(('s', 't', w.end_ns))
@@ -263,18 +267,6 @@ def recorder_at(node, t0, written_at):
             sent['n'] = int(elapsed)
             node.view.recorder_progress.update(node.clock.now(), int(written_at(elapsed)))
     return world
-
-
-def window_and_counter():
-    """A window at 1000 s of host time (room for a recorder 100 s behind) and its samples."""
-    spec = TrialSpec('t', 'half', True, 4.0, 4.0, 0.0, 2, 0.0)
-    w = Window(spec, 1000 * NS)
-    for t in (1000.1, 1000.35, 1000.6):
-        w.add_wingbeat(int(t * NS))
-    cnt = SampleCounter()
-    for k in range(4):
-        cnt.add_status((999 + k) * NS, 1000 * k, 1000.0, 1000.0)
-    return w, cnt
 
 
 def test_a_recorder_behind_end_and_catching_up_is_waited_for_not_redone():
