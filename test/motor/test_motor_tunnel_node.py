@@ -27,7 +27,13 @@ def test_sim_tunnel_spins_up_and_refuses_out_of_range():
         wait_for(lambda: states[-1].wind_speed_setpoint_mps == 4.0, 30, 'setpoint')
         assert not states[-1].at_setpoint or states[-1].wind_speed_mps > 3.9
         wait_for(lambda: states[-1].at_setpoint, 30, 'at_setpoint')
-        assert states[-1].wind_speed_mps == pytest.approx(4.0, abs=0.05)
+        # at_setpoint is the fan's own state (within the 0.05 m/s band); a reading adds the air's
+        # wander (peak 0.34 % at the default rms 0.15 %) and the instrument's noise (rms 0.1 %, 4 sigma)
+        assert states[-1].wind_speed_mps == pytest.approx(4.0, abs=0.05 + 4.0 * (0.0034 + 0.004))
+        n = len(states)
+        wait_for(lambda: len(states) >= n + 30, 30, '30 more states')
+        settled = [s.wind_speed_mps for s in states[n + 20:n + 30]]       # > 3 tau later: the lag is in
+        assert sum(settled) / 10 == pytest.approx(4.0, abs=4.0 * (0.0034 + 0.004 * 4 / math.sqrt(10)))
         n = len(states)
         node.proc.send_signal(2)
         assert node.wait(20) == 0
