@@ -219,6 +219,7 @@ class SweepNode(Node):
         self.inbox.subscribe(WindowStop, topics.relative(topics.ANALYSIS_WINDOW_STOP), self._on_window_stop,
                              qos.EVENTS)
         self.recorder_disk = None       # disk_space.DiskReport from the recorder
+        self._disk_progress_refused = False
         self.inbox.subscribe(DiagnosticStatus, topics.relative(topics.RECORDER_DISK), self._on_recorder_disk,
                              QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                                         reliability=ReliabilityPolicy.RELIABLE,
@@ -376,7 +377,17 @@ class SweepNode(Node):
 
     def _on_recorder_disk(self, msg: DiagnosticStatus) -> None:
         self.recorder_disk = disk_space.report_from_msg(msg)
-        self.view.recorder_progress.update(self.view.now(), self.recorder_disk.written_through_ns)
+        # progress stretches a window's wait: taken only while the recorder alone publishes it
+        # (a stop for a full disk is taken from anyone: stopping is the safe side)
+        nodes = {f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                 for i in self.get_publishers_info_by_topic(topics.relative(topics.RECORDER_DISK))}
+        if nodes == {self.recorder_identity.expected_node}:
+            self.view.recorder_progress.update(self.view.now(), self.recorder_disk.written_through_ns)
+        elif not self._disk_progress_refused:
+            self._disk_progress_refused = True
+            self.get_logger().warn(f'{topics.RECORDER_DISK} has publishers {sorted(nodes)}, not only '
+                                   f'{self.recorder_identity.expected_node}: its write progress is not '
+                                   'used to wait for a recorder catching up')
         if self.recorder_disk.disk_full and self.run is not None:
             self._stop_for(self.run, self.recorder_disk.message)
 
