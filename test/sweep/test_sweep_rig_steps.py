@@ -287,7 +287,25 @@ def test_a_recorder_behind_end_and_catching_up_is_waited_for_not_redone():
     facts = drive(rs.verify_window(node, w), node, world, dt=0.05)
     assert facts['complete'] is True and facts['recorded'] is True
     assert node.clock.now() - t0 > 12.0
-    assert len(warned) == 1 and 'catching up' in warned[0] and '19.9 s before END' in warned[0]
+    # said once, at the 5 s timeout, when it would have been redone
+    assert len(warned) == 1 and 'catching up' in warned[0] and '9.9 s before END' in warned[0]
+
+
+def test_a_recorder_a_moment_behind_as_after_every_trial_is_not_warned_about():
+    """Right after END the recorder's 1 Hz report is always behind END: no WARN for that."""
+    w, cnt = window_and_counter()
+    warned = []
+    node = make_node(counter=cnt, data_timeout_s=0.1, recorder_expected=lambda: True,
+                     recorder_timeout_s=5.0, current_sweep_id=lambda: 's', warn=warned.append)
+    key, t0 = ('s', 't', w.end_ns), node.clock.now()
+    behind = recorder_at(node, t0, lambda e: w.end_ns - NS + e * NS)
+
+    def world():
+        behind()
+        if node.clock.now() - t0 > 0.5:
+            node.view.recorder_closed.add(key)
+    facts = drive(rs.verify_window(node, w), node, world, dt=0.05)
+    assert facts['complete'] is True and not warned
 
 
 def test_a_stalled_or_too_slow_recorder_still_costs_the_trial_and_says_how_far_behind():
@@ -297,8 +315,9 @@ def test_a_stalled_or_too_slow_recorder_still_costs_the_trial_and_says_how_far_b
     t0 = node.clock.now()          # stalled 20 s behind: one status, then none advancing
     facts = drive(rs.verify_window(node, w), node, recorder_at(node, t0, lambda e: w.end_ns - 20 * NS),
                   dt=0.05)
-    assert facts['complete'] is False and 'it was up to 20.0 s behind END' in facts['incomplete']
-    assert node.clock.now() - t0 < 5.0 + 3.0 + 0.2        # the timeout runs from the stall
+    assert facts['complete'] is False and 'written the samples to 20.0 s before END, last advancing 5 s ago' \
+        in facts['incomplete']
+    assert node.clock.now() - t0 < 5.2                    # stalled at the timeout: no more time
     node.view.recorder_progress = type(node.view.recorder_progress)()
     t1 = node.clock.now()          # 100 s behind, catching up 0.5 s a second: beyond the 60 s more
     facts = drive(rs.verify_window(node, w), node,
@@ -316,6 +335,7 @@ def test_a_recorder_past_end_without_a_confirmation_gets_only_the_timeout():
     facts = drive(rs.verify_window(node, w), node,
                   recorder_at(node, t0, lambda e: w.end_ns + (1 + e) * NS), dt=0.05)
     assert facts['complete'] is False and 'behind END' not in facts['incomplete']
+    assert 'past END, last advancing 0 s ago' in facts['incomplete']       # writing, not hung
     assert 4.9 < node.clock.now() - t0 < 5.2
 
 

@@ -34,3 +34,12 @@ class RecorderProgress:
     def behind_s(self, end_ns: int) -> float:
         """How far behind ``end_ns`` the written samples are [s] (0 when past it)."""
         return max(0, end_ns - self.written_ns) / 1e9 if self.written_ns else math.inf
+
+    def describe(self, now: float, end_ns: int) -> str:
+        """'; its samples written to ... (last advanced ... s ago)' for a failure message ('' if
+        never reported): tells a recorder that hung from one that writes but did not confirm."""
+        if not self.written_ns:
+            return ''
+        rel = (self.written_ns - end_ns) / 1e9
+        return (f'; it had written the samples to {abs(rel):.1f} s {"past" if rel >= 0 else "before"} '
+                f'END, last advancing {now - self.advanced_at:.0f} s ago')

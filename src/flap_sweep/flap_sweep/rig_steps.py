@@ -306,13 +306,13 @@ def verify_window(p: StepPort, window: Window) -> Gen:
         deadline = t0 + cfg.recorder_timeout_s
         # a confirmation held while a restarted recorder is identified again waits for that
         held_deadline = deadline + cfg.recorder_reidentify_s
-        # a recorder behind END and still writing will confirm: its timeout runs from when it
-        # has caught up (or stalls), up to recorder_catchup_s more
+        # a recorder still behind END at the timeout but writing will confirm: the timeout is
+        # renewed while it writes, up to recorder_catchup_s more
         cap = deadline + cfg.recorder_catchup_s
         progress, waited_for = v.recorder_progress, 0.0
         while key not in v.recorder_closed:
             now = v.now()
-            if now < cap and progress.catching_up(now, end):
+            if (waited_for or deadline <= now) and now < cap and progress.catching_up(now, end):
                 if not waited_for:
                     p.warn(f'trial {window.spec.trial_id}: the recorder has written the samples only up '
                            f'to {progress.behind_s(end):.1f} s before END and is catching up: waiting '
@@ -326,7 +326,8 @@ def verify_window(p: StepPort, window: Window) -> Gen:
         if not recorded:
             problems.append(f'the recorder did not confirm within {v.now() - t0:.0f} s that a '
                             'closed bag segment holds the window whole (START to END with its samples)'
-                            + (f'; it was up to {waited_for:.1f} s behind END' if waited_for else ''))
+                            + (f'; it was up to {waited_for:.1f} s behind END' if waited_for else '')
+                            + progress.describe(v.now(), end))
     return {'samples_ok': not why, 'recorded': recorded, 'complete': not problems, 'incomplete': '; '.join(problems)}
 
 
