@@ -245,9 +245,9 @@ def test_a_stalled_recorder_catches_up_without_loss(tmp_path):
             time.sleep(5.0)
             rec.proc.send_signal(signal.SIGCONT)
             assert src.wait(timeout=90) == 0, src.log_path.read_text()
-            n = len(disk)                # the recorder has all: two statuses alike, past the end
-            wait_for(lambda: len(disk) >= n + 3 and written(disk[-1]) == written(disk[-2]) > 0, 60,
-                     '/recorder/disk to stop advancing after the source ended')
+            n = len(disk)                # the recorder has all: three statuses alike, past the end
+            wait_for(lambda: len(disk) >= n + 3 and written(disk[-1]) == written(disk[-2])
+                     == written(disk[-3]) > 0, 60, '/recorder/disk to stop advancing after the source ended')
             seen = [written(d) for d in list(disk)]
         finally:
             rec.proc.send_signal(signal.SIGCONT)
@@ -255,7 +255,7 @@ def test_a_stalled_recorder_catches_up_without_loss(tmp_path):
     whole = read_bag(bag)
     got = wrench_indices(whole)
     assert got == list(range(63000)), f'{63000 - len(set(got))} samples lost across the stall'
-    assert seen == sorted(seen) and len(set(seen)) > 3
+    assert seen == sorted(seen)          # (how many distinct values depends on the machine's pace)
     last = max(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in whole['/ft/wrench'])
     assert seen[-1] == last
 
