@@ -348,10 +348,10 @@ class SweepNode(Node):
         self.recorder_seen = True
         self.view.recorder_closed.add(key)
 
-    def _recorder_writers(self) -> list[tuple[str, str]]:
-        """(node's full name, writer gid) of every publisher on /recorder/trials."""
+    def _recorder_writers(self, topic: str = RECORDER_TRIALS) -> list[tuple[str, str]]:
+        """(node's full name, writer gid) of every publisher on ``topic`` (/recorder/trials)."""
         return [(f'{i.node_namespace.rstrip("/")}/{i.node_name}', str(bytes(i.endpoint_gid).hex()))
-                for i in self.get_publishers_info_by_topic(topics.relative(RECORDER_TRIALS))]
+                for i in self.get_publishers_info_by_topic(topics.relative(topic))]
 
     def _settle_held_confirmations(self) -> None:
         """Believe or refuse the confirmations held while a restarted recorder's dead writer
@@ -379,8 +379,7 @@ class SweepNode(Node):
         self.recorder_disk = disk_space.report_from_msg(msg)
         # progress stretches a window's wait: taken only while the recorder alone publishes it
         # (a stop for a full disk is taken from anyone: stopping is the safe side)
-        nodes = {f'{i.node_namespace.rstrip("/")}/{i.node_name}'
-                 for i in self.get_publishers_info_by_topic(topics.relative(topics.RECORDER_DISK))}
+        nodes = {node for node, _ in self._recorder_writers(topics.RECORDER_DISK)}
         if nodes == {self.recorder_identity.expected_node}:
             self.view.recorder_progress.update(self.view.now(), self.recorder_disk.written_through_ns)
         elif not self._disk_progress_refused:
