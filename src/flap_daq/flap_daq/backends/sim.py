@@ -139,8 +139,9 @@ class SimBackend(Backend):
         so it cannot drive the sim) the air follows the fan from the setpoint, first order with
         a 2 s time constant, and the pitot measures that."""
         if setpoint_mps is not None and math.isfinite(setpoint_mps):
-            if max(0.0, float(setpoint_mps)) != self._fan.setpoint:
-                self._fan.command(t_ns, max(0.0, float(setpoint_mps)))
+            setpoint = max(0.0, float(setpoint_mps))
+            if setpoint != self._fan.setpoint:
+                self._fan.command(t_ns, setpoint)
             rho = air_density_kgpm3 if math.isfinite(air_density_kgpm3) and air_density_kgpm3 > 0 \
                 else self._wind[1]
             self._wind = (self._wind[0], float(rho))
